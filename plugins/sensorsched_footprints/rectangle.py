@@ -1,0 +1,72 @@
+"""A downward camera's rectangular footprint, centred under the vehicle."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+
+from sensorsched import Footprint, ParameterError
+
+
+@dataclass(frozen=True, kw_only=True)
+class CameraRectangle(Footprint):
+    """Rectangle ``along`` m (direction of travel) by ``across`` m, centred under the vehicle.
+
+    Give the sizes explicitly, or give ``altitude`` (m) with the *half-angle* fields of view
+    ``half_fov_along_deg`` and ``half_fov_across_deg`` (degrees): along = 2 altitude tan(half angle).
+    The paper's "45 and 30 degree fields of view" at 15 m give its 30 m x 17.32 m only as half-angles.
+
+    ``orientation``: ``travel`` turns the rectangle with the heading (the default); ``axes`` keeps it
+    aligned with the world x/y axes (``along`` on x), as the authors' code does.
+    """
+
+    name: ClassVar[str] = "camera-rectangle"
+    along: float | None = None
+    across: float | None = None
+    altitude: float | None = None
+    half_fov_along_deg: float | None = None
+    half_fov_across_deg: float | None = None
+    orientation: Literal["travel", "axes"] = "travel"
+
+    def __post_init__(self) -> None:
+        angles = (self.altitude, self.half_fov_along_deg, self.half_fov_across_deg)
+        if self.along is not None or self.across is not None:
+            if any(a is not None for a in angles):
+                raise ParameterError("along", "give either along/across or altitude with half-angle fields of view")
+            for f in ("along", "across"):
+                v = getattr(self, f)
+                if v is None or not (math.isfinite(v) and v > 0):
+                    raise ParameterError(f, f"must be a positive size in m, got {v}")
+        else:
+            if any(a is None for a in angles):
+                raise ParameterError("along", "needs along and across, or altitude, half_fov_along_deg "
+                                     "and half_fov_across_deg")
+            if not (self.altitude > 0):  # type: ignore[operator]
+                raise ParameterError("altitude", f"must be positive, got {self.altitude}")
+            for f in ("half_fov_along_deg", "half_fov_across_deg"):
+                v = getattr(self, f)
+                if not (0 < v < 90):
+                    raise ParameterError(f, f"must be a half-angle strictly between 0 and 90 degrees, got {v}")
+            object.__setattr__(self, "along", 2 * self.altitude * math.tan(math.radians(self.half_fov_along_deg)))
+            object.__setattr__(self, "across", 2 * self.altitude * math.tan(math.radians(self.half_fov_across_deg)))
+
+    @property
+    def reach(self) -> float:
+        return 0.5 * math.hypot(self.along, self.across)  # type: ignore[arg-type]
+
+    @property
+    def resolution(self) -> float:
+        return float(min(self.along, self.across))  # type: ignore[type-var]
+
+    def contains(self, offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        offset = np.asarray(offset, dtype=float)
+        dx, dy = offset[..., 0], offset[..., 1]
+        if self.orientation == "axes":
+            u, v = dx, dy
+        else:
+            c, s = np.cos(heading), np.sin(heading)
+            u, v = c * dx + s * dy, -s * dx + c * dy
+        return (np.abs(u) <= 0.5 * self.along) & (np.abs(v) <= 0.5 * self.across)  # type: ignore[operator]

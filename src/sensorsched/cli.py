@@ -1,0 +1,88 @@
+"""The ``sensorsched`` command: a thin layer over :mod:`sensorsched.experiment`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from collections.abc import Sequence
+
+from .errors import SensorschedError
+
+__all__ = ["main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sensorsched", description="Sensor scheduling for persistent monitoring.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a spec and write the results table")
+    r.add_argument("spec", help="spec file (YAML or TOML)")
+    r.add_argument("--out", help="results directory (resumed when it holds a partial run of the same spec)")
+    r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a spec value, e.g. --set vehicle.v_max=50 (repeatable)")
+    r.add_argument("--trials", type=int, help="override the number of trials")
+    r.add_argument("--executor", choices=["serial", "processes", "dask"], help="override the spec's executor")
+    r.add_argument("--workers", type=int, help="number of worker processes")
+    r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    v = sub.add_parser("validate", help="check a spec without running it")
+    v.add_argument("spec")
+    v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    sub.add_parser("plugins", help="list every registered component and the package it came from")
+    return p
+
+
+def _cmd_run(a: argparse.Namespace) -> int:
+    from .experiment import run
+    from .spec import load_spec
+
+    if a.trials is not None and a.trials < 1:
+        raise SensorschedError("--trials: must be >= 1")
+    spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = run(spec, out=a.out, executor=a.executor, workers=a.workers,
+                  progress=False if a.no_progress else None, source=a.spec)
+    print(res.summary())
+    for w in caught:
+        if issubclass(w.category, UserWarning):
+            print(f"warning: {w.message}", file=sys.stderr)
+    if res.directory is not None:
+        print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows) and trials.jsonl ({len(res.records)} trials)")
+    return 0
+
+
+def _cmd_validate(a: argparse.Namespace) -> int:
+    from .spec import expand_sweep, load_spec
+
+    spec = load_spec(a.spec, overrides=a.overrides)
+    points = expand_sweep(spec, source=a.spec)
+    print(f"{a.spec}: ok ({len(points)} sweep point(s) x {spec.trials} trial(s), {len(spec.schedulers)} scheduler(s))")
+    return 0
+
+
+def _cmd_plugins(a: argparse.Namespace) -> int:
+    from .registry import get_registry
+
+    regs = get_registry().all()
+    w = max((len(r.name) for r in regs), default=4)
+    for r in regs:
+        doc = (r.cls.__doc__ or "").strip().splitlines()
+        print(f"{r.kind:10s} {r.name:{w}s}  {r.package:40s} {doc[0] if doc else ''}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins}[args.command]
+    try:
+        return cmd(args)
+    except SensorschedError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: finished trials are stored; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

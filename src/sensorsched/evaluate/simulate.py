@@ -1,0 +1,216 @@
+"""Time-domain evaluation: the Kalman covariance along a run, sampled at t_k = k / rate.
+
+A point is observed at t_k exactly when theta(t_k) lies in one of its sensing intervals [start, end).
+Between samples the covariance grows by W dt; at each sample it takes the Riccati update. The
+steady-state figure of an objective is its maximum over the pre-update instants t_k in the closed
+window [duration - window, duration]; it is infinite when some point with W_i > 0 is not observed at
+any sample instant of that window (its variance then grows without bound when T * rate is whole).
+
+The kernel works on a batch: B runs (initial positions, trials) advance together, one numpy step per
+sample instant, so the Python overhead is per sample, not per run or per point.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..interfaces import Objective
+from ..kalman import update_diagonal, update_matrix
+from ..profile import VelocityProfile
+from ..scenario import Scenario, SensingInterval
+
+__all__ = ["SimulationResult", "simulate", "sample_instants", "observation_mask", "run_kernel", "WindowWarning"]
+
+_TOL = 1e-9
+
+
+class WindowWarning(UserWarning):
+    """The steady-state window holds fewer than two cycles."""
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationResult:
+    """Outcome of a batch of B runs evaluated under M objectives.
+
+    Attributes
+    ----------
+    values : (B, M)
+        Maximum of each objective over the pre-update instants of the window (inf when a point went
+        unobserved in the window).
+    mean_values : (B, M)
+        Mean of each objective over the same instants (inf likewise).
+    point_peaks : (B, N)
+        Largest pre-update variance of each point in the window.
+    missed : (B, N) bool
+        Points with W_i > 0 not observed at any sample instant of the window.
+    times : (K,)
+        Sample instants t_k in s.
+    series : (B, K, M) or None
+        Pre-update objective at every sample instant (when asked for).
+    series_post : (B, K, M) or None
+        Post-update objective at every sample instant (when asked for).
+    """
+
+    values: np.ndarray
+    mean_values: np.ndarray
+    point_peaks: np.ndarray
+    missed: np.ndarray
+    times: np.ndarray
+    series: np.ndarray | None = None
+    series_post: np.ndarray | None = None
+
+
+def sample_instants(duration: float, rate: float) -> np.ndarray:
+    """t_k = k / rate for k = 0 .. floor(duration * rate) (with a 1e-9 tolerance); shape (K,)."""
+    k_max = int(np.floor(duration * rate * (1 + _TOL) + _TOL))
+    return np.arange(k_max + 1) / rate
+
+
+def window_start(duration: float, window: float, rate: float) -> int:
+    """Index of the first sample instant in [duration - window, duration]."""
+    return max(int(np.ceil((duration - window) * rate * (1 - _TOL) - _TOL)), 0)
+
+
+def observation_mask(
+    intervals: Sequence[Sequence[SensingInterval]], length: float, theta: np.ndarray
+) -> np.ndarray:
+    """Which point is observed at which arc position: theta (shape S, in [0, L)) -> bool S + (N,)."""
+    n = len(intervals)
+    a, b, who = [], [], []
+    for i, ivs in enumerate(intervals):
+        for iv in ivs:
+            for s, e in iv.pieces(length):
+                a.append(s)
+                b.append(e)
+                who.append(i)
+    out = np.zeros(theta.shape + (n,), dtype=bool)
+    if not a:
+        return out
+    order = np.argsort(a)
+    a_s, b_s, w_s = np.array(a)[order], np.array(b)[order], np.array(who)[order]
+    if np.all(a_s[1:] >= b_s[:-1]):  # disjoint pieces: one binary search per sample
+        k = np.searchsorted(a_s, theta, side="right") - 1
+        kk = np.maximum(k, 0)
+        hit = (k >= 0) & (theta < b_s[kk])
+        idx = np.nonzero(hit)
+        out[idx + (w_s[kk[idx]],)] = True
+    else:  # overlapping regions: a point may share a sample with others
+        for s, e, i in zip(a_s, b_s, w_s, strict=True):
+            out[..., i] |= (theta >= s) & (theta < e)
+    return out
+
+
+def run_kernel(
+    W: np.ndarray,
+    V: np.ndarray,
+    P0: np.ndarray,
+    observed: np.ndarray,
+    rate: float,
+    k0: int,
+    objectives: Sequence[Objective],
+    *,
+    series: bool = False,
+) -> SimulationResult:
+    """Advance B covariances through K sample instants.
+
+    Parameters
+    ----------
+    W : (B, N) variances per second, or (B, N, N) covariance per second
+    V : (B, N) observation noise variances
+    P0 : (B, N) or (B, N, N) covariance at t_0 (before the first update)
+    observed : (B, K, N) bool, which point is observed at which instant
+    rate : sampling rate in Hz
+    k0 : first instant of the steady-state window
+    objectives : M objectives
+    """
+    B, K, N = observed.shape
+    full = W.ndim == 3
+    dt = 1.0 / rate
+    M = len(objectives)
+    peak = np.full((B, M), -np.inf)
+    total = np.zeros((B, M))
+    point_peaks = np.zeros((B, N))
+    ser = np.empty((B, K, M)) if series else None
+    ser_post = np.empty((B, K, M)) if series else None
+    if full:
+        cov = np.array(np.broadcast_to(P0, (B, N, N)), dtype=float)
+        step = W * dt
+    else:
+        var = np.array(np.broadcast_to(P0, (B, N)), dtype=float)
+        step = W * dt
+    for k in range(K):
+        if k:
+            if full:
+                cov += step
+            else:
+                var += step
+        if k >= k0 or series:
+            d = np.diagonal(cov, axis1=-2, axis2=-1) if full else var
+            vals = np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+            if k >= k0:
+                np.maximum(peak, vals, out=peak)
+                total += vals
+                np.maximum(point_peaks, d, out=point_peaks)
+            if ser is not None:
+                ser[:, k] = vals
+        obs = observed[:, k]
+        if full:
+            update_matrix(cov, V, obs)
+        else:
+            var = update_diagonal(var, V, obs)
+        if ser_post is not None:
+            ser_post[:, k] = np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+    w_diag = np.diagonal(W, axis1=-2, axis2=-1) if full else W
+    missed = (w_diag > 0) & ~observed[:, k0:, :].any(axis=1)
+    bad = missed.any(axis=1)
+    peak[bad] = np.inf
+    mean = total / max(K - k0, 1)
+    mean[bad] = np.inf
+    point_peaks = np.where(missed, np.inf, point_peaks)
+    return SimulationResult(peak, mean, point_peaks, missed, np.arange(K) / rate, ser, ser_post)
+
+
+def simulate(
+    scenario: Scenario,
+    profile: VelocityProfile,
+    *,
+    initial_positions: Sequence[float] | np.ndarray,
+    duration: float,
+    window: float,
+    objectives: Sequence[Objective],
+    initial_covariance: np.ndarray | None = None,
+    series: bool = False,
+) -> SimulationResult:
+    """Simulate ``profile`` on ``scenario`` from each initial arc position theta(0) (m).
+
+    ``initial_covariance`` is (N,) variances or (N, N); default diag(V). The matrix path runs when W
+    or the initial covariance is a full matrix. Returns a batch over the initial positions.
+    """
+    if window > duration or window < 0:
+        raise ValueError(f"window {window} s must lie within the run of {duration} s")
+    theta0 = np.atleast_1d(np.asarray(initial_positions, dtype=float))
+    times = sample_instants(duration, scenario.rate)
+    k0 = window_start(duration, window, scenario.rate)
+    if window < 2 * profile.cycle_time:
+        warnings.warn(
+            f"the steady-state window of {window:g} s holds fewer than two cycles of {profile.cycle_time:.4g} s",
+            WindowWarning,
+            stacklevel=2,
+        )
+    theta = profile.positions(theta0, times)
+    observed = observation_mask(scenario.intervals, scenario.length, theta)
+    B = theta0.size
+    P0 = scenario.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
+    full = not scenario.diagonal or P0.ndim == 2
+    if full:
+        W = np.broadcast_to(scenario.W_matrix, (B,) + scenario.W_matrix.shape)
+        P = np.diag(P0) if P0.ndim == 1 else P0
+    else:
+        W = np.broadcast_to(scenario.W_diag, (B, scenario.N))
+        P = P0
+    V = np.broadcast_to(scenario.V, (B, scenario.N))
+    return run_kernel(W, V, P, observed, scenario.rate, k0, objectives, series=series)

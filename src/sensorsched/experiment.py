@@ -1,0 +1,183 @@
+"""Run a spec: expand the sweep, run trials through an executor, store and export results.
+
+Executors: ``serial`` (this process), ``processes`` (a local pool sized to the cores; the default) and
+``dask`` (a ``dask.distributed`` client at ``dask_address``, or a LocalCluster). Each trial derives its
+own seed, so results do not depend on the executor or on the order in which trials finish.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import SensorschedError
+from .registry import get_registry
+from .results import ResultStore
+from .spec import Spec, expand_sweep, load_spec
+from .trial import run_chunk
+
+__all__ = ["run", "Results", "run_file"]
+
+
+@dataclass
+class Results:
+    """Rows of results.csv and records of trials.jsonl of a finished run, with the directory they live in."""
+
+    spec: Spec
+    rows: list[dict[str, Any]]
+    records: list[dict[str, Any]]
+    directory: Path | None = None
+    warnings: list[str] = field(default_factory=list)
+
+    def to_pandas(self) -> Any:
+        """The results table as a pandas DataFrame (one row per result)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
+    def summary(self) -> str:
+        """A plain-text summary table (see :mod:`sensorsched.report`)."""
+        from .report import summary_text
+
+        return summary_text(self.rows)
+
+
+def _chunks(tasks: Sequence[tuple[int, int]], workers: int) -> list[list[tuple[int, int]]]:
+    # a few chunks per worker keeps scheduling overhead small and the load balanced
+    size = max(1, min(64, len(tasks) // (workers * 4) or 1))
+    return [list(tasks[i : i + size]) for i in range(0, len(tasks), size)]
+
+
+def _serial(spec_json: dict[str, Any], digest: str, chunks: list[list[tuple[int, int]]]) -> Iterator[list]:
+    for c in chunks:
+        yield run_chunk(spec_json, digest, c)
+
+
+def _pool(executor: Executor, spec_json: dict[str, Any], digest: str,
+          chunks: list[list[tuple[int, int]]], inflight: int) -> Iterator[list]:
+    pending: set[Future] = set()
+    queue = list(reversed(chunks))
+    while queue or pending:
+        while queue and len(pending) < inflight:
+            pending.add(executor.submit(run_chunk, spec_json, digest, queue.pop()))
+        done, pending = wait(pending, return_when=FIRST_COMPLETED)
+        for fut in done:
+            yield fut.result()
+
+
+def _progress(total: int, initial: int, enabled: bool | None) -> Any:
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled or total == 0:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="trial", dynamic_ncols=True, file=sys.stderr)
+
+
+def run(
+    spec: Spec,
+    *,
+    out: str | os.PathLike[str] | None = None,
+    executor: str | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    source: str = "<spec>",
+    on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None = None,
+) -> Results:
+    """Run every trial of every sweep point of ``spec`` and export the results.
+
+    ``out`` is the results directory (a temporary one when None). A directory that holds a partial run
+    of the same spec is resumed: only the missing trials run. Returns the exported :class:`Results`.
+    """
+    registry = get_registry()
+    points = expand_sweep(spec, source=source, registry=registry)
+    spec_json = spec.model_dump(mode="json")
+    digest = spec.digest()
+    tmp = None
+    if out is None:
+        tmp = tempfile.TemporaryDirectory(prefix="sensorsched-")
+        out = tmp.name
+    store = ResultStore(out, digest, spec.name)
+    from .provenance import write_resolved_spec
+
+    write_resolved_spec(Path(out), spec_json, digest)
+    tasks = [(p.index, t) for p in points for t in range(spec.trials)]
+    done = store.done()
+    todo = [t for t in tasks if t not in done]
+    kind = executor or spec.executor
+    n_workers = workers or spec.workers or os.cpu_count() or 1
+    if len(todo) <= 1:
+        kind = "serial"
+    chunks = _chunks(todo, n_workers)
+    bar = _progress(len(tasks), len(tasks) - len(todo), progress)
+    labels = {p.index: p.label for p in points}
+    pool: Any = None
+    client: Any = None
+    try:
+        if kind == "serial":
+            stream: Iterator[list] = _serial(spec_json, digest, chunks)
+        elif kind == "processes":
+            import multiprocessing as mp
+
+            pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=mp.get_context("spawn"))
+            stream = _pool(pool, spec_json, digest, chunks, inflight=2 * n_workers)
+        elif kind == "dask":
+            from .executors import dask_client
+
+            client = dask_client(spec.dask_address, n_workers)
+            stream = _pool(client.get_executor(), spec_json, digest, chunks, inflight=4 * n_workers)
+        else:
+            raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
+        for chunk in stream:
+            for s, t, output in chunk:
+                if isinstance(output, str):
+                    raise SensorschedError(f"sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}")
+                rows, record = output
+                store.add(s, t, rows, record)
+                if on_trial is not None:
+                    on_trial(labels[s], t, rows)
+                registry.pm.hook.sensorsched_trial_done(sweep=labels[s], trial=t, rows=rows)
+                if bar is not None:
+                    bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        if client is not None:
+            client.close()
+    rows, records = store.export()
+    store.close()
+    notes = _window_notes(spec, records)
+    for n in notes:
+        warnings.warn(n, stacklevel=2)
+    res = Results(spec, rows, records, None if tmp else Path(out), notes)
+    if tmp is not None:
+        tmp.cleanup()
+    return res
+
+
+def _window_notes(spec: Spec, records: list[dict[str, Any]]) -> list[str]:
+    w = spec.evaluation.window
+    short = [(r["sweep"], r["trial"], s["scheduler"]) for r in records for s in r["schedules"]
+             if "simulate" in spec.evaluation.methods and w < 2 * s["cycle_time"]]
+    if not short:
+        return []
+    sw, t, name = short[0]
+    return [f"{len(short)} schedule(s) have a steady-state window of {w:g} s shorter than two cycles "
+            f"(first: sweep {sw!r} trial {t} {name!r}); lengthen evaluation.window"]
+
+
+def run_file(path: str | os.PathLike[str], *, overrides: Sequence[str] = (), trials: int | None = None,
+             **kw: Any) -> Results:
+    """Load the spec at ``path`` (with ``KEY=VALUE`` overrides) and :func:`run` it."""
+    spec = load_spec(path, overrides=overrides, trials=trials)
+    return run(spec, source=str(path), **kw)

@@ -1,0 +1,153 @@
+"""Sensing intervals {theta | q in B(theta)} of points along a path, from the footprint's geometry.
+
+The search samples the path on a uniform grid no coarser than the path's and the footprint's
+resolutions, keeps the grid positions within reach of each point (a k-d tree query), and refines every
+change of inside/outside by bisection to well below 1e-9 m. An interval shorter than the grid step that
+falls entirely between two grid positions can be missed; the step is at most 1/8 of the footprint's
+smallest feature, so this only happens at a footprint's extreme corner.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import sparse
+from scipy.spatial import cKDTree
+
+from .interfaces import Footprint, Path
+from .scenario import SensingInterval
+
+__all__ = ["sensing_intervals", "find_overlaps", "segment_overlaps", "PathGrid"]
+
+_BISECTIONS = 60  # halves a grid step of up to ~1e5 m to below 1e-12 m
+
+
+class PathGrid:
+    """A path sampled at a uniform arc step, with a k-d tree of the samples; reused across point sets."""
+
+    def __init__(self, path: Path, footprint: Footprint):
+        self.path, self.footprint = path, footprint
+        L = float(path.length)
+        step = min(path.resolution, footprint.resolution / 8.0)
+        self.G = max(int(np.ceil(L / step)), 16)
+        self.h = L / self.G
+        self.theta = np.arange(self.G) * self.h
+        self.xy = path.position(self.theta)
+        self.heading = path.heading(self.theta)
+        self.tree = cKDTree(self.xy)
+
+    def _inside(self, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return self.footprint.contains(q - self.path.position(theta), self.path.heading(theta))
+
+    def intervals(self, xy: np.ndarray) -> list[tuple[SensingInterval, ...]]:
+        """Sensing intervals of each point of ``xy`` (shape (N, 2), m); a tuple per point, sorted."""
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        L, G, h = float(self.path.length), self.G, self.h
+        near = self.tree.query_ball_point(xy, self.footprint.reach + 1.5 * h)
+        # Per point: candidate grid indices, inside flags, and transitions g -> g + 1.
+        lo_t, q_of, rising, owner, always = [], [], [], [], []
+        for i, cand in enumerate(near):
+            if not cand:
+                continue
+            g = np.asarray(sorted(cand), dtype=np.int64)
+            inside_g = self.footprint.contains(xy[i] - self.xy[g], self.heading[g])
+            if not inside_g.any():
+                continue
+            inside = np.zeros(G, dtype=bool)
+            inside[g[inside_g]] = True
+            if inside_g.all() and g.size == G:
+                always.append(i)
+                continue
+            nxt = np.roll(inside, -1)
+            cg = np.union1d(g, (g - 1) % G)
+            change = cg[inside[cg] != nxt[cg]]
+            lo_t.append(self.theta[change])
+            q_of.append(np.repeat(xy[i][None, :], change.size, axis=0))
+            rising.append(~inside[change])
+            owner.append(np.full(change.size, i))
+        out: list[tuple[SensingInterval, ...]] = [() for _ in range(xy.shape[0])]
+        for i in always:
+            out[i] = (SensingInterval(0.0, L),)
+        if not lo_t:
+            return out
+        lo = np.concatenate(lo_t)
+        q = np.concatenate(q_of)
+        up = np.concatenate(rising)
+        who = np.concatenate(owner)
+        # Bisect every transition at once: invariant inside(lo) != inside(hi), hi = lo + width.
+        width = np.full(lo.size, h)
+        lo_state = ~up
+        for _ in range(_BISECTIONS):
+            width = width * 0.5
+            mid = lo + width
+            s = self._inside(np.mod(mid, L), q)
+            move = s == lo_state
+            lo = np.where(move, mid, lo)
+        edge = np.mod(lo + width, L)
+        edge = np.where(np.abs(edge - L) < 1e-12 * L, 0.0, edge)
+        for i in np.unique(who):
+            sel = who == i
+            th, st = edge[sel], up[sel]
+            order = np.argsort(th)
+            th, st = th[order], st[order]
+            # rotate so that the list starts at a rising edge; edges then alternate start, end
+            first = int(np.argmax(st))
+            th, st = np.roll(th, -first), np.roll(st, -first)
+            ivs = [SensingInterval(float(th[k]), float(th[k + 1])) for k in range(0, th.size - 1, 2)]
+            out[i] = tuple(sorted(ivs, key=lambda iv: iv.start))
+        return out
+
+
+def sensing_intervals(path: Path, footprint: Footprint, xy: np.ndarray) -> list[tuple[SensingInterval, ...]]:
+    """Sensing intervals of the points ``xy`` (shape (N, 2), m) for a footprint carried along ``path``."""
+    return PathGrid(path, footprint).intervals(xy)
+
+
+def _pieces(intervals: Sequence[Sequence[SensingInterval]], L: float) -> tuple[np.ndarray, ...]:
+    a, b, who = [], [], []
+    for i, ivs in enumerate(intervals):
+        for iv in ivs:
+            for s, e in iv.pieces(L):
+                a.append(s)
+                b.append(e)
+                who.append(i)
+    return np.array(a, dtype=float), np.array(b, dtype=float), np.array(who, dtype=np.int64)
+
+
+def find_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float) -> list[tuple[int, int]]:
+    """Pairs (i, j), i < j, of points whose sensing regions share a stretch of positive length."""
+    a, b, who = _pieces(intervals, L)
+    order = np.argsort(a, kind="stable")
+    pairs: set[tuple[int, int]] = set()
+    active: list[int] = []
+    for k in order:
+        active = [m for m in active if b[m] > a[k]]
+        for m in active:
+            if who[m] != who[k]:
+                pairs.add((int(min(who[m], who[k])), int(max(who[m], who[k]))))
+        active.append(int(k))
+    return sorted(pairs)
+
+
+def segment_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float, J: int) -> sparse.csr_array:
+    """|segment_j ∩ F_i| in m for J equal segments; a sparse (N, J) matrix, exact up to rounding."""
+    n = len(intervals)
+    a, b, who = _pieces(intervals, L)
+    seg = L / J
+    rows, cols, vals = [], [], []
+    for s, e, i in zip(a, b, who, strict=True):
+        if e <= s:
+            continue
+        j0 = min(int(np.floor(s / seg)), J - 1)
+        j1 = min(int(np.ceil(e / seg)), J)
+        j = np.arange(j0, max(j1, j0 + 1))
+        ov = np.minimum(e, (j + 1) * seg) - np.maximum(s, j * seg)
+        keep = ov > 0
+        rows.append(np.full(int(keep.sum()), i))
+        cols.append(j[keep])
+        vals.append(ov[keep])
+    if not rows:
+        return sparse.csr_array((n, J))
+    m = sparse.coo_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, J))
+    return m.tocsr()

@@ -1,0 +1,155 @@
+"""The abstract interfaces every component implements.
+
+A component is a frozen, keyword-only dataclass with a class attribute ``name`` (the registered name a
+spec file uses, e.g. ``type: circle``) and its parameters as fields. The fields are the component's
+schema: the spec loader validates a spec's mapping against them, so a component never re-validates.
+
+Units: metres, seconds, metres per second, radians; covariances in the state's units squared;
+process noise ``W`` per second. Arrays put points along axis 0 unless a batch axis leads.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .scenario import PointSet, Scenario, Schedule
+
+__all__ = ["Component", "Path", "Footprint", "ProcessModel", "Objective", "Scheduler"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Component:
+    """Base of all components: a registered ``name`` and a ``kind`` (path, footprint, ...)."""
+
+    name: ClassVar[str] = ""
+    kind: ClassVar[str] = ""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Path(Component, ABC):
+    """A closed curve in the plane parameterised by arc length ``theta`` in [0, length).
+
+    The vehicle travels in the direction of increasing ``theta``; ``position(length)`` equals
+    ``position(0)``.
+    """
+
+    kind: ClassVar[str] = "path"
+
+    @property
+    @abstractmethod
+    def length(self) -> float:
+        """Perimeter L in m."""
+
+    @abstractmethod
+    def position(self, theta: np.ndarray) -> np.ndarray:
+        """Planar position at arc length ``theta`` (m, any shape S, taken modulo L); returns S + (2,)."""
+
+    @abstractmethod
+    def heading(self, theta: np.ndarray) -> np.ndarray:
+        """Direction of travel at ``theta`` in radians, counter-clockwise from +x; returns shape S."""
+
+    @property
+    def resolution(self) -> float:
+        """Arc step (m) fine enough that sampling the path at it misses no feature of its shape.
+
+        The sensing-interval search samples the path at the smaller of this and the footprint's
+        resolution before refining boundaries by bisection. Default: L / 2048.
+        """
+        return self.length / 2048.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Footprint(Component, ABC):
+    """The region B(theta) a sensor covers, relative to the vehicle's pose."""
+
+    kind: ClassVar[str] = "footprint"
+
+    @property
+    @abstractmethod
+    def reach(self) -> float:
+        """Radius (m) of a disk about the vehicle that contains the whole footprint."""
+
+    @property
+    @abstractmethod
+    def resolution(self) -> float:
+        """Smallest feature size (m) of the footprint, e.g. its shorter side; sets the search step."""
+
+    @abstractmethod
+    def contains(self, offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """Whether points are inside the footprint.
+
+        Parameters
+        ----------
+        offset : array, shape S + (2,)
+            Point minus vehicle position, world frame, m.
+        heading : array, shape S
+            Vehicle heading in radians (a footprint fixed to the world may ignore it).
+
+        Returns
+        -------
+        bool array of shape S.
+        """
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProcessModel(Component, ABC):
+    """The environmental model: a Wiener process x(t + tau) = x(t) + w, w ~ N(mu, tau W)."""
+
+    kind: ClassVar[str] = "process"
+
+    @abstractmethod
+    def covariance(self, points: PointSet, rng: np.random.Generator) -> np.ndarray:
+        """The per-second process covariance W of the points.
+
+        Returns either shape (N,), the diagonal of a diagonal W, or a symmetric positive semi-definite
+        (N, N) matrix. Zero variances are allowed. ``rng`` is the only source of randomness.
+        """
+
+
+@dataclass(frozen=True, kw_only=True)
+class Objective(Component, ABC):
+    """A scalar measure of uncertainty of a covariance matrix (spectral radius, trace, log-det)."""
+
+    kind: ClassVar[str] = "objective"
+    #: True when the objective is non-decreasing in the Loewner order; then the objective of
+    #: per-point variance bounds bounds the objective of a diagonal covariance.
+    monotone: ClassVar[bool] = True
+
+    @abstractmethod
+    def of_matrix(self, cov: np.ndarray) -> np.ndarray:
+        """Objective of covariances of shape B + (N, N); returns shape B."""
+
+    @abstractmethod
+    def of_diagonal(self, var: np.ndarray) -> np.ndarray:
+        """Objective of diagonal covariances given by their variances, shape B + (N,); returns shape B."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scheduler(Component, ABC):
+    """Chooses the inverse-speed profile along the path.
+
+    ``segments`` is J, the number of equal-length segments of the piecewise-constant profile.
+    """
+
+    kind: ClassVar[str] = "scheduler"
+    segments: int = 200
+
+    def __post_init__(self) -> None:
+        from .errors import ParameterError
+
+        if not (isinstance(self.segments, int) and self.segments >= 1):
+            raise ParameterError("segments", f"J must be a whole number >= 1, got {self.segments!r}")
+
+    @abstractmethod
+    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
+        """Plan a schedule for ``scenario`` that aims to minimise ``objective``.
+
+        Must return a :class:`~sensorsched.scenario.Schedule` with ``segments`` inverse speeds within
+        [1/v_max, 1/v_min]. Raise :class:`~sensorsched.errors.PlanningError` with a one-line reason
+        when the scenario is outside what the method supports or its program is infeasible.
+        """

@@ -1,0 +1,164 @@
+"""The results store (durable, resumable) and its tidy export.
+
+``DIR/store.sqlite`` commits each finished trial (its rows and its record) in one transaction, so a run
+killed at any moment leaves every finished trial and nothing half-written. The export writes
+``results.csv`` and ``trials.jsonl`` (and ``results.parquet`` when pyarrow is installed) to temporary
+files and renames them into place, so readers never see a partial file.
+
+results.csv columns (the contract; later work may add columns, never rename or drop these):
+sweep, trial, scheduler, plan_objective, evaluator, objective, initial_position, value, bound,
+cycle_time. Floats are written with ``repr`` so they read back exactly; infinity is ``inf``; an empty
+cell is "none" (no initial position for exact rows, no bound).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import sqlite3
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import ResultsError
+
+__all__ = ["COLUMNS", "ResultStore", "write_atomic", "format_cell", "read_results_csv"]
+
+COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
+           "value", "bound", "cycle_time"]
+
+
+def format_cell(v: Any) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    return str(v)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file, fsync and rename (readers never see half)."""
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    with open(tmp, "w", newline="") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class ResultStore:
+    """SQLite store of finished trials in ``DIR/store.sqlite``, keyed by (sweep index, trial)."""
+
+    def __init__(self, directory: str | os.PathLike[str], digest: str, spec_name: str = ""):
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / "store.sqlite"
+        try:
+            self.db = sqlite3.connect(self.path, timeout=30)
+            self.db.execute("PRAGMA journal_mode=WAL")
+            self.db.execute("PRAGMA synchronous=FULL")
+            self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+            self.db.execute(
+                "CREATE TABLE IF NOT EXISTS trials (sweep_index INTEGER, trial INTEGER, rows TEXT, record TEXT,"
+                " PRIMARY KEY (sweep_index, trial))"
+            )
+            self.db.commit()
+            row = self.db.execute("SELECT value FROM meta WHERE key='digest'").fetchone()
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(f"{self.path}: not a usable results store ({e})") from None
+        if row is None:
+            with self.db:
+                self.db.execute("INSERT INTO meta VALUES ('digest', ?)", (digest,))
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('name', ?)", (spec_name,))
+        elif row[0] != digest:
+            raise ResultsError(
+                f"{self.dir}: holds results of a different spec (digest {row[0]}, this spec {digest}); "
+                "choose another --out directory or delete it"
+            )
+        self.digest = digest
+
+    def done(self) -> set[tuple[int, int]]:
+        return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
+
+    def add(self, sweep_index: int, trial: int, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
+        """Commit one finished trial (idempotent)."""
+        with self.db:
+            self.db.execute(
+                "INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)",
+                (sweep_index, trial, json.dumps(rows), json.dumps(record, allow_nan=False)),
+            )
+
+    def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+        """All rows and records, in (sweep index, trial) order."""
+        rows: list[dict[str, Any]] = []
+        records: list[dict[str, Any]] = []
+        for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
+            rows.extend(json.loads(r))
+            records.append(json.loads(rec))
+        return rows, records
+
+    def close(self) -> None:
+        self.db.close()
+
+    def export(self, columns: Sequence[str] | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+        """Write results.csv, trials.jsonl (and results.parquet with pyarrow) atomically."""
+        rows, records = self.load()
+        write_atomic(self.dir / "results.csv", rows_to_csv(rows, columns))
+        write_atomic(self.dir / "trials.jsonl", "".join(json.dumps(r, allow_nan=False) + "\n" for r in records))
+        _maybe_parquet(self.dir / "results.parquet", rows)
+        return rows, records
+
+
+def all_columns(rows: Iterable[dict[str, Any]]) -> list[str]:
+    extra: list[str] = []
+    for r in rows:
+        for k in r:
+            if k not in COLUMNS and k not in extra:
+                extra.append(k)
+    return COLUMNS + extra
+
+
+def rows_to_csv(rows: list[dict[str, Any]], columns: Sequence[str] | None = None) -> str:
+    cols = list(columns) if columns else all_columns(rows)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([format_cell(r.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def _maybe_parquet(path: Path, rows: list[dict[str, Any]]) -> None:
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return
+    cols = all_columns(rows)
+    table = pa.table({c: [r.get(c) for r in rows] for c in cols})
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Read results.csv back with numbers as floats (``inf`` included) and empty cells as None."""
+    out = []
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            row: dict[str, Any] = dict(r)
+            for k in ("trial",):
+                row[k] = int(row[k])
+            for k in ("initial_position", "value", "bound", "cycle_time"):
+                row[k] = None if row.get(k, "") == "" else float(row[k])
+            out.append(row)
+    return out

@@ -1,0 +1,420 @@
+"""Spec files: schema, loading (YAML or TOML, never executing code), overrides and sweep expansion.
+
+A spec names components by registered name (``type: circle``) and gives their parameters beside it.
+Validation happens once, here: every error is a :class:`~sensorsched.errors.SpecError` whose message
+names the file and the field path, e.g. ``spec.yaml: schedulers[2].segments: ...``.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import itertools
+import json
+import math
+import tomllib
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import MISSING, dataclass, fields
+from pathlib import Path as FsPath
+from typing import Any, Literal
+
+import pydantic
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from .errors import ParameterError, PluginError, SpecError
+from .interfaces import Component
+from .registry import Registry, get_registry
+
+__all__ = ["Spec", "SweepPoint", "load_spec", "parse_spec", "apply_override", "expand_sweep", "build_component"]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PointSpec(_Model):
+    """One explicit point: an arc ``position`` on the path (m) or planar ``xy`` (m); optional own ``V``."""
+
+    position: float | None = None
+    xy: tuple[float, float] | None = None
+    V: float | None = Field(default=None, gt=0)
+
+    @model_validator(mode="after")
+    def _one_location(self) -> PointSpec:
+        if (self.position is None) == (self.xy is None):
+            raise ValueError("give exactly one of position (arc length, m) or xy (m)")
+        if self.position is not None and not math.isfinite(self.position):
+            raise ValueError("position must be finite")
+        return self
+
+
+class PointsSpec(_Model):
+    """Random points (``count``, ``sampler``) or an explicit list (``explicit``)."""
+
+    count: int | None = Field(default=None, ge=1)
+    sampler: Literal["whole-set", "sequential"] = "whole-set"
+    max_attempts: int = Field(default=10_000, ge=1)
+    explicit: list[PointSpec] | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self) -> PointsSpec:
+        if (self.count is None) == (self.explicit is None):
+            raise ValueError("give either count (random points) or explicit (a list of points)")
+        if self.explicit is not None and not self.explicit:
+            raise ValueError("explicit needs at least one point")
+        return self
+
+
+class SensorSpec(_Model):
+    """Sampling ``rate`` in Hz and observation noise ``V`` (one variance for all points, or one per point)."""
+
+    rate: float = Field(default=1.0, gt=0, allow_inf_nan=False)
+    V: float | list[float] = 10.0
+
+    @field_validator("V")
+    @classmethod
+    def _positive(cls, v: float | list[float]) -> float | list[float]:
+        vals = v if isinstance(v, list) else [v]
+        if not vals or any(not (math.isfinite(x) and x > 0) for x in vals):
+            raise ValueError("observation noise variances must be finite and > 0")
+        return v
+
+
+class VehicleSpec(_Model):
+    """Speed limits in m/s: 0 < v_min < v_max."""
+
+    v_min: float = Field(default=0.1, gt=0, allow_inf_nan=False)
+    v_max: float = Field(default=30.0, gt=0, allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> VehicleSpec:
+        if not self.v_min < self.v_max:
+            raise ValueError(f"v_min ({self.v_min}) must be below v_max ({self.v_max})")
+        return self
+
+
+ComponentSpec = dict[str, Any]
+
+
+class ScenarioSpec(_Model):
+    path: ComponentSpec
+    footprint: ComponentSpec
+    points: PointsSpec
+    process: ComponentSpec = Field(default_factory=lambda: {"type": "wiener"})
+    sensor: SensorSpec = Field(default_factory=SensorSpec)
+    vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
+    overlap: Literal["error", "allow"] = "error"
+
+
+class EvaluationSpec(_Model):
+    """How schedules are evaluated. ``initial_covariance``: ``V`` (diag(V)), a number times the identity,
+    a list of N variances, or an N x N matrix. ``objectives`` defaults to the spec's objectives."""
+
+    method: Literal["simulate", "exact"] | list[Literal["simulate", "exact"]] = "simulate"
+    duration: float = Field(default=600.0, gt=0, allow_inf_nan=False)
+    window: float = Field(default=150.0, ge=0, allow_inf_nan=False)
+    initial_positions: list[float] = Field(default_factory=lambda: [0.0], min_length=1)
+    initial_covariance: Literal["V"] | float | list[float] | list[list[float]] = "V"
+    objectives: list[str] | None = None
+    series: bool = False
+
+    @model_validator(mode="after")
+    def _window(self) -> EvaluationSpec:
+        if self.window > self.duration:
+            raise ValueError(f"window ({self.window} s) is longer than the run ({self.duration} s)")
+        if isinstance(self.method, list) and not self.method:
+            raise ValueError("method needs at least one evaluator")
+        return self
+
+    @property
+    def methods(self) -> list[str]:
+        return [self.method] if isinstance(self.method, str) else list(dict.fromkeys(self.method))
+
+
+class Spec(_Model):
+    """A whole experiment: a scenario, schedulers, objectives, evaluation, trials and a sweep."""
+
+    name: str = "experiment"
+    description: str = ""
+    notes: str | list[str] = ""
+    seed: int = Field(default=0, ge=0)
+    trials: int = Field(default=1, ge=1)
+    scenario: ScenarioSpec
+    schedulers: list[ComponentSpec] = Field(min_length=1)
+    objectives: list[str] = Field(default_factory=lambda: ["spectral-radius"], min_length=1)
+    evaluation: EvaluationSpec = Field(default_factory=EvaluationSpec)
+    sweep: dict[str, list[Any]] = Field(default_factory=dict)
+    executor: Literal["serial", "processes", "dask"] = "processes"
+    workers: int | None = Field(default=None, ge=1)
+    dask_address: str | None = None
+
+    @field_validator("sweep")
+    @classmethod
+    def _sweep_values(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
+        for key, values in v.items():
+            if not values:
+                raise ValueError(f"sweep over {key!r} has no values")
+        return v
+
+    @property
+    def eval_objectives(self) -> list[str]:
+        return list(self.evaluation.objectives or self.objectives)
+
+    def labels(self) -> list[str]:
+        """The label of every scheduler entry (its ``label``, default its type)."""
+        return [str(s.get("label", s.get("type"))) for s in self.schedulers]
+
+    def digest(self) -> str:
+        """A hash of the resolved spec; equal specs give equal digests."""
+        text = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One point of the sweep grid: its index, its label (``points.count=6``) and its resolved spec."""
+
+    index: int
+    label: str
+    spec: Spec
+
+
+# ----------------------------------------------------------------------------------------------------
+# Paths into a spec: "scenario.points.count", "schedulers[1].segments", "points.count" (= scenario...).
+_TOP = set(Spec.model_fields)
+
+
+def _parse_key(key: str) -> list[str | int]:
+    parts: list[str | int] = []
+    for chunk in key.split("."):
+        if not chunk:
+            raise ValueError(f"empty component in key {key!r}")
+        name, *idx = chunk.split("[")
+        if name:
+            parts.append(name)
+        for i in idx:
+            if not i.endswith("]") or not i[:-1].isdigit():
+                raise ValueError(f"bad index in key {key!r}")
+            parts.append(int(i[:-1]))
+    if parts and parts[0] not in _TOP:
+        parts.insert(0, "scenario")
+    return parts
+
+
+def _fmt_path(parts: Sequence[str | int]) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else str(p))
+    return out
+
+
+def apply_override(raw: dict[str, Any], key: str, value: Any, *, source: str = "--set") -> None:
+    """Set ``key`` (a dotted path, e.g. ``vehicle.v_max``) to ``value`` in the raw spec mapping."""
+    try:
+        parts = _parse_key(key)
+    except ValueError as e:
+        raise SpecError(str(e), source=source, field=key) from None
+    node: Any = raw
+    for k, p in enumerate(parts[:-1]):
+        nxt = parts[k + 1]
+        if isinstance(p, int):
+            if not isinstance(node, list) or p >= len(node):
+                raise SpecError("index out of range", source=source, field=_fmt_path(parts[: k + 1]))
+            node = node[p]
+        else:
+            if not isinstance(node, dict):
+                raise SpecError("is not a mapping", source=source, field=_fmt_path(parts[:k]))
+            node = node.setdefault(p, [] if isinstance(nxt, int) else {})
+    last = parts[-1]
+    if isinstance(last, int):
+        if not isinstance(node, list) or last >= len(node):
+            raise SpecError("index out of range", source=source, field=_fmt_path(parts))
+        node[last] = value
+    else:
+        if not isinstance(node, dict):
+            raise SpecError("is not a mapping", source=source, field=_fmt_path(parts[:-1]))
+        node[last] = value
+
+
+def _loc(loc: Sequence[Any]) -> str:
+    return _fmt_path([p for p in loc if isinstance(p, (int, str))])
+
+
+def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
+    err = e.errors()[0]
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    return _loc(err["loc"]), msg
+
+
+def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, source: str, field: str,
+                    ignore: Sequence[str] = ()) -> Component:
+    """Instantiate the ``kind`` component named by ``entry['type']`` with the other keys as parameters."""
+    if not isinstance(entry, Mapping):
+        raise SpecError(f"must be a mapping with a 'type' key, got {entry!r}", source=source, field=field)
+    if "type" not in entry:
+        raise SpecError(f"needs a 'type' (a registered {kind} name)", source=source, field=field)
+    try:
+        cls = registry.get(kind, str(entry["type"]))
+    except PluginError as e:
+        raise SpecError(str(e), source=source, field=f"{field}.type") from None
+    params = {k: v for k, v in entry.items() if k != "type" and k not in ignore}
+    known = [f.name for f in fields(cls) if f.init]
+    for k in params:
+        if k not in known:
+            close = difflib.get_close_matches(k, known, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise SpecError(f"{cls.name} has no parameter {k!r}{hint} (parameters: {', '.join(known) or 'none'})",
+                            source=source, field=f"{field}.{k}")
+    try:
+        obj = pydantic.TypeAdapter(cls).validate_python(params)
+    except pydantic.ValidationError as e:
+        loc, msg = _first_error(e)
+        raise SpecError(msg, source=source, field=f"{field}.{loc}" if loc else field) from None
+    except ParameterError as e:
+        raise SpecError(e.message, source=source, field=f"{field}.{e.field}") from None
+    except (ValueError, TypeError) as e:
+        raise SpecError(str(e).splitlines()[0], source=source, field=field) from None
+    return obj
+
+
+def _check_components(spec: Spec, registry: Registry, source: str) -> None:
+    sc = spec.scenario
+    build_component("path", sc.path, registry=registry, source=source, field="scenario.path")
+    build_component("footprint", sc.footprint, registry=registry, source=source, field="scenario.footprint")
+    build_component("process", sc.process, registry=registry, source=source, field="scenario.process")
+    labels = spec.labels()
+    for i, s in enumerate(spec.schedulers):
+        build_component("scheduler", s, registry=registry, source=source, field=f"schedulers[{i}]",
+                        ignore=("label", "objectives"))
+        if labels.count(labels[i]) > 1:
+            raise SpecError(f"label {labels[i]!r} is used by two schedulers; give each a distinct label",
+                            source=source, field=f"schedulers[{i}].label")
+    for where, names in (("objectives", spec.objectives), ("evaluation.objectives", spec.eval_objectives)):
+        for i, n in enumerate(names):
+            try:
+                registry.get("objective", n)
+            except PluginError as e:
+                raise SpecError(str(e), source=source, field=f"{where}[{i}]") from None
+    for i, s in enumerate(spec.schedulers):
+        for k, n in enumerate(s.get("objectives") or []):
+            try:
+                registry.get("objective", n)
+            except PluginError as e:
+                raise SpecError(str(e), source=source, field=f"schedulers[{i}].objectives[{k}]") from None
+    pts = sc.points
+    n_explicit = len(pts.explicit) if pts.explicit is not None else None
+    if isinstance(sc.sensor.V, list):
+        n = n_explicit if n_explicit is not None else pts.count
+        if len(sc.sensor.V) != n:
+            raise SpecError(f"has {len(sc.sensor.V)} variances for {n} points", source=source,
+                            field="scenario.sensor.V")
+    ic = spec.evaluation.initial_covariance
+    if isinstance(ic, (int, float)) and not (math.isfinite(ic) and ic >= 0):
+        raise SpecError("must be >= 0", source=source, field="evaluation.initial_covariance")
+
+
+def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>", registry: Registry | None = None) -> Spec:
+    """Validate a raw spec mapping (components included); errors name ``source`` and the field."""
+    if not isinstance(raw, Mapping):
+        raise SpecError("a spec must be a mapping at the top level", source=source)
+    try:
+        spec = Spec.model_validate(dict(raw))
+    except pydantic.ValidationError as e:
+        loc, msg = _first_error(e)
+        raise SpecError(msg, source=source, field=loc or None) from None
+    _check_components(spec, registry or get_registry(), source)
+    for key in spec.sweep:
+        try:
+            _parse_key(key)
+        except ValueError as e:
+            raise SpecError(str(e), source=source, field=f"sweep.{key}") from None
+    return spec
+
+
+def read_raw(path: str | FsPath) -> dict[str, Any]:
+    """Read a YAML (safe loader) or TOML spec file into a mapping; one-line errors."""
+    p = FsPath(path)
+    try:
+        text = p.read_text()
+    except OSError as e:
+        raise SpecError(f"cannot read: {e.strerror}", source=str(p)) from None
+    try:
+        data = tomllib.loads(text) if p.suffix == ".toml" else yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise SpecError(f"not valid YAML{where}: {getattr(e, 'problem', e)}", source=str(p)) from None
+    except tomllib.TOMLDecodeError as e:
+        raise SpecError(f"not valid TOML: {e}", source=str(p)) from None
+    if not isinstance(data, dict):
+        raise SpecError("a spec must be a mapping at the top level", source=str(p))
+    return data
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value: YAML scalar or flow collection (``30``, ``[1, 2]``, ``{type: disk}``)."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def load_spec(
+    path: str | FsPath,
+    *,
+    overrides: Sequence[str] = (),
+    trials: int | None = None,
+    registry: Registry | None = None,
+) -> Spec:
+    """Load, override (``KEY=VALUE`` strings) and validate a spec file."""
+    raw = read_raw(path)
+    for item in overrides:
+        if "=" not in item:
+            raise SpecError(f"expected KEY=VALUE, got {item!r}", source="--set")
+        key, value = item.split("=", 1)
+        apply_override(raw, key.strip(), parse_value(value), source="--set")
+    if trials is not None:
+        raw["trials"] = trials
+    return parse_spec(raw, source=str(path), registry=registry)
+
+
+def _label_value(v: Any) -> str:
+    return json.dumps(v, separators=(",", ":")) if isinstance(v, (dict, list)) else str(v)
+
+
+def expand_sweep(spec: Spec, *, source: str = "<spec>", registry: Registry | None = None) -> list[SweepPoint]:
+    """The grid of the spec's sweep, in order (last key fastest); a single point labelled ``base``."""
+    if not spec.sweep:
+        return [SweepPoint(0, "base", spec)]
+    keys = list(spec.sweep)
+    base = spec.model_dump(mode="json")
+    base["sweep"] = {}
+    out = []
+    for index, combo in enumerate(itertools.product(*(spec.sweep[k] for k in keys))):
+        raw = copy.deepcopy(base)
+        for k, v in zip(keys, combo, strict=True):
+            apply_override(raw, k, copy.deepcopy(v), source=f"{source}: sweep")
+        label = ",".join(f"{k}={_label_value(v)}" for k, v in zip(keys, combo, strict=True))
+        out.append(SweepPoint(index, label, parse_spec(raw, source=f"{source} (sweep {label})", registry=registry)))
+    return out
+
+
+def iter_labels(points: Sequence[SweepPoint]) -> Iterator[str]:
+    yield from (p.label for p in points)
+
+
+def dataclass_defaults(cls: type) -> dict[str, Any]:
+    """Parameter defaults of a component class (for docs and ``plugins`` listings)."""
+    out: dict[str, Any] = {}
+    for f in fields(cls):
+        if not f.init:
+            continue
+        if f.default is not MISSING:
+            out[f.name] = f.default
+        elif f.default_factory is not MISSING:
+            out[f.name] = f.default_factory()
+    return out

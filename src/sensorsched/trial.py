@@ -1,0 +1,224 @@
+"""One trial, end to end: scenario -> plans -> evaluations -> results rows and the trial record.
+
+Everything a trial needs arrives as plain data (the resolved spec as JSON, the sweep index, the trial
+index), so trials run the same in this process, a worker process or a dask worker.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from .build import World, build_scenario, initial_covariance, world_of
+from .errors import PlanningError, SensorschedError
+from .evaluate.simulate import WindowWarning, simulate
+from .interfaces import Objective, Scheduler
+from .registry import Registry, get_registry
+from .scenario import Scenario, Schedule
+from .spec import Spec, SweepPoint, build_component, expand_sweep, parse_spec
+
+__all__ = ["TrialOutput", "run_trial", "plan_all", "bound_for", "EVALUATORS", "register_evaluator"]
+
+TrialOutput = tuple[list[dict[str, Any]], dict[str, Any]]
+
+#: evaluator name -> function(scenario, schedule, spec, objectives, P0) -> list of
+#: (initial_position or None, objective index, value, extra columns)
+EvaluatorFn = Callable[[Scenario, Schedule, Spec, list[Objective], np.ndarray], list[tuple[Any, int, float, dict]]]
+EVALUATORS: dict[str, EvaluatorFn] = {}
+
+
+def register_evaluator(name: str, fn: EvaluatorFn) -> None:
+    EVALUATORS[name] = fn
+
+
+def _simulate_eval(scenario: Scenario, schedule: Schedule, spec: Spec, objectives: list[Objective],
+                   P0: np.ndarray) -> list[tuple[Any, int, float, dict]]:
+    ev = spec.evaluation
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WindowWarning)  # reported once per run by the experiment
+        res = simulate(scenario, schedule.profile, initial_positions=ev.initial_positions, duration=ev.duration,
+                       window=ev.window, objectives=objectives, initial_covariance=P0)
+    out = []
+    for b, theta0 in enumerate(ev.initial_positions):
+        for m in range(len(objectives)):
+            out.append((float(theta0), m, float(res.values[b, m]), {"time_average": float(res.mean_values[b, m])}))
+    return out
+
+
+register_evaluator("simulate", _simulate_eval)
+
+
+def bound_for(schedule: Schedule, objective: Objective, scenario: Scenario) -> float | None:
+    """The scheduler's guaranteed bound on ``objective``, if it has one."""
+    b = schedule.diagnostics.get("bounds", {}) if isinstance(schedule.diagnostics, Mapping) else {}
+    if objective.name in b and b[objective.name] is not None:
+        return float(b[objective.name])
+    if objective.name == "spectral-radius" and schedule.bound is not None:
+        return float(schedule.bound)
+    if schedule.point_bounds is not None and scenario.diagonal and objective.monotone:
+        return float(objective.of_diagonal(np.asarray(schedule.point_bounds, dtype=float)))
+    return None
+
+
+def _check_schedule(schedule: Schedule, scheduler: Scheduler, scenario: Scenario, label: str) -> None:
+    a = schedule.alpha
+    if a.size != scheduler.segments:
+        raise PlanningError(f"scheduler {label!r} returned {a.size} inverse speeds for {scheduler.segments} segments")
+    lo, hi = 1.0 / scenario.v_max, 1.0 / scenario.v_min
+    if np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
+        raise PlanningError(f"scheduler {label!r} returned inverse speeds outside [1/v_max, 1/v_min]")
+    if abs(schedule.profile.length - scenario.length) > 1e-9 * scenario.length:
+        raise PlanningError(f"scheduler {label!r} planned for a path of another length")
+
+
+def plan_all(spec: Spec, scenario: Scenario, registry: Registry) -> list[tuple[str, str, str, Schedule]]:
+    """Plan every scheduler entry for each of its planning objectives: (label, plugin, objective, schedule)."""
+    plans = []
+    for i, entry in enumerate(spec.schedulers):
+        label = str(entry.get("label", entry["type"]))
+        sched = build_component("scheduler", entry, registry=registry, source="spec", field=f"schedulers[{i}]",
+                                ignore=("label", "objectives"))
+        assert isinstance(sched, Scheduler)
+        for oname in entry.get("objectives") or spec.objectives:
+            obj = registry.get("objective", oname)()
+            try:
+                schedule = sched.plan(scenario, obj)  # type: ignore[arg-type]
+            except SensorschedError:
+                raise
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+                raise PlanningError(f"scheduler {label!r} failed: {e}") from e
+            _check_schedule(schedule, sched, scenario, label)
+            plans.append((label, sched.name, oname, schedule))
+    return plans
+
+
+def _num(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _list(a: np.ndarray | None) -> list | None:
+    if a is None:
+        return None
+    return np.asarray(a).tolist()
+
+
+def trial_record(sweep: SweepPoint, trial: int, scenario: Scenario, P0: np.ndarray,
+                 plans: list[tuple[str, str, str, Schedule]]) -> dict[str, Any]:
+    spec = sweep.spec
+    ev = spec.evaluation
+    return {
+        "sweep": sweep.label,
+        "trial": trial,
+        "path_length": scenario.length,
+        "rate": scenario.rate,
+        "v_min": scenario.v_min,
+        "v_max": scenario.v_max,
+        "duration": ev.duration,
+        "window": ev.window,
+        "initial_positions": [float(t) for t in ev.initial_positions],
+        "initial_covariance": P0.tolist(),
+        "W": scenario.W.tolist(),
+        "points": [
+            {"position": _num(p.position), "xy": list(p.xy), "intervals": [[iv.start, iv.end] for iv in p.intervals],
+             "V": p.V}
+            for p in scenario.points
+        ],
+        "schedules": [
+            {
+                "scheduler": label,
+                "plugin": plugin,
+                "plan_objective": oname,
+                "alpha": s.alpha.tolist(),
+                "dwell": _list(s.dwell),
+                "bound": _num(s.bound),
+                "cycle_time": s.cycle_time,
+                "point_bounds": _list(s.point_bounds),
+                "diagnostics": _jsonable(dict(s.diagnostics)),
+            }
+            for label, plugin, oname, s in plans
+        ],
+    }
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return _num(float(x))
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (str, int, bool)) or x is None:
+        return x
+    return str(x)
+
+
+def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Registry) -> TrialOutput:
+    """Run one trial of one sweep point: rows for results.csv and the record for trials.jsonl."""
+    spec = sweep.spec
+    scenario = build_scenario(spec, trial, world)
+    P0 = initial_covariance(spec, scenario)
+    plans = plan_all(spec, scenario, registry)
+    objectives = [registry.get("objective", n)() for n in spec.eval_objectives]
+    rows: list[dict[str, Any]] = []
+    for label, plugin, oname, schedule in plans:
+        bounds = [bound_for(schedule, o, scenario) for o in objectives]  # type: ignore[arg-type]
+        for method in spec.evaluation.methods:
+            if method not in EVALUATORS:
+                raise SensorschedError(f"evaluation.method: evaluator {method!r} is not available")
+            for theta0, m, value, extra in EVALUATORS[method](scenario, schedule, spec, objectives, P0):  # type: ignore[arg-type]
+                row = {
+                    "sweep": sweep.label,
+                    "trial": trial,
+                    "scheduler": label,
+                    "plan_objective": oname,
+                    "evaluator": method,
+                    "objective": objectives[m].name,
+                    "initial_position": theta0,
+                    "value": value,
+                    "bound": bounds[m],
+                    "cycle_time": extra.pop("cycle_time", schedule.cycle_time),
+                    "plugin": plugin,
+                }
+                row.update(extra)
+                rows.append(row)
+    return rows, trial_record(sweep, trial, scenario, P0, plans)
+
+
+# --- worker-side cache: a process keeps the parsed spec and the worlds of its sweep points ----------
+_CACHE: dict[str, tuple[list[SweepPoint], dict[int, World]]] = {}
+
+
+def run_trial(spec_json: dict[str, Any], digest: str, sweep_index: int, trial: int) -> TrialOutput:
+    """Worker entry point: parse (once per process) and run one trial."""
+    registry = get_registry()
+    if digest not in _CACHE:
+        spec = parse_spec(spec_json, source="spec", registry=registry)
+        _CACHE.clear()
+        _CACHE[digest] = (expand_sweep(spec, source="spec", registry=registry), {})
+    points, worlds = _CACHE[digest]
+    sweep = points[sweep_index]
+    if sweep_index not in worlds:
+        worlds[sweep_index] = world_of(sweep.spec, registry)
+    return evaluate_trial(sweep, trial, worlds[sweep_index], registry)
+
+
+def run_chunk(spec_json: dict[str, Any], digest: str, tasks: list[tuple[int, int]]) -> list[tuple[int, int, Any]]:
+    """Run several trials; each result is (sweep_index, trial, output) or (.., .., error message)."""
+    out: list[tuple[int, int, Any]] = []
+    for s, t in tasks:
+        try:
+            out.append((s, t, run_trial(spec_json, digest, s, t)))
+        except SensorschedError as e:
+            out.append((s, t, f"{type(e).__name__}: {e}"))
+    return out
