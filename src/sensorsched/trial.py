@@ -52,6 +52,16 @@ def _simulate_eval(scenario: Scenario, schedule: Schedule, spec: Spec, objective
 register_evaluator("simulate", _simulate_eval)
 
 
+def _evaluator(name: str) -> EvaluatorFn:
+    if name == "exact" and name not in EVALUATORS:
+        from .evaluate import periodic  # registers "exact" on import
+
+        assert periodic
+    if name not in EVALUATORS:
+        raise SensorschedError(f"evaluation.method: evaluator {name!r} is not available")
+    return EVALUATORS[name]
+
+
 def bound_for(schedule: Schedule, objective: Objective, scenario: Scenario) -> float | None:
     """The scheduler's guaranteed bound on ``objective``, if it has one."""
     b = schedule.diagnostics.get("bounds", {}) if isinstance(schedule.diagnostics, Mapping) else {}
@@ -174,9 +184,7 @@ def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Regist
     for label, plugin, oname, schedule in plans:
         bounds = [bound_for(schedule, o, scenario) for o in objectives]  # type: ignore[arg-type]
         for method in spec.evaluation.methods:
-            if method not in EVALUATORS:
-                raise SensorschedError(f"evaluation.method: evaluator {method!r} is not available")
-            for theta0, m, value, extra in EVALUATORS[method](scenario, schedule, spec, objectives, P0):  # type: ignore[arg-type]
+            for theta0, m, value, extra in _evaluator(method)(scenario, schedule, spec, objectives, P0):  # type: ignore[arg-type]
                 row = {
                     "sweep": sweep.label,
                     "trial": trial,

@@ -1,0 +1,8 @@
+"""Periodic-Riccati scheduler (work in progress)."""
+
+from sensorsched import hookimpl
+
+
+@hookimpl
+def sensorsched_register(registry):
+    pass
