@@ -85,7 +85,8 @@ def build_scenario(spec: Spec, trial: int, world: World) -> Scenario:
             own_V.append(p.V)
         xy_a = np.array(xy, dtype=float).reshape(-1, 2)
         arc_a = np.array(arc)
-        d = np.linalg.norm(xy_a[:, None] - xy_a[None, :], axis=-1) + np.eye(len(arc)) * np.inf
+        d = np.linalg.norm(xy_a[:, None] - xy_a[None, :], axis=-1)
+        np.fill_diagonal(d, np.inf)
         if np.any(d < 1e-9):
             i, j = np.unravel_index(int(np.argmin(d)), d.shape)
             raise ScenarioError(f"scenario.points.explicit[{max(i, j)}]: duplicates point {min(i, j)}")

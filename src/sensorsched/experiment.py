@@ -139,7 +139,7 @@ def run(
         for chunk in stream:
             for s, t, output in chunk:
                 if isinstance(output, str):
-                    raise SensorschedError(f"sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}")
+                    raise SensorschedError(f"{source}: sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}")
                 rows, record = output
                 store.add(s, t, rows, record)
                 if on_trial is not None:

@@ -244,6 +244,10 @@ def _loc(loc: Sequence[Any]) -> str:
 
 def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
     err = e.errors()[0]
+    cause = (err.get("ctx") or {}).get("error")
+    if isinstance(cause, ParameterError):  # raised by a component's __post_init__
+        loc = _loc(err["loc"])
+        return (f"{loc}.{cause.field}" if loc else cause.field), cause.message
     msg = err["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]

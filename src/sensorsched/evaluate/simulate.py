@@ -136,6 +136,12 @@ def run_kernel(
     point_peaks = np.zeros((B, N))
     ser = np.empty((B, K, M)) if series else None
     ser_post = np.empty((B, K, M)) if series else None
+
+    def objective_values() -> np.ndarray:
+        if not M:
+            return np.empty((B, 0))
+        return np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+
     if full:
         cov = np.array(np.broadcast_to(P0, (B, N, N)), dtype=float)
         step = W * dt
@@ -150,7 +156,7 @@ def run_kernel(
                 var += step
         if k >= k0 or series:
             d = np.diagonal(cov, axis1=-2, axis2=-1) if full else var
-            vals = np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+            vals = objective_values()
             if k >= k0:
                 np.maximum(peak, vals, out=peak)
                 total += vals
@@ -163,7 +169,7 @@ def run_kernel(
         else:
             var = update_diagonal(var, V, obs)
         if ser_post is not None:
-            ser_post[:, k] = np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+            ser_post[:, k] = objective_values()
     w_diag = np.diagonal(W, axis1=-2, axis2=-1) if full else W
     missed = (w_diag > 0) & ~observed[:, k0:, :].any(axis=1)
     bad = missed.any(axis=1)

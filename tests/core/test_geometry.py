@@ -1,0 +1,81 @@
+"""Sensing intervals against analytic answers on a circle, and overlap bookkeeping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sensorsched.geometry import find_overlaps, segment_overlaps, sensing_intervals
+from sensorsched.scenario import SensingInterval
+
+
+def _circle_and(registry, footprint, **kw):
+    path = registry.get("path", "circle")(perimeter=500.0)
+    return path, registry.get("footprint", footprint)(**kw)
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3, 1.0, 2.5, 3.14159, 4.0, 6.2])
+def test_rectangle_on_circle_matches_analytic(registry, phi):
+    path, fp = _circle_and(registry, "camera-rectangle", along=30.0, across=17.32)
+    R = path.radius
+    # vehicle at angle psi, point at phi, delta = phi - psi: along-track R sin(delta), cross-track
+    # R (1 - cos(delta)); the rectangle binds along track when asin(15/R) < acos(1 - 8.66/R).
+    half = min(np.arcsin(15.0 / R), np.arccos(1 - 8.66 / R))
+    (iv,) = sensing_intervals(path, fp, path.position(np.array([phi * R])))[0:1][0]
+    start, end = np.mod(R * (phi - half), 500.0), np.mod(R * (phi + half), 500.0)
+    assert abs(iv.start - start) < 1e-9 or abs(abs(iv.start - start) - 500) < 1e-9
+    assert abs(iv.end - end) < 1e-9 or abs(abs(iv.end - end) - 500) < 1e-9
+    assert abs(iv.length(500.0) - 2 * R * half) < 1e-9
+
+
+def test_cross_track_limit_binds_for_a_narrow_footprint(registry):
+    path, fp = _circle_and(registry, "camera-rectangle", along=60.0, across=2.0)
+    R = path.radius
+    half = min(np.arcsin(30.0 / R), np.arccos(1 - 1.0 / R))
+    assert half == np.arccos(1 - 1.0 / R)
+    (iv,) = sensing_intervals(path, fp, path.position(np.array([100.0])))[0]
+    assert abs(iv.length(500.0) - 2 * R * half) < 1e-9
+    assert abs(iv.start - (100.0 - R * half)) < 1e-9
+
+
+def test_disk_on_circle_matches_chord(registry):
+    path, fp = _circle_and(registry, "disk", radius=12.0)
+    R = path.radius
+    half = 2 * np.arcsin(12.0 / (2 * R))  # chord 2 R sin(delta / 2) <= r
+    ivs = sensing_intervals(path, fp, path.position(np.array([5.0, 250.0])))
+    for (iv,), s in zip(ivs, [5.0, 250.0], strict=True):
+        assert abs(iv.length(500.0) - 2 * R * half) < 1e-9
+    # the first wraps past theta = 0
+    assert ivs[0][0].wraps() and abs(ivs[0][0].start - (500.0 + 5.0 - R * half)) < 1e-9
+
+
+def test_off_path_point_far_away_has_no_interval(registry):
+    path, fp = _circle_and(registry, "disk", radius=5.0)
+    assert sensing_intervals(path, fp, np.array([[0.0, 0.0]])) == [()]
+
+
+def test_point_near_polygon_corner_gets_intervals_on_both_edges(registry):
+    sq = registry.get("path", "polygon")(waypoints=[[0, 0], [100, 0], [100, 100], [0, 100]])
+    fp = registry.get("footprint", "disk")(radius=10.0)
+    (ivs,) = sensing_intervals(sq, fp, np.array([[100.0, 0.0]]))
+    # a disk about the corner is reached from the last 10 m of edge 1 and the first 10 m of edge 2
+    assert len(ivs) == 1
+    assert abs(ivs[0].start - 90.0) < 1e-9 and abs(ivs[0].end - 110.0) < 1e-9
+
+
+def test_axis_aligned_rectangle_depends_on_position(registry):
+    path, fp = _circle_and(registry, "camera-rectangle", along=30.0, across=17.32, orientation="axes")
+    R = path.radius
+    lens = [sensing_intervals(path, fp, path.position(np.array([a * R])))[0][0].length(500) for a in (0, np.pi / 2)]
+    # at angle 0 travel is along +y, so the 17.32 m side limits the region; at pi/2 the 30 m side does
+    assert lens[0] < lens[1]
+
+
+def test_find_overlaps_and_segment_overlaps():
+    L = 100.0
+    ivs = [(SensingInterval(95.0, 5.0),), (SensingInterval(4.0, 10.0),), (SensingInterval(20.0, 30.0),)]
+    assert find_overlaps(ivs, L) == [(0, 1)]
+    assert find_overlaps([(SensingInterval(0.0, 4.0),), (SensingInterval(4.0, 8.0),)], L) == []
+    m = segment_overlaps(ivs, L, 10).toarray()
+    assert np.allclose(m.sum(axis=1), [10.0, 6.0, 10.0])
+    assert np.allclose(m[0, [0, 9]], [5.0, 5.0]) and np.allclose(m[2, 2], 10.0)
