@@ -28,6 +28,9 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("spec")
     v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("plugins", help="list every registered component and the package it came from")
+    ve = sub.add_parser("verify", help="re-simulate every schedule of a results directory and compare")
+    ve.add_argument("directory")
+    ve.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance (default 1e-9)")
     return p
 
 
@@ -71,9 +74,21 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_verify(a: argparse.Namespace) -> int:
+    from .verify import verify_directory
+
+    checked, bad = verify_directory(a.directory, rtol=a.rtol)
+    for m in bad[:50]:
+        print(m)
+    if len(bad) > 50:
+        print(f"... and {len(bad) - 50} more")
+    print(f"verify: {checked} simulated result(s) checked, {len(bad)} differ")
+    return 1 if bad or checked == 0 else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins}[args.command]
+    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify}[args.command]
     try:
         return cmd(args)
     except SensorschedError as e:

@@ -1,0 +1,81 @@
+"""Executors give identical tables; runs survive SIGKILL and resume; verify catches edited results."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sensorsched.cli import main
+from sensorsched.experiment import run
+from sensorsched.spec import load_spec
+
+ROOT = Path(__file__).resolve().parents[2]
+CONST = ROOT / "specs/examples/constant.yaml"
+FAST = ["evaluation.duration=200", "evaluation.window=60", "evaluation.initial_positions=[0.0, 9.0]"]
+
+
+def _table(d: Path) -> str:
+    return (d / "results.csv").read_text() + (d / "trials.jsonl").read_text()
+
+
+def test_serial_processes_and_dask_give_identical_tables(tmp_path):
+    pytest.importorskip("dask.distributed")
+    spec = load_spec(CONST, trials=6, overrides=FAST + ["sweep={points.count: [3, 5]}"])
+    for ex in ("serial", "processes", "dask"):
+        run(spec, out=tmp_path / ex, executor=ex, workers=2, progress=False)
+    assert _table(tmp_path / "serial") == _table(tmp_path / "processes") == _table(tmp_path / "dask")
+
+
+def _count(db: Path) -> int:
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
+        try:
+            return con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0
+
+
+def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path):
+    over = FAST + ["sweep={points.count: [2, 4]}"]
+    trials = 150
+    args = ["run", str(CONST), "--trials", str(trials), "--no-progress"] + sum((["--set", o] for o in over), [])
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "sensorsched.cli", *args, "--out", str(killed), "--workers", "2"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 120
+    while _count(killed / "store.sqlite") < trials // 2 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run finished before it could be killed; make it longer"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    partial = _count(killed / "store.sqlite")
+    assert 0 < partial < 2 * trials
+    assert not (killed / "results.csv").exists()  # the export only happens at the end
+    assert main([*args, "--out", str(killed), "--executor", "serial"]) == 0
+    assert main([*args, "--out", str(tmp_path / "whole"), "--executor", "serial"]) == 0
+    assert _table(killed) == _table(tmp_path / "whole")
+    assert not list(killed.glob(".*.tmp*")), "a temporary export file was left behind"
+
+
+def test_verify_passes_and_catches_a_hand_edit(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["run", str(CONST), "--out", str(out), "--trials", "2", "--executor", "serial", "--no-progress"]) == 0
+    assert main(["verify", str(out)]) == 0
+    assert "0 differ" in capsys.readouterr().out
+    lines = (out / "results.csv").read_text().splitlines()
+    cells = lines[3].split(",")
+    cells[7] = repr(float(cells[7]) * 1.01)
+    lines[3] = ",".join(cells)
+    (out / "results.csv").write_text("\n".join(lines) + "\n")
+    assert main(["verify", str(out)]) == 1
+    text = capsys.readouterr().out
+    assert "results.csv:4:" in text and "1 differ" in text
