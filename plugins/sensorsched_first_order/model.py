@@ -1,0 +1,82 @@
+"""The first-order (linear accumulation) model of Smith, Schwager and Rus (2012) for one scenario.
+
+Point i accumulates at rate p_i at all times and is consumed at rate c_i while the vehicle is in its
+sensing region F_i. With the paper's Eq. 20 read as in ``docs/paper-notes.md``:
+
+- p_i = W_i (the diagonal of W, per second);
+- c_i = T_0 W_i f_s (``noise="W"``, the default) or c_i = T_0 V_i f_s (``noise="V"``, Eq. 20 as printed);
+- T_0 = (length outside every region) / v_max + sum_i max(|F_i| / v_max, 1 / f_s), the cycle time of
+  Eq. 18 with one observation per point (d = 1).
+
+The stability condition c_i tau_i >= p_i T is used in the normalised form tau_i >= kappa_i T with
+kappa_i = p_i / c_i (0 when p_i = 0, where the row is void).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from scipy import sparse
+
+from sensorsched import Scenario
+
+__all__ = ["AccumulationModel", "accumulation_model", "union_length"]
+
+
+def union_length(scenario: Scenario) -> float:
+    """Length (m) of the union of all sensing regions along the path."""
+    pieces = sorted(p for ivs in scenario.intervals for iv in ivs for p in iv.pieces(scenario.length))
+    total, end = 0.0, -np.inf
+    start = -np.inf
+    for a, b in pieces:
+        if a > end:
+            if end > start:
+                total += end - start
+            start, end = a, b
+        else:
+            end = max(end, b)
+    if end > start:
+        total += end - start
+    return float(total)
+
+
+@dataclass(frozen=True, eq=False)
+class AccumulationModel:
+    """Rates and constants of the first-order LP for one scenario and J segments.
+
+    Attributes
+    ----------
+    p : (N,) growth rates p_i = W_i (state units squared per second).
+    c : (N,) consumption rates c_i (same units).
+    kappa : (N,) stability ratio p_i / c_i: the LP needs tau_i >= kappa_i T (dimensionless).
+    T0 : cycle time of Eq. 18 with one observation per point (s).
+    overlaps : sparse (N, J) |segment_j ∩ F_i| in m.
+    seg : segment length L / J in m.
+    a_min, a_max : inverse-speed bounds 1 / v_max and 1 / v_min (s/m).
+    """
+
+    p: np.ndarray
+    c: np.ndarray
+    kappa: np.ndarray
+    T0: float
+    overlaps: sparse.csr_array
+    seg: float
+    a_min: float
+    a_max: float
+
+
+def accumulation_model(scenario: Scenario, segments: int,
+                       noise: Literal["W", "V"] = "W") -> AccumulationModel:
+    """Build the first-order model of ``scenario`` on ``segments`` equal segments (see module docstring)."""
+    v_max, rate = scenario.v_max, scenario.rate
+    F = scenario.region_lengths
+    outside = max(scenario.length - union_length(scenario), 0.0)
+    T0 = outside / v_max + float(np.sum(np.maximum(F / v_max, 1.0 / rate)))
+    p = scenario.W_diag.astype(float)
+    c = T0 * rate * (p if noise == "W" else scenario.V)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kappa = np.where(p > 0, p / c, 0.0)
+    return AccumulationModel(p=p, c=c, kappa=kappa, T0=T0, overlaps=scenario.segment_overlaps(segments),
+                             seg=scenario.length / segments, a_min=1.0 / v_max, a_max=1.0 / scenario.v_min)

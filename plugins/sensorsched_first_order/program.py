@@ -1,0 +1,126 @@
+"""The first-order LP through PuLP, for any overlap pattern (HiGHS in-process by default, CBC selectable).
+
+Corrected form, solved lexicographically:
+
+1. minimise B  s.t.  p_i (T - tau_i) <= B,  tau_i - kappa_i T >= 0,  1/v_max <= alpha_j <= 1/v_min;
+2. minimise T  s.t.  the same rows with B <= B* (1 + 1e-9) + 1e-12.
+
+The result is made canonical by averaging alpha over segments whose overlap columns are equal (a change
+within such a group changes no row), then clipping to the bounds.
+
+Published form (the authors' code): a single stage, minimise B >= 0 s.t. p_i T - c_i tau_i <= B and
+the stability rows. Under the stability rows every peak row is <= 0, so B = 0 at every feasible point
+and the solver returns an arbitrary feasible vertex: that result depends on the solver and is not
+canonical.
+
+Expressions are built from Python floats (PuLP mishandles numpy scalars in places).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import pulp
+
+from sensorsched import PlanningError
+
+from .model import AccumulationModel
+
+__all__ = ["solver", "solve_pulp", "canonical"]
+
+
+def solver(name: str) -> pulp.LpSolver:
+    """A quiet PuLP solver: ``highs`` (in-process through highspy) or ``cbc`` (PuLP's bundled CBC).
+
+    Private stand-in for ``sensorsched.lp.solver``, which did not exist when this plugin was written.
+    """
+    if name == "highs":
+        return pulp.HiGHS(msg=False)
+    if name == "cbc":
+        return pulp.PULP_CBC_CMD(msg=False)
+    raise PlanningError(f"first-order: unknown LP solver {name!r} (use 'highs' or 'cbc')")
+
+
+def _expr(pairs: list[tuple[pulp.LpVariable, float]]) -> pulp.LpAffineExpression:
+    return pulp.LpAffineExpression([(v, float(c)) for v, c in pairs if c != 0.0])
+
+
+def _rows(model: AccumulationModel) -> tuple[list[dict[int, float]], int]:
+    m = model.overlaps
+    rows = []
+    for i in range(m.shape[0]):
+        lo, hi = m.indptr[i], m.indptr[i + 1]
+        rows.append({int(j): float(v) for j, v in zip(m.indices[lo:hi], m.data[lo:hi], strict=True)})
+    return rows, m.shape[1]
+
+
+def _status(prob: pulp.LpProblem, stage: str) -> None:
+    st = pulp.LpStatus[prob.status]
+    if st != "Optimal":
+        raise PlanningError(f"first-order: the LP ({stage}) is {st.lower()}")
+
+
+def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "published"] = "corrected",
+               solver_name: str = "highs") -> tuple[np.ndarray, float]:
+    """Solve the first-order LP; returns (alpha of shape (J,) in s/m, the first-stage optimum B)."""
+    rows, J = _rows(model)
+    s, p, c, kappa = model.seg, model.p, model.c, model.kappa
+    a = [pulp.LpVariable(f"a{j:05d}", lowBound=model.a_min, upBound=model.a_max) for j in range(J)]
+    B = pulp.LpVariable("B", lowBound=0.0 if form == "published" else None)
+
+    def stability(prob: pulp.LpProblem) -> None:
+        for i, r in enumerate(rows):
+            if kappa[i] > 0:
+                coef = [(a[j], r.get(j, 0.0) - float(kappa[i]) * s) for j in range(J)]
+                prob += _expr(coef) >= 0.0, f"stable{i}"
+
+    def peaks(prob: pulp.LpProblem, bound: pulp.LpVariable | float) -> None:
+        for i, r in enumerate(rows):
+            if form == "published":
+                coef = [(a[j], float(p[i]) * s - float(c[i]) * r.get(j, 0.0)) for j in range(J)]
+            else:
+                if p[i] == 0:
+                    continue
+                coef = [(a[j], float(p[i]) * (s - r.get(j, 0.0))) for j in range(J)]
+            prob += _expr(coef) - bound <= 0.0, f"peak{i}"
+
+    slv = solver(solver_name)
+    prob = pulp.LpProblem("first_order_peak", pulp.LpMinimize)
+    prob += pulp.LpAffineExpression([(B, 1.0)])
+    peaks(prob, B)
+    stability(prob)
+    prob.solve(slv)
+    _status(prob, "minimise the peak")
+    b_star = float(B.varValue)
+    if form == "published":
+        return np.array([float(v.varValue) for v in a]), b_star
+    prob2 = pulp.LpProblem("first_order_time", pulp.LpMinimize)
+    prob2 += _expr([(v, s) for v in a])
+    peaks(prob2, b_star * (1 + 1e-9) + 1e-12)
+    stability(prob2)
+    prob2.solve(slv)
+    _status(prob2, "minimise the cycle time")
+    return np.array([float(v.varValue) for v in a]), b_star
+
+
+def canonical(alpha: np.ndarray, model: AccumulationModel, tol: float = 1e-9) -> np.ndarray:
+    """Average ``alpha`` over segments with equal overlap columns (to ``tol`` of a segment) and clip.
+
+    Such segments enter every row with the same coefficients, so averaging changes no row value and the
+    result no longer depends on which optimal vertex the solver returned.
+    """
+    m = model.overlaps.tocsc()
+    J = m.shape[1]
+    keys = []
+    for j in range(J):
+        lo, hi = m.indptr[j], m.indptr[j + 1]
+        q = np.rint(m.data[lo:hi] / (tol * model.seg)).astype(np.int64)
+        keys.append(tuple(zip(m.indices[lo:hi].tolist(), q.tolist(), strict=True)))
+    out = np.array(alpha, dtype=float)
+    groups: dict[tuple, list[int]] = {}
+    for j, k in enumerate(keys):
+        groups.setdefault(k, []).append(j)
+    for cols in groups.values():
+        out[cols] = out[cols].mean()
+    return np.clip(out, model.a_min, model.a_max)

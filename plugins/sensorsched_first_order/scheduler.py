@@ -1,0 +1,104 @@
+"""The ``first-order`` scheduler: Smith, Schwager and Rus (2012) linear accumulation, paper's Eq. 20.
+
+Formulation (docs/baselines.md has the derivation and the tests that pin it down). With J segments of
+length s = L / J, inverse speeds alpha_j (s/m), tau_i = sum_j alpha_j |seg_j ∩ F_i| the time in region i
+and T = s sum_j alpha_j the cycle time:
+
+- p_i = W_i, c_i = T_0 W_i f_s (``noise="W"``) or T_0 V_i f_s (``noise="V"``, Eq. 20 as printed), with
+  T_0 = (length outside every region) / v_max + sum_i max(|F_i| / v_max, 1 / f_s);
+- stability c_i tau_i >= p_i T; steady-state peak p_i (T - tau_i);
+- ``form="corrected"``: minimise B s.t. p_i (T - tau_i) <= B, stability, 1/v_max <= alpha_j <= 1/v_min;
+  then, with B <= B* (1 + 1e-9), minimise T. Canonical: closed form when no segment is shared by two
+  regions, else PuLP followed by averaging over equivalent segments;
+- ``form="published"``: the authors' rows p_i T - c_i tau_i <= B, B >= 0, one stage, PuLP only. Every
+  feasible point has B = 0 there, so the profile is whatever vertex the solver returns (default CBC,
+  as the authors used): not canonical, kept to reproduce their figures.
+
+With ``noise="W"`` the stability row reads tau_i >= T / (T_0 f_s): about one sampling period in every
+region. The corrected program flies at v_max everywhere whenever every region is at least v_max / f_s
+long, and otherwise slows down only on the segments of the short regions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+
+from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler
+
+from .closed_form import separable, solve_closed_form
+from .model import accumulation_model
+from .program import canonical, solve_pulp
+
+__all__ = ["FirstOrder"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FirstOrder(Scheduler):
+    """Smith et al. first-order LP velocity controller.
+
+    Parameters
+    ----------
+    segments : int
+        J, the number of equal segments (default 200).
+    form : {"corrected", "published"}
+        The lexicographic LP with peak rows p_i (T - tau_i) (default), or the authors' published rows
+        p_i T - c_i tau_i (solver-dependent result).
+    noise : {"W", "V"}
+        Which variance Eq. 20's c_i uses: W_i (the notes' reading, default) or V_i (as printed).
+    method : {"auto", "closed-form", "pulp"}
+        LP path: ``auto`` takes the closed form when no segment is shared by two regions, else PuLP.
+    solver : {"highs", "cbc"} or None
+        PuLP solver; default HiGHS (in-process) for the corrected form and CBC for the published form.
+    """
+
+    name: ClassVar[str] = "first-order"
+    form: Literal["corrected", "published"] = "corrected"
+    noise: Literal["W", "V"] = "W"
+    method: Literal["auto", "closed-form", "pulp"] = "auto"
+    solver: Literal["highs", "cbc"] | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.form == "published" and self.method == "closed-form":
+            raise ParameterError("method", "the published form has no closed form; use auto or pulp")
+
+    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
+        model = accumulation_model(scenario, self.segments, self.noise)
+        sep = separable(model)
+        solver_name = self.solver or ("cbc" if self.form == "published" else "highs")
+        path = self.method
+        if path == "auto":
+            path = "closed-form" if (sep and self.form == "corrected") else "pulp"
+        if path == "closed-form":
+            if not sep:
+                raise PlanningError("first-order: the closed form needs every segment to touch at most one "
+                                    "region; use method: pulp (or auto)")
+            alpha = solve_closed_form(model)
+            used_solver = None
+        else:
+            alpha, _ = solve_pulp(model, form=self.form, solver_name=solver_name)
+            if self.form == "corrected":
+                alpha = canonical(alpha, model)
+            else:
+                alpha = np.clip(alpha, model.a_min, model.a_max)
+            used_solver = solver_name
+        m = model.overlaps
+        T = float(model.seg * alpha.sum())
+        tau = m @ alpha
+        peaks = model.p * (T - tau)
+        diagnostics = {
+            "form": self.form,
+            "noise": self.noise,
+            "lp_path": path,
+            "solver": used_solver,
+            "canonical": self.form == "corrected",
+            "T0": model.T0,
+            "cycle_time": T,
+            "accumulation_peak": float(peaks.max()) if peaks.size else 0.0,
+            "time_in_region": tau.tolist(),
+            "slowed_segments": int(np.count_nonzero(alpha > model.a_min * (1 + 1e-12))),
+        }
+        return Schedule.from_alpha(alpha, scenario.length, diagnostics=diagnostics)
