@@ -11,7 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["VelocityProfile", "ceil_samples"]
+__all__ = ["VelocityProfile", "ceil_samples", "is_whole", "pad_to_whole"]
 
 #: Relative tolerance under which T * rate counts as a whole number of sampling periods.
 WHOLE_TOL = 1e-9
@@ -23,6 +23,12 @@ def ceil_samples(cycle_time: float | np.ndarray, rate: float) -> np.ndarray:
     r = np.rint(x)
     close = np.abs(x - r) <= WHOLE_TOL * np.maximum(1.0, np.abs(x))
     return np.where(close, r, np.ceil(x)).astype(np.int64)
+
+
+def is_whole(cycle_time: float, rate: float) -> bool:
+    """Whether T * rate is a whole number of sampling periods (to the tolerance of :func:`ceil_samples`)."""
+    x = float(cycle_time) * rate
+    return abs(x - round(x)) <= WHOLE_TOL * max(1.0, abs(x))
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,3 +100,60 @@ class VelocityProfile:
         """Time (s) to travel from arc ``start`` to arc ``end`` going forward (wraps past L)."""
         d = float(self.time_at(end) - self.time_at(start))
         return d + self.cycle_time if d < 0 else d
+
+
+def pad_to_whole(profile: VelocityProfile, rate: float, free: np.ndarray,
+                 alpha_max: float) -> tuple[VelocityProfile, bool]:
+    """Slow ``profile`` down to the next whole number of sampling periods per cycle.
+
+    The extra time ceil(T rate) / rate - T goes to the segments flagged in ``free`` (typically those
+    outside every sensing region, so no region's dwell changes): each gets the same increase of inverse
+    speed, those reaching ``alpha_max`` (1 / v_min) are capped and the rest share the remainder.
+
+    Parameters
+    ----------
+    profile : VelocityProfile
+        The schedule to pad.
+    rate : float
+        Sampling rate in Hz.
+    free : bool array, shape (J,)
+        Segments that may absorb the extra time.
+    alpha_max : float
+        Largest allowed inverse speed, s/m.
+
+    Returns
+    -------
+    (profile, padded)
+        The padded profile (the input itself when T * rate is already whole) and whether it was padded.
+
+    Raises
+    ------
+    ValueError
+        When the free segments cannot absorb the extra time within ``alpha_max``.
+    """
+    T = profile.cycle_time
+    if is_whole(T, rate):
+        return profile, False
+    target = float(ceil_samples(T, rate)) / rate
+    free = np.asarray(free, dtype=bool)
+    alpha = np.array(profile.alpha, dtype=float)
+    seg = profile.segment_length
+    extra = (target - T) / seg  # inverse-speed units summed over segments
+    room = np.where(free, np.maximum(alpha_max - alpha, 0.0), 0.0)
+    if room.sum() < extra * (1 - 1e-12):
+        raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the {int(free.sum())} segments "
+                         "outside every region are already at v_min")
+    order = np.argsort(room[free])
+    idx = np.flatnonzero(free)[order]
+    left = extra
+    for k, j in enumerate(idx):
+        share = left / (idx.size - k)
+        add = min(share, room[j])
+        alpha[j] += add
+        left -= add
+    out = VelocityProfile(alpha, profile.length)
+    if not is_whole(out.cycle_time, rate):  # rounding: put the last few ulps on the largest free segment
+        j = idx[-1]
+        alpha[j] += (target - out.cycle_time) / seg
+        out = VelocityProfile(alpha, profile.length)
+    return out, True
