@@ -21,6 +21,10 @@ class CameraRectangle(Footprint):
 
     ``orientation``: ``travel`` turns the rectangle with the heading (the default); ``axes`` keeps it
     aligned with the world x/y axes (``along`` on x), as the authors' code does.
+
+    ``yaw_deg`` is the camera's mounting yaw (degrees, counter-clockwise seen from above): the
+    rectangle's ``along`` side points ``yaw_deg`` to the left of the direction of travel (of the x axis
+    with ``orientation: axes``). At 90 degrees a camera sees ``across`` metres along the track.
     """
 
     name: ClassVar[str] = "camera-rectangle"
@@ -30,8 +34,11 @@ class CameraRectangle(Footprint):
     half_fov_along_deg: float | None = None
     half_fov_across_deg: float | None = None
     orientation: Literal["travel", "axes"] = "travel"
+    yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
+        if not math.isfinite(self.yaw_deg):
+            raise ParameterError("yaw_deg", f"must be a finite angle in degrees, got {self.yaw_deg}")
         angles = (self.altitude, self.half_fov_along_deg, self.half_fov_across_deg)
         if self.along is not None or self.across is not None:
             if any(a is not None for a in angles):
@@ -64,9 +71,15 @@ class CameraRectangle(Footprint):
     def contains(self, offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
         offset = np.asarray(offset, dtype=float)
         dx, dy = offset[..., 0], offset[..., 1]
+        yaw = math.radians(self.yaw_deg)
         if self.orientation == "axes":
-            u, v = dx, dy
+            if yaw == 0.0:
+                u, v = dx, dy
+            else:
+                c, s = math.cos(yaw), math.sin(yaw)
+                u, v = c * dx + s * dy, -s * dx + c * dy
         else:
-            c, s = np.cos(heading), np.sin(heading)
+            angle = np.asarray(heading, dtype=float) + yaw
+            c, s = np.cos(angle), np.sin(angle)
             u, v = c * dx + s * dy, -s * dx + c * dy
         return (np.abs(u) <= 0.5 * self.along) & (np.abs(v) <= 0.5 * self.across)  # type: ignore[operator]
