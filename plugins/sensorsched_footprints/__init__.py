@@ -11,6 +11,6 @@ __all__ = ["CameraRectangle", "Disk", "RangeBearing"]
 
 @hookimpl
 def sensorsched_register(registry):
-    registry.add_footprint(CameraRectangle, aliases=("rectangle", "camera"))
+    registry.add_footprint(CameraRectangle, aliases=("rectangle",))
     registry.add_footprint(Disk)
     registry.add_footprint(RangeBearing)

@@ -38,7 +38,7 @@ def test_contracts(fp):
 
 def test_registered(registry):
     assert registry.get("footprint", "range-bearing") is RangeBearing
-    assert registry.get("footprint", "camera") is CameraRectangle
+    assert registry.get("footprint", "camera-rectangle") is CameraRectangle
 
 
 # --- camera with a mounting yaw -------------------------------------------------------------------
