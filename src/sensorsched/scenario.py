@@ -150,6 +150,40 @@ class Scenario:
         """True when every point has exactly one sensing interval."""
         return all(len(p.intervals) == 1 for p in self.points)
 
+    def require_disjoint_single_intervals(self, who: str) -> None:
+        """Refuse geometry outside the paper's assumption: one sensing interval per point, none overlapping.
+
+        Schedulers whose method or bound needs that assumption call this first in ``plan``.
+
+        Parameters
+        ----------
+        who : str
+            The caller's name (e.g. the scheduler's registered name), put at the head of the message.
+
+        Raises
+        ------
+        PlanningError
+            Naming the first point with other than one interval, or the first pair of points whose
+            sensing regions share a stretch of positive length.
+        """
+        from .errors import PlanningError
+        from .geometry import find_overlaps
+
+        for i, p in enumerate(self.points):
+            if len(p.intervals) != 1:
+                raise PlanningError(
+                    f"{who}: needs exactly one sensing interval per point, but point {i} has {len(p.intervals)} "
+                    "(its region is entered more than once per cycle); use a scheduler that handles "
+                    "multi-interval regions"
+                )
+        clash = find_overlaps(self.intervals, self.length)
+        if clash:
+            i, j = clash[0]
+            raise PlanningError(
+                f"{who}: needs sensing regions that do not overlap, but the regions of points {i} and {j} "
+                f"overlap ({len(clash)} overlapping pair(s)); use a scheduler that handles overlapping regions"
+            )
+
     def segment_overlaps(self, segments: int) -> sparse.csr_array:
         """|segment_j ∩ F_i| in m for J = ``segments`` equal segments: sparse (N, J), cached per J.
 
