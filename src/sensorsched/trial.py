@@ -26,7 +26,9 @@ __all__ = ["TrialOutput", "run_trial", "plan_all", "bound_for", "EVALUATORS", "r
 TrialOutput = tuple[list[dict[str, Any]], dict[str, Any]]
 
 #: evaluator name -> function(scenario, schedule, spec, objectives, P0) -> list of
-#: (initial_position or None, objective index, value, extra columns)
+#: (initial_position or None, objective index, value, extra columns). The extra key ``point_peaks``
+#: ((N,) per-point peak variances) is not a column: the time-domain evaluator's are folded into the
+#: schedule's trials.jsonl record (max over initial positions, key ``point_peaks``).
 EvaluatorFn = Callable[[Scenario, Schedule, Spec, list[Objective], np.ndarray], list[tuple[Any, int, float, dict]]]
 EVALUATORS: dict[str, EvaluatorFn] = {}
 
@@ -43,9 +45,13 @@ def _simulate_eval(scenario: Scenario, schedule: Schedule, spec: Spec, objective
         res = simulate(scenario, schedule.profile, initial_positions=ev.initial_positions, duration=ev.duration,
                        window=ev.window, objectives=objectives, initial_covariance=P0)
     out = []
+    avg = res.time_average if res.time_average is not None else res.mean_values
     for b, theta0 in enumerate(ev.initial_positions):
         for m in range(len(objectives)):
-            out.append((float(theta0), m, float(res.values[b, m]), {"time_average": float(res.mean_values[b, m])}))
+            extra: dict[str, Any] = {"time_average": float(avg[b, m])}
+            if m == 0:
+                extra["point_peaks"] = res.point_peaks[b]
+            out.append((float(theta0), m, float(res.values[b, m]), extra))
     return out
 
 
@@ -120,8 +126,11 @@ def _list(a: np.ndarray | None) -> list | None:
 
 
 def trial_record(sweep: SweepPoint, trial: int, scenario: Scenario, P0: np.ndarray,
-                 plans: list[tuple[str, str, str, Schedule]]) -> dict[str, Any]:
+                 plans: list[tuple[str, str, str, Schedule]],
+                 point_peaks: list[np.ndarray | None] | None = None) -> dict[str, Any]:
+    """The trials.jsonl record. ``point_peaks[k]`` (optional): per-point peaks of plan k, (N,), inf -> null."""
     spec = sweep.spec
+    peaks = point_peaks or [None] * len(plans)
     ev = spec.evaluation
     return {
         "sweep": sweep.label,
@@ -151,8 +160,9 @@ def trial_record(sweep: SweepPoint, trial: int, scenario: Scenario, P0: np.ndarr
                 "cycle_time": s.cycle_time,
                 "point_bounds": _list(s.point_bounds),
                 "diagnostics": _jsonable(dict(s.diagnostics)),
+                **({"point_peaks": _jsonable(pk)} if pk is not None else {}),
             }
-            for label, plugin, oname, s in plans
+            for (label, plugin, oname, s), pk in zip(plans, peaks, strict=True)
         ],
     }
 
@@ -181,10 +191,15 @@ def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Regist
     plans = plan_all(spec, scenario, registry)
     objectives = [registry.get("objective", n)() for n in spec.eval_objectives]
     rows: list[dict[str, Any]] = []
+    peaks: list[np.ndarray | None] = []
     for label, plugin, oname, schedule in plans:
         bounds = [bound_for(schedule, o, scenario) for o in objectives]  # type: ignore[arg-type]
+        peak: np.ndarray | None = None
         for method in spec.evaluation.methods:
             for theta0, m, value, extra in _evaluator(method)(scenario, schedule, spec, objectives, P0):  # type: ignore[arg-type]
+                pp = extra.pop("point_peaks", None)
+                if pp is not None and method == "simulate":
+                    peak = np.asarray(pp, dtype=float) if peak is None else np.maximum(peak, pp)
                 row = {
                     "sweep": sweep.label,
                     "trial": trial,
@@ -200,7 +215,8 @@ def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Regist
                 }
                 row.update(extra)
                 rows.append(row)
-    return rows, trial_record(sweep, trial, scenario, P0, plans)
+        peaks.append(peak)
+    return rows, trial_record(sweep, trial, scenario, P0, plans, peaks)
 
 
 # --- worker-side cache: a process keeps the parsed spec and the worlds of its sweep points ----------

@@ -53,6 +53,10 @@ class SimulationResult:
         Pre-update objective at every sample instant (when asked for).
     series_post : (B, K, M) or None
         Post-update objective at every sample instant (when asked for).
+    time_average : (B, M) or None
+        Time average of each objective over the continuous window [duration - window, duration]
+        (inf likewise); see :func:`run_kernel` for the quadrature. Equals ``values`` when the window
+        has zero length.
     """
 
     values: np.ndarray
@@ -62,6 +66,7 @@ class SimulationResult:
     times: np.ndarray
     series: np.ndarray | None = None
     series_post: np.ndarray | None = None
+    time_average: np.ndarray | None = None
 
 
 def sample_instants(duration: float, rate: float) -> np.ndarray:
@@ -114,8 +119,20 @@ def run_kernel(
     objectives: Sequence[Objective],
     *,
     series: bool = False,
+    span: tuple[float, float] | None = None,
 ) -> SimulationResult:
     """Advance B covariances through K sample instants.
+
+    The time average integrates each objective over the window ``span`` = (t_a, t_b) in s (default
+    (t_k0, t_K-1)) and divides by its length. Between sample instants t_k and t_k+1 the covariance is
+    Sigma+_k + s W, s in [0, 1 / rate); each such interval, cut to the span, is integrated by Simpson's
+    rule (post-update value, mid-interval value, pre-update value). Exactness: the trace is affine in s
+    and is integrated exactly (Simpson is then the trapezoid rule, mean of (post + pre-next) / 2); the
+    spectral radius of a diagonal covariance is max_i of affine functions, exact on every interval where
+    the maximising point does not change; log-det and the spectral radius of a full covariance (where
+    its largest eigenvalue is simple) are smooth in s, with an O(dt^5) error per interval. Cost: the
+    diagonal path evaluates the window's intervals in batches of a few hundred; the matrix path
+    evaluates three stacked covariances per instant of the window.
 
     Parameters
     ----------
@@ -126,6 +143,7 @@ def run_kernel(
     rate : sampling rate in Hz
     k0 : first instant of the steady-state window
     objectives : M objectives
+    span : (t_a, t_b), the window of the time average in s (t_a <= t_k0, t_b >= t_K-1)
     """
     B, K, N = observed.shape
     full = W.ndim == 3
@@ -141,6 +159,9 @@ def run_kernel(
         if not M:
             return np.empty((B, 0))
         return np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+
+    t_a, t_b = span if span is not None else (k0 * dt, (K - 1) * dt)
+    simpson = _Simpson(W, objectives, full, B)
 
     if full:
         cov = np.array(np.broadcast_to(P0, (B, N, N)), dtype=float)
@@ -170,6 +191,10 @@ def run_kernel(
             var = update_diagonal(var, V, obs)
         if ser_post is not None:
             ser_post[:, k] = objective_values()
+        # [t_k, t_k+1] cut to the span; there the covariance is Sigma+_k + s W
+        lo, hi = max(k * dt, t_a), min((k + 1) * dt, t_b)
+        if hi - lo > 1e-12 * dt:
+            simpson.add(cov if full else var, lo - k * dt, hi - k * dt)
     w_diag = np.diagonal(W, axis1=-2, axis2=-1) if full else W
     missed = (w_diag > 0) & ~observed[:, k0:, :].any(axis=1)
     bad = missed.any(axis=1)
@@ -177,7 +202,54 @@ def run_kernel(
     mean = total / max(K - k0, 1)
     mean[bad] = np.inf
     point_peaks = np.where(missed, np.inf, point_peaks)
-    return SimulationResult(peak, mean, point_peaks, missed, np.arange(K) / rate, ser, ser_post)
+    avg = simpson.total() / (t_b - t_a) if t_b - t_a > 1e-12 * dt else peak.copy()
+    avg[bad] = np.inf
+    return SimulationResult(peak, mean, point_peaks, missed, np.arange(K) / rate, ser, ser_post, avg)
+
+
+class _Simpson:
+    """Simpson's rule for the integral of each objective of Sigma+ + s W over pieces [s0, s1] of intervals.
+
+    Diagonal variances are buffered and evaluated in batches (one objective call per batch); full
+    covariances are evaluated at once, the three nodes stacked into one call.
+    """
+
+    BATCH = 256
+
+    def __init__(self, W: np.ndarray, objectives: Sequence[Objective], full: bool, B: int):
+        self.W, self.objectives, self.full = W, list(objectives), full
+        self.sum = np.zeros((B, len(self.objectives)))
+        self.var: list[np.ndarray] = []
+        self.nodes: list[tuple[float, float, float]] = []
+
+    def add(self, state: np.ndarray, s0: float, s1: float) -> None:
+        """One piece: post-update ``state`` (B, N) variances or (B, N, N), offsets s0 < s1 in s."""
+        if not self.objectives:
+            return
+        if self.full:
+            grow = np.array([s0, 0.5 * (s0 + s1), s1])[:, None, None, None]
+            f = np.stack([o.of_matrix(state[None] + grow * self.W[None]) for o in self.objectives], -1)
+            self.sum += (f[0] + 4.0 * f[1] + f[2]) * ((s1 - s0) / 6.0)
+            return
+        self.var.append(state.copy())
+        self.nodes.append((s0, 0.5 * (s0 + s1), s1))
+        if len(self.var) >= self.BATCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        if not self.var:
+            return
+        s = np.array(self.nodes)  # (n, 3)
+        grown = np.stack(self.var)[:, None] + s[:, :, None, None] * self.W[None, None]  # (n, 3, B, N)
+        f = np.stack([o.of_diagonal(grown) for o in self.objectives], -1)  # (n, 3, B, M)
+        h = (s[:, 2] - s[:, 0]) / 6.0
+        self.sum += ((f[:, 0] + 4.0 * f[:, 1] + f[:, 2]) * h[:, None, None]).sum(axis=0)
+        self.var, self.nodes = [], []
+
+    def total(self) -> np.ndarray:
+        """The integrals, (B, M), in objective units times s."""
+        self._flush()
+        return self.sum.copy()
 
 
 def simulate(
@@ -219,4 +291,5 @@ def simulate(
         W = np.broadcast_to(scenario.W_diag, (B, scenario.N))
         P = P0
     V = np.broadcast_to(scenario.V, (B, scenario.N))
-    return run_kernel(W, V, P, observed, scenario.rate, k0, objectives, series=series)
+    return run_kernel(W, V, P, observed, scenario.rate, k0, objectives, series=series,
+                      span=(duration - window, duration))
