@@ -141,8 +141,8 @@ def pad_to_whole(profile: VelocityProfile, rate: float, free: np.ndarray,
     extra = (target - T) / seg  # inverse-speed units summed over segments
     room = np.where(free, np.maximum(alpha_max - alpha, 0.0), 0.0)
     if room.sum() < extra * (1 - 1e-12):
-        raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the {int(free.sum())} segments "
-                         "outside every region are already at v_min")
+        raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the {int(free.sum())} "
+                         "segments outside every region are already at v_min")
     order = np.argsort(room[free])
     idx = np.flatnonzero(free)[order]
     left = extra
