@@ -1,0 +1,138 @@
+"""The ``knockdown`` scheduler: Greedy Knockdown dwell counts, then the robust LP (Eq. 19)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler, ceil_samples
+from sensorsched.lp import min_time_profile, region_capacity
+
+from .bound import peak_from_samples
+from .cycle import CycleModel
+from .greedy import GreedyResult, greedy_knockdown, v_min_capacity
+
+__all__ = ["Knockdown"]
+
+
+def _bounds_of(peaks: np.ndarray) -> dict[str, float]:
+    with np.errstate(divide="ignore"):
+        return {"spectral-radius": float(np.max(peaks)), "trace": float(np.sum(peaks)),
+                "log-det": float(np.sum(np.log(peaks)))}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Knockdown(Scheduler):
+    """The paper's method: Greedy Knockdown dwell counts, then the fastest profile that guarantees them.
+
+    The greedy (Algorithm 1) picks d_i, the observations per cycle of each point, minimising the
+    objective of the worst-case peaks (Lemma 3 / Eq. 17, corrected) under the Eq. 18 cycle time; the
+    robust LP (Eq. 19) then finds the fastest inverse-speed profile that spends d_i / rate seconds in
+    every sensing region. The bound is recomputed from the cycle time the profile actually has.
+
+    Parameters
+    ----------
+    segments : int
+        J, equal segments of the profile.
+    lp : {"auto", "closed-form", "pulp"}
+        How the robust LP is solved (:func:`sensorsched.lp.min_time_profile`).
+    solver : {"highs", "cbc"}
+        PuLP solver for the ``pulp`` path.
+    gap : {"corrected", "published-2019"}
+        Gap convention of the bound: ``corrected`` (tight and valid, the default) or the authors' 2019
+        code (growth ceil(T rate) / rate after a series, W_i per observation within it; loose).
+    max_depth : int or None
+        None (default): the provably safe end condition. An integer reproduces the authors' code, which
+        stops as soon as some d_i reaches it (6 in their 2019 code).
+
+    Points whose sensing region is not a single interval are refused: the bound assumes one series of
+    observations per cycle. With a full W the plan uses its diagonal; ``point_bounds`` then bound the
+    diagonal entries only, and no bound on the objectives is reported.
+    """
+
+    name: ClassVar[str] = "knockdown"
+    lp: Literal["auto", "closed-form", "pulp"] = "auto"
+    solver: Literal["highs", "cbc"] = "highs"
+    gap: Literal["corrected", "published-2019"] = "corrected"
+    max_depth: int | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.lp not in ("auto", "closed-form", "pulp"):
+            raise ParameterError("lp", f"must be auto, closed-form or pulp, got {self.lp!r}")
+        if self.solver not in ("highs", "cbc"):
+            raise ParameterError("solver", f"must be highs or cbc, got {self.solver!r}")
+        if self.gap not in ("corrected", "published-2019"):
+            raise ParameterError("gap", f"must be corrected or published-2019, got {self.gap!r}")
+        if self.max_depth is not None and not (isinstance(self.max_depth, int) and self.max_depth >= 1):
+            raise ParameterError("max_depth", f"must be a whole number >= 1 or null, got {self.max_depth!r}")
+
+    # --- pieces, public so that tests and studies can reuse them ---------------------------------------
+    def check(self, scenario: Scenario) -> None:
+        """Refuse scenarios outside the method: a point with no or several sensing intervals."""
+        for i, p in enumerate(scenario.points):
+            if len(p.intervals) == 0:
+                raise PlanningError(f"knockdown: point {i} is never inside the footprint")
+            if len(p.intervals) > 1:
+                raise PlanningError(f"knockdown: point {i} has {len(p.intervals)} sensing intervals; the bound "
+                                    "assumes a single series of observations per cycle (one interval per point)")
+
+    def capacity(self, scenario: Scenario) -> np.ndarray:
+        """v_min capacity of every point: the most d_i with d_i / rate within its region at v_min; (N,)."""
+        cap = v_min_capacity(region_capacity(scenario, self.segments), scenario.rate)
+        short = np.flatnonzero(cap < 1)
+        if short.size:
+            i = int(short[0])
+            raise PlanningError(f"knockdown: point {i} cannot get one observation per cycle: its region takes "
+                                f"less than one sampling period even at v_min = {scenario.v_min:g} m/s")
+        return cap
+
+    def dwell(self, scenario: Scenario, objective: Objective) -> GreedyResult:
+        """Greedy Knockdown dwell counts for ``objective``."""
+        if objective.name == "spectral-radius":
+            rule, reduce = "max", None
+        elif objective.monotone:
+            rule, reduce = "decrease", objective.of_diagonal
+        else:
+            raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs a "
+                                "monotone objective of the per-point peaks")
+        return greedy_knockdown(scenario.W_diag, scenario.V, CycleModel.of(scenario), self.capacity(scenario),
+                                rule=rule, reduce=reduce, gap=self.gap,  # type: ignore[arg-type]
+                                max_depth=self.max_depth)
+
+    def point_bounds(self, scenario: Scenario, dwell: np.ndarray, cycle_time: float) -> np.ndarray:
+        """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s); (N,)."""
+        c = ceil_samples(cycle_time, scenario.rate)
+        return peak_from_samples(scenario.W_diag, scenario.V, np.asarray(dwell), c, scenario.rate, self.gap)
+
+    # --- the Scheduler interface -------------------------------------------------------------------
+    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
+        self.check(scenario)
+        g = self.dwell(scenario, objective)
+        alpha, info = min_time_profile(scenario, g.dwell / scenario.rate, self.segments, self.lp, self.solver)
+        sched = Schedule.from_alpha(alpha, scenario.length)
+        T = sched.cycle_time
+        peaks = self.point_bounds(scenario, g.dwell, T)
+        diag = scenario.diagonal
+        diagnostics: dict[str, Any] = {
+            "dwell": g.dwell.tolist(),
+            "cycle_time": T,
+            "cycle_time_eq18": g.cycle_time,
+            "samples_per_cycle": int(ceil_samples(T, scenario.rate)),
+            "bounds": _bounds_of(peaks) if diag else {},
+            "bound_planned": g.value,
+            "lp": info["lp"],
+            "solver": info["solver"],
+            "lp_nudges": info["nudges"],
+            "greedy": {"rule": "max" if objective.name == "spectral-radius" else "decrease",
+                       "objective": objective.name, "steps": g.steps, "best_step": g.best_step,
+                       "stopped": g.stopped},
+            "gap": self.gap,
+            "max_depth": self.max_depth,
+        }
+        if not diag:
+            diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound the diagonal entries only"
+        return Schedule(profile=sched.profile, dwell=g.dwell.copy(), bound=float(np.max(peaks)) if diag else None,
+                        point_bounds=peaks, diagnostics=diagnostics)

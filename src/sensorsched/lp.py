@@ -1,0 +1,403 @@
+"""Linear programs shared by LP-based schedulers: solver choice, error handling, and the robust LP.
+
+The robust LP is the paper's Eq. 19 with its inequalities corrected: over the J inverse speeds
+alpha_j (s/m) of equal segments of length L / J,
+
+    minimise    sum_j alpha_j
+    subject to  sum_j alpha_j |segment_j ∩ F_i| >= required_time_i      for every point i,
+                1 / v_max <= alpha_j <= 1 / v_min                        for every segment j.
+
+A segment that straddles a region boundary counts with its overlap length only. :func:`min_time_profile`
+solves it in closed form when no segment touches two regions (the LP then separates by region) and with
+PuLP otherwise, and returns a canonical optimum that satisfies every dwell row exactly in floating point.
+
+Solvers are PuLP's: ``"highs"`` (the default) runs HiGHS in-process through ``highspy``;
+``"cbc"`` runs the CBC binary bundled with PuLP. Coefficients are always Python floats.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any, Literal
+
+import numpy as np
+import pulp
+from scipy import sparse
+
+from .errors import PlanningError
+from .scenario import Scenario
+
+__all__ = [
+    "SOLVERS",
+    "LpMethod",
+    "SolverName",
+    "solver",
+    "solve",
+    "affine",
+    "region_times",
+    "region_capacity",
+    "shared_segments",
+    "min_time_profile",
+]
+
+SolverName = Literal["highs", "cbc"]
+LpMethod = Literal["auto", "closed-form", "pulp"]
+SOLVERS: tuple[str, ...] = ("highs", "cbc")
+
+#: Safety margin on every dwell row, in units of the spacing of floats at the longest possible cycle
+#: time L / v_min: the profile's own arithmetic (cumulative boundary times) then still sees at least
+#: the required time. It is dropped where a region has no headroom left (dwell at its v_min capacity).
+_MARGIN_ULPS = 64.0
+#: Overlaps within this fraction of a segment's length count as equal (tie groups of the closed form).
+_TIE = 1e-9
+#: Solver values within this relative distance of a speed bound are snapped onto it.
+_SNAP = 1e-9
+
+
+_BANNER_SILENCED = False
+
+
+def _silence_highs_banner() -> None:
+    """HiGHS prints a copyright banner to file descriptor 1 when the first Highs object of a process is
+    made, whatever its options; make that first object once with the descriptor pointed at /dev/null."""
+    global _BANNER_SILENCED
+    if _BANNER_SILENCED:
+        return
+    _BANNER_SILENCED = True
+    try:
+        import highspy
+    except ImportError:
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def solver(name: str = "highs") -> pulp.LpSolver:
+    """The PuLP solver called ``name``: ``"highs"`` (HiGHS in-process via highspy) or ``"cbc"``.
+
+    Raises
+    ------
+    PlanningError
+        For an unknown name, or a solver that is not available in this environment.
+    """
+    if name == "highs":
+        _silence_highs_banner()
+        s: pulp.LpSolver = pulp.HiGHS(msg=False)
+    elif name == "cbc":
+        s = pulp.PULP_CBC_CMD(msg=False)
+    else:
+        raise PlanningError(f"unknown LP solver {name!r}; choose one of {', '.join(SOLVERS)}")
+    if not s.available():
+        raise PlanningError(f"LP solver {name!r} is not available (install highspy for 'highs')")
+    return s
+
+
+def solve(problem: pulp.LpProblem, name: str = "highs", *, what: str = "LP") -> str:
+    """Solve ``problem`` with solver ``name``; return PuLP's status string (always ``"Optimal"``).
+
+    Raises
+    ------
+    PlanningError
+        Naming ``what`` was solved, the solver and its status, when the solve fails or is not optimal.
+    """
+    s = solver(name)
+    try:
+        problem.solve(s)
+    except pulp.PulpSolverError as e:
+        raise PlanningError(f"{what}: solver {name!r} failed: {str(e).splitlines()[0]}") from e
+    status = pulp.LpStatus.get(problem.status, str(problem.status))
+    if status != "Optimal":
+        raise PlanningError(f"{what}: solver {name!r} returned status {status!r}")
+    return status
+
+
+def affine(terms: list[tuple[pulp.LpVariable, float]], constant: float = 0.0) -> pulp.LpAffineExpression:
+    """A PuLP affine expression from (variable, coefficient) pairs, coefficients cast to Python floats."""
+    return pulp.LpAffineExpression([(v, float(c)) for v, c in terms], constant=float(constant))
+
+
+def region_times(overlaps: sparse.csr_array, alpha: np.ndarray) -> np.ndarray:
+    """Time (s) spent in each region per cycle, sum_j alpha_j |segment_j ∩ F_i|; shape (N,).
+
+    This is the arithmetic in which :func:`min_time_profile` guarantees its dwell rows.
+    """
+    return np.asarray(overlaps @ np.asarray(alpha, dtype=float), dtype=float)
+
+
+def region_capacity(scenario: Scenario, segments: int) -> np.ndarray:
+    """The most time (s) each region can get per cycle: every segment it touches at v_min; shape (N,).
+
+    A required time within this (compared in floating point) is feasible for :func:`min_time_profile`.
+    """
+    ov = scenario.segment_overlaps(segments)
+    return region_times(ov, np.full(segments, 1.0 / scenario.v_min))
+
+
+def shared_segments(overlaps: sparse.csr_array) -> np.ndarray:
+    """Which segments touch two or more regions: bool (J,)."""
+    csc = sparse.csc_array(overlaps)
+    csc.eliminate_zeros()
+    return np.diff(csc.indptr) >= 2
+
+
+def _tie_groups(o: np.ndarray, seg: float) -> list[np.ndarray]:
+    """Indices into ``o`` grouped by equal overlap (to _TIE * seg), largest overlap first."""
+    order = np.argsort(-o, kind="stable")
+    groups: list[list[int]] = []
+    lead = np.inf
+    for k in order:
+        if not groups or lead - o[k] > _TIE * seg:
+            groups.append([int(k)])
+            lead = o[k]
+        else:
+            groups[-1].append(int(k))
+    return [np.array(g, dtype=np.int64) for g in groups]
+
+
+def _fill_region(alpha: np.ndarray, cols: np.ndarray, o: np.ndarray, need: float, lo: float, hi: float,
+                 seg: float) -> None:
+    """Raise alpha on one region's segments from lo by ``need`` seconds of region time, canonically.
+
+    Largest overlap first (fully covered segments first), each tie group raised uniformly, up to hi.
+    """
+    for g in _tie_groups(o, seg):
+        if need <= 0:
+            return
+        og = float(o[g].sum())
+        room = og * (hi - lo)
+        if need < room:
+            alpha[cols[g]] = lo + need / og
+            return
+        alpha[cols[g]] = hi
+        need -= room
+
+
+def _enforce(alpha: np.ndarray, ov: sparse.csr_array, required: np.ndarray, target: np.ndarray,
+             hi: float, seg: float) -> int:
+    """Nudge alpha up until every dwell row reaches its target exactly in floating point.
+
+    Raises the region's raisable segments with the largest overlap. Returns the number of nudges.
+    Raises PlanningError if a row stays below its hard requirement with no headroom left.
+    """
+    nudges = 0
+    for _ in range(200):
+        t = region_times(ov, alpha)
+        short = np.flatnonzero(t < target)
+        if short.size == 0:
+            return nudges
+        progressed = False
+        for i in short:
+            cols = ov.indices[ov.indptr[i]:ov.indptr[i + 1]]
+            o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
+            room = (alpha[cols] < hi) & (o > 0)
+            if not room.any():
+                if t[i] < required[i]:
+                    raise PlanningError(f"robust LP: point {i} cannot get {required[i]:.12g} s in its sensing "
+                                        f"region (at most {t[i]:.12g} s at v_min)")
+                target[i] = t[i]  # the margin does not fit; the hard requirement holds
+                continue
+            sub = np.flatnonzero(room)
+            g = sub[_tie_groups(o[sub], seg)[0]]
+            delta = (target[i] - t[i]) / float(o[g].sum())
+            new = np.minimum(alpha[cols[g]] + delta, hi)
+            stuck = new <= alpha[cols[g]]
+            new[stuck] = np.minimum(np.nextafter(alpha[cols[g]][stuck], np.inf), hi)
+            alpha[cols[g]] = new
+            nudges += 1
+            progressed = True
+        if not progressed:
+            return nudges
+    raise PlanningError("robust LP: the dwell rows did not settle after 200 nudges (numerical trouble)")
+
+
+def _components(ov: sparse.csr_array) -> tuple[int, np.ndarray]:
+    """Connected components of regions linked by shared segments: (count, label per point)."""
+    n = ov.shape[0]
+    b = sparse.csr_array((np.ones_like(ov.data), ov.indices, ov.indptr), shape=ov.shape)
+    adj = (b @ b.T) > 0
+    from scipy.sparse.csgraph import connected_components
+
+    k, labels = connected_components(sparse.csr_array(adj), directed=False)
+    return int(k), np.asarray(labels[:n])
+
+
+def _check_feasible(required: np.ndarray, capacity: np.ndarray) -> None:
+    bad = np.flatnonzero(required > capacity)
+    if bad.size:
+        i = int(bad[0])
+        what = "is never sensed" if capacity[i] == 0 else f"gets at most {capacity[i]:.6g} s at v_min"
+        raise PlanningError(f"robust LP infeasible: point {i} needs {required[i]:.6g} s in its sensing region "
+                            f"but {what}")
+
+
+def _solve_pulp(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: float, seg: float,
+                name: str) -> np.ndarray:
+    """The raw LP solution from PuLP: alpha (J,), lo on segments outside every region."""
+    J = ov.shape[1]
+    alpha = np.full(J, lo)
+    touched = np.unique(ov.indices[ov.data > 0])
+    rows = np.flatnonzero(required > region_times(ov, alpha))
+    if rows.size == 0 or touched.size == 0:
+        return alpha
+    prob = pulp.LpProblem("robust_velocity_eq19", pulp.LpMinimize)
+    x = {int(j): pulp.LpVariable(f"a{int(j)}", lowBound=float(lo), upBound=float(hi)) for j in touched}
+    prob += affine([(x[j], seg) for j in x])
+    for i in rows:
+        cols = ov.indices[ov.indptr[i]:ov.indptr[i + 1]]
+        o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
+        prob += affine([(x[int(j)], float(c)) for j, c in zip(cols, o, strict=True) if c > 0]) >= float(required[i]), \
+            f"dwell_{int(i)}"
+    solve(prob, name, what="robust LP (Eq. 19)")
+    for j, v in x.items():
+        val = v.value()
+        alpha[j] = lo if val is None else float(val)
+    return np.clip(alpha, lo, hi)
+
+
+def _canonical_shared(alpha: np.ndarray, ov: sparse.csr_array, cols: np.ndarray, lo: float, hi: float,
+                      seg: float) -> None:
+    """Make the solver's values on segments shared between regions canonical where the LP allows it.
+
+    Segments with identical overlap columns are interchangeable: they get their mean (which keeps every
+    row and the objective). Values within _SNAP of a bound are snapped onto it.
+    """
+    csc = sparse.csc_array(ov)
+    keys: dict[tuple, list[int]] = {}
+    for j in cols:
+        r = csc.indices[csc.indptr[j]:csc.indptr[j + 1]]
+        v = csc.data[csc.indptr[j]:csc.indptr[j + 1]]
+        key = tuple((int(a), round(float(b) / (_TIE * seg))) for a, b in zip(r, v, strict=True) if b > 0)
+        keys.setdefault(key, []).append(int(j))
+    for group in keys.values():
+        g = np.array(group)
+        alpha[g] = float(np.mean(alpha[g]))
+    a = alpha[cols]
+    a = np.where(np.abs(a - lo) <= _SNAP * lo, lo, a)
+    a = np.where(np.abs(a - hi) <= _SNAP * hi, hi, a)
+    alpha[cols] = np.clip(a, lo, hi)
+
+
+def min_time_profile(
+    scenario: Scenario,
+    required_time: np.ndarray,
+    segments: int,
+    method: LpMethod = "auto",
+    solver: str = "highs",
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Fastest inverse-speed profile that spends at least ``required_time`` in every sensing region.
+
+    Solves the robust LP (Eq. 19, corrected): minimise the cycle time (L / J) sum_j alpha_j subject to
+    sum_j alpha_j |segment_j ∩ F_i| >= required_time_i and 1/v_max <= alpha_j <= 1/v_min.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies the sensing regions (through ``segment_overlaps``), ``v_min`` and ``v_max``.
+    required_time : array, shape (N,)
+        Seconds each point's sensing region must be occupied per cycle (e.g. d_i / rate); entries
+        <= 0 impose nothing. Points with several sensing intervals count their total time.
+    segments : int
+        J, the number of equal segments.
+    method : {"auto", "closed-form", "pulp"}
+        ``closed-form`` needs every segment to touch at most one region: per region, raise the
+        segments with the largest overlap first (fully covered ones first, each group of equal overlap
+        uniformly) up to 1/v_min. ``pulp`` solves the LP with ``solver``; ``auto`` (default) uses the
+        closed form when it applies and PuLP otherwise.
+    solver : {"highs", "cbc"}
+        PuLP solver for the ``pulp`` path.
+
+    Returns
+    -------
+    alpha : array, shape (J,)
+        Inverse speeds in s/m. Canonical: independent of the solver. Regions that share no segment with
+        another get the closed-form optimum on either path (on the ``pulp`` path the solver's optimum
+        is checked to equal it); on segments shared by several regions the solver's optimum is kept,
+        with interchangeable segments (identical overlap columns) averaged and values snapped to the
+        bounds. Every dwell row holds exactly in floating point in the arithmetic of
+        :func:`region_times`, with a margin of a few ulps of L / v_min where the region has headroom.
+    info : dict
+        ``lp`` ("closed-form" or "pulp"), ``solver`` (name or None), ``cycle_time`` (s),
+        ``solver_cycle_time`` (s, the raw solver optimum, or None), ``shared_segments`` (count),
+        ``nudges`` (post-processing steps that restored exact dwell rows).
+
+    Raises
+    ------
+    PlanningError
+        When the LP is infeasible (naming the first point whose region cannot hold its required time
+        even at v_min), ``closed-form`` is asked for with shared segments, or the solver fails.
+    """
+    if method not in ("auto", "closed-form", "pulp"):
+        raise PlanningError(f"unknown LP method {method!r}; choose auto, closed-form or pulp")
+    req = np.asarray(required_time, dtype=float).reshape(-1)
+    if req.shape != (scenario.N,):
+        raise PlanningError(f"required_time has shape {req.shape} for {scenario.N} points")
+    if not np.all(np.isfinite(req)):
+        raise PlanningError("required_time must be finite")
+    ov = scenario.segment_overlaps(segments)
+    L, J = scenario.length, int(segments)
+    seg = L / J
+    lo, hi = 1.0 / float(scenario.v_max), 1.0 / float(scenario.v_min)
+    capacity = region_times(ov, np.full(J, hi))
+    _check_feasible(req, capacity)
+    shared = shared_segments(ov)
+    n_shared = int(shared.sum())
+    if method == "closed-form" and n_shared:
+        j = int(np.flatnonzero(shared)[0])
+        who = ov[:, [j]].nonzero()[0].tolist()
+        raise PlanningError(f"robust LP: the closed form needs every segment to touch at most one region, but "
+                            f"{n_shared} segments are shared (segment {j} by points {who}); use lp: pulp or auto")
+    use_pulp = method == "pulp" or (method == "auto" and n_shared > 0)
+    margin = _MARGIN_ULPS * float(np.spacing(L / float(scenario.v_min)))
+    target = np.where(req > 0, np.minimum(req + margin, capacity), req)
+
+    alpha = np.full(J, lo)
+    solver_T = None
+    if use_pulp:
+        raw = _solve_pulp(ov, req, lo, hi, seg, solver)
+        solver_T = float(seg * raw.sum())
+        k, label = _components(ov)
+        single = np.bincount(label, minlength=k) == 1
+        alpha[:] = raw
+        shared_cols: list[np.ndarray] = []
+        for c in range(k):
+            members = np.flatnonzero(label == c)
+            cols = np.unique(np.concatenate([ov.indices[ov.indptr[i]:ov.indptr[i + 1]] for i in members]))
+            if single[c]:
+                i = int(members[0])
+                o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
+                alpha[cols] = lo
+                _fill_region(alpha, cols, o, float(target[i] - region_times(ov[[i]], alpha)[0]), lo, hi, seg)
+                cf, sv = float(seg * alpha[cols].sum()), float(seg * raw[cols].sum())
+                if cf > sv * (1 + 1e-7) + 1e-9:  # the closed form must be an optimum of the LP
+                    raise PlanningError(f"robust LP: closed form for point {i} takes {cf:.12g} s but the solver "
+                                        f"found {sv:.12g} s (internal error)")
+            elif cols.size:
+                shared_cols.append(cols)
+        if shared_cols:
+            _canonical_shared(alpha, ov, np.unique(np.concatenate(shared_cols)), lo, hi, seg)
+    else:
+        for i in range(scenario.N):
+            if target[i] <= 0:
+                continue
+            cols = ov.indices[ov.indptr[i]:ov.indptr[i + 1]]
+            o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
+            base = float(region_times(ov[[i]], alpha)[0])
+            _fill_region(alpha, cols, o, float(target[i]) - base, lo, hi, seg)
+    nudges = _enforce(alpha, ov, req, target.copy(), hi, seg)
+    info: dict[str, Any] = {
+        "lp": "pulp" if use_pulp else "closed-form",
+        "solver": solver if use_pulp else None,
+        "cycle_time": float(seg * alpha.sum()),
+        "solver_cycle_time": solver_T,
+        "shared_segments": n_shared,
+        "nudges": nudges,
+    }
+    return alpha, info
