@@ -217,3 +217,37 @@ def test_registered_evaluator_rows(tmp_path):
         assert float(r["cycle_time"]) == pytest.approx(17.0)
     sim = [r for r in res.rows if r["evaluator"] == "simulate"]
     assert all(float(r["cycle_time"]) == pytest.approx(500 / 30) for r in sim)
+
+
+def _knockdown():
+    from sensorsched import PluginError
+    from sensorsched.registry import get_registry
+
+    try:
+        return get_registry().get("scheduler", "knockdown")
+    except PluginError:
+        pytest.skip("the knockdown scheduler is not registered (plugin not built yet)")
+
+
+def test_worst_phase_equals_the_knockdown_bound_on_padded_schedules():
+    """Lemma 3's bound is tight: on a schedule padded to whole sampling periods some phase attains it."""
+    Knockdown = _knockdown()
+    from sensorsched.registry import get_registry
+
+    sr = get_registry().get("objective", "spectral-radius")()
+    rng = seeded_rng(17)
+    for _ in range(10):
+        n = int(rng.integers(2, 8))
+        while True:
+            pos = np.sort(rng.uniform(0, 500, n))
+            if np.diff(np.concatenate([pos, [pos[0] + 500]])).min() > 35:
+                break
+        sc = tiny_scenario(positions=pos, W=rng.uniform(0, 1, n), V=float(rng.choice([5.0, 10.0, 20.0])),
+                           v_max=float(rng.choice([10.0, 30.0, 50.0])))
+        s = Knockdown().plan(sc, sr)
+        prof, _ = pad_profile(sc, s.profile)
+        # the bound uses ceil(T rate) of the realised T, which padding leaves unchanged
+        assert round(prof.cycle_time * sc.rate) == np.ceil(s.cycle_time * sc.rate - 1e-9)
+        res = steady_state(sc, prof, [sr])
+        assert res.values[0] == pytest.approx(s.bound, rel=1e-9)
+        assert np.all(res.point_peaks <= np.asarray(s.point_bounds) * (1 + 1e-9))
