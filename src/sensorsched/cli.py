@@ -31,6 +31,11 @@ def _parser() -> argparse.ArgumentParser:
     ve = sub.add_parser("verify", help="re-simulate every schedule of a results directory and compare")
     ve.add_argument("directory")
     ve.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance (default 1e-9)")
+    ex = sub.add_parser("export", help="write each schedule as speed_profile.csv and waypoints.csv")
+    ex.add_argument("results_dir", help="a results directory written by `sensorsched run`")
+    ex.add_argument("--out", help="where to write (default RESULTS_DIR/export)")
+    ex.add_argument("--spacing", type=float, help="largest distance between waypoints in m (default: the path's "
+                    "resolution)")
     return p
 
 
@@ -86,9 +91,19 @@ def _cmd_verify(a: argparse.Namespace) -> int:
     return 1 if bad or checked == 0 else 0
 
 
+def _cmd_export(a: argparse.Namespace) -> int:
+    from .export import export_results
+
+    done = export_results(a.results_dir, out=a.out, spacing=a.spacing)
+    where = {str(e.directory.parents[2]) for e in done} or {a.out or f"{a.results_dir}/export"}
+    print(f"exported {len(done)} schedule(s) to {', '.join(sorted(where))} (see index.csv there)")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify}[args.command]
+    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify,
+           "export": _cmd_export}[args.command]
     try:
         return cmd(args)
     except SensorschedError as e:

@@ -1,0 +1,197 @@
+"""Export planned schedules as inputs a flight controller can follow: a speed profile and timed waypoints.
+
+For every trial and schedule of a results directory, :func:`export_results` writes
+
+``speed_profile.csv``
+    One row per segment j of the piecewise-constant profile: ``segment``, ``theta_start_m``,
+    ``theta_end_m`` (arc length, m), ``speed_mps`` (m/s) and ``alpha_spm`` (inverse speed, s/m).
+``waypoints.csv``
+    One cycle as timed waypoints from theta = 0 at t = 0: ``t_s`` (s), ``theta_m`` (m), ``x_m``,
+    ``y_m`` (m), ``heading_rad`` (direction of travel, radians counter-clockwise from +x) and
+    ``speed_mps``, the speed to fly from this waypoint to the next. Waypoints sit on every segment
+    boundary and, in between, no further apart than ``spacing`` m (default: the path's resolution), so
+    the straight legs between them follow a curved path closely. The last row is the return to
+    theta = 0 at t = T (``theta_m`` = L) and carries the first segment's speed for the next lap.
+
+The path is rebuilt from ``DIR/spec.resolved.yaml`` (the resolved spec under ``spec``) with the same
+registered components, one per sweep point. Files go to ``OUT/<sweep>/trial-<trial>/<scheduler>--<plan
+objective>/``, with ``OUT/index.csv`` listing them (default OUT: ``DIR/export``). Floats are written
+with ``repr`` so they read back exactly.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .errors import ResultsError, SensorschedError
+from .interfaces import Path
+from .profile import VelocityProfile
+from .results import format_cell, write_atomic
+
+__all__ = ["SPEED_COLUMNS", "WAYPOINT_COLUMNS", "Exported", "speed_profile_rows", "waypoint_rows",
+           "write_schedule", "export_results"]
+
+SPEED_COLUMNS = ["segment", "theta_start_m", "theta_end_m", "speed_mps", "alpha_spm"]
+WAYPOINT_COLUMNS = ["t_s", "theta_m", "x_m", "y_m", "heading_rad", "speed_mps"]
+
+
+@dataclass(frozen=True)
+class Exported:
+    """One exported schedule: where it came from and the directory holding its two CSV files."""
+
+    sweep: str
+    trial: int
+    scheduler: str
+    plan_objective: str
+    cycle_time: float
+    directory: FsPath
+
+
+def speed_profile_rows(profile: VelocityProfile) -> list[dict[str, Any]]:
+    """The J rows of ``speed_profile.csv``: segment index, its arc range (m), speed (m/s), alpha (s/m)."""
+    seg = profile.segment_length
+    J = profile.segments
+    return [
+        {"segment": j, "theta_start_m": j * seg, "theta_end_m": profile.length if j == J - 1 else (j + 1) * seg,
+         "speed_mps": float(1.0 / profile.alpha[j]), "alpha_spm": float(profile.alpha[j])}
+        for j in range(J)
+    ]
+
+
+def waypoint_thetas(profile: VelocityProfile, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Arc positions of the waypoints over one cycle, 0 .. L inclusive, and the segment of each (the one
+    flown from it; the last, at L, gets segment 0). Every boundary jL/J is a waypoint; ``spacing`` (m)
+    caps the distance between consecutive waypoints."""
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise SensorschedError(f"export: spacing must be a positive length in m, got {spacing}")
+    J, seg = profile.segments, profile.segment_length
+    per = max(1, int(math.ceil(seg / spacing - 1e-9)))
+    j = np.repeat(np.arange(J), per)
+    frac = np.tile(np.arange(per) / per, J)
+    theta = (j + frac) * seg
+    return np.append(theta, profile.length), np.append(j, 0)
+
+
+def waypoint_rows(path: Path, profile: VelocityProfile, spacing: float | None = None) -> list[dict[str, Any]]:
+    """The rows of ``waypoints.csv`` for one cycle of ``profile`` on ``path`` (see the module docstring)."""
+    if abs(path.length - profile.length) > 1e-9 * max(1.0, path.length):
+        raise ResultsError(f"export: the path is {path.length!r} m long but the schedule was planned for "
+                           f"{profile.length!r} m")
+    theta, seg_of = waypoint_thetas(profile, float(spacing if spacing is not None else path.resolution))
+    J, L, seg = profile.segments, profile.length, profile.segment_length
+    j = np.minimum(np.floor(theta / seg).astype(np.int64), J - 1)
+    t = profile.boundary_times[j] + (theta - j * seg) * profile.alpha[j]
+    t[-1] = profile.cycle_time
+    xy = path.position(np.mod(theta, L))
+    heading = path.heading(np.mod(theta, L))
+    speed = 1.0 / profile.alpha[seg_of]
+    return [
+        {"t_s": float(t[k]), "theta_m": float(theta[k]), "x_m": float(xy[k, 0]), "y_m": float(xy[k, 1]),
+         "heading_rad": float(heading[k]), "speed_mps": float(speed[k])}
+        for k in range(theta.size)
+    ]
+
+
+def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([format_cell(r[c]) for c in columns])
+    return buf.getvalue()
+
+
+def write_schedule(directory: str | FsPath, path: Path, profile: VelocityProfile,
+                   spacing: float | None = None) -> tuple[FsPath, FsPath]:
+    """Write ``speed_profile.csv`` and ``waypoints.csv`` for one schedule into ``directory``."""
+    d = FsPath(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    sp, wp = d / "speed_profile.csv", d / "waypoints.csv"
+    write_atomic(sp, _csv(speed_profile_rows(profile), SPEED_COLUMNS))
+    write_atomic(wp, _csv(waypoint_rows(path, profile, spacing), WAYPOINT_COLUMNS))
+    return sp, wp
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._=+-]+", "_", text).strip("_") or "_"
+
+
+def _paths_by_sweep(spec_doc: dict[str, Any], source: str) -> dict[str, Path]:
+    from .registry import get_registry
+    from .spec import build_component, expand_sweep, parse_spec
+
+    registry = get_registry()
+    spec = parse_spec(spec_doc, source=source, registry=registry)
+    out: dict[str, Path] = {}
+    for point in expand_sweep(spec, source=source, registry=registry):
+        out[point.label] = build_component("path", point.spec.scenario.path, registry=registry, source=source,
+                                           field="scenario.path")  # type: ignore[assignment]
+    return out
+
+
+def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    spec_file, trials_file = results_dir / "spec.resolved.yaml", results_dir / "trials.jsonl"
+    for f in (spec_file, trials_file):
+        if not f.exists():
+            raise ResultsError(f"{results_dir}: no {f.name} (is this a finished `sensorsched run` directory? "
+                               "rerun the same command to finish and export it)")
+    doc = yaml.safe_load(spec_file.read_text())
+    if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
+        raise ResultsError(f"{spec_file}: holds no resolved spec under 'spec'")
+    try:
+        records = [json.loads(line) for line in trials_file.read_text().splitlines() if line.strip()]
+    except json.JSONDecodeError as e:
+        raise ResultsError(f"{trials_file}: not valid JSON lines ({e})") from None
+    return doc["spec"], records
+
+
+def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
+                   spacing: float | None = None) -> list[Exported]:
+    """Export every schedule of every trial in ``results_dir`` (see the module docstring).
+
+    Parameters
+    ----------
+    results_dir
+        A directory written by ``sensorsched run``.
+    out
+        Where to write; default ``results_dir/export``.
+    spacing
+        Largest distance (m) between consecutive waypoints; default the path's resolution.
+
+    Returns
+    -------
+    One :class:`Exported` per schedule, in trial order; ``OUT/index.csv`` lists the same.
+    """
+    rd = FsPath(results_dir)
+    spec_doc, records = _read(rd)
+    paths = _paths_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
+    dest = FsPath(out) if out is not None else rd / "export"
+    done: list[Exported] = []
+    for rec in records:
+        sweep = str(rec["sweep"])
+        if sweep not in paths:
+            raise ResultsError(f"{rd}: trial {rec['trial']} belongs to sweep point {sweep!r}, not in the spec")
+        path = paths[sweep]
+        for s in rec["schedules"]:
+            profile = VelocityProfile(np.asarray(s["alpha"], dtype=float), float(rec["path_length"]))
+            d = dest / _slug(sweep) / f"trial-{int(rec['trial']):04d}" / _slug(f"{s['scheduler']}--{s['plan_objective']}")
+            write_schedule(d, path, profile, spacing)
+            done.append(Exported(sweep, int(rec["trial"]), str(s["scheduler"]), str(s["plan_objective"]),
+                                 profile.cycle_time, d))
+    index = [{"sweep": e.sweep, "trial": e.trial, "scheduler": e.scheduler, "plan_objective": e.plan_objective,
+              "cycle_time_s": e.cycle_time, "directory": str(e.directory.relative_to(dest))} for e in done]
+    dest.mkdir(parents=True, exist_ok=True)
+    write_atomic(dest / "index.csv", _csv(index, ["sweep", "trial", "scheduler", "plan_objective", "cycle_time_s",
+                                                  "directory"]))
+    return done
