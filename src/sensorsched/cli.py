@@ -95,8 +95,7 @@ def _cmd_export(a: argparse.Namespace) -> int:
     from .export import export_results
 
     done = export_results(a.results_dir, out=a.out, spacing=a.spacing)
-    where = {str(e.directory.parents[2]) for e in done} or {a.out or f"{a.results_dir}/export"}
-    print(f"exported {len(done)} schedule(s) to {', '.join(sorted(where))} (see index.csv there)")
+    print(f"exported {len(done)} schedule(s) to {a.out or f'{a.results_dir}/export'} (listed in index.csv there)")
     return 0
 
 
