@@ -174,7 +174,8 @@ def _fill_region(alpha: np.ndarray, cols: np.ndarray, o: np.ndarray, need: float
         og = float(o[g].sum())
         room = og * (hi - lo)
         if need < room:
-            alpha[cols[g]] = lo + need / og
+            val = lo + need / og
+            alpha[cols[g]] = hi if hi - val <= 1e-12 * hi else val  # no rounding-sized gaps below v_min
             return
         alpha[cols[g]] = hi
         need -= room
