@@ -13,7 +13,8 @@ the stability rows. Under the stability rows every peak row is <= 0, so B = 0 at
 and the solver returns an arbitrary feasible vertex: that result depends on the solver and is not
 canonical.
 
-Expressions are built from Python floats (PuLP mishandles numpy scalars in places).
+Solvers and expressions come from :mod:`sensorsched.lp` (``solve``: HiGHS in-process or CBC, a
+PlanningError on any status but optimal; ``affine``: coefficients as Python floats).
 """
 
 from __future__ import annotations
@@ -23,27 +24,15 @@ from typing import Literal
 import numpy as np
 import pulp
 
-from sensorsched import PlanningError
+from sensorsched.lp import affine, solve
 
 from .model import AccumulationModel
 
-__all__ = ["solver", "solve_pulp", "canonical"]
-
-
-def solver(name: str) -> pulp.LpSolver:
-    """A quiet PuLP solver: ``highs`` (in-process through highspy) or ``cbc`` (PuLP's bundled CBC).
-
-    Private stand-in for ``sensorsched.lp.solver``, which did not exist when this plugin was written.
-    """
-    if name == "highs":
-        return pulp.HiGHS(msg=False)
-    if name == "cbc":
-        return pulp.PULP_CBC_CMD(msg=False)
-    raise PlanningError(f"first-order: unknown LP solver {name!r} (use 'highs' or 'cbc')")
+__all__ = ["solve_pulp", "canonical"]
 
 
 def _expr(pairs: list[tuple[pulp.LpVariable, float]]) -> pulp.LpAffineExpression:
-    return pulp.LpAffineExpression([(v, float(c)) for v, c in pairs if c != 0.0])
+    return affine([(v, c) for v, c in pairs if c != 0.0])
 
 
 def _rows(model: AccumulationModel) -> tuple[list[dict[int, float]], int]:
@@ -53,12 +42,6 @@ def _rows(model: AccumulationModel) -> tuple[list[dict[int, float]], int]:
         lo, hi = m.indptr[i], m.indptr[i + 1]
         rows.append({int(j): float(v) for j, v in zip(m.indices[lo:hi], m.data[lo:hi], strict=True)})
     return rows, m.shape[1]
-
-
-def _status(prob: pulp.LpProblem, stage: str) -> None:
-    st = pulp.LpStatus[prob.status]
-    if st != "Optimal":
-        raise PlanningError(f"first-order: the LP ({stage}) is {st.lower()}")
 
 
 def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "published"] = "corrected",
@@ -85,13 +68,11 @@ def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "publishe
                 coef = [(a[j], float(p[i]) * (s - r.get(j, 0.0))) for j in range(J)]
             prob += _expr(coef) - bound <= 0.0, f"peak{i}"
 
-    slv = solver(solver_name)
     prob = pulp.LpProblem("first_order_peak", pulp.LpMinimize)
     prob += pulp.LpAffineExpression([(B, 1.0)])
     peaks(prob, B)
     stability(prob)
-    prob.solve(slv)
-    _status(prob, "minimise the peak")
+    solve(prob, solver_name, what="first-order LP (minimise the peak)")
     b_star = float(B.varValue)
     if form == "published":
         return np.array([float(v.varValue) for v in a]), b_star
@@ -99,8 +80,7 @@ def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "publishe
     prob2 += _expr([(v, s) for v in a])
     peaks(prob2, b_star * (1 + 1e-9) + 1e-12)
     stability(prob2)
-    prob2.solve(slv)
-    _status(prob2, "minimise the cycle time")
+    solve(prob2, solver_name, what="first-order LP (minimise the cycle time)")
     return np.array([float(v.varValue) for v in a]), b_star
 
 
