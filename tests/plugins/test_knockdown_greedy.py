@@ -1,0 +1,152 @@
+"""Greedy Knockdown: Eq. 18, the v_min capacity, the safe end condition, and exhaustive search for N <= 3."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from sensorsched.lp import region_capacity
+from sensorsched.testing import tiny_scenario
+from sensorsched_knockdown import Knockdown
+from sensorsched_knockdown.cycle import CycleModel, union_length
+from sensorsched_knockdown.greedy import dwell_values, greedy_knockdown, v_min_capacity
+
+OBJECTIVES = ("spectral-radius", "trace", "log-det")
+
+
+def _rule(registry, name):
+    obj = registry.get("objective", name)()
+    return ("max", None) if name == "spectral-radius" else ("decrease", obj.of_diagonal)
+
+
+def _scenarios(seed, count, n_max, *, v_min=0.1, zero_w=False):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        n = int(rng.integers(1, n_max + 1))
+        pos = np.sort(rng.uniform(0, 500, n))
+        W = rng.uniform(0, 1, n)
+        if zero_w and n > 1:
+            W[rng.integers(0, n)] = 0.0
+        sc = tiny_scenario(positions=pos, W=W, V=float(rng.choice([1.0, 10.0, 50.0])),
+                           v_max=float(rng.choice([10.0, 30.0, 50.0])), v_min=v_min,
+                           rate=float(rng.choice([0.5, 1.0, 2.0])))
+        if sc.single_interval and all(sc.region_lengths > 0):
+            out.append(sc)
+    return out
+
+
+def test_eq18_cycle_time():
+    sc = tiny_scenario(positions=(40.0, 200.0, 333.0), W=(0.5, 0.5, 0.5))
+    cyc = CycleModel.of(sc)
+    F = sc.region_lengths
+    assert cyc.free_length == pytest.approx(sc.length - F.sum())
+    d = np.array([[1, 1, 1], [5, 1, 2], [40, 3, 1]])
+    expect = (sc.length - F.sum()) / 30 + np.maximum(F[None] / 30, d / 1.0).sum(-1)
+    assert cyc(d) == pytest.approx(expect)
+    assert cyc(np.ones(3, int)) == pytest.approx(sc.length / 30)  # every region crossed in > 1 s at 30 m/s
+
+
+def test_union_length_of_overlapping_regions():
+    sc = tiny_scenario(positions=(100.0, 110.0), W=(0.5, 0.5))
+    a, b = sc.points[0].intervals[0], sc.points[1].intervals[0]
+    assert union_length(sc) == pytest.approx(b.end - a.start)
+
+
+def test_v_min_capacity():
+    cap = v_min_capacity(np.array([300.0, 299.9999999, 0.5, 12.25]), 1.0)
+    assert cap.tolist() == [300, 299, 0, 12]
+    assert v_min_capacity(np.array([1.5]), 2.0).tolist() == [3]
+    sc = tiny_scenario()
+    k = Knockdown()
+    c = k.capacity(sc)
+    assert np.all(c / sc.rate <= region_capacity(sc, k.segments))
+    assert np.all((c + 1) / sc.rate > region_capacity(sc, k.segments))
+
+
+@pytest.mark.parametrize("objective", OBJECTIVES)
+@pytest.mark.parametrize("gap", ["corrected", "published-2019"])
+def test_safe_end_condition_loses_nothing(registry, objective, gap):
+    """The safe stop returns the best of the whole path (run to its end: every point at capacity)."""
+    rule, reduce = _rule(registry, objective)
+    # v_min 0.4 m/s keeps the capacities (and the exhaustive runs) short
+    for sc in _scenarios(7 if gap == "corrected" else 8, 8, 5, v_min=0.4, zero_w=True):
+        cap = Knockdown().capacity(sc)
+        cyc = CycleModel.of(sc)
+        safe = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap)
+        full = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, end="exhaust")
+        assert full.stopped in ("path-end", "trivial")
+        assert safe.stopped in ("proved", "path-end", "trivial")
+        assert safe.value == full.value and np.array_equal(safe.dwell, full.dwell)
+        assert safe.best_step == full.best_step and safe.steps <= full.steps
+        assert np.all(safe.dwell <= cap) and np.all(safe.dwell >= 1)
+
+
+def test_safe_stop_is_early_on_the_paper_configuration(registry):
+    steps = []
+    for sc in _scenarios(11, 10, 6):
+        g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc))
+        steps.append(g.steps - g.best_step)
+    assert max(steps) <= 60, steps
+
+
+def test_the_value_is_computed_from_the_returned_dwell(registry):
+    for name in OBJECTIVES:
+        rule, reduce = _rule(registry, name)
+        red = reduce or (lambda x: np.max(x, axis=-1))
+        for sc in _scenarios(3, 4, 4):
+            g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), rule=rule,
+                                 reduce=reduce)
+            assert dwell_values(sc.W_diag, sc.V, CycleModel.of(sc), g.dwell[None], red)[0] == g.value
+            assert g.value == g.values.min() and g.values[g.best_step] == g.value
+
+
+def test_max_depth_stops_like_the_published_code():
+    sc = tiny_scenario(positions=(60.0, 250.0), W=(1.0, 0.05), V=50.0)
+    cyc, cap = CycleModel.of(sc), Knockdown().capacity(sc)
+    free = greedy_knockdown(sc.W_diag, sc.V, cyc, cap)
+    assert free.dwell.max() > 6  # the safe stop goes further here
+    g = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, max_depth=6)
+    assert g.stopped == "max-depth" and g.dwell.max() <= 6
+    assert g.value >= free.value
+
+
+def test_capacity_caps_the_dwell():
+    sc = tiny_scenario(positions=(60.0,), W=(1.0,), V=1000.0, v_min=5.0)
+    cap = Knockdown().capacity(sc)
+    g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap)
+    assert g.dwell[0] == cap[0] and g.stopped in ("path-end", "proved")
+
+
+def _exhaustive(sc, cap, reduce, gap="corrected"):
+    cyc = CycleModel.of(sc)
+    grid = np.array(list(itertools.product(*[range(1, c + 1) for c in cap])), dtype=np.int64)
+    vals = dwell_values(sc.W_diag, sc.V, cyc, grid, reduce, gap)
+    return float(vals.min()), grid[int(np.argmin(vals))]
+
+
+def test_greedy_against_exhaustive_search(registry, capsys):
+    """Greedy vs the best dwell vector over the whole capacity box, for N <= 3 (v_min 1.5 m/s keeps the
+    box small). Records how often the greedy is optimal; asserts only what always holds."""
+    report = {}
+    for name in OBJECTIVES:
+        rule, reduce = _rule(registry, name)
+        red = reduce or (lambda x: np.max(x, axis=-1))
+        hits, gaps = 0, []
+        scs = _scenarios(2024, 30, 3, v_min=1.5)
+        for sc in scs:
+            cap = Knockdown().capacity(sc)
+            g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap, rule=rule, reduce=reduce)
+            best, _ = _exhaustive(sc, cap, red)
+            assert g.value >= best - 1e-12 * abs(best)
+            if sc.N == 1:
+                assert g.value == best  # one point: the path visits every dwell
+            gap = (g.value - best) / abs(best) if best else 0.0
+            hits += gap <= 1e-12
+            gaps.append(gap)
+        report[name] = (hits, len(scs), max(gaps))
+    with capsys.disabled():
+        for name, (h, n, worst) in report.items():
+            print(f"\ngreedy optimal for {name}: {h}/{n} instances (worst relative excess {worst:.3g})", end="")
