@@ -1,8 +1,15 @@
-"""Periodic-Riccati scheduler (work in progress)."""
+"""The ``periodic-riccati`` scheduler: local search on dwell counts against the exact periodic steady state.
+
+See :mod:`sensorsched_periodic.scheduler` and ``docs/baselines.md``.
+"""
 
 from sensorsched import hookimpl
+
+from .scheduler import MAX_POINTS, PeriodicRiccati
+
+__all__ = ["PeriodicRiccati", "MAX_POINTS"]
 
 
 @hookimpl
 def sensorsched_register(registry):
-    pass
+    registry.add_scheduler(PeriodicRiccati)

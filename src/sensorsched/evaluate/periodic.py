@@ -37,7 +37,8 @@ extra time on segments outside every region); the evaluator's rows say so (``pad
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -97,6 +98,19 @@ class PeriodicResult:
     cycle_time: float
     padded: bool
     method: str
+
+
+@contextlib.contextmanager
+def _one_blas_thread() -> Iterator[None]:
+    """Run BLAS single-threaded: the DARE's matrices are small, and a multi-threaded OpenBLAS makes
+    their triangular solves ten times slower (more on a busy machine). No-op without threadpoolctl."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
 
 
 # --- padding and phases ---------------------------------------------------------------------------
@@ -339,14 +353,15 @@ def steady_state(
         peaks[:] = var.max(axis=1)
     else:
         Wm = scenario.W_matrix
-        for p in range(P):
-            if unobserved[p].any():
-                vals[p], peaks[p] = np.inf, np.where(unobserved[p], np.inf, np.nan)
-                continue
-            cov = cycle_covariances(observed[p], Wm, V, dt, P0)
-            for j, o in enumerate(objectives):
-                vals[p, j] = np.max(o.of_matrix(cov))
-            peaks[p] = np.diagonal(cov, axis1=-2, axis2=-1).max(axis=0)
+        with _one_blas_thread():
+            for p in range(P):
+                if unobserved[p].any():
+                    vals[p], peaks[p] = np.inf, np.where(unobserved[p], np.inf, np.nan)
+                    continue
+                cov = cycle_covariances(observed[p], Wm, V, dt, P0)
+                for j, o in enumerate(objectives):
+                    vals[p, j] = np.max(o.of_matrix(cov))
+                peaks[p] = np.diagonal(cov, axis1=-2, axis2=-1).max(axis=0)
     bad = unobserved.any(axis=1)
     vals[bad] = np.inf
     peaks = np.where(unobserved, np.inf, peaks)
