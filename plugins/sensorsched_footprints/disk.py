@@ -23,6 +23,10 @@ class Disk(Footprint):
             raise ParameterError("radius", f"must be a positive length in m, got {self.radius}")
 
     @property
+    def heading_relative(self) -> bool:
+        return True
+
+    @property
     def reach(self) -> float:
         return float(self.radius)
 

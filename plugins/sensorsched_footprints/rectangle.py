@@ -61,6 +61,10 @@ class CameraRectangle(Footprint):
             object.__setattr__(self, "across", 2 * self.altitude * math.tan(math.radians(self.half_fov_across_deg)))
 
     @property
+    def heading_relative(self) -> bool:
+        return self.orientation == "travel"
+
+    @property
     def reach(self) -> float:
         return 0.5 * math.hypot(self.along, self.across)  # type: ignore[arg-type]
 

@@ -15,6 +15,7 @@ class Circle(Path):
     """Circle of perimeter ``perimeter`` (m) centred at ``center`` (m); counter-clockwise travel."""
 
     name: ClassVar[str] = "circle"
+    homogeneous: ClassVar[bool] = True
     perimeter: float = 500.0
     center: tuple[float, float] = (0.0, 0.0)
 

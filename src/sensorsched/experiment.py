@@ -12,7 +12,7 @@ import sys
 import tempfile
 import warnings
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -147,6 +147,12 @@ def run(
                 registry.pm.hook.sensorsched_trial_done(sweep=labels[s], trial=t, rows=rows)
                 if bar is not None:
                     bar.update(1)
+    except BrokenExecutor as e:
+        n = len(store.done())
+        raise SensorschedError(
+            f"{source}: a worker process died ({type(e).__name__}); {n} of {len(tasks)} trials are stored, "
+            "the others are missing: run the same command again to resume them"
+        ) from None
     finally:
         if bar is not None:
             bar.close()

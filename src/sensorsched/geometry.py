@@ -20,6 +20,7 @@ from .scenario import SensingInterval
 
 __all__ = ["sensing_intervals", "find_overlaps", "segment_overlaps", "PathGrid"]
 
+MAX_GRID = 5e6  # samples of the path grid; beyond this the search is refused, not attempted
 _BISECTIONS = 60  # halves a grid step of up to ~1e5 m to below 1e-12 m
 
 
@@ -30,12 +31,50 @@ class PathGrid:
         self.path, self.footprint = path, footprint
         L = float(path.length)
         step = min(path.resolution, footprint.resolution / 8.0)
+        if not (np.isfinite(L) and np.isfinite(step) and step > 0 and L / step <= MAX_GRID):
+            from .errors import ScenarioError
+
+            raise ScenarioError(f"scenario: a path of {L:g} m searched at {step:g} m steps needs more than "
+                                f"{MAX_GRID:.0e} samples; the path is too long for the footprint's size")
         self.G = max(int(np.ceil(L / step)), 16)
         self.h = L / self.G
         self.theta = np.arange(self.G) * self.h
         self.xy = path.position(self.theta)
         self.heading = path.heading(self.theta)
         self.tree = cKDTree(self.xy)
+
+    @property
+    def homogeneous(self) -> bool:
+        """Whether on-path sensing intervals are shifts of one reference (homogeneous path, heading-
+        relative footprint)."""
+        return bool(getattr(self.path, "homogeneous", False) and self.footprint.heading_relative)
+
+    def reference(self) -> tuple[SensingInterval, ...]:
+        """Sensing intervals of the on-path point at theta = 0 (cached)."""
+        ref = self.__dict__.get("_reference")
+        if ref is None:
+            ref = self.intervals(self.path.position(np.zeros(1)))[0]
+            self.__dict__["_reference"] = ref
+        return ref
+
+    def on_path_intervals(self, arc: np.ndarray) -> list[tuple[SensingInterval, ...]]:
+        """Sensing intervals of points on the path at arc positions ``arc`` (m), shape (N,).
+
+        On a homogeneous path with a heading-relative footprint these are the reference intervals
+        shifted by each position (exact up to rounding); otherwise the general search.
+        """
+        arc = np.asarray(arc, dtype=float)
+        if not self.homogeneous:
+            return self.intervals(self.path.position(arc))
+        L = float(self.path.length)
+        ref = self.reference()
+        if len(ref) == 1 and ref[0].length(L) >= L:
+            return [ref] * arc.size
+        out = []
+        for s in arc:
+            ivs = tuple(SensingInterval(float(np.mod(iv.start + s, L)), float(np.mod(iv.end + s, L))) for iv in ref)
+            out.append(tuple(sorted(ivs, key=lambda iv: iv.start)))
+        return out
 
     def _inside(self, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
         return self.footprint.contains(q - self.path.position(theta), self.path.heading(theta))

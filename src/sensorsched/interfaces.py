@@ -39,6 +39,10 @@ class Path(Component, ABC):
     """
 
     kind: ClassVar[str] = "path"
+    #: True when every point of the path looks the same from the path (a circle): the path is mapped
+    #: onto itself by a rigid motion taking any theta to any other. Enables exact shift-invariant
+    #: sensing intervals for points on the path (with a heading-relative footprint).
+    homogeneous: ClassVar[bool] = False
 
     @property
     @abstractmethod
@@ -78,6 +82,12 @@ class Footprint(Component, ABC):
     @abstractmethod
     def resolution(self) -> float:
         """Smallest feature size (m) of the footprint, e.g. its shorter side; sets the search step."""
+
+    @property
+    def heading_relative(self) -> bool:
+        """True when the footprint turns with the vehicle (contains depends on the offset in the body
+        frame only). Default False, which is always safe."""
+        return False
 
     @abstractmethod
     def contains(self, offset: np.ndarray, heading: np.ndarray) -> np.ndarray:

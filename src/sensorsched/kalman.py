@@ -33,6 +33,10 @@ def update_matrix(cov: np.ndarray, V: np.ndarray, observed: np.ndarray) -> np.nd
         s = cov[rows, :, i]  # (b, N) = Sigma e_i
         gain = 1.0 / (s[:, i] + V[rows, i])
         cov[rows] -= (s[:, :, None] * s[:, None, :]) * gain[:, None, None]
+        # row and column i in the cancellation-free form Sigma_ij V_i / (Sigma_ii + V_i)
+        keep = s * (V[rows, i] * gain)[:, None]
+        cov[rows, i, :] = keep
+        cov[rows, :, i] = keep
     if points.size:
         cov += np.swapaxes(cov, -1, -2)
         cov *= 0.5

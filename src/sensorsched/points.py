@@ -50,6 +50,42 @@ def _set_overlaps(all_ivs: list[tuple[SensingInterval, ...]], L: float) -> bool:
     return False
 
 
+def _check_room(ivs: list[tuple[SensingInterval, ...]], L: float, count: int) -> None:
+    total = sum(iv.length(L) for p in ivs for iv in p)
+    if total >= L:
+        raise ScenarioError(f"scenario.points.count: {count} sensing regions of {total / count:.4g} m on average "
+                            f"cannot fit without overlap on a path of {L:.4g} m")
+
+
+def _whole_set_homogeneous(grid: PathGrid, count: int, rng: np.random.Generator,
+                           max_attempts: int) -> tuple[np.ndarray, list[tuple[SensingInterval, ...]]]:
+    """Whole-set rejection when every region is the same interval shifted to its point.
+
+    Then two regions overlap exactly when consecutive sorted positions (circularly) are closer than the
+    region length, so a batch of candidate sets is checked at once. Same distribution as one set at a
+    time: the first acceptable set of an iid sequence.
+    """
+    L = float(grid.path.length)
+    ell = grid.reference()[0].length(L)
+    if count * ell > L:
+        raise ScenarioError(f"scenario.points.count: {count} sensing regions of {ell:.4g} m cannot fit without "
+                            f"overlap on a path of {L:.4g} m")
+    done = 0
+    while done < max_attempts:
+        b = min(256, max_attempts - done)
+        pos = np.sort(rng.uniform(0.0, L, size=(b, count)), axis=1)
+        gaps = np.diff(pos, axis=1, append=pos[:, :1] + L) if count > 1 else np.full((b, 1), L)
+        ok = np.all(gaps >= ell, axis=1)
+        if ok.any():
+            p = pos[int(np.argmax(ok))]
+            return p, grid.on_path_intervals(p)
+        done += b
+    raise ScenarioError(
+        f"no set of {count} points without overlapping sensing regions in {max_attempts} attempts; "
+        "use points.sampler: sequential (a different distribution) or fewer points"
+    )
+
+
 def draw_positions(
     grid: PathGrid,
     count: int,
@@ -64,14 +100,18 @@ def draw_positions(
     ``max_attempts`` rejected sets (whole-set) or rejected draws of one point (sequential).
     """
     L = float(grid.path.length)
+    if sampler == "whole-set" and grid.homogeneous and len(grid.reference()) == 1:
+        return _whole_set_homogeneous(grid, count, rng, max_attempts)
     if sampler == "whole-set":
-        for _ in range(max_attempts):
+        for attempt in range(max_attempts):
             pos = np.sort(rng.uniform(0.0, L, count))
-            ivs = grid.intervals(grid.path.position(pos))
+            ivs = grid.on_path_intervals(pos)
             if any(not iv for iv in ivs):
                 continue
             if not _set_overlaps(ivs, L):
                 return pos, ivs
+            if attempt == 0:
+                _check_room(ivs, L, count)
         raise ScenarioError(
             f"no set of {count} points without overlapping sensing regions in {max_attempts} attempts; "
             "use points.sampler: sequential (a different distribution) or fewer points"
@@ -84,7 +124,7 @@ def draw_positions(
     for _ in range(count):
         for attempt in range(0, max_attempts, batch):
             cand = rng.uniform(0.0, L, min(batch, max_attempts - attempt))
-            cand_ivs = grid.intervals(grid.path.position(cand))
+            cand_ivs = grid.on_path_intervals(cand)
             chosen = None
             for p, ivs in zip(cand, cand_ivs, strict=True):
                 if not ivs:
@@ -93,6 +133,8 @@ def draw_positions(
                 if not _clash(a, b, A, Bd):
                     chosen = (float(p), ivs, a, b)
                     break
+            if chosen is None and attempt == 0 and cand_ivs and any(cand_ivs):
+                _check_room([c for c in cand_ivs[:1]] + [ivs for _, ivs in placed], L, len(placed) + 1)
             if chosen is not None:
                 placed.append((chosen[0], chosen[1]))
                 A, Bd = np.concatenate([A, chosen[2]]), np.concatenate([Bd, chosen[3]])

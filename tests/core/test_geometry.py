@@ -79,3 +79,26 @@ def test_find_overlaps_and_segment_overlaps():
     m = segment_overlaps(ivs, L, 10).toarray()
     assert np.allclose(m.sum(axis=1), [10.0, 6.0, 10.0])
     assert np.allclose(m[0, [0, 9]], [5.0, 5.0]) and np.allclose(m[2, 2], 10.0)
+
+
+@pytest.mark.parametrize("footprint,kw", [("camera-rectangle", {"along": 30.0, "across": 17.32}),
+                                          ("disk", {"radius": 9.0})])
+def test_shifted_reference_equals_general_search_on_a_circle(registry, footprint, kw):
+    from sensorsched.geometry import PathGrid
+
+    path, fp = _circle_and(registry, footprint, **kw)
+    grid = PathGrid(path, fp)
+    assert grid.homogeneous
+    arc = np.array([0.0, 3.7, 123.4, 499.99, 250.0])
+    fast = grid.on_path_intervals(arc)
+    slow = grid.intervals(path.position(arc))
+    for a, b in zip(fast, slow, strict=True):
+        assert len(a) == len(b) == 1
+        assert abs(a[0].start - b[0].start) < 1e-9 and abs(a[0].end - b[0].end) < 1e-9
+
+
+def test_axis_aligned_footprint_is_not_shift_invariant(registry):
+    from sensorsched.geometry import PathGrid
+
+    path, fp = _circle_and(registry, "camera-rectangle", along=30.0, across=17.32, orientation="axes")
+    assert not PathGrid(path, fp).homogeneous
