@@ -29,8 +29,9 @@ class PluginVenv:
         venv.EnvBuilder(with_pip=False, symlinks=os.name != "nt").create(self.root)
         self.bin = self.root / ("Scripts" if os.name == "nt" else "bin")
         self.python = self.bin / "python"
-        purelib = subprocess.run([str(self.python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                                 capture_output=True, text=True, check=True).stdout.strip()
+        ask = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+        purelib = subprocess.run([str(self.python), "-c", ask], capture_output=True, text=True,
+                                 check=True).stdout.strip()
         parents = [p for p in dict.fromkeys([*site.getsitepackages(), sysconfig.get_paths()["purelib"]])
                    if Path(p).is_dir()]
         lines = "".join(f"import site; site.addsitedir({p!r})\n" for p in parents)
@@ -53,7 +54,8 @@ class PluginVenv:
             env["SENSORSCHED_PLUGINS"] = ",".join([base, *plugins])
         return env
 
-    def run(self, command: str, cwd: Path, *plugins: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    def run(self, command: str, cwd: Path, *plugins: str,
+            timeout: float = 300) -> subprocess.CompletedProcess[str]:
         """Run a shell command in the venv; stdout and stderr are captured as text."""
         return subprocess.run(["bash", "-c", command], cwd=cwd, env=self.env(*plugins), capture_output=True,
                               text=True, timeout=timeout)

@@ -45,7 +45,8 @@ def blocks(text: str) -> list[Block]:
         prev = next((ln for ln in reversed(lines[:k]) if ln.strip()), "")
         mark = _MARK.match(prev.strip())
         end = next(j for j in range(k + 1, len(lines)) if lines[j].startswith("```"))
-        out.append(Block(m.group(1), mark.group(1) if mark else None, "\n".join(lines[k + 1:end]) + "\n", k + 1))
+        body = "\n".join(lines[k + 1:end]) + "\n"
+        out.append(Block(m.group(1), mark.group(1) if mark else None, body, k + 1))
         k = end + 1
     return out
 
@@ -83,8 +84,9 @@ def test_file_blocks_are_the_files_under_docs_examples():
         assert f.is_file(), f"plugin-guide.md:{b.line}: docs/examples/{name} does not exist"
         assert f.read_text() == b.text, f"plugin-guide.md:{b.line}: differs from docs/examples/{name}"
     on_disk = {p.relative_to(EXAMPLES).as_posix() for p in EXAMPLES.rglob("*")
-               if p.is_file() and "__pycache__" not in p.parts and ".pytest_cache" not in p.parts}
-    assert on_disk <= set(shown), f"files under docs/examples/ missing from the guide: {sorted(on_disk - set(shown))}"
+               if p.is_file() and not any(part.startswith((".", "__pycache__")) for part in p.parts)}
+    missing = sorted(on_disk - set(shown))
+    assert not missing, f"files under docs/examples/ missing from the guide: {missing}"
 
 
 def _hookspecs():
@@ -126,9 +128,11 @@ def test_a_new_user_following_the_guide_gets_a_scheduler_listed_and_running(plug
             else:
                 assert r.returncode == 0, f"{where} failed ({r.returncode})\n{r.stdout}\n{r.stderr}"
             for e in expected:
-                assert _norm(e) in output, f"{where}: output lacks {e!r}\n--- stdout\n{r.stdout}\n--- stderr\n{r.stderr}"
+                assert _norm(e) in output, (
+                    f"{where}: output lacks {e!r}\n--- stdout\n{r.stdout}\n--- stderr\n{r.stderr}")
             ran.append(cmd)
-    assert any(c.startswith("sensorsched plugins") for c in ran) and any(c.startswith("sensorsched run") for c in ran)
+    assert any(c.startswith("sensorsched plugins") for c in ran)
+    assert any(c.startswith("sensorsched run") for c in ran)
     rows = (work / "results" / "results.csv").read_text().splitlines()
     assert len(rows) == 1 + 16 and any(",slow-in-regions," in r for r in rows)
     assert (work / "results" / "export" / "index.csv").exists()

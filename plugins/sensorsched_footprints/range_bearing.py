@@ -15,7 +15,7 @@ __all__ = ["RangeBearing"]
 
 @dataclass(frozen=True, kw_only=True)
 class RangeBearing(Footprint):
-    """Sees a point at distance <= ``range`` m whose bearing is within +-``half_bearing_deg`` of the boresight.
+    """Sees points within ``range`` m and within +-``half_bearing_deg`` of the boresight's bearing.
 
     The boresight points ``bearing_offset_deg`` degrees counter-clockwise from the direction of travel
     (0: straight ahead, 90: to the left, 180: behind). The sector includes its edges and its apex (a
@@ -31,9 +31,9 @@ class RangeBearing(Footprint):
         if not (math.isfinite(self.range) and self.range > 0):
             raise ParameterError("range", f"must be a positive distance in m, got {self.range}")
         if not (0 < self.half_bearing_deg <= 180):
-            raise ParameterError("half_bearing_deg", f"must be in (0, 180] degrees, got {self.half_bearing_deg}")
+            raise ParameterError("half_bearing_deg", f"must be in (0, 180] deg, got {self.half_bearing_deg}")
         if not math.isfinite(self.bearing_offset_deg):
-            raise ParameterError("bearing_offset_deg", f"must be a finite angle, got {self.bearing_offset_deg}")
+            raise ParameterError("bearing_offset_deg", f"must be finite, got {self.bearing_offset_deg}")
 
     @property
     def reach(self) -> float:

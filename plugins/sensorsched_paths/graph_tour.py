@@ -114,7 +114,7 @@ class GraphTour(Path):
             a, b = index[str(e[0])], index[str(e[1])]
             w = float(e[2]) if len(e) == 3 else float(np.linalg.norm(self._xy[a] - self._xy[b]))
             if w <= 0:
-                raise ParameterError("edges", f"nodes {e[0]!r} and {e[1]!r} share a position; give the edge a weight")
+                raise ParameterError("edges", f"nodes {e[0]!r} and {e[1]!r} share a position; give a weight")
             G.add_edge(a, b, weight=w)
         return G, index
 

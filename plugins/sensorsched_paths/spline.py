@@ -51,9 +51,10 @@ class Spline(Path):
         if np.any(gaps <= 1e-12 * max(1.0, float(np.abs(w).max()))):
             k = int(np.argmin(gaps))
             raise ParameterError(f"waypoints[{k}]", "repeats the next waypoint")
-        speed = np.linalg.norm(self._derivative(np.linspace(0.0, self._U, 64 * w.shape[0], endpoint=False)), axis=-1)
+        u = np.linspace(0.0, self._U, 64 * w.shape[0], endpoint=False)
+        speed = np.linalg.norm(self._derivative(u), axis=-1)
         if speed.min() <= 1e-6 * self._U / w.shape[0]:
-            raise ParameterError("waypoints", "the spline through these waypoints has a cusp; move or add waypoints")
+            raise ParameterError("waypoints", "the spline through them has a cusp; move or add waypoints")
 
     # --- the spline in its chord-length parameter u ---------------------------------------------
     @cached_property
@@ -88,7 +89,8 @@ class Spline(Path):
     def _table(self) -> tuple[np.ndarray, np.ndarray]:
         """Table nodes u (sub-divided knots) and the arc length S at each, both shape (n * _SUB + 1,)."""
         k = self._knots
-        u = np.concatenate([np.linspace(k[i], k[i + 1], _SUB, endpoint=False) for i in range(k.size - 1)] + [k[-1:]])
+        sub = [np.linspace(k[i], k[i + 1], _SUB, endpoint=False) for i in range(k.size - 1)]
+        u = np.concatenate(sub + [k[-1:]])
         h = np.diff(u)
         q = u[:-1, None] + h[:, None] * _GL_X[None, :]
         pieces = (self._speed(q) * _GL_W[None, :]).sum(axis=1) * h

@@ -63,7 +63,8 @@ def speed_profile_rows(profile: VelocityProfile) -> list[dict[str, Any]]:
     seg = profile.segment_length
     J = profile.segments
     return [
-        {"segment": j, "theta_start_m": j * seg, "theta_end_m": profile.length if j == J - 1 else (j + 1) * seg,
+        {"segment": j, "theta_start_m": j * seg,
+         "theta_end_m": profile.length if j == J - 1 else (j + 1) * seg,
          "speed_mps": float(1.0 / profile.alpha[j]), "alpha_spm": float(profile.alpha[j])}
         for j in range(J)
     ]
@@ -181,17 +182,19 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
     for rec in records:
         sweep = str(rec["sweep"])
         if sweep not in paths:
-            raise ResultsError(f"{rd}: trial {rec['trial']} belongs to sweep point {sweep!r}, not in the spec")
+            raise ResultsError(f"{rd}: trial {rec['trial']} is of sweep point {sweep!r}, not in the spec")
         path = paths[sweep]
         for s in rec["schedules"]:
             profile = VelocityProfile(np.asarray(s["alpha"], dtype=float), float(rec["path_length"]))
-            d = dest / _slug(sweep) / f"trial-{int(rec['trial']):04d}" / _slug(f"{s['scheduler']}--{s['plan_objective']}")
+            name = _slug(f"{s['scheduler']}--{s['plan_objective']}")
+            d = dest / _slug(sweep) / f"trial-{int(rec['trial']):04d}" / name
             write_schedule(d, path, profile, spacing)
             done.append(Exported(sweep, int(rec["trial"]), str(s["scheduler"]), str(s["plan_objective"]),
                                  profile.cycle_time, d))
-    index = [{"sweep": e.sweep, "trial": e.trial, "scheduler": e.scheduler, "plan_objective": e.plan_objective,
-              "cycle_time_s": e.cycle_time, "directory": str(e.directory.relative_to(dest))} for e in done]
+    index = [{"sweep": e.sweep, "trial": e.trial, "scheduler": e.scheduler,
+              "plan_objective": e.plan_objective, "cycle_time_s": e.cycle_time,
+              "directory": str(e.directory.relative_to(dest))} for e in done]
     dest.mkdir(parents=True, exist_ok=True)
-    write_atomic(dest / "index.csv", _csv(index, ["sweep", "trial", "scheduler", "plan_objective", "cycle_time_s",
-                                                  "directory"]))
+    columns = ["sweep", "trial", "scheduler", "plan_objective", "cycle_time_s", "directory"]
+    write_atomic(dest / "index.csv", _csv(index, columns))
     return done

@@ -41,7 +41,8 @@ def test_waypoints_replay_the_profile(spline, tmp_path):
     assert np.array_equal(sp["segment"], np.arange(37))
     assert sp["theta_start_m"][0] == 0 and sp["theta_end_m"][-1] == spline.length
     assert np.array_equal(sp["theta_start_m"][1:], sp["theta_end_m"][:-1])
-    assert np.array_equal(sp["alpha_spm"], profile.alpha) and np.allclose(sp["speed_mps"] * sp["alpha_spm"], 1)
+    assert np.array_equal(sp["alpha_spm"], profile.alpha)
+    assert np.allclose(sp["speed_mps"] * sp["alpha_spm"], 1)
 
     rows, wp = _read(wp_file)
     assert list(rows[0]) == WAYPOINT_COLUMNS

@@ -117,8 +117,8 @@ def test_trials_jsonl_holds_point_peaks_and_results_the_time_average(registry, t
         sc = build_scenario(spec, rec["trial"], world)
         for s in rec["schedules"]:
             profile = VelocityProfile(np.array(s["alpha"]), sc.length)
-            sim = simulate(sc, profile, initial_positions=rec["initial_positions"], duration=300.0, window=100.0,
-                           objectives=objs)
+            sim = simulate(sc, profile, initial_positions=rec["initial_positions"], duration=300.0,
+                           window=100.0, objectives=objs)
             assert s["point_peaks"] == pytest.approx(sim.point_peaks.max(axis=0).tolist(), rel=1e-12)
             assert len(s["point_peaks"]) == len(rec["points"])
             rows = [r for r in res.rows if r["trial"] == rec["trial"] and r["scheduler"] == s["scheduler"]]

@@ -23,7 +23,8 @@ def _objectives(registry):
 def _scenario(registry, path, footprint, xy, W, V=4.0, v_max=30.0):
     xy = np.asarray(xy, dtype=float)
     ivs = sensing_intervals(path, footprint, xy)
-    pts = tuple(Point((float(a), float(b)), float("nan"), tuple(iv), V) for (a, b), iv in zip(xy, ivs, strict=True))
+    pts = tuple(Point((float(a), float(b)), float("nan"), tuple(iv), V)
+                for (a, b), iv in zip(xy, ivs, strict=True))
     return Scenario(path, footprint, pts, np.asarray(W, dtype=float), 1.0, 0.1, v_max)
 
 
@@ -64,8 +65,9 @@ def test_two_points_seen_at_once_match_the_stacked_textbook_update(registry, cor
     objs = _objectives(registry)
     duration = 300.0
     for theta0 in (0.0, 37.5):
-        res = simulate(sc, profile, initial_positions=[theta0], duration=duration, window=100.0, objectives=objs,
-                       series=True, initial_covariance=np.diag(sc.V) if correlated else None)
+        P0 = np.diag(sc.V) if correlated else None
+        res = simulate(sc, profile, initial_positions=[theta0], duration=duration, window=100.0,
+                       objectives=objs, series=True, initial_covariance=P0)
         pre, post, stacked = _dense_reference(sc, profile, theta0, duration, sc.V)
         assert stacked == 2, "the profile must put both points in the footprint at some sample"
         for m, o in enumerate(objs):
@@ -89,7 +91,8 @@ def test_a_point_with_two_intervals_is_observed_in_both(registry):
     assert len(ivs) == 2
     # analytic: half-width sqrt(8^2 - 5^2) about x = 100 on the way out (theta = x) and back (theta = 410 - x)
     half = np.sqrt(64 - 25)
-    assert [x for iv in ivs for x in (iv.start, iv.end)] == pytest.approx([100 - half, 100 + half, 310 - half, 310 + half])
+    ends = [x for iv in ivs for x in (iv.start, iv.end)]
+    assert ends == pytest.approx([100 - half, 100 + half, 310 - half, 310 + half])
     assert sc.region_lengths[0] == pytest.approx(4 * half)
     profile = VelocityProfile(np.full(41, 1 / 5.0), sc.length)
     trace = registry.get("objective", "trace")()

@@ -85,7 +85,8 @@ def test_yaw_half_turn_is_the_same_rectangle():
     one = sensing_intervals(SQUARE, CameraRectangle(along=30, across=12, yaw_deg=25.0), xy)
     two = sensing_intervals(SQUARE, CameraRectangle(along=30, across=12, yaw_deg=205.0), xy)
     for p, q in zip(one, two, strict=True):
-        assert p[0].start == pytest.approx(q[0].start, abs=TOL) and p[0].end == pytest.approx(q[0].end, abs=TOL)
+        assert p[0].start == pytest.approx(q[0].start, abs=TOL)
+        assert p[0].end == pytest.approx(q[0].end, abs=TOL)
 
 
 def test_axes_orientation_with_yaw_ignores_the_heading():
@@ -120,7 +121,7 @@ def test_forward_sensor_sees_a_point_ahead_from_range_until_overhead():
 def test_forward_sector_and_an_offset_point(h):
     r, d = 40.0, 5.0
     start, end = _interval(SQUARE, RangeBearing(range=r, half_bearing_deg=h), (500.0, d))
-    # seen while the point is at distance <= r and at most h off the heading: xi in [d / tan h, sqrt(r^2 - d^2)]
+    # seen at distance <= r and at most h off the heading: xi in [d / tan h, sqrt(r^2 - d^2)]
     assert start == pytest.approx(500.0 - math.sqrt(r * r - d * d), abs=TOL)
     assert end == pytest.approx(500.0 - d / math.tan(math.radians(h)), abs=TOL)
 

@@ -63,7 +63,8 @@ def test_positions_are_on_the_edges_at_unit_speed():
     p = GraphTour(nodes=NODES, edges=EDGES)
     v = p.vertices
     assert np.all(np.any(v != np.roll(v, 1, axis=0), axis=1)), "consecutive duplicate vertices"
-    starts = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(np.vstack([v, v[:1]]), axis=0), axis=1))])
+    edges = np.linalg.norm(np.diff(np.vstack([v, v[:1]]), axis=0), axis=1)
+    starts = np.concatenate([[0.0], np.cumsum(edges)])
     assert np.allclose(p.position(starts[:-1]), v)
     th = np.linspace(0, p.length, 10_001)
     steps = np.linalg.norm(np.diff(p.position(th), axis=0), axis=1)
@@ -97,10 +98,13 @@ def test_start_and_reverse():
 
 
 def test_integer_ids_survive_a_json_round_trip(registry):
-    entry = {"type": "graph-tour", "nodes": {1: [0, 0], 2: [60, 0], 3: [60, 40]}, "edges": [[1, 2], [2, 3], [3, 1]]}
+    entry = {"type": "graph-tour", "nodes": {1: [0, 0], 2: [60, 0], 3: [60, 40]},
+             "edges": [[1, 2], [2, 3], [3, 1]]}
     a = build_component("path", entry, registry=registry, source="t", field="scenario.path")
-    b = build_component("path", json.loads(json.dumps(entry)), registry=registry, source="t", field="scenario.path")
-    assert a.tour == b.tour and a.length == pytest.approx(b.length) and a.length == pytest.approx(100.0 + np.hypot(60, 40))
+    b = build_component("path", json.loads(json.dumps(entry)), registry=registry, source="t",
+                        field="scenario.path")
+    assert a.tour == b.tour and a.length == pytest.approx(b.length)
+    assert a.length == pytest.approx(100.0 + np.hypot(60, 40))
     assert hash(a) == hash(b)
 
 

@@ -33,7 +33,8 @@ def test_passes_through_every_waypoint_in_order():
     pos = s.waypoint_positions
     assert pos[0] == 0.0 and np.all(np.diff(pos) > 0) and pos[-1] < s.length
     assert np.allclose(s.position(pos), np.array(PENTAGON), atol=1e-9)
-    assert np.allclose(s.position(np.array([s.length, 2 * s.length + pos[2]])), [PENTAGON[0], PENTAGON[2]], atol=1e-9)
+    again = s.position(np.array([s.length, 2 * s.length + pos[2]]))
+    assert np.allclose(again, [PENTAGON[0], PENTAGON[2]], atol=1e-9)
 
 
 def test_length_matches_an_independent_dense_chord_sum():

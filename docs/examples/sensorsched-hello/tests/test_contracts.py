@@ -1,6 +1,7 @@
 """Every component of sensorsched-hello passes the sensorsched contract checks."""
 
 from sensorsched.testing import check_footprint, check_objective, check_path, check_process, check_scheduler
+
 from sensorsched_hello import Ellipse, Hotspot, MeanVariance, SlowInRegions, Stadium
 
 
