@@ -28,7 +28,8 @@ def test_baselines_spec(tmp_path):
     assert ex[0, "periodic-riccati", "spectral-radius"] <= ex[0, "knockdown", "spectral-radius"] * (1 + 1e-12)
     for name in ("trace", "log-det"):
         e = _exact(res.rows, name)
-        assert e[0, "periodic-riccati", name] <= e[0, "knockdown", name] + 1e-12 * abs(e[0, "knockdown", name])
+        kd = e[0, "knockdown", name]
+        assert e[0, "periodic-riccati", name] <= kd + 1e-12 * abs(kd)
 
 
 def test_correlated_spec(tmp_path):
@@ -36,7 +37,8 @@ def test_correlated_spec(tmp_path):
     res = run(spec, out=tmp_path / "c", progress=False)
     ex = _exact(res.rows)
     for t in range(2):
-        assert ex[t, "periodic-riccati", "spectral-radius"] <= ex[t, "knockdown", "spectral-radius"] * (1 + 1e-12)
+        kd = ex[t, "knockdown", "spectral-radius"]
+        assert ex[t, "periodic-riccati", "spectral-radius"] <= kd * (1 + 1e-12)
     rec = res.records[0]
     W = rec["W"]
     assert len(W) == 6 and len(W[0]) == 6  # a full, correlated W
