@@ -251,3 +251,13 @@ def test_worst_phase_equals_the_knockdown_bound_on_padded_schedules():
         res = steady_state(sc, prof, [sr])
         assert res.values[0] == pytest.approx(s.bound, rel=1e-9)
         assert np.all(res.point_peaks <= np.asarray(s.point_bounds) * (1 + 1e-9))
+
+
+def test_padding_without_free_segments_spreads_over_the_others():
+    sc = tiny_scenario(positions=(12.5, 37.5), W=(0.5, 0.5), perimeter=50.0)  # every segment touches a region
+    prof = VelocityProfile(np.full(4, 1 / 30), sc.length)
+    ov = sc.segment_overlaps(4)
+    assert np.all(np.bincount(ov.indices, minlength=4) > 0)
+    padded, flag = pad_profile(sc, prof)
+    assert flag and is_whole(padded.cycle_time, sc.rate)
+    assert np.all(ov @ padded.alpha >= ov @ prof.alpha)  # dwell only grows

@@ -31,8 +31,9 @@ rounding (for example a dwell of d / rate minus a few ulps).
 Points with W_i = 0 are constants: observed ones have steady variance 0; never observed ones keep their
 initial variance. A point with W_i > 0 never observed in a cycle makes every objective infinite.
 
-Schedules whose T * rate is not whole are padded first (:func:`sensorsched.profile.pad_to_whole`, the
-extra time on segments outside every region); the evaluator's rows say so (``padded``, ``cycle_time``).
+Schedules whose T * rate is not whole are padded first (:func:`pad_profile`: the extra time on segments
+outside every region, or, when those cannot take it, also on the others); the evaluator's rows say so
+(``padded``, ``cycle_time``).
 """
 
 from __future__ import annotations
@@ -115,19 +116,34 @@ def _one_blas_thread() -> Iterator[None]:
 
 # --- padding and phases ---------------------------------------------------------------------------
 def pad_profile(scenario: Scenario, profile: VelocityProfile) -> tuple[VelocityProfile, bool]:
-    """``profile`` padded to a whole number of sampling periods on segments outside every region.
+    """``profile`` padded to a whole number of sampling periods, on segments outside every region.
+
+    When those segments cannot absorb the extra time within v_min (or there are none: every segment
+    touches a region), they are slowed to v_min and the rest is spread uniformly over the other
+    segments. That lengthens some dwells, so every dwell time the schedule guarantees still holds.
 
     Raises
     ------
     EvaluationError
-        When the segments outside every region cannot absorb the extra time within v_min.
+        When the whole path at v_min cannot absorb the extra time.
     """
     if is_whole(profile.cycle_time, scenario.rate):
         return profile, False
     ov = scenario.segment_overlaps(profile.segments)
     free = np.bincount(ov.indices[ov.data > 0], minlength=profile.segments) == 0
+    a_max = 1.0 / scenario.v_min
+    target = float(ceil_samples(profile.cycle_time, scenario.rate)) / scenario.rate
+    room = float(np.sum(np.maximum(a_max - profile.alpha[free], 0.0))) * profile.segment_length
     try:
-        return pad_to_whole(profile, scenario.rate, free, 1.0 / scenario.v_min)
+        if room >= (target - profile.cycle_time) * (1 + 1e-9):
+            return pad_to_whole(profile, scenario.rate, free, a_max)
+        alpha = np.array(profile.alpha)
+        alpha[free] = np.maximum(alpha[free], a_max)
+        slowed = VelocityProfile(alpha, profile.length)
+        if is_whole(slowed.cycle_time, scenario.rate):
+            return slowed, True
+        out, _ = pad_to_whole(slowed, scenario.rate, ~free, a_max)
+        return out, True
     except ValueError as e:
         raise EvaluationError(f"exact evaluator: {e}") from None
 
