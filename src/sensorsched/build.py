@@ -122,6 +122,8 @@ def initial_covariance(spec: Spec, scenario: Scenario) -> np.ndarray:
     n = scenario.N
     if ic == "V":
         return scenario.V.copy()
+    if hasattr(ic, "W"):
+        return float(ic.W) * (scenario.W_diag if scenario.diagonal else scenario.W_matrix)
     a = np.asarray(ic, dtype=float)
     if a.ndim == 0:
         return np.full(n, float(a))

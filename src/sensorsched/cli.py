@@ -24,10 +24,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--executor", choices=["serial", "processes", "dask"], help="override the spec's executor")
     r.add_argument("--workers", type=int, help="number of worker processes")
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
+    r.add_argument("--report", action="store_true", help="also write the report (tables and figures)")
     v = sub.add_parser("validate", help="check a spec without running it")
     v.add_argument("spec")
     v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("plugins", help="list every registered component and the package it came from")
+    rp = sub.add_parser("report", help="write summary tables (Markdown, CSV) and figures of a results directory")
+    rp.add_argument("directory")
+    rp.add_argument("--normalise-by", help="scheduler label whose bound normalises the figures (default: knockdown)")
     ve = sub.add_parser("verify", help="re-simulate every schedule of a results directory and compare")
     ve.add_argument("directory")
     ve.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance (default 1e-9)")
@@ -54,6 +58,10 @@ def _cmd_run(a: argparse.Namespace) -> int:
     for w in caught:
         if issubclass(w.category, UserWarning):
             print(f"warning: {w.message}", file=sys.stderr)
+    if a.report:
+        if res.directory is None:
+            raise SensorschedError("--report needs --out DIR")
+        _print_report(res.directory, None)
     if res.directory is not None:
         print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows) and trials.jsonl ({len(res.records)} trials)")
     return 0
@@ -79,6 +87,23 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
+def _print_report(directory: str, normalise_by: str | None) -> None:
+    from .report import write_report
+
+    rep = write_report(directory, normalise_by=normalise_by)
+    print(f"\nreport: {rep['directory']}/summary.md", *(str(f) for f in rep["figures"] if f.suffix == ".png"),
+          sep="\n  ")
+
+
+def _cmd_report(a: argparse.Namespace) -> int:
+    from .report import summary_text, write_report
+
+    rep = write_report(a.directory, normalise_by=a.normalise_by)
+    print(summary_text(rep["rows"]))
+    print(f"\nwrote {rep['directory']}/summary.md, summary.csv and {len(rep['figures'])} figure file(s)")
+    return 0
+
+
 def _cmd_verify(a: argparse.Namespace) -> int:
     from .verify import verify_directory
 
@@ -101,7 +126,7 @@ def _cmd_export(a: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify,
+    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify, "report": _cmd_report,
            "export": _cmd_export}[args.command]
     try:
         return cmd(args)

@@ -44,9 +44,11 @@ class Results:
 
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
-        from .report import summary_text
+        from .report import normalise, reference_label, summary_text
 
-        return summary_text(self.rows)
+        rows = [dict(r) for r in self.rows]
+        normalise(rows, self.records, reference_label(self.records))
+        return summary_text(rows)
 
 
 def _chunks(tasks: Sequence[tuple[int, int]], workers: int) -> list[list[tuple[int, int]]]:

@@ -108,15 +108,23 @@ class ScenarioSpec(_Model):
     overlap: Literal["error", "allow"] = "error"
 
 
+class ScaledW(_Model):
+    """An initial covariance proportional to the process noise: ``{W: 100}`` is 100 W (per-second W taken
+    as a covariance, as the authors' code does)."""
+
+    W: float = Field(gt=0, allow_inf_nan=False)
+
+
 class EvaluationSpec(_Model):
     """How schedules are evaluated. ``initial_covariance``: ``V`` (diag(V)), a number times the identity,
-    a list of N variances, or an N x N matrix. ``objectives`` defaults to the spec's objectives."""
+    a list of N variances, an N x N matrix, or ``{W: c}`` for c W. ``objectives`` defaults to the spec's
+    objectives. ``series: true`` records the objective at every sample of the first initial position."""
 
     method: Literal["simulate", "exact"] | list[Literal["simulate", "exact"]] = "simulate"
     duration: float = Field(default=600.0, gt=0, allow_inf_nan=False)
     window: float = Field(default=150.0, ge=0, allow_inf_nan=False)
     initial_positions: list[float] = Field(default_factory=lambda: [0.0], min_length=1)
-    initial_covariance: Literal["V"] | float | list[float] | list[list[float]] = "V"
+    initial_covariance: Literal["V"] | float | list[float] | list[list[float]] | ScaledW = "V"
     objectives: list[str] | None = None
     series: bool = False
 

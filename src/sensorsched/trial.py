@@ -216,7 +216,29 @@ def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Regist
                 row.update(extra)
                 rows.append(row)
         peaks.append(peak)
-    return rows, trial_record(sweep, trial, scenario, P0, plans, peaks)
+    record = trial_record(sweep, trial, scenario, P0, plans, peaks)
+    if spec.evaluation.series:
+        record["series"] = _series(spec, scenario, plans, objectives, P0)
+    return rows, record
+
+
+def _series(spec: Spec, scenario: Scenario, plans: list[tuple[str, str, str, Schedule]],
+            objectives: list[Objective], P0: np.ndarray) -> list[dict[str, Any]]:
+    """Objective at every sample instant, before and after its update, from the first initial position."""
+    ev = spec.evaluation
+    out = []
+    for label, _plugin, oname, schedule in plans:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", WindowWarning)
+            res = simulate(scenario, schedule.profile, initial_positions=ev.initial_positions[:1],
+                           duration=ev.duration, window=ev.window, objectives=objectives, initial_covariance=P0,
+                           series=True)
+        assert res.series is not None and res.series_post is not None
+        for m, o in enumerate(objectives):
+            out.append({"scheduler": label, "plan_objective": oname, "objective": o.name,
+                        "initial_position": float(ev.initial_positions[0]), "t": res.times.tolist(),
+                        "pre": _jsonable(res.series[0, :, m]), "post": _jsonable(res.series_post[0, :, m])})
+    return out
 
 
 # --- worker-side cache: a process keeps the parsed spec and the worlds of its sweep points ----------

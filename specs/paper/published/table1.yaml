@@ -1,0 +1,29 @@
+# Table I: the first trial of the robustness set at initial positions 0, 6, 12, 18, 24 m
+name: table1-published
+description: "Table I: the first trial of the robustness set at initial positions 0, 6, 12, 18, 24 m"
+notes:
+  - "Published conventions of the authors' oldest public code (paper notes, 'What the published figures depend on'):"
+  - "knockdown gap convention published-2019 with a fixed greedy depth of 6; the footprint translated but never rotated (orientation: axes);"
+  - "first-order in the authors' LP form (its peak row is never positive, so the solver returns an arbitrary feasible vertex; CBC as the authors used);"
+  - "initial covariance 100 W. Sampling rate 1 Hz and v_min 0.1 m/s as in the corrected specs."
+  - "Same seed and scenario as robustness.yaml, so trial 0 here is trial 0 there."
+seed: 2019
+trials: 1
+scenario:
+  path: {type: circle, perimeter: 500.0}
+  footprint: {type: camera-rectangle, along: 30.0, across: 17.32, orientation: axes}
+  points: {count: 6, sampler: whole-set}
+  process: {type: wiener, low: 0.0, high: 1.0}
+  sensor: {rate: 1.0, V: 10.0}
+  vehicle: {v_min: 0.1, v_max: 30.0}
+schedulers:
+  - {type: first-order, segments: 200, form: published, solver: cbc}
+  - {type: knockdown, segments: 200, gap: published-2019, max_depth: 6}
+objectives: [spectral-radius]
+evaluation:
+  method: simulate
+  duration: 600.0
+  window: 150.0
+  initial_positions: [0.0, 6.0, 12.0, 18.0, 24.0]
+  initial_covariance: {W: 100.0}
+  series: false
