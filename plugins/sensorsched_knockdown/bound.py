@@ -29,8 +29,9 @@ Gap conventions (``gap``), for reproducing the published figures:
     and after = ceil(T rate) / rate whatever d is. Valid but loose for d >= 2 (and identical in step to
     ``corrected`` at 1 Hz).
 ``published-2020``
-    Later commits: step = 1 / rate, after = (ceil(T rate) - d) / rate: one sampling period short, so
-    simulated peaks can exceed it. Only for the investigation of the published figures; not a bound.
+    Later commits, literally: step = 1 s and after = ceil(T rate) / rate - d (seconds minus a count);
+    at 1 Hz that is (ceil(T rate) - d) / rate, one sampling period short, so simulated peaks can exceed
+    it. Only for the investigation of the published figures; not a bound.
 """
 
 from __future__ import annotations
@@ -77,7 +78,7 @@ def gap_times(samples: np.ndarray, dwell: np.ndarray, rate: float,
     if gap == "published-2019":
         return np.ones(c.shape), c / rate
     if gap == "published-2020":
-        return np.full(c.shape, 1.0 / rate), (c - d) / rate
+        return np.ones(c.shape), c / rate - d
     raise ValueError(f"unknown gap convention {gap!r}; choose one of {', '.join(GAP_CONVENTIONS)}")
 
 
@@ -135,18 +136,20 @@ def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: 
     gap : str
         Gap convention, see the module docstring.
     clamp : bool
-        A real schedule always has d_i <= ceil(T rate). With ``clamp``, a larger d_i is replaced by
-        ``samples`` (for the ``corrected`` and ``published-2020`` conventions, whose gap after a series
-        would turn negative), i.e. lambda is extended by its value at d_i = ceil(T rate), the peak under
-        continuous sampling. The extension stays non-increasing in d_i and non-decreasing in ``samples``,
+        A real schedule always has d_i <= ceil(T rate). With ``clamp``, a larger d_i is replaced by the
+        largest one whose gap after the series is not negative (``samples`` for ``corrected``; the
+        2019 gap does not depend on d_i), i.e. lambda is extended by its value there, which for
+        ``corrected`` is the peak under continuous sampling. The extension stays non-increasing in d_i and non-decreasing in ``samples``,
         which the greedy's end condition relies on.
 
     Returns
     -------
     float array of the broadcast shape, in the state's units squared.
     """
-    if clamp and gap != "published-2019":
+    if clamp and gap == "corrected":
         dwell = np.minimum(np.asarray(dwell), np.asarray(samples))
+    elif clamp and gap == "published-2020":
+        dwell = np.minimum(np.asarray(dwell), np.floor(np.asarray(samples) / rate))
     step, after = gap_times(samples, dwell, rate, gap)
     m11, m12, m21, m22 = cycle_matrix(W, V, dwell, step, after)
     diff = np.maximum(m11 - m22, 0.0)

@@ -32,8 +32,9 @@ with d_i, and that T (Eq. 18) grows with every d_i.
   objective(lambda(u(b), a)) holds for all of them. Blocks are split (branch and bound) until every
   block is ruled out (stop) or a single c' remains whose bound is below the best (go on).
 
-``max_depth`` reproduces the authors' code instead: stop as soon as some d_i reaches the depth (6 in
-their 2019 code), whatever the values; the best step up to there is returned.
+``max_depth`` reproduces the authors' code instead: stop as soon as the next move would bring some d_i
+to the depth (6 in their code), whatever the values. As there, that state is not evaluated, so every
+evaluated state has d_i <= max_depth - 1; the best step up to there is returned.
 """
 
 from __future__ import annotations
@@ -226,7 +227,8 @@ def greedy_knockdown(
     gap : str
         Gap convention of the bound (:mod:`.bound`).
     max_depth : int, optional
-        Stop as soon as some d_i reaches it (the authors' code). Replaces the safe end condition.
+        Stop when the next move would bring some d_i to it, without evaluating that state (the authors'
+        code). Replaces the safe end condition.
     end : {"safe", "exhaust"}
         ``safe``: stop as soon as the best value provably cannot improve; ``exhaust``: follow the path
         until the rule has no admissible move (for tests).
@@ -263,9 +265,6 @@ def greedy_knockdown(
         improved = val < best_val
         if improved:
             best_val, best = val, (d.copy(), lam, T, step)
-        if max_depth is not None and d.max() >= max_depth:
-            stopped = "max-depth"
-            break
         if rule == "max":
             a = int(act[np.argmax(lam[act])])
             if d[a] >= cap[a]:
@@ -296,6 +295,9 @@ def greedy_knockdown(
             rows = base[idx]
             rows[np.arange(cand.size), cand] = peak_from_samples(W[cand], V[cand], d[cand] + 1, c_new, rate, gap)
             a = int(cand[np.argmin(red(rows[:, act]))])
+        if max_depth is not None and d[a] + 1 >= max_depth:
+            stopped = "max-depth"  # as in the authors' code, the state that reaches the depth is not evaluated
+            break
         d[a] += 1
     assert best is not None
     dw, lam, T, step = best

@@ -45,7 +45,8 @@ class Knockdown(Scheduler):
         code (growth ceil(T rate) / rate after a series, W_i per observation within it; loose).
     max_depth : int or None
         None (default): the provably safe end condition. An integer reproduces the authors' code, which
-        stops as soon as some d_i reaches it (6 in their 2019 code).
+        stops as soon as the next observation would bring some d_i to it (6 in their code) without
+        evaluating that state, so d_i <= max_depth - 1.
 
     Points whose sensing region is not a single interval are refused: the bound assumes one series of
     observations per cycle. With a full W the plan uses its diagonal; ``point_bounds`` then bound the

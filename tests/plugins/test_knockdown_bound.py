@@ -32,7 +32,8 @@ def test_closed_form_matches_iteration(W, V, d, c, rate):
 
 @pytest.mark.parametrize("gap", ["corrected", "published-2019", "published-2020"])
 def test_every_gap_convention_matches_its_iteration(gap):
-    for W, V, d, c, rate in [(0.5, 10.0, 4, 30, 1.0), (0.8, 3.0, 9, 50, 2.0), (0.2, 20.0, 120, 300, 1.0)]:
+    for W, V, d, c, rate in [(0.5, 10.0, 4, 30, 1.0), (0.8, 3.0, 9, 50, 2.0), (0.2, 20.0, 120, 300, 1.0),
+                             (0.3, 10.0, 3, 20, 0.5)]:
         assert _closed(W, V, d, c, rate, gap) == pytest.approx(iterate_peak(W, V, d, c, rate, gap), rel=1e-11)
 
 
@@ -106,8 +107,8 @@ def test_published_2019_is_looser_and_2020_tighter_than_corrected():
     W, V, d, c = np.full(3, 0.8), np.full(3, 10.0), np.array([1, 3, 8]), np.full(3, 25)
     corr = peak_from_samples(W, V, d, c, 2.0)
     old = peak_from_samples(W, V, d, c, 2.0, "published-2019")
-    new = peak_from_samples(W, V, d, c, 2.0, "published-2020")
-    assert np.all(old >= corr) and np.all(new < corr)
+    new = peak_from_samples(W, V, d, c, 1.0, "published-2020")
+    assert np.all(old >= corr) and np.all(new < peak_from_samples(W, V, d, c, 1.0))
     # at 1 Hz with one observation, 2019 equals corrected: ceil(T f) / f = (ceil(T f) + 1 - 1) / f
     assert peak_from_samples(W, V, np.ones(3), c, 1.0, "published-2019") == pytest.approx(
         peak_from_samples(W, V, np.ones(3), c, 1.0))

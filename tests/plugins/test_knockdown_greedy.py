@@ -109,8 +109,10 @@ def test_max_depth_stops_like_the_published_code():
     free = greedy_knockdown(sc.W_diag, sc.V, cyc, cap)
     assert free.dwell.max() > 6  # the safe stop goes further here
     g = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, max_depth=6)
-    assert g.stopped == "max-depth" and g.dwell.max() <= 6
+    assert g.stopped == "max-depth" and g.dwell.max() <= 5  # the state reaching the depth is not evaluated
     assert g.value >= free.value
+    # the path up to the stop is the safe run's path
+    assert np.array_equal(g.values, free.values[:g.steps])
 
 
 def test_capacity_caps_the_dwell():
