@@ -73,7 +73,10 @@ class PeriodicRiccati(Scheduler):
             raise PlanningError("periodic-riccati starts from the knockdown dwell counts, but the knockdown "
                                 "scheduler is not registered (is the plugin disabled?)") from None
         kd = cls(segments=self.segments, lp=self.lp, solver=self.solver)  # type: ignore[call-arg]
-        return kd.plan(_diagonal_scenario(scenario), objective)  # type: ignore[attr-defined]
+        try:
+            return kd.plan(_diagonal_scenario(scenario), objective)  # type: ignore[attr-defined]
+        except PlanningError as e:
+            raise PlanningError(f"periodic-riccati cannot start from knockdown's dwell counts: {e}") from None
 
     def capacity(self, scenario: Scenario) -> np.ndarray:
         """The most observations per cycle each point can get at v_min; shape (N,)."""
