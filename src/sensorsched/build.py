@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,6 +36,8 @@ class World:
     footprint: Footprint
     process: ProcessModel
     grid: PathGrid
+    #: per-sweep-point cache of built components (e.g. scheduler instances), filled by the trial runner
+    cache: dict = field(default_factory=dict)
 
 
 def world_of(spec: Spec, registry: Registry | None = None, source: str = "<spec>") -> World:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import functools
 import hashlib
 import itertools
 import json
@@ -262,6 +263,11 @@ def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
     return _loc(err["loc"]), msg
 
 
+@functools.lru_cache(maxsize=256)
+def _adapter(cls: type) -> pydantic.TypeAdapter:
+    return pydantic.TypeAdapter(cls)
+
+
 def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, source: str, field: str,
                     ignore: Sequence[str] = ()) -> Component:
     """Instantiate the ``kind`` component named by ``entry['type']`` with the other keys as parameters."""
@@ -282,7 +288,7 @@ def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, 
             raise SpecError(f"{cls.name} has no parameter {k!r}{hint} (parameters: {', '.join(known) or 'none'})",
                             source=source, field=f"{field}.{k}")
     try:
-        obj = pydantic.TypeAdapter(cls).validate_python(params)
+        obj = _adapter(cls).validate_python(params)
     except pydantic.ValidationError as e:
         loc, msg = _first_error(e)
         raise SpecError(msg, source=source, field=f"{field}.{loc}" if loc else field) from None

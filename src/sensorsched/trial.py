@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from dataclasses import dataclass
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from .build import World, build_scenario, initial_covariance, world_of
 from .errors import PlanningError, SensorschedError
-from .evaluate.simulate import WindowWarning, simulate
+from .evaluate.simulate import SimulationResult, WindowWarning, simulate, simulate_many
 from .interfaces import Objective, Scheduler
 from .registry import Registry, get_registry
 from .scenario import Scenario, Schedule
@@ -37,6 +38,20 @@ def register_evaluator(name: str, fn: EvaluatorFn) -> None:
     EVALUATORS[name] = fn
 
 
+def simulation_tuples(res: SimulationResult, initial_positions: list[float],
+                      n_objectives: int) -> list[tuple[Any, int, float, dict]]:
+    """Evaluator tuples of a time-domain result over the initial positions."""
+    out = []
+    avg = res.time_average if res.time_average is not None else res.mean_values
+    for b, theta0 in enumerate(initial_positions):
+        for m in range(n_objectives):
+            extra: dict[str, Any] = {"time_average": float(avg[b, m])}
+            if m == 0:
+                extra["point_peaks"] = res.point_peaks[b]
+            out.append((float(theta0), m, float(res.values[b, m]), extra))
+    return out
+
+
 def _simulate_eval(scenario: Scenario, schedule: Schedule, spec: Spec, objectives: list[Objective],
                    P0: np.ndarray) -> list[tuple[Any, int, float, dict]]:
     ev = spec.evaluation
@@ -44,15 +59,7 @@ def _simulate_eval(scenario: Scenario, schedule: Schedule, spec: Spec, objective
         warnings.simplefilter("ignore", WindowWarning)  # reported once per run by the experiment
         res = simulate(scenario, schedule.profile, initial_positions=ev.initial_positions, duration=ev.duration,
                        window=ev.window, objectives=objectives, initial_covariance=P0)
-    out = []
-    avg = res.time_average if res.time_average is not None else res.mean_values
-    for b, theta0 in enumerate(ev.initial_positions):
-        for m in range(len(objectives)):
-            extra: dict[str, Any] = {"time_average": float(avg[b, m])}
-            if m == 0:
-                extra["point_peaks"] = res.point_peaks[b]
-            out.append((float(theta0), m, float(res.values[b, m]), extra))
-    return out
+    return simulation_tuples(res, ev.initial_positions, len(objectives))
 
 
 register_evaluator("simulate", _simulate_eval)
@@ -91,13 +98,20 @@ def _check_schedule(schedule: Schedule, scheduler: Scheduler, scenario: Scenario
         raise PlanningError(f"scheduler {label!r} planned for a path of another length")
 
 
-def plan_all(spec: Spec, scenario: Scenario, registry: Registry) -> list[tuple[str, str, str, Schedule]]:
-    """Plan every scheduler entry for each of its planning objectives: (label, plugin, objective, schedule)."""
+def plan_all(spec: Spec, scenario: Scenario, registry: Registry,
+             world: World | None = None) -> list[tuple[str, str, str, Schedule]]:
+    """Plan every scheduler entry for each of its planning objectives: (label, plugin, objective, schedule).
+
+    Scheduler instances are built once per sweep point when ``world`` is given (they are frozen).
+    """
     plans = []
+    cache = world.cache if world is not None else {}
     for i, entry in enumerate(spec.schedulers):
         label = str(entry.get("label", entry["type"]))
-        sched = build_component("scheduler", entry, registry=registry, source="spec", field=f"schedulers[{i}]",
-                                ignore=("label", "objectives"))
+        if ("scheduler", i) not in cache:
+            cache[("scheduler", i)] = build_component("scheduler", entry, registry=registry, source="spec",
+                                                      field=f"schedulers[{i}]", ignore=("label", "objectives"))
+        sched = cache[("scheduler", i)]
         assert isinstance(sched, Scheduler)
         for oname in entry.get("objectives") or spec.objectives:
             obj = registry.get("objective", oname)()
@@ -183,26 +197,45 @@ def _jsonable(x: Any) -> Any:
     return str(x)
 
 
-def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Registry) -> TrialOutput:
-    """Run one trial of one sweep point: rows for results.csv and the record for trials.jsonl."""
+@dataclass(eq=False)
+class _Prepared:
+    sweep: SweepPoint
+    trial: int
+    scenario: Scenario
+    P0: np.ndarray
+    plans: list[tuple[str, str, str, Schedule]]
+    objectives: list[Objective]
+
+
+def _prepare(sweep: SweepPoint, trial: int, world: World, registry: Registry) -> _Prepared:
     spec = sweep.spec
     scenario = build_scenario(spec, trial, world)
     P0 = initial_covariance(spec, scenario)
-    plans = plan_all(spec, scenario, registry)
+    plans = plan_all(spec, scenario, registry, world)
     objectives = [registry.get("objective", n)() for n in spec.eval_objectives]
+    return _Prepared(sweep, trial, scenario, P0, plans, objectives)  # type: ignore[arg-type]
+
+
+def _finish(p: _Prepared, simulated: list[SimulationResult] | None) -> TrialOutput:
+    """Rows and record of a prepared trial; ``simulated`` holds its plans' time-domain results."""
+    spec, scenario, objectives = p.sweep.spec, p.scenario, p.objectives
     rows: list[dict[str, Any]] = []
     peaks: list[np.ndarray | None] = []
-    for label, plugin, oname, schedule in plans:
-        bounds = [bound_for(schedule, o, scenario) for o in objectives]  # type: ignore[arg-type]
+    for k, (label, plugin, oname, schedule) in enumerate(p.plans):
+        bounds = [bound_for(schedule, o, scenario) for o in objectives]
         peak: np.ndarray | None = None
         for method in spec.evaluation.methods:
-            for theta0, m, value, extra in _evaluator(method)(scenario, schedule, spec, objectives, P0):  # type: ignore[arg-type]
+            if method == "simulate" and simulated is not None:
+                tuples = simulation_tuples(simulated[k], spec.evaluation.initial_positions, len(objectives))
+            else:
+                tuples = _evaluator(method)(scenario, schedule, spec, objectives, p.P0)
+            for theta0, m, value, extra in tuples:
                 pp = extra.pop("point_peaks", None)
                 if pp is not None and method == "simulate":
                     peak = np.asarray(pp, dtype=float) if peak is None else np.maximum(peak, pp)
                 row = {
-                    "sweep": sweep.label,
-                    "trial": trial,
+                    "sweep": p.sweep.label,
+                    "trial": p.trial,
                     "scheduler": label,
                     "plan_objective": oname,
                     "evaluator": method,
@@ -216,10 +249,33 @@ def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Regist
                 row.update(extra)
                 rows.append(row)
         peaks.append(peak)
-    record = trial_record(sweep, trial, scenario, P0, plans, peaks)
+    record = trial_record(p.sweep, p.trial, scenario, p.P0, p.plans, peaks)
     if spec.evaluation.series:
-        record["series"] = _series(spec, scenario, plans, objectives, P0)
+        record["series"] = _series(spec, scenario, p.plans, objectives, p.P0)
     return rows, record
+
+
+def _simulate_prepared(items: list[_Prepared]) -> list[list[SimulationResult]]:
+    """Time-domain results of every plan of every prepared trial (of one sweep point), batched."""
+    if not items or "simulate" not in items[0].sweep.spec.evaluation.methods:
+        return [None] * len(items)  # type: ignore[list-item]
+    ev = items[0].sweep.spec.evaluation
+    cases = [(p.scenario, s.profile, p.P0) for p in items for (_, _, _, s) in p.plans]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", WindowWarning)
+        res = simulate_many(cases, initial_positions=ev.initial_positions, duration=ev.duration,
+                            window=ev.window, objectives=items[0].objectives)
+    out, k = [], 0
+    for p in items:
+        out.append(res[k : k + len(p.plans)])
+        k += len(p.plans)
+    return out
+
+
+def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Registry) -> TrialOutput:
+    """Run one trial of one sweep point: rows for results.csv and the record for trials.jsonl."""
+    p = _prepare(sweep, trial, world, registry)
+    return _finish(p, _simulate_prepared([p])[0])
 
 
 def _series(spec: Spec, scenario: Scenario, plans: list[tuple[str, str, str, Schedule]],
@@ -248,23 +304,51 @@ _CACHE: dict[str, tuple[list[SweepPoint], dict[int, World]]] = {}
 def run_trial(spec_json: dict[str, Any], digest: str, sweep_index: int, trial: int) -> TrialOutput:
     """Worker entry point: parse (once per process) and run one trial."""
     registry = get_registry()
-    if digest not in _CACHE:
-        spec = parse_spec(spec_json, source="spec", registry=registry)
-        _CACHE.clear()
-        _CACHE[digest] = (expand_sweep(spec, source="spec", registry=registry), {})
-    points, worlds = _CACHE[digest]
+    points, worlds = _sweep_state(spec_json, digest, registry)
     sweep = points[sweep_index]
     if sweep_index not in worlds:
         worlds[sweep_index] = world_of(sweep.spec, registry)
     return evaluate_trial(sweep, trial, worlds[sweep_index], registry)
 
 
+def _sweep_state(spec_json: dict[str, Any], digest: str, registry: Registry) -> tuple[list[SweepPoint], dict]:
+    if digest not in _CACHE:
+        spec = parse_spec(spec_json, source="spec", registry=registry)
+        _CACHE.clear()
+        _CACHE[digest] = (expand_sweep(spec, source="spec", registry=registry), {})
+    return _CACHE[digest]
+
+
 def run_chunk(spec_json: dict[str, Any], digest: str, tasks: list[tuple[int, int]]) -> list[tuple[int, int, Any]]:
-    """Run several trials; each result is (sweep_index, trial, output) or (.., .., error message)."""
-    out: list[tuple[int, int, Any]] = []
+    """Run several trials; each result is (sweep_index, trial, output) or (.., .., error message).
+
+    The trials of one sweep point are planned one by one and then simulated together in one batch.
+    """
+    registry = get_registry()
+    points, worlds = _sweep_state(spec_json, digest, registry)
+    results: dict[tuple[int, int], Any] = {}
+    by_sweep: dict[int, list[int]] = {}
     for s, t in tasks:
+        by_sweep.setdefault(s, []).append(t)
+    for s, trials in by_sweep.items():
+        if s not in worlds:
+            try:
+                worlds[s] = world_of(points[s].spec, registry)
+            except SensorschedError as e:
+                for t in trials:
+                    results[(s, t)] = f"{type(e).__name__}: {e}"
+                continue
+        ready: list[_Prepared] = []
+        for t in trials:
+            try:
+                ready.append(_prepare(points[s], t, worlds[s], registry))
+            except SensorschedError as e:
+                results[(s, t)] = f"{type(e).__name__}: {e}"
         try:
-            out.append((s, t, run_trial(spec_json, digest, s, t)))
+            sims = _simulate_prepared(ready)
+            for p, sim in zip(ready, sims, strict=True):
+                results[(s, p.trial)] = _finish(p, sim)
         except SensorschedError as e:
-            out.append((s, t, f"{type(e).__name__}: {e}"))
-    return out
+            for p in ready:
+                results.setdefault((s, p.trial), f"{type(e).__name__}: {e}")
+    return [(s, t, results[(s, t)]) for s, t in tasks]

@@ -243,7 +243,10 @@ class _Simpson:
         grown = np.stack(self.var)[:, None] + s[:, :, None, None] * self.W[None, None]  # (n, 3, B, N)
         f = np.stack([o.of_diagonal(grown) for o in self.objectives], -1)  # (n, 3, B, M)
         h = (s[:, 2] - s[:, 0]) / 6.0
-        self.sum += ((f[:, 0] + 4.0 * f[:, 1] + f[:, 2]) * h[:, None, None]).sum(axis=0)
+        # add piece by piece: a reduction over axis 0 would sum pairwise or sequentially depending on the
+        # batch size B, and results must not depend on how many runs share a batch
+        for piece in (f[:, 0] + 4.0 * f[:, 1] + f[:, 2]) * h[:, None, None]:
+            self.sum += piece
         self.var, self.nodes = [], []
 
     def total(self) -> np.ndarray:
@@ -293,3 +296,58 @@ def simulate(
     V = np.broadcast_to(scenario.V, (B, scenario.N))
     return run_kernel(W, V, P, observed, scenario.rate, k0, objectives, series=series,
                       span=(duration - window, duration))
+
+
+def _slice(res: SimulationResult, a: int, b: int) -> SimulationResult:
+    def s(x: np.ndarray | None) -> np.ndarray | None:
+        return None if x is None else x[a:b]
+
+    return SimulationResult(res.values[a:b], res.mean_values[a:b], res.point_peaks[a:b], res.missed[a:b],
+                            res.times, s(res.series), s(res.series_post), s(res.time_average))
+
+
+def simulate_many(
+    cases: Sequence[tuple[Scenario, VelocityProfile, np.ndarray | None]],
+    *,
+    initial_positions: Sequence[float] | np.ndarray,
+    duration: float,
+    window: float,
+    objectives: Sequence[Objective],
+) -> list[SimulationResult]:
+    """:func:`simulate` for many (scenario, profile, initial covariance) cases in few kernel calls.
+
+    Cases with the same number of points, sampling rate and kind of covariance (diagonal or full) advance
+    together, so the per-sample Python work is paid once per group instead of once per case. Each
+    returned result equals ``simulate`` of that case alone, bit for bit.
+    """
+    if window > duration or window < 0:
+        raise ValueError(f"window {window} s must lie within the run of {duration} s")
+    theta0 = np.atleast_1d(np.asarray(initial_positions, dtype=float))
+    B = theta0.size
+    groups: dict[tuple, list[int]] = {}
+    prepared = []
+    for i, (sc, prof, P0) in enumerate(cases):
+        P = sc.V if P0 is None else np.asarray(P0, dtype=float)
+        full = not sc.diagonal or P.ndim == 2
+        prepared.append((sc, prof, P, full))
+        groups.setdefault((sc.N, sc.rate, full), []).append(i)
+    out: list[SimulationResult | None] = [None] * len(cases)
+    for (n, rate, full), idx in groups.items():
+        times = sample_instants(duration, rate)
+        k0 = window_start(duration, window, rate)
+        obs, Ws, Vs, Ps = [], [], [], []
+        for i in idx:
+            sc, prof, P, _ = prepared[i]
+            obs.append(observation_mask(sc.intervals, sc.length, prof.positions(theta0, times)))
+            if full:
+                Ws.append(np.broadcast_to(sc.W_matrix, (B, n, n)))
+                Ps.append(np.broadcast_to(np.diag(P) if P.ndim == 1 else P, (B, n, n)))
+            else:
+                Ws.append(np.broadcast_to(sc.W_diag, (B, n)))
+                Ps.append(np.broadcast_to(P, (B, n)))
+            Vs.append(np.broadcast_to(sc.V, (B, n)))
+        res = run_kernel(np.concatenate(Ws), np.concatenate(Vs), np.concatenate(Ps), np.concatenate(obs), rate, k0,
+                         objectives, span=(duration - window, duration))
+        for k, i in enumerate(idx):
+            out[i] = _slice(res, k * B, (k + 1) * B)
+    return out  # type: ignore[return-value]
