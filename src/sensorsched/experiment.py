@@ -139,16 +139,22 @@ def run(
         else:
             raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
         for chunk in stream:
+            finished = []
+            failure = None
             for s, t, output in chunk:
                 if isinstance(output, str):
-                    raise SensorschedError(f"{source}: sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}")
-                rows, record = output
-                store.add(s, t, rows, record)
+                    failure = failure or f"{source}: sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}"
+                    continue
+                finished.append((s, t, output[0], output[1]))
+            store.add_many(finished)  # the chunk's finished trials are kept even when one failed
+            for s, t, rows, _ in finished:
                 if on_trial is not None:
                     on_trial(labels[s], t, rows)
                 registry.pm.hook.sensorsched_trial_done(sweep=labels[s], trial=t, rows=rows)
-                if bar is not None:
-                    bar.update(1)
+            if bar is not None:
+                bar.update(len(finished))
+            if failure:
+                raise SensorschedError(failure)
     except BrokenExecutor as e:
         n = len(store.done())
         raise SensorschedError(

@@ -65,7 +65,9 @@ class ResultStore:
         try:
             self.db = sqlite3.connect(self.path, timeout=30)
             self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.execute("PRAGMA synchronous=FULL")
+            # WAL with synchronous=NORMAL: a committed trial survives the process being killed at any
+            # moment (SIGINT, SIGKILL); only a power cut could lose the last commits, never corrupt
+            self.db.execute("PRAGMA synchronous=NORMAL")
             self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
             self.db.execute(
                 "CREATE TABLE IF NOT EXISTS trials (sweep_index INTEGER, trial INTEGER, rows TEXT, record TEXT,"
@@ -91,10 +93,14 @@ class ResultStore:
 
     def add(self, sweep_index: int, trial: int, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
         """Commit one finished trial (idempotent)."""
+        self.add_many([(sweep_index, trial, rows, record)])
+
+    def add_many(self, items: list[tuple[int, int, list[dict[str, Any]], dict[str, Any]]]) -> None:
+        """Commit finished trials in one transaction: all of them are stored, or none."""
         with self.db:
-            self.db.execute(
+            self.db.executemany(
                 "INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)",
-                (sweep_index, trial, json.dumps(rows), json.dumps(record, allow_nan=False)),
+                [(s, t, json.dumps(rows), json.dumps(rec, allow_nan=False)) for s, t, rows, rec in items],
             )
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
