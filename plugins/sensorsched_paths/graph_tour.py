@@ -10,18 +10,18 @@ result is a closed polyline parameterised by arc length.
 from __future__ import annotations
 
 import math
-from collections.abc import Hashable
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import ClassVar, Literal
+from typing import TYPE_CHECKING, ClassVar, Literal
 
-import networkx as nx
 import numpy as np
-from networkx.algorithms import approximation as nxa
 
 from sensorsched import ParameterError, Path
 
 from .polyline import ClosedPolyline
+
+if TYPE_CHECKING:  # networkx is imported on first use: it costs 0.1 s at start-up
+    import networkx as nx
 
 __all__ = ["GraphTour"]
 
@@ -77,6 +77,8 @@ class GraphTour(Path):
             raise ParameterError("visit", "needs at least 2 distinct nodes")
         if self.start is not None and str(self.start) not in visit:
             raise ParameterError("start", f"node {self.start!r} is not among the visited nodes")
+        import networkx as nx
+
         G, index = self._graph
         reach = nx.node_connected_component(G, index[visit[0]])
         for v in visit:
@@ -107,6 +109,8 @@ class GraphTour(Path):
     @cached_property
     def _graph(self) -> tuple[nx.Graph, dict[str, int]]:
         """The weighted graph on integer node labels (deterministic whatever the hash seed) and the map."""
+        import networkx as nx
+
         index = {k: i for i, k in enumerate(self._ids)}
         G = nx.Graph()
         G.add_nodes_from(range(len(index)))
@@ -121,10 +125,12 @@ class GraphTour(Path):
     @cached_property
     def tour(self) -> list[str]:
         """The closed walk as node ids (text), from ``start``; the last node is joined to the first."""
+        from networkx.algorithms import approximation as nxa
+
         G, index = self._graph
         targets = [index[v] for v in dict.fromkeys(self._visit)]
         method = nxa.christofides if self.method == "christofides" else nxa.greedy_tsp
-        walk: list[Hashable] = nxa.traveling_salesman_problem(G, weight="weight", nodes=targets, cycle=True,
+        walk: list[int] = nxa.traveling_salesman_problem(G, weight="weight", nodes=targets, cycle=True,
                                                               method=method)
         walk = list(walk[:-1]) if len(walk) > 1 and walk[0] == walk[-1] else list(walk)
         first = index[str(self.start)] if self.start is not None else targets[0]

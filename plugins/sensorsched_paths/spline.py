@@ -12,12 +12,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from sensorsched import ParameterError, Path
+
+if TYPE_CHECKING:  # scipy.interpolate is imported on first use: it costs 0.3 s at start-up
+    from scipy.interpolate import CubicSpline
 
 __all__ = ["Spline"]
 
@@ -75,6 +77,8 @@ class Spline(Path):
 
     @cached_property
     def _spline(self) -> CubicSpline:
+        from scipy.interpolate import CubicSpline
+
         w = self._w
         return CubicSpline(self._knots, np.vstack([w, w[:1]]), bc_type="periodic")
 
