@@ -136,3 +136,16 @@ def test_a_new_user_following_the_guide_gets_a_scheduler_listed_and_running(plug
     rows = (work / "results" / "results.csv").read_text().splitlines()
     assert len(rows) == 1 + 16 and any(",slow-in-regions," in r for r in rows)
     assert (work / "results" / "export" / "index.csv").exists()
+
+
+def test_every_conformance_check_and_interface_member_is_documented():
+    import sensorsched.testing
+    from sensorsched import interfaces
+
+    text = GUIDE.read_text()
+    for name in sensorsched.testing.__all__:
+        assert f"`{name}(" in text, f"the guide does not document sensorsched.testing.{name}"
+    for cls in (interfaces.Path, interfaces.Footprint, interfaces.ProcessModel, interfaces.Objective,
+                interfaces.Scheduler):
+        for member in sorted(cls.__abstractmethods__):
+            assert f"`{member}" in text, f"the guide does not document {cls.__name__}.{member}"
