@@ -181,6 +181,10 @@ class Spec(_Model):
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+_KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
+                            Spec) for f in m.model_fields}
+
+
 @dataclass(frozen=True)
 class SweepPoint:
     """One point of the sweep grid: its index, its label (``points.count=6``) and its resolved spec."""
@@ -258,6 +262,10 @@ def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
         loc = _loc(err["loc"])
         return (f"{loc}.{cause.field}" if loc else cause.field), cause.message
     msg = err["msg"]
+    if err.get("type") == "extra_forbidden" and err["loc"]:
+        name = str(err["loc"][-1])
+        close = difflib.get_close_matches(name, sorted(_KNOWN_KEYS), n=1)
+        return _loc(err["loc"]), "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     return _loc(err["loc"]), msg
