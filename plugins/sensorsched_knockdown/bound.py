@@ -97,7 +97,8 @@ def _rescale(x: _Mat) -> _Mat:
 def cycle_matrix(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarray,
                  after: np.ndarray) -> _Mat:
     """Entries (m11, m12, m21, m22) of M = G(after) U (G(step) U)^(d - 1), rescaled; broadcast shape."""
-    W, V, d, step, after = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (W, V, dwell, step, after)))
+    arrays = (np.asarray(a, dtype=float) for a in (W, V, dwell, step, after))
+    W, V, d, step, after = np.broadcast_arrays(*arrays)
     iv = 1.0 / V
     sw = step * W
     one, zero = np.ones(W.shape), np.zeros(W.shape)
@@ -139,7 +140,8 @@ def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: 
         A real schedule always has d_i <= ceil(T rate). With ``clamp``, a larger d_i is replaced by the
         largest one whose gap after the series is not negative (``samples`` for ``corrected``; the
         2019 gap does not depend on d_i), i.e. lambda is extended by its value there, which for
-        ``corrected`` is the peak under continuous sampling. The extension stays non-increasing in d_i and non-decreasing in ``samples``,
+        ``corrected`` is the peak under continuous sampling. The extension stays non-increasing in d_i
+        and non-decreasing in ``samples``,
         which the greedy's end condition relies on.
 
     Returns

@@ -241,7 +241,8 @@ def greedy_knockdown(
     if np.any(cap < 1):
         raise ValueError("every point needs a capacity of at least one observation")
     if end == "safe" and max_depth is None and gap not in ("corrected", "published-2019"):
-        raise ValueError(f"the safe end condition is proved for the corrected and published-2019 gaps, not {gap!r}; "
+        raise ValueError("the safe end condition is proved for the corrected and published-2019 gaps, "
+                         f"not {gap!r}; "
                          "give max_depth or end='exhaust'")
     red: Reduce = reduce if reduce is not None else (lambda x: np.max(x, axis=-1))
     rate = cycle.rate
@@ -293,10 +294,11 @@ def greedy_knockdown(
             uniq, idx = np.unique(c_new, return_inverse=True)
             base = peak_from_samples(W[None, :], V[None, :], d[None, :], uniq[:, None], rate, gap)
             rows = base[idx]
-            rows[np.arange(cand.size), cand] = peak_from_samples(W[cand], V[cand], d[cand] + 1, c_new, rate, gap)
+            own_next = peak_from_samples(W[cand], V[cand], d[cand] + 1, c_new, rate, gap)
+            rows[np.arange(cand.size), cand] = own_next
             a = int(cand[np.argmin(red(rows[:, act]))])
         if max_depth is not None and d[a] + 1 >= max_depth:
-            stopped = "max-depth"  # as in the authors' code, the state that reaches the depth is not evaluated
+            stopped = "max-depth"  # as in the authors' code, the state reaching the depth is not evaluated
             break
         d[a] += 1
     assert best is not None

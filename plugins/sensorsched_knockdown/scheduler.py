@@ -77,8 +77,9 @@ class Knockdown(Scheduler):
             if len(p.intervals) == 0:
                 raise PlanningError(f"knockdown: point {i} is never inside the footprint")
             if len(p.intervals) > 1:
-                raise PlanningError(f"knockdown: point {i} has {len(p.intervals)} sensing intervals; the bound "
-                                    "assumes a single series of observations per cycle (one interval per point)")
+                raise PlanningError(f"knockdown: point {i} has {len(p.intervals)} sensing intervals; the "
+                                    "bound assumes a single series of observations per cycle (one interval "
+                                    "per point)")
 
     def capacity(self, scenario: Scenario) -> np.ndarray:
         """v_min capacity of every point: the most d_i with d_i / rate within its region at v_min; (N,)."""
@@ -86,8 +87,8 @@ class Knockdown(Scheduler):
         short = np.flatnonzero(cap < 1)
         if short.size:
             i = int(short[0])
-            raise PlanningError(f"knockdown: point {i} cannot get one observation per cycle: its region takes "
-                                f"less than one sampling period even at v_min = {scenario.v_min:g} m/s")
+            raise PlanningError(f"knockdown: point {i} cannot get one observation per cycle: its region "
+                                f"takes less than one sampling period even at v_min = {scenario.v_min:g} m/s")
         return cap
 
     def dwell(self, scenario: Scenario, objective: Objective) -> GreedyResult:
@@ -97,8 +98,8 @@ class Knockdown(Scheduler):
         elif objective.monotone:
             rule, reduce = "decrease", objective.of_diagonal
         else:
-            raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs a "
-                                "monotone objective of the per-point peaks")
+            raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs "
+                                "a monotone objective of the per-point peaks")
         return greedy_knockdown(scenario.W_diag, scenario.V, CycleModel.of(scenario), self.capacity(scenario),
                                 rule=rule, reduce=reduce, gap=self.gap,  # type: ignore[arg-type]
                                 max_depth=self.max_depth)
@@ -134,6 +135,7 @@ class Knockdown(Scheduler):
             "max_depth": self.max_depth,
         }
         if not diag:
-            diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound the diagonal entries only"
-        return Schedule(profile=sched.profile, dwell=g.dwell.copy(), bound=float(np.max(peaks)) if diag else None,
-                        point_bounds=peaks, diagnostics=diagnostics)
+            diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound diagonal entries only"
+        bound = float(np.max(peaks)) if diag else None
+        return Schedule(profile=sched.profile, dwell=g.dwell.copy(), bound=bound, point_bounds=peaks,
+                        diagnostics=diagnostics)

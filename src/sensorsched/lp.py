@@ -201,8 +201,8 @@ def _enforce(alpha: np.ndarray, ov: sparse.csr_array, required: np.ndarray, targ
             room = (alpha[cols] < hi) & (o > 0)
             if not room.any():
                 if t[i] < required[i]:
-                    raise PlanningError(f"robust LP: point {i} cannot get {required[i]:.12g} s in its sensing "
-                                        f"region (at most {t[i]:.12g} s at v_min)")
+                    raise PlanningError(f"robust LP: point {i} cannot get {required[i]:.12g} s in its "
+                                        f"sensing region (at most {t[i]:.12g} s at v_min)")
                 target[i] = t[i]  # the margin does not fit; the hard requirement holds
                 continue
             sub = np.flatnonzero(room)
@@ -235,8 +235,8 @@ def _check_feasible(required: np.ndarray, capacity: np.ndarray) -> None:
     if bad.size:
         i = int(bad[0])
         what = "is never sensed" if capacity[i] == 0 else f"gets at most {capacity[i]:.6g} s at v_min"
-        raise PlanningError(f"robust LP infeasible: point {i} needs {required[i]:.6g} s in its sensing region "
-                            f"but {what}")
+        raise PlanningError(f"robust LP infeasible: point {i} needs {required[i]:.6g} s in its sensing "
+                            f"region but {what}")
 
 
 def _solve_pulp(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: float, seg: float,
@@ -254,8 +254,8 @@ def _solve_pulp(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: float
     for i in rows:
         cols = ov.indices[ov.indptr[i]:ov.indptr[i + 1]]
         o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
-        prob += affine([(x[int(j)], float(c)) for j, c in zip(cols, o, strict=True) if c > 0]) >= float(required[i]), \
-            f"dwell_{int(i)}"
+        row = affine([(x[int(j)], float(c)) for j, c in zip(cols, o, strict=True) if c > 0])
+        prob += row >= float(required[i]), f"dwell_{int(i)}"
     solve(prob, name, what="robust LP (Eq. 19)")
     for j, v in x.items():
         val = v.value()
@@ -353,8 +353,9 @@ def min_time_profile(
     if method == "closed-form" and n_shared:
         j = int(np.flatnonzero(shared)[0])
         who = ov[:, [j]].nonzero()[0].tolist()
-        raise PlanningError(f"robust LP: the closed form needs every segment to touch at most one region, but "
-                            f"{n_shared} segments are shared (segment {j} by points {who}); use lp: pulp or auto")
+        raise PlanningError("robust LP: the closed form needs every segment to touch at most one region, "
+                            f"but {n_shared} segments are shared (segment {j} by points {who}); "
+                            "use lp: pulp or auto")
     use_pulp = method == "pulp" or (method == "auto" and n_shared > 0)
     margin = _MARGIN_ULPS * float(np.spacing(L / float(scenario.v_min)))
     target = np.where(req > 0, np.minimum(req + margin, capacity), req)
@@ -378,8 +379,8 @@ def min_time_profile(
                 _fill_region(alpha, cols, o, float(target[i] - region_times(ov[[i]], alpha)[0]), lo, hi, seg)
                 cf, sv = float(seg * alpha[cols].sum()), float(seg * raw[cols].sum())
                 if cf > sv * (1 + 1e-7) + 1e-9:  # the closed form must be an optimum of the LP
-                    raise PlanningError(f"robust LP: closed form for point {i} takes {cf:.12g} s but the solver "
-                                        f"found {sv:.12g} s (internal error)")
+                    raise PlanningError(f"robust LP: closed form for point {i} takes {cf:.12g} s but the "
+                                        f"solver found {sv:.12g} s (internal error)")
             elif cols.size:
                 shared_cols.append(cols)
         if shared_cols:

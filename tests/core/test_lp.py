@@ -5,12 +5,20 @@ from __future__ import annotations
 import numpy as np
 import pulp
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from sensorsched import PlanningError
-from sensorsched.lp import affine, min_time_profile, region_capacity, region_times, shared_segments, solve, solver
+from sensorsched.lp import (
+    affine,
+    min_time_profile,
+    region_capacity,
+    region_times,
+    shared_segments,
+    solve,
+    solver,
+)
 from sensorsched.testing import tiny_scenario
 
 
@@ -21,7 +29,8 @@ def _scenario(positions, v_max=30.0, v_min=0.1):
 def _random_case(rng, n, J, separable=True):
     for _ in range(200):
         pos = np.sort(rng.uniform(0, 500, n))
-        sc = _scenario(pos, v_max=float(rng.choice([10.0, 30.0, 50.0])), v_min=float(rng.choice([0.1, 0.5, 1.0])))
+        sc = _scenario(pos, v_max=float(rng.choice([10.0, 30.0, 50.0])),
+                       v_min=float(rng.choice([0.1, 0.5, 1.0])))
         if not sc.single_interval:
             continue
         if shared_segments(sc.segment_overlaps(J)).any() != (not separable):
@@ -124,7 +133,8 @@ def test_extra_dwell_is_spread_over_the_fully_covered_segments():
     full = o >= seg * (1 - 1e-9)
     alpha, _ = min_time_profile(sc, np.array([20.0]), J)
     assert np.ptp(alpha[full]) <= 1e-15 and alpha[full][0] > 1 / sc.v_max
-    assert np.all(alpha[(o > 0) & ~full] == 1 / sc.v_max)  # partial segments only once the full ones are at v_min
+    # partial segments are raised only once the full ones are at v_min
+    assert np.all(alpha[(o > 0) & ~full] == 1 / sc.v_max)
     big, _ = min_time_profile(sc, np.array([full.sum() * seg / sc.v_min + 0.5]), J)
     assert np.all(big[full] == 1 / sc.v_min) and np.any(big[(o > 0) & ~full] > 1 / sc.v_max)
 

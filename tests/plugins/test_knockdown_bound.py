@@ -118,4 +118,5 @@ def test_worst_case_peak_uses_ceil_with_tolerance():
     W, V, d = np.array([0.5]), np.array([10.0]), np.array([2])
     whole = worst_case_peak(W, V, d, 30.0 * (1 + 1e-13), 1.0)
     assert whole == pytest.approx(peak_from_samples(W, V, d, np.array([30]), 1.0))
-    assert worst_case_peak(W, V, d, 30.001, 1.0) == pytest.approx(peak_from_samples(W, V, d, np.array([31]), 1.0))
+    later = peak_from_samples(W, V, d, np.array([31]), 1.0)
+    assert worst_case_peak(W, V, d, 30.001, 1.0) == pytest.approx(later)

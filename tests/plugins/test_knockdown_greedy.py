@@ -151,4 +151,5 @@ def test_greedy_against_exhaustive_search(registry, capsys):
         report[name] = (hits, len(scs), max(gaps))
     with capsys.disabled():
         for name, (h, n, worst) in report.items():
-            print(f"\ngreedy optimal for {name}: {h}/{n} instances (worst relative excess {worst:.3g})", end="")
+            print(f"\ngreedy optimal for {name}: {h}/{n} instances (worst relative excess {worst:.3g})",
+                  end="")

@@ -22,8 +22,9 @@ from sensorsched_knockdown import Knockdown
 from sensorsched_knockdown.cycle import CycleModel
 
 ROOT = Path(__file__).resolve().parents[2]
-SETTINGS = settings(max_examples=int(os.environ.get("KNOCKDOWN_EXAMPLES", 15)), deadline=None, suppress_health_check=[HealthCheck.filter_too_much,
-                                                                           HealthCheck.too_slow])
+#: hypothesis examples per property (raise KNOCKDOWN_EXAMPLES for a deeper run; 150 passed)
+SETTINGS = settings(max_examples=int(os.environ.get("KNOCKDOWN_EXAMPLES", 15)), deadline=None,
+                    suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 
 
 @st.composite
@@ -33,7 +34,8 @@ def scenarios(draw, n_max: int = 4, zero_w: bool = True):
     w = st.one_of(st.just(0.0), st.floats(0.02, 1.0)) if zero_w else st.floats(0.02, 1.0)
     W = draw(st.lists(w, min_size=n, max_size=n))
     sc = tiny_scenario(positions=pos, W=W, V=draw(st.sampled_from([1.0, 10.0, 30.0])),
-                       v_max=draw(st.sampled_from([10.0, 30.0, 50.0])), rate=draw(st.sampled_from([0.5, 1.0, 2.0])))
+                       v_max=draw(st.sampled_from([10.0, 30.0, 50.0])),
+                       rate=draw(st.sampled_from([0.5, 1.0, 2.0])))
     assume(sc.single_interval)
     return sc
 
@@ -97,7 +99,7 @@ def test_simulated_peaks_never_exceed_the_bound(sc):
                        objectives=[_objective()], initial_covariance=np.zeros(sc.N))
         pb = s.point_bounds
         assert np.all(res.point_peaks <= pb * (1 + 1e-9) + 1e-12), (res.point_peaks.max(0), pb)
-        assert s.bound == pytest.approx(pb.max(), rel=0) and s.diagnostics["bounds"]["spectral-radius"] == s.bound
+        assert s.bound == pb.max() and s.diagnostics["bounds"]["spectral-radius"] == s.bound
         assert s.diagnostics["bounds"]["trace"] == pytest.approx(pb.sum())
 
 
@@ -243,3 +245,14 @@ def test_example_spec_runs_next_to_constant(tmp_path, capsys):
     rec = json.loads((tmp_path / "out" / "trials.jsonl").read_text().splitlines()[0])
     kd = next(s for s in rec["schedules"] if s["scheduler"] == "knockdown")
     assert kd["bound"] is not None and len(kd["dwell"]) == 6
+
+
+def test_nominal_bound_script_runs():
+    """docs/scripts/nominal_bound.py (the investigation in docs/knockdown.md) keeps working."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, str(ROOT / "docs/scripts/nominal_bound.py"), "--quick", "--trials", "3"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "nominal, corrected bound" in r.stdout and "24.06" in r.stdout
