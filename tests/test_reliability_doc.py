@@ -16,6 +16,5 @@ def test_reliability_table_is_current_and_every_case_fails_cleanly():
     rows = [ln for ln in (ROOT / "docs/reliability.md").read_text().splitlines() if ln.startswith("| ")][1:]
     assert len(rows) >= 30
     for ln in rows:
-        _, name, code, msg, _ = ln.split(" | ", 1)[0], *ln.rsplit(" | ", 2), ""
         assert "`error: " in ln and "Traceback" not in ln, ln
         assert "| 2 |" in ln, ln

@@ -124,7 +124,8 @@ def collect() -> list[tuple[str, int, str]]:
                 Path("bad.yaml").write_text(text)
                 out.append((name, *_cli(["validate", "bad.yaml"])))
             for name, args in ARG_CASES:
-                out.append((name, *_cli(args + (["--executor", "serial", "--no-progress"] if args[0] == "run" else []))))
+                extra = ["--executor", "serial", "--no-progress"] if args[0] == "run" else []
+                out.append((name, *_cli(args + extra)))
         finally:
             os.chdir(cwd)
     return out

@@ -90,8 +90,8 @@ def build_scenario(spec: Spec, trial: int, world: World) -> Scenario:
         d = np.linalg.norm(xy_a[:, None] - xy_a[None, :], axis=-1)
         np.fill_diagonal(d, np.inf)
         if np.any(d < 1e-9):
-            i, j = np.unravel_index(int(np.argmin(d)), d.shape)
-            raise ScenarioError(f"scenario.points.explicit[{max(i, j)}]: duplicates point {min(i, j)}")
+            a, b = (int(x) for x in np.unravel_index(int(np.argmin(d)), d.shape))
+            raise ScenarioError(f"scenario.points.explicit[{max(a, b)}]: duplicates point {min(a, b)}")
         intervals = grid.intervals(xy_a)
         for i, ivs in enumerate(intervals):
             if not ivs:
@@ -106,8 +106,8 @@ def build_scenario(spec: Spec, trial: int, world: World) -> Scenario:
     if sc.overlap == "error":
         clash = find_overlaps(intervals, L)
         if clash:
-            i, j = clash[0]
-            raise ScenarioError(f"scenario.points: the sensing regions of points {i} and {j} overlap "
+            first, second = clash[0]
+            raise ScenarioError(f"scenario.points: the sensing regions of points {first} and {second} overlap "
                                 "(set scenario.overlap: allow to accept overlapping regions)")
     sv = sc.sensor.V
     V = [float(v) if v is not None else float(sv[i] if isinstance(sv, list) else sv) for i, v in enumerate(own_V)]

@@ -6,6 +6,7 @@ import argparse
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 from .errors import SensorschedError
 
@@ -63,7 +64,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
             raise SensorschedError("--report needs --out DIR")
         _print_report(res.directory, None)
     if res.directory is not None:
-        print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows) and trials.jsonl ({len(res.records)} trials)")
+        print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows) and trials.jsonl "
+              f"({len(res.records)} trials)")
     return 0
 
 
@@ -87,7 +89,7 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-def _print_report(directory: str, normalise_by: str | None) -> None:
+def _print_report(directory: str | Path, normalise_by: str | None) -> None:
     from .report import write_report
 
     rep = write_report(directory, normalise_by=normalise_by)
@@ -126,7 +128,8 @@ def _cmd_export(a: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify, "report": _cmd_report,
+    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify,
+           "report": _cmd_report,
            "export": _cmd_export}[args.command]
     try:
         return cmd(args)

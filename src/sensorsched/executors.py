@@ -22,5 +22,5 @@ def dask_client(address: str | None, workers: int) -> Any:
             raise SensorschedError(f"dask_address: cannot reach scheduler {address!r}: {e}") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
     client = Client(cluster)
-    client._sensorsched_cluster = cluster  # closed with the client
+    client._sensorsched_cluster = cluster  # type: ignore[attr-defined]  # kept alive with the client
     return client

@@ -171,8 +171,8 @@ def run(
     rows, records = store.export()
     store.close()
     notes = _window_notes(spec, records)
-    for n in notes:
-        warnings.warn(n, stacklevel=2)
+    for note in notes:
+        warnings.warn(note, stacklevel=2)
     res = Results(spec, rows, records, None if tmp else Path(out), notes)
     if tmp is not None:
         tmp.cleanup()
@@ -190,7 +190,7 @@ def _window_notes(spec: Spec, records: list[dict[str, Any]]) -> list[str]:
             f"(first: sweep {sw!r} trial {t} {name!r}); lengthen evaluation.window"]
 
 
-def run_file(path: str | os.PathLike[str], *, overrides: Sequence[str] = (), trials: int | None = None,
+def run_file(path: str | Path, *, overrides: Sequence[str] = (), trials: int | None = None,
              **kw: Any) -> Results:
     """Load the spec at ``path`` (with ``KEY=VALUE`` overrides) and :func:`run` it."""
     spec = load_spec(path, overrides=overrides, trials=trials)

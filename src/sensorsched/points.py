@@ -126,15 +126,15 @@ def draw_positions(
             cand = rng.uniform(0.0, L, min(batch, max_attempts - attempt))
             cand_ivs = grid.on_path_intervals(cand)
             chosen = None
-            for p, ivs in zip(cand, cand_ivs, strict=True):
-                if not ivs:
+            for p, cand_iv in zip(cand, cand_ivs, strict=True):
+                if not cand_iv:
                     continue
-                a, b = _piece_arrays(ivs, L)
+                a, b = _piece_arrays(cand_iv, L)
                 if not _clash(a, b, A, Bd):
-                    chosen = (float(p), ivs, a, b)
+                    chosen = (float(p), cand_iv, a, b)
                     break
             if chosen is None and attempt == 0 and cand_ivs and any(cand_ivs):
-                _check_room([c for c in cand_ivs[:1]] + [ivs for _, ivs in placed], L, len(placed) + 1)
+                _check_room(cand_ivs[:1] + [iv for _, iv in placed], L, len(placed) + 1)
             if chosen is not None:
                 placed.append((chosen[0], chosen[1]))
                 A, Bd = np.concatenate([A, chosen[2]]), np.concatenate([Bd, chosen[3]])

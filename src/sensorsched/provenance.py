@@ -32,7 +32,7 @@ def _git_commit() -> str | None:
 
 
 def provenance() -> dict[str, Any]:
-    versions = {}
+    versions: dict[str, str | None] = {}
     for p in _PACKAGES:
         try:
             versions[p] = metadata.version(p)

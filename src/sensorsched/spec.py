@@ -272,7 +272,7 @@ def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
 
 
 @functools.lru_cache(maxsize=256)
-def _adapter(cls: type) -> pydantic.TypeAdapter:
+def _adapter(cls: Any) -> pydantic.TypeAdapter:
     return pydantic.TypeAdapter(cls)
 
 
@@ -296,7 +296,7 @@ def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, 
             raise SpecError(f"{cls.name} has no parameter {k!r}{hint} (parameters: {', '.join(known) or 'none'})",
                             source=source, field=f"{field}.{k}")
     try:
-        obj = _adapter(cls).validate_python(params)
+        obj = _adapter(cls).validate_python(params)  # type: ignore[arg-type]
     except pydantic.ValidationError as e:
         loc, msg = _first_error(e)
         raise SpecError(msg, source=source, field=f"{field}.{loc}" if loc else field) from None
@@ -334,9 +334,9 @@ def _check_components(spec: Spec, registry: Registry, source: str) -> None:
     pts = sc.points
     n_explicit = len(pts.explicit) if pts.explicit is not None else None
     if isinstance(sc.sensor.V, list):
-        n = n_explicit if n_explicit is not None else pts.count
-        if len(sc.sensor.V) != n:
-            raise SpecError(f"has {len(sc.sensor.V)} variances for {n} points", source=source,
+        n_points = n_explicit if n_explicit is not None else pts.count
+        if len(sc.sensor.V) != n_points:
+            raise SpecError(f"has {len(sc.sensor.V)} variances for {n_points} points", source=source,
                             field="scenario.sensor.V")
     ic = spec.evaluation.initial_covariance
     if isinstance(ic, (int, float)) and not (math.isfinite(ic) and ic >= 0):

@@ -43,7 +43,7 @@ def test_disk_on_circle_matches_chord(registry):
     R = path.radius
     half = 2 * np.arcsin(12.0 / (2 * R))  # chord 2 R sin(delta / 2) <= r
     ivs = sensing_intervals(path, fp, path.position(np.array([5.0, 250.0])))
-    for (iv,), s in zip(ivs, [5.0, 250.0], strict=True):
+    for (iv,) in ivs:
         assert abs(iv.length(500.0) - 2 * R * half) < 1e-9
     # the first wraps past theta = 0
     assert ivs[0][0].wraps() and abs(ivs[0][0].start - (500.0 + 5.0 - R * half)) < 1e-9

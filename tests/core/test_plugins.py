@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from sensorsched import PluginError, Scheduler, Schedule
+from sensorsched import PluginError, Schedule, Scheduler
 from sensorsched.registry import Registry
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -60,9 +60,10 @@ def _paths(node, prefix=()):
 
 ALL_PATHS = [p for p in _paths(BASE) if p]
 # magnitudes stay modest: a spec asking for a million points is valid, merely slow
-junk = st.one_of(st.none(), st.booleans(), st.integers(-1000, 1000), st.floats(-1e4, 1e4), st.just(float("nan")),
-                 st.text(max_size=8), st.lists(st.integers(-3, 3), max_size=3), st.dictionaries(st.text(max_size=4),
-                                                                                                 st.integers(), max_size=2))
+junk = st.one_of(st.none(), st.booleans(), st.integers(-1000, 1000), st.floats(-1e4, 1e4),
+                 st.just(float("nan")),
+                 st.text(max_size=8), st.lists(st.integers(-3, 3), max_size=3),
+                 st.dictionaries(st.text(max_size=4), st.integers(), max_size=2))
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
