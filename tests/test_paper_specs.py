@@ -42,3 +42,4 @@ def test_paper_spec_runs_reduced(tmp_path, spec):
     if CHECKER.exists():
         r = subprocess.run([sys.executable, str(CHECKER), str(out)], capture_output=True, text=True)
         assert r.returncode == 0, r.stdout
+    assert main(["verify", str(out)]) == 0

@@ -146,12 +146,54 @@ def per_config(data: dict[str, tuple[list, list]]) -> str:
     return "\n".join(lines)
 
 
+# One convention switched at a time, on the nominal configuration of the robustness spec (N = 6, V = 10,
+# v_max = 30 m/s, 10 initial positions): which convention moves which figure.
+ABLATIONS = {
+    "corrected": [
+        ("corrected model (all defaults)", []),
+        ("+ 2019 gap and depth-6 stop", ["schedulers[1].gap=published-2019", "schedulers[1].max_depth=6"]),
+        ("+ axis-aligned footprint", ["scenario.footprint.orientation=axes"]),
+        ("+ first-order in the authors' LP form (CBC)", ["schedulers[0].form=published", "schedulers[0].solver=cbc"]),
+        ("+ initial covariance 100 W", ["evaluation.initial_covariance={W: 100.0}"]),
+    ],
+    "published": [
+        ("published conventions (all)", []),
+        ("- corrected gap, safe end", ["schedulers[1].gap=corrected", "schedulers[1].max_depth=null"]),
+        ("- travel-aligned footprint", ["scenario.footprint.orientation=travel"]),
+        ("- corrected first-order LP", ["schedulers[0].form=corrected", "schedulers[0].solver=null"]),
+        ("- initial covariance diag(V)", ["evaluation.initial_covariance=V"]),
+    ],
+}
+
+
+def ablations(out: Path, trials: int) -> str:
+    lines = ["| reading | change | knockdown normalised mean (%) | first-order normalised mean (%) | "
+             "knockdown mean range (%) | first-order mean range (%) | knockdown share > 1 % | "
+             "first-order share > 1 % |", "|---|---|---|---|---|---|---|---|"]
+    for reading, cases in ABLATIONS.items():
+        for k, (label, sets) in enumerate(cases):
+            spec = sensorsched.load_spec(READINGS[reading] / "robustness.yaml", overrides=sets, trials=trials)
+            d = out / "ablations" / f"{reading}-{k}"
+            sensorsched.run(spec, out=d, progress=False)
+            rows, records = load_run(d)
+            normalise(rows, records, "knockdown")
+            mean = {s: np.mean(_finite([r["normalised"] for r in rows if r["scheduler"] == s]))
+                    for s in ("knockdown", "first-order")}
+            rob = {r["scheduler"]: r for r in robustness(rows)}
+            lines.append(f"| {reading} | {label} | {mean['knockdown']:+.2f} | {mean['first-order']:+.2f} | "
+                         f"{rob['knockdown']['mean_range']:.2f} | {rob['first-order']['mean_range']:.2f} | "
+                         f"{rob['knockdown']['share_over_1']:.1f} | {rob['first-order']['share_over_1']:.1f} |")
+            print(f"ablation {reading}/{label}", file=sys.stderr)
+    return "\n".join(lines)
+
+
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(ROOT / "out/paper"))
     ap.add_argument("--trials", type=int)
     ap.add_argument("--doc", default=str(ROOT / "docs/paper-reproduction.md"))
     ap.add_argument("--prose", default=str(ROOT / "docs/scripts/paper_reproduction_prose.md"))
+    ap.add_argument("--ablation-trials", type=int, default=200)
     a = ap.parse_args(argv)
     data = run_all(Path(a.out), a.trials)
     heads = {k: headline(v) for k, v in data.items()}
@@ -163,6 +205,8 @@ def main(argv: list[str]) -> int:
     doc = prose.replace("{{TABLE}}", "\n".join(table)).replace("{{REDUCED}}", reduced)
     doc = doc.replace("{{CONFIG_CORRECTED}}", per_config(data["corrected"]))
     doc = doc.replace("{{CONFIG_PUBLISHED}}", per_config(data["published"]))
+    doc = doc.replace("{{ABLATIONS}}", ablations(Path(a.out), a.ablation_trials if a.trials is None else a.trials))
+    doc = doc.replace("{{ABLATION_TRIALS}}", str(a.ablation_trials if a.trials is None else a.trials))
     Path(a.doc).write_text(doc)
     print("\n".join(table))
     return 0

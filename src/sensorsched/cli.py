@@ -114,7 +114,7 @@ def _cmd_verify(a: argparse.Namespace) -> int:
         print(m)
     if len(bad) > 50:
         print(f"... and {len(bad) - 50} more")
-    print(f"verify: {checked} simulated result(s) checked, {len(bad)} differ")
+    print(f"verify: {checked} result(s) re-computed from the records, {len(bad)} differ")
     return 1 if bad or checked == 0 else 0
 
 

@@ -1,8 +1,9 @@
-"""Re-compute every simulated result of a run directory from its trial records alone.
+"""Re-compute every result of a run directory from its trial records alone.
 
 ``verify`` reads ``trials.jsonl`` (intervals, W, V, rate, the schedules' inverse speeds, the run's
 duration, window, initial positions and covariance), re-simulates each schedule from scratch, and
-compares with every ``simulate`` row of ``results.csv``. It never reads the spec, so it checks that the
+compares with every ``simulate`` row of ``results.csv``; ``exact`` rows are re-solved by the exact
+periodic evaluator from the same records. It never reads the spec, so it checks that the
 records are complete and that the table follows from them.
 """
 
@@ -74,6 +75,35 @@ def _resimulate(rec: dict[str, Any], sched: dict[str, Any], objectives: list[str
     return run_kernel(Wb, np.broadcast_to(V, (B, N)), Pb, observed, rate, k0, objs).values  # type: ignore[arg-type]
 
 
+class _RecordedPath:
+    """Stands in for the path of a trial record: the exact evaluator needs only the length."""
+
+    def __init__(self, length: float):
+        self.length = length
+
+
+def _scenario_of(rec: dict[str, Any]) -> Any:
+    from .scenario import Point, Scenario
+
+    L = float(rec["path_length"])
+    pts = tuple(Point(tuple(p.get("xy") or (0.0, 0.0)), p["position"] if p["position"] is not None else math.nan,
+                      tuple(SensingInterval(float(a), float(b)) for a, b in p["intervals"]), float(p["V"]))
+                for p in rec["points"])
+    return Scenario(_RecordedPath(L), None, pts, np.array(rec["W"], dtype=float),  # type: ignore[arg-type]
+                    float(rec["rate"]), float(rec["v_min"]), float(rec["v_max"]))
+
+
+def _re_exact(rec: dict[str, Any], sched: dict[str, Any], objectives: list[str]) -> np.ndarray:
+    from .evaluate.periodic import steady_state
+
+    reg = get_registry()
+    sc = _scenario_of(rec)
+    prof = VelocityProfile(np.array(sched["alpha"], dtype=float), sc.length)
+    objs = [reg.get("objective", o)() for o in objectives]
+    res = steady_state(sc, prof, objs, initial_covariance=np.array(rec["initial_covariance"], dtype=float))
+    return np.asarray(res.values, dtype=float)
+
+
 def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int, list[Mismatch]]:
     """Re-simulate every ``simulate`` row of ``directory``; returns (rows checked, mismatches)."""
     d = Path(directory)
@@ -84,9 +114,13 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         raise ResultsError(f"{d}: cannot read results.csv and trials.jsonl ({e})") from None
     by_trial = {(str(r["sweep"]), int(r["trial"])): r for r in records}
     wanted: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    exact: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     for n, row in enumerate(rows, 2):
+        key = (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])
         if row["evaluator"] == "simulate":
-            wanted[(row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
+            wanted[key].append((n, row))
+        elif row["evaluator"] == "exact":
+            exact[key].append((n, row))
     bad: list[Mismatch] = []
     checked = 0
     for (sw, tr, sched_label, po), items in wanted.items():
@@ -111,4 +145,18 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
             v = float(values[b, objectives.index(r["objective"])])
             if not _same(float(r["value"]), v, rtol):
                 bad.append(Mismatch(n, key, r["value"], v))
+    for (sw, tr, sched_label, po), items in exact.items():
+        rec = by_trial.get((sw, tr))
+        sched = None if rec is None else next(
+            (s for s in rec["schedules"] if s["scheduler"] == sched_label and s["plan_objective"] == po), None)
+        if rec is None or sched is None:
+            bad += [Mismatch(n, (sw, tr, sched_label, po, r["objective"], None), r["value"], None) for n, r in items]
+            continue
+        objectives = sorted({r["objective"] for _, r in items})
+        values = _re_exact(rec, sched, objectives)
+        for n, r in items:
+            checked += 1
+            v = float(values[objectives.index(r["objective"])])
+            if not _same(float(r["value"]), v, rtol):
+                bad.append(Mismatch(n, (sw, tr, sched_label, po, r["objective"], "exact"), r["value"], v))
     return checked, bad
