@@ -186,11 +186,15 @@ def boxplot(rows: list[dict[str, Any]], out: Path, key: str = "normalised") -> l
     scheds = list(dict.fromkeys(r["scheduler"] for r in data))
     fig, ax = plt.subplots(figsize=(max(5, 1.6 * len(sweeps) * len(scheds) / 2), 4))
     pos, vals, colors, ticks = [], [], [], []
+    unbounded: list[tuple[float, int]] = []
     cmap = plt.get_cmap("tab10")
     for i, sw in enumerate(sweeps):
         for j, sc in enumerate(scheds):
             v = [float(r[key]) for r in data if r["sweep"] == sw and r["scheduler"] == sc]
+            n_all = len(v)
             v = [x for x in v if math.isfinite(x)]
+            if n_all > len(v):
+                unbounded.append((i * (len(scheds) + 1) + j, n_all - len(v)))
             if not v:
                 continue
             pos.append(i * (len(scheds) + 1) + j)
@@ -202,6 +206,9 @@ def boxplot(rows: list[dict[str, Any]], out: Path, key: str = "normalised") -> l
     for patch, c in zip(bp["boxes"], colors, strict=True):
         patch.set_facecolor(c)
         patch.set_alpha(0.45)
+    for x, n in unbounded:  # unbounded results are counted, never drawn or averaged
+        ax.annotate(f"{n} inf", (x, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom",
+                    fontsize=7, color="darkred")
     ax.set_xticks(ticks, [s.replace(",", "\n") for s in sweeps])
     ax.axhline(0.0, color="k", lw=0.8, ls="--")
     ax.set_ylabel("normalised $\\lambda_{max}^\\infty$ (%)" if key == "normalised" else key)
@@ -219,15 +226,18 @@ def timeseries(records: list[dict[str, Any]], out: Path) -> list[Path]:
     plt = _plt()
     rec0 = series[0][0]
     fig, ax = plt.subplots(figsize=(7, 3.6))
+    styles = ["-", "--", ":", "-."]
+    k = -1
     for r, s in series:
         if r is not rec0 or s["objective"] != "spectral-radius":
             continue
+        k += 1
         t = np.asarray(s["t"])
         pre, post = np.asarray(s["pre"]), np.asarray(s["post"])
         # a sawtooth: grow to the pre-update value, drop to the post-update value at each sample
         tt = np.repeat(t, 2)
         yy = np.column_stack([pre, post]).ravel()
-        ax.plot(tt, yy, lw=0.9, label=s["scheduler"])
+        ax.plot(tt, yy, lw=0.9, ls=styles[k % len(styles)], label=s["scheduler"])
     ax.axvspan(rec0["duration"] - rec0["window"], rec0["duration"], color="0.9", zorder=0, label="window")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("$\\lambda_{max}(\\Sigma)$")
