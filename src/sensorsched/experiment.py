@@ -7,6 +7,7 @@ own seed, so results do not depend on the executor or on the order in which tria
 
 from __future__ import annotations
 
+import atexit
 import os
 import sys
 import tempfile
@@ -49,6 +50,34 @@ class Results:
         rows = [dict(r) for r in self.rows]
         normalise(rows, self.records, reference_label(self.records))
         return summary_text(rows)
+
+
+#: below this many trials to run, the ``processes`` executor runs them in this process instead
+SERIAL_BELOW = 8
+_POOL: tuple[int, ProcessPoolExecutor] | None = None
+
+
+def _shared_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool kept for the life of this process, so that consecutive runs (a notebook, the
+    benchmarks) do not pay for starting workers each time. Workers are spawned, not forked."""
+    global _POOL
+    if _POOL is not None and _POOL[0] != workers:
+        _drop_pool()
+    if _POOL is None:
+        import multiprocessing as mp
+
+        _POOL = (workers, ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")))
+    return _POOL[1]
+
+
+def _drop_pool(cancel: bool = False) -> None:
+    global _POOL
+    if _POOL is not None:
+        _POOL[1].shutdown(wait=not cancel, cancel_futures=cancel)
+        _POOL = None
+
+
+atexit.register(_drop_pool)
 
 
 def _chunks(tasks: Sequence[tuple[int, int]], workers: int) -> list[list[tuple[int, int]]]:
@@ -116,8 +145,8 @@ def run(
     todo = [t for t in tasks if t not in done]
     kind = executor or spec.executor
     n_workers = workers or spec.workers or os.cpu_count() or 1
-    if len(todo) <= 1:
-        kind = "serial"
+    if kind == "processes" and len(todo) < SERIAL_BELOW:
+        kind = "serial"  # starting worker processes costs more than a handful of trials
     chunks = _chunks(todo, n_workers)
     bar = _progress(len(tasks), len(tasks) - len(todo), progress)
     labels = {p.index: p.label for p in points}
@@ -127,9 +156,7 @@ def run(
         if kind == "serial":
             stream: Iterator[list] = _serial(spec_json, digest, chunks)
         elif kind == "processes":
-            import multiprocessing as mp
-
-            pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=mp.get_context("spawn"))
+            pool = _shared_pool(n_workers)
             stream = _pool(pool, spec_json, digest, chunks, inflight=2 * n_workers)
         elif kind == "dask":
             from .executors import dask_client
@@ -156,6 +183,7 @@ def run(
             if failure:
                 raise SensorschedError(failure)
     except BrokenExecutor as e:
+        _drop_pool(cancel=True)
         n = len(store.done())
         raise SensorschedError(
             f"{source}: a worker process died ({type(e).__name__}); {n} of {len(tasks)} trials are stored, "
@@ -164,8 +192,8 @@ def run(
     finally:
         if bar is not None:
             bar.close()
-        if pool is not None:
-            pool.shutdown(wait=False, cancel_futures=True)
+        if pool is not None and sys.exc_info()[0] is not None:
+            _drop_pool(cancel=True)  # an interrupted or failed run leaves no workers behind
         if client is not None:
             client.close()
     rows, records = store.export()

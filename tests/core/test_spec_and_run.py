@@ -50,14 +50,14 @@ def test_resolved_spec_round_trips(tmp_path):
 
 
 def test_same_spec_and_seed_give_identical_results(tmp_path):
-    spec = load_spec(CONST, trials=3)
+    spec = load_spec(CONST, trials=9)  # enough trials that "processes" really starts workers
     a = run(spec, out=tmp_path / "a", executor="serial", progress=False)
     b = run(spec, out=tmp_path / "b", executor="processes", workers=2, progress=False)
     assert (tmp_path / "a/results.csv").read_text() == (tmp_path / "b/results.csv").read_text()
     assert (tmp_path / "a/trials.jsonl").read_text() == (tmp_path / "b/trials.jsonl").read_text()
-    other = run(load_spec(CONST, trials=3, overrides=["seed=7"]), out=tmp_path / "c", executor="serial", progress=False)
+    other = run(load_spec(CONST, trials=9, overrides=["seed=7"]), out=tmp_path / "c", executor="serial", progress=False)
     assert [r["value"] for r in a.rows] != [r["value"] for r in other.rows]
-    assert len(a.rows) == len(b.rows) == 15
+    assert len(a.rows) == len(b.rows) == 45
 
 
 def test_trial_seed_does_not_depend_on_trial_count():
