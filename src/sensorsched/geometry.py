@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 from .interfaces import Footprint, Path
 from .scenario import SensingInterval
 
-__all__ = ["sensing_intervals", "find_overlaps", "segment_overlaps", "PathGrid"]
+__all__ = ["sensing_intervals", "find_overlaps", "segment_overlaps", "interval_pieces", "PathGrid"]
 
 MAX_GRID = 5e6  # samples of the path grid; beyond this the search is refused, not attempted
 _BISECTIONS = 60  # halves a grid step of up to ~1e5 m to below 1e-12 m
@@ -143,7 +143,8 @@ def sensing_intervals(path: Path, footprint: Footprint, xy: np.ndarray) -> list[
     return PathGrid(path, footprint).intervals(xy)
 
 
-def _pieces(intervals: Sequence[Sequence[SensingInterval]], L: float) -> tuple[np.ndarray, ...]:
+def interval_pieces(intervals: Sequence[Sequence[SensingInterval]], L: float) -> tuple[np.ndarray, ...]:
+    """Every sensing interval as non-wrapping pieces: starts (m), ends (m) and owning point, each (P,)."""
     a, b, who = [], [], []
     for i, ivs in enumerate(intervals):
         for iv in ivs:
@@ -156,7 +157,7 @@ def _pieces(intervals: Sequence[Sequence[SensingInterval]], L: float) -> tuple[n
 
 def find_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float) -> list[tuple[int, int]]:
     """Pairs (i, j), i < j, of points whose sensing regions share a stretch of positive length."""
-    a, b, who = _pieces(intervals, L)
+    a, b, who = interval_pieces(intervals, L)
     order = np.argsort(a, kind="stable")
     pairs: set[tuple[int, int]] = set()
     active: list[int] = []
@@ -172,7 +173,7 @@ def find_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float) -> l
 def segment_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float, J: int) -> sparse.csr_array:
     """|segment_j ∩ F_i| in m for J equal segments; a sparse (N, J) matrix, exact up to rounding."""
     n = len(intervals)
-    a, b, who = _pieces(intervals, L)
+    a, b, who = interval_pieces(intervals, L)
     seg = L / J
     rows, cols, vals = [], [], []
     for s, e, i in zip(a, b, who, strict=True):

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..interfaces import Objective
+from ..geometry import interval_pieces
 from ..kalman import update_diagonal, update_matrix
 from ..profile import VelocityProfile
 from ..scenario import Scenario, SensingInterval
@@ -84,19 +85,12 @@ def observation_mask(
     intervals: Sequence[Sequence[SensingInterval]], length: float, theta: np.ndarray
 ) -> np.ndarray:
     """Which point is observed at which arc position: theta (shape S, in [0, L)) -> bool S + (N,)."""
-    n = len(intervals)
-    a, b, who = [], [], []
-    for i, ivs in enumerate(intervals):
-        for iv in ivs:
-            for s, e in iv.pieces(length):
-                a.append(s)
-                b.append(e)
-                who.append(i)
-    out = np.zeros(theta.shape + (n,), dtype=bool)
-    if not a:
+    a, b, who = interval_pieces(intervals, length)
+    out = np.zeros(theta.shape + (len(intervals),), dtype=bool)
+    if not a.size:
         return out
     order = np.argsort(a)
-    a_s, b_s, w_s = np.array(a)[order], np.array(b)[order], np.array(who)[order]
+    a_s, b_s, w_s = a[order], b[order], who[order]
     if np.all(a_s[1:] >= b_s[:-1]):  # disjoint pieces: one binary search per sample
         k = np.searchsorted(a_s, theta, side="right") - 1
         kk = np.maximum(k, 0)
