@@ -44,9 +44,29 @@ def _rows(model: AccumulationModel) -> tuple[list[dict[int, float]], int]:
     return rows, m.shape[1]
 
 
+def _groups(model: AccumulationModel, tol: float = 1e-9) -> list[list[int]]:
+    """Segments whose overlap columns are equal (to ``tol`` of a segment), in order of first segment."""
+    m = model.overlaps.tocsc()
+    groups: dict[tuple, list[int]] = {}
+    for j in range(m.shape[1]):
+        lo, hi = m.indptr[j], m.indptr[j + 1]
+        q = np.rint(m.data[lo:hi] / (tol * model.seg)).astype(np.int64)
+        groups.setdefault(tuple(zip(m.indices[lo:hi].tolist(), q.tolist(), strict=True)), []).append(j)
+    return list(groups.values())
+
+
 def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "published"] = "corrected",
                solver_name: str = "highs") -> tuple[np.ndarray, float]:
-    """Solve the first-order LP; returns (alpha of shape (J,) in s/m, the first-stage optimum B)."""
+    """Solve the first-order LP; returns (alpha of shape (J,) in s/m, the first-stage optimum B).
+
+    The corrected form is solved over one variable per group of segments with equal overlap columns
+    (the free segments form one group, each region's fully covered segments another): averaging any
+    optimum over such a group keeps it feasible and optimal, so the smaller LP has the same optimum and
+    gives the canonical profile directly. The published form keeps one variable per segment, as the
+    authors' code does.
+    """
+    if form == "corrected":
+        return _solve_grouped(model, solver_name)
     rows, J = _rows(model)
     s, p, c, kappa = model.seg, model.p, model.c, model.kappa
     a = [pulp.LpVariable(f"a{j:05d}", lowBound=model.a_min, upBound=model.a_max) for j in range(J)]
@@ -82,6 +102,46 @@ def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "publishe
     stability(prob2)
     solve(prob2, solver_name, what="first-order LP (minimise the cycle time)")
     return np.array([float(v.varValue) for v in a]), b_star
+
+
+def _solve_grouped(model: AccumulationModel, solver_name: str) -> tuple[np.ndarray, float]:
+    groups = _groups(model)
+    m = model.overlaps.tocsr()
+    s, p, kappa = model.seg, model.p, model.kappa
+    G = len(groups)
+    n = [float(len(g)) for g in groups]
+    # O[i, g]: overlap of region i with all the segments of group g (m)
+    member = np.zeros(m.shape[1], dtype=np.int64)
+    for g, cols in enumerate(groups):
+        member[cols] = g
+    O = np.zeros((m.shape[0], G))
+    coo = m.tocoo()
+    np.add.at(O, (coo.row, member[coo.col]), coo.data)
+    a = [pulp.LpVariable(f"g{g:05d}", lowBound=model.a_min, upBound=model.a_max) for g in range(G)]
+    B = pulp.LpVariable("B")
+
+    def rows(prob: pulp.LpProblem, bound: pulp.LpVariable | float) -> None:
+        for i in range(m.shape[0]):
+            if kappa[i] > 0:
+                prob += _expr([(a[g], float(O[i, g]) - float(kappa[i]) * s * n[g]) for g in range(G)]) >= 0.0, \
+                    f"stable{i}"
+            if p[i] != 0:
+                coef = [(a[g], float(p[i]) * (s * n[g] - float(O[i, g]))) for g in range(G)]
+                prob += _expr(coef) - bound <= 0.0, f"peak{i}"
+
+    prob = pulp.LpProblem("first_order_peak", pulp.LpMinimize)
+    prob += pulp.LpAffineExpression([(B, 1.0)])
+    rows(prob, B)
+    solve(prob, solver_name, what="first-order LP (minimise the peak)")
+    b_star = float(B.varValue)
+    prob2 = pulp.LpProblem("first_order_time", pulp.LpMinimize)
+    prob2 += _expr([(a[g], s * n[g]) for g in range(G)])
+    rows(prob2, b_star * (1 + 1e-9) + 1e-12)
+    solve(prob2, solver_name, what="first-order LP (minimise the cycle time)")
+    alpha = np.empty(m.shape[1])
+    for g, cols in enumerate(groups):
+        alpha[cols] = float(a[g].varValue)
+    return alpha, b_star
 
 
 def canonical(alpha: np.ndarray, model: AccumulationModel, tol: float = 1e-9) -> np.ndarray:
