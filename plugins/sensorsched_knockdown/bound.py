@@ -20,6 +20,10 @@ W / V. The fixed point is the positive root of m21 x^2 + (m22 - m11) x - m12 = 0
 
 free of cancellation because m11 - m22 >= 0; it is 0 when W_i = 0.
 
+:class:`PeakTable` gives the same numbers, bit for bit, for a fixed set of points at a fraction of the
+cost (the powers tabulated once), and decides most comparisons with a level from a closed form of the
+peak without powers; the greedy (:mod:`.greedy`) uses it.
+
 Gap conventions (``gap``), for reproducing the published figures:
 
 ``corrected`` (default)
@@ -43,7 +47,7 @@ import numpy as np
 from sensorsched import ceil_samples
 
 __all__ = ["GapConvention", "GAP_CONVENTIONS", "gap_times", "peak_from_samples", "worst_case_peak",
-           "iterate_peak", "cycle_matrix"]
+           "iterate_peak", "cycle_matrix", "PeakTable"]
 
 GapConvention = Literal["corrected", "published-2019", "published-2020"]
 GAP_CONVENTIONS: tuple[str, ...] = ("corrected", "published-2019", "published-2020")
@@ -82,16 +86,59 @@ def gap_times(samples: np.ndarray, dwell: np.ndarray, rate: float,
     raise ValueError(f"unknown gap convention {gap!r}; choose one of {', '.join(GAP_CONVENTIONS)}")
 
 
-def _mul(x: _Mat, y: _Mat) -> _Mat:
-    a1, b1, c1, d1 = x
-    a2, b2, c2, d2 = y
-    return (a1 * a2 + b1 * c2, a1 * b2 + b1 * d2, c1 * a2 + d1 * c2, c1 * b2 + d1 * d2)
+# A 2x2 matrix is stacked as (m11, m12, m21, m22) on axis 0 (shape (4, ...)). The elementwise operations
+# below are exactly those of the scalar formulas (x_11 y_11 + x_12 y_21, ...; rescale by the largest
+# absolute entry), so the stacked and the scalar arithmetic give the same bits.
+_L1, _R1, _L2, _R2 = [0, 0, 2, 2], [0, 1, 0, 1], [1, 1, 3, 3], [2, 3, 2, 3]
 
 
-def _rescale(x: _Mat) -> _Mat:
-    s = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.maximum(np.abs(x[2]), np.abs(x[3])))
-    s = np.where(s > 0, s, 1.0)
-    return (x[0] / s, x[1] / s, x[2] / s, x[3] / s)
+def _mul(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Stacked 2x2 product x y: (x11 y11 + x12 y21, x11 y12 + x12 y22, x21 y11 + x22 y21, x21 y12 + x22 y22)."""
+    return x[_L1] * y[_R1] + x[_L2] * y[_R2]
+
+
+def _scale(m0, m1, m2, m3):
+    """The largest absolute entry, or 1 where all are 0."""
+    s = np.maximum(np.maximum(np.abs(m0), np.abs(m1)), np.maximum(np.abs(m2), np.abs(m3)))
+    return np.where(s > 0, s, 1.0)
+
+
+def _rescale(x: np.ndarray) -> np.ndarray:
+    return x / _scale(x[0], x[1], x[2], x[3])
+
+
+def _finish(r: np.ndarray, iv: np.ndarray, after: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """G(after) U R for a stacked R (U R is :func:`_apply_update`), rescaled."""
+    return _apply_growth(_apply_update(r, iv), after * W)
+
+
+def _apply_update(r: np.ndarray, iv: np.ndarray) -> np.ndarray:
+    """U R = [[r11, r12], [r11 / V + r21, r12 / V + r22]] (iv = 1 / V)."""
+    x = r.copy()
+    x[2:4] = r[0:2] * iv + r[2:4]
+    return x
+
+
+def _apply_growth(x: np.ndarray, aw: np.ndarray) -> np.ndarray:
+    """G(after) X = [[x11 + aW x21, x12 + aW x22], [x21, x22]] (aw = after W), rescaled."""
+    shape = np.broadcast_shapes(x.shape[1:], np.shape(aw))
+    m = np.empty((4,) + shape)
+    m[...] = x
+    m[0:2] += aw * x[2:4]
+    return _rescale(m)
+
+
+def _fixed_point(m: np.ndarray) -> np.ndarray:
+    """Positive root of m21 x^2 + (m22 - m11) x - m12 = 0, without cancellation."""
+    diff = np.maximum(m[0] - m[3], 0.0)
+    return (diff + np.sqrt(diff * diff + 4.0 * m[1] * m[2])) / (2.0 * m[2])
+
+
+def _step_matrix(W: np.ndarray, V: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A = G(step) U = [[1 + sW/V, sW], [1/V, 1]], rescaled, and 1 / V."""
+    iv = 1.0 / V
+    sw = step * W
+    return _rescale(np.stack([1.0 + sw * iv, sw, iv, np.ones(np.shape(sw))])), iv
 
 
 def cycle_matrix(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarray,
@@ -99,29 +146,250 @@ def cycle_matrix(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarr
     """Entries (m11, m12, m21, m22) of M = G(after) U (G(step) U)^(d - 1), rescaled; broadcast shape."""
     arrays = (np.asarray(a, dtype=float) for a in (W, V, dwell, step, after))
     W, V, d, step, after = np.broadcast_arrays(*arrays)
-    iv = 1.0 / V
-    sw = step * W
-    one, zero = np.ones(W.shape), np.zeros(W.shape)
-    # A = G(step) U = [[1 + sW/V, sW], [1/V, 1]]
-    power: _Mat = _rescale((1.0 + sw * iv, sw, iv, one))
-    result: _Mat = (one, zero, zero, one)
+    power, iv = _step_matrix(W, V, step)
+    result = np.stack([np.ones(W.shape), np.zeros(W.shape), np.zeros(W.shape), np.ones(W.shape)])
     e = np.rint(d).astype(np.int64) - 1
     if np.any(e < 0):
         raise ValueError("dwell counts must be >= 1")
     while np.any(e > 0):
         odd = (e & 1).astype(bool)
         if odd.any():
-            prod = _rescale(_mul(result, power))
-            result = tuple(np.where(odd, p, r) for p, r in zip(prod, result, strict=True))  # type: ignore[assignment]
+            result = np.where(odd, _rescale(_mul(result, power)), result)
         e = e >> 1
         if np.any(e > 0):
             power = _rescale(_mul(power, power))
-    # U R, then G(after) (U R)
-    r11, r12, r21, r22 = result
-    x = (r11, r12, r11 * iv + r21, r12 * iv + r22)
-    aw = after * W
-    m = (x[0] + aw * x[2], x[1] + aw * x[3], x[2], x[3])
-    return _rescale(m)
+    m = _finish(result, iv, after, W)
+    return (m[0], m[1], m[2], m[3])
+
+
+class PeakTable:
+    """Worst-case peaks of a fixed set of points: the numbers of :func:`peak_from_samples`, bit for bit, fast.
+
+    **Table.** For dwell counts 1 <= d_i <= capacity_i the power that :func:`cycle_matrix` builds by
+    repeated squaring (low bits first, every product rescaled) is R(e) = rescale(R(e - 2^k) P_k) for
+    2^k <= e < 2^(k+1), with P_k = A^(2^k) rescaled; the table is filled by doubling, once per point and
+    power, as far as it is asked for. A lookup is a gather and the few operations of G(after) U R and the
+    fixed point, vectorised over any batch (:meth:`__call__`).
+
+    **Closed form.** The same peak has a closed form without powers (:meth:`closed`). A = G(step) U has
+    the fixed points p+ = (s W + D) / 2 > 0 > p- = (s W - D) / 2, D = sqrt(s W (s W + 4 V)), and A^n
+    multiplies z = (p - p+) / (p - p-) by k^n, k = (V / (p+ + V))^2. As G(after) U = G(after - step) A,
+    the cycle map is p -> A^d(p) + e with e = (after - step) W >= 0, and its fixed point is
+    lambda = p+ + x, x the positive root of x^2 + (D - e) x - e D / q = 0 with
+    q = 1 - k^d = -expm1(-2 d log1p(p+ / V)): x = 2 C / (B + sqrt(B^2 + 4 C)) for B = D - e > 0, else
+    (sqrt(B^2 + 4 C) - B) / 2, C = e D / q. Every term is free of cancellation; it is within a few ulps
+    of the exact value. The rescaled matrix product is less accurate when s W / V is small (1 + s W / V
+    loses the digits of s W / V): within 1e-14 (1 + (s W / V)^(-1/2)) (relative) of the closed form
+    (tests/plugins/test_knockdown_bound.py). ``tol`` is 100 times that bound.
+
+    **Comparisons.** The greedy's end condition only compares peaks with a level. :meth:`clear` decides
+    such comparisons from the closed form where it is more than ``tol`` away from the level: then the
+    table's value lies on the same side, and so does the table's value at every (d', c') whose exact
+    peak is not larger (not smaller), since the exact peak falls with d and grows with c. :meth:`below`
+    gives exactly ``table(...) < level``, evaluating the table only where the closed form is not clear.
+
+    Parameters
+    ----------
+    W, V : (N,)
+        Process and observation noise variances of the points.
+    rate : float
+        Sampling rate in Hz.
+    gap : str
+        Gap convention (module docstring).
+    capacity : (N,) int
+        Largest dwell count asked for per point (>= 1).
+    """
+
+    def __init__(self, W: np.ndarray, V: np.ndarray, rate: float, gap: str, capacity: np.ndarray) -> None:
+        self.W = np.asarray(W, dtype=float)
+        self.V = np.asarray(V, dtype=float)
+        self.rate = float(rate)
+        self.gap = gap
+        n = self.W.size
+        step, _ = gap_times(np.zeros(n), np.ones(n), self.rate, gap)  # validates gap
+        self.cap = np.asarray(capacity, dtype=np.int64)
+        if np.any(self.cap < 1):
+            raise ValueError("capacities must be >= 1")
+        power, self.iv = _step_matrix(self.W, self.V, step)
+        self._powers = [power]
+        self.off = np.cumsum(self.cap) - self.cap
+        self.size = int(self.cap.sum())
+        self._R = np.empty((4, self.size))
+        self._R[:, self.off] = np.array([1.0, 0.0, 0.0, 1.0])[:, None]
+        self.X = np.empty((4, self.size))  # U R(e), what the lookups need
+        self.X[:, self.off] = _apply_update(self._R[:, self.off], self.iv)
+        self._filled = 1  # R(e) is known for every e < _filled (and e < capacity)
+        self._cap_min = int(self.cap.min())
+        # closed form: per point W / rate, D, p+, -2 log1p(p+ / V), 1 - tol, 1 + tol (rows, for one gather);
+        # a point with W = 0 gets D = 1 and -1 (its peak is then 0 without 0 / 0)
+        sw = step * self.W
+        pos = self.W > 0
+        D = np.sqrt(sw * (sw + 4.0 * self.V))
+        pp = 0.5 * (sw + D)
+        with np.errstate(divide="ignore"):
+            self.tol = np.where(pos, 1e-12 * (1.0 + 1.0 / np.sqrt(sw / self.V)), 0.0)
+        self._cf = np.stack([self.W / self.rate if gap == "corrected" else self.W, np.where(pos, D, 1.0), pp,
+                             np.where(pos, -2.0 * np.log1p(pp / self.V), -1.0), 1.0 - self.tol, 1.0 + self.tol])
+        self.p_plus = pp  # fixed point of G(step) U: the peak under continuous sampling
+        self._thresholds: dict[float, np.ndarray] = {}
+        self._keys: dict[tuple[float, float], np.ndarray] = {}
+
+    # --- the table ------------------------------------------------------------------------------------
+    def _power(self, k: int) -> np.ndarray:
+        while len(self._powers) <= k:
+            p = self._powers[-1]
+            self._powers.append(_rescale(_mul(p, p)))
+        return self._powers[k]
+
+    def _extend(self, e_max: int) -> None:
+        while self._filled <= e_max:
+            h = self._filled
+            p = self._power(h.bit_length() - 1)
+            m = np.clip(self.cap - h, 0, h)
+            rows = np.flatnonzero(m)
+            cnt = m[rows]
+            rep = np.repeat(rows, cnt)
+            src = self.off[rep] + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+            r = _rescale(_mul(self._R[:, src], p[:, rep]))
+            self._R[:, src + h] = r
+            self.X[:, src + h] = _apply_update(r, self.iv[rep])
+            self._filled = 2 * h
+
+    def clamp(self, dwell: np.ndarray, samples: np.ndarray) -> np.ndarray:
+        """The dwell counts :func:`peak_from_samples` uses with ``clamp=True``."""
+        if self.gap == "corrected":
+            return np.minimum(dwell, samples)
+        if self.gap == "published-2020":
+            return np.minimum(dwell, np.floor(np.asarray(samples) / self.rate))
+        return dwell
+
+    def __call__(self, dwell: np.ndarray, samples: np.ndarray | int, idx: np.ndarray | None = None, *,
+                 clamp: bool = False) -> np.ndarray:
+        """lambda of points ``idx`` (default all) for ``dwell`` and ``samples`` (broadcast together).
+
+        Equal to ``peak_from_samples(W[idx], V[idx], dwell, samples, rate, gap, clamp=clamp)``.
+        """
+        d = np.asarray(dwell)
+        c = np.asarray(samples)
+        if clamp:
+            d = self.clamp(d, c)
+        di = d if d.dtype.kind in "iu" else np.rint(d).astype(np.int64)
+        if di.size:
+            lo, hi = int(di.min()), int(di.max())
+            if lo < 1 or (hi > self._cap_min and (di > (self.cap if idx is None else self.cap[idx])).any()):
+                raise ValueError("dwell counts must be >= 1 and within the capacities of the table")
+            self._extend(hi - 1)
+        off = self.off if idx is None else self.off[idx]
+        W = self.W if idx is None else self.W[idx]
+        x0, x1, x2, x3 = np.take(self.X, off + di - 1, axis=1)
+        cf = c.astype(float)
+        if self.gap == "corrected":  # the arithmetic of gap_times
+            after = (cf + 1.0 - d) / self.rate
+        elif self.gap == "published-2019":
+            after = cf / self.rate
+        else:
+            after = cf / self.rate - d
+        aw = after * W
+        # G(after) X (as _apply_growth), rescaled, then the fixed point (as _fixed_point)
+        m0 = x0 + aw * x2
+        m1 = x1 + aw * x3
+        s = _scale(m0, m1, x2, x3)
+        m0 /= s
+        m1 /= s
+        m2 = x2 / s
+        m3 = x3 / s
+        diff = np.maximum(m0 - m3, 0.0)
+        return (diff + np.sqrt(diff * diff + 4.0 * m1 * m2)) / (2.0 * m2)
+
+    # --- the closed form ------------------------------------------------------------------------------
+    def _closed(self, d, c, p):
+        """Closed-form peak for (clamped) dwell d, sample count c and the gathered constants p."""
+        wr, D, pp, nr2 = p[0], p[1], p[2], p[3]
+        if self.gap == "corrected":
+            e = (c - d) * wr  # (after - step) W
+        elif self.gap == "published-2019":
+            e = (c / self.rate - 1.0) * wr
+        else:
+            e = (c / self.rate - d - 1.0) * wr
+        q = -np.expm1(nr2 * d)
+        B = D - e
+        C = e * D / q
+        with np.errstate(invalid="ignore"):  # nan where e < 0 (after < step: not a real schedule)
+            t = np.abs(B) + np.sqrt(B * B + 4.0 * C)
+        t = t + (t == 0)
+        lam = pp + np.where(B > 0, 2.0 * C / t, 0.5 * t)
+        return np.where(e >= 0, lam, np.nan)
+
+    def closed(self, dwell: np.ndarray, samples: np.ndarray | int, idx: np.ndarray | None = None, *,
+               clamp: bool = False) -> np.ndarray:
+        """The peak in closed form (class docstring); nan where after < step (not a real schedule)."""
+        d = np.asarray(dwell)
+        c = np.asarray(samples)
+        if clamp:
+            d = self.clamp(d, c)
+        return self._closed(d, c, self._cf if idx is None else self._cf[:, idx])
+
+    def thresholds(self, level: float) -> np.ndarray:
+        """gamma_i(d), flat like the table (index ``off[i] + d - 1``): for d <= c the exact peak is below
+        ``level`` exactly when c < gamma_i(d) (+inf for W_i = 0, -inf where level <= p+).
+
+        With X = level - p+ > 0 the peak is below the level exactly when e < X (X + D) / (X + D / q(d))
+        (e, D, q as in the class docstring), a bound on c. A guide for searches: callers check what it
+        gives with :meth:`clear`. The last few levels are cached.
+        """
+        if level not in self._thresholds:
+            if len(self._thresholds) >= 4:
+                self._thresholds.pop(next(iter(self._thresholds)))
+            i = np.repeat(np.arange(self.W.size), self.cap)
+            d = (np.arange(self.size) - self.off[i] + 1).astype(float)
+            wr, D, pp, nr2 = self._cf[:4, i]
+            q = -np.expm1(nr2 * d)
+            X = level - pp
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                g = X * (X + D) / (X + D / q) / wr  # the largest (after - step) below the level, s
+            if self.gap == "corrected":
+                gamma = d + g * self.rate
+            elif self.gap == "published-2019":
+                gamma = self.rate * (g + 1.0)
+            else:
+                gamma = self.rate * (g + d + 1.0)
+            gamma = np.where(X > 0, gamma, -np.inf)
+            self._thresholds[level] = np.where(self.W[i] > 0, gamma, np.inf)
+        return self._thresholds[level]
+
+    def first_below(self, idx: np.ndarray, samples: np.ndarray, level: float) -> np.ndarray:
+        """Least d >= 1 with samples < gamma_i(d) for point idx (the closed-form answer to "least dwell
+        below the level"); capacity_i + 1 where there is none. 1-D arrays of equal length."""
+        top = int(samples.max()) if samples.size else 0
+        big = next((b for (lv, b) in self._keys if lv == level and b > top + 1), None)
+        if big is None:
+            if len(self._keys) >= 4:
+                self._keys.pop(next(iter(self._keys)))
+            big = float(2 ** (top + 2).bit_length())  # above every sample count asked for
+            i = np.repeat(np.arange(self.W.size), self.cap)
+            self._keys[(level, big)] = i * big + np.clip(self.thresholds(level), -0.5, big - 1.0)  # sorted
+        pos = self._keys[(level, big)].searchsorted(idx * big + samples, side="right")
+        return pos - self.off[idx] + 1
+
+    def clear(self, dwell: np.ndarray, samples: np.ndarray, idx: np.ndarray, level: float
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """(below, above): where the table's peak (clamped) is certainly < ``level``, certainly >= it.
+
+        Decided from the closed form with the margin ``tol``; see the class docstring for why the answer
+        carries over to every dwell count and sample count with a smaller (larger) exact peak.
+        """
+        d = self.clamp(dwell, samples)
+        p = self._cf[:, idx]
+        lam = self._closed(d, samples, p)
+        return lam < level * p[4], lam >= level * p[5]
+
+    def below(self, dwell: np.ndarray, samples: np.ndarray, idx: np.ndarray, level: float) -> np.ndarray:
+        """Exactly ``self(dwell, samples, idx, clamp=True) < level`` (1-D arrays of equal length)."""
+        yes, no = self.clear(dwell, samples, idx, level)
+        k = (~(yes | no)).nonzero()[0]
+        if k.size:
+            yes[k] = self(dwell[k], samples[k], idx[k], clamp=True) < level
+        return yes
 
 
 def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: np.ndarray, rate: float,
@@ -153,9 +421,7 @@ def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: 
     elif clamp and gap == "published-2020":
         dwell = np.minimum(np.asarray(dwell), np.floor(np.asarray(samples) / rate))
     step, after = gap_times(samples, dwell, rate, gap)
-    m11, m12, m21, m22 = cycle_matrix(W, V, dwell, step, after)
-    diff = np.maximum(m11 - m22, 0.0)
-    return (diff + np.sqrt(diff * diff + 4.0 * m12 * m21)) / (2.0 * m21)
+    return _fixed_point(np.stack(cycle_matrix(W, V, dwell, step, after)))
 
 
 def worst_case_peak(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, cycle_time: float | np.ndarray,

@@ -47,7 +47,7 @@ import numpy as np
 
 from sensorsched import ceil_samples
 
-from .bound import peak_from_samples
+from .bound import PeakTable, peak_from_samples
 from .cycle import CycleModel
 
 __all__ = ["GreedyResult", "greedy_knockdown", "dwell_values", "v_min_capacity"]
@@ -114,26 +114,110 @@ def dwell_values(W: np.ndarray, V: np.ndarray, cycle: CycleModel, dwell: np.ndar
     return reduce(lam[:, act])
 
 
-def _least_dwell(W, V, lo, hi, c, level, rate, gap):
-    """Least d in [lo, hi] with lambda(d, c) < level, per point; hi + 1 where none (vectorised)."""
-    none = ~(peak_from_samples(W, V, hi, c, rate, gap, clamp=True) < level)
+def _least_dwell(table: PeakTable, idx, lo, hi, c, level, none=None):
+    """n: what the bisection ``while lo < hi: mid = (lo + hi) // 2; lo, hi = (lo, mid) if lambda(mid, c) < level
+    else (mid + 1, hi)`` returns for points ``idx`` (lambda falls with d, so this is the least d in [lo, hi]
+    with lambda(d, c) < level); -1 where lambda(hi, c) is not below the level. All arguments broadcast;
+    lambda is the table's (clamped), so the answer is that of :func:`peak_from_samples`.
+
+    The answer is guessed in closed form (:meth:`PeakTable.first_below`) and taken when the peak is
+    clearly below the level there and clearly not just below it (:meth:`PeakTable.clear`): every probe of
+    the bisection then falls on the side of the guess, and the bisection would end there. The other
+    entries are bisected. ``none``: the -1 entries, when already known.
+    """
+    shape = np.broadcast_shapes(np.shape(idx), np.shape(lo), np.shape(hi), np.shape(c))
+    idx, lo, hi, c = (np.broadcast_to(a, shape).ravel() for a in (idx, lo, hi, c))
+    m = idx.size
+    g = np.maximum(table.first_below(idx, c, level), lo)
+    ok = g <= (np.minimum(hi, c) if table.gap == "corrected" else hi)  # clamped: d > c counts as c
+    g = np.where(ok, g, lo)
+    gm = np.maximum(g - 1, lo)
+    if none is None:
+        yes, no = table.clear(np.concatenate([g, gm, hi]), np.tile(c, 3), np.tile(idx, 3), level)
+        none = no[2 * m:].copy()
+        k = (~(yes[2 * m:] | none)).nonzero()[0]
+        if k.size:
+            none[k] = ~(table(hi[k], c[k], idx[k], clamp=True) < level)
+    else:
+        yes, no = table.clear(np.concatenate([g, gm]), np.tile(c, 2), np.tile(idx, 2), level)
+        none = np.broadcast_to(none, shape).ravel()
+    sure = ok & yes[:m] & ((g == lo) | no[m:2 * m])
+    n = np.where(none, -1, np.where(lo < hi, g, lo))
+    rest = (~none & ~sure & (lo < hi)).nonzero()[0]
+    if rest.size:
+        n[rest] = _bisect(table, idx[rest], lo[rest], hi[rest], c[rest], level)
+    return n.reshape(shape)
+
+
+def _bisect(table: PeakTable, idx, lo, hi, c, level):
+    """The bisection itself, entry by entry (1-D arrays)."""
     lo, hi = lo.copy(), hi.copy()
-    while np.any(lo < hi):
-        mid = (lo + hi) // 2
-        ok = peak_from_samples(W, V, mid, c, rate, gap, clamp=True) < level
-        hi = np.where(ok, mid, hi)
-        lo = np.where(ok, lo, mid + 1)
-    return np.where(none, -1, lo)
+    a = np.arange(lo.size)
+    while a.size:
+        mid = (lo[a] + hi[a]) // 2
+        ok = table.below(mid, c[a], idx[a], level)
+        hi[a] = np.where(ok, mid, hi[a])
+        lo[a] = np.where(ok, lo[a], mid + 1)
+        a = a[lo[a] < hi[a]]
+    return lo
 
 
-def _cannot_beat_max(W, V, d, cap, act, cycle: CycleModel, best: float, gap: str) -> bool:
+def _finite_rows(table: PeakTable, act, capa, cs, level) -> np.ndarray:
+    """finite[r]: every lambda_i(capacity_i, cs[r]) < level (table values, clamped), for increasing cs.
+
+    The exact peak grows with the sample count, so each point's rows below the level form a prefix. Its
+    length is guessed from the thresholds and taken when the peak is clearly below the level on its last
+    row and clearly not on the next (:meth:`PeakTable.clear`); other points are compared row by row.
+    """
+    R = cs.size
+    b = np.searchsorted(cs, table.thresholds(level)[table.off[act] + capa - 1], side="left")
+    sure = np.ones(act.size, dtype=bool)
+    k = np.flatnonzero(b > 0)
+    if k.size:
+        sure[k] = table.clear(capa[k], cs[b[k] - 1], act[k], level)[0]
+    k = np.flatnonzero(sure & (b < R))
+    if k.size:
+        sure[k] = table.clear(capa[k], cs[b[k]], act[k], level)[1]
+    finite = np.arange(R) < (int(b[sure].min()) if sure.any() else R)
+    u = np.flatnonzero(~sure)
+    if u.size:
+        i, cc = np.meshgrid(u, cs)
+        finite &= table.below(capa[i.ravel()], cc.ravel(), act[i.ravel()], level).reshape(R, u.size).all(axis=1)
+    return finite
+
+
+def _hopeless(table: PeakTable, d, cap, act, cycle: CycleModel, best: float) -> bool:
+    """A quick proof that no d' >= d has max_i lambda_i < best: some point's floor is already too high.
+
+    With d'_i observations and the growth e = (after - step) W_i after its series, lambda_i is at least
+    p+_i + e (the limit d -> infinity of the closed form: the series keeps it at the fixed point p+ of
+    G(step) U, then it grows for the gap). The gap is at least the rest of the cycle, rest_i (every other
+    term of Eq. 18 at the current dwell; ceil_samples' 1e-9 tolerance is allowed for), so when
+    p+_i + rest_i W_i >= best (1 + tol_i) for some i, every table value the exact test would compare
+    is >= best too, and it would find no witness either.
+    """
     rate = cycle.rate
-    Wa, Va, da, capa = W[act], V[act], d[act], cap[act]
+    own = np.maximum(cycle.crossing, d / rate)
+    rest = float(cycle(d)) - own[act]
+    if table.gap == "published-2019":
+        rest = rest + d[act] / rate - 1.0
+    elif table.gap != "corrected":
+        return False
+    rest = rest - 2e-9 * (np.abs(rest) + cap[act] / rate + 1.0)
+    floor = table.p_plus[act] + rest * table.W[act]
+    return bool((floor >= best * (1.0 + table.tol[act]) * (1.0 + 1e-12)).any())
+
+
+def _cannot_beat_max(table: PeakTable, d, cap, act, cycle: CycleModel, best: float) -> bool:
+    rate = cycle.rate
+    if _hopeless(table, d, cap, act, cycle, best):
+        return True
+    da, capa = d[act], cap[act]
     # A witness d' >= d with max_i lambda_i < best exists iff some c >= c(d) has n(c) finite and
     # Phi(c) = c(max(d, n(c))) <= c (then max(d, n(c)) is one). n(c) is finite up to c_fin.
     c = int(ceil_samples(cycle(d), rate))
     for _ in range(3):  # a few fixed-point steps: every witness has c(d') >= c_k
-        n = _least_dwell(Wa, Va, da, capa, np.full(act.size, c), best, rate, gap)
+        n = _least_dwell(table, act, da, capa, c, best)
         if np.any(n < 0):
             return True
         dk = d.copy()
@@ -148,29 +232,28 @@ def _cannot_beat_max(W, V, d, cap, act, cycle: CycleModel, best: float, gap: str
     chunk = max(16, 4096 // max(act.size, 1))
     while c <= c_max:
         cs = np.arange(c, min(c + chunk, c_max + 1))
-        cc = np.broadcast_to(cs[:, None], (cs.size, act.size))
-        lo = np.broadcast_to(da, cc.shape)
-        hi = np.broadcast_to(capa, cc.shape)
-        n = _least_dwell(Wa[None, :], Va[None, :], lo, hi, cc, best, rate, gap)
-        finite = np.all(n >= 0, axis=1)
-        dk = np.broadcast_to(d, (cs.size, d.size)).copy()
-        dk[:, act] = np.maximum(da[None, :], n)
-        phi = ceil_samples(cycle(dk), rate)
-        if np.any(finite & (phi <= cs)):
-            return False
+        finite = _finite_rows(table, act, capa, cs, best)
+        rows = cs[finite]
+        if rows.size:  # rows with some n_i(c) infinite cannot give a witness
+            n = _least_dwell(table, act[None, :], da[None, :], capa[None, :], rows[:, None], best, none=False)
+            dk = np.broadcast_to(d, (rows.size, d.size)).copy()
+            dk[:, act] = np.maximum(da[None, :], n)
+            phi = ceil_samples(cycle(dk), rate)
+            if np.any(phi <= rows):
+                return False
         if not finite.all():  # n(c) is infinite from here on (lambda grows with c)
             return True
         c = int(cs[-1]) + 1
     return True
 
 
-def _cannot_beat_budget(W, V, d, cap, act, cycle: CycleModel, best: float, reduce: Reduce, gap: str) -> bool:
+def _cannot_beat_budget(table: PeakTable, d, cap, act, cycle: CycleModel, best: float, reduce: Reduce) -> bool:
     rate = cycle.rate
     T = float(cycle(d))
     c0 = int(ceil_samples(T, rate))
     own = np.maximum(cycle.crossing, d / rate)
     rest = (T - own)[act]  # s, cycle time of everything but point i (others at their current dwell)
-    Wa, Va, da, capa = W[act], V[act], d[act], cap[act]
+    da, capa = d[act], cap[act]
     c_hi = int(np.max(capa + np.ceil(rate * rest))) + 1
     if c_hi < c0:
         c_hi = c0
@@ -186,8 +269,7 @@ def _cannot_beat_budget(W, V, d, cap, act, cycle: CycleModel, best: float, reduc
         if used > _MAX_BLOCKS:
             return False
         a, b = blocks[:, 0], blocks[:, 1]
-        lam = peak_from_samples(Wa[None, :], Va[None, :], upper(b.astype(float)), a[:, None], rate, gap,
-                                clamp=True)
+        lam = table(upper(b.astype(float)), a[:, None], act, clamp=True)
         alive = ~(reduce(lam) >= best)
         if np.any(alive & (a == b)):
             return False
@@ -253,6 +335,7 @@ def greedy_knockdown(
         T = float(cycle(d))
         lam = peak_from_samples(W, V, d, ceil_samples(T, rate), rate, gap)
         return GreedyResult(d, lam, 0.0, T, 0, np.zeros(1), "trivial")
+    table = PeakTable(W, V, rate, gap, cap)
     values: list[float] = []
     best_val, best = np.inf, None
     stopped = "max-steps"
@@ -260,7 +343,7 @@ def greedy_knockdown(
     for step in range(max_steps):
         T = float(cycle(d))
         c = int(ceil_samples(T, rate))
-        lam = peak_from_samples(W, V, d, c, rate, gap)
+        lam = table(d, c)
         val = float(red(lam[act]))
         values.append(val)
         improved = val < best_val
@@ -281,8 +364,8 @@ def greedy_knockdown(
         if improved:
             wait = 1
         elif end == "safe" and max_depth is None and step >= next_test:
-            proved = (_cannot_beat_max(W, V, d, cap, act, cycle, best_val, gap) if rule == "max"
-                      else _cannot_beat_budget(W, V, d, cap, act, cycle, best_val, red, gap))
+            proved = (_cannot_beat_max(table, d, cap, act, cycle, best_val) if rule == "max"
+                      else _cannot_beat_budget(table, d, cap, act, cycle, best_val, red))
             if proved:
                 stopped = "proved"
                 break
@@ -292,9 +375,9 @@ def greedy_knockdown(
             T_new = T - own[cand] + np.maximum(cycle.crossing[cand], (d[cand] + 1) / rate)
             c_new = ceil_samples(T_new, rate)
             uniq, idx = np.unique(c_new, return_inverse=True)
-            base = peak_from_samples(W[None, :], V[None, :], d[None, :], uniq[:, None], rate, gap)
+            base = table(d[None, :], uniq[:, None])
             rows = base[idx]
-            own_next = peak_from_samples(W[cand], V[cand], d[cand] + 1, c_new, rate, gap)
+            own_next = table(d[cand] + 1, c_new, cand)
             rows[np.arange(cand.size), cand] = own_next
             a = int(cand[np.argmin(red(rows[:, act]))])
         if max_depth is not None and d[a] + 1 >= max_depth:

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sensorsched_knockdown.bound import gap_times, iterate_peak, peak_from_samples, worst_case_peak
+from sensorsched_knockdown.bound import PeakTable, gap_times, iterate_peak, peak_from_samples, worst_case_peak
 
 
 def _closed(W, V, d, c, rate=1.0, gap="corrected"):
@@ -120,3 +120,168 @@ def test_worst_case_peak_uses_ceil_with_tolerance():
     assert whole == pytest.approx(peak_from_samples(W, V, d, np.array([30]), 1.0))
     later = peak_from_samples(W, V, d, np.array([31]), 1.0)
     assert worst_case_peak(W, V, d, 30.001, 1.0) == pytest.approx(later)
+
+
+# --- the tabulated peaks and the closed form --------------------------------------------------------------
+
+def _reference_cycle_matrix(W, V, dwell, step, after):
+    """The original scalar-tuple implementation of cycle_matrix (repeated squaring, rescaled), kept as the
+    reference the stacked and tabulated versions must reproduce bit for bit."""
+    def mul(x, y):
+        a1, b1, c1, d1 = x
+        a2, b2, c2, d2 = y
+        return (a1 * a2 + b1 * c2, a1 * b2 + b1 * d2, c1 * a2 + d1 * c2, c1 * b2 + d1 * d2)
+
+    def rescale(x):
+        s = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.maximum(np.abs(x[2]), np.abs(x[3])))
+        s = np.where(s > 0, s, 1.0)
+        return tuple(v / s for v in x)
+
+    W, V, d, step, after = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (W, V, dwell, step, after)))
+    iv, sw = 1.0 / V, step * W
+    one, zero = np.ones(W.shape), np.zeros(W.shape)
+    power, result = rescale((1.0 + sw * iv, sw, iv, one)), (one, zero, zero, one)
+    e = np.rint(d).astype(np.int64) - 1
+    while np.any(e > 0):
+        odd = (e & 1).astype(bool)
+        if odd.any():
+            result = tuple(np.where(odd, p, r) for p, r in zip(rescale(mul(result, power)), result, strict=True))
+        e = e >> 1
+        if np.any(e > 0):
+            power = rescale(mul(power, power))
+    r11, r12, r21, r22 = result
+    x = (r11, r12, r11 * iv + r21, r12 * iv + r22)
+    aw = after * W
+    m11, m12, m21, m22 = rescale((x[0] + aw * x[2], x[1] + aw * x[3], x[2], x[3]))
+    diff = np.maximum(m11 - m22, 0.0)
+    return (diff + np.sqrt(diff * diff + 4.0 * m12 * m21)) / (2.0 * m21)
+
+
+def _reference_peak(W, V, d, c, rate, gap="corrected", clamp=False):
+    if clamp and gap == "corrected":
+        d = np.minimum(d, c)
+    elif clamp and gap == "published-2020":
+        d = np.minimum(d, np.floor(np.asarray(c) / rate))
+    step, after = gap_times(c, d, rate, gap)
+    return _reference_cycle_matrix(W, V, d, step, after)
+
+
+def _random_points(rng, n, zero=True):
+    W = 10.0 ** rng.uniform(-5, 5, n)
+    if zero:
+        W[: max(1, n // 10)] = 0.0
+    return W, 10.0 ** rng.uniform(-3, 3, n)
+
+
+@pytest.mark.parametrize("gap", ["corrected", "published-2019", "published-2020"])
+@pytest.mark.parametrize("rate", [0.5, 1.0, 2.0])
+def test_table_and_peak_from_samples_equal_the_reference_bit_for_bit(gap, rate):
+    rng = np.random.default_rng(17)
+    n = 200
+    W, V = _random_points(rng, n)
+    cap = rng.integers(1, 700, n)
+    table = PeakTable(W, V, rate, gap, cap)
+    for clamp in (False, True):
+        d = np.minimum(rng.integers(1, 700, (4, n)), cap)
+        c = rng.integers(4, 1500, (4, 1))
+        with np.errstate(invalid="ignore"):
+            ref = _reference_peak(W[None], V[None], d, c, rate, gap, clamp)
+            assert np.array_equal(peak_from_samples(W[None], V[None], d, c, rate, gap, clamp=clamp), ref,
+                                  equal_nan=True)
+            assert np.array_equal(table(d, c, clamp=clamp), ref, equal_nan=True)
+            idx = rng.integers(0, n, 300)
+            dd, cc = np.minimum(rng.integers(1, 700, 300), cap[idx]), rng.integers(4, 1500, 300)
+            assert np.array_equal(table(dd, cc, idx, clamp=clamp),
+                                  _reference_peak(W[idx], V[idx], dd, cc, rate, gap, clamp), equal_nan=True)
+
+
+def test_table_refuses_dwell_outside_its_capacity():
+    table = PeakTable(np.array([0.5, 0.5]), np.array([10.0, 10.0]), 1.0, "corrected", np.array([3, 5]))
+    table(np.array([3, 5]), 10)
+    with pytest.raises(ValueError, match="capacities"):
+        table(np.array([4, 5]), 10)
+    with pytest.raises(ValueError, match="capacities"):
+        table(np.array([0, 1]), 10)
+
+
+def test_closed_form_is_exact_to_a_few_ulps():
+    mp = pytest.importorskip("mpmath")
+    mp.mp.dps = 60
+    rng = np.random.default_rng(5)
+
+    def exact(W, V, d, c, rate):
+        W, V, s, a = mp.mpf(W), mp.mpf(V), 1 / mp.mpf(rate), (c + 1 - d) / mp.mpf(rate)
+        M = (mp.matrix([[1, a * W], [0, 1]]) * mp.matrix([[1, 0], [1 / V, 1]])
+             * mp.matrix([[1 + s * W / V, s * W], [1 / V, 1]]) ** (d - 1))
+        diff = M[0, 0] - M[1, 1]
+        return (diff + mp.sqrt(diff ** 2 + 4 * M[0, 1] * M[1, 0])) / (2 * M[1, 0])
+
+    worst = 0.0
+    for _ in range(150):
+        r, V = 10.0 ** rng.uniform(-14, 16), 10.0 ** rng.uniform(-6, 4)
+        d = int(10 ** rng.uniform(0, 3.3))
+        c = d + int(10 ** rng.uniform(0, 3.3)) - 1
+        rate = float(rng.choice([0.5, 1.0, 2.0]))
+        lam = PeakTable(np.array([r * V]), np.array([V]), rate, "corrected", np.array([d])).closed(
+            np.array([d]), np.array([c]), np.array([0]))[0]
+        x = exact(r * V, V, d, c, rate)
+        worst = max(worst, float(abs(lam - x) / x))
+    assert worst < 2e-15
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), gap=st.sampled_from(["corrected", "published-2019"]),
+       rate=st.sampled_from([0.25, 0.5, 1.0, 2.0, 10.0]))
+def test_matrix_product_is_within_its_stated_error_of_the_closed_form(seed, gap, rate):
+    """PeakTable.tol is 100 times this bound; the end condition's shortcuts rely on it."""
+    rng = np.random.default_rng(seed)
+    n = 4000
+    W, V = 10.0 ** rng.uniform(-8, 8, n), 10.0 ** rng.uniform(-8, 6, n)
+    d = np.floor(10 ** rng.uniform(0, 3.7, n)).astype(np.int64)
+    c = d + np.floor(10 ** rng.uniform(0, 4, n)).astype(np.int64) - 1
+    if gap == "published-2019":
+        c = np.maximum(c, int(np.ceil(rate)))  # a gap after the series of at least one step
+    table = PeakTable(W, V, rate, gap, np.ones(n, dtype=np.int64))  # the closed form needs no table
+    ref, cf = peak_from_samples(W, V, d, c, rate, gap), table.closed(d, c)
+    step = 1.0 / rate if gap == "corrected" else 1.0
+    bound = 1e-14 * (1.0 + 1.0 / np.sqrt(step * W / V))
+    assert np.all(np.abs(ref - cf) <= bound * cf)
+    assert np.allclose(table.tol, 100 * bound, rtol=1e-12)
+
+
+def test_closed_form_special_cases():
+    table = PeakTable(np.array([0.0, 0.5, 1e8]), np.array([10.0, 10.0, 1e-8]), 1.0, "corrected",
+                      np.array([5, 5, 5000]))
+    assert table.closed(np.array([1, 1, 1]), np.array([10, 10, 6000]))[0] == 0.0
+    c = np.array([30, 30, 30])
+    assert np.all(table.closed(np.array([31, 31, 31]), c, clamp=True)
+                  == table.closed(np.array([30, 30, 30]), c))
+    assert np.isnan(table.closed(np.array([1, 6, 1]), np.array([10, 5, 10]))[1])  # after < step
+
+
+@pytest.mark.parametrize("gap", ["corrected", "published-2019"])
+def test_thresholds_and_comparisons(gap):
+    rng = np.random.default_rng(8)
+    n = 60
+    W, V = _random_points(rng, n)
+    cap = rng.integers(1, 300, n)
+    table = PeakTable(W, V, 1.0, gap, cap)
+    idx = rng.integers(0, n, 3000)
+    d = np.minimum(rng.integers(1, 300, 3000), cap[idx])
+    c = d + rng.integers(0, 400, 3000)
+    lam = table(d, c, idx, clamp=True)
+    for level in (float(np.median(lam[lam > 0])), float(lam[7]), float(lam[11])):  # two levels are ties
+        exact = lam < level
+        assert np.array_equal(table.below(d, c, idx, level), exact)
+        yes, no = table.clear(d, c, idx, level)
+        assert not np.any(yes & no) and np.all(exact[yes]) and not np.any(exact[no])
+        assert not yes[lam == level].any() and not no[lam == level].any()  # a tie is never "clear"
+        gamma = table.thresholds(level)[table.off[idx] + d - 1]
+        sure = yes | no
+        assert np.array_equal((c < gamma)[sure], exact[sure])
+        # first_below: least d with c < gamma(d)
+        fb = table.first_below(idx, c, level)
+        for k in range(0, 3000, 97):
+            g = table.thresholds(level)[table.off[idx[k]]:table.off[idx[k]] + cap[idx[k]]]
+            hit = np.flatnonzero(c[k] < g)
+            assert fb[k] == (hit[0] + 1 if hit.size else cap[idx[k]] + 1)

@@ -7,11 +7,19 @@ import itertools
 import numpy as np
 import pytest
 
+from sensorsched import ceil_samples
 from sensorsched.lp import region_capacity
 from sensorsched.testing import tiny_scenario
 from sensorsched_knockdown import Knockdown
+from sensorsched_knockdown.bound import PeakTable, peak_from_samples
 from sensorsched_knockdown.cycle import CycleModel, union_length
-from sensorsched_knockdown.greedy import dwell_values, greedy_knockdown, v_min_capacity
+from sensorsched_knockdown.greedy import (
+    _cannot_beat_max,
+    _least_dwell,
+    dwell_values,
+    greedy_knockdown,
+    v_min_capacity,
+)
 
 OBJECTIVES = ("spectral-radius", "trace", "log-det")
 
@@ -153,3 +161,106 @@ def test_greedy_against_exhaustive_search(registry, capsys):
         for name, (h, n, worst) in report.items():
             print(f"\ngreedy optimal for {name}: {h}/{n} instances (worst relative excess {worst:.3g})",
                   end="")
+
+
+# --- the end condition is the original algorithm, only faster ---------------------------------------------
+
+def _reference_least_dwell(W, V, lo, hi, c, level, rate, gap):
+    """The original implementation: bisection on peak_from_samples (clamped)."""
+    none = ~(peak_from_samples(W, V, hi, c, rate, gap, clamp=True) < level)
+    lo, hi = lo.copy(), hi.copy()
+    while np.any(lo < hi):
+        mid = (lo + hi) // 2
+        ok = peak_from_samples(W, V, mid, c, rate, gap, clamp=True) < level
+        hi = np.where(ok, mid, hi)
+        lo = np.where(ok, lo, mid + 1)
+    return np.where(none, -1, lo)
+
+
+def _reference_cannot_beat_max(W, V, d, cap, act, cycle, best, gap):
+    """The original implementation of the spectral-radius end condition."""
+    rate = cycle.rate
+    Wa, Va, da, capa = W[act], V[act], d[act], cap[act]
+    c = int(ceil_samples(cycle(d), rate))
+    for _ in range(3):
+        n = _reference_least_dwell(Wa, Va, da, capa, np.full(act.size, c), best, rate, gap)
+        if np.any(n < 0):
+            return True
+        dk = d.copy()
+        dk[act] = np.maximum(da, n)
+        c_next = int(ceil_samples(cycle(dk), rate))
+        if c_next <= c:
+            return False
+        c = c_next
+    dcap = d.copy()
+    dcap[act] = capa
+    c_max = int(ceil_samples(cycle(dcap), rate))
+    chunk = max(16, 4096 // max(act.size, 1))
+    while c <= c_max:
+        cs = np.arange(c, min(c + chunk, c_max + 1))
+        cc = np.broadcast_to(cs[:, None], (cs.size, act.size))
+        n = _reference_least_dwell(Wa[None, :], Va[None, :], np.broadcast_to(da, cc.shape),
+                                   np.broadcast_to(capa, cc.shape), cc, best, rate, gap)
+        finite = np.all(n >= 0, axis=1)
+        dk = np.broadcast_to(d, (cs.size, d.size)).copy()
+        dk[:, act] = np.maximum(da[None, :], n)
+        phi = ceil_samples(cycle(dk), rate)
+        if np.any(finite & (phi <= cs)):
+            return False
+        if not finite.all():
+            return True
+        c = int(cs[-1]) + 1
+    return True
+
+
+def _random_state(rng, gap):
+    n = int(rng.integers(1, 9))
+    W = rng.uniform(0, 1, n) * 10.0 ** rng.choice([-6.0, 0.0, 0.0, 3.0])
+    if n > 1 and rng.random() < 0.3:
+        W[rng.integers(0, n)] = 0.0
+    V = np.full(n, float(rng.choice([0.5, 10.0, 50.0])))
+    rate = float(rng.choice([0.5, 1.0, 2.0]))
+    cyc = CycleModel(rng.uniform(5, 40, n), float(rng.uniform(0, 400)), rate, float(rng.choice([10.0, 30.0])))
+    cap = rng.integers(1, 120, n)
+    d = np.minimum(rng.integers(1, 8, n), cap)
+    return W, V, cyc, cap, d
+
+
+@pytest.mark.parametrize("gap", ["corrected", "published-2019"])
+def test_least_dwell_is_the_bisection(gap):
+    rng = np.random.default_rng(41)
+    for _ in range(60):
+        W, V, cyc, cap, d = _random_state(rng, gap)
+        table = PeakTable(W, V, cyc.rate, gap, cap)
+        idx = rng.integers(0, W.size, 200)
+        lo = np.minimum(rng.integers(1, 30, 200), cap[idx])
+        hi = np.minimum(lo + rng.integers(0, 120, 200), cap[idx])
+        c = lo + rng.integers(-5, 150, 200)
+        c = np.maximum(c, int(np.ceil(cyc.rate)))
+        lam = table(lo, c, idx, clamp=True)
+        for level in (float(np.median(lam)), float(lam[3]), float(lam.max()) * 1.01, float(lam.min())):
+            ref = _reference_least_dwell(W[idx], V[idx], lo, hi, c, level, cyc.rate, gap)
+            assert np.array_equal(_least_dwell(table, idx, lo, hi, c, level), ref)
+
+
+@pytest.mark.parametrize("gap", ["corrected", "published-2019"])
+def test_end_condition_is_the_original_algorithm(gap):
+    """The spectral-radius end test gives the answer of the original implementation, also when the level
+    is a peak of the current state itself (ties) or of the states around it."""
+    rng = np.random.default_rng(43 if gap == "corrected" else 44)
+    counts = {True: 0, False: 0}
+    for _ in range(120):
+        W, V, cyc, cap, d = _random_state(rng, gap)
+        act = np.flatnonzero(W > 0)
+        if act.size == 0:
+            continue
+        table = PeakTable(W, V, cyc.rate, gap, cap)
+        c = int(ceil_samples(cyc(d), cyc.rate))
+        lam = table(d, c)[act]
+        levels = [float(lam.max()), float(lam.max()) * (1 + 1e-3), float(np.sort(lam)[-2] if lam.size > 1 else lam[0]),
+                  float(lam.max()) * 0.97]
+        for best in levels:
+            ref = _reference_cannot_beat_max(W, V, d, cap, act, cyc, best, gap)
+            assert _cannot_beat_max(table, d, cap, act, cyc, best) == ref
+            counts[ref] += 1
+    assert min(counts.values()) > 20, counts
