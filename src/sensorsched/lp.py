@@ -143,22 +143,35 @@ def region_capacity(scenario: Scenario, segments: int) -> np.ndarray:
 
 def shared_segments(overlaps: sparse.csr_array) -> np.ndarray:
     """Which segments touch two or more regions: bool (J,)."""
+    if overlaps.has_canonical_format:  # no duplicate entries: count the nonzero entries of every column
+        cols = overlaps.indices[overlaps.data != 0]
+        return np.bincount(cols, minlength=overlaps.shape[1]) >= 2
     csc = sparse.csc_array(overlaps)
     csc.eliminate_zeros()
     return np.diff(csc.indptr) >= 2
+
+
+def _row_time(overlaps: sparse.csr_array, i: int, alpha: np.ndarray) -> float:
+    """Time (s) in region i, sum_j alpha_j |segment_j ∩ F_i|: ``region_times(overlaps[[i]], alpha)[0]`` with
+    the same sum in the same order (scipy's CSR product adds the row's entries one by one)."""
+    a, b = overlaps.indptr[i], overlaps.indptr[i + 1]
+    total = 0.0
+    for o, x in zip(overlaps.data[a:b].tolist(), alpha[overlaps.indices[a:b]].tolist(), strict=True):
+        total += o * x
+    return total
 
 
 def _tie_groups(o: np.ndarray, seg: float) -> list[np.ndarray]:
     """Indices into ``o`` grouped by equal overlap (to _TIE * seg), largest overlap first."""
     order = np.argsort(-o, kind="stable")
     groups: list[list[int]] = []
-    lead = np.inf
-    for k in order:
-        if not groups or lead - o[k] > _TIE * seg:
-            groups.append([int(k)])
-            lead = o[k]
+    lead, tie = np.inf, _TIE * seg
+    for k, v in zip(order.tolist(), o[order].tolist(), strict=True):
+        if not groups or lead - v > tie:
+            groups.append([k])
+            lead = v
         else:
-            groups[-1].append(int(k))
+            groups[-1].append(k)
     return [np.array(g, dtype=np.int64) for g in groups]
 
 
@@ -376,7 +389,7 @@ def min_time_profile(
                 i = int(members[0])
                 o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
                 alpha[cols] = lo
-                _fill_region(alpha, cols, o, float(target[i] - region_times(ov[[i]], alpha)[0]), lo, hi, seg)
+                _fill_region(alpha, cols, o, float(target[i] - _row_time(ov, i, alpha)), lo, hi, seg)
                 cf, sv = float(seg * alpha[cols].sum()), float(seg * raw[cols].sum())
                 if cf > sv * (1 + 1e-7) + 1e-9:  # the closed form must be an optimum of the LP
                     raise PlanningError(f"robust LP: closed form for point {i} takes {cf:.12g} s but the "
@@ -391,8 +404,7 @@ def min_time_profile(
                 continue
             cols = ov.indices[ov.indptr[i]:ov.indptr[i + 1]]
             o = ov.data[ov.indptr[i]:ov.indptr[i + 1]]
-            base = float(region_times(ov[[i]], alpha)[0])
-            _fill_region(alpha, cols, o, float(target[i]) - base, lo, hi, seg)
+            _fill_region(alpha, cols, o, float(target[i]) - _row_time(ov, i, alpha), lo, hi, seg)
     nudges = _enforce(alpha, ov, req, target.copy(), hi, seg)
     info: dict[str, Any] = {
         "lp": "pulp" if use_pulp else "closed-form",
