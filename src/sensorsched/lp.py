@@ -234,12 +234,16 @@ def _enforce(alpha: np.ndarray, ov: sparse.csr_array, required: np.ndarray, targ
 
 def _components(ov: sparse.csr_array) -> tuple[int, np.ndarray]:
     """Connected components of regions linked by shared segments: (count, label per point)."""
-    n = ov.shape[0]
-    b = sparse.csr_array((np.ones_like(ov.data), ov.indices, ov.indptr), shape=ov.shape)
-    adj = (b @ b.T) > 0
     from scipy.sparse.csgraph import connected_components
 
-    k, labels = connected_components(sparse.csr_array(adj), directed=False)
+    n = ov.shape[0]
+    # link the regions stored one after the other in a column (every stored entry counts)
+    rows = np.repeat(np.arange(n), np.diff(ov.indptr))
+    by_col = np.argsort(ov.indices, kind="stable")
+    c, r = ov.indices[by_col], rows[by_col]
+    same = c[1:] == c[:-1]
+    edges = sparse.coo_array((np.ones(int(same.sum())), (r[:-1][same], r[1:][same])), shape=(n, n))
+    k, labels = connected_components(edges, directed=False)
     return int(k), np.asarray(labels[:n])
 
 
@@ -253,14 +257,19 @@ def _check_feasible(required: np.ndarray, capacity: np.ndarray) -> None:
 
 
 def _solve_pulp(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: float, seg: float,
-                name: str) -> np.ndarray:
-    """The raw LP solution from PuLP: alpha (J,), lo on segments outside every region."""
+                name: str, direct: bool = True) -> np.ndarray:
+    """The raw LP solution from PuLP: alpha (J,), lo on segments outside every region.
+
+    With ``direct`` (default) and HiGHS the same model goes to highspy without PuLP (:func:`_solve_highs`).
+    """
     J = ov.shape[1]
     alpha = np.full(J, lo)
     touched = np.unique(ov.indices[ov.data > 0])
     rows = np.flatnonzero(required > region_times(ov, alpha))
     if rows.size == 0 or touched.size == 0:
         return alpha
+    if direct and name == "highs" and ov.has_canonical_format:
+        return np.clip(_solve_highs(ov, required, lo, hi, seg, touched, rows, alpha), lo, hi)
     prob = pulp.LpProblem("robust_velocity_eq19", pulp.LpMinimize)
     x = {int(j): pulp.LpVariable(f"a{int(j)}", lowBound=float(lo), upBound=float(hi)) for j in touched}
     prob += affine([(x[j], seg) for j in x])
@@ -276,6 +285,46 @@ def _solve_pulp(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: float
     return np.clip(alpha, lo, hi)
 
 
+def _solve_highs(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: float, seg: float,
+                 touched: np.ndarray, rows: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """The model of :func:`_solve_pulp` handed to HiGHS directly, exactly as PuLP's HiGHS interface hands it
+    over (a column per variable in PuLP's order, sorted by name, then a row per dwell constraint in order,
+    its nonzero terms in order), so the solution is the same to the last bit, without PuLP's objects."""
+    import highspy
+
+    _silence_highs_banner()
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    order = sorted(touched.tolist(), key=lambda j: f"a{j}")
+    index = {j: k for k, j in enumerate(order)}
+    m = len(order)
+    h.addCols(m, np.full(m, float(seg)), np.full(m, float(lo)), np.full(m, float(hi)), 0, np.zeros(m, np.int32),
+              np.zeros(0, np.int32), np.zeros(0))
+    starts: list[int] = []
+    cols: list[int] = []
+    vals: list[float] = []
+    for i in rows.tolist():
+        a, b = ov.indptr[i], ov.indptr[i + 1]
+        starts.append(len(cols))
+        for j, c in zip(ov.indices[a:b].tolist(), ov.data[a:b].tolist(), strict=True):
+            if c > 0:
+                cols.append(index[j])
+                vals.append(c)
+    h.addRows(len(starts), required[rows].astype(float), np.full(len(starts), highspy.kHighsInf), len(cols),
+              np.array(starts, np.int32), np.array(cols, np.int32), np.array(vals, dtype=float))
+    h.run()
+    status = h.getModelStatus()
+    S = highspy.HighsModelStatus
+    if status != S.kOptimal:
+        what = ("Infeasible" if status in (S.kInfeasible, S.kUnboundedOrInfeasible)
+                else "Unbounded" if status == S.kUnbounded else "Not Solved")
+        raise PlanningError(f"robust LP (Eq. 19): solver 'highs' returned status {what!r}")
+    col = list(h.getSolution().col_value)
+    for j in order:
+        alpha[j] = float(col[index[j]])
+    return alpha
+
+
 def _canonical_shared(alpha: np.ndarray, ov: sparse.csr_array, cols: np.ndarray, lo: float, hi: float,
                       seg: float) -> None:
     """Make the solver's values on segments shared between regions canonical where the LP allows it.
@@ -283,13 +332,25 @@ def _canonical_shared(alpha: np.ndarray, ov: sparse.csr_array, cols: np.ndarray,
     Segments with identical overlap columns are interchangeable: they get their mean (which keeps every
     row and the objective). Values within _SNAP of a bound are snapped onto it.
     """
-    csc = sparse.csc_array(ov)
     keys: dict[tuple, list[int]] = {}
-    for j in cols:
-        r = csc.indices[csc.indptr[j]:csc.indptr[j + 1]]
-        v = csc.data[csc.indptr[j]:csc.indptr[j + 1]]
-        key = tuple((int(a), round(float(b) / (_TIE * seg))) for a, b in zip(r, v, strict=True) if b > 0)
-        keys.setdefault(key, []).append(int(j))
+    if ov.has_canonical_format:  # the entries of the columns in CSC order, from the CSR arrays
+        rows = np.repeat(np.arange(ov.shape[0]), np.diff(ov.indptr))
+        keep = np.isin(ov.indices, cols) & (ov.data > 0)
+        by_col = np.flatnonzero(keep)[np.argsort(ov.indices[keep], kind="stable")]
+        c_of, r_of, v_of = ov.indices[by_col], rows[by_col], ov.data[by_col]
+        tie = _TIE * seg
+        entries: dict[int, list[tuple[int, int]]] = {int(j): [] for j in cols}
+        for j, a, b in zip(c_of.tolist(), r_of.tolist(), v_of.tolist(), strict=True):
+            entries[j].append((a, round(b / tie)))
+        for j, e in entries.items():
+            keys.setdefault(tuple(e), []).append(j)
+    else:
+        csc = sparse.csc_array(ov)
+        for j in cols:
+            r = csc.indices[csc.indptr[j]:csc.indptr[j + 1]]
+            v = csc.data[csc.indptr[j]:csc.indptr[j + 1]]
+            key = tuple((int(a), round(float(b) / (_TIE * seg))) for a, b in zip(r, v, strict=True) if b > 0)
+            keys.setdefault(key, []).append(int(j))
     for group in keys.values():
         g = np.array(group)
         alpha[g] = float(np.mean(alpha[g]))

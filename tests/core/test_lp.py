@@ -171,3 +171,17 @@ def test_bad_arguments():
         min_time_profile(sc, np.ones(3), 200)
     with pytest.raises(PlanningError, match="unknown LP method"):
         min_time_profile(sc, np.ones(2), 200, "simplex")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_highs_without_pulp_gives_the_pulp_solution_bit_for_bit(seed):
+    from sensorsched.lp import _solve_pulp
+
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(5):
+        n, J = int(rng.integers(2, 9)), int(rng.choice([40, 120, 200]))
+        sc, req = _random_case(rng, n, J, separable=False)
+        ov = sc.segment_overlaps(J)
+        lo, hi, seg = 1 / sc.v_max, 1 / sc.v_min, sc.length / J
+        direct = _solve_pulp(ov, req, lo, hi, seg, "highs")
+        assert np.array_equal(direct, _solve_pulp(ov, req, lo, hi, seg, "highs", direct=False))
