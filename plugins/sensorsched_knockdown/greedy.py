@@ -39,6 +39,7 @@ evaluated state has d_i <= max_depth - 1; the best step up to there is returned.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
@@ -46,6 +47,7 @@ from typing import Literal
 import numpy as np
 
 from sensorsched import ceil_samples
+from sensorsched.profile import WHOLE_TOL
 
 from .bound import PeakTable, peak_from_samples
 from .cycle import CycleModel
@@ -95,6 +97,13 @@ class GreedyResult:
         return int(self.values.size)
 
 
+def _samples(T: float, rate: float) -> int:
+    """``int(ceil_samples(T, rate))`` for one cycle time, in the same arithmetic."""
+    x = T * rate
+    r = round(x)
+    return r if abs(x - r) <= WHOLE_TOL * max(1.0, abs(x)) else math.ceil(x)
+
+
 def v_min_capacity(region_time: np.ndarray, rate: float) -> np.ndarray:
     """Largest d with d / rate <= ``region_time`` (s, per point) in floating point; int (N,)."""
     t = np.asarray(region_time, dtype=float)
@@ -126,7 +135,8 @@ def _least_dwell(table: PeakTable, idx, lo, hi, c, level, none=None):
     entries are bisected. ``none``: the -1 entries, when already known.
     """
     shape = np.broadcast_shapes(np.shape(idx), np.shape(lo), np.shape(hi), np.shape(c))
-    idx, lo, hi, c = (np.broadcast_to(a, shape).ravel() for a in (idx, lo, hi, c))
+    if len(shape) != 1 or np.ndim(idx) != 1 or np.ndim(lo) != 1 or np.ndim(hi) != 1 or np.ndim(c) != 1:
+        idx, lo, hi, c = (np.broadcast_to(a, shape).ravel() for a in (idx, lo, hi, c))
     m = idx.size
     g = np.maximum(table.first_below(idx, c, level), lo)
     ok = g <= (np.minimum(hi, c) if table.gap == "corrected" else hi)  # clamped: d > c counts as c
@@ -140,13 +150,13 @@ def _least_dwell(table: PeakTable, idx, lo, hi, c, level, none=None):
             none[k] = ~(table(hi[k], c[k], idx[k], clamp=True) < level)
     else:
         yes, no = table.clear(np.concatenate([g, gm]), np.tile(c, 2), np.tile(idx, 2), level)
-        none = np.broadcast_to(none, shape).ravel()
+        none = np.broadcast_to(none, (m,))
     sure = ok & yes[:m] & ((g == lo) | no[m:2 * m])
     n = np.where(none, -1, np.where(lo < hi, g, lo))
     rest = (~none & ~sure & (lo < hi)).nonzero()[0]
     if rest.size:
         n[rest] = _bisect(table, idx[rest], lo[rest], hi[rest], c[rest], level)
-    return n.reshape(shape)
+    return n if len(shape) == 1 else n.reshape(shape)
 
 
 def _bisect(table: PeakTable, idx, lo, hi, c, level):
@@ -215,27 +225,31 @@ def _cannot_beat_max(table: PeakTable, d, cap, act, cycle: CycleModel, best: flo
     da, capa = d[act], cap[act]
     # A witness d' >= d with max_i lambda_i < best exists iff some c >= c(d) has n(c) finite and
     # Phi(c) = c(max(d, n(c))) <= c (then max(d, n(c)) is one). n(c) is finite up to c_fin.
-    c = int(ceil_samples(cycle(d), rate))
+    c = _samples(float(cycle(d)), rate)
     for _ in range(3):  # a few fixed-point steps: every witness has c(d') >= c_k
-        n = _least_dwell(table, act, da, capa, c, best)
-        if np.any(n < 0):
+        n = _least_dwell(table, act, da, capa, np.full(act.size, c), best)
+        if (n < 0).any():
             return True
         dk = d.copy()
         dk[act] = np.maximum(da, n)
-        c_next = int(ceil_samples(cycle(dk), rate))
+        c_next = _samples(float(cycle(dk)), rate)
         if c_next <= c:
             return False
         c = c_next
     dcap = d.copy()
     dcap[act] = capa
-    c_max = int(ceil_samples(cycle(dcap), rate))
+    c_max = _samples(float(cycle(dcap)), rate)
     chunk = max(16, 4096 // max(act.size, 1))
     while c <= c_max:
         cs = np.arange(c, min(c + chunk, c_max + 1))
         finite = _finite_rows(table, act, capa, cs, best)
         rows = cs[finite]
         if rows.size:  # rows with some n_i(c) infinite cannot give a witness
-            n = _least_dwell(table, act[None, :], da[None, :], capa[None, :], rows[:, None], best, none=False)
+            # entries point by point, rows increasing: sorted searches
+            k = act.size
+            n = _least_dwell(table, np.repeat(act, rows.size), np.repeat(da, rows.size),
+                             np.repeat(capa, rows.size), np.tile(rows, k), best, none=False)
+            n = n.reshape(k, rows.size).T
             dk = np.broadcast_to(d, (rows.size, d.size)).copy()
             dk[:, act] = np.maximum(da[None, :], n)
             phi = ceil_samples(cycle(dk), rate)
@@ -342,7 +356,7 @@ def greedy_knockdown(
     wait, next_test = 1, 0
     for step in range(max_steps):
         T = float(cycle(d))
-        c = int(ceil_samples(T, rate))
+        c = _samples(T, rate)
         lam = table(d, c)
         val = float(red(lam[act]))
         values.append(val)
