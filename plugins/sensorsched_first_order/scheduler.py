@@ -30,7 +30,7 @@ from sensorsched import Objective, ParameterError, PlanningError, Scenario, Sche
 
 from .closed_form import separable, solve_closed_form
 from .model import accumulation_model
-from .program import canonical, solve_pulp
+from .program import solve_pulp
 
 __all__ = ["FirstOrder"]
 
@@ -79,11 +79,9 @@ class FirstOrder(Scheduler):
             alpha = solve_closed_form(model)
             used_solver = None
         else:
+            # the corrected form is solved over groups of equivalent segments: canonical as it comes
             alpha, _ = solve_pulp(model, form=self.form, solver_name=solver_name)
-            if self.form == "corrected":
-                alpha = canonical(alpha, model)
-            else:
-                alpha = np.clip(alpha, model.a_min, model.a_max)
+            alpha = np.clip(alpha, model.a_min, model.a_max)
             used_solver = solver_name
         m = model.overlaps
         T = float(model.seg * alpha.sum())
