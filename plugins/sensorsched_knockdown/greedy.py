@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -82,6 +82,9 @@ class GreedyResult:
     stopped : str
         ``proved`` (safe end condition), ``path-end`` (the rule has no admissible move),
         ``max-depth``, ``max-steps`` or ``trivial`` (no point has W_i > 0).
+    table : PeakTable or None
+        The peaks of these points for dwell counts up to their capacities (None when trivial): the same
+        numbers as :func:`peak_from_samples`, faster.
     """
 
     dwell: np.ndarray
@@ -91,6 +94,7 @@ class GreedyResult:
     best_step: int
     values: np.ndarray
     stopped: str
+    table: PeakTable | None = field(default=None, repr=False)
 
     @property
     def steps(self) -> int:
@@ -143,15 +147,15 @@ def _least_dwell(table: PeakTable, idx, lo, hi, c, level, none=None):
     g = np.where(ok, g, lo)
     gm = np.maximum(g - 1, lo)
     if none is None:
-        yes, no = table.clear(np.concatenate([g, gm, hi]), np.tile(c, 3), np.tile(idx, 3), level)
-        none = no[2 * m:].copy()
-        k = (~(yes[2 * m:] | none)).nonzero()[0]
+        yes, no = table.clear(np.stack([g, gm, hi]), c[None, :], idx[None, :], level)
+        none = no[2]
+        k = (~(yes[2] | none)).nonzero()[0]
         if k.size:
             none[k] = ~(table(hi[k], c[k], idx[k], clamp=True) < level)
     else:
-        yes, no = table.clear(np.concatenate([g, gm]), np.tile(c, 2), np.tile(idx, 2), level)
+        yes, no = table.clear(np.stack([g, gm]), c[None, :], idx[None, :], level)
         none = np.broadcast_to(none, (m,))
-    sure = ok & yes[:m] & ((g == lo) | no[m:2 * m])
+    sure = ok & yes[0] & ((g == lo) | no[1])
     n = np.where(none, -1, np.where(lo < hi, g, lo))
     rest = (~none & ~sure & (lo < hi)).nonzero()[0]
     if rest.size:
@@ -400,4 +404,4 @@ def greedy_knockdown(
         d[a] += 1
     assert best is not None
     dw, lam, T, step = best
-    return GreedyResult(dw, lam, best_val, T, step, np.asarray(values), stopped)
+    return GreedyResult(dw, lam, best_val, T, step, np.asarray(values), stopped, table)

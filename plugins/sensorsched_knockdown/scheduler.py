@@ -10,7 +10,7 @@ import numpy as np
 from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler, ceil_samples
 from sensorsched.lp import min_time_profile, region_capacity
 
-from .bound import peak_from_samples
+from .bound import PeakTable, peak_from_samples
 from .cycle import CycleModel
 from .greedy import GreedyResult, greedy_knockdown, v_min_capacity
 
@@ -104,10 +104,17 @@ class Knockdown(Scheduler):
                                 rule=rule, reduce=reduce, gap=self.gap,  # type: ignore[arg-type]
                                 max_depth=self.max_depth)
 
-    def point_bounds(self, scenario: Scenario, dwell: np.ndarray, cycle_time: float) -> np.ndarray:
-        """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s); (N,)."""
+    def point_bounds(self, scenario: Scenario, dwell: np.ndarray, cycle_time: float,
+                     table: PeakTable | None = None) -> np.ndarray:
+        """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s); (N,).
+
+        ``table``: the greedy's :class:`PeakTable` of these points, if at hand (the same numbers, faster).
+        """
         c = ceil_samples(cycle_time, scenario.rate)
-        return peak_from_samples(scenario.W_diag, scenario.V, np.asarray(dwell), c, scenario.rate, self.gap)
+        d = np.asarray(dwell)
+        if table is not None and table.gap == self.gap and np.all(d <= table.cap):
+            return table(d, c)
+        return peak_from_samples(scenario.W_diag, scenario.V, d, c, scenario.rate, self.gap)
 
     # --- the Scheduler interface -------------------------------------------------------------------
     def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
@@ -116,7 +123,7 @@ class Knockdown(Scheduler):
         alpha, info = min_time_profile(scenario, g.dwell / scenario.rate, self.segments, self.lp, self.solver)
         sched = Schedule.from_alpha(alpha, scenario.length)
         T = sched.cycle_time
-        peaks = self.point_bounds(scenario, g.dwell, T)
+        peaks = self.point_bounds(scenario, g.dwell, T, g.table)
         diag = scenario.diagonal
         diagnostics: dict[str, Any] = {
             "dwell": g.dwell.tolist(),
