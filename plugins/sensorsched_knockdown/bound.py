@@ -40,6 +40,7 @@ Gap conventions (``gap``), for reproducing the published figures:
 
 from __future__ import annotations
 
+import functools
 from typing import Literal
 
 import numpy as np
@@ -134,7 +135,7 @@ def _fixed_point(m: np.ndarray) -> np.ndarray:
     return (diff + np.sqrt(diff * diff + 4.0 * m[1] * m[2])) / (2.0 * m[2])
 
 
-def _step_matrix(W: np.ndarray, V: np.ndarray, step: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _step_matrix(W: np.ndarray, V: np.ndarray, step: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
     """A = G(step) U = [[1 + sW/V, sW], [1/V, 1]], rescaled, and 1 / V."""
     iv = 1.0 / V
     sw = step * W
@@ -205,12 +206,13 @@ class PeakTable:
         self.V = np.asarray(V, dtype=float)
         self.rate = float(rate)
         self.gap = gap
-        n = self.W.size
-        step, _ = gap_times(np.zeros(n), np.ones(n), self.rate, gap)  # validates gap
+        if gap not in GAP_CONVENTIONS:
+            raise ValueError(f"unknown gap convention {gap!r}; choose one of {', '.join(GAP_CONVENTIONS)}")
+        self.step = 1.0 / self.rate if gap == "corrected" else 1.0  # as gap_times
         self.cap = np.asarray(capacity, dtype=np.int64)
         if np.any(self.cap < 1):
             raise ValueError("capacities must be >= 1")
-        power, self.iv = _step_matrix(self.W, self.V, step)
+        power, self.iv = _step_matrix(self.W, self.V, self.step)
         self._powers = [power]
         self.off = np.cumsum(self.cap) - self.cap
         self.size = int(self.cap.sum())
@@ -220,19 +222,37 @@ class PeakTable:
         self.X[:, self.off] = _apply_update(self._R[:, self.off], self.iv)
         self._filled = 1  # R(e) is known for every e < _filled (and e < capacity)
         self._cap_min = int(self.cap.min())
-        # closed form: per point W / rate, D, p+, -2 log1p(p+ / V), 1 - tol, 1 + tol (rows, for one gather);
-        # a point with W = 0 gets D = 1 and -1 (its peak is then 0 without 0 / 0)
-        sw = step * self.W
+        self._thresholds: dict[float, np.ndarray] = {}
+        self._keys: dict[tuple[float, float], np.ndarray] = {}
+
+    @functools.cached_property
+    def _constants(self) -> tuple[np.ndarray, np.ndarray]:
+        """Closed-form constants per point, rows W (/ rate for ``corrected``), D, p+, -2 log1p(p+ / V),
+        1 - tol, 1 + tol (one gather serves a batch; a point with W = 0 gets D = 1 and -1, so that its
+        peak is 0 without 0 / 0), and tol."""
+        sw = self.step * self.W
         pos = self.W > 0
         D = np.sqrt(sw * (sw + 4.0 * self.V))
         pp = 0.5 * (sw + D)
         with np.errstate(divide="ignore"):
-            self.tol = np.where(pos, 1e-12 * (1.0 + 1.0 / np.sqrt(sw / self.V)), 0.0)
-        self._cf = np.stack([self.W / self.rate if gap == "corrected" else self.W, np.where(pos, D, 1.0), pp,
-                             np.where(pos, -2.0 * np.log1p(pp / self.V), -1.0), 1.0 - self.tol, 1.0 + self.tol])
-        self.p_plus = pp  # fixed point of G(step) U: the peak under continuous sampling
-        self._thresholds: dict[float, np.ndarray] = {}
-        self._keys: dict[tuple[float, float], np.ndarray] = {}
+            tol = np.where(pos, 1e-12 * (1.0 + 1.0 / np.sqrt(sw / self.V)), 0.0)
+        cf = np.stack([self.W / self.rate if self.gap == "corrected" else self.W, np.where(pos, D, 1.0), pp,
+                       np.where(pos, -2.0 * np.log1p(pp / self.V), -1.0), 1.0 - tol, 1.0 + tol])
+        return cf, tol
+
+    @property
+    def _cf(self) -> np.ndarray:
+        return self._constants[0]
+
+    @property
+    def tol(self) -> np.ndarray:
+        """Relative margin within which the closed form does not decide a comparison; (N,)."""
+        return self._constants[1]
+
+    @property
+    def p_plus(self) -> np.ndarray:
+        """Fixed point of G(step) U: the peak under continuous sampling; (N,)."""
+        return self._cf[2]
 
     # --- the table ------------------------------------------------------------------------------------
     def _power(self, k: int) -> np.ndarray:
@@ -245,14 +265,19 @@ class PeakTable:
         while self._filled <= e_max:
             h = self._filled
             p = self._power(h.bit_length() - 1)
-            m = np.clip(self.cap - h, 0, h)
-            rows = np.flatnonzero(m)
-            cnt = m[rows]
-            rep = np.repeat(rows, cnt)
-            src = self.off[rep] + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))
-            r = _rescale(_mul(self._R[:, src], p[:, rep]))
+            if self._cap_min >= 2 * h:  # every point takes the whole block: (N, h) indices
+                src = self.off[:, None] + np.arange(h)
+                p, iv = p[:, :, None], self.iv[:, None]
+            else:
+                m = np.clip(self.cap - h, 0, h)
+                rows = np.flatnonzero(m)
+                cnt = m[rows]
+                rep = np.repeat(rows, cnt)
+                src = self.off[rep] + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))
+                p, iv = p[:, rep], self.iv[rep]
+            r = _rescale(_mul(self._R[:, src], p))
             self._R[:, src + h] = r
-            self.X[:, src + h] = _apply_update(r, self.iv[rep])
+            self.X[:, src + h] = _apply_update(r, iv)
             self._filled = 2 * h
 
     def clamp(self, dwell: np.ndarray, samples: np.ndarray) -> np.ndarray:
