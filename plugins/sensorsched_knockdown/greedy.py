@@ -59,6 +59,7 @@ Reduce = Callable[[np.ndarray], np.ndarray]
 
 _SLACK = 1e-6  # extra room (in sampling periods) in the budget bound: only makes it more conservative
 _MAX_BLOCKS = 1 << 14
+_WITNESS_ENTRIES = 1 << 16  # rows x points the quick proof of the end test looks at
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,9 +223,58 @@ def _hopeless(table: PeakTable, d, cap, act, cycle: CycleModel, best: float) -> 
     return bool((floor >= best * (1.0 + table.tol[act]) * (1.0 + 1e-12)).any())
 
 
+def _no_witness(table: PeakTable, d, cap, act, cycle: CycleModel, best: float) -> bool:
+    """A proof, from lower bounds only, that no sample count c has a witness (table values), so that the
+    exact test below would answer True. False: no proof (the exact test decides).
+
+    For every c from c(d) up to the first c from which some point stays clearly above ``best`` even at its
+    capacity, the closed-form thresholds give a dwell count below which every d is clearly above ``best``
+    at c (checked with :meth:`PeakTable.clear` at the count just below; where that fails, d itself): a lower
+    bound on what the bisection finds there. When even these lower bounds make c(max(d, n)) > c on every
+    row, or leave some point with no dwell count at all, no row is a witness, and the exact test (its
+    fixed-point steps and its scan alike) finds none either. Only for the corrected gap (thresholds
+    that rise by at least one sample per observation).
+    """
+    if table.gap != "corrected":
+        return False
+    rate = cycle.rate
+    da, capa = d[act], cap[act]
+    c0 = _samples(float(cycle(d)), rate)
+    dcap = d.copy()
+    dcap[act] = capa
+    c_max = _samples(float(cycle(dcap)), rate)
+    # from c_inf on, point j is clearly above best even at its capacity (and more so at larger c)
+    g_cap = table.thresholds(best)[table.off[act] + capa - 1]
+    j = int(np.argmin(g_cap))
+    c_inf = c_max + 1
+    if np.isfinite(g_cap[j]) and g_cap[j] < c_max + 1:
+        c = max(c0, math.ceil(g_cap[j]))
+        if table.clear(capa[j:j + 1], np.array([c]), act[j:j + 1], best)[1][0]:
+            c_inf = c
+    R = c_inf - c0
+    if R <= 0:
+        return True
+    if R * act.size > _WITNESS_ENTRIES:
+        return False
+    rows = np.arange(c0, c_inf)
+    k = act.size
+    idx, lo, cc = np.repeat(act, R), np.repeat(da, R), np.tile(rows, k)
+    n = np.maximum(table.first_below(idx, cc, best), lo)
+    up = (n > lo).nonzero()[0]
+    if up.size:
+        ok = table.clear(n[up] - 1, cc[up], idx[up], best)[1]  # clearly above just below the bound
+        n[up[~ok]] = lo[up[~ok]]
+    n = n.reshape(k, R)
+    none = np.any(n > np.minimum(capa[:, None], rows[None, :]), axis=0)
+    dk = np.broadcast_to(d, (R, d.size)).copy()
+    dk[:, act] = np.minimum(n, capa[:, None]).T
+    phi = ceil_samples(cycle(dk), rate)
+    return not np.any(~none & (phi <= rows))
+
+
 def _cannot_beat_max(table: PeakTable, d, cap, act, cycle: CycleModel, best: float) -> bool:
     rate = cycle.rate
-    if _hopeless(table, d, cap, act, cycle, best):
+    if _hopeless(table, d, cap, act, cycle, best) or _no_witness(table, d, cap, act, cycle, best):
         return True
     da, capa = d[act], cap[act]
     # A witness d' >= d with max_i lambda_i < best exists iff some c >= c(d) has n(c) finite and

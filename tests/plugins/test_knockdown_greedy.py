@@ -15,7 +15,9 @@ from sensorsched_knockdown.bound import PeakTable, peak_from_samples
 from sensorsched_knockdown.cycle import CycleModel, union_length
 from sensorsched_knockdown.greedy import (
     _cannot_beat_max,
+    _hopeless,
     _least_dwell,
+    _no_witness,
     dwell_values,
     greedy_knockdown,
     v_min_capacity,
@@ -248,7 +250,7 @@ def test_end_condition_is_the_original_algorithm(gap):
     """The spectral-radius end test gives the answer of the original implementation, also when the level
     is a peak of the current state itself (ties) or of the states around it."""
     rng = np.random.default_rng(43 if gap == "corrected" else 44)
-    counts = {True: 0, False: 0}
+    counts: dict = {True: 0, False: 0, "hopeless": 0, "no-witness": 0}
     for _ in range(120):
         W, V, cyc, cap, d = _random_state(rng, gap)
         act = np.flatnonzero(W > 0)
@@ -263,4 +265,10 @@ def test_end_condition_is_the_original_algorithm(gap):
             ref = _reference_cannot_beat_max(W, V, d, cap, act, cyc, best, gap)
             assert _cannot_beat_max(table, d, cap, act, cyc, best) == ref
             counts[ref] += 1
-    assert min(counts.values()) > 20, counts
+            for name, quick in (("hopeless", _hopeless), ("no-witness", _no_witness)):
+                if quick(table, d, cap, act, cyc, best):  # the quick proofs only ever confirm a True
+                    assert ref
+                    counts[name] += 1
+    assert counts[True] > 20 and counts[False] > 20, counts
+    if gap == "corrected":
+        assert counts["hopeless"] > 0 and counts["no-witness"] > 10, counts
