@@ -73,8 +73,9 @@ def case_paper(executor: str) -> dict[str, Any]:
 def case_reference_paper(fraction: float) -> dict[str, Any]:
     """The reference on every paper spec (``fraction`` of each spec's trials), checked against the
     framework on the same trials; the time is scaled to the full set."""
-    import sensorsched
     from reference import run_reference
+
+    import sensorsched
 
     total, worst, checked, n_trials, n_full = 0.0, 0.0, 0, 0, 0
     for name in PAPER:
