@@ -109,25 +109,29 @@ def _solve_grouped(model: AccumulationModel, solver_name: str) -> tuple[np.ndarr
     m = model.overlaps.tocsr()
     s, p, kappa = model.seg, model.p, model.kappa
     G = len(groups)
-    n = [float(len(g)) for g in groups]
-    # O[i, g]: overlap of region i with all the segments of group g (m)
     member = np.zeros(m.shape[1], dtype=np.int64)
     for g, cols in enumerate(groups):
         member[cols] = g
-    O = np.zeros((m.shape[0], G))
-    coo = m.tocoo()
-    np.add.at(O, (coo.row, member[coo.col]), coo.data)
+    # per region: its groups and their overlaps (m); regions touch a few groups each, so with the cycle
+    # time as a variable of its own every row is short and the LP stays sparse for thousands of points
+    per_row: list[dict[int, float]] = []
+    for i in range(m.shape[0]):
+        row: dict[int, float] = {}
+        for j, v in zip(m.indices[m.indptr[i]:m.indptr[i + 1]], m.data[m.indptr[i]:m.indptr[i + 1]], strict=True):
+            row[int(member[j])] = row.get(int(member[j]), 0.0) + float(v)
+        per_row.append(row)
     a = [pulp.LpVariable(f"g{g:05d}", lowBound=model.a_min, upBound=model.a_max) for g in range(G)]
+    T = pulp.LpVariable("T")
     B = pulp.LpVariable("B")
 
     def rows(prob: pulp.LpProblem, bound: pulp.LpVariable | float) -> None:
-        for i in range(m.shape[0]):
+        prob += _expr([(a[g], s * len(groups[g])) for g in range(G)]) - T == 0.0, "cycle"
+        for i, row in enumerate(per_row):
+            tau = [(a[g], o) for g, o in row.items()]
             if kappa[i] > 0:
-                prob += _expr([(a[g], float(O[i, g]) - float(kappa[i]) * s * n[g]) for g in range(G)]) >= 0.0, \
-                    f"stable{i}"
+                prob += _expr(tau) - float(kappa[i]) * T >= 0.0, f"stable{i}"
             if p[i] != 0:
-                coef = [(a[g], float(p[i]) * (s * n[g] - float(O[i, g]))) for g in range(G)]
-                prob += _expr(coef) - bound <= 0.0, f"peak{i}"
+                prob += float(p[i]) * T - _expr([(v, float(p[i]) * o) for v, o in tau]) - bound <= 0.0, f"peak{i}"
 
     prob = pulp.LpProblem("first_order_peak", pulp.LpMinimize)
     prob += pulp.LpAffineExpression([(B, 1.0)])
@@ -135,8 +139,9 @@ def _solve_grouped(model: AccumulationModel, solver_name: str) -> tuple[np.ndarr
     solve(prob, solver_name, what="first-order LP (minimise the peak)")
     b_star = float(B.varValue)
     prob2 = pulp.LpProblem("first_order_time", pulp.LpMinimize)
-    prob2 += _expr([(a[g], s * n[g]) for g in range(G)])
-    rows(prob2, b_star * (1 + 1e-9) + 1e-12)
+    prob2 += pulp.LpAffineExpression([(T, 1.0)])
+    # the solvers meet rows to ~1e-7 relative: stage 2 may need that much room above stage 1's optimum
+    rows(prob2, b_star * (1 + 1e-7) + 1e-10)
     solve(prob2, solver_name, what="first-order LP (minimise the cycle time)")
     alpha = np.empty(m.shape[1])
     for g, cols in enumerate(groups):
