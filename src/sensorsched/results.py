@@ -105,21 +105,28 @@ class ResultStore:
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         """All rows and records, in (sweep index, trial) order."""
+        rows, records, _ = self._load()
+        return rows, records
+
+    def _load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[str]]:
         rows: list[dict[str, Any]] = []
         records: list[dict[str, Any]] = []
+        texts: list[str] = []
         for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
             rows.extend(json.loads(r))
             records.append(json.loads(rec))
-        return rows, records
+            texts.append(rec)
+        return rows, records, texts
 
     def close(self) -> None:
         self.db.close()
 
     def export(self, columns: Sequence[str] | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         """Write results.csv, trials.jsonl (and results.parquet with pyarrow) atomically."""
-        rows, records = self.load()
+        rows, records, texts = self._load()
         write_atomic(self.dir / "results.csv", rows_to_csv(rows, columns))
-        write_atomic(self.dir / "trials.jsonl", "".join(json.dumps(r, allow_nan=False) + "\n" for r in records))
+        # the stored text is the record's JSON as committed: written as it is, not encoded again
+        write_atomic(self.dir / "trials.jsonl", "".join(t + "\n" for t in texts))
         _maybe_parquet(self.dir / "results.parquet", rows)
         return rows, records
 
