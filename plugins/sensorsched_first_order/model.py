@@ -26,20 +26,8 @@ __all__ = ["AccumulationModel", "accumulation_model", "union_length"]
 
 
 def union_length(scenario: Scenario) -> float:
-    """Length (m) of the union of all sensing regions along the path."""
-    pieces = sorted(p for ivs in scenario.intervals for iv in ivs for p in iv.pieces(scenario.length))
-    total, end = 0.0, -np.inf
-    start = -np.inf
-    for a, b in pieces:
-        if a > end:
-            if end > start:
-                total += end - start
-            start, end = a, b
-        else:
-            end = max(end, b)
-    if end > start:
-        total += end - start
-    return float(total)
+    """Length (m) of the union of all sensing regions (:attr:`Scenario.union_length`)."""
+    return scenario.union_length
 
 
 @dataclass(frozen=True, eq=False)

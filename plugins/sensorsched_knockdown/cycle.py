@@ -19,21 +19,8 @@ __all__ = ["CycleModel", "union_length", "cycle_time"]
 
 
 def union_length(scenario: Scenario) -> float:
-    """Length (m) of the union of all sensing regions of ``scenario``."""
-    L = scenario.length
-    pieces = sorted(p for ivs in scenario.intervals for iv in ivs for p in iv.pieces(L) if p[1] > p[0])
-    total, end = 0.0, -np.inf
-    start = -np.inf
-    for a, b in pieces:
-        if a > end:
-            if end > start:
-                total += end - start
-            start, end = a, b
-        else:
-            end = max(end, b)
-    if end > start:
-        total += end - start
-    return float(min(total, L))
+    """Length (m) of the union of all sensing regions (:attr:`Scenario.union_length`)."""
+    return scenario.union_length
 
 
 def cycle_time(region_lengths: np.ndarray, free_length: float, dwell: np.ndarray, rate: float,

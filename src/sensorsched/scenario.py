@@ -145,6 +145,23 @@ class Scenario:
         """|F_i|: total arc length (m) from which each point is sensed, (N,)."""
         return np.array([sum(iv.length(self.length) for iv in p.intervals) for p in self.points])
 
+    @cached_property
+    def union_length(self) -> float:
+        """Length (m) of the union of all sensing regions along the path (overlaps counted once)."""
+        L = self.length
+        pieces = sorted(p for ivs in self.intervals for iv in ivs for p in iv.pieces(L) if p[1] > p[0])
+        total, start, end = 0.0, -np.inf, -np.inf
+        for a, b in pieces:
+            if a > end:
+                if end > start:
+                    total += end - start
+                start, end = a, b
+            else:
+                end = max(end, b)
+        if end > start:
+            total += end - start
+        return float(min(total, L))
+
     @property
     def single_interval(self) -> bool:
         """True when every point has exactly one sensing interval."""
