@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..interfaces import Objective
 from ..geometry import interval_pieces
+from ..interfaces import Objective
 from ..kalman import update_diagonal, update_matrix
 from ..profile import VelocityProfile
 from ..scenario import Scenario, SensingInterval
