@@ -81,7 +81,7 @@ class DwellScorer:
             res = steady_state(sc, prof, [self.objective])
         except (PlanningError, EvaluationError):
             return Candidate(dwell, None, np.inf)
-        return Candidate(dwell, prof, float(res.values[0]), res.point_peaks.max(axis=0), padded, info)
+        return Candidate(dwell, prof, float(res.values[0]), res.point_peaks, padded, info)
 
 
 def local_search(score: Callable[[np.ndarray], Candidate], start: np.ndarray, lower: np.ndarray,

@@ -45,6 +45,25 @@ def brute_force_cycle(observed: np.ndarray, W: np.ndarray, V: np.ndarray, dt: fl
     raise AssertionError("brute force did not converge")
 
 
+def brute_force_diagonal(observed: np.ndarray, W: np.ndarray, V: np.ndarray, dt: float) -> np.ndarray:
+    """Pre-update variances (P, K, N) of patterns (P, K, N) of the periodic steady state, by iteration."""
+    P, K, N = observed.shape
+    lost = (W > 0) & ~observed.any(axis=1)  # (P, N): grows without bound
+    var = np.broadcast_to(V, (P, N)).astype(float)
+    prev = None
+    for _ in range(20000):
+        out = np.empty((P, K, N))
+        for k in range(K):
+            out[:, k] = var
+            var = np.where(observed[:, k], var * V / (var + V), var) + dt * W
+        out[np.broadcast_to(lost[:, None, :], out.shape)] = np.inf
+        fin = np.isfinite(out)
+        if prev is not None and np.abs(out[fin] - prev[fin]).max() <= 1e-15 * np.abs(out[fin]).max():
+            return out
+        prev = out
+    raise AssertionError("brute force did not converge")
+
+
 def correlated_W(n: int, rng, length: float = 80.0, nugget: float = 0.01) -> np.ndarray:
     pos = np.sort(rng.uniform(0, 500, n))
     d = np.abs(pos[:, None] - pos[None, :])
@@ -87,13 +106,13 @@ def test_mobius_path_equals_dare_path(objectives):
         sc = tiny_scenario(positions=pos, W=rng.uniform(0, 1, n), v_max=float(rng.uniform(10, 50)))
         alpha = np.where(rng.random(200) < 0.2, rng.uniform(0.03, 0.3, 200), 1 / sc.v_max)
         prof = VelocityProfile(alpha, sc.length)
-        a = steady_state(sc, prof, objectives, method="mobius")
-        b = steady_state(sc, prof, objectives, method="dare")
+        a = steady_state(sc, prof, objectives, method="mobius", patterns="all")
+        b = steady_state(sc, prof, objectives, method="dare", patterns="all")
         assert a.method == "mobius" and b.method == "dare"
         np.testing.assert_allclose(a.phase_values, b.phase_values, rtol=1e-9)
-        known = ~np.isnan(b.point_peaks)  # the DARE path leaves a pattern with an unobserved point unknown
-        np.testing.assert_allclose(a.point_peaks[known], b.point_peaks[known], rtol=1e-9)
-        assert np.array_equal(np.isinf(a.point_peaks), np.isinf(b.point_peaks))
+        np.testing.assert_allclose(a.phase_peaks, b.phase_peaks, rtol=1e-9)  # inf where unobserved, alike
+        np.testing.assert_allclose(a.point_peaks, b.point_peaks, rtol=1e-9)
+        np.testing.assert_allclose(a.values, b.values, rtol=1e-9)
 
 
 def _with_W(sc: Scenario, W: np.ndarray) -> Scenario:
@@ -110,7 +129,7 @@ def test_matches_time_domain_at_the_end_of_a_long_run(objectives, full):
     alpha[[5, 6, 7, 60, 61]] = 0.2  # dwell a little longer in two regions
     prof, padded = pad_profile(sc, VelocityProfile(alpha, sc.length))
     assert padded and is_whole(prof.cycle_time, sc.rate)
-    res = steady_state(sc, prof, objectives)
+    res = steady_state(sc, prof, objectives, patterns="all")
     starts = np.linspace(0, 1, 23, endpoint=False)  # sampling phases: start positions within 1 s of travel
     theta0 = np.asarray(prof.theta_at(starts))
     sim = simulate(sc, prof, initial_positions=theta0, duration=120 * prof.cycle_time,
@@ -126,18 +145,21 @@ def test_matches_time_domain_at_the_end_of_a_long_run(objectives, full):
 def test_worst_phase_is_exact_against_dense_phase_sampling(objectives):
     sc = tiny_scenario(positions=(40.0, 130.0, 260.0, 410.0), W=(0.9, 0.2, 0.5, 0.05), v_max=50.0)
     prof, _ = pad_profile(sc, VelocityProfile(np.full(200, 1 / 50), sc.length))
-    res = steady_state(sc, prof, objectives)
-    # dense phase grid through the same machinery as the evaluator
-    from sensorsched.evaluate import periodic
+    res = steady_state(sc, prof, objectives, patterns="all")
+    worst = steady_state(sc, prof, objectives)
+    np.testing.assert_array_equal(worst.values, res.values)
+    # dense phase grid, each phase's diagonal steady state by plain iteration of the scalar recursion
+    from sensorsched.evaluate.simulate import observation_mask
 
     dt = 1.0 / sc.rate
     phases = np.linspace(0, dt, 4001, endpoint=False)
     times = phases[:, None] + np.arange(res.samples)[None, :] * dt
-    obs = periodic.observation_mask(sc.intervals, sc.length, prof.theta_at(times))
-    var = periodic._diagonal_cycle(obs, sc.W_diag, sc.V, dt, sc.V)
+    obs = observation_mask(sc.intervals, sc.length, prof.theta_at(times))
+    var = brute_force_diagonal(obs, sc.W_diag, sc.V, dt)
     dense = np.stack([np.max(o.of_diagonal(var), axis=1) for o in objectives], -1)
     assert np.all(dense <= res.values * (1 + 1e-12))
     np.testing.assert_allclose(dense.max(axis=0), res.values, rtol=1e-12)
+    np.testing.assert_allclose(var.max(axis=(0, 1)), res.point_peaks, rtol=1e-12)
     assert res.phase_values.shape[0] <= 2 * sum(len(p.intervals) for p in sc.points)
 
 
