@@ -8,6 +8,9 @@
 3. Score it exactly: the worst case over every sampling phase of the maximum of the objective over the
    cycle's pre-update covariances (:mod:`sensorsched.evaluate.periodic`; lifted DARE for a full W).
 4. Hill-climb: add or remove one observation at one point, keep the best neighbour while it improves.
+   With more than ``screen`` admissible moves the neighbourhood is screened by a cheap prediction and
+   searched by first improvement with a line search (see :mod:`.search`); ``screen: null`` always
+   scores every neighbour.
 
 The start is knockdown's own schedule (same LP, same padding), so the result is never worse than
 knockdown on the exact figure of the planning objective. It handles a full, correlated W, which the
@@ -24,12 +27,28 @@ import numpy as np
 
 from sensorsched import Objective, ParameterError, PlanningError, PluginError, Scenario, Schedule, Scheduler
 
-from .search import DwellScorer, local_search
+from .search import DwellScorer, MovePredictor, local_search
 
 __all__ = ["PeriodicRiccati", "MAX_POINTS"]
 
 #: Largest number of points the scheduler accepts.
 MAX_POINTS = 200
+
+
+def _union_length(scenario: Scenario) -> float:
+    """Length (m) of the union of all sensing regions."""
+    L = scenario.length
+    pieces = sorted(p for ivs in scenario.intervals for iv in ivs for p in iv.pieces(L) if p[1] > p[0])
+    total, start, end = 0.0, -np.inf, -np.inf
+    for a, b in pieces:
+        if a > end:
+            total += max(end - start, 0.0) if np.isfinite(start) else 0.0
+            start, end = a, b
+        else:
+            end = max(end, b)
+    if np.isfinite(start):
+        total += end - start
+    return float(min(total, L))
 
 
 def _diagonal_scenario(scenario: Scenario) -> Scenario:
@@ -51,17 +70,23 @@ class PeriodicRiccati(Scheduler):
         PuLP solver for the ``pulp`` path.
     max_steps : int
         Most moves of the local search (each strictly improves the objective).
+    screen : int or None
+        With more admissible moves than this, score only the ``screen`` best-ranked moves per step
+        (first improvement, then a line search along it); None scores every neighbour every step.
     """
 
     name: ClassVar[str] = "periodic-riccati"
     lp: Literal["auto", "closed-form", "pulp"] = "auto"
     solver: Literal["highs", "cbc"] = "highs"
     max_steps: int = 1000
+    screen: int | None = 24
 
     def __post_init__(self) -> None:
         super().__post_init__()
         if not (isinstance(self.max_steps, int) and self.max_steps >= 0):
             raise ParameterError("max_steps", f"must be a whole number >= 0, got {self.max_steps!r}")
+        if self.screen is not None and not (isinstance(self.screen, int) and self.screen >= 1):
+            raise ParameterError("screen", f"must be a whole number >= 1 or null, got {self.screen!r}")
 
     def start(self, scenario: Scenario, objective: Objective) -> Schedule:
         """Knockdown's schedule for diag(W), the starting point of the search."""
@@ -107,7 +132,9 @@ class PeriodicRiccati(Scheduler):
         scorer = DwellScorer(scenario, objective, self.segments, self.lp, self.solver)
         cap, low = self.capacity(scenario), self.floor(scenario)
         start = np.clip(np.asarray(kd.dwell, dtype=np.int64), np.minimum(low, cap), None)
-        res = local_search(scorer, start, np.minimum(low, cap), cap, self.max_steps)
+        free = scenario.length - _union_length(scenario)
+        res = local_search(scorer, start, np.minimum(low, cap), cap, self.max_steps, screen=self.screen,
+                           rank=MovePredictor(scenario, objective, free))
         best = res.best
         if best.profile is None or not np.isfinite(best.value):
             raise PlanningError("periodic-riccati: no dwell vector near the knockdown counts gives a bounded "
@@ -121,6 +148,7 @@ class PeriodicRiccati(Scheduler):
             "improvement": (res.start.value - best.value) / abs(res.start.value) if res.start.value else 0.0,
             "objective": objective.name,
             "steps": res.steps,
+            "screen": self.screen,
             "evaluations": res.evaluations,
             "history": res.history,
             "cycle_time": best.profile.cycle_time,

@@ -9,6 +9,14 @@ The search is best-improvement hill climbing: from the current d, score every ne
 (floor_i <= d_i <= capacity_i, the floor being what every phase gets at v_max anyway), move to the
 best one if it is strictly better (relative 1e-12), stop otherwise. Every score is cached, so no dwell
 vector is evaluated twice.
+
+With more admissible moves than ``screen``, the search is screened instead: the moves are ranked by a
+cheap prediction (the current exact per-point peaks, each scaled by how the closed-form diagonal bound
+of Lemma 3 with the Eq. 18 cycle time changes under the move), scored exactly in that order, and the
+first strict improvement among the ``screen`` best-ranked moves is taken; a line search then repeats
+the same move with doubling steps while it keeps improving. It stops when none of the ``screen``
+best-ranked moves improves: a local optimum of the screened neighbourhood, reached with a few exact
+scores per step instead of 2 N.
 """
 
 from __future__ import annotations
@@ -20,7 +28,7 @@ import numpy as np
 
 from sensorsched import EvaluationError, Objective, PlanningError, Scenario, VelocityProfile
 
-__all__ = ["Candidate", "SearchResult", "DwellScorer", "local_search"]
+__all__ = ["Candidate", "SearchResult", "DwellScorer", "local_search", "diagonal_peaks", "MovePredictor"]
 
 _IMPROVE = 1e-12
 
@@ -85,8 +93,13 @@ class DwellScorer:
 
 
 def local_search(score: Callable[[np.ndarray], Candidate], start: np.ndarray, lower: np.ndarray,
-                 capacity: np.ndarray, max_steps: int) -> SearchResult:
-    """Best-improvement hill climbing over dwell vectors lower <= d <= capacity (see module docstring)."""
+                 capacity: np.ndarray, max_steps: int, *, screen: int | None = None,
+                 rank: Callable[[Candidate, np.ndarray, np.ndarray], np.ndarray] | None = None) -> SearchResult:
+    """Hill climbing over dwell vectors lower <= d <= capacity (see module docstring).
+
+    ``rank(current, points, deltas)`` predicts the objective after each move (lower is better); it is
+    used, with ``screen`` moves scored per step, when there are more admissible moves than ``screen``.
+    """
     cur = score(np.asarray(start, dtype=np.int64))
     first = cur
     history = [cur.value]
@@ -94,21 +107,140 @@ def local_search(score: Callable[[np.ndarray], Candidate], start: np.ndarray, lo
     steps = 0
     n = cur.dwell.size
     while steps < max_steps:
+        pts = np.repeat(np.arange(n), 2)
+        dl = np.tile(np.array([1, -1]), n)
+        nd = cur.dwell[pts] + dl
+        ok = (nd >= lower[pts]) & (nd <= capacity[pts])
+        pts, dl = pts[ok], dl[ok]
+        screened = screen is not None and rank is not None and pts.size > screen and np.isfinite(cur.value)
         best = cur
-        for i in range(n):
-            for delta in (1, -1):
+        if not screened:
+            for i, delta in zip(pts.tolist(), dl.tolist(), strict=True):
                 d = cur.dwell.copy()
                 d[i] += delta
-                if d[i] < lower[i] or d[i] > capacity[i]:
-                    continue
                 cand = score(d)
                 evaluations += 1
                 rescue = np.isinf(best.value) and np.isfinite(cand.value)
                 if cand.value < best.value * (1 - _IMPROVE) or rescue:
                     best = cand
-        if best is cur:
+            if best is cur:
+                break
+            cur = best
+            steps += 1
+            history.append(cur.value)
+            continue
+        assert rank is not None and screen is not None
+        order = np.argsort(rank(cur, pts, dl), kind="stable")[:screen]
+        move = None
+        for t in order.tolist():
+            d = cur.dwell.copy()
+            d[pts[t]] += dl[t]
+            cand = score(d)
+            evaluations += 1
+            if cand.value < cur.value * (1 - _IMPROVE):
+                best, move = cand, (int(pts[t]), int(dl[t]))
+                break
+        if move is None:
             break
         cur = best
         steps += 1
         history.append(cur.value)
+        # line search: the same move again, doubling the step while it improves
+        i, delta = move
+        step = 2
+        while steps < max_steps:
+            d = cur.dwell.copy()
+            d[i] += step * delta
+            if d[i] < lower[i] or d[i] > capacity[i]:
+                if step == 1:
+                    break
+                step = max(1, step // 2)
+                continue
+            cand = score(d)
+            evaluations += 1
+            if cand.value < cur.value * (1 - _IMPROVE):
+                cur = cand
+                steps += 1
+                history.append(cur.value)
+                step *= 2
+            elif step == 1:
+                break
+            else:
+                step = max(1, step // 2)
     return SearchResult(cur, first, steps, evaluations, history)
+
+
+# --- the screening prediction ---------------------------------------------------------------------------
+def diagonal_peaks(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: np.ndarray, rate: float) -> np.ndarray:
+    """Lemma 3's worst-case peak (corrected gap) of independent points; broadcasts over all inputs.
+
+    The fixed point of G((c + 1 - d) / rate) U (G(1 / rate) U)^(d - 1), c = ``samples``, with the
+    determinant-one Mobius matrices of docs/paper-notes.md, the power by repeated squaring with rescaling.
+    """
+    W, V, d, c = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (W, V, dwell, samples)))
+    d = np.minimum(np.maximum(d, 1.0), np.maximum(c, 1.0))
+    iv, sw = 1.0 / V, W / rate
+
+    def mul(x, y):
+        return (x[0] * y[0] + x[1] * y[2], x[0] * y[1] + x[1] * y[3], x[2] * y[0] + x[3] * y[2],
+                x[2] * y[1] + x[3] * y[3])
+
+    def rescale(x):
+        s = np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.maximum(np.abs(x[2]), np.abs(x[3])))
+        s = np.where(s > 0, s, 1.0)
+        return tuple(a / s for a in x)
+
+    one, zero = np.ones(W.shape), np.zeros(W.shape)
+    power = rescale((1.0 + sw * iv, sw, iv, one))
+    res = (one, zero, zero, one)
+    e = d.astype(np.int64) - 1
+    while np.any(e > 0):
+        odd = (e & 1).astype(bool)
+        if odd.any():
+            prod = rescale(mul(res, power))
+            res = tuple(np.where(odd, p, r) for p, r in zip(prod, res, strict=True))
+        e >>= 1
+        if np.any(e > 0):
+            power = rescale(mul(power, power))
+    r11, r12, r21, r22 = res
+    x = (r11, r12, r11 * iv + r21, r12 * iv + r22)
+    aw = (c + 1.0 - d) / rate * W
+    m11, m12, m21, m22 = rescale((x[0] + aw * x[2], x[1] + aw * x[3], x[2], x[3]))
+    diff = np.maximum(m11 - m22, 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (diff + np.sqrt(diff * diff + 4.0 * m12 * m21)) / (2.0 * m21)
+    return np.where(W > 0, lam, 0.0)
+
+
+class MovePredictor:
+    """Ranks dwell moves for the screened search: the current exact per-point peaks, each scaled by the
+    change of its diagonal bound (Lemma 3, Eq. 18 cycle time), through the objective of the peaks."""
+
+    def __init__(self, scenario: Scenario, objective: Objective, free_length: float):
+        self.W, self.V = scenario.W_diag, scenario.V
+        self.rate, self.v_max = scenario.rate, scenario.v_max
+        self.cross = np.asarray(scenario.region_lengths, dtype=float) / scenario.v_max
+        self.free = free_length / scenario.v_max
+        self.objective = objective
+
+    def samples(self, T: np.ndarray) -> np.ndarray:
+        from sensorsched import ceil_samples
+
+        return np.asarray(ceil_samples(T, self.rate), dtype=float)
+
+    def __call__(self, cur: Candidate, pts: np.ndarray, deltas: np.ndarray) -> np.ndarray:
+        d = cur.dwell.astype(float)
+        own = np.maximum(self.cross, d / self.rate)
+        T = self.free + own.sum()
+        base = diagonal_peaks(self.W, self.V, d, self.samples(T), self.rate)
+        peaks = np.asarray(cur.point_peaks if cur.point_peaks is not None else base, dtype=float)
+        nd = d[pts] + deltas
+        Tm = T - own[pts] + np.maximum(self.cross[pts], nd / self.rate)
+        D = np.broadcast_to(d, (pts.size, d.size)).copy()
+        D[np.arange(pts.size), pts] = nd
+        new = diagonal_peaks(self.W[None], self.V[None], D, self.samples(Tm)[:, None], self.rate)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(base[None] > 0, new / base[None], 1.0)
+        pred = peaks[None] * ratio
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.asarray(self.objective.of_diagonal(pred), dtype=float)

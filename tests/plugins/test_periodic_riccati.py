@@ -105,3 +105,41 @@ def test_bad_parameters(reg):
     with pytest.raises(SpecError, match="max_steps"):
         build_component("scheduler", {"type": "periodic-riccati", "max_steps": -1}, registry=reg, source="t",
                         field="schedulers[0]")
+
+
+def test_screened_search_keeps_the_guarantees(PR, KD, reg):
+    """With a small screen the search ranks moves and line-searches; it still never ends above its start."""
+    sr = reg.get("objective", "spectral-radius")()
+    rng = seeded_rng(77)
+    for k in range(3):
+        sc = correlated(rng, n=5)
+        full = PR(screen=None).plan(sc, sr)
+        s = PR(screen=2).plan(sc, sr)
+        kd = steady_state(sc, KD().plan(sc, sr).profile, [sr]).values[0]
+        ex = steady_state(sc, s.profile, [sr]).values[0]
+        assert ex == pytest.approx(s.diagnostics["value"], rel=1e-12)
+        assert ex <= kd * (1 + 1e-12) and s.diagnostics["screen"] == 2
+        assert s.diagnostics["evaluations"] <= full.diagnostics["evaluations"] + 2 * s.diagnostics["steps"] + 1
+        hist = s.diagnostics["history"]
+        assert all(b < a for a, b in zip(hist, hist[1:], strict=False))  # every accepted move improves
+
+
+def test_the_predictor_uses_lemma_3():
+    from sensorsched_knockdown.bound import peak_from_samples
+    from sensorsched_periodic.search import diagonal_peaks
+
+    rng = seeded_rng(3)
+    W, V = rng.uniform(0, 1, 40), rng.uniform(1, 20, 40)
+    d = rng.integers(1, 300, 40)
+    c = d + rng.integers(0, 500, 40)
+    for rate in (1.0, 2.5):
+        np.testing.assert_allclose(diagonal_peaks(W, V, d, c, rate), peak_from_samples(W, V, d, c, rate), rtol=1e-12)
+
+
+def test_bad_screen(reg):
+    from sensorsched import SpecError
+    from sensorsched.spec import build_component
+
+    with pytest.raises(SpecError, match="screen"):
+        build_component("scheduler", {"type": "periodic-riccati", "screen": 0}, registry=reg, source="t",
+                        field="schedulers[0]")
