@@ -147,7 +147,7 @@ def local_search(score: Callable[[np.ndarray], Candidate], start: np.ndarray, lo
         history.append(cur.value)
         # line search: the same move again, doubling the step while it improves
         i, delta = move
-        step = 2
+        step = 1
         while steps < max_steps:
             d = cur.dwell.copy()
             d[i] += step * delta

@@ -397,22 +397,25 @@ def _sda(A: np.ndarray, G: np.ndarray, H: np.ndarray) -> np.ndarray:
     n = A.shape[-1]
     eye = np.eye(n)
     tr = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
-    delta = np.inf
+    delta, last, converged = np.inf, np.inf, False
     for _ in range(_SDA_MAX_ITER):
         Y = np.linalg.solve(eye + G @ H, np.concatenate([A, G], axis=-1))
         Y1, Y2 = Y[..., :n], Y[..., n:]
-        AY2 = A @ Y2
-        G_new = G + AY2 @ tr(A)
         H_new = H + tr(A) @ (H @ Y1)
-        A = A @ Y1
-        G = 0.5 * (G_new + tr(G_new))
         H_new = 0.5 * (H_new + tr(H_new))
         scale = np.maximum(np.abs(H_new).max(axis=(-2, -1)), 1e-300)
         delta = float(np.max(np.abs(H_new - H).max(axis=(-2, -1)) / scale))
         H = H_new
-        if delta <= _SDA_TOL:
+        # quadratic convergence: the next change is about (delta / last^2) delta^2; stop when that is
+        # below the tolerance (saves the last, confirming, iteration)
+        if delta <= _SDA_TOL or (np.isfinite(last) and delta <= 1e-6 and delta**3 / last**2 <= 1e-2 * _SDA_TOL):
+            converged = True
             break
-    if not (delta <= 1e-10 and np.all(np.isfinite(H))):
+        last = delta
+        G_new = G + (A @ Y2) @ tr(A)
+        G = 0.5 * (G_new + tr(G_new))
+        A = A @ Y1
+    if not (converged and np.all(np.isfinite(H))):
         raise EvaluationError("exact evaluator: the doubling iteration for the lifted DARE did not converge "
                               f"(last change {delta:.2e}); W may be too ill-conditioned")
     return H
@@ -1031,9 +1034,21 @@ def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray
     return best, best_q
 
 
-def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run: int = 4) -> float:
+def _top_eigenvalues(covs: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of each symmetric matrix (LAPACK dsyevr for that eigenvalue alone)."""
+    from scipy.linalg import eigh
+
+    n = covs.shape[-1]
+    if n <= 32:
+        return np.linalg.eigvalsh(covs)[:, -1]
+    return np.array([eigh(c, eigvals_only=True, subset_by_index=[n - 1, n - 1], driver="evr",
+                         check_finite=False)[0] for c in covs])
+
+
+def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run: int = 1) -> float:
     """Largest eigenvalue of ``e``'s covariance over its observation instants, or any value <= ``floor``
-    when it cannot exceed ``floor``; evaluates only instants the Weyl chain cannot rule out."""
+    when it cannot exceed ``floor``; evaluates only instants the Weyl chain cannot rule out. (``o`` is
+    the top eigenvalue, checked by :func:`_spectral`; it is computed here for that eigenvalue alone.)"""
     ks = e.events()[0]
     t = (ks - ks[0]) * e.dt
     v = -np.inf
@@ -1043,7 +1058,7 @@ def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run:
         if t[i] * lam_w + offset <= max(v, floor):
             i += 1
             continue
-        f = np.asarray(o.of_matrix(e.covs_at(ks[i : i + run])), dtype=float)
+        f = _top_eigenvalues(e.covs_at(ks[i : i + run]))
         v = max(v, float(f.max()))
         offset = min(offset, float(np.min(f - t[i : i + run] * lam_w)))
         i += run

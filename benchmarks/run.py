@@ -1,0 +1,600 @@
+"""Speed and memory of sensorsched against a reference implementation; writes benchmarks/results.md.
+
+usage: python benchmarks/run.py [--only CASE ...] [--reference-fraction F] [--no-reference] [--out PATH]
+       python benchmarks/run.py --list
+
+Every case runs in its own subprocess, so its peak resident memory (``resource.getrusage``, plus the
+worker processes it starts, sampled with psutil) is its own. Times are ``time.perf_counter`` medians:
+
+* the paper cases run the six specs of ``specs/paper/`` through the Python API,
+  ``sensorsched.run(spec, out=<new empty directory>, executor=...)``, one after the other in one
+  process; each repeat is a new process (cold: nothing imported, cached or stored), and the time is
+  that of the six ``run`` calls;
+* the other cases build their inputs first (scenarios through the spec machinery, plans), warm up
+  once, then time the call itself on each repeat (plans: a new trial's scenario per repeat).
+
+The reference (``benchmarks/reference.py``: one CBC model per LP, a per-sample Python loop over a dense
+covariance) runs the same paper experiments in the same harness run, and the harness asserts that it
+gives the framework's numbers to 1e-9. Where the reference of a case would take too long it runs on a
+documented subset and its time is extrapolated (per trial, per pattern or per sample; the table says
+which).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+PAPER = ["fig4c-points", "fig4c-noise", "fig4c-speed", "fig4b-timeseries", "robustness", "table1"]
+PLUGINS = "paths,footprints,processes,objectives,constant,knockdown,first-order,periodic-riccati"
+TOL = 1e-9
+
+
+# --- inputs ------------------------------------------------------------------------------------------
+def scenario_spec(n: int, *, full_w: bool = False, length: float = 80.0) -> Any:
+    """The paper's setting with n points: the 500 m circle (whole-set sampler) for n <= 8, else a 50 km
+    circle with the sequential sampler (regions never overlap); full W: squared exponential over arc
+    distance (correlation length ``length`` m) plus a 1 % nugget."""
+    from sensorsched.spec import parse_spec
+
+    big = n > 8
+    process: dict[str, Any] = {"type": "wiener", "low": 0.0, "high": 1.0}
+    if full_w:
+        process.update(correlation_length=length, distance="arc", nugget=0.01)
+    raw = {
+        "name": f"bench-N{n}", "seed": 2019, "trials": 8,
+        "scenario": {"path": {"type": "circle", "perimeter": 50_000.0 if big else 500.0},
+                     "footprint": {"type": "camera-rectangle", "along": 30.0, "across": 17.32},
+                     "points": {"count": n, "sampler": "sequential" if big else "whole-set"},
+                     "process": process, "sensor": {"rate": 1.0, "V": 10.0},
+                     "vehicle": {"v_min": 0.1, "v_max": 30.0}},
+        "schedulers": [{"type": "constant"}],
+    }
+    return parse_spec(raw)
+
+
+def scenarios(n: int, trials: range, **kw: Any) -> list[Any]:
+    from sensorsched.build import build_scenario, world_of
+
+    spec = scenario_spec(n, **kw)
+    world = world_of(spec)
+    return [build_scenario(spec, t, world) for t in trials]
+
+
+def objective(name: str = "spectral-radius") -> Any:
+    from sensorsched.registry import get_registry
+
+    return get_registry().get("objective", name)()
+
+
+def scheduler(name: str, J: int) -> Any:
+    from sensorsched.registry import get_registry
+
+    return get_registry().get("scheduler", name)(segments=J)
+
+
+def timed(fn: Callable[[], Any]) -> tuple[float, Any]:
+    t = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - t, out
+
+
+def check(worst: float, what: str, tol: float = TOL) -> None:
+    if not worst <= tol:
+        raise AssertionError(f"{what}: reference and framework differ by {worst:.3g} (relative) > {tol:g}")
+
+
+# --- cases -------------------------------------------------------------------------------------------
+def case_paper(executor: str, repeats: int) -> dict[str, Any]:
+    """One cold repeat (the parent starts a new process per repeat)."""
+    import sensorsched
+
+    per: dict[str, float] = {}
+    trials = 0
+    specs = {n: sensorsched.load_spec(ROOT / f"specs/paper/{n}.yaml") for n in PAPER}
+    with tempfile.TemporaryDirectory(prefix="bench-") as d:
+        t0 = time.perf_counter()
+        for name in PAPER:
+            t = time.perf_counter()
+            res = sensorsched.run(specs[name], out=Path(d) / name, executor=executor, progress=False,
+                                  source=name)
+            per[name] = time.perf_counter() - t
+            trials += len(res.records)
+        total = time.perf_counter() - t0
+    return {"seconds": total, "per_spec": per, "trials": trials}
+
+
+def case_reference_paper(fraction: float) -> dict[str, Any]:
+    """The reference on every paper spec (``fraction`` of each spec's trials, at least one), checked
+    against the framework (serial) on the same trials; the time is extrapolated per trial."""
+    import sensorsched
+    from reference import compare, run_reference
+
+    per: dict[str, dict[str, float]] = {}
+    total, rows, worst = 0.0, 0, 0.0
+    for name in PAPER:
+        full = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
+        k = max(1, int(round(full.trials * fraction)))
+        spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml", trials=k)
+        dt, ref = timed(lambda spec=spec: run_reference(spec))
+        res = sensorsched.run(spec, executor="serial", progress=False, source=name)
+        n, w = compare(ref, res.rows)
+        check(w, name)
+        worst, rows = max(worst, w), rows + n
+        est = dt * full.trials / k
+        per[name] = {"measured_s": dt, "trials_measured": k, "trials": full.trials, "estimate_s": est}
+        total += est
+    return {"seconds": total, "per_spec": per, "rows_compared": rows, "worst_relative_difference": worst,
+            "fraction": fraction}
+
+
+def case_plan(kind: str, n: int, J: int, repeats: int, reference: bool) -> dict[str, Any]:
+    import numpy as np
+
+    full = kind == "periodic-riccati"
+    scs = scenarios(n, range(repeats + 1), full_w=full)
+    s, obj = scheduler(kind, J), objective()
+    s.plan(scs[0], obj)  # warm up: imports, solver start-up
+    times, plans = [], []
+    for sc in scs[1:]:
+        dt, sched = timed(lambda sc=sc: s.plan(sc, obj))
+        times.append(dt)
+        plans.append(sched)
+    out: dict[str, Any] = {"seconds": statistics.median(times), "times": times}
+    if full:
+        d = plans[-1].diagnostics
+        out.update(steps=d["steps"], exact_scores=d["evaluations"], improvement=d["improvement"])
+    if reference and kind in ("knockdown", "first-order"):
+        from reference import plan
+
+        sc = scs[1]
+        plan(sc, kind, J)
+        dt, alpha = timed(lambda: plan(sc, kind, J))
+        worst = float(np.max(np.abs(alpha - plans[0].alpha)) / np.max(plans[0].alpha))
+        check(worst, f"plan {kind} N={n}")
+        out.update(reference_seconds=dt, reference_note="CBC model over all J segments (one trial)",
+                   worst_relative_difference=worst)
+    return out
+
+
+def _paper_plans(trials: int) -> list[tuple[Any, Any]]:
+    scs = scenarios(6, range(trials))
+    kd, obj = scheduler("knockdown", 200), objective()
+    return [(sc, kd.plan(sc, obj).profile) for sc in scs]
+
+
+def case_simulate_many(trials: int, inits: int, repeats: int, reference: bool) -> dict[str, Any]:
+    import numpy as np
+
+    from sensorsched.evaluate.simulate import simulate_many
+
+    cases = [(sc, prof, None) for sc, prof in _paper_plans(trials)]
+    th = np.arange(inits) * 6.0
+    obj = [objective()]
+
+    def run() -> list:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return simulate_many(cases, initial_positions=th, duration=600.0, window=150.0, objectives=obj)
+
+    run()
+    times = []
+    for _ in range(repeats):
+        dt, res = timed(run)
+        times.append(dt)
+    out: dict[str, Any] = {"seconds": statistics.median(times), "runs": trials * inits}
+    if reference:
+        from reference import simulate_dense
+
+        k = 20
+        t0 = time.perf_counter()
+        worst = 0.0
+        for c in range(k):
+            sc, prof, _ = cases[c]
+            for b, theta in enumerate(th):
+                v = simulate_dense(sc, np.asarray(prof.alpha), float(theta), 600.0, 150.0, sc.V)
+                worst = max(worst, abs(v - res[c].values[b, 0]) / abs(res[c].values[b, 0]))
+        dt = time.perf_counter() - t0
+        check(worst, "simulate N=6")
+        out.update(reference_seconds=dt * trials / k, worst_relative_difference=worst,
+                   reference_note=f"dense per-sample loop on {k} of {trials} trials x {inits}, scaled")
+    return out
+
+
+def case_simulate_big(n: int, cycles: int, repeats: int, reference: bool) -> dict[str, Any]:
+    import numpy as np
+
+    from sensorsched.evaluate.simulate import simulate
+
+    sc = scenarios(n, range(1))[0]
+    prof = scheduler("knockdown", 10_000).plan(sc, objective()).profile
+    T = prof.cycle_time
+    obj = [objective()]
+
+    def run(duration: float, window: float) -> Any:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return simulate(sc, prof, initial_positions=[0.0], duration=duration, window=window, objectives=obj)
+
+    run(60.0, 30.0)
+    times = []
+    for _ in range(repeats):
+        dt, _ = timed(lambda: run(cycles * T, T))
+        times.append(dt)
+    out: dict[str, Any] = {"seconds": statistics.median(times), "cycle_time": T,
+                           "samples": int(math.floor(cycles * T * sc.rate)) + 1}
+    if reference:
+        from reference import simulate_dense
+
+        alpha = np.asarray(prof.alpha)
+        k = 40  # samples per timing run; the check compares every point's peak over the prefix
+        t_out, _ = timed(lambda: simulate_dense(sc, alpha, 0.0, k - 1, 0.0, sc.V))
+        t_in, (v, pk) = timed(lambda: simulate_dense(sc, alpha, 0.0, k - 1, k - 1, sc.V, peaks=True))
+        fw = run(k - 1.0, k - 1.0)
+        ref_pk = fw.point_peaks[0]
+        same_inf = np.array_equal(np.isinf(pk), np.isinf(ref_pk)) and (v == fw.values[0, 0] or
+                                                                          not np.isfinite(v))
+        fin = np.isfinite(ref_pk)
+        worst = float(np.max(np.abs(pk[fin] - ref_pk[fin]) / ref_pk[fin])) if fin.any() else 0.0
+        check(worst if same_inf else math.inf, "simulate N=1000 (prefix)")
+        n_in = int(math.floor(T * sc.rate)) + 1
+        est = (out["samples"] - n_in) * t_out / k + n_in * t_in / k
+        out.update(reference_seconds=est, worst_relative_difference=worst,
+                   reference_note=f"dense per-sample loop timed on {k}-sample prefixes, scaled per sample")
+    return out
+
+
+def case_exact(n: int, repeats: int, reference: bool, length: float = 80.0, draws: int = 1) -> dict[str, Any]:
+    """The exact evaluator on the knockdown plan; with ``draws`` > 1, one timing on each of that many
+    scenarios (trials 0, 1, ...; the size of the largest block of correlated points varies by draw)."""
+    import numpy as np
+
+    from sensorsched.evaluate import periodic
+    from sensorsched.evaluate.periodic import pad_profile, phase_patterns, steady_state
+
+    J = 200 if n <= 8 else 2000
+    scs = scenarios(n, range(draws), full_w=True, length=length)
+    kd, obj = scheduler("knockdown", J), [objective()]
+    profs = [kd.plan(sc, obj[0]).profile for sc in scs]
+    sc, prof = scs[0], profs[0]
+    steady_state(sc, prof, obj)
+    times, res = [], None
+    if draws == 1:
+        for _ in range(repeats):
+            dt, res = timed(lambda: steady_state(sc, prof, obj))
+            times.append(dt)
+        blocks = [max(b.size for b in periodic._blocks(sc.W_matrix, sc.W_diag > 0))]
+    else:
+        blocks = []
+        for s, p in zip(scs, profs, strict=True):
+            dt, r = timed(lambda s=s, p=p: steady_state(s, p, obj))
+            times.append(dt)
+            res = res or r
+            blocks.append(max(b.size for b in periodic._blocks(s.W_matrix, s.W_diag > 0)))
+    assert res is not None
+    out: dict[str, Any] = {"seconds": statistics.median(times), "times": times, "patterns": res.patterns,
+                           "block_steady_states": res.solved, "largest_block": blocks if draws > 1 else blocks[0],
+                           "slowest": max(times)}
+    if reference:
+        from sensorsched.evaluate.periodic import lifted_dare
+        from sensorsched.kalman import riccati_update
+
+        padded, _ = pad_profile(sc, prof)
+        phases, observed = phase_patterns(sc, padded)
+        every = steady_state(sc, prof, obj, patterns="all")
+        take = observed.shape[0] if n <= 8 else (5 if n <= 50 else 1)
+        W, V, N = sc.W_matrix, sc.V, sc.N
+        t0 = time.perf_counter()
+        worst = 0.0
+        for q in range(take):
+            o = observed[q]
+            P = lifted_dare(o, W, V, 1.0 / sc.rate)
+            best = -np.inf
+            for k in range(o.shape[0]):
+                best = max(best, float(np.linalg.eigvalsh(P)[-1]))
+                idx = np.flatnonzero(o[k])
+                P = riccati_update(P, np.eye(N)[idx], np.diag(V[idx])) + W / sc.rate
+            worst = max(worst, abs(best - every.phase_values[q, 0]) / abs(every.phase_values[q, 0]))
+        dt = time.perf_counter() - t0
+        check(worst, f"exact N={n}", tol=1e-8)
+        out.update(reference_seconds=dt * observed.shape[0] / take, worst_relative_difference=worst,
+                   reference_note=(f"control.dare + dense per-sample cycle per pattern, {take} of "
+                                   f"{observed.shape[0]} patterns, scaled"))
+    return out
+
+
+@dataclass(frozen=True)
+class Case:
+    what: str
+    run: Callable[[int, bool], dict[str, Any]]
+    repeats: int
+    goal: float | None = None
+    cold: bool = False  # each repeat is a new process
+
+
+def _cases() -> dict[str, Case]:
+    c: dict[str, Case] = {
+        "paper-processes": Case("all of specs/paper cold, default executor (processes, 2 workers)",
+                                lambda r, ref: case_paper("processes", r), 3, 5.0, cold=True),
+        "paper-serial": Case("all of specs/paper cold, serial", lambda r, ref: case_paper("serial", r), 2, cold=True),
+    }
+    for kind in ("constant", "first-order", "knockdown"):
+        for n, J in ((6, 200), (50, 2000), (1000, 10_000)):
+            goal = 1.0 if (kind, n) == ("knockdown", 1000) else None
+            c[f"plan-{kind}-N{n}"] = Case(f"one {kind} plan, N = {n}, J = {J}",
+                                          (lambda r, ref, kind=kind, n=n, J=J: case_plan(kind, n, J, r, ref)), 3, goal)
+    for n, J in ((6, 200), (50, 2000), (200, 2000)):
+        c[f"plan-periodic-riccati-N{n}"] = Case(
+            f"one periodic-riccati plan, N = {n}, J = {J}, full W (80 m)",
+            (lambda r, ref, n=n, J=J: case_plan("periodic-riccati", n, J, r, ref)), 3 if n < 200 else 1)
+    c["simulate-1000x10-N6"] = Case("time domain, 1000 trials x 10 initial positions, N = 6, 600 s (simulate_many)",
+                                    lambda r, ref: case_simulate_many(1000, 10, r, ref), 3)
+    c["simulate-N1000-3cycles"] = Case("time domain, N = 1000, 50 km, three cycles of the knockdown plan",
+                                       lambda r, ref: case_simulate_big(1000, 3, r, ref), 3, 1.0)
+    for n in (6, 50):
+        c[f"exact-fullW-N{n}"] = Case(f"exact evaluator, full W (80 m + 1 % nugget), N = {n}, knockdown plan",
+                                      (lambda r, ref, n=n: case_exact(n, r, ref)), 3)
+    c["exact-fullW-N200"] = Case("exact evaluator, full W (80 m + 1 % nugget), N = 200, knockdown plan; "
+                                 "median over 5 scenarios (trials 0-4), one timing each",
+                                 lambda r, ref: case_exact(200, r, ref, draws=5), 5, 2.0)
+    c["exact-fullW-N200-dense"] = Case("exact evaluator, N = 200, W correlated over 3 km (one block; stress)",
+                                       lambda r, ref: case_exact(200, r, False, length=3000.0), 1)
+    return c
+
+
+CASES = _cases()
+
+
+# --- the child: one case, its memory ------------------------------------------------------------------
+class _MemoryWatch:
+    """Peak RSS of this process's descendants (the executor's workers), sampled every 20 ms."""
+
+    def __init__(self) -> None:
+        self.worker_max = 0.0
+        self.total_max = 0.0
+        self._stop = threading.Event()
+        self._t = threading.Thread(target=self._loop, daemon=True)
+
+    def _loop(self) -> None:
+        try:
+            import psutil
+        except ImportError:  # pragma: no cover
+            return
+        me = psutil.Process()
+        while not self._stop.is_set():
+            try:
+                kids = [k.memory_info().rss for k in me.children(recursive=True)]
+                own = me.memory_info().rss
+            except psutil.Error:
+                kids, own = [], 0
+            if kids:
+                self.worker_max = max(self.worker_max, max(kids) / 2**20)
+            self.total_max = max(self.total_max, (own + sum(kids)) / 2**20)
+            self._stop.wait(0.02)
+
+    def __enter__(self) -> _MemoryWatch:
+        self._t.start()
+        return self
+
+    def __exit__(self, *a: Any) -> None:
+        self._stop.set()
+        self._t.join()
+
+
+def child(name: str, repeats: int, reference: bool, fraction: float) -> dict[str, Any]:
+    os.environ.setdefault("SENSORSCHED_PLUGINS", PLUGINS)
+    warnings.simplefilter("ignore")
+    with _MemoryWatch() as mem:
+        if name == "reference-paper":
+            out = case_reference_paper(fraction)
+        else:
+            out = CASES[name].run(repeats, reference)
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    out["workers_peak_rss_mib"] = max(mem.worker_max, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024)
+    out["all_processes_peak_rss_mib"] = max(mem.total_max, out["peak_rss_mib"])
+    return out
+
+
+# --- the parent: run, collect, write ---------------------------------------------------------------------
+def _spawn(args: list[str], timeout: float) -> dict[str, Any]:
+    try:
+        r = subprocess.run([sys.executable, str(Path(__file__).resolve()), *args], capture_output=True, text=True,
+                           timeout=timeout, cwd=ROOT)
+    except subprocess.TimeoutExpired:
+        return {"error": f"did not finish within {timeout:.0f} s"}
+    lines = r.stdout.strip().splitlines()
+    if r.returncode != 0 or not lines:
+        tail = (r.stderr.strip().splitlines() or ["failed"])[-1]
+        return {"error": tail}
+    return json.loads(lines[-1])
+
+
+def run_case(name: str, reference: bool, fraction: float, timeout: float) -> dict[str, Any]:
+    if name == "reference-paper":
+        return _spawn(["--case", name, "--fraction", str(fraction)], timeout)
+    case = CASES[name]
+    ref = ["--reference"] if reference else []
+    if not case.cold:
+        return _spawn(["--case", name, "--repeats", str(case.repeats), *ref], timeout)
+    runs = [_spawn(["--case", name, "--repeats", "1", *ref], timeout) for _ in range(case.repeats)]
+    bad = [r for r in runs if "error" in r]
+    if bad:
+        return bad[0]
+    out = dict(runs[int(statistics.median_low(range(len(runs))))])
+    secs = sorted(r["seconds"] for r in runs)
+    out["seconds"] = statistics.median(secs)
+    out["times"] = [r["seconds"] for r in runs]
+    for key in ("peak_rss_mib", "workers_peak_rss_mib", "all_processes_peak_rss_mib"):
+        out[key] = max(r[key] for r in runs)
+    out["per_spec"] = {s: statistics.median(r["per_spec"][s] for r in runs) for s in PAPER}
+    return out
+
+
+def machine() -> tuple[str, str]:
+    cpu = "unknown CPU"
+    try:
+        for ln in Path("/proc/cpuinfo").read_text().splitlines():
+            if ln.startswith("model name"):
+                cpu = ln.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    pkgs = []
+    for p in ("sensorsched", "numpy", "scipy", "pulp", "highspy", "control", "threadpoolctl", "psutil", "pydantic"):
+        try:
+            pkgs.append(f"{p} {metadata.version(p)}")
+        except metadata.PackageNotFoundError:
+            pass
+    try:
+        import numpy as np
+
+        blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]["name"]  # type: ignore[index]
+        pkgs.append(f"BLAS {blas}")
+    except Exception:
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}"), ", ".join(pkgs)
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT,
+                              timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def _fmt(x: float | None, digits: int = 3) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.{digits}f}" if x < 100 else f"{x:.0f}"
+
+
+def report(results: dict[str, dict[str, Any]], started: float, fraction: float) -> str:
+    cpu, pkgs = machine()
+    L = ["# Benchmarks", "",
+         f"Written by `python benchmarks/run.py` on {time.strftime('%Y-%m-%d %H:%M')} at commit `{_commit()}`; "
+         f"the whole run took {(time.time() - started) / 60:.1f} min.", "",
+         f"- Machine: {cpu}.", f"- Packages: {pkgs}.", "",
+         "Median wall time (s) over the repeats. Paper cases: the six specs of `specs/paper/` through the Python "
+         "API (`sensorsched.run(spec, out=<empty directory>, executor=...)`) one after the other in one process, "
+         "each repeat a new process (cold: nothing imported, cached or stored); the time is that of the six "
+         "`run` calls. Other cases: inputs built first, one warm-up call, then the call itself timed per repeat. "
+         "Peak RSS: `ru_maxrss` of the case's own process; workers: the largest worker process (psutil, "
+         "sampled every 20 ms); all: the largest sum over the process and its workers.", "",
+         "| case | what | framework (s) | repeats | reference (s) | reference / framework | peak RSS MiB "
+         "(own / worker / all) | goal | notes |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    ref_paper = results.get("reference-paper", {})
+    for name, r in results.items():
+        if name == "reference-paper":
+            continue
+        case = CASES[name]
+        goal = "" if case.goal is None else f"< {case.goal:g} s"
+        if "error" in r:
+            L.append(f"| {name} | {case.what} | - | - | - | - | - | {goal} | error: {r['error']} |")
+            continue
+        secs = r["seconds"]
+        ref_s = r.get("reference_seconds")
+        if name.startswith("paper-") and "error" not in ref_paper and ref_paper:
+            ref_s = ref_paper["seconds"]
+        ratio = f"{ref_s / secs:.1f}" if ref_s else "-"
+        if goal:
+            goal += ": **met**" if secs < case.goal else ": **not met**"  # type: ignore[operator]
+        if name == "paper-processes" and ref_s:
+            goal += f"; ratio >= 30: **{'met' if ref_s / secs >= 30 else 'not met'}**"
+        mem = (f"{r['peak_rss_mib']:.0f} / {r['workers_peak_rss_mib']:.0f} / {r['all_processes_peak_rss_mib']:.0f}")
+        notes = []
+        for k in ("trials", "runs", "samples", "cycle_time", "patterns", "block_steady_states", "largest_block",
+                  "slowest", "steps", "exact_scores", "worst_relative_difference", "reference_note"):
+            if k in r:
+                v = r[k]
+                notes.append(f"{k.replace('_', ' ')} {v:.3g}" if isinstance(v, float) else f"{k.replace('_', ' ')} {v}")
+        if "times" in r and len(r["times"]) > 1:
+            notes.append("times " + ", ".join(f"{t:.3f}" for t in r["times"]))
+        L.append(f"| {name} | {case.what} | {_fmt(secs)} | {len(r.get('times', [0])) if 'times' in r else case.repeats} "
+                 f"| {_fmt(ref_s, 2)} | {ratio} | {mem} | {goal} | {'; '.join(notes)} |")
+    if ref_paper:
+        L += ["", "## Paper set by spec", ""]
+        if "error" in ref_paper:
+            L.append(f"Reference: error: {ref_paper['error']}")
+        else:
+            frac = ref_paper["fraction"]
+            L += [f"Reference run on {frac:.0%} of each spec's trials (at least one) and extrapolated per trial"
+                  f"{'' if frac < 1 else ' (here: all trials, no extrapolation)'}; it was checked against the "
+                  f"framework on those trials: {ref_paper['rows_compared']} rows (spectral radius, every "
+                  f"scheduler and initial position), worst relative difference "
+                  f"{ref_paper['worst_relative_difference']:.2g} (asserted <= {TOL:g}). Reference peak RSS "
+                  f"{ref_paper['peak_rss_mib']:.0f} MiB.", "",
+                  "| spec | trials | framework, processes (s) | framework, serial (s) | reference (s) | "
+                  "ratio (processes) | ratio (serial) |", "|---|---|---|---|---|---|---|"]
+            pp = results.get("paper-processes", {}).get("per_spec", {})
+            ps = results.get("paper-serial", {}).get("per_spec", {})
+            for s in PAPER:
+                rr = ref_paper["per_spec"][s]
+                a, b = pp.get(s), ps.get(s)
+                L.append(f"| {s} | {rr['trials']} | {_fmt(a)} | {_fmt(b)} | {_fmt(rr['estimate_s'], 2)} | "
+                         f"{rr['estimate_s'] / a if a else float('nan'):.1f} | "
+                         f"{rr['estimate_s'] / b if b else float('nan'):.1f} |")
+    return "\n".join(L) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", help=argparse.SUPPRESS)
+    ap.add_argument("--repeats", type=int, default=1, help=argparse.SUPPRESS)
+    ap.add_argument("--reference", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--fraction", type=float, default=1.0, help=argparse.SUPPRESS)
+    ap.add_argument("--only", nargs="*", help="run only these cases (see --list)")
+    ap.add_argument("--list", action="store_true", help="list the cases")
+    ap.add_argument("--no-reference", action="store_true", help="skip the reference implementation")
+    ap.add_argument("--reference-fraction", type=float, default=1.0,
+                    help="fraction of each paper spec's trials the reference runs (default: all)")
+    ap.add_argument("--timeout", type=float, default=1500.0, help="seconds per case process")
+    ap.add_argument("--out", default=str(HERE / "results.md"))
+    a = ap.parse_args(argv)
+    if a.case:
+        print(json.dumps(child(a.case, a.repeats, a.reference, a.fraction), default=float))
+        return 0
+    if a.list:
+        for name, c in CASES.items():
+            print(f"{name}: {c.what}")
+        print("reference-paper: the reference implementation on specs/paper")
+        return 0
+    started = time.time()
+    names = a.only or list(CASES)
+    if not a.no_reference and (a.only is None or any(n.startswith("paper-") for n in names)):
+        names = [n for n in names if n != "reference-paper"] + ["reference-paper"]
+    results: dict[str, dict[str, Any]] = {}
+    for name in names:
+        t = time.perf_counter()
+        results[name] = run_case(name, not a.no_reference, a.reference_fraction, a.timeout)
+        print(f"{name}: {time.perf_counter() - t:.1f} s {json.dumps(results[name], default=float)[:300]}",
+              file=sys.stderr, flush=True)
+    text = report(results, started, a.reference_fraction)
+    Path(a.out).write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
