@@ -8,8 +8,6 @@ averaged.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from collections import defaultdict
@@ -19,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .results import format_cell, read_results_csv, write_atomic
+from .results import read_results_csv, rows_to_csv, write_atomic
 
 __all__ = ["summarise", "summary_text", "normalise", "robustness", "write_report", "load_run"]
 
@@ -301,15 +299,6 @@ def scenario_drawing(records: list[dict[str, Any]], spec_json: dict[str, Any] | 
     return _save(fig, out, "scenario")
 
 
-def _csv(table: list[dict[str, Any]], cols: Sequence[str]) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for r in table:
-        w.writerow([format_cell(r.get(c)) for c in cols])
-    return buf.getvalue()
-
-
 def write_report(directory: str | Path, *, normalise_by: str | None = None) -> dict[str, Any]:
     """Write ``DIR/report/``: summary.md, summary.csv, robustness.csv and the figures. Returns a dict of
     what was written and the summary tables."""
@@ -338,11 +327,11 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None) -> d
     if rob:
         md += ["", "## Range across initial positions (normalised, percentage points)", "", _table_md(rob, rcols)]
     write_atomic(out / "summary.md", "\n".join(md) + "\n")
-    write_atomic(out / "summary.csv", _csv(summary, cols))
+    write_atomic(out / "summary.csv", rows_to_csv(summary, cols))
     if norm:
-        write_atomic(out / "normalised.csv", _csv(norm, ncols))
+        write_atomic(out / "normalised.csv", rows_to_csv(norm, ncols))
     if rob:
-        write_atomic(out / "robustness.csv", _csv(rob, rcols))
+        write_atomic(out / "robustness.csv", rows_to_csv(rob, rcols))
     figures = boxplot(rows, out) + timeseries(records, out) + scenario_drawing(records, spec_json, out)
     return {"directory": out, "summary": summary, "normalised": norm, "robustness": rob, "figures": figures,
             "reference": ref, "rows": rows, "records": records}

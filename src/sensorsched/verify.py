@@ -100,7 +100,8 @@ def _re_exact(rec: dict[str, Any], sched: dict[str, Any], objectives: list[str])
     sc = _scenario_of(rec)
     prof = VelocityProfile(np.array(sched["alpha"], dtype=float), sc.length)
     objs = [reg.get("objective", o)() for o in objectives]
-    res = steady_state(sc, prof, objs, initial_covariance=np.array(rec["initial_covariance"], dtype=float))
+    res = steady_state(sc, prof, objs,  # type: ignore[arg-type]
+                       initial_covariance=np.array(rec["initial_covariance"], dtype=float))
     return np.asarray(res.values, dtype=float)
 
 
@@ -136,15 +137,15 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         thetas = [float(t) for t in rec["initial_positions"]]
         for n, r in items:
             checked += 1
-            key = (sw, tr, sched_label, po, r["objective"], r["initial_position"])
+            row_key = (sw, tr, sched_label, po, r["objective"], r["initial_position"])
             try:
                 b = thetas.index(float(r["initial_position"]))
             except (ValueError, TypeError):
-                bad.append(Mismatch(n, key, r["value"], None))
+                bad.append(Mismatch(n, row_key, r["value"], None))
                 continue
             v = float(values[b, objectives.index(r["objective"])])
             if not _same(float(r["value"]), v, rtol):
-                bad.append(Mismatch(n, key, r["value"], v))
+                bad.append(Mismatch(n, row_key, r["value"], v))
     for (sw, tr, sched_label, po), items in exact.items():
         rec = by_trial.get((sw, tr))
         sched = None if rec is None else next(
