@@ -210,3 +210,18 @@ def test_sparse_patterns_equal_the_dense_mask():
 def test_doubling_reports_divergence_clearly():
     with pytest.raises(periodic.EvaluationError, match="did not converge"):
         periodic._sda(np.full((1, 1, 1), 1.0), np.zeros((1, 1, 1)), np.ones((1, 1, 1)))
+
+
+def test_warm_started_blocks_equal_doubling(objectives, monkeypatch):
+    """Large blocks are solved pattern after pattern from the previous solution; same numbers as doubling."""
+    rng = seeded_rng(61)
+    for _ in range(3):
+        sc, prof = random_case(rng, 7, True, float(rng.choice([40.0, 60.0])))
+        monkeypatch.setattr(periodic, "_WARM_MIN", 10**6)
+        a = steady_state(sc, prof, objectives, patterns="all")
+        monkeypatch.setattr(periodic, "_WARM_MIN", 2)
+        b = steady_state(sc, prof, objectives, patterns="all")
+        np.testing.assert_allclose(b.phase_values, a.phase_values, rtol=1e-11)
+        np.testing.assert_allclose(b.phase_peaks, a.phase_peaks, rtol=1e-11)
+        vals, _ = brute_pattern_values(sc, prof, objectives)
+        np.testing.assert_allclose(b.phase_values, vals, rtol=1e-9)

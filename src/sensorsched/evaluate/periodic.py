@@ -91,6 +91,8 @@ _SDA_TOL = 1e-14
 _SDA_MAX_ITER = 80
 #: Largest number of doubles of working arrays in one batch of the block solver.
 _BATCH_DOUBLES = 4_000_000
+#: Blocks of at least this many points are solved pattern after pattern from the previous solution.
+_WARM_MIN = 40
 
 
 @dataclass(frozen=True, eq=False)
@@ -484,13 +486,25 @@ class _Element:
 def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: int, dt: float) -> None:
     """Solve the lifted DARE of every element (batched by block size); fills ``X`` and ``Gt``.
 
-    ``W`` (N, N) and ``V`` (N,) are the scenario's; each element's block is ``W[idx][:, idx]``.
+    ``W`` (N, N) and ``V`` (N,) are the scenario's; each element's block is ``W[idx][:, idx]``. Blocks of
+    at least ``_WARM_MIN`` points are solved one sub-pattern after the other, each from the previous
+    one's covariance by plain fixed-point iteration of the lifted cycle map (neighbouring patterns differ
+    by a few observations, and the iteration contracts fast); doubling is the fallback and the start.
     """
     groups: dict[int, list[_Element]] = {}
     for e in elements:
         groups.setdefault(e.idx.size, []).append(e)
     T = K * dt
     for n, group in groups.items():
+        if n >= _WARM_MIN:
+            prev: _Element | None = None
+            for e in group:
+                X0 = None
+                if prev is not None and prev.idx is e.idx:
+                    X0 = prev.covs_at(np.array([e.k[0]]))
+                _solve_batch([e], W, V, T, K, dt, n, e.k.size, X0)
+                prev = e
+            continue
         m_max = max(e.k.size for e in group)
         per = 10 * n * n + 4 * m_max * m_max + 8 * n * m_max
         chunk = max(1, _BATCH_DOUBLES // per)
@@ -499,7 +513,7 @@ def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: 
 
 
 def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K: int, dt: float, n: int,
-                 m: int) -> None:
+                 m: int, X0: np.ndarray | None = None) -> None:
     B = len(els)
     Wb = np.stack([W[np.ix_(e.idx, e.idx)] for e in els])
     Vb = np.stack([V[e.idx] for e in els])
@@ -519,27 +533,48 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
     R = np.minimum(tau[:, :, None], tau[:, None, :]) * Wpp
     R = np.where(both, R, 0.0)
     R += np.where(eye_m[None], np.where(valid, np.take_along_axis(Vb, p, axis=1), 1.0)[:, :, None], 0.0)
-    C = np.zeros((B, m, n))
-    np.put_along_axis(C, p[:, :, None], valid[:, :, None].astype(float), axis=2)
-    Y = np.linalg.solve(R, np.concatenate([C, tr(S)], axis=-1))
-    RiC, RiSt = Y[..., :n], Y[..., n:]
-    A = np.eye(n)[None] - S @ RiC
-    G = tr(C) @ RiC
-    G = 0.5 * (G + tr(G))
-    H = T * Wb - S @ RiSt
-    H = 0.5 * (H + tr(H))
-    X = _sda(tr(A), G, H)
-    Xp = np.take_along_axis(X, p[:, None, :], axis=2)  # (B, n, m)
-    Z = np.where(valid[:, None, :], Xp, 0.0) + S
-    Xpp = np.take_along_axis(Xp, p[:, :, None], axis=1)
-    M = np.where(both, Xpp, 0.0) + R
-    M = 0.5 * (M + tr(M))
-    try:
-        L = np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        raise EvaluationError("exact evaluator: the lifted DARE solution gives an indefinite innovation "
-                              "covariance; W may be too ill-conditioned") from None
-    Gt = np.linalg.solve(L, tr(Z))  # (B, m, n); dummy rows are zero
+
+    def gains(X: np.ndarray) -> np.ndarray:
+        """Innovation gains (B, m, n) of the cycle started from X: rows of (X C^T + S) L^-T."""
+        Xp = np.take_along_axis(X, p[:, None, :], axis=2)  # (B, n, m)
+        Z = np.where(valid[:, None, :], Xp, 0.0) + S
+        Xpp = np.take_along_axis(Xp, p[:, :, None], axis=1)
+        M = np.where(both, Xpp, 0.0) + R
+        M = 0.5 * (M + tr(M))
+        try:
+            L = np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            raise EvaluationError("exact evaluator: the lifted DARE solution gives an indefinite innovation "
+                                  "covariance; W may be too ill-conditioned") from None
+        return np.linalg.solve(L, tr(Z))  # dummy rows are zero
+
+    X = None
+    if X0 is not None:  # fixed-point iteration of the cycle map from a nearby solution
+        X, last = np.array(X0, dtype=float), np.inf
+        for _ in range(30):
+            g = gains(X)
+            Xn = X + T * Wb - tr(g) @ g
+            Xn = 0.5 * (Xn + tr(Xn))
+            delta = float(np.max(np.abs(Xn - X).max(axis=(-2, -1)) / np.abs(Xn).max(axis=(-2, -1))))
+            X = Xn
+            r = delta / last
+            if delta <= 1e-15 or (delta <= 1e-9 and r < 0.5 and delta * r / (1 - r) <= 1e-16):
+                break
+            last = delta
+        else:
+            X = None
+    if X is None:
+        C = np.zeros((B, m, n))
+        np.put_along_axis(C, p[:, :, None], valid[:, :, None].astype(float), axis=2)
+        Y = np.linalg.solve(R, np.concatenate([C, tr(S)], axis=-1))
+        RiC, RiSt = Y[..., :n], Y[..., n:]
+        A = np.eye(n)[None] - S @ RiC
+        G = tr(C) @ RiC
+        G = 0.5 * (G + tr(G))
+        H = T * Wb - S @ RiSt
+        H = 0.5 * (H + tr(H))
+        X = _sda(tr(A), G, H)
+    Gt = gains(X)
     resid = T * Wb - tr(Gt) @ Gt
     scale = np.maximum(np.abs(X).max(axis=(-2, -1)), T * np.abs(Wb).max(axis=(-2, -1)))
     rel = np.abs(resid).max(axis=(-2, -1)) / np.maximum(scale, 1e-300)
