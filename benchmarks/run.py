@@ -533,6 +533,32 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
             notes.append("times " + ", ".join(f"{t:.3f}" for t in r["times"]))
         L.append(f"| {name} | {case.what} | {_fmt(secs)} | {len(r.get('times', [0])) if 'times' in r else case.repeats} "
                  f"| {_fmt(ref_s, 2)} | {ratio} | {mem} | {goal} | {'; '.join(notes)} |")
+    L += ["", "## Goals", "", "| goal | measured | status |", "|---|---|---|"]
+
+    def sec(name: str) -> float | None:
+        r = results.get(name, {})
+        return None if "error" in r or "seconds" not in r else float(r["seconds"])
+
+    pp, ref_total = sec("paper-processes"), (ref_paper.get("seconds") if "error" not in ref_paper else None)
+    goals = [("specs/paper cold, default executor, < 5 s", pp, 5.0),
+             ("knockdown plan N = 1000, J = 10000, < 1 s", sec("plan-knockdown-N1000"), 1.0),
+             ("time domain N = 1000, three cycles, < 1 s", sec("simulate-N1000-3cycles"), 1.0),
+             ("exact evaluator, full W, N = 200, < 2 s (median of five draws)", sec("exact-fullW-N200"), 2.0)]
+    for what, v, lim in goals:
+        L.append(f"| {what} | {'-' if v is None else f'{v:.3f} s'} | "
+                 f"{'-' if v is None else ('met' if v < lim else 'not met')} |")
+    slow = results.get("exact-fullW-N200", {}).get("slowest")
+    if slow is not None:
+        L.append(f"| ... slowest of the five draws < 2 s | {slow:.3f} s | {'met' if slow < 2 else 'not met'} |")
+    if pp and ref_total:
+        L.append(f"| reference / framework (paper set, processes) >= 30 | {ref_total / pp:.1f} | "
+                 f"{'met' if ref_total / pp >= 30 else 'not met'} |")
+    peaks = [(max(r.get("all_processes_peak_rss_mib", 0), r.get("peak_rss_mib", 0)), n) for n, r in results.items()
+             if "error" not in r]
+    if peaks:
+        top, who = max(peaks)
+        L.append(f"| peak RSS < 1 GiB in every case (own process plus workers) | {top:.0f} MiB ({who}) | "
+                 f"{'met' if top < 1024 else 'not met'} |")
     if ref_paper:
         L += ["", "## Paper set by spec", ""]
         if "error" in ref_paper:
@@ -545,7 +571,7 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
                   f"scheduler and initial position), worst relative difference "
                   f"{ref_paper['worst_relative_difference']:.2g} (asserted <= {TOL:g}). Reference peak RSS "
                   f"{ref_paper['peak_rss_mib']:.0f} MiB.", "",
-                  "| spec | trials | framework, processes (s) | framework, serial (s) | reference (s) | "
+                  "| spec | trials per sweep point | framework, processes (s) | framework, serial (s) | reference (s) | "
                   "ratio (processes) | ratio (serial) |", "|---|---|---|---|---|---|---|"]
             pp = results.get("paper-processes", {}).get("per_spec", {})
             ps = results.get("paper-serial", {}).get("per_spec", {})

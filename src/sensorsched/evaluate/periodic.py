@@ -546,6 +546,10 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
         except np.linalg.LinAlgError:
             raise EvaluationError("exact evaluator: the lifted DARE solution gives an indefinite innovation "
                                   "covariance; W may be too ill-conditioned") from None
+        if B == 1:  # one pattern (the warm-started path): a triangular solve
+            from scipy.linalg import solve_triangular
+
+            return solve_triangular(L[0], Z[0].T, lower=True, check_finite=False)[None]
         return np.linalg.solve(L, tr(Z))  # dummy rows are zero
 
     X = None
