@@ -126,8 +126,9 @@ def case_paper(executor: str, repeats: int) -> dict[str, Any]:
 def case_reference_paper(fraction: float) -> dict[str, Any]:
     """The reference on every paper spec (``fraction`` of each spec's trials, at least one), checked
     against the framework (serial) on the same trials; the time is extrapolated per trial."""
-    import sensorsched
     from reference import compare, run_reference
+
+    import sensorsched
 
     per: dict[str, dict[str, float]] = {}
     total, rows, worst = 0.0, 0, 0.0
@@ -531,7 +532,8 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
                 notes.append(f"{k.replace('_', ' ')} {v:.3g}" if isinstance(v, float) else f"{k.replace('_', ' ')} {v}")
         if "times" in r and len(r["times"]) > 1:
             notes.append("times " + ", ".join(f"{t:.3f}" for t in r["times"]))
-        L.append(f"| {name} | {case.what} | {_fmt(secs)} | {len(r.get('times', [0])) if 'times' in r else case.repeats} "
+        reps = len(r["times"]) if "times" in r else case.repeats
+        L.append(f"| {name} | {case.what} | {_fmt(secs)} | {reps} "
                  f"| {_fmt(ref_s, 2)} | {ratio} | {mem} | {goal} | {'; '.join(notes)} |")
     L += ["", "## Goals", "", "| goal | measured | status |", "|---|---|---|"]
 
@@ -571,8 +573,8 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
                   f"scheduler and initial position), worst relative difference "
                   f"{ref_paper['worst_relative_difference']:.2g} (asserted <= {TOL:g}). Reference peak RSS "
                   f"{ref_paper['peak_rss_mib']:.0f} MiB.", "",
-                  "| spec | trials per sweep point | framework, processes (s) | framework, serial (s) | reference (s) | "
-                  "ratio (processes) | ratio (serial) |", "|---|---|---|---|---|---|---|"]
+                  "| spec | trials per sweep point | framework, processes (s) | framework, serial (s) | "
+                  "reference (s) | ratio (processes) | ratio (serial) |", "|---|---|---|---|---|---|---|"]
             pp = results.get("paper-processes", {}).get("per_spec", {})
             ps = results.get("paper-serial", {}).get("per_spec", {})
             for s in PAPER:

@@ -12,25 +12,15 @@ from __future__ import annotations
 import argparse
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+from sensorsched.results import stored_trials
+
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def count(db: Path) -> int:
-    try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
-        try:
-            return con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.Error:
-        return 0
 
 
 def main(argv: list[str]) -> int:
@@ -46,11 +36,11 @@ def main(argv: list[str]) -> int:
         t0 = time.perf_counter()
         proc = subprocess.Popen([*base, "--out", str(killed)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                 start_new_session=True)
-        while count(killed / "store.sqlite") < total // 2 and proc.poll() is None:
+        while stored_trials(killed) < total // 2 and proc.poll() is None:
             time.sleep(0.02)
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-        at_kill = count(killed / "store.sqlite")
+        at_kill = stored_trials(killed)
         print(f"killed after {time.perf_counter() - t0:.1f} s with {at_kill} of {total} trials stored; "
               f"results.csv present: {(killed / 'results.csv').exists()}")
         t1 = time.perf_counter()

@@ -25,7 +25,7 @@ from typing import Any
 
 from .errors import ResultsError
 
-__all__ = ["COLUMNS", "ResultStore", "write_atomic", "format_cell", "read_results_csv"]
+__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell", "read_results_csv"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -129,6 +129,21 @@ class ResultStore:
         write_atomic(self.dir / "trials.jsonl", "".join(t + "\n" for t in texts))
         _maybe_parquet(self.dir / "results.parquet", rows)
         return rows, records
+
+
+def stored_trials(directory: str | os.PathLike[str]) -> int:
+    """How many finished trials ``DIR/store.sqlite`` holds, read-only (safe while a run writes); 0 when none."""
+    db = Path(directory) / "store.sqlite"
+    if not db.exists():
+        return 0
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
+        try:
+            return int(con.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return 0
 
 
 def all_columns(rows: Iterable[dict[str, Any]]) -> list[str]:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ast
-import os
 import subprocess
 import sys
 import textwrap
@@ -14,6 +13,7 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
+from entry_point_plugin import entry_point_env
 from sensorsched import PluginError, Schedule, Scheduler
 from sensorsched.registry import Registry
 
@@ -98,15 +98,7 @@ PLUGIN = textwrap.dedent('''
 
 
 def test_external_entry_point_plugin_is_discovered_and_runs(tmp_path):
-    site = tmp_path / "site"
-    site.mkdir()
-    (site / "halfspeed_plugin.py").write_text(PLUGIN)
-    dist = site / "halfspeed_plugin-0.1.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: halfspeed-plugin\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text("[sensorsched]\nhalfspeed = halfspeed_plugin\n")
-    env = dict(os.environ, PYTHONPATH=str(site) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    env["SENSORSCHED_PLUGINS"] = env["SENSORSCHED_PLUGINS"] + ",halfspeed"
+    env = entry_point_env(tmp_path / "site", "halfspeed_plugin", PLUGIN, "halfspeed", "halfspeed-plugin")
     listing = subprocess.run([sys.executable, "-m", "sensorsched.cli", "plugins"], env=env, capture_output=True,
                              text=True, check=True).stdout
     assert any("half-speed" in ln and "halfspeed-plugin:halfspeed" in ln for ln in listing.splitlines()), listing

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -14,6 +13,7 @@ import pytest
 
 from sensorsched.cli import main
 from sensorsched.experiment import run
+from sensorsched.results import stored_trials
 from sensorsched.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,17 +33,6 @@ def test_serial_processes_and_dask_give_identical_tables(tmp_path):
     assert _table(tmp_path / "serial") == _table(tmp_path / "processes") == _table(tmp_path / "dask")
 
 
-def _count(db: Path) -> int:
-    try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
-        try:
-            return con.execute("SELECT COUNT(*) FROM trials").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.Error:
-        return 0
-
-
 def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path):
     over = FAST + ["sweep={points.count: [2, 4]}"]
     trials = 150
@@ -52,12 +41,12 @@ def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "sensorsched.cli", *args, "--out", str(killed), "--workers", "2"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.time() + 120
-    while _count(killed / "store.sqlite") < trials // 2 and time.time() < deadline and proc.poll() is None:
+    while stored_trials(killed) < trials // 2 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert proc.poll() is None, "the run finished before it could be killed; make it longer"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    partial = _count(killed / "store.sqlite")
+    partial = stored_trials(killed)
     assert 0 < partial < 2 * trials
     assert not (killed / "results.csv").exists()  # the export only happens at the end
     assert main([*args, "--out", str(killed), "--executor", "serial"]) == 0

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+
+from entry_point_plugin import entry_point_env
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -35,18 +36,10 @@ PLUGIN = textwrap.dedent('''
 
 
 def test_dead_worker_is_reported_and_the_rest_resumes(tmp_path):
-    site = tmp_path / "site"
-    site.mkdir()
-    (site / "fragile_plugin.py").write_text(PLUGIN)
-    dist = site / "fragile_plugin-0.1.dist-info"
-    dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: fragile-plugin\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text("[sensorsched]\nfragile = fragile_plugin\n")
     marker = tmp_path / "marker"
     marker.write_text("crash")
-    env = dict(os.environ, PYTHONPATH=str(site) + os.pathsep + os.environ.get("PYTHONPATH", ""),
-               FRAGILE_MARKER=str(marker))
-    env["SENSORSCHED_PLUGINS"] = env["SENSORSCHED_PLUGINS"] + ",fragile"
+    env = entry_point_env(tmp_path / "site", "fragile_plugin", PLUGIN, "fragile", "fragile-plugin",
+                          FRAGILE_MARKER=str(marker))
     spec = (ROOT / "specs/examples/constant.yaml").read_text().replace("type: constant, segments: 200",
                                                                         "type: fragile, segments: 50")
     (tmp_path / "s.yaml").write_text(spec)

@@ -111,7 +111,7 @@ def test_screened_search_keeps_the_guarantees(PR, KD, reg):
     """With a small screen the search ranks moves and line-searches; it still never ends above its start."""
     sr = reg.get("objective", "spectral-radius")()
     rng = seeded_rng(77)
-    for k in range(3):
+    for _ in range(3):
         sc = correlated(rng, n=5)
         full = PR(screen=None).plan(sc, sr)
         s = PR(screen=2).plan(sc, sr)
