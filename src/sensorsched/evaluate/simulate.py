@@ -145,24 +145,32 @@ def run_kernel(
     M = len(objectives)
     peak = np.full((B, M), -np.inf)
     total = np.zeros((B, M))
-    point_peaks = np.zeros((B, N))
     ser = np.empty((B, K, M)) if series else None
     ser_post = np.empty((B, K, M)) if series else None
 
+    # The diagonal path keeps variances point-major, (N, B): objectives reduce over the points of a
+    # (B, N) view whose point axis is the outer one in memory, which numpy does as N - 1 vector
+    # operations over B instead of B short reductions (30 times faster at N = 6).
     def objective_values() -> np.ndarray:
         if not M:
             return np.empty((B, 0))
-        return np.stack([o.of_matrix(cov) if full else o.of_diagonal(var) for o in objectives], -1)
+        return np.stack([o.of_matrix(cov) if full else o.of_diagonal(var.T) for o in objectives], -1)
 
     t_a, t_b = span if span is not None else (k0 * dt, (K - 1) * dt)
-    simpson = _Simpson(W, objectives, full, B)
-
     if full:
         cov = np.array(np.broadcast_to(P0, (B, N, N)), dtype=float)
         step = W * dt
+        obs_k = np.moveaxis(observed, 1, 0)  # (K, B, N) view
+        simpson = _Simpson(W, objectives, True, B)
+        point_peak = np.zeros((B, N))
     else:
-        var = np.array(np.broadcast_to(P0, (B, N)), dtype=float)
-        step = W * dt
+        var = np.array(np.broadcast_to(P0, (B, N)).T, dtype=float, order="C")  # (N, B)
+        Wt = np.ascontiguousarray(np.broadcast_to(W, (B, N)).T)
+        Vt = np.ascontiguousarray(np.broadcast_to(V, (B, N)).T)
+        step = Wt * dt
+        obs_k = np.ascontiguousarray(np.transpose(observed, (1, 2, 0)))  # (K, N, B)
+        simpson = _Simpson(Wt, objectives, False, B)
+        point_peak = np.zeros((N, B))
     for k in range(K):
         if k:
             if full:
@@ -170,25 +178,24 @@ def run_kernel(
             else:
                 var += step
         if k >= k0 or series:
-            d = np.diagonal(cov, axis1=-2, axis2=-1) if full else var
             vals = objective_values()
             if k >= k0:
                 np.maximum(peak, vals, out=peak)
                 total += vals
-                np.maximum(point_peaks, d, out=point_peaks)
+                np.maximum(point_peak, np.diagonal(cov, axis1=-2, axis2=-1) if full else var, out=point_peak)
             if ser is not None:
                 ser[:, k] = vals
-        obs = observed[:, k]
         if full:
-            update_matrix(cov, V, obs)
+            update_matrix(cov, V, obs_k[k])
         else:
-            var = update_diagonal(var, V, obs)
+            var = update_diagonal(var, Vt, obs_k[k])
         if ser_post is not None:
             ser_post[:, k] = objective_values()
         # [t_k, t_k+1] cut to the span; there the covariance is Sigma+_k + s W
         lo, hi = max(k * dt, t_a), min((k + 1) * dt, t_b)
         if hi - lo > 1e-12 * dt:
             simpson.add(cov if full else var, lo - k * dt, hi - k * dt)
+    point_peaks = point_peak if full else point_peak.T
     w_diag = np.diagonal(W, axis1=-2, axis2=-1) if full else W
     missed = (w_diag > 0) & ~observed[:, k0:, :].any(axis=1)
     bad = missed.any(axis=1)
@@ -204,20 +211,26 @@ def run_kernel(
 class _Simpson:
     """Simpson's rule for the integral of each objective of Sigma+ + s W over pieces [s0, s1] of intervals.
 
-    Diagonal variances are buffered and evaluated in batches (one objective call per batch); full
-    covariances are evaluated at once, the three nodes stacked into one call.
+    Diagonal variances come point-major, (N, B), with W likewise; they are buffered and evaluated in
+    batches (one objective call per batch). Full covariances are evaluated at once, the three nodes
+    stacked into one call.
     """
 
+    #: most buffered pieces, and most floats of the (pieces, 3, B, N) node array of one batch: large
+    #: enough to amortise the objective calls, small enough to stay in cache (256 pieces of a
+    #: 10000-run batch allocated 0.7 GB and ran 2.4 times slower)
     BATCH = 256
+    BATCH_FLOATS = 250_000
 
     def __init__(self, W: np.ndarray, objectives: Sequence[Objective], full: bool, B: int):
         self.W, self.objectives, self.full = W, list(objectives), full
+        self.batch = max(1, min(self.BATCH, self.BATCH_FLOATS // max(3 * W.size, 1)))
         self.sum = np.zeros((B, len(self.objectives)))
         self.var: list[np.ndarray] = []
         self.nodes: list[tuple[float, float, float]] = []
 
     def add(self, state: np.ndarray, s0: float, s1: float) -> None:
-        """One piece: post-update ``state`` (B, N) variances or (B, N, N), offsets s0 < s1 in s."""
+        """One piece: post-update ``state`` (N, B) variances or (B, N, N), offsets s0 < s1 in s."""
         if not self.objectives:
             return
         if self.full:
@@ -227,15 +240,16 @@ class _Simpson:
             return
         self.var.append(state.copy())
         self.nodes.append((s0, 0.5 * (s0 + s1), s1))
-        if len(self.var) >= self.BATCH:
+        if len(self.var) >= self.batch:
             self._flush()
 
     def _flush(self) -> None:
         if not self.var:
             return
         s = np.array(self.nodes)  # (n, 3)
-        grown = np.stack(self.var)[:, None] + s[:, :, None, None] * self.W[None, None]  # (n, 3, B, N)
-        f = np.stack([o.of_diagonal(grown) for o in self.objectives], -1)  # (n, 3, B, M)
+        grown = np.stack(self.var)[:, None] + s[:, :, None, None] * self.W[None, None]  # (n, 3, N, B)
+        view = np.swapaxes(grown, -1, -2)  # (n, 3, B, N)
+        f = np.stack([o.of_diagonal(view) for o in self.objectives], -1)  # (n, 3, B, M)
         h = (s[:, 2] - s[:, 0]) / 6.0
         # add piece by piece: a reduction over axis 0 would sum pairwise or sequentially depending on the
         # batch size B, and results must not depend on how many runs share a batch
