@@ -41,6 +41,7 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--out", help="where to write (default RESULTS_DIR/export)")
     ex.add_argument("--spacing", type=float, help="largest distance between waypoints in m (default: the path's "
                     "resolution)")
+    ex.add_argument("--parquet", action="store_true", help="also write RESULTS_DIR/results.parquet (needs pyarrow)")
     return p
 
 
@@ -123,6 +124,10 @@ def _cmd_export(a: argparse.Namespace) -> int:
 
     done = export_results(a.results_dir, out=a.out, spacing=a.spacing)
     print(f"exported {len(done)} schedule(s) to {a.out or f'{a.results_dir}/export'} (listed in index.csv there)")
+    if a.parquet:
+        from .results import write_parquet
+
+        print(f"wrote {write_parquet(a.results_dir)}")
     return 0
 
 

@@ -2,8 +2,9 @@
 
 ``DIR/store.sqlite`` commits each finished trial (its rows and its record) in one transaction, so a run
 killed at any moment leaves every finished trial and nothing half-written. The export writes
-``results.csv`` and ``trials.jsonl`` (and ``results.parquet`` when pyarrow is installed) to temporary
-files and renames them into place, so readers never see a partial file.
+``results.csv`` and ``trials.jsonl`` to temporary files and renames them into place, so readers never
+see a partial file. ``results.parquet`` (the same table, typed) is written on request by
+:func:`write_parquet` (``sensorsched export DIR --parquet``; needs pyarrow).
 
 results.csv columns (the contract; later work may add columns, never rename or drop these):
 sweep, trial, scheduler, plan_objective, evaluator, objective, initial_position, value, bound,
@@ -25,7 +26,8 @@ from typing import Any
 
 from .errors import ResultsError
 
-__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell", "read_results_csv"]
+__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell", "read_results_csv",
+           "write_parquet"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -122,12 +124,11 @@ class ResultStore:
         self.db.close()
 
     def export(self, columns: Sequence[str] | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-        """Write results.csv, trials.jsonl (and results.parquet with pyarrow) atomically."""
+        """Write results.csv and trials.jsonl atomically."""
         rows, records, texts = self._load()
         write_atomic(self.dir / "results.csv", rows_to_csv(rows, columns))
         # the stored text is the record's JSON as committed: written as it is, not encoded again
         write_atomic(self.dir / "trials.jsonl", "".join(t + "\n" for t in texts))
-        _maybe_parquet(self.dir / "results.parquet", rows)
         return rows, records
 
 
@@ -165,17 +166,34 @@ def rows_to_csv(rows: list[dict[str, Any]], columns: Sequence[str] | None = None
     return buf.getvalue()
 
 
-def _maybe_parquet(path: Path, rows: list[dict[str, Any]]) -> None:
+def write_parquet(directory: str | os.PathLike[str]) -> Path:
+    """Write ``DIR/results.parquet``: the rows of results.csv (all columns, typed) from ``DIR/store.sqlite``.
+
+    Atomic like the other exports. Raises :class:`ResultsError` when the store is missing or pyarrow is
+    not installed (``pip install sensorsched[parquet]``).
+    """
+    d = Path(directory)
+    db = d / "store.sqlite"
+    if not db.exists():
+        raise ResultsError(f"{d}: no store.sqlite (not a results directory of `sensorsched run`)")
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError:
-        return
+        raise ResultsError("export --parquet: needs pyarrow ('pip install sensorsched[parquet]')") from None
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+    try:
+        rows = [r for (text,) in con.execute("SELECT rows FROM trials ORDER BY sweep_index, trial")
+                for r in json.loads(text)]
+    finally:
+        con.close()
     cols = all_columns(rows)
     table = pa.table({c: [r.get(c) for r in rows] for c in cols})
+    path = d / "results.parquet"
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     pq.write_table(table, tmp)
     os.replace(tmp, path)
+    return path
 
 
 def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

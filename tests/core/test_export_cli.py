@@ -136,3 +136,20 @@ def test_export_errors(tmp_path, capsys):
     with pytest.raises(ResultsError, match="planned for 10.0 m"):
         export_results(out)
     assert main(["export", str(out), "--spacing", "-1"]) == 2
+
+
+def test_parquet_on_request_holds_the_results_table(tmp_path, capsys):
+    pq = pytest.importorskip("pyarrow.parquet")
+    from sensorsched.results import read_results_csv
+
+    out = tmp_path / "out"
+    assert main(["run", str(_spec(tmp_path)), "--out", str(out), "--no-progress", "--trials", "2"]) == 0
+    assert not (out / "results.parquet").exists()  # the run writes the contract files only
+    assert main(["export", str(out), "--parquet"]) == 0
+    assert "results.parquet" in capsys.readouterr().out
+    table = pq.read_table(out / "results.parquet").to_pylist()
+    rows = read_results_csv(out / "results.csv")
+    assert len(table) == len(rows) == 2 * 2 * 2
+    for t, r in zip(table, rows, strict=True):
+        assert (t["sweep"], t["trial"], t["scheduler"]) == (r["sweep"], r["trial"], r["scheduler"])
+        assert t["value"] == r["value"] and t["cycle_time"] == r["cycle_time"]
