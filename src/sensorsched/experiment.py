@@ -54,19 +54,50 @@ class Results:
 
 #: below this many trials to run, the ``processes`` executor runs them in this process instead
 SERIAL_BELOW = 8
+#: environment variable that forces the start method of the worker processes (fork, forkserver, spawn)
+START_METHOD_ENV = "SENSORSCHED_START_METHOD"
 _POOL: tuple[int, ProcessPoolExecutor] | None = None
+
+
+def start_method() -> str:
+    """How worker processes start: ``fork`` where that is safe, else ``forkserver``, else ``spawn``.
+
+    A spawned worker imports numpy, scipy, pydantic and the plugins anew (about 0.5 s of CPU each), a
+    forked one inherits them at once. Forking is safe when this process runs no other Python thread
+    (no lock another thread holds is copied) and the platform forks by default: Linux before Python
+    3.12 (later versions warn on forking a process with native threads, such as BLAS's). Otherwise
+    the forkserver (a clean process that has imported the worker modules once) forks the workers,
+    and where there is none they are spawned. ``SENSORSCHED_START_METHOD`` overrides the choice.
+    """
+    import multiprocessing as mp
+    import threading
+
+    available = mp.get_all_start_methods()
+    forced = os.environ.get(START_METHOD_ENV)
+    if forced:
+        if forced not in available:
+            raise SensorschedError(f"{START_METHOD_ENV}: unknown start method {forced!r} on this platform "
+                                   f"({', '.join(available)})")
+        return forced
+    if (sys.platform.startswith("linux") and sys.version_info < (3, 12) and "fork" in available
+            and threading.active_count() == 1):
+        return "fork"
+    return "forkserver" if "forkserver" in available else "spawn"
 
 
 def _shared_pool(workers: int) -> ProcessPoolExecutor:
     """A process pool kept for the life of this process, so that consecutive runs (a notebook, the
-    benchmarks) do not pay for starting workers each time. Workers are spawned, not forked."""
+    benchmarks) do not pay for starting workers each time; workers start by :func:`start_method`."""
     global _POOL
     if _POOL is not None and _POOL[0] != workers:
         _drop_pool()
     if _POOL is None:
         import multiprocessing as mp
 
-        _POOL = (workers, ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")))
+        ctx = mp.get_context(start_method())
+        if ctx.get_start_method() == "forkserver":
+            ctx.set_forkserver_preload(["sensorsched.worker"])
+        _POOL = (workers, ProcessPoolExecutor(max_workers=workers, mp_context=ctx))
     return _POOL[1]
 
 
@@ -110,7 +141,10 @@ def _progress(total: int, initial: int, enabled: bool | None) -> Any:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=initial, unit="trial", dynamic_ncols=True, file=sys.stderr)
+    class _Bar(tqdm):  # type: ignore[misc,type-arg]
+        monitor_interval = 0  # no monitor thread: worker processes can then be forked safely
+
+    return _Bar(total=total, initial=initial, unit="trial", dynamic_ncols=True, file=sys.stderr)
 
 
 def run(

@@ -33,6 +33,48 @@ def test_serial_processes_and_dask_give_identical_tables(tmp_path):
     assert _table(tmp_path / "serial") == _table(tmp_path / "processes") == _table(tmp_path / "dask")
 
 
+@pytest.mark.parametrize("method", ["fork", "forkserver", "spawn"])
+def test_every_start_method_gives_the_serial_table(tmp_path, monkeypatch, method):
+    import multiprocessing as mp
+
+    from sensorsched import experiment
+
+    if method not in mp.get_all_start_methods():
+        pytest.skip(f"no {method} on this platform")
+    spec = load_spec(CONST, trials=8, overrides=FAST)
+    run(spec, out=tmp_path / "serial", executor="serial", progress=False)
+    monkeypatch.setenv(experiment.START_METHOD_ENV, method)
+    experiment._drop_pool()
+    try:
+        run(spec, out=tmp_path / method, executor="processes", workers=2, progress=False)
+        assert experiment._POOL is not None
+        assert experiment._POOL[1]._mp_context.get_start_method() == method
+    finally:
+        experiment._drop_pool()
+    assert _table(tmp_path / "serial") == _table(tmp_path / method)
+
+
+def test_start_method_is_fork_only_without_threads(monkeypatch):
+    import threading
+
+    from sensorsched import SensorschedError, experiment
+
+    monkeypatch.delenv(experiment.START_METHOD_ENV, raising=False)
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert experiment.start_method() != "fork"  # another Python thread: never fork
+    finally:
+        stop.set()
+        t.join()
+    if sys.platform.startswith("linux") and sys.version_info < (3, 12) and threading.active_count() == 1:
+        assert experiment.start_method() == "fork"
+    monkeypatch.setenv(experiment.START_METHOD_ENV, "teleport")
+    with pytest.raises(SensorschedError, match="SENSORSCHED_START_METHOD: unknown start method 'teleport'"):
+        experiment.start_method()
+
+
 def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path):
     over = FAST + ["sweep={points.count: [2, 4]}"]
     trials = 150
