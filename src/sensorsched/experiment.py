@@ -8,6 +8,7 @@ own seed, so results do not depend on the executor or on the order in which tria
 from __future__ import annotations
 
 import atexit
+import json
 import os
 import sys
 import tempfile
@@ -15,6 +16,7 @@ import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -29,13 +31,21 @@ __all__ = ["run", "Results", "run_file"]
 
 @dataclass
 class Results:
-    """Rows of results.csv and records of trials.jsonl of a finished run, with the directory they live in."""
+    """Rows of results.csv and records of trials.jsonl of a finished run, with the directory they live in.
+
+    ``record_texts`` are the lines of trials.jsonl; ``records`` decodes them on first use.
+    """
 
     spec: Spec
     rows: list[dict[str, Any]]
-    records: list[dict[str, Any]]
+    record_texts: list[str]
     directory: Path | None = None
     warnings: list[str] = field(default_factory=list)
+
+    @cached_property
+    def records(self) -> list[dict[str, Any]]:
+        """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
+        return [json.loads(t) for t in self.record_texts]
 
     def to_pandas(self) -> Any:
         """The results table as a pandas DataFrame (one row per result)."""
@@ -199,6 +209,8 @@ def run(
             stream = _pool(client.get_executor(), spec_json, digest, chunks, inflight=4 * n_workers)
         else:
             raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
+        hook = registry.pm.hook.sensorsched_trial_done
+        observed = on_trial is not None or bool(hook.get_hookimpls())
         for chunk in stream:
             finished = []
             failure = None
@@ -207,11 +219,12 @@ def run(
                     failure = failure or f"{source}: sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}"
                     continue
                 finished.append((s, t, output[0], output[1]))
-            store.add_many(finished)  # the chunk's finished trials are kept even when one failed
-            for s, t, rows, _ in finished:
+            store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
+            for s, t, rows_json, _ in finished if observed else ():
+                rows = json.loads(rows_json)
                 if on_trial is not None:
                     on_trial(labels[s], t, rows)
-                registry.pm.hook.sensorsched_trial_done(sweep=labels[s], trial=t, rows=rows)
+                hook(sweep=labels[s], trial=t, rows=rows)
             if bar is not None:
                 bar.update(len(finished))
             if failure:
@@ -230,24 +243,28 @@ def run(
             _drop_pool(cancel=True)  # an interrupted or failed run leaves no workers behind
         if client is not None:
             client.close()
-    rows, records = store.export()
+    rows, texts = store.export()
     store.close()
-    notes = _window_notes(spec, records)
+    notes = _window_notes(spec, rows)
     for note in notes:
         warnings.warn(note, stacklevel=2)
-    res = Results(spec, rows, records, None if tmp else Path(out), notes)
+    res = Results(spec, rows, texts, None if tmp else Path(out), notes)
     if tmp is not None:
         tmp.cleanup()
     return res
 
 
-def _window_notes(spec: Spec, records: list[dict[str, Any]]) -> list[str]:
+def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
+    if "simulate" not in spec.evaluation.methods:
+        return []
     w = spec.evaluation.window
-    short = [(r["sweep"], r["trial"], s["scheduler"]) for r in records for s in r["schedules"]
-             if "simulate" in spec.evaluation.methods and w < 2 * s["cycle_time"]]
+    short: dict[tuple[str, int, str, str], None] = {}  # one entry per schedule, in table order
+    for r in rows:
+        if r["evaluator"] == "simulate" and w < 2 * r["cycle_time"]:
+            short[(r["sweep"], r["trial"], r["scheduler"], r["plan_objective"])] = None
     if not short:
         return []
-    sw, t, name = short[0]
+    sw, t, name, _ = next(iter(short))
     return [f"{len(short)} schedule(s) have a steady-state window of {w:g} s shorter than two cycles "
             f"(first: sweep {sw!r} trial {t} {name!r}); lengthen evaluation.window"]
 

@@ -99,37 +99,36 @@ class ResultStore:
 
     def add_many(self, items: list[tuple[int, int, list[dict[str, Any]], dict[str, Any]]]) -> None:
         """Commit finished trials in one transaction: all of them are stored, or none."""
+        self.add_encoded([(s, t, json.dumps(rows), json.dumps(rec, allow_nan=False)) for s, t, rows, rec in items])
+
+    def add_encoded(self, items: Sequence[tuple[int, int, str, str]]) -> None:
+        """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record JSON)."""
         with self.db:
-            self.db.executemany(
-                "INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)",
-                [(s, t, json.dumps(rows), json.dumps(rec, allow_nan=False)) for s, t, rows, rec in items],
-            )
+            self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         """All rows and records, in (sweep index, trial) order."""
-        rows, records, _ = self._load()
-        return rows, records
-
-    def _load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[str]]:
         rows: list[dict[str, Any]] = []
         records: list[dict[str, Any]] = []
-        texts: list[str] = []
         for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
             rows.extend(json.loads(r))
             records.append(json.loads(rec))
-            texts.append(rec)
-        return rows, records, texts
+        return rows, records
 
     def close(self) -> None:
         self.db.close()
 
-    def export(self, columns: Sequence[str] | None = None) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-        """Write results.csv and trials.jsonl atomically."""
-        rows, records, texts = self._load()
+    def export(self, columns: Sequence[str] | None = None) -> tuple[list[dict[str, Any]], list[str]]:
+        """Write results.csv and trials.jsonl atomically; returns the rows and the records' JSON texts."""
+        rows: list[dict[str, Any]] = []
+        texts: list[str] = []
+        for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
+            rows.extend(json.loads(r))
+            texts.append(rec)
         write_atomic(self.dir / "results.csv", rows_to_csv(rows, columns))
         # the stored text is the record's JSON as committed: written as it is, not encoded again
         write_atomic(self.dir / "trials.jsonl", "".join(t + "\n" for t in texts))
-        return rows, records
+        return rows, texts
 
 
 def stored_trials(directory: str | os.PathLike[str]) -> int:

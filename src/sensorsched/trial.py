@@ -6,6 +6,7 @@ index), so trials run the same in this process, a worker process or a dask worke
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from collections.abc import Callable, Mapping
@@ -320,7 +321,8 @@ def _sweep_state(spec_json: dict[str, Any], digest: str, registry: Registry) -> 
 
 
 def run_chunk(spec_json: dict[str, Any], digest: str, tasks: list[tuple[int, int]]) -> list[tuple[int, int, Any]]:
-    """Run several trials; each result is (sweep_index, trial, output) or (.., .., error message).
+    """Run several trials; each result is (sweep_index, trial, (rows JSON, record JSON)) or (.., .., error
+    message). The JSON texts are what :meth:`ResultStore.add_encoded` stores.
 
     The trials of one sweep point are planned one by one and then simulated together in one batch.
     """
@@ -351,4 +353,16 @@ def run_chunk(spec_json: dict[str, Any], digest: str, tasks: list[tuple[int, int
         except SensorschedError as e:
             for p in ready:
                 results.setdefault((s, p.trial), f"{type(e).__name__}: {e}")
-    return [(s, t, results[(s, t)]) for s, t in tasks]
+    return [(s, t, _encode(results[(s, t)])) for s, t in tasks]
+
+
+def _encode(output: TrialOutput | str) -> tuple[str, str] | str:
+    """A finished trial as the JSON texts the store keeps (rows, record), encoded here in the worker so
+    that the parent only writes them; an error message stays as it is."""
+    if isinstance(output, str):
+        return output
+    rows, record = output
+    try:
+        return json.dumps(rows), json.dumps(record, allow_nan=False)
+    except ValueError as e:  # a NaN in the record: a defect of a plugin, reported as the trial's failure
+        return f"ResultsError: the trial's record cannot be stored: {e}"

@@ -102,3 +102,17 @@ def test_whole_set_rejection_is_bounded():
     spec = load_spec(CONST, overrides=["points.count=16", "points.max_attempts=20"])
     with pytest.raises(ScenarioError, match="in 20 attempts.*sequential"):
         build_scenario(spec, 0, world_of(spec))
+
+
+def test_workers_send_the_stored_json_and_refuse_nan_records():
+    import json
+    import math
+
+    from sensorsched.trial import _encode
+
+    rows = [{"value": math.inf, "bound": None}]
+    rows_json, record_json = _encode((rows, {"trial": 3, "W": [0.5]}))
+    assert json.loads(rows_json) == rows and json.loads(record_json) == {"trial": 3, "W": [0.5]}
+    assert _encode("PlanningError: no room") == "PlanningError: no room"
+    msg = _encode((rows, {"W": [math.nan]}))
+    assert isinstance(msg, str) and msg.startswith("ResultsError: the trial's record cannot be stored")
