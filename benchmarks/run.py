@@ -120,7 +120,10 @@ def case_paper(executor: str, repeats: int) -> dict[str, Any]:
             per[name] = time.perf_counter() - t
             trials += len(res.records)
         total = time.perf_counter() - t0
-    return {"seconds": total, "per_spec": per, "trials": trials}
+    from sensorsched import experiment
+
+    method = experiment._POOL[1]._mp_context.get_start_method() if experiment._POOL else "none (serial)"
+    return {"seconds": total, "per_spec": per, "trials": trials, "start_method": method}
 
 
 def case_reference_paper(fraction: float) -> dict[str, Any]:
@@ -525,8 +528,8 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
             goal += f"; ratio >= 30: **{'met' if ref_s / secs >= 30 else 'not met'}**"
         mem = (f"{r['peak_rss_mib']:.0f} / {r['workers_peak_rss_mib']:.0f} / {r['all_processes_peak_rss_mib']:.0f}")
         notes = []
-        for k in ("trials", "runs", "samples", "cycle_time", "patterns", "block_steady_states", "largest_block",
-                  "slowest", "steps", "exact_scores", "worst_relative_difference", "reference_note"):
+        for k in ("trials", "start_method", "runs", "samples", "cycle_time", "patterns", "block_steady_states",
+                  "largest_block", "slowest", "steps", "exact_scores", "worst_relative_difference", "reference_note"):
             if k in r:
                 v = r[k]
                 notes.append(f"{k.replace('_', ' ')} {v:.3g}" if isinstance(v, float) else f"{k.replace('_', ' ')} {v}")
