@@ -60,43 +60,101 @@ class RegionFill:
 
 def region_fills(model: AccumulationModel) -> list[RegionFill]:
     """The greedy fill of every region (assumes :func:`separable`)."""
-    m, s = model.overlaps, model.seg
-    da = model.a_max - model.a_min
+    t = _fill_tables(model)
     out = []
-    for i in range(m.shape[0]):
-        lo, hi = m.indptr[i], m.indptr[i + 1]
-        cols, vals = m.indices[lo:hi], m.data[lo:hi]
-        keep = vals > TIE_TOL * s
-        cols, vals = cols[keep], vals[keep]
-        order = np.lexsort((cols, -vals))  # decreasing overlap, then by index
-        cols, vals = cols[order], vals[order]
-        groups: list[np.ndarray] = []
-        overlap: list[float] = []
-        k = 0
-        while k < vals.size:
-            e = k + 1
-            while e < vals.size and vals[k] - vals[e] <= TIE_TOL * s:
-                e += 1
-            groups.append(np.arange(k, e))
-            overlap.append(float(vals[k:e].mean()))
-            k = e
-        ov = np.array(overlap)
-        n = np.array([g.size for g in groups], dtype=float)
-        tau = np.concatenate([[model.a_min * vals.sum()], model.a_min * vals.sum() + np.cumsum(n * ov * da)])
-        base = model.a_min * s * cols.size
-        time = np.concatenate([[base], base + np.cumsum(n * s * da)])
-        out.append(RegionFill(cols, groups, ov, tau, time))
+    for i, (lo, hi) in enumerate(zip(t.start[:-1], t.start[1:], strict=True)):
+        groups = [np.arange(k - lo, e - lo) for k, e in t.groups[i]]
+        out.append(RegionFill(t.cols[lo:hi], groups, np.array(t.overlap[i], dtype=float),
+                              np.array(t.tau[i]), np.array(t.time[i])))
     return out
 
 
-def _phi(T: np.ndarray, fills: list[RegionFill], kappa: np.ndarray, T_out: float) -> np.ndarray:
+@dataclass(frozen=True, eq=False)
+class _FillTables:
+    """Every region's greedy fill in one place (what :class:`RegionFill` holds, without an object per region).
+
+    ``cols`` holds the segments of every region in fill order, region i in ``cols[start[i]:start[i + 1]]``;
+    ``groups[i]`` the (begin, end) bounds of its overlap groups in ``cols``, ``overlap[i]`` their common
+    overlap (m) and ``tau[i]`` / ``time[i]`` the knots (s) of :class:`RegionFill`, as Python floats.
+    """
+
+    cols: np.ndarray
+    start: list[int]
+    groups: list[list[tuple[int, int]]]
+    overlap: list[list[float]]
+    tau: list[list[float]]
+    time: list[list[float]]
+
+
+def _fill_tables(model: AccumulationModel) -> _FillTables:
+    """The fill of every region in one pass over the overlap matrix.
+
+    Bit for bit what a region-by-region computation gives: one sort of all entries by (region, decreasing
+    overlap, segment) orders each region as sorting it alone would, the knots are the same sequential
+    sums (``np.cumsum`` adds in order), and every sum over several overlaps is numpy's own, on the same
+    values in the same order.
+    """
+    m, s = model.overlaps, model.seg
+    n_regions = m.shape[0]
+    tie = TIE_TOL * s
+    keep = m.data > tie
+    rows = np.repeat(np.arange(n_regions), np.diff(m.indptr))[keep]
+    cols, vals = m.indices[keep], m.data[keep]
+    order = np.lexsort((cols, -vals, rows))  # per region: decreasing overlap, then by index
+    cols, vals = cols[order], vals[order]
+    start = np.searchsorted(rows, np.arange(n_regions + 1)).tolist()  # rows stay sorted (CSR order)
+    v = vals.tolist()
+    a_min, da = model.a_min, model.a_max - model.a_min
+    groups, overlap, taus, times = [], [], [], []
+    for lo, hi in zip(start[:-1], start[1:], strict=True):
+        bounds: list[tuple[int, int]] = []
+        ov: list[float] = []
+        k = lo
+        while k < hi:
+            e = k + 1
+            while e < hi and v[k] - v[e] <= tie:
+                e += 1
+            bounds.append((k, e))
+            ov.append(v[k] if e == k + 1 else float(np.add.reduce(vals[k:e]) / (e - k)))  # = .mean()
+            k = e
+        tau0 = float(a_min * np.add.reduce(vals[lo:hi]))
+        base = a_min * s * (hi - lo)
+        tau, time = [tau0], [base]
+        c_tau = c_time = 0.0
+        for g, ((k, e), o) in enumerate(zip(bounds, ov, strict=True)):
+            n = float(e - k)
+            x_tau, x_time = n * o * da, n * s * da
+            c_tau, c_time = (x_tau, x_time) if g == 0 else (c_tau + x_tau, c_time + x_time)
+            tau.append(tau0 + c_tau)
+            time.append(base + c_time)
+        groups.append(bounds)
+        overlap.append(ov)
+        taus.append(tau)
+        times.append(time)
+    return _FillTables(cols, start, groups, overlap, taus, times)
+
+
+def _phi(T: np.ndarray, tau: list[np.ndarray], time: list[np.ndarray], kappa: np.ndarray,
+         T_out: float) -> np.ndarray:
     """T_out + sum_i h_i(max(kappa_i T, t0_i)) for an array of cycle times T (inf beyond a capacity)."""
     total = np.full(T.shape, T_out)
-    for f, k in zip(fills, kappa, strict=True):
-        need = np.maximum(k * T, f.tau_knots[0])
-        h = np.interp(need, f.tau_knots, f.time_knots)
-        total += np.where(need <= f.tau_knots[-1] * (1 + 1e-12), h, np.inf)
+    for x, y, k in zip(tau, time, kappa, strict=True):
+        need = np.maximum(k * T, x[0])
+        h = np.interp(need, x, y)
+        total += np.where(need <= x[-1] * (1 + 1e-12), h, np.inf)
     return total
+
+
+def _excess_at_constant_speed(t: _FillTables, kappa: list[float], T_out: float, Tc: float) -> float | None:
+    """``_phi([Tc])[0] - Tc``, bit for bit, when every region needs no more than its time at v_max at the
+    cycle time Tc (then every h_i is its first time knot: np.interp returns fp[0] at x = xp[0] when
+    xp[1] > xp[0]); else None, and the general path decides."""
+    total = T_out
+    for tau, time, k in zip(t.tau, t.time, kappa, strict=True):
+        if not (k * Tc <= tau[0] <= tau[-1] * (1 + 1e-12)) or (len(tau) > 1 and not tau[1] > tau[0]):
+            return None
+        total += time[0]
+    return total - Tc
 
 
 def solve_closed_form(model: AccumulationModel) -> np.ndarray:
@@ -109,45 +167,50 @@ def solve_closed_form(model: AccumulationModel) -> np.ndarray:
     """
     m, s = model.overlaps, model.seg
     J = m.shape[1]
-    fills = region_fills(model)
-    kappa = model.kappa
+    t = _fill_tables(model)
+    kappa = model.kappa.tolist()
     in_region = np.zeros(J, dtype=bool)
-    for f in fills:
-        in_region[f.cols] = True
+    in_region[t.cols] = True
     T_out = model.a_min * s * float(np.count_nonzero(~in_region))
     Tc = model.a_min * s * J
-    active = kappa > 0
-    cap = min((f.tau_knots[-1] / k for f, k in zip(fills, kappa, strict=True) if k > 0), default=np.inf)
+    cap = min((tau[-1] / k for tau, k in zip(t.tau, kappa, strict=True) if k > 0), default=np.inf)
     if cap < Tc * (1 - 1e-12):
-        ratio = [f.tau_knots[-1] / k if k > 0 else np.inf for f, k in zip(fills, kappa, strict=True)]
+        ratio = [tau[-1] / k if k > 0 else np.inf for tau, k in zip(t.tau, kappa, strict=True)]
         i = int(np.argmin(ratio))
         raise PlanningError(f"first-order: point {i} cannot meet its stability row even at v_min")
-    knots = [f.tau_knots / k for f, k, a in zip(fills, kappa, active, strict=True) if a]
-    cand = np.concatenate([[Tc], *knots, [cap] if np.isfinite(cap) else []])
-    cand = np.unique(cand[(cand >= Tc) & (cand <= cap)])
-    g = _phi(cand, fills, kappa, T_out) - cand
-    if g[0] <= 1e-12 * Tc:
+    # most scenarios fly at v_max: then g[0] below needs no candidate list and no np.interp
+    excess = _excess_at_constant_speed(t, kappa, T_out, Tc) if Tc <= cap else None
+    if excess is not None and excess <= 1e-12 * Tc:
         T = Tc
     else:
-        below = np.flatnonzero(g <= 0)
-        if below.size == 0:
-            raise PlanningError("first-order: the stability rows cannot all be met within the speed bounds")
-        k = int(below[0])
-        t0, t1, g0, g1 = cand[k - 1], cand[k], g[k - 1], g[k]
-        T = float(t0 + (t1 - t0) * g0 / (g0 - g1))
+        tau_knots = [np.array(x) for x in t.tau]
+        time_knots = [np.array(y) for y in t.time]
+        knots = [x / k for x, k in zip(tau_knots, kappa, strict=True) if k > 0]
+        cand = np.concatenate([[Tc], *knots, [cap] if np.isfinite(cap) else []])
+        cand = np.unique(cand[(cand >= Tc) & (cand <= cap)])
+        g = _phi(cand, tau_knots, time_knots, model.kappa, T_out) - cand
+        if g[0] <= 1e-12 * Tc:
+            T = Tc
+        else:
+            below = np.flatnonzero(g <= 0)
+            if below.size == 0:
+                raise PlanningError("first-order: the stability rows cannot all be met within the speed bounds")
+            k = int(below[0])
+            t0, t1, g0, g1 = cand[k - 1], cand[k], g[k - 1], g[k]
+            T = float(t0 + (t1 - t0) * g0 / (g0 - g1))
     alpha = np.full(J, model.a_min)
     da = model.a_max - model.a_min
-    for f, kap in zip(fills, kappa, strict=True):
-        extra = max(kap * T - f.tau_knots[0], 0.0)
-        for grp, ov in zip(f.groups, f.overlap, strict=True):
+    for tau, bounds, ov, kap in zip(t.tau, t.groups, t.overlap, kappa, strict=True):
+        extra = max(kap * T - tau[0], 0.0)
+        for (k, e), o in zip(bounds, ov, strict=True):
             if extra <= 0:
                 break
-            cols = f.cols[grp]
-            full = cols.size * ov * da
+            cols = t.cols[k:e]
+            full = (e - k) * o * da
             if extra >= full:
                 alpha[cols] = model.a_max
                 extra -= full
             else:
-                alpha[cols] = model.a_min + extra / (cols.size * ov)
+                alpha[cols] = model.a_min + extra / ((e - k) * o)
                 extra = 0.0
     return np.clip(alpha, model.a_min, model.a_max)

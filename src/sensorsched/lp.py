@@ -34,6 +34,7 @@ __all__ = [
     "SolverName",
     "solver",
     "solve",
+    "new_highs",
     "affine",
     "region_times",
     "region_capacity",
@@ -117,6 +118,26 @@ def solve(problem: pulp.LpProblem, name: str = "highs", *, what: str = "LP") -> 
     if status != "Optimal":
         raise PlanningError(f"{what}: solver {name!r} returned status {status!r}")
     return status
+
+
+def new_highs() -> Any:
+    """A fresh in-process HiGHS instance (``highspy.Highs``) configured as :func:`solver` ``("highs")``
+    configures PuLP's: output off, every other option at its default (the banner silenced). A model passed
+    to it as PuLP's HiGHS interface passes one solves to the same bits, without PuLP's objects.
+
+    Raises
+    ------
+    PlanningError
+        When highspy is not installed.
+    """
+    try:
+        import highspy
+    except ImportError as e:
+        raise PlanningError("LP solver 'highs' is not available (install highspy for 'highs')") from e
+    _silence_highs_banner()
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    return h
 
 
 def affine(terms: list[tuple[pulp.LpVariable, float]], constant: float = 0.0) -> pulp.LpAffineExpression:

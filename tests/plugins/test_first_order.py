@@ -1,4 +1,4 @@
-"""The first-order scheduler: contract, the notes' predictions, and closed form == PuLP."""
+"""The first-order scheduler: contract, the notes' predictions, closed form == PuLP, and fast paths == plain ones."""
 
 from __future__ import annotations
 
@@ -193,3 +193,168 @@ def test_bad_parameters():
     with pytest.raises(SpecError, match="method"):
         build_component("scheduler", {"type": "first-order", "form": "published", "method": "closed-form"},
                         registry=get_registry(), source="t", field="schedulers[0]")
+
+
+# --- the fast paths give the straightforward computations' results, bit for bit -------------------------
+
+def _reference_closed_form(model):
+    """The closed form region by region with a candidate list (the implementation before the one-pass fill)."""
+    from sensorsched_first_order.closed_form import TIE_TOL
+
+    m, s = model.overlaps, model.seg
+    J = m.shape[1]
+    da = model.a_max - model.a_min
+    fills = []
+    for i in range(m.shape[0]):
+        lo, hi = m.indptr[i], m.indptr[i + 1]
+        cols, vals = m.indices[lo:hi], m.data[lo:hi]
+        keep = vals > TIE_TOL * s
+        cols, vals = cols[keep], vals[keep]
+        order = np.lexsort((cols, -vals))
+        cols, vals = cols[order], vals[order]
+        groups, overlap, k = [], [], 0
+        while k < vals.size:
+            e = k + 1
+            while e < vals.size and vals[k] - vals[e] <= TIE_TOL * s:
+                e += 1
+            groups.append(np.arange(k, e))
+            overlap.append(float(vals[k:e].mean()))
+            k = e
+        ov = np.array(overlap)
+        n = np.array([g.size for g in groups], dtype=float)
+        tau = np.concatenate([[model.a_min * vals.sum()], model.a_min * vals.sum() + np.cumsum(n * ov * da)])
+        base = model.a_min * s * cols.size
+        fills.append((cols, groups, ov, tau, np.concatenate([[base], base + np.cumsum(n * s * da)])))
+    kappa = model.kappa
+    in_region = np.zeros(J, dtype=bool)
+    for f in fills:
+        in_region[f[0]] = True
+    T_out = model.a_min * s * float(np.count_nonzero(~in_region))
+    Tc = model.a_min * s * J
+    cap = min((f[3][-1] / k for f, k in zip(fills, kappa, strict=True) if k > 0), default=np.inf)
+    if cap < Tc * (1 - 1e-12):
+        raise PlanningError("cannot meet its stability row")
+    cand = np.concatenate([[Tc], *[f[3] / k for f, k in zip(fills, kappa, strict=True) if k > 0],
+                           [cap] if np.isfinite(cap) else []])
+    cand = np.unique(cand[(cand >= Tc) & (cand <= cap)])
+    total = np.full(cand.shape, T_out)
+    for f, k in zip(fills, kappa, strict=True):
+        need = np.maximum(k * cand, f[3][0])
+        total += np.where(need <= f[3][-1] * (1 + 1e-12), np.interp(need, f[3], f[4]), np.inf)
+    g = total - cand
+    if g[0] <= 1e-12 * Tc:
+        T = Tc
+    else:
+        below = np.flatnonzero(g <= 0)
+        if below.size == 0:
+            raise PlanningError("cannot all be met")
+        k = int(below[0])
+        T = float(cand[k - 1] + (cand[k] - cand[k - 1]) * g[k - 1] / (g[k - 1] - g[k]))
+    alpha = np.full(J, model.a_min)
+    for (cols_f, groups, ov, tau, _), kap in zip(fills, kappa, strict=True):
+        extra = max(kap * T - tau[0], 0.0)
+        for grp, o in zip(groups, ov, strict=True):
+            if extra <= 0:
+                break
+            cols = cols_f[grp]
+            full = cols.size * o * da
+            if extra >= full:
+                alpha[cols] = model.a_max
+                extra -= full
+            else:
+                alpha[cols] = model.a_min + extra / (cols.size * o)
+                extra = 0.0
+    return np.clip(alpha, model.a_min, model.a_max), fills
+
+
+def _wide_random_scenario(rng):
+    """Anything from one point to a dozen, regions free to overlap, speeds from hardly any range to a wide one."""
+    n = int(rng.integers(1, 13))
+    return tiny_scenario(positions=np.sort(rng.uniform(0, 500, n)), W=rng.uniform(0, 1, n) * (rng.random(n) < 0.9),
+                         V=float(rng.uniform(1, 20)), v_max=float(rng.uniform(5, 120)),
+                         v_min=float(rng.uniform(0.1, 4.0)), along=float(rng.uniform(1, 60)), across=17.32)
+
+
+def test_closed_form_is_bit_identical_to_the_region_by_region_computation():
+    from sensorsched_first_order.closed_form import region_fills, separable, solve_closed_form
+    from sensorsched_first_order.model import accumulation_model
+
+    rng = seeded_rng(11)
+    checked = slowed = failed = 0
+    for _ in range(400):
+        sc = _wide_random_scenario(rng)
+        for J, noise in ((int(rng.choice([7, 37, 100, 200, 333])), "W"), (200, "V")):
+            model = accumulation_model(sc, J, noise)
+            if not separable(model):
+                continue
+            try:
+                want, fills = _reference_closed_form(model)
+            except PlanningError as e:
+                with pytest.raises(PlanningError, match=str(e)):
+                    solve_closed_form(model)
+                failed += 1
+                continue
+            got = solve_closed_form(model)
+            assert got.tobytes() == want.tobytes()
+            for f, (cols, groups, ov, tau, time) in zip(region_fills(model), fills, strict=True):
+                assert np.array_equal(f.cols, cols) and f.overlap.tobytes() == ov.tobytes()
+                assert f.tau_knots.tobytes() == tau.tobytes() and f.time_knots.tobytes() == time.tobytes()
+                assert len(f.groups) == len(groups) and all(map(np.array_equal, f.groups, groups))
+            checked += 1
+            slowed += bool(np.any(got > model.a_min))
+    assert checked >= 150 and slowed >= 40 and failed >= 3, (checked, slowed, failed)
+
+
+def test_segment_groups_match_column_keys():
+    from sensorsched_first_order.model import accumulation_model
+    from sensorsched_first_order.program import _group_of
+
+    rng = seeded_rng(12)
+    for _ in range(100):
+        model = accumulation_model(_wide_random_scenario(rng), int(rng.choice([7, 37, 200])))
+        m = model.overlaps.tocsc()
+        groups: dict[tuple, list[int]] = {}
+        for j in range(m.shape[1]):
+            lo, hi = m.indptr[j], m.indptr[j + 1]
+            q = np.rint(m.data[lo:hi] / (1e-9 * model.seg)).astype(np.int64)
+            groups.setdefault(tuple(zip(m.indices[lo:hi].tolist(), q.tolist(), strict=True)), []).append(j)
+        member = _group_of(model)
+        for g, cols in enumerate(groups.values()):
+            assert np.flatnonzero(member == g).tolist() == cols
+
+
+def test_direct_highs_is_bit_identical_to_pulp(monkeypatch):
+    """The grouped LP handed to highspy directly gives PuLP's HiGHS result to the last bit, failures included."""
+    import pulp
+
+    from sensorsched_first_order.closed_form import separable
+    from sensorsched_first_order.model import accumulation_model
+    from sensorsched_first_order.program import solve_pulp
+
+    rng = seeded_rng(13)
+    solved = failed = 0
+    for _ in range(150):
+        sc = _wide_random_scenario(rng)
+        model = accumulation_model(sc, int(rng.choice([7, 20, 37, 200])), str(rng.choice(["W", "V"])))
+        if separable(model):
+            continue
+        results = []
+        for direct in (True, False):
+            try:
+                alpha, B = solve_pulp(model, direct=direct)
+                results.append((alpha.tobytes(), B))
+            except PlanningError as e:
+                results.append(str(e))
+        assert results[0] == results[1]
+        failed += isinstance(results[0], str)
+        solved += not isinstance(results[0], str)
+    assert solved >= 40 and failed >= 1, (solved, failed)
+    # the direct path does not go through PuLP
+    model = accumulation_model(tiny_scenario(positions=(100.0, 134.0, 300.0), W=(0.5, 0.8, 0.3), v_max=50.0), 20)
+    calls = []
+    original = pulp.LpProblem.solve
+    monkeypatch.setattr(pulp.LpProblem, "solve", lambda self, *a, **k: calls.append(1) or original(self, *a, **k))
+    solve_pulp(model)
+    assert not calls
+    solve_pulp(model, direct=False)
+    assert len(calls) == 2
