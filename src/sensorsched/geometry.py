@@ -175,19 +175,29 @@ def segment_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float, J
     n = len(intervals)
     a, b, who = interval_pieces(intervals, L)
     seg = L / J
-    rows, cols, vals = [], [], []
-    for s, e, i in zip(a, b, who, strict=True):
-        if e <= s:
-            continue
-        j0 = min(int(np.floor(s / seg)), J - 1)
-        j1 = min(int(np.ceil(e / seg)), J)
-        j = np.arange(j0, max(j1, j0 + 1))
-        ov = np.minimum(e, (j + 1) * seg) - np.maximum(s, j * seg)
-        keep = ov > 0
-        rows.append(np.full(int(keep.sum()), i))
-        cols.append(j[keep])
-        vals.append(ov[keep])
-    if not rows:
+    pos = b > a
+    a, b, who = a[pos], b[pos], who[pos]
+    if not a.size:
         return sparse.csr_array((n, J))
-    m = sparse.coo_array((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, J))
-    return m.tocsr()
+    # the segments j0 .. j1 - 1 each piece touches, all pieces at once (piece by piece, j increasing)
+    j0 = np.minimum(np.floor(a / seg).astype(np.int64), J - 1)
+    j1 = np.maximum(np.minimum(np.ceil(b / seg).astype(np.int64), J), j0 + 1)
+    count = j1 - j0
+    piece = np.repeat(np.arange(a.size), count)
+    j = j0[piece] + (np.arange(piece.size) - np.repeat(np.cumsum(count) - count, count))
+    ov = np.minimum(b[piece], (j + 1) * seg) - np.maximum(a[piece], j * seg)
+    keep = ov > 0
+    rows, cols, vals = who[piece[keep]], j[keep], ov[keep]
+    # CSR by hand (scipy's COO conversion costs more than the rest): entries by row then column, the
+    # entries of one point in one segment (several of its pieces there) summed
+    order = np.lexsort((cols, rows))
+    rows, cols, vals = rows[order], cols[order], vals[order]
+    first = np.ones(rows.size, dtype=bool)
+    first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
+    if not first.all():
+        start = np.flatnonzero(first)
+        vals = np.add.reduceat(vals, start)
+        rows, cols = rows[start], cols[start]
+    indptr = np.zeros(n + 1, dtype=np.int32)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return sparse.csr_array((vals, cols.astype(np.int32), indptr), shape=(n, J))

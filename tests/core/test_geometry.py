@@ -102,3 +102,29 @@ def test_axis_aligned_footprint_is_not_shift_invariant(registry):
 
     path, fp = _circle_and(registry, "camera-rectangle", along=30.0, across=17.32, orientation="axes")
     assert not PathGrid(path, fp).homogeneous
+
+
+def test_segment_overlaps_equal_a_dense_intersection_of_every_segment_and_interval():
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        L = float(rng.uniform(10.0, 900.0))
+        J = int(rng.choice([1, 7, 64, 200]))
+        ivs = []
+        for _i in range(int(rng.integers(1, 6))):
+            row = []
+            for _k in range(int(rng.integers(0, 4))):  # several intervals of one point may share a segment
+                s = float(rng.choice([rng.uniform(0, L), L / J * rng.integers(0, J)]))
+                ln = float(rng.choice([rng.uniform(0, L / 3), 0.0, L / J * rng.integers(1, 4)]))
+                row.append(SensingInterval(s, (s + ln) % L))  # may wrap past L
+            ivs.append(tuple(row))
+        m = segment_overlaps(ivs, L, J)
+        assert m.shape == (len(ivs), J) and m.has_canonical_format
+        seg = L / J
+        lo, hi = np.arange(J) * seg, np.arange(1, J + 1) * seg
+        dense = np.zeros((len(ivs), J))
+        for i, row in enumerate(ivs):
+            for iv in row:
+                for a, b in iv.pieces(L):
+                    dense[i] += np.clip(np.minimum(b, hi) - np.maximum(a, lo), 0.0, None)
+        assert np.allclose(m.toarray(), dense, rtol=1e-12, atol=1e-9 * L)
+        assert np.all(m.data > 0)
