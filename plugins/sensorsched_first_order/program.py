@@ -3,10 +3,12 @@
 Corrected form, solved lexicographically:
 
 1. minimise B  s.t.  p_i (T - tau_i) <= B,  tau_i - kappa_i T >= 0,  1/v_max <= alpha_j <= 1/v_min;
-2. minimise T  s.t.  the same rows with B <= B* (1 + 1e-9) + 1e-12.
+2. minimise T  s.t.  the same rows with B <= B* (1 + 1e-7) + 1e-10 (the solvers meet rows to about
+   1e-7 relative, so stage 2 needs that much room above stage 1's optimum).
 
-The result is made canonical by averaging alpha over segments whose overlap columns are equal (a change
-within such a group changes no row), then clipping to the bounds.
+The result is canonical: the LP has one variable per group of segments with equal overlap columns (a
+change within such a group changes no row, so any optimum averaged over a group stays optimal), and
+every segment of a group gets the group's value.
 
 Published form (the authors' code): a single stage, minimise B >= 0 s.t. p_i T - c_i tau_i <= B and
 the stability rows. Under the stability rows every peak row is <= 0, so B = 0 at every feasible point
@@ -31,7 +33,7 @@ from sensorsched.lp import affine, new_highs, solve
 
 from .model import AccumulationModel
 
-__all__ = ["solve_pulp", "canonical"]
+__all__ = ["solve_pulp"]
 
 
 def _expr(pairs: list[tuple[pulp.LpVariable, float]]) -> pulp.LpAffineExpression:
@@ -101,10 +103,15 @@ def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "publishe
     """
     if form == "corrected":
         return _solve_grouped(model, solver_name, direct)
+    return _solve_published(model, solver_name)
+
+
+def _solve_published(model: AccumulationModel, solver_name: str) -> tuple[np.ndarray, float]:
+    """The authors' single-stage LP over one variable per segment (see the module docstring)."""
     rows, J = _rows(model)
     s, p, c, kappa = model.seg, model.p, model.c, model.kappa
     a = [pulp.LpVariable(f"a{j:05d}", lowBound=model.a_min, upBound=model.a_max) for j in range(J)]
-    B = pulp.LpVariable("B", lowBound=0.0 if form == "published" else None)
+    B = pulp.LpVariable("B", lowBound=0.0)
 
     def stability(prob: pulp.LpProblem) -> None:
         for i, r in enumerate(rows):
@@ -112,30 +119,14 @@ def solve_pulp(model: AccumulationModel, *, form: Literal["corrected", "publishe
                 coef = [(a[j], r.get(j, 0.0) - float(kappa[i]) * s) for j in range(J)]
                 prob += _expr(coef) >= 0.0, f"stable{i}"
 
-    def peaks(prob: pulp.LpProblem, bound: pulp.LpVariable | float) -> None:
-        for i, r in enumerate(rows):
-            if form == "published":
-                coef = [(a[j], float(p[i]) * s - float(c[i]) * r.get(j, 0.0)) for j in range(J)]
-            else:
-                if p[i] == 0:
-                    continue
-                coef = [(a[j], float(p[i]) * (s - r.get(j, 0.0))) for j in range(J)]
-            prob += _expr(coef) - bound <= 0.0, f"peak{i}"
-
     prob = pulp.LpProblem("first_order_peak", pulp.LpMinimize)
     prob += pulp.LpAffineExpression([(B, 1.0)])
-    peaks(prob, B)
+    for i, r in enumerate(rows):
+        coef = [(a[j], float(p[i]) * s - float(c[i]) * r.get(j, 0.0)) for j in range(J)]
+        prob += _expr(coef) - B <= 0.0, f"peak{i}"
     stability(prob)
     solve(prob, solver_name, what="first-order LP (minimise the peak)")
-    b_star = float(B.varValue)
-    if form == "published":
-        return np.array([float(v.varValue) for v in a]), b_star
-    prob2 = pulp.LpProblem("first_order_time", pulp.LpMinimize)
-    prob2 += _expr([(v, s) for v in a])
-    peaks(prob2, b_star * (1 + 1e-9) + 1e-12)
-    stability(prob2)
-    solve(prob2, solver_name, what="first-order LP (minimise the cycle time)")
-    return np.array([float(v.varValue) for v in a]), b_star
+    return np.array([float(v.varValue) for v in a]), float(B.varValue)
 
 
 def _solve_grouped(model: AccumulationModel, solver_name: str, direct: bool = True) -> tuple[np.ndarray, float]:
@@ -255,25 +246,3 @@ def _solve_grouped_highs(model: AccumulationModel, per_row: list[dict[int, float
     if second is None:
         return None
     return [float(second[1 + k]) for k in pos], b_star
-
-
-def canonical(alpha: np.ndarray, model: AccumulationModel, tol: float = 1e-9) -> np.ndarray:
-    """Average ``alpha`` over segments with equal overlap columns (to ``tol`` of a segment) and clip.
-
-    Such segments enter every row with the same coefficients, so averaging changes no row value and the
-    result no longer depends on which optimal vertex the solver returned.
-    """
-    m = model.overlaps.tocsc()
-    J = m.shape[1]
-    keys = []
-    for j in range(J):
-        lo, hi = m.indptr[j], m.indptr[j + 1]
-        q = np.rint(m.data[lo:hi] / (tol * model.seg)).astype(np.int64)
-        keys.append(tuple(zip(m.indices[lo:hi].tolist(), q.tolist(), strict=True)))
-    out = np.array(alpha, dtype=float)
-    groups: dict[tuple, list[int]] = {}
-    for j, k in enumerate(keys):
-        groups.setdefault(k, []).append(j)
-    for cols in groups.values():
-        out[cols] = out[cols].mean()
-    return np.clip(out, model.a_min, model.a_max)

@@ -8,7 +8,7 @@ and T = s sum_j alpha_j the cycle time:
   T_0 = (length outside every region) / v_max + sum_i max(|F_i| / v_max, 1 / f_s);
 - stability c_i tau_i >= p_i T; steady-state peak p_i (T - tau_i);
 - ``form="corrected"``: minimise B s.t. p_i (T - tau_i) <= B, stability, 1/v_max <= alpha_j <= 1/v_min;
-  then, with B <= B* (1 + 1e-9), minimise T. Canonical: closed form when no segment is shared by two
+  then, with B <= B* (1 + 1e-7) + 1e-10, minimise T. Canonical: closed form when no segment is shared by two
   regions, else the LP over groups of equivalent segments (HiGHS through highspy directly, the same
   model PuLP would pass it; CBC through PuLP);
 - ``form="published"``: the authors' rows p_i T - c_i tau_i <= B, B >= 0, one stage, PuLP only. Every
