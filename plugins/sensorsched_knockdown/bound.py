@@ -22,7 +22,8 @@ free of cancellation because m11 - m22 >= 0; it is 0 when W_i = 0.
 
 :class:`PeakTable` gives the same numbers, bit for bit, for a fixed set of points at a fraction of the
 cost (the powers tabulated once), and decides most comparisons with a level from a closed form of the
-peak without powers; the greedy (:mod:`.greedy`) uses it.
+peak without powers; the greedy (:mod:`.greedy`) uses it. :meth:`PeakTable.peak` gives one entry in Python
+floats, again the same bits, for the greedy's path with few points.
 
 Gap conventions (``gap``), for reproducing the published figures:
 
@@ -41,6 +42,7 @@ Gap conventions (``gap``), for reproducing the published figures:
 from __future__ import annotations
 
 import functools
+import math
 from typing import Literal
 
 import numpy as np
@@ -106,6 +108,38 @@ def _scale(m0, m1, m2, m3):
 
 def _rescale(x: np.ndarray) -> np.ndarray:
     return x / _scale(x[0], x[1], x[2], x[3])
+
+
+def _mul_rescale(x: tuple[float, float, float, float], y: tuple[float, float, float, float]
+                 ) -> tuple[float, float, float, float]:
+    """rescale(x y) for one pair of Python-float matrices: the operations of :func:`_mul` and :func:`_rescale`."""
+    x0, x1, x2, x3 = x
+    y0, y1, y2, y3 = y
+    m0, m1, m2, m3 = x0 * y0 + x1 * y2, x0 * y1 + x1 * y3, x2 * y0 + x3 * y2, x2 * y1 + x3 * y3
+    s = max(max(abs(m0), abs(m1)), max(abs(m2), abs(m3)))
+    if not s > 0:
+        s = 1.0
+    return (m0 / s, m1 / s, m2 / s, m3 / s)
+
+
+def peak_of_column(x: tuple[float, float, float, float], aw: float) -> float:
+    """The last steps of a :class:`PeakTable` lookup for one entry, in Python floats: G(after) X rescaled,
+    then its fixed point, for the gathered column X = U R and aw = after * W (the same operations, so the
+    same bits)."""
+    x0, x1, x2, x3 = x
+    m0 = x0 + aw * x2
+    m1 = x1 + aw * x3
+    s = max(max(abs(m0), abs(m1)), max(abs(x2), abs(x3)))
+    if not s > 0:
+        s = 1.0
+    m0 /= s
+    m1 /= s
+    m2 = x2 / s
+    m3 = x3 / s
+    diff = m0 - m3
+    if not diff > 0.0:  # np.maximum(diff, 0.0)
+        diff = 0.0
+    return (diff + math.sqrt(diff * diff + 4.0 * m1 * m2)) / (2.0 * m2)
 
 
 def _finish(r: np.ndarray, iv: np.ndarray, after: np.ndarray, W: np.ndarray) -> np.ndarray:
@@ -224,6 +258,11 @@ class PeakTable:
         self._cap_min = int(self.cap.min())
         self._thresholds: dict[float, np.ndarray] = {}
         self._keys: dict[tuple[float, float], np.ndarray] = {}
+        self._columns: dict[tuple[int, int], tuple[float, float, float, float]] = {}  # the scalar path's
+        self._rs: dict[tuple[int, int], tuple[float, float, float, float]] = {}
+        self._ps: dict[tuple[int, int], tuple[float, float, float, float]] = {}
+        self._iv: list[float] = self.iv.tolist()
+        self._Wl: list[float] = self.W.tolist()
 
     @functools.cached_property
     def _constants(self) -> tuple[np.ndarray, np.ndarray]:
@@ -325,6 +364,57 @@ class PeakTable:
         m3 = x3 / s
         diff = np.maximum(m0 - m3, 0.0)
         return (diff + np.sqrt(diff * diff + 4.0 * m1 * m2)) / (2.0 * m2)
+
+    # --- one entry at a time, in Python floats -----------------------------------------------------------
+    def column(self, i: int, dwell: int) -> tuple[float, float, float, float]:
+        """(x11, x12, x21, x22) of U R(dwell - 1) of point ``i``, what a lookup of that dwell count gathers, as
+        Python floats (1 <= dwell <= capacity_i, not checked). Where the table is not filled that far, R is
+        built by the table's own recursion, entry by entry, without filling it: the same bits."""
+        key = (i, dwell - 1)
+        col = self._columns.get(key)
+        if col is None:
+            r0, r1, r2, r3 = self._r(i, dwell - 1)
+            iv = self._iv[i]
+            col = self._columns[key] = (r0, r1, r0 * iv + r2, r1 * iv + r3)  # _apply_update
+        return col
+
+    def _r(self, i: int, e: int) -> tuple[float, float, float, float]:
+        """R(e) of point i: rescale(R(e - 2^k) P_k), 2^k <= e < 2^(k+1), as in :meth:`_extend`."""
+        key = (i, e)
+        r = self._rs.get(key)
+        if r is None:
+            if e < self._filled:
+                r = tuple(self._R[:, int(self.off[i]) + e].tolist())
+            else:
+                k = e.bit_length() - 1
+                r = _mul_rescale(self._r(i, e - (1 << k)), self._p(i, k))
+            self._rs[key] = r
+        return r
+
+    def _p(self, i: int, k: int) -> tuple[float, float, float, float]:
+        """P_k = A^(2^k) of point i, rescaled, as :meth:`_power`."""
+        key = (i, k)
+        p = self._ps.get(key)
+        if p is None:
+            if k < len(self._powers):
+                p = tuple(self._powers[k][:, i].tolist())
+            else:
+                q = self._p(i, k - 1)
+                p = _mul_rescale(q, q)
+            self._ps[key] = p
+        return p
+
+    def peak(self, i: int, dwell: int, samples: int) -> float:
+        """``self(dwell, samples, i)`` for one point, in Python float arithmetic: the same operations in the
+        same order, so the same bits, without numpy's per-call cost. ``dwell`` (not clamped) must be within
+        the capacity and leave a gap that is not negative; Python ints."""
+        if self.gap == "corrected":  # the arithmetic of __call__
+            after = (samples + 1.0 - dwell) / self.rate
+        elif self.gap == "published-2019":
+            after = samples / self.rate
+        else:
+            after = samples / self.rate - dwell
+        return peak_of_column(self.column(i, dwell), after * self._Wl[i])
 
     # --- the closed form ------------------------------------------------------------------------------
     def _closed(self, d, c, p):

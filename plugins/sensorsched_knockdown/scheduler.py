@@ -7,12 +7,12 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler, ceil_samples
+from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler
 from sensorsched.lp import min_time_profile, region_capacity
 
 from .bound import PeakTable, peak_from_samples
 from .cycle import CycleModel
-from .greedy import GreedyResult, greedy_knockdown, v_min_capacity
+from .greedy import SCALAR_POINTS, GreedyResult, _samples, greedy_knockdown, v_min_capacity
 
 __all__ = ["Knockdown"]
 
@@ -110,9 +110,12 @@ class Knockdown(Scheduler):
 
         ``table``: the greedy's :class:`PeakTable` of these points, if at hand (the same numbers, faster).
         """
-        c = ceil_samples(cycle_time, scenario.rate)
+        c = _samples(float(cycle_time), scenario.rate)  # ceil_samples, for one cycle time
         d = np.asarray(dwell)
         if table is not None and table.gap == self.gap and np.all(d <= table.cap):
+            dl = d.tolist()
+            if len(dl) <= SCALAR_POINTS and max(dl) <= c:  # entry by entry in Python floats: the same bits
+                return np.array([table.peak(i, di, c) for i, di in enumerate(dl)])
             return table(d, c)
         return peak_from_samples(scenario.W_diag, scenario.V, d, c, scenario.rate, self.gap)
 
@@ -129,7 +132,7 @@ class Knockdown(Scheduler):
             "dwell": g.dwell.tolist(),
             "cycle_time": T,
             "cycle_time_eq18": g.cycle_time,
-            "samples_per_cycle": int(ceil_samples(T, scenario.rate)),
+            "samples_per_cycle": _samples(T, scenario.rate),
             "bounds": _bounds_of(peaks) if diag else {},
             "bound_planned": g.value,
             "lp": info["lp"],

@@ -195,6 +195,28 @@ def test_table_and_peak_from_samples_equal_the_reference_bit_for_bit(gap, rate):
                                   _reference_peak(W[idx], V[idx], dd, cc, rate, gap, clamp), equal_nan=True)
 
 
+@pytest.mark.parametrize("gap", ["corrected", "published-2019", "published-2020"])
+def test_one_entry_in_python_floats_is_the_table_bit_for_bit(gap):
+    """PeakTable.peak (the greedy's path for few points) against the reference, also on a table that was
+    never filled (its entries built one by one by the table's recursion) and after it was filled."""
+    rng = np.random.default_rng(23)
+    n = 40
+    W, V = _random_points(rng, n, zero=True)
+    cap = rng.integers(1, 900, n)
+    for rate in (0.5, 1.0, 2.0):
+        fresh, filled = PeakTable(W, V, rate, gap, cap), PeakTable(W, V, rate, gap, cap)
+        filled(cap, 2 * int(cap.max()))  # every entry of the table
+        idx = rng.integers(0, n, 400)
+        d = np.minimum(np.floor(10 ** rng.uniform(0, 3, 400)).astype(np.int64), cap[idx])
+        c = d + rng.integers(0 if gap != "published-2020" else 1, 300, 400)
+        if gap == "published-2020":
+            c = np.maximum(c, np.ceil((d + 1) * rate).astype(np.int64))  # a gap that is not negative
+        ref = _reference_peak(W[idx], V[idx], d, c, rate, gap, False)
+        for table in (fresh, filled):
+            got = np.array([table.peak(int(i), int(k), int(m)) for i, k, m in zip(idx, d, c, strict=True)])
+            assert np.array_equal(got, ref)
+
+
 def test_table_refuses_dwell_outside_its_capacity():
     table = PeakTable(np.array([0.5, 0.5]), np.array([10.0, 10.0]), 1.0, "corrected", np.array([3, 5]))
     table(np.array([3, 5]), 10)

@@ -11,13 +11,16 @@ from sensorsched import ceil_samples
 from sensorsched.lp import region_capacity
 from sensorsched.testing import tiny_scenario
 from sensorsched_knockdown import Knockdown
+from sensorsched_knockdown import greedy as greedy_module
 from sensorsched_knockdown.bound import PeakTable, peak_from_samples
 from sensorsched_knockdown.cycle import CycleModel, union_length
 from sensorsched_knockdown.greedy import (
     _cannot_beat_max,
+    _Few,
     _hopeless,
     _least_dwell,
     _no_witness,
+    _samples,
     dwell_values,
     greedy_knockdown,
     v_min_capacity,
@@ -272,3 +275,72 @@ def test_end_condition_is_the_original_algorithm(gap):
     assert counts[True] > 20 and counts[False] > 20, counts
     if gap == "corrected":
         assert counts["hopeless"] > 0 and counts["no-witness"] > 10, counts
+
+
+# --- few points: the same path and the same end test in Python floats -------------------------------------
+
+def _same_result(a, b):
+    assert a.dwell.dtype == b.dwell.dtype and np.array_equal(a.dwell, b.dwell)
+    assert a.peaks.tobytes() == b.peaks.tobytes() and a.values.tobytes() == b.values.tobytes()
+    assert (a.value, a.cycle_time, a.best_step, a.stopped) == (b.value, b.cycle_time, b.best_step, b.stopped)
+
+
+@pytest.mark.parametrize("gap", ["corrected", "published-2019"])
+def test_few_points_take_the_same_path_as_the_arrays(monkeypatch, gap):
+    """Up to SCALAR_POINTS points the max rule runs in Python floats: every result is that of the array
+    implementation, bit for bit, for the safe stop, the whole path and the authors' depth."""
+    scs = _scenarios(5 if gap == "corrected" else 6, 14, 8, zero_w=True)
+    runs = [dict(), dict(end="exhaust"), dict(max_depth=6)]
+    few = [[greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
+            for kw in runs] for sc in scs]
+    monkeypatch.setattr(greedy_module, "SCALAR_POINTS", 0)
+    for sc, results in zip(scs, few, strict=True):
+        for kw, got in zip(runs, results, strict=True):
+            ref = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
+            _same_result(got, ref)
+
+
+def test_few_points_end_test_is_the_original_algorithm():
+    """_Few.cannot_beat and _Few.least answer what the original implementation answers, also at ties
+    (levels that are peaks of the current state or of states around it) and for extreme W / V."""
+    rng = np.random.default_rng(45)
+    counts = {True: 0, False: 0}
+    for _ in range(80):
+        W, V, cyc, cap, d = _random_state(rng, "corrected")
+        act = np.flatnonzero(W > 0)
+        if act.size == 0:
+            continue
+        table = PeakTable(W, V, cyc.rate, "corrected", cap)
+        few = _Few(W, V, cyc, cap, act, table)
+        c = int(ceil_samples(cyc(d), cyc.rate))
+        assert few.samples(d.tolist()) == _samples(float(cyc(d)), cyc.rate)
+        lam = table(d, c)[act]
+        levels = [float(lam.max()), float(lam.max()) * (1 + 1e-3), float(lam.max()) * (1 + 1e-13),
+                  float(np.sort(lam)[-2] if lam.size > 1 else lam[0]), float(lam.max()) * 0.97]
+        for _ in range(2):  # peaks of later states: ties with the rows the test looks at
+            d2 = np.minimum(d + rng.integers(0, 20, d.size), cap)
+            levels.append(float(table(d2, int(ceil_samples(cyc(d2), cyc.rate)))[act].max()))
+        for best in levels:
+            ref = _reference_cannot_beat_max(W, V, d, cap, act, cyc, best, "corrected")
+            assert few.cannot_beat(d.tolist(), best) == ref
+            counts[ref] += 1
+            for _ in range(3):
+                i = int(rng.choice(act))
+                lo, hi, cc = int(d[i]), int(cap[i]), int(c + rng.integers(0, 200))
+                n = _reference_least_dwell(W[i:i + 1], V[i:i + 1], np.array([lo]), np.array([hi]),
+                                           np.array([cc]), best, cyc.rate, "corrected")[0]
+                assert few.least(i, lo, hi, cc, best) == n
+    assert counts[True] > 40 and counts[False] > 40, counts
+
+
+def test_few_points_constants_are_the_tables():
+    rng = np.random.default_rng(46)
+    for _ in range(20):
+        W, V, cyc, cap, d = _random_state(rng, "corrected")
+        act = np.flatnonzero(W > 0)
+        table = PeakTable(W, V, cyc.rate, "corrected", cap)
+        few = _Few(W, V, cyc, cap, act, table)
+        cf, tol = table._constants
+        for i in act.tolist():
+            got = (few.wr[i], few.D[i], few.pp[i], few.nr2[i], few.tol[i])
+            assert got == pytest.approx((cf[0, i], cf[1, i], cf[2, i], cf[3, i], tol[i]), rel=1e-15, abs=0)
