@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
 from typing import Any, Literal
 
 import numpy as np
@@ -182,18 +183,19 @@ def _row_time(overlaps: sparse.csr_array, i: int, alpha: np.ndarray) -> float:
     return total
 
 
-def _tie_groups(o: np.ndarray, seg: float) -> list[np.ndarray]:
-    """Indices into ``o`` grouped by equal overlap (to _TIE * seg), largest overlap first."""
+def _tie_groups(o: np.ndarray, seg: float) -> Iterator[np.ndarray]:
+    """Indices into ``o`` grouped by equal overlap (to _TIE * seg), largest overlap first; one group at a time
+    (the callers mostly need only the first)."""
     order = np.argsort(-o, kind="stable")
-    groups: list[list[int]] = []
-    lead, tie = np.inf, _TIE * seg
-    for k, v in zip(order.tolist(), o[order].tolist(), strict=True):
-        if not groups or lead - v > tie:
-            groups.append([k])
-            lead = v
-        else:
-            groups[-1].append(k)
-    return [np.array(g, dtype=np.int64) for g in groups]
+    vals = o[order].tolist()
+    tie = _TIE * seg
+    start = 0
+    for k in range(1, len(vals)):
+        if vals[start] - vals[k] > tie:
+            yield order[start:k]
+            start = k
+    if vals:
+        yield order[start:]
 
 
 def _fill_region(alpha: np.ndarray, cols: np.ndarray, o: np.ndarray, need: float, lo: float, hi: float,
@@ -240,7 +242,7 @@ def _enforce(alpha: np.ndarray, ov: sparse.csr_array, required: np.ndarray, targ
                 target[i] = t[i]  # the margin does not fit; the hard requirement holds
                 continue
             sub = np.flatnonzero(room)
-            g = sub[_tie_groups(o[sub], seg)[0]]
+            g = sub[next(_tie_groups(o[sub], seg))]
             delta = (target[i] - t[i]) / float(o[g].sum())
             new = np.minimum(alpha[cols[g]] + delta, hi)
             stuck = new <= alpha[cols[g]]
@@ -254,18 +256,29 @@ def _enforce(alpha: np.ndarray, ov: sparse.csr_array, required: np.ndarray, targ
 
 
 def _components(ov: sparse.csr_array) -> tuple[int, np.ndarray]:
-    """Connected components of regions linked by shared segments: (count, label per point)."""
-    from scipy.sparse.csgraph import connected_components
-
+    """Connected components of regions linked by shared segments: (count, label per point), labels in the
+    order of each component's first point (as scipy's connected_components numbers them)."""
     n = ov.shape[0]
     # link the regions stored one after the other in a column (every stored entry counts)
     rows = np.repeat(np.arange(n), np.diff(ov.indptr))
     by_col = np.argsort(ov.indices, kind="stable")
     c, r = ov.indices[by_col], rows[by_col]
     same = c[1:] == c[:-1]
-    edges = sparse.coo_array((np.ones(int(same.sum())), (r[:-1][same], r[1:][same])), shape=(n, n))
-    k, labels = connected_components(edges, directed=False)
-    return int(k), np.asarray(labels[:n])
+    parent = list(range(n))
+
+    def root(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    for a, b in zip(r[:-1][same].tolist(), r[1:][same].tolist(), strict=True):
+        ra, rb = root(a), root(b)
+        if ra != rb:
+            parent[max(ra, rb)] = min(ra, rb)
+    number: dict[int, int] = {}
+    labels = np.array([number.setdefault(root(i), len(number)) for i in range(n)], dtype=np.int32)
+    return len(number), labels
 
 
 def _check_feasible(required: np.ndarray, capacity: np.ndarray) -> None:
