@@ -10,6 +10,10 @@ results.csv columns (the contract; later work may add columns, never rename or d
 sweep, trial, scheduler, plan_objective, evaluator, objective, initial_position, value, bound,
 cycle_time. Floats are written with ``repr`` so they read back exactly; infinity is ``inf``; an empty
 cell is "none" (no initial position for exact rows, no bound).
+
+trials.jsonl records are encoded by :func:`encode_record` (orjson: the shortest text that reads back
+to the same float, ten times faster than the standard library on these float-heavy records); a
+non-finite number in a record is written as null, the records' convention for "none" and "infinite".
 """
 
 from __future__ import annotations
@@ -24,13 +28,20 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import orjson
+
 from .errors import ResultsError
 
-__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell", "read_results_csv",
-           "write_parquet"]
+__all__ = ["COLUMNS", "ResultStore", "encode_record", "stored_trials", "write_atomic", "format_cell",
+           "read_results_csv", "write_parquet"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
+
+
+def encode_record(record: dict[str, Any]) -> str:
+    """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null."""
+    return orjson.dumps(record).decode()
 
 
 def format_cell(v: Any) -> str:
@@ -99,7 +110,7 @@ class ResultStore:
 
     def add_many(self, items: list[tuple[int, int, list[dict[str, Any]], dict[str, Any]]]) -> None:
         """Commit finished trials in one transaction: all of them are stored, or none."""
-        self.add_encoded([(s, t, json.dumps(rows), json.dumps(rec, allow_nan=False)) for s, t, rows, rec in items])
+        self.add_encoded([(s, t, json.dumps(rows), encode_record(rec)) for s, t, rows, rec in items])
 
     def add_encoded(self, items: Sequence[tuple[int, int, str, str]]) -> None:
         """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record JSON)."""

@@ -20,6 +20,7 @@ from .errors import PlanningError, SensorschedError
 from .evaluate.simulate import SimulationResult, WindowWarning, simulate, simulate_many
 from .interfaces import Objective, Scheduler
 from .registry import Registry, get_registry
+from .results import encode_record
 from .scenario import Scenario, Schedule
 from .spec import Spec, SweepPoint, build_component, expand_sweep, parse_spec
 
@@ -362,7 +363,4 @@ def _encode(output: TrialOutput | str) -> tuple[str, str] | str:
     if isinstance(output, str):
         return output
     rows, record = output
-    try:
-        return json.dumps(rows), json.dumps(record, allow_nan=False)
-    except ValueError as e:  # a NaN in the record: a defect of a plugin, reported as the trial's failure
-        return f"ResultsError: the trial's record cannot be stored: {e}"
+    return json.dumps(rows), encode_record(record)

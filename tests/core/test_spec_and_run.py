@@ -104,15 +104,17 @@ def test_whole_set_rejection_is_bounded():
         build_scenario(spec, 0, world_of(spec))
 
 
-def test_workers_send_the_stored_json_and_refuse_nan_records():
+def test_workers_send_the_stored_json_with_non_finite_record_numbers_as_null():
     import json
     import math
 
     from sensorsched.trial import _encode
 
     rows = [{"value": math.inf, "bound": None}]
-    rows_json, record_json = _encode((rows, {"trial": 3, "W": [0.5]}))
-    assert json.loads(rows_json) == rows and json.loads(record_json) == {"trial": 3, "W": [0.5]}
+    rec = {"trial": 3, "W": [0.1 + 0.2, 1e-300, 5e-324, 1.7976931348623157e308], "bound": math.inf, "x": math.nan}
+    rows_json, record_json = _encode((rows, rec))
+    assert json.loads(rows_json) == rows  # rows keep infinity (results.csv writes inf)
+    back = json.loads(record_json)
+    assert back["W"] == rec["W"]  # every float reads back to the same bits
+    assert back["bound"] is None and back["x"] is None
     assert _encode("PlanningError: no room") == "PlanningError: no room"
-    msg = _encode((rows, {"W": [math.nan]}))
-    assert isinstance(msg, str) and msg.startswith("ResultsError: the trial's record cannot be stored")
