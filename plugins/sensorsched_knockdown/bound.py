@@ -142,6 +142,31 @@ def peak_of_column(x: tuple[float, float, float, float], aw: float) -> float:
     return (diff + math.sqrt(diff * diff + 4.0 * m1 * m2)) / (2.0 * m2)
 
 
+def peaks_of_columns(cols: list[tuple[float, float, float, float]], aws: list[float]) -> list[float]:
+    """:func:`peak_of_column` for every pair of ``cols`` and ``aws``, all aw >= 0: every entry is then
+    nonnegative (the matrices have nonnegative entries), so the largest absolute entry is the largest one,
+    and the loop skips the calls to abs and max (same bits)."""
+    out = []
+    for (x0, x1, x2, x3), aw in zip(cols, aws, strict=True):
+        m0 = x0 + aw * x2
+        m1 = x1 + aw * x3
+        s = m0 if m0 > m1 else m1
+        t = x2 if x2 > x3 else x3
+        if t > s:
+            s = t
+        if not s > 0:
+            s = 1.0
+        m0 /= s
+        m1 /= s
+        m2 = x2 / s
+        m3 = x3 / s
+        diff = m0 - m3
+        if not diff > 0.0:
+            diff = 0.0
+        out.append((diff + math.sqrt(diff * diff + 4.0 * m1 * m2)) / (2.0 * m2))
+    return out
+
+
 def _finish(r: np.ndarray, iv: np.ndarray, after: np.ndarray, W: np.ndarray) -> np.ndarray:
     """G(after) U R for a stacked R (U R is :func:`_apply_update`), rescaled."""
     return _apply_growth(_apply_update(r, iv), after * W)
@@ -250,10 +275,7 @@ class PeakTable:
         self._powers = [power]
         self.off = np.cumsum(self.cap) - self.cap
         self.size = int(self.cap.sum())
-        self._R = np.empty((4, self.size))
-        self._R[:, self.off] = np.array([1.0, 0.0, 0.0, 1.0])[:, None]
-        self.X = np.empty((4, self.size))  # U R(e), what the lookups need
-        self.X[:, self.off] = _apply_update(self._R[:, self.off], self.iv)
+        self._RX: tuple[np.ndarray, np.ndarray] | None = None  # R(e) and U R(e) (:meth:`_arrays`)
         self._filled = 1  # R(e) is known for every e < _filled (and e < capacity)
         self._cap_min = int(self.cap.min())
         self._thresholds: dict[float, np.ndarray] = {}
@@ -300,8 +322,25 @@ class PeakTable:
             self._powers.append(_rescale(_mul(p, p)))
         return self._powers[k]
 
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The table, flat (index ``off[i] + e``): R(e) and X = U R(e), what the lookups gather; made on first
+        use (the greedy with few points needs neither)."""
+        if self._RX is None:
+            R = np.empty((4, self.size))
+            R[:, self.off] = np.array([1.0, 0.0, 0.0, 1.0])[:, None]
+            X = np.empty((4, self.size))
+            X[:, self.off] = _apply_update(R[:, self.off], self.iv)
+            self._RX = (R, X)
+        return self._RX
+
+    @property
+    def X(self) -> np.ndarray:
+        """U R(e) for e below the filled part, flat like the table."""
+        return self._arrays()[1]
+
     def _extend(self, e_max: int) -> None:
         while self._filled <= e_max:
+            R, X = self._arrays()
             h = self._filled
             p = self._power(h.bit_length() - 1)
             if self._cap_min >= 2 * h:  # every point takes the whole block: (N, h) indices
@@ -314,9 +353,9 @@ class PeakTable:
                 rep = np.repeat(rows, cnt)
                 src = self.off[rep] + (np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt))
                 p, iv = p[:, rep], self.iv[rep]
-            r = _rescale(_mul(self._R[:, src], p))
-            self._R[:, src + h] = r
-            self.X[:, src + h] = _apply_update(r, iv)
+            r = _rescale(_mul(R[:, src], p))
+            R[:, src + h] = r
+            X[:, src + h] = _apply_update(r, iv)
             self._filled = 2 * h
 
     def clamp(self, dwell: np.ndarray, samples: np.ndarray) -> np.ndarray:
@@ -383,8 +422,10 @@ class PeakTable:
         key = (i, e)
         r = self._rs.get(key)
         if r is None:
-            if e < self._filled:
-                r = tuple(self._R[:, int(self.off[i]) + e].tolist())
+            if e == 0:
+                r = (1.0, 0.0, 0.0, 1.0)
+            elif e < self._filled:
+                r = tuple(self._arrays()[0][:, int(self.off[i]) + e].tolist())
             else:
                 k = e.bit_length() - 1
                 r = _mul_rescale(self._r(i, e - (1 << k)), self._p(i, k))

@@ -55,7 +55,7 @@ import numpy as np
 from sensorsched import ceil_samples
 from sensorsched.profile import WHOLE_TOL
 
-from .bound import PeakTable, peak_from_samples, peak_of_column
+from .bound import PeakTable, peak_from_samples, peaks_of_columns
 from .cycle import CycleModel
 
 __all__ = ["GreedyResult", "greedy_knockdown", "dwell_values", "v_min_capacity"]
@@ -385,6 +385,7 @@ class _Few:
             self.wr[i], self.D[i], self.pp[i] = w / rate, D, pp
             self.nr2[i] = -2.0 * math.log1p(pp / v)
             self.tol[i] = 1e-12 * (1.0 + 1.0 / math.sqrt(sw / v))
+        self._cf = {i: (self.wr[i], self.D[i], self.pp[i], self.nr2[i]) for i in self.act}
 
     def term(self, j: int, dwell: int) -> float:
         """Point j's term of Eq. 18, max(|F_j| / v_max, d_j / rate) (s)."""
@@ -410,15 +411,15 @@ class _Few:
 
     def closed(self, i: int, d: int, c: int) -> float:
         """:meth:`PeakTable.closed` (corrected gap) for one point, d <= c."""
-        e = (c - d) * self.wr[i]
-        D = self.D[i]
-        q = -math.expm1(self.nr2[i] * d)
+        wr, D, pp, nr2 = self._cf[i]
+        e = (c - d) * wr
+        q = -math.expm1(nr2 * d)
         B = D - e
         C = e * D / q
         t = abs(B) + math.sqrt(B * B + 4.0 * C)
         if t == 0:
             t = 1.0
-        return self.pp[i] + (2.0 * C / t if B > 0 else 0.5 * t)
+        return pp + (2.0 * C / t if B > 0 else 0.5 * t)
 
     def guess(self, i: int, lo: int, c: int, level: float) -> int:
         """About the least d > lo with c < gamma_i(d) (:meth:`PeakTable.thresholds`, corrected gap): the
@@ -513,8 +514,10 @@ class _Few:
         last = math.ceil(c_end) - 1
         c = self.samples(d)
         dk = list(d)
+        rc = self.rcross
+        base = self.rfv + sum([max(rc[j], d[j]) for j in self.rest])  # the inactive points keep their d_j
         while True:
-            window = self._window(dk, G, c_end)
+            window = self._window(base, dk, G, c_end)
             if window is None:
                 return True
             c = max(c, window[0])
@@ -531,12 +534,13 @@ class _Few:
                 return False
             c = c_next
 
-    def _window(self, y: list[int], G: dict[int, float], c_end: float) -> tuple[int, int] | None:
+    def _window(self, base: float, y: list[int], G: dict[int, float], c_end: float) -> tuple[int, int] | None:
         """The integer c with S(c) - c <= tau (:meth:`cannot_beat`) for the lower bound y, as (first, last);
-        None where there is none."""
+        None where there is none. ``base``: rate free / v_max and the terms of the inactive points."""
         rc = self.rcross
-        S0 = self.rfv + sum([max(rc[j], y[j]) for j in range(self.n)])
-        b = sorted([max(rc[i], y[i]) + G[i] for i in self.act])
+        ya = [rc[i] if rc[i] > y[i] else y[i] for i in self.act]
+        S0 = base + sum(ya)
+        b = sorted([v + G[i] for v, i in zip(ya, self.act, strict=True)])
         tau = 1e-8 * max(1.0, c_end, S0) + 1e-6
         if S0 - b[0] > tau:  # the least value of S(c) - c, on [b_1, b_2]
             return None
@@ -568,12 +572,12 @@ def _greedy_few(W: np.ndarray, V: np.ndarray, cycle: CycleModel, cap: np.ndarray
     wait, next_test = 1, 0
     for step in range(max_steps):
         c = few.samples_of(terms, d)
-        if corrected:  # table(d, c), entry by entry (PeakTable.peak)
+        if corrected:  # table(d, c), entry by entry (PeakTable.peak); the gap after >= 1 / rate as d_i <= c
             cp1 = c + 1.0
-            lam = [peak_of_column(x, (cp1 - k) / rate * w) for x, k, w in zip(cols, d, Wl, strict=True)]
+            lam = peaks_of_columns(cols, [(cp1 - k) / rate * w for k, w in zip(d, Wl, strict=True)])
         else:
             after = c / rate
-            lam = [peak_of_column(x, after * w) for x, w in zip(cols, Wl, strict=True)]
+            lam = peaks_of_columns(cols, [after * w for w in Wl])
         a = acts[0]
         val = lam[a]
         for i in acts:
@@ -667,7 +671,8 @@ def greedy_knockdown(
         lam = peak_from_samples(W, V, d, ceil_samples(T, rate), rate, gap)
         return GreedyResult(d, lam, 0.0, T, 0, np.zeros(1), "trivial")
     table = PeakTable(W, V, rate, gap, cap)
-    if rule == "max" and reduce is None and n <= SCALAR_POINTS and gap in ("corrected", "published-2019"):
+    if (rule == "max" and reduce is None and n <= SCALAR_POINTS and gap in ("corrected", "published-2019")
+            and W.min() >= 0):
         return _greedy_few(W, V, cycle, cap, act, table, gap, max_depth, end, max_steps)
     values: list[float] = []
     best_val, best = np.inf, None

@@ -126,13 +126,17 @@ class Knockdown(Scheduler):
         alpha, info = min_time_profile(scenario, g.dwell / scenario.rate, self.segments, self.lp, self.solver)
         sched = Schedule.from_alpha(alpha, scenario.length)
         T = sched.cycle_time
-        peaks = self.point_bounds(scenario, g.dwell, T, g.table)
+        samples = _samples(T, scenario.rate)
+        if g.table is not None and samples == _samples(g.cycle_time, scenario.rate):
+            peaks = g.peaks.copy()  # the greedy's peaks of this dwell at this sample count: the same numbers
+        else:
+            peaks = self.point_bounds(scenario, g.dwell, T, g.table)
         diag = scenario.diagonal
         diagnostics: dict[str, Any] = {
             "dwell": g.dwell.tolist(),
             "cycle_time": T,
             "cycle_time_eq18": g.cycle_time,
-            "samples_per_cycle": _samples(T, scenario.rate),
+            "samples_per_cycle": samples,
             "bounds": _bounds_of(peaks) if diag else {},
             "bound_planned": g.value,
             "lp": info["lp"],

@@ -289,7 +289,7 @@ def _same_result(a, b):
 def test_few_points_take_the_same_path_as_the_arrays(monkeypatch, gap):
     """Up to SCALAR_POINTS points the max rule runs in Python floats: every result is that of the array
     implementation, bit for bit, for the safe stop, the whole path and the authors' depth."""
-    scs = _scenarios(5 if gap == "corrected" else 6, 14, 8, zero_w=True)
+    scs = _scenarios(5 if gap == "corrected" else 6, 16, 16, zero_w=True)
     runs = [dict(), dict(end="exhaust"), dict(max_depth=6)]
     few = [[greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
             for kw in runs] for sc in scs]
