@@ -84,12 +84,19 @@ class VelocityProfile:
 
     def theta_at(self, time: np.ndarray | float) -> np.ndarray:
         """Arc position (m, in [0, L)) reached ``time`` seconds after passing theta = 0."""
-        t = np.mod(np.asarray(time, dtype=float), self.cycle_time)
-        j = np.searchsorted(self._bounds, t, side="right") - 1
-        j = np.clip(j, 0, self.segments - 1)
-        th = j * self.segment_length + (t - self._bounds[j]) / self.alpha[j]
+        shape = np.shape(time)
+        t = np.atleast_1d(np.asarray(time, dtype=float))
+        # fmod equals mod, bit for bit, on non-negative times (the usual case) and is twice as fast
+        t = np.fmod(t, self.cycle_time) if t.size and t.min() >= 0 else np.mod(t, self.cycle_time)
+        j = np.searchsorted(self._bounds, t, side="right")
+        j -= 1
+        np.clip(j, 0, self.segments - 1, out=j)
+        th = t - self._bounds.take(j)
+        th /= self.alpha.take(j)
+        th += j * self.segment_length
         # rounding can push a position a hair past L; fold it back into [0, L)
-        return np.where(th >= self.length, th - self.length, th)
+        th[th >= self.length] -= self.length
+        return th.reshape(shape)
 
     def positions(self, theta0: np.ndarray | float, times: np.ndarray) -> np.ndarray:
         """Arc positions at ``times`` (shape (K,)) for each start ``theta0`` (shape (B,)); (B, K)."""

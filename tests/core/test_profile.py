@@ -16,7 +16,10 @@ def test_time_and_position_are_inverse(alpha, L):
     assert np.isclose(p.cycle_time, L / len(alpha) * sum(alpha))
     th = np.linspace(0, L, 97, endpoint=False)
     assert np.allclose(p.theta_at(p.time_at(th)), th, atol=1e-9 * L)
-    t = np.linspace(0, 3 * p.cycle_time, 101)
+    t = np.linspace(-2 * p.cycle_time, 3 * p.cycle_time, 101)  # negative times too
+    pos = p.theta_at(t)
+    assert np.all((pos >= 0) & (pos < L))
+    assert p.theta_at(float(t[7])).shape == () and p.theta_at(float(t[7])) == pos[7]
     err = np.abs(p.time_at(p.theta_at(t)) - np.mod(t, p.cycle_time))
     err = np.minimum(err, np.abs(err - p.cycle_time))  # t and t + T are the same instant of the cycle
     assert np.all(err <= 1e-9 * p.cycle_time)
