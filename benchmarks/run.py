@@ -368,11 +368,30 @@ def _cases() -> dict[str, Case]:
 CASES = _cases()
 
 
-# --- the child: one case, its memory ------------------------------------------------------------------
-class _MemoryWatch:
-    """Peak RSS of this process's descendants (the executor's workers), sampled every 20 ms."""
+# --- the child: one case ---------------------------------------------------------------------------------
+def child(name: str, repeats: int, reference: bool, fraction: float) -> dict[str, Any]:
+    """Run one case in this process. Memory is watched from the parent (:class:`_TreeWatch`), so this
+    process runs no thread of its own, as a real run would (a second thread changes how the processes
+    executor starts its workers)."""
+    os.environ.setdefault("SENSORSCHED_PLUGINS", PLUGINS)
+    warnings.simplefilter("ignore")
+    if name == "reference-paper":
+        out = case_reference_paper(fraction)
+    else:
+        out = CASES[name].run(repeats, reference)
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    out["workers_peak_rss_mib"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    out["all_processes_peak_rss_mib"] = out["peak_rss_mib"]
+    return out
 
-    def __init__(self) -> None:
+
+# --- the parent: run, watch, collect, write ----------------------------------------------------------------
+class _TreeWatch:
+    """Peak RSS of a case process's descendants (the executor's workers) and of the whole tree, sampled
+    every 20 ms from the parent."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
         self.worker_max = 0.0
         self.total_max = 0.0
         self._stop = threading.Event()
@@ -383,11 +402,14 @@ class _MemoryWatch:
             import psutil
         except ImportError:  # pragma: no cover
             return
-        me = psutil.Process()
+        try:
+            proc = psutil.Process(self.pid)
+        except psutil.Error:
+            return
         while not self._stop.is_set():
             try:
-                kids = [k.memory_info().rss for k in me.children(recursive=True)]
-                own = me.memory_info().rss
+                kids = [k.memory_info().rss for k in proc.children(recursive=True)]
+                own = proc.memory_info().rss
             except psutil.Error:
                 kids, own = [], 0
             if kids:
@@ -395,7 +417,7 @@ class _MemoryWatch:
             self.total_max = max(self.total_max, (own + sum(kids)) / 2**20)
             self._stop.wait(0.02)
 
-    def __enter__(self) -> _MemoryWatch:
+    def __enter__(self) -> _TreeWatch:
         self._t.start()
         return self
 
@@ -404,32 +426,24 @@ class _MemoryWatch:
         self._t.join()
 
 
-def child(name: str, repeats: int, reference: bool, fraction: float) -> dict[str, Any]:
-    os.environ.setdefault("SENSORSCHED_PLUGINS", PLUGINS)
-    warnings.simplefilter("ignore")
-    with _MemoryWatch() as mem:
-        if name == "reference-paper":
-            out = case_reference_paper(fraction)
-        else:
-            out = CASES[name].run(repeats, reference)
-    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    out["workers_peak_rss_mib"] = max(mem.worker_max, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024)
-    out["all_processes_peak_rss_mib"] = max(mem.total_max, out["peak_rss_mib"])
-    return out
-
-
-# --- the parent: run, collect, write ---------------------------------------------------------------------
 def _spawn(args: list[str], timeout: float) -> dict[str, Any]:
-    try:
-        r = subprocess.run([sys.executable, str(Path(__file__).resolve()), *args], capture_output=True, text=True,
-                           timeout=timeout, cwd=ROOT)
-    except subprocess.TimeoutExpired:
-        return {"error": f"did not finish within {timeout:.0f} s"}
-    lines = r.stdout.strip().splitlines()
-    if r.returncode != 0 or not lines:
-        tail = (r.stderr.strip().splitlines() or ["failed"])[-1]
+    proc = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    with _TreeWatch(proc.pid) as mem:
+        try:
+            stdout, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
+            return {"error": f"did not finish within {timeout:.0f} s"}
+    lines = stdout.strip().splitlines()
+    if proc.returncode != 0 or not lines:
+        tail = (stderr.strip().splitlines() or ["failed"])[-1]
         return {"error": tail}
-    return json.loads(lines[-1])
+    out = json.loads(lines[-1])
+    out["workers_peak_rss_mib"] = max(out["workers_peak_rss_mib"], mem.worker_max)
+    out["all_processes_peak_rss_mib"] = max(out["all_processes_peak_rss_mib"], mem.total_max)
+    return out
 
 
 def run_case(name: str, reference: bool, fraction: float, timeout: float) -> dict[str, Any]:
