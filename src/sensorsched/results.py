@@ -39,9 +39,17 @@ COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "object
            "value", "bound", "cycle_time"]
 
 
+def _plain(x: Any) -> Any:
+    # what orjson does not take itself: numpy scalars beyond its own (float16, longdouble, ...)
+    if hasattr(x, "item") and hasattr(x, "dtype"):
+        return x.item()
+    raise TypeError(f"{type(x).__name__} is not JSON serializable")
+
+
 def encode_record(record: dict[str, Any]) -> str:
-    """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null."""
-    return orjson.dumps(record).decode()
+    """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null; numpy
+    scalars and arrays are written as the numbers they hold. Raises TypeError on anything else."""
+    return orjson.dumps(record, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
 def format_cell(v: Any) -> str:

@@ -363,4 +363,7 @@ def _encode(output: TrialOutput | str) -> tuple[str, str] | str:
     if isinstance(output, str):
         return output
     rows, record = output
-    return json.dumps(rows), encode_record(record)
+    try:
+        return json.dumps(rows), encode_record(record)
+    except (TypeError, ValueError) as e:  # a plugin put something into its rows or record that JSON cannot hold
+        return f"ResultsError: the trial's results cannot be stored as JSON: {e}"

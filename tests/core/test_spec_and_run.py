@@ -118,3 +118,9 @@ def test_workers_send_the_stored_json_with_non_finite_record_numbers_as_null():
     assert back["W"] == rec["W"]  # every float reads back to the same bits
     assert back["bound"] is None and back["x"] is None
     assert _encode("PlanningError: no room") == "PlanningError: no room"
+    import numpy as np
+
+    _, text = _encode((rows, {"a": np.float64(0.1) + 0.2, "b": np.int64(7), "c": np.arange(3.0), "d": np.float16(2)}))
+    assert json.loads(text) == {"a": 0.1 + 0.2, "b": 7, "c": [0.0, 1.0, 2.0], "d": 2.0}
+    msg = _encode((rows, {"where": object()}))
+    assert isinstance(msg, str) and msg.startswith("ResultsError: the trial's results cannot be stored as JSON")
