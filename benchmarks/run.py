@@ -104,8 +104,11 @@ def check(worst: float, what: str, tol: float = TOL) -> None:
 
 
 # --- cases -------------------------------------------------------------------------------------------
-def case_paper(executor: str, repeats: int) -> dict[str, Any]:
-    """One cold repeat (the parent starts a new process per repeat)."""
+def case_paper(executor: str, repeats: int, start_method: str | None = None) -> dict[str, Any]:
+    """One cold repeat (the parent starts a new process per repeat); ``start_method`` forces how the
+    processes executor starts its workers."""
+    if start_method:
+        os.environ["SENSORSCHED_START_METHOD"] = start_method
     import sensorsched
 
     per: dict[str, float] = {}
@@ -118,7 +121,7 @@ def case_paper(executor: str, repeats: int) -> dict[str, Any]:
             res = sensorsched.run(specs[name], out=Path(d) / name, executor=executor, progress=False,
                                   source=name)
             per[name] = time.perf_counter() - t
-            trials += len(res.records)
+            trials += len(res.record_texts)
         total = time.perf_counter() - t0
     from sensorsched import experiment
 
@@ -340,6 +343,9 @@ def _cases() -> dict[str, Case]:
         "paper-processes": Case("all of specs/paper cold, default executor (processes, 2 workers)",
                                 lambda r, ref: case_paper("processes", r), 3, 5.0, cold=True),
         "paper-serial": Case("all of specs/paper cold, serial", lambda r, ref: case_paper("serial", r), 2, cold=True),
+        "paper-forkserver": Case("all of specs/paper cold, processes started by the forkserver (the choice on "
+                                 "Python >= 3.12 or with other threads alive)",
+                                 lambda r, ref: case_paper("processes", r, "forkserver"), 2, cold=True),
     }
     for kind in ("constant", "first-order", "knockdown"):
         for n, J in ((6, 200), (50, 2000), (1000, 10_000)):
