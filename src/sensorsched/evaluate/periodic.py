@@ -352,7 +352,7 @@ def _undominated(ids: np.ndarray, codes: list[np.ndarray], K: int, N: int) -> np
 
 
 # --- how objectives act on blocks ----------------------------------------------------------------
-_RULES: dict[tuple[type, str, bool], str] = {}
+_RULES: dict[tuple[type, str, bool | str], str] = {}  # (objective class, repr, diagonal or test)
 
 
 def _rule(obj: Objective, diagonal: bool) -> str:
@@ -842,7 +842,7 @@ def steady_state(
     for q, c in enumerate(dcodes):
         seen[q, c % N] = True
     unobserved_q = noisy[None, :] & ~seen
-    bad_q = unobserved_q.any(axis=1)
+    bad_q = np.asarray(unobserved_q.any(axis=1), dtype=bool)
     everything = patterns == "all" or any(not o.monotone for o in objectives)
     need_q = np.ones(Q, dtype=bool) if everything else _undominated(ids, dcodes, K, N)
     ctx = _Context(pat, ids, first, dcodes, need_q, seen, bad_q, noisy, p0, V, dt, everything)
@@ -852,7 +852,7 @@ def steady_state(
         with _one_blas_thread():
             values, worst_q, vals_q, peaks_q, point_peaks, solved = _dare_values(ctx, scenario.W_matrix, objectives,
                                                                                  patterns == "all")
-    unobserved = unobserved_q.any(axis=0)
+    unobserved = np.asarray(unobserved_q.any(axis=0), dtype=bool)
     point_peaks = np.where(unobserved, np.inf, point_peaks)
     extra: dict[str, Any] = {}
     if patterns == "all":
@@ -911,10 +911,10 @@ def _mobius_values(ctx: _Context, w: np.ndarray, objectives: Sequence[Objective]
             need = np.ones(Q, dtype=bool)
         else:
             need = ctx.need_q
-            for q in np.flatnonzero(need & ~ctx.bad_q):
-                ev = ctx.instants(int(q), o.monotone)
-                var = _diagonal_at(int(q), ev, key, ks, post, w, N, K, ctx.dt, const)
-                vals[q, j] = np.max(o.of_diagonal(var))
+            for qi in np.flatnonzero(need & ~ctx.bad_q).tolist():
+                ev = ctx.instants(qi, o.monotone)
+                var = _diagonal_at(qi, ev, key, ks, post, w, N, K, ctx.dt, const)
+                vals[qi, j] = np.max(o.of_diagonal(var))
         vals[ctx.bad_q, j] = np.inf
         v, q = _best(vals[:, j], need)
         values.append(v)
