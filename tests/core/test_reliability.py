@@ -33,6 +33,8 @@ def test_serial_processes_and_dask_give_identical_tables(tmp_path):
     assert _table(tmp_path / "serial") == _table(tmp_path / "processes") == _table(tmp_path / "dask")
 
 
+# Python >= 3.12 warns when forking a process with native (BLAS) threads: expected when fork is forced
+@pytest.mark.filterwarnings("ignore:This process .* is multi-threaded:DeprecationWarning")
 @pytest.mark.parametrize("method", ["fork", "forkserver", "spawn"])
 def test_every_start_method_gives_the_serial_table(tmp_path, monkeypatch, method):
     import multiprocessing as mp
