@@ -183,6 +183,34 @@ def case_plan(kind: str, n: int, J: int, repeats: int, reference: bool) -> dict[
     return out
 
 
+def case_paper_plans(kind: str, repeats: int) -> dict[str, Any]:
+    """Plan every scenario of the specs/paper trials (the Fig. 4 sweeps and the robustness set: 1500
+    scenarios, N = 2 to 8) with one scheduler; the scenarios are built and their overlaps computed first."""
+    import sensorsched
+    from sensorsched.build import build_scenario, world_of
+    from sensorsched.registry import get_registry
+    from sensorsched.spec import expand_sweep
+
+    reg = get_registry()
+    scs = []
+    for name in ("fig4c-points", "fig4c-noise", "fig4c-speed", "robustness"):
+        spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
+        for p in expand_sweep(spec, source=name, registry=reg):
+            world = world_of(p.spec, reg)
+            scs += [build_scenario(p.spec, t, world) for t in range(p.spec.trials)]
+    s, obj = scheduler(kind, 200), objective()
+    for sc in scs:
+        sc.segment_overlaps(200)
+    for sc in scs[:5]:
+        s.plan(sc, obj)  # warm up: imports, solver start-up
+    times = []
+    for _ in range(repeats):
+        dt, _plans = timed(lambda: [s.plan(sc, obj) for sc in scs])
+        times.append(dt)
+    return {"seconds": statistics.median(times), "times": times, "plans": len(scs),
+            "per_plan_ms": 1e3 * statistics.median(times) / len(scs)}
+
+
 def _paper_plans(trials: int) -> list[tuple[Any, Any]]:
     scs = scenarios(6, range(trials))
     kd, obj = scheduler("knockdown", 200), objective()
@@ -347,6 +375,9 @@ def _cases() -> dict[str, Case]:
                                  "Python >= 3.12 or with other threads alive)",
                                  lambda r, ref: case_paper("processes", r, "forkserver"), 2, cold=True),
     }
+    for kind in ("constant", "first-order", "knockdown"):
+        c[f"plans-paper-{kind}"] = Case(f"{kind} plans of all 1500 specs/paper trial scenarios (N = 2 to 8, J = 200)",
+                                        (lambda r, ref, kind=kind: case_paper_plans(kind, r)), 3)
     for kind in ("constant", "first-order", "knockdown"):
         for n, J in ((6, 200), (50, 2000), (1000, 10_000)):
             goal = 1.0 if (kind, n) == ("knockdown", 1000) else None
@@ -548,8 +579,9 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
             goal += f"; ratio >= 30: **{'met' if ref_s / secs >= 30 else 'not met'}**"
         mem = (f"{r['peak_rss_mib']:.0f} / {r['workers_peak_rss_mib']:.0f} / {r['all_processes_peak_rss_mib']:.0f}")
         notes = []
-        for k in ("trials", "start_method", "runs", "samples", "cycle_time", "patterns", "block_steady_states",
-                  "largest_block", "slowest", "steps", "exact_scores", "worst_relative_difference", "reference_note"):
+        for k in ("trials", "start_method", "plans", "per_plan_ms", "runs", "samples", "cycle_time", "patterns",
+                  "block_steady_states", "largest_block", "slowest", "steps", "exact_scores",
+                  "worst_relative_difference", "reference_note"):
             if k in r:
                 v = r[k]
                 notes.append(f"{k.replace('_', ' ')} {v:.3g}" if isinstance(v, float) else f"{k.replace('_', ' ')} {v}")
