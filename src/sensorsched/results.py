@@ -18,13 +18,14 @@ non-finite number in a record is written as null, the records' convention for "n
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import os
 import sqlite3
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -156,13 +157,20 @@ def stored_trials(directory: str | os.PathLike[str]) -> int:
     if not db.exists():
         return 0
     try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
-        try:
+        with _read_only(db, timeout=5) as con:
             return int(con.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
-        finally:
-            con.close()
     except sqlite3.Error:
         return 0
+
+
+@contextlib.contextmanager
+def _read_only(db: Path, timeout: float) -> Iterator[sqlite3.Connection]:
+    """A read-only connection to a results store (readers never block or alter a run that writes)."""
+    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=timeout)
+    try:
+        yield con
+    finally:
+        con.close()
 
 
 def all_columns(rows: Iterable[dict[str, Any]]) -> list[str]:
@@ -199,12 +207,9 @@ def write_parquet(directory: str | os.PathLike[str]) -> Path:
         import pyarrow.parquet as pq
     except ImportError:
         raise ResultsError("export --parquet: needs pyarrow ('pip install sensorsched[parquet]')") from None
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
-    try:
+    with _read_only(db, timeout=30) as con:
         rows = [r for (text,) in con.execute("SELECT rows FROM trials ORDER BY sweep_index, trial")
                 for r in json.loads(text)]
-    finally:
-        con.close()
     cols = all_columns(rows)
     table = pa.table({c: [r.get(c) for r in rows] for c in cols})
     path = d / "results.parquet"
