@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import pulp
 
-from sensorsched.build import build_scenario, initial_covariance, world_of
+from sensorsched.build import build_problem, initial_covariance, world_of
 from sensorsched.spec import Spec, expand_sweep
 
 #: T * rate within this relative distance of a whole number counts as that number (as the framework).
@@ -303,7 +303,7 @@ def run_reference(spec: Spec, trials: int | None = None) -> dict[tuple, float]:
     for sp in expand_sweep(spec):
         world = world_of(sp.spec)
         for t in range(trials if trials is not None else spec.trials):
-            sc = build_scenario(sp.spec, t, world)
+            sc = build_problem(sp.spec, t, world)
             P0 = initial_covariance(sp.spec, sc)
             for entry in sp.spec.schedulers:
                 label = str(entry.get("label", entry["type"]))

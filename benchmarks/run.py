@@ -73,11 +73,11 @@ def scenario_spec(n: int, *, full_w: bool = False, length: float = 80.0) -> Any:
 
 
 def scenarios(n: int, trials: range, **kw: Any) -> list[Any]:
-    from sensorsched.build import build_scenario, world_of
+    from sensorsched.build import build_problem, world_of
 
     spec = scenario_spec(n, **kw)
     world = world_of(spec)
-    return [build_scenario(spec, t, world) for t in trials]
+    return [build_problem(spec, t, world) for t in trials]
 
 
 def objective(name: str = "spectral-radius") -> Any:
@@ -187,7 +187,7 @@ def case_paper_plans(kind: str, repeats: int) -> dict[str, Any]:
     """Plan every scenario of the specs/paper trials (the Fig. 4 sweeps and the robustness set: 1500
     scenarios, N = 2 to 8) with one scheduler; the scenarios are built and their overlaps computed first."""
     import sensorsched
-    from sensorsched.build import build_scenario, world_of
+    from sensorsched.build import build_problem, world_of
     from sensorsched.registry import get_registry
     from sensorsched.spec import expand_sweep
 
@@ -197,7 +197,7 @@ def case_paper_plans(kind: str, repeats: int) -> dict[str, Any]:
         spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
         for p in expand_sweep(spec, source=name, registry=reg):
             world = world_of(p.spec, reg)
-            scs += [build_scenario(p.spec, t, world) for t in range(p.spec.trials)]
+            scs += [build_problem(p.spec, t, world) for t in range(p.spec.trials)]
     s, obj = scheduler(kind, 200), objective()
     for sc in scs:
         sc.segment_overlaps(200)

@@ -68,9 +68,9 @@ def test_a_spec_that_uses_it_runs(installed):
     assert {r["scheduler"] for r in rows} >= {"proportional", "constant"}
     prop = [float(r["value"]) for r in rows if r["scheduler"] == "proportional"]
     assert len(prop) == 2 * 5 and all(np.isfinite(prop)), "every point is observed from every start"
-    from sensorsched.geometry import segment_overlaps
+    from sensorsched.intervals import segment_overlaps
     from sensorsched.lp import region_times
-    from sensorsched.scenario import SensingInterval
+    from sensorsched.problem import SensingInterval
 
     for line in (src / "results" / "trials.jsonl").read_text().splitlines():
         rec = json.loads(line)

@@ -20,9 +20,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sensorsched.build import build_scenario, world_of
+from sensorsched import Problem
+from sensorsched.build import build_problem, world_of
 from sensorsched.registry import get_registry
-from sensorsched.scenario import Scenario
 from sensorsched.spec import parse_spec
 from sensorsched_knockdown import Knockdown
 from sensorsched_knockdown.bound import peak_from_samples
@@ -48,10 +48,10 @@ NOMINAL = {
     "executor": "serial",
 }
 
-Bound = Callable[[Scenario], float]
+Bound = Callable[[Problem], float]
 
 
-def scenarios(changes: dict | None = None, *, seed: int = 2019, trials: int = 100) -> list[Scenario]:
+def scenarios(changes: dict | None = None, *, seed: int = 2019, trials: int = 100) -> list[Problem]:
     raw = copy.deepcopy(NOMINAL)
     raw["seed"], raw["trials"] = seed, trials
     for key, value in (changes or {}).items():
@@ -62,7 +62,7 @@ def scenarios(changes: dict | None = None, *, seed: int = 2019, trials: int = 10
         node[last] = value
     spec = parse_spec(raw, source="nominal_bound.py")
     world = world_of(spec)
-    return [build_scenario(spec, t, world) for t in range(trials)]
+    return [build_problem(spec, t, world) for t in range(trials)]
 
 
 OBJ = get_registry().get("objective", "spectral-radius")()
@@ -75,7 +75,7 @@ def knockdown(**kw) -> Bound:
 
 def greedy_only(gap: str, max_depth: int | None = None) -> Bound:
     """Greedy with any gap convention, bound at the Eq. 18 cycle time (the LP realises it here)."""
-    def f(sc: Scenario) -> float:
+    def f(sc: Problem) -> float:
         cap = Knockdown().capacity(sc)
         end = "exhaust" if gap == "published-2020" and max_depth is None else "safe"
         g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap, gap=gap, max_depth=max_depth, end=end,
@@ -84,14 +84,14 @@ def greedy_only(gap: str, max_depth: int | None = None) -> Bound:
     return f
 
 
-def eq14(sc: Scenario) -> float:
+def eq14(sc: Problem) -> float:
     """The paper's loose Eq. 14 with the knockdown schedule: max V + (ceil(T f) + 1 - d_min) / f max W."""
     s = Knockdown().plan(sc, OBJ)
     c = math.ceil(s.cycle_time * sc.rate - 1e-9)
     return float(sc.V.max() + (c + 1 - s.dwell.min()) / sc.rate * sc.W_diag.max())
 
 
-def start_cap(sc: Scenario, W: float = 1.0) -> float:
+def start_cap(sc: Problem, W: float = 1.0) -> float:
     """Peak of a point with W_i = W at the greedy's first step (one observation each): no bound the
     greedy returns can exceed the largest of these, as the first step is on its path."""
     T1 = float(CycleModel.of(sc)(np.ones(sc.N, dtype=np.int64)))

@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from sensorsched import Objective, Scenario, Schedule, Scheduler, hookimpl
+from sensorsched import Objective, Problem, Schedule, Scheduler, hookimpl
 
 __all__ = ["Constant"]
 
@@ -18,9 +18,9 @@ class Constant(Scheduler):
 
     name: ClassVar[str] = "constant"
 
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
-        alpha = np.full(self.segments, 1.0 / scenario.v_max)
-        return Schedule.from_alpha(alpha, scenario.length, diagnostics={"speed": scenario.v_max})
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        alpha = np.full(self.segments, 1.0 / problem.v_max)
+        return Schedule.from_alpha(alpha, problem.length, diagnostics={"speed": problem.v_max})
 
 
 @hookimpl

@@ -178,7 +178,7 @@ def solve_closed_form(model: AccumulationModel) -> np.ndarray:
         ratio = [tau[-1] / k if k > 0 else np.inf for tau, k in zip(t.tau, kappa, strict=True)]
         i = int(np.argmin(ratio))
         raise PlanningError(f"first-order: point {i} cannot meet its stability row even at v_min")
-    # most scenarios fly at v_max: then g[0] below needs no candidate list and no np.interp
+    # most problems fly at v_max: then g[0] below needs no candidate list and no np.interp
     excess = _excess_at_constant_speed(t, kappa, T_out, Tc) if Tc <= cap else None
     if excess is not None and excess <= 1e-12 * Tc:
         T = Tc

@@ -1,4 +1,4 @@
-"""The first-order (linear accumulation) model of Smith, Schwager and Rus (2012) for one scenario.
+"""The first-order (linear accumulation) model of Smith, Schwager and Rus (2012) for one problem.
 
 Point i accumulates at rate p_i at all times and is consumed at rate c_i while the vehicle is in its
 sensing region F_i. With the paper's Eq. 20 read as in ``docs/paper-notes.md``:
@@ -20,19 +20,19 @@ from typing import Literal
 import numpy as np
 from scipy import sparse
 
-from sensorsched import Scenario
+from sensorsched import Problem
 
 __all__ = ["AccumulationModel", "accumulation_model", "union_length"]
 
 
-def union_length(scenario: Scenario) -> float:
-    """Length (m) of the union of all sensing regions (:attr:`Scenario.union_length`)."""
-    return scenario.union_length
+def union_length(problem: Problem) -> float:
+    """Length (m) of the union of all sensing regions (:attr:`Problem.union_length`)."""
+    return problem.union_length
 
 
 @dataclass(frozen=True, eq=False)
 class AccumulationModel:
-    """Rates and constants of the first-order LP for one scenario and J segments.
+    """Rates and constants of the first-order LP for one problem and J segments.
 
     Attributes
     ----------
@@ -55,16 +55,16 @@ class AccumulationModel:
     a_max: float
 
 
-def accumulation_model(scenario: Scenario, segments: int,
+def accumulation_model(problem: Problem, segments: int,
                        noise: Literal["W", "V"] = "W") -> AccumulationModel:
-    """Build the first-order model of ``scenario`` on ``segments`` equal segments (see module docstring)."""
-    v_max, rate = scenario.v_max, scenario.rate
-    F = scenario.region_lengths
-    outside = max(scenario.length - union_length(scenario), 0.0)
+    """Build the first-order model of ``problem`` on ``segments`` equal segments (see module docstring)."""
+    v_max, rate = problem.v_max, problem.rate
+    F = problem.region_lengths
+    outside = max(problem.length - union_length(problem), 0.0)
     T0 = outside / v_max + float(np.sum(np.maximum(F / v_max, 1.0 / rate)))
-    p = scenario.W_diag.astype(float)
-    c = T0 * rate * (p if noise == "W" else scenario.V)
+    p = problem.W_diag.astype(float)
+    c = T0 * rate * (p if noise == "W" else problem.V)
     with np.errstate(divide="ignore", invalid="ignore"):
         kappa = np.where(p > 0, p / c, 0.0)
-    return AccumulationModel(p=p, c=c, kappa=kappa, T0=T0, overlaps=scenario.segment_overlaps(segments),
-                             seg=scenario.length / segments, a_min=1.0 / v_max, a_max=1.0 / scenario.v_min)
+    return AccumulationModel(p=p, c=c, kappa=kappa, T0=T0, overlaps=problem.segment_overlaps(segments),
+                             seg=problem.length / segments, a_min=1.0 / v_max, a_max=1.0 / problem.v_min)

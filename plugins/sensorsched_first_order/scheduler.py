@@ -27,7 +27,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler
+from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
 
 from .closed_form import separable, solve_closed_form
 from .model import accumulation_model
@@ -66,8 +66,8 @@ class FirstOrder(Scheduler):
         if self.form == "published" and self.method == "closed-form":
             raise ParameterError("method", "the published form has no closed form; use auto or pulp")
 
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
-        model = accumulation_model(scenario, self.segments, self.noise)
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        model = accumulation_model(problem, self.segments, self.noise)
         sep = separable(model)
         solver_name = self.solver or ("cbc" if self.form == "published" else "highs")
         path = self.method
@@ -100,4 +100,4 @@ class FirstOrder(Scheduler):
             "time_in_region": tau.tolist(),
             "slowed_segments": int(np.count_nonzero(alpha > model.a_min * (1 + 1e-12))),
         }
-        return Schedule.from_alpha(alpha, scenario.length, diagnostics=diagnostics)
+        return Schedule.from_alpha(alpha, problem.length, diagnostics=diagnostics)

@@ -13,14 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorsched import Scenario
+from sensorsched import Problem
 
 __all__ = ["CycleModel", "union_length", "cycle_time"]
 
 
-def union_length(scenario: Scenario) -> float:
-    """Length (m) of the union of all sensing regions (:attr:`Scenario.union_length`)."""
-    return scenario.union_length
+def union_length(problem: Problem) -> float:
+    """Length (m) of the union of all sensing regions (:attr:`Problem.union_length`)."""
+    return problem.union_length
 
 
 def cycle_time(region_lengths: np.ndarray, free_length: float, dwell: np.ndarray, rate: float,
@@ -44,7 +44,7 @@ def cycle_time(region_lengths: np.ndarray, free_length: float, dwell: np.ndarray
 
 @dataclass(frozen=True)
 class CycleModel:
-    """Eq. 18 for one scenario: |F_i| (N,) in m, free length in m, rate in Hz, v_max in m/s."""
+    """Eq. 18 for one problem: |F_i| (N,) in m, free length in m, rate in Hz, v_max in m/s."""
 
     region_lengths: np.ndarray
     free_length: float
@@ -52,9 +52,9 @@ class CycleModel:
     v_max: float
 
     @classmethod
-    def of(cls, scenario: Scenario) -> CycleModel:
-        return cls(np.asarray(scenario.region_lengths, dtype=float), scenario.length - union_length(scenario),
-                   float(scenario.rate), float(scenario.v_max))
+    def of(cls, problem: Problem) -> CycleModel:
+        return cls(np.asarray(problem.region_lengths, dtype=float), problem.length - union_length(problem),
+                   float(problem.rate), float(problem.v_max))
 
     def __call__(self, dwell: np.ndarray) -> np.ndarray:
         """Cycle time (s) for dwell counts of shape B + (N,); returns shape B."""

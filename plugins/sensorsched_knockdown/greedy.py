@@ -634,7 +634,7 @@ def greedy_knockdown(
     W, V : (N,)
         Process variances per second (diagonal of W) and observation noise variances.
     cycle : CycleModel
-        Eq. 18 for the scenario (region lengths, free length, rate, v_max).
+        Eq. 18 for the problem (region lengths, free length, rate, v_max).
     capacity : (N,) int
         Most observations each point can get per cycle (its v_min capacity); all must be >= 1.
     rule : {"max", "decrease"}

@@ -7,7 +7,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler
+from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
 from sensorsched.lp import min_time_profile, region_capacity
 
 from .bound import PeakTable, peak_from_samples
@@ -71,9 +71,9 @@ class Knockdown(Scheduler):
             raise ParameterError("max_depth", f"must be a whole number >= 1 or null, got {self.max_depth!r}")
 
     # --- pieces, public so that tests and studies can reuse them ---------------------------------------
-    def check(self, scenario: Scenario) -> None:
-        """Refuse scenarios outside the method: a point with no or several sensing intervals."""
-        for i, p in enumerate(scenario.points):
+    def check(self, problem: Problem) -> None:
+        """Refuse problems outside the method: a point with no or several sensing intervals."""
+        for i, p in enumerate(problem.points):
             if len(p.intervals) == 0:
                 raise PlanningError(f"knockdown: point {i} is never inside the footprint")
             if len(p.intervals) > 1:
@@ -81,17 +81,17 @@ class Knockdown(Scheduler):
                                     "bound assumes a single series of observations per cycle (one interval "
                                     "per point)")
 
-    def capacity(self, scenario: Scenario) -> np.ndarray:
+    def capacity(self, problem: Problem) -> np.ndarray:
         """v_min capacity of every point: the most d_i with d_i / rate within its region at v_min; (N,)."""
-        cap = v_min_capacity(region_capacity(scenario, self.segments), scenario.rate)
+        cap = v_min_capacity(region_capacity(problem, self.segments), problem.rate)
         short = np.flatnonzero(cap < 1)
         if short.size:
             i = int(short[0])
             raise PlanningError(f"knockdown: point {i} cannot get one observation per cycle: its region "
-                                f"takes less than one sampling period even at v_min = {scenario.v_min:g} m/s")
+                                f"takes less than one sampling period even at v_min = {problem.v_min:g} m/s")
         return cap
 
-    def dwell(self, scenario: Scenario, objective: Objective) -> GreedyResult:
+    def dwell(self, problem: Problem, objective: Objective) -> GreedyResult:
         """Greedy Knockdown dwell counts for ``objective``."""
         if objective.name == "spectral-radius":
             rule, reduce = "max", None
@@ -100,44 +100,45 @@ class Knockdown(Scheduler):
         else:
             raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs "
                                 "a monotone objective of the per-point peaks")
-        return greedy_knockdown(scenario.W_diag, scenario.V, CycleModel.of(scenario), self.capacity(scenario),
+        return greedy_knockdown(problem.W_diag, problem.V, CycleModel.of(problem), self.capacity(problem),
                                 rule=rule, reduce=reduce, gap=self.gap,  # type: ignore[arg-type]
                                 max_depth=self.max_depth)
 
-    def point_bounds(self, scenario: Scenario, dwell: np.ndarray, cycle_time: float,
+    def point_bounds(self, problem: Problem, dwell: np.ndarray, cycle_time: float,
                      table: PeakTable | None = None) -> np.ndarray:
         """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s); (N,).
 
         ``table``: the greedy's :class:`PeakTable` of these points, if at hand (the same numbers, faster).
         """
-        c = _samples(float(cycle_time), scenario.rate)  # ceil_samples, for one cycle time
+        c = _samples(float(cycle_time), problem.rate)  # ceil_samples, for one cycle time
         d = np.asarray(dwell)
         if table is not None and table.gap == self.gap and np.all(d <= table.cap):
             dl = d.tolist()
             if len(dl) <= SCALAR_POINTS and max(dl) <= c:  # entry by entry in Python floats: the same bits
                 return np.array([table.peak(i, di, c) for i, di in enumerate(dl)])
             return table(d, c)
-        return peak_from_samples(scenario.W_diag, scenario.V, d, c, scenario.rate, self.gap)
+        return peak_from_samples(problem.W_diag, problem.V, d, c, problem.rate, self.gap)
 
     # --- the Scheduler interface -------------------------------------------------------------------
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
-        self.check(scenario)
-        g = self.dwell(scenario, objective)
-        alpha, info = min_time_profile(scenario, g.dwell / scenario.rate, self.segments, self.lp, self.solver)
-        sched = Schedule.from_alpha(alpha, scenario.length)
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        self.check(problem)
+        g = self.dwell(problem, objective)
+        alpha, info = min_time_profile(problem, g.dwell / problem.rate, self.segments, self.lp, self.solver)
+        sched = Schedule.from_alpha(alpha, problem.length)
         T = sched.cycle_time
-        samples = _samples(T, scenario.rate)
-        if g.table is not None and samples == _samples(g.cycle_time, scenario.rate):
+        samples = _samples(T, problem.rate)
+        if g.table is not None and samples == _samples(g.cycle_time, problem.rate):
             peaks = g.peaks.copy()  # the greedy's peaks of this dwell at this sample count: the same numbers
         else:
-            peaks = self.point_bounds(scenario, g.dwell, T, g.table)
-        diag = scenario.diagonal
+            peaks = self.point_bounds(problem, g.dwell, T, g.table)
+        diag = problem.diagonal
+        bounds = _bounds_of(peaks) if diag else {}
         diagnostics: dict[str, Any] = {
             "dwell": g.dwell.tolist(),
             "cycle_time": T,
             "cycle_time_eq18": g.cycle_time,
             "samples_per_cycle": samples,
-            "bounds": _bounds_of(peaks) if diag else {},
+            "bounds": bounds,
             "bound_planned": g.value,
             "lp": info["lp"],
             "solver": info["solver"],
@@ -150,6 +151,5 @@ class Knockdown(Scheduler):
         }
         if not diag:
             diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound diagonal entries only"
-        bound = float(np.max(peaks)) if diag else None
-        return Schedule(profile=sched.profile, dwell=g.dwell.copy(), bound=bound, point_bounds=peaks,
+        return Schedule(profile=sched.profile, dwell=g.dwell.copy(), bounds=bounds, point_bounds=peaks,
                         diagnostics=diagnostics)

@@ -1,7 +1,7 @@
 """The ``periodic-riccati`` scheduler: dwell counts by local search on the exact periodic steady state.
 
 1. Start from the knockdown dwell counts of diag(W) (the registered ``knockdown`` scheduler, planned on
-   the scenario with W replaced by its diagonal, for the same objective).
+   the problem with W replaced by its diagonal, for the same objective).
 2. Turn a dwell vector d into speeds with the robust LP (Eq. 19: least cycle time with d_i / rate
    seconds in every region), padded to a whole number of sampling periods on segments outside every
    region.
@@ -15,7 +15,7 @@
 The start is knockdown's own schedule (same LP, same padding), so the result is never worse than
 knockdown on the exact figure of the planning objective. It handles a full, correlated W, which the
 paper's bound does not. Each score costs one LP and one DARE per distinct observation pattern, so the
-scheduler refuses scenarios with more than ``MAX_POINTS`` = 200 points.
+scheduler refuses problems with more than ``MAX_POINTS`` = 200 points.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, PluginError, Scenario, Schedule, Scheduler
+from sensorsched import Objective, ParameterError, PlanningError, PluginError, Problem, Schedule, Scheduler
 
 from .search import DwellScorer, MovePredictor, local_search
 
@@ -33,27 +33,6 @@ __all__ = ["PeriodicRiccati", "MAX_POINTS"]
 
 #: Largest number of points the scheduler accepts.
 MAX_POINTS = 200
-
-
-def _union_length(scenario: Scenario) -> float:
-    """Length (m) of the union of all sensing regions."""
-    L = scenario.length
-    pieces = sorted(p for ivs in scenario.intervals for iv in ivs for p in iv.pieces(L) if p[1] > p[0])
-    total, start, end = 0.0, -np.inf, -np.inf
-    for a, b in pieces:
-        if a > end:
-            total += max(end - start, 0.0) if np.isfinite(start) else 0.0
-            start, end = a, b
-        else:
-            end = max(end, b)
-    if np.isfinite(start):
-        total += end - start
-    return float(min(total, L))
-
-
-def _diagonal_scenario(scenario: Scenario) -> Scenario:
-    return Scenario(scenario.path, scenario.footprint, scenario.points, scenario.W_diag, scenario.rate,
-                    scenario.v_min, scenario.v_max)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,7 +67,7 @@ class PeriodicRiccati(Scheduler):
         if self.screen is not None and not (isinstance(self.screen, int) and self.screen >= 1):
             raise ParameterError("screen", f"must be a whole number >= 1 or null, got {self.screen!r}")
 
-    def start(self, scenario: Scenario, objective: Objective) -> Schedule:
+    def start(self, problem: Problem, objective: Objective) -> Schedule:
         """Knockdown's schedule for diag(W), the starting point of the search."""
         from sensorsched.registry import get_registry
 
@@ -99,18 +78,18 @@ class PeriodicRiccati(Scheduler):
                                 "scheduler is not registered (is the plugin disabled?)") from None
         kd = cls(segments=self.segments, lp=self.lp, solver=self.solver)  # type: ignore[call-arg]
         try:
-            return kd.plan(_diagonal_scenario(scenario), objective)  # type: ignore[attr-defined]
+            return kd.plan(problem.replace(W=problem.W_diag), objective)  # type: ignore[attr-defined]
         except PlanningError as e:
             raise PlanningError(f"periodic-riccati cannot start from knockdown's dwell counts: {e}") from None
 
-    def capacity(self, scenario: Scenario) -> np.ndarray:
+    def capacity(self, problem: Problem) -> np.ndarray:
         """The most observations per cycle each point can get at v_min; shape (N,)."""
         from sensorsched.lp import region_capacity
 
-        cap = region_capacity(scenario, self.segments) * scenario.rate
+        cap = region_capacity(problem, self.segments) * problem.rate
         return np.floor(cap * (1 + 1e-12)).astype(np.int64)
 
-    def floor(self, scenario: Scenario) -> np.ndarray:
+    def floor(self, problem: Problem) -> np.ndarray:
         """Observations every phase gets at v_max: floor(rate |F_i| / v_max), at least 1; shape (N,).
 
         Dwell counts up to this value all give the same profile (the robust LP does not slow down), so
@@ -118,23 +97,23 @@ class PeriodicRiccati(Scheduler):
         """
         from sensorsched.lp import region_times
 
-        ov = scenario.segment_overlaps(self.segments)
-        t = region_times(ov, np.full(self.segments, 1.0 / scenario.v_max)) * scenario.rate
+        ov = problem.segment_overlaps(self.segments)
+        t = region_times(ov, np.full(self.segments, 1.0 / problem.v_max)) * problem.rate
         return np.maximum(np.floor(t * (1 - 1e-9)), 1).astype(np.int64)
 
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
-        if scenario.N > MAX_POINTS:
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        if problem.N > MAX_POINTS:
             raise PlanningError(f"periodic-riccati handles at most {MAX_POINTS} points (one DARE per "
-                                f"observation pattern per candidate); this scenario has {scenario.N}")
-        kd = self.start(scenario, objective)
+                                f"observation pattern per candidate); this problem has {problem.N}")
+        kd = self.start(problem, objective)
         if kd.dwell is None:
             raise PlanningError("periodic-riccati: the knockdown schedule carries no dwell counts")
-        scorer = DwellScorer(scenario, objective, self.segments, self.lp, self.solver)
-        cap, low = self.capacity(scenario), self.floor(scenario)
+        scorer = DwellScorer(problem, objective, self.segments, self.lp, self.solver)
+        cap, low = self.capacity(problem), self.floor(problem)
         start = np.clip(np.asarray(kd.dwell, dtype=np.int64), np.minimum(low, cap), None)
-        free = scenario.length - _union_length(scenario)
+        free = problem.length - problem.union_length
         res = local_search(scorer, start, np.minimum(low, cap), cap, self.max_steps, screen=self.screen,
-                           rank=MovePredictor(scenario, objective, free))
+                           rank=MovePredictor(problem, objective, free))
         best = res.best
         if best.profile is None or not np.isfinite(best.value):
             raise PlanningError("periodic-riccati: no dwell vector near the knockdown counts gives a bounded "
@@ -157,6 +136,5 @@ class PeriodicRiccati(Scheduler):
             "solver": best.lp.get("solver"),
             "bounds": {objective.name: best.value},
         }
-        bound = best.value if objective.name == "spectral-radius" else None
-        return Schedule(profile=best.profile, dwell=best.dwell.copy(), bound=bound,
+        return Schedule(profile=best.profile, dwell=best.dwell.copy(), bounds={objective.name: best.value},
                         point_bounds=best.point_peaks, diagnostics=diagnostics)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sensorsched import EvaluationError, Objective, PlanningError, Scenario, VelocityProfile
+from sensorsched import EvaluationError, Objective, PlanningError, Problem, VelocityProfile
 
 __all__ = ["Candidate", "SearchResult", "DwellScorer", "local_search", "diagonal_peaks", "MovePredictor"]
 
@@ -55,11 +55,11 @@ class SearchResult:
 
 
 class DwellScorer:
-    """Scores dwell vectors on one scenario and objective; caches by dwell vector.
+    """Scores dwell vectors on one problem and objective; caches by dwell vector.
 
     Parameters
     ----------
-    scenario : Scenario
+    problem : Problem
     objective : Objective
     segments : int
         J of the robust LP.
@@ -67,8 +67,8 @@ class DwellScorer:
         Passed to :func:`sensorsched.lp.min_time_profile`.
     """
 
-    def __init__(self, scenario: Scenario, objective: Objective, segments: int, lp: str, solver: str):
-        self.scenario, self.objective = scenario, objective
+    def __init__(self, problem: Problem, objective: Objective, segments: int, lp: str, solver: str):
+        self.problem, self.objective = problem, objective
         self.segments, self.lp, self.solver = segments, lp, solver
         self.cache: dict[tuple[int, ...], Candidate] = {}
 
@@ -82,11 +82,11 @@ class DwellScorer:
         from sensorsched.evaluate.periodic import pad_profile, steady_state
         from sensorsched.lp import min_time_profile
 
-        sc = self.scenario
+        problem = self.problem
         try:
-            alpha, info = min_time_profile(sc, dwell / sc.rate, self.segments, self.lp, self.solver)  # type: ignore[arg-type]
-            prof, padded = pad_profile(sc, VelocityProfile(alpha, sc.length))
-            res = steady_state(sc, prof, [self.objective])
+            alpha, info = min_time_profile(problem, dwell / problem.rate, self.segments, self.lp, self.solver)  # type: ignore[arg-type]
+            prof, padded = pad_profile(problem, VelocityProfile(alpha, problem.length))
+            res = steady_state(problem, prof, [self.objective])
         except (PlanningError, EvaluationError):
             return Candidate(dwell, None, np.inf)
         return Candidate(dwell, prof, float(res.values[0]), res.point_peaks, padded, info)
@@ -216,11 +216,11 @@ class MovePredictor:
     """Ranks dwell moves for the screened search: the current exact per-point peaks, each scaled by the
     change of its diagonal bound (Lemma 3, Eq. 18 cycle time), through the objective of the peaks."""
 
-    def __init__(self, scenario: Scenario, objective: Objective, free_length: float):
-        self.W, self.V = scenario.W_diag, scenario.V
-        self.rate, self.v_max = scenario.rate, scenario.v_max
-        self.cross = np.asarray(scenario.region_lengths, dtype=float) / scenario.v_max
-        self.free = free_length / scenario.v_max
+    def __init__(self, problem: Problem, objective: Objective, free_length: float):
+        self.W, self.V = problem.W_diag, problem.V
+        self.rate, self.v_max = problem.rate, problem.v_max
+        self.cross = np.asarray(problem.region_lengths, dtype=float) / problem.v_max
+        self.free = free_length / problem.v_max
         self.objective = objective
 
     def samples(self, T: np.ndarray) -> np.ndarray:

@@ -15,14 +15,18 @@ from .errors import (
 )
 from .hookspecs import hookimpl
 from .interfaces import Component, Footprint, Objective, Path, ProcessModel, Scheduler
+from .intervals import SensingInterval
+from .problem import Point, PointSet, Problem, Vehicle
 from .profile import VelocityProfile, ceil_samples
-from .scenario import Point, PointSet, Scenario, Schedule, SensingInterval
+from .scenario import Scenario
+from .schedule import Schedule
 
 __version__ = "0.1.0"
 
 __all__ = [
     "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler",
-    "Point", "PointSet", "Scenario", "Schedule", "SensingInterval", "VelocityProfile", "ceil_samples",
+    "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
+    "ceil_samples",
     "hookimpl", "load_spec", "run", "run_file", "Results", "get_registry",
     "SensorschedError", "SpecError", "PluginError", "ScenarioError", "PlanningError", "EvaluationError",
     "ResultsError", "ParameterError",

@@ -7,14 +7,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ScenarioError
-from .geometry import PathGrid, find_overlaps
+from .geometry import PathGrid
 from .interfaces import Footprint, Path, ProcessModel
+from .intervals import find_overlaps
 from .points import draw_positions
+from .problem import Point, PointSet, Problem
 from .registry import Registry, get_registry
-from .scenario import Point, PointSet, Scenario
+from .scenario import Scenario
 from .spec import Spec, build_component
 
-__all__ = ["World", "world_of", "build_scenario", "trial_generators", "initial_covariance"]
+__all__ = ["World", "world_of", "build_scenario", "build_problem", "trial_generators", "initial_covariance"]
 
 
 def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -115,17 +117,18 @@ def build_scenario(spec: Spec, trial: int, world: World) -> Scenario:
     points = tuple(
         Point((float(xy_a[i, 0]), float(xy_a[i, 1])), float(arc_a[i]), tuple(intervals[i]), V[i]) for i in range(n)
     )
-    return Scenario(path, world.footprint, points, W, sc.sensor.rate, sc.vehicle.v_min, sc.vehicle.v_max)
+    problem = Problem.of(points, W, rate=sc.sensor.rate, length=L, v_min=sc.vehicle.v_min, v_max=sc.vehicle.v_max)
+    return Scenario(path, world.footprint, problem)
 
 
-def initial_covariance(spec: Spec, scenario: Scenario) -> np.ndarray:
+def initial_covariance(spec: Spec, problem: Problem) -> np.ndarray:
     """The evaluation's initial covariance: (N,) variances or (N, N)."""
     ic = spec.evaluation.initial_covariance
-    n = scenario.N
+    n = problem.N
     if ic == "V":
-        return scenario.V.copy()
+        return problem.V.copy()
     if hasattr(ic, "W"):
-        return float(ic.W) * (scenario.W_diag if scenario.diagonal else scenario.W_matrix)
+        return float(ic.W) * (problem.W_diag if problem.diagonal else problem.W_matrix)
     a = np.asarray(ic, dtype=float)
     if a.ndim == 0:
         return np.full(n, float(a))
@@ -136,3 +139,8 @@ def initial_covariance(spec: Spec, scenario: Scenario) -> np.ndarray:
     if a.ndim == 1 and np.any(a < 0):
         raise ScenarioError("evaluation.initial_covariance: negative variance")
     return a
+
+
+def build_problem(spec: Spec, trial: int, world: World) -> Problem:
+    """The problem of ``trial`` (:func:`build_scenario` without the components)."""
+    return build_scenario(spec, trial, world).problem

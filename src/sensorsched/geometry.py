@@ -9,16 +9,13 @@ smallest feature, so this only happens at a footprint's extreme corner.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import numpy as np
-from scipy import sparse
 from scipy.spatial import cKDTree
 
 from .interfaces import Footprint, Path
-from .scenario import SensingInterval
+from .intervals import SensingInterval
 
-__all__ = ["sensing_intervals", "find_overlaps", "segment_overlaps", "interval_pieces", "PathGrid"]
+__all__ = ["sensing_intervals", "PathGrid"]
 
 MAX_GRID = 5e6  # samples of the path grid; beyond this the search is refused, not attempted
 _BISECTIONS = 60  # halves a grid step of up to ~1e5 m to below 1e-12 m
@@ -141,63 +138,3 @@ class PathGrid:
 def sensing_intervals(path: Path, footprint: Footprint, xy: np.ndarray) -> list[tuple[SensingInterval, ...]]:
     """Sensing intervals of the points ``xy`` (shape (N, 2), m) for a footprint carried along ``path``."""
     return PathGrid(path, footprint).intervals(xy)
-
-
-def interval_pieces(intervals: Sequence[Sequence[SensingInterval]], L: float) -> tuple[np.ndarray, ...]:
-    """Every sensing interval as non-wrapping pieces: starts (m), ends (m) and owning point, each (P,)."""
-    a, b, who = [], [], []
-    for i, ivs in enumerate(intervals):
-        for iv in ivs:
-            for s, e in iv.pieces(L):
-                a.append(s)
-                b.append(e)
-                who.append(i)
-    return np.array(a, dtype=float), np.array(b, dtype=float), np.array(who, dtype=np.int64)
-
-
-def find_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float) -> list[tuple[int, int]]:
-    """Pairs (i, j), i < j, of points whose sensing regions share a stretch of positive length."""
-    a, b, who = interval_pieces(intervals, L)
-    order = np.argsort(a, kind="stable")
-    pairs: set[tuple[int, int]] = set()
-    active: list[int] = []
-    for k in order:
-        active = [m for m in active if b[m] > a[k]]
-        for m in active:
-            if who[m] != who[k]:
-                pairs.add((int(min(who[m], who[k])), int(max(who[m], who[k]))))
-        active.append(int(k))
-    return sorted(pairs)
-
-
-def segment_overlaps(intervals: Sequence[Sequence[SensingInterval]], L: float, J: int) -> sparse.csr_array:
-    """|segment_j ∩ F_i| in m for J equal segments; a sparse (N, J) matrix, exact up to rounding."""
-    n = len(intervals)
-    a, b, who = interval_pieces(intervals, L)
-    seg = L / J
-    pos = b > a
-    a, b, who = a[pos], b[pos], who[pos]
-    if not a.size:
-        return sparse.csr_array((n, J))
-    # the segments j0 .. j1 - 1 each piece touches, all pieces at once (piece by piece, j increasing)
-    j0 = np.minimum(np.floor(a / seg).astype(np.int64), J - 1)
-    j1 = np.maximum(np.minimum(np.ceil(b / seg).astype(np.int64), J), j0 + 1)
-    count = j1 - j0
-    piece = np.repeat(np.arange(a.size), count)
-    j = j0[piece] + (np.arange(piece.size) - np.repeat(np.cumsum(count) - count, count))
-    ov = np.minimum(b[piece], (j + 1) * seg) - np.maximum(a[piece], j * seg)
-    keep = ov > 0
-    rows, cols, vals = who[piece[keep]], j[keep], ov[keep]
-    # CSR by hand (scipy's COO conversion costs more than the rest): entries by row then column, the
-    # entries of one point in one segment (several of its pieces there) summed
-    order = np.lexsort((cols, rows))
-    rows, cols, vals = rows[order], cols[order], vals[order]
-    first = np.ones(rows.size, dtype=bool)
-    first[1:] = (rows[1:] != rows[:-1]) | (cols[1:] != cols[:-1])
-    if not first.all():
-        start = np.flatnonzero(first)
-        vals = np.add.reduceat(vals, start)
-        rows, cols = rows[start], cols[start]
-    indptr = np.zeros(n + 1, dtype=np.int32)
-    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
-    return sparse.csr_array((vals, cols.astype(np.int32), indptr), shape=(n, J))

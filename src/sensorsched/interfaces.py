@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 
 if TYPE_CHECKING:
-    from .scenario import PointSet, Scenario, Schedule
+    from .problem import PointSet, Problem
+    from .schedule import Schedule
 
 __all__ = ["Component", "Path", "Footprint", "ProcessModel", "Objective", "Scheduler"]
 
@@ -156,10 +157,10 @@ class Scheduler(Component, ABC):
             raise ParameterError("segments", f"J must be a whole number >= 1, got {self.segments!r}")
 
     @abstractmethod
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
-        """Plan a schedule for ``scenario`` that aims to minimise ``objective``.
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        """Plan a schedule for ``problem`` that aims to minimise ``objective``.
 
-        Must return a :class:`~sensorsched.scenario.Schedule` with ``segments`` inverse speeds within
+        Must return a :class:`~sensorsched.problem.Schedule` with ``segments`` inverse speeds within
         [1/v_max, 1/v_min]. Raise :class:`~sensorsched.errors.PlanningError` with a one-line reason
-        when the scenario is outside what the method supports or its program is infeasible.
+        when the problem is outside what the method supports or its program is infeasible.
         """

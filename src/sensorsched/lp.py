@@ -27,7 +27,7 @@ import pulp
 from scipy import sparse
 
 from .errors import PlanningError
-from .scenario import Scenario
+from .problem import Problem
 
 __all__ = [
     "SOLVERS",
@@ -154,13 +154,13 @@ def region_times(overlaps: sparse.csr_array, alpha: np.ndarray) -> np.ndarray:
     return np.asarray(overlaps @ np.asarray(alpha, dtype=float), dtype=float)
 
 
-def region_capacity(scenario: Scenario, segments: int) -> np.ndarray:
+def region_capacity(problem: Problem, segments: int) -> np.ndarray:
     """The most time (s) each region can get per cycle: every segment it touches at v_min; shape (N,).
 
     A required time within this (compared in floating point) is feasible for :func:`min_time_profile`.
     """
-    ov = scenario.segment_overlaps(segments)
-    return region_times(ov, np.full(segments, 1.0 / scenario.v_min))
+    ov = problem.segment_overlaps(segments)
+    return region_times(ov, np.full(segments, 1.0 / problem.v_min))
 
 
 def shared_segments(overlaps: sparse.csr_array) -> np.ndarray:
@@ -395,7 +395,7 @@ def _canonical_shared(alpha: np.ndarray, ov: sparse.csr_array, cols: np.ndarray,
 
 
 def min_time_profile(
-    scenario: Scenario,
+    problem: Problem,
     required_time: np.ndarray,
     segments: int,
     method: LpMethod = "auto",
@@ -408,7 +408,7 @@ def min_time_profile(
 
     Parameters
     ----------
-    scenario : Scenario
+    problem : Problem
         Supplies the sensing regions (through ``segment_overlaps``), ``v_min`` and ``v_max``.
     required_time : array, shape (N,)
         Seconds each point's sensing region must be occupied per cycle (e.g. d_i / rate); entries
@@ -446,14 +446,14 @@ def min_time_profile(
     if method not in ("auto", "closed-form", "pulp"):
         raise PlanningError(f"unknown LP method {method!r}; choose auto, closed-form or pulp")
     req = np.asarray(required_time, dtype=float).reshape(-1)
-    if req.shape != (scenario.N,):
-        raise PlanningError(f"required_time has shape {req.shape} for {scenario.N} points")
+    if req.shape != (problem.N,):
+        raise PlanningError(f"required_time has shape {req.shape} for {problem.N} points")
     if not np.all(np.isfinite(req)):
         raise PlanningError("required_time must be finite")
-    ov = scenario.segment_overlaps(segments)
-    L, J = scenario.length, int(segments)
+    ov = problem.segment_overlaps(segments)
+    L, J = problem.length, int(segments)
     seg = L / J
-    lo, hi = 1.0 / float(scenario.v_max), 1.0 / float(scenario.v_min)
+    lo, hi = 1.0 / float(problem.v_max), 1.0 / float(problem.v_min)
     capacity = region_times(ov, np.full(J, hi))
     _check_feasible(req, capacity)
     shared = shared_segments(ov)
@@ -465,7 +465,7 @@ def min_time_profile(
                             f"but {n_shared} segments are shared (segment {j} by points {who}); "
                             "use lp: pulp or auto")
     use_pulp = method == "pulp" or (method == "auto" and n_shared > 0)
-    margin = _MARGIN_ULPS * float(np.spacing(L / float(scenario.v_min)))
+    margin = _MARGIN_ULPS * float(np.spacing(L / float(problem.v_min)))
     target = np.where(req > 0, np.minimum(req + margin, capacity), req)
 
     alpha = np.full(J, lo)
@@ -494,7 +494,7 @@ def min_time_profile(
         if shared_cols:
             _canonical_shared(alpha, ov, np.unique(np.concatenate(shared_cols)), lo, hi, seg)
     else:
-        for i in range(scenario.N):
+        for i in range(problem.N):
             if target[i] <= 0:
                 continue
             cols = ov.indices[ov.indptr[i]:ov.indptr[i + 1]]

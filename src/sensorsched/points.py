@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .geometry import PathGrid
-from .scenario import SensingInterval
+from .intervals import SensingInterval
 
 __all__ = ["draw_positions", "Sampler"]
 

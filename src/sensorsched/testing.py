@@ -1,6 +1,6 @@
 """Contract checks that built-in and third-party components run in their own tests.
 
->>> from sensorsched.testing import check_scheduler, tiny_scenario
+>>> from sensorsched.testing import check_scheduler, tiny_problem
 >>> check_scheduler(MyScheduler())                      # doctest: +SKIP
 
 Each ``check_*`` raises ``AssertionError`` with a message saying which rule of the interface failed.
@@ -14,12 +14,13 @@ import numpy as np
 
 from .errors import PlanningError
 from .evaluate.simulate import simulate
-from .geometry import sensing_intervals
 from .interfaces import Footprint, Objective, Path, ProcessModel, Scheduler
+from .intervals import SensingInterval
+from .problem import Point, PointSet, Problem
 from .registry import get_registry
-from .scenario import Point, PointSet, Scenario, Schedule
+from .schedule import Schedule
 
-__all__ = ["tiny_scenario", "seeded_rng", "check_scheduler", "check_path", "check_footprint",
+__all__ = ["tiny_problem", "tiny_scenario", "seeded_rng", "check_scheduler", "check_path", "check_footprint",
            "check_objective", "check_process"]
 
 
@@ -28,7 +29,7 @@ def seeded_rng(seed: int = 12345) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed))
 
 
-def tiny_scenario(
+def tiny_problem(
     positions: Sequence[float] = (40.0, 130.0, 260.0, 410.0),
     W: Sequence[float] | np.ndarray = (0.9, 0.2, 0.5, 0.05),
     V: float = 10.0,
@@ -39,17 +40,27 @@ def tiny_scenario(
     perimeter: float = 500.0,
     along: float = 30.0,
     across: float = 17.32,
-) -> Scenario:
-    """A small paper-like scenario built from the registered ``circle``, ``camera-rectangle`` components."""
-    reg = get_registry()
-    path = reg.get("path", "circle")(perimeter=perimeter)  # type: ignore[call-arg]
-    fp = reg.get("footprint", "camera-rectangle")(along=along, across=across)  # type: ignore[call-arg]
-    pos = np.asarray(positions, dtype=float)
-    xy = path.position(pos)  # type: ignore[attr-defined]
-    ivs = sensing_intervals(path, fp, xy)  # type: ignore[arg-type]
-    pts = tuple(Point((float(a), float(b)), float(p), tuple(iv), float(V)) for (a, b), p, iv in zip(xy, pos, ivs,
-                                                                                                 strict=True))
-    return Scenario(path, fp, pts, np.asarray(W, dtype=float), rate, v_min, v_max)  # type: ignore[arg-type]
+) -> Problem:
+    """A small paper-like problem: points on a circle of ``perimeter`` m seen by an along x across m
+    rectangle centred under the vehicle and turning with it. Needs no plugin.
+
+    Its sensing intervals are in closed form: a point at arc s is inside while the vehicle is within
+    R phi of it, phi = min(asin(along / 2R), acos(1 - across / 2R)), R the circle's radius.
+    """
+    L = float(perimeter)
+    R = L / (2.0 * np.pi)
+    phi = min(np.arcsin(min(along / (2.0 * R), 1.0)), np.arccos(max(1.0 - across / (2.0 * R), -1.0)))
+    half = R * phi
+    pos = np.mod(np.asarray(positions, dtype=float), L)
+    xy = np.stack([R * np.cos(pos / R), R * np.sin(pos / R)], -1)
+    pts = tuple(Point((float(a), float(b)), float(p), (SensingInterval(float(np.mod(p - half, L)),
+                                                                       float(np.mod(p + half, L))),), float(V))
+                for (a, b), p in zip(xy, pos, strict=True))
+    return Problem.of(pts, np.asarray(W, dtype=float), rate=rate, length=L, v_min=v_min, v_max=v_max)
+
+
+#: The earlier name of :func:`tiny_problem`.
+tiny_scenario = tiny_problem
 
 
 def _objectives() -> list[Objective]:
@@ -57,22 +68,22 @@ def _objectives() -> list[Objective]:
     return [reg.get("objective", n)() for n in reg.names("objective")]  # type: ignore[misc]
 
 
-def check_scheduler(scheduler: Scheduler, scenarios: Sequence[Scenario] | None = None,
+def check_scheduler(scheduler: Scheduler, problems: Sequence[Problem] | None = None,
                     *, initial_positions: Sequence[float] = (0.0, 3.3, 7.1, 11.9, 17.5)) -> None:
-    """The Scheduler contract, on ``scenarios`` (default: two tiny scenarios) and every objective.
+    """The Scheduler contract, on ``problems`` (default: two tiny problems) and every objective.
 
     - ``plan`` returns a Schedule of ``segments`` positive inverse speeds within [1/v_max, 1/v_min],
-      for a path of the scenario's length;
-    - planning is deterministic (the same scenario and objective give the same profile);
+      for a path of the problem's length;
+    - planning is deterministic (the same problem and objective give the same profile);
     - ``dwell`` (if given) has one non-negative whole number per point;
     - a ``bound`` / ``point_bounds`` (if given, diagonal W) is not exceeded by the simulated steady state
       from several initial positions (to 1e-9 relative).
     """
     assert isinstance(scheduler, Scheduler), "a scheduler must subclass sensorsched.Scheduler"
     assert isinstance(scheduler.name, str) and scheduler.name, "a scheduler needs a class attribute 'name'"
-    if scenarios is None:
-        scenarios = [tiny_scenario(), tiny_scenario(positions=(10.0, 200.0), W=(1.0, 0.3), V=5.0)]
-    for sc in scenarios:
+    if problems is None:
+        problems = [tiny_scenario(), tiny_scenario(positions=(10.0, 200.0), W=(1.0, 0.3), V=5.0)]
+    for sc in problems:
         for obj in _objectives():
             try:
                 s1 = scheduler.plan(sc, obj)

@@ -1,4 +1,4 @@
-"""One trial, end to end: scenario -> plans -> evaluations -> results rows and the trial record.
+"""One trial, end to end: problem -> plans -> evaluations -> results rows and the trial record.
 
 Everything a trial needs arrives as plain data (the resolved spec as JSON, the sweep index, the trial
 index), so trials run the same in this process, a worker process or a dask worker.
@@ -19,20 +19,21 @@ from .build import World, build_scenario, initial_covariance, world_of
 from .errors import PlanningError, SensorschedError
 from .evaluate.simulate import SimulationResult, WindowWarning, simulate, simulate_many
 from .interfaces import Objective, Scheduler
+from .problem import Problem
 from .registry import Registry, get_registry
 from .results import encode_record
-from .scenario import Scenario, Schedule
+from .schedule import Schedule
 from .spec import Spec, SweepPoint, build_component, expand_sweep, parse_spec
 
-__all__ = ["TrialOutput", "run_trial", "plan_all", "bound_for", "EVALUATORS", "register_evaluator"]
+__all__ = ["TrialOutput", "run_trial", "plan_all", "EVALUATORS", "register_evaluator"]
 
 TrialOutput = tuple[list[dict[str, Any]], dict[str, Any]]
 
-#: evaluator name -> function(scenario, schedule, spec, objectives, P0) -> list of
+#: evaluator name -> function(problem, schedule, spec, objectives, P0) -> list of
 #: (initial_position or None, objective index, value, extra columns). The extra key ``point_peaks``
 #: ((N,) per-point peak variances) is not a column: the time-domain evaluator's are folded into the
 #: schedule's trials.jsonl record (max over initial positions, key ``point_peaks``).
-EvaluatorFn = Callable[[Scenario, Schedule, Spec, list[Objective], np.ndarray], list[tuple[Any, int, float, dict]]]
+EvaluatorFn = Callable[[Problem, Schedule, Spec, list[Objective], np.ndarray], list[tuple[Any, int, float, dict]]]
 EVALUATORS: dict[str, EvaluatorFn] = {}
 
 
@@ -54,12 +55,12 @@ def simulation_tuples(res: SimulationResult, initial_positions: list[float],
     return out
 
 
-def _simulate_eval(scenario: Scenario, schedule: Schedule, spec: Spec, objectives: list[Objective],
+def _simulate_eval(problem: Problem, schedule: Schedule, spec: Spec, objectives: list[Objective],
                    P0: np.ndarray) -> list[tuple[Any, int, float, dict]]:
     ev = spec.evaluation
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", WindowWarning)  # reported once per run by the experiment
-        res = simulate(scenario, schedule.profile, initial_positions=ev.initial_positions, duration=ev.duration,
+        res = simulate(problem, schedule.profile, initial_positions=ev.initial_positions, duration=ev.duration,
                        window=ev.window, objectives=objectives, initial_covariance=P0)
     return simulation_tuples(res, ev.initial_positions, len(objectives))
 
@@ -77,30 +78,18 @@ def _evaluator(name: str) -> EvaluatorFn:
     return EVALUATORS[name]
 
 
-def bound_for(schedule: Schedule, objective: Objective, scenario: Scenario) -> float | None:
-    """The scheduler's guaranteed bound on ``objective``, if it has one."""
-    b = schedule.diagnostics.get("bounds", {}) if isinstance(schedule.diagnostics, Mapping) else {}
-    if objective.name in b and b[objective.name] is not None:
-        return float(b[objective.name])
-    if objective.name == "spectral-radius" and schedule.bound is not None:
-        return float(schedule.bound)
-    if schedule.point_bounds is not None and scenario.diagonal and objective.monotone:
-        return float(objective.of_diagonal(np.asarray(schedule.point_bounds, dtype=float)))
-    return None
-
-
-def _check_schedule(schedule: Schedule, scheduler: Scheduler, scenario: Scenario, label: str) -> None:
+def _check_schedule(schedule: Schedule, scheduler: Scheduler, problem: Problem, label: str) -> None:
     a = schedule.alpha
     if a.size != scheduler.segments:
         raise PlanningError(f"scheduler {label!r} returned {a.size} inverse speeds for {scheduler.segments} segments")
-    lo, hi = 1.0 / scenario.v_max, 1.0 / scenario.v_min
+    lo, hi = 1.0 / problem.v_max, 1.0 / problem.v_min
     if np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
         raise PlanningError(f"scheduler {label!r} returned inverse speeds outside [1/v_max, 1/v_min]")
-    if abs(schedule.profile.length - scenario.length) > 1e-9 * scenario.length:
+    if abs(schedule.profile.length - problem.length) > 1e-9 * problem.length:
         raise PlanningError(f"scheduler {label!r} planned for a path of another length")
 
 
-def plan_all(spec: Spec, scenario: Scenario, registry: Registry,
+def plan_all(spec: Spec, problem: Problem, registry: Registry,
              world: World | None = None) -> list[tuple[str, str, str, Schedule]]:
     """Plan every scheduler entry for each of its planning objectives: (label, plugin, objective, schedule).
 
@@ -118,12 +107,12 @@ def plan_all(spec: Spec, scenario: Scenario, registry: Registry,
         for oname in entry.get("objectives") or spec.objectives:
             obj = registry.get("objective", oname)()
             try:
-                schedule = sched.plan(scenario, obj)  # type: ignore[arg-type]
+                schedule = sched.plan(problem, obj)  # type: ignore[arg-type]
             except SensorschedError:
                 raise
             except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
                 raise PlanningError(f"scheduler {label!r} failed: {e}") from e
-            _check_schedule(schedule, sched, scenario, label)
+            _check_schedule(schedule, sched, problem, label)
             plans.append((label, sched.name, oname, schedule))
     return plans
 
@@ -141,7 +130,7 @@ def _list(a: np.ndarray | None) -> list | None:
     return np.asarray(a).tolist()
 
 
-def trial_record(sweep: SweepPoint, trial: int, scenario: Scenario, P0: np.ndarray,
+def trial_record(sweep: SweepPoint, trial: int, problem: Problem, P0: np.ndarray,
                  plans: list[tuple[str, str, str, Schedule]],
                  point_peaks: list[np.ndarray | None] | None = None) -> dict[str, Any]:
     """The trials.jsonl record. ``point_peaks[k]`` (optional): per-point peaks of plan k, (N,), inf -> null."""
@@ -151,19 +140,19 @@ def trial_record(sweep: SweepPoint, trial: int, scenario: Scenario, P0: np.ndarr
     return {
         "sweep": sweep.label,
         "trial": trial,
-        "path_length": scenario.length,
-        "rate": scenario.rate,
-        "v_min": scenario.v_min,
-        "v_max": scenario.v_max,
+        "path_length": problem.length,
+        "rate": problem.rate,
+        "v_min": problem.v_min,
+        "v_max": problem.v_max,
         "duration": ev.duration,
         "window": ev.window,
         "initial_positions": [float(t) for t in ev.initial_positions],
         "initial_covariance": P0.tolist(),
-        "W": scenario.W.tolist(),
+        "W": problem.W.tolist(),
         "points": [
             {"position": _num(p.position), "xy": list(p.xy), "intervals": [[iv.start, iv.end] for iv in p.intervals],
              "V": p.V}
-            for p in scenario.points
+            for p in problem.points
         ],
         "schedules": [
             {
@@ -173,6 +162,7 @@ def trial_record(sweep: SweepPoint, trial: int, scenario: Scenario, P0: np.ndarr
                 "alpha": s.alpha.tolist(),
                 "dwell": _list(s.dwell),
                 "bound": _num(s.bound),
+                "bounds": {k: _num(v) for k, v in s.bounds.items()},
                 "cycle_time": s.cycle_time,
                 "point_bounds": _list(s.point_bounds),
                 "diagnostics": _jsonable(dict(s.diagnostics)),
@@ -203,7 +193,7 @@ def _jsonable(x: Any) -> Any:
 class _Prepared:
     sweep: SweepPoint
     trial: int
-    scenario: Scenario
+    problem: Problem
     P0: np.ndarray
     plans: list[tuple[str, str, str, Schedule]]
     objectives: list[Objective]
@@ -211,26 +201,26 @@ class _Prepared:
 
 def _prepare(sweep: SweepPoint, trial: int, world: World, registry: Registry) -> _Prepared:
     spec = sweep.spec
-    scenario = build_scenario(spec, trial, world)
-    P0 = initial_covariance(spec, scenario)
-    plans = plan_all(spec, scenario, registry, world)
+    problem = build_scenario(spec, trial, world).problem
+    P0 = initial_covariance(spec, problem)
+    plans = plan_all(spec, problem, registry, world)
     objectives = [registry.get("objective", n)() for n in spec.eval_objectives]
-    return _Prepared(sweep, trial, scenario, P0, plans, objectives)  # type: ignore[arg-type]
+    return _Prepared(sweep, trial, problem, P0, plans, objectives)  # type: ignore[arg-type]
 
 
 def _finish(p: _Prepared, simulated: list[SimulationResult] | None) -> TrialOutput:
     """Rows and record of a prepared trial; ``simulated`` holds its plans' time-domain results."""
-    spec, scenario, objectives = p.sweep.spec, p.scenario, p.objectives
+    spec, problem, objectives = p.sweep.spec, p.problem, p.objectives
     rows: list[dict[str, Any]] = []
     peaks: list[np.ndarray | None] = []
     for k, (label, plugin, oname, schedule) in enumerate(p.plans):
-        bounds = [bound_for(schedule, o, scenario) for o in objectives]
+        bounds = [schedule.bound_on(o, problem.diagonal) for o in objectives]
         peak: np.ndarray | None = None
         for method in spec.evaluation.methods:
             if method == "simulate" and simulated is not None:
                 tuples = simulation_tuples(simulated[k], spec.evaluation.initial_positions, len(objectives))
             else:
-                tuples = _evaluator(method)(scenario, schedule, spec, objectives, p.P0)
+                tuples = _evaluator(method)(problem, schedule, spec, objectives, p.P0)
             for theta0, m, value, extra in tuples:
                 pp = extra.pop("point_peaks", None)
                 if pp is not None and method == "simulate":
@@ -251,9 +241,9 @@ def _finish(p: _Prepared, simulated: list[SimulationResult] | None) -> TrialOutp
                 row.update(extra)
                 rows.append(row)
         peaks.append(peak)
-    record = trial_record(p.sweep, p.trial, scenario, p.P0, p.plans, peaks)
+    record = trial_record(p.sweep, p.trial, problem, p.P0, p.plans, peaks)
     if spec.evaluation.series:
-        record["series"] = _series(spec, scenario, p.plans, objectives, p.P0)
+        record["series"] = _series(spec, problem, p.plans, objectives, p.P0)
     return rows, record
 
 
@@ -262,7 +252,7 @@ def _simulate_prepared(items: list[_Prepared]) -> list[list[SimulationResult]]:
     if not items or "simulate" not in items[0].sweep.spec.evaluation.methods:
         return [None] * len(items)  # type: ignore[list-item]
     ev = items[0].sweep.spec.evaluation
-    cases = [(p.scenario, s.profile, p.P0) for p in items for (_, _, _, s) in p.plans]
+    cases = [(p.problem, s.profile, p.P0) for p in items for (_, _, _, s) in p.plans]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", WindowWarning)
         res = simulate_many(cases, initial_positions=ev.initial_positions, duration=ev.duration,
@@ -280,7 +270,7 @@ def evaluate_trial(sweep: SweepPoint, trial: int, world: World, registry: Regist
     return _finish(p, _simulate_prepared([p])[0])
 
 
-def _series(spec: Spec, scenario: Scenario, plans: list[tuple[str, str, str, Schedule]],
+def _series(spec: Spec, problem: Problem, plans: list[tuple[str, str, str, Schedule]],
             objectives: list[Objective], P0: np.ndarray) -> list[dict[str, Any]]:
     """Objective at every sample instant, before and after its update, from the first initial position."""
     ev = spec.evaluation
@@ -288,7 +278,7 @@ def _series(spec: Spec, scenario: Scenario, plans: list[tuple[str, str, str, Sch
     for label, _plugin, oname, schedule in plans:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", WindowWarning)
-            res = simulate(scenario, schedule.profile, initial_positions=ev.initial_positions[:1],
+            res = simulate(problem, schedule.profile, initial_positions=ev.initial_positions[:1],
                            duration=ev.duration, window=ev.window, objectives=objectives, initial_covariance=P0,
                            series=True)
         assert res.series is not None and res.series_post is not None

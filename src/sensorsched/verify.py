@@ -19,11 +19,11 @@ from typing import Any
 import numpy as np
 
 from .errors import ResultsError
-from .evaluate.simulate import observation_mask, run_kernel, sample_instants, window_start
+from .evaluate.simulate import run_kernel, sample_instants, window_start
+from .intervals import SensingInterval, observation_mask
 from .profile import VelocityProfile
 from .registry import get_registry
 from .results import read_results_csv
-from .scenario import SensingInterval
 
 __all__ = ["Mismatch", "verify_directory"]
 
@@ -75,29 +75,21 @@ def _resimulate(rec: dict[str, Any], sched: dict[str, Any], objectives: list[str
     return run_kernel(Wb, np.broadcast_to(V, (B, N)), Pb, observed, rate, k0, objs).values  # type: ignore[arg-type]
 
 
-class _RecordedPath:
-    """Stands in for the path of a trial record: the exact evaluator needs only the length."""
+def _problem_of(rec: dict[str, Any]) -> Any:
+    from .problem import Point, Problem
 
-    def __init__(self, length: float):
-        self.length = length
-
-
-def _scenario_of(rec: dict[str, Any]) -> Any:
-    from .scenario import Point, Scenario
-
-    L = float(rec["path_length"])
     pts = tuple(Point(tuple(p.get("xy") or (0.0, 0.0)), p["position"] if p["position"] is not None else math.nan,
                       tuple(SensingInterval(float(a), float(b)) for a, b in p["intervals"]), float(p["V"]))
                 for p in rec["points"])
-    return Scenario(_RecordedPath(L), None, pts, np.array(rec["W"], dtype=float),  # type: ignore[arg-type]
-                    float(rec["rate"]), float(rec["v_min"]), float(rec["v_max"]))
+    return Problem.of(pts, np.array(rec["W"], dtype=float), rate=float(rec["rate"]),
+                      length=float(rec["path_length"]), v_min=float(rec["v_min"]), v_max=float(rec["v_max"]))
 
 
 def _re_exact(rec: dict[str, Any], sched: dict[str, Any], objectives: list[str]) -> np.ndarray:
     from .evaluate.periodic import steady_state
 
     reg = get_registry()
-    sc = _scenario_of(rec)
+    sc = _problem_of(rec)
     prof = VelocityProfile(np.array(sched["alpha"], dtype=float), sc.length)
     objs = [reg.get("objective", o)() for o in objectives]
     res = steady_state(sc, prof, objs,  # type: ignore[arg-type]

@@ -110,11 +110,11 @@ def test_trials_jsonl_holds_point_peaks_and_results_the_time_average(registry, t
     records = [json.loads(line) for line in (tmp_path / "out" / "trials.jsonl").read_text().splitlines()]
     assert len(records) == 2
     objs = [registry.get("objective", n)() for n in spec.eval_objectives]
-    from sensorsched.build import build_scenario, world_of
+    from sensorsched.build import build_problem, world_of
 
     world = world_of(spec, registry)
     for rec in records:
-        sc = build_scenario(spec, rec["trial"], world)
+        sc = build_problem(spec, rec["trial"], world)
         for s in rec["schedules"]:
             profile = VelocityProfile(np.array(s["alpha"]), sc.length)
             sim = simulate(sc, profile, initial_positions=rec["initial_positions"], duration=300.0,

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sensorsched.geometry import find_overlaps, segment_overlaps, sensing_intervals
-from sensorsched.scenario import SensingInterval
+from sensorsched.geometry import sensing_intervals
+from sensorsched.intervals import find_overlaps, segment_overlaps
+from sensorsched.problem import SensingInterval
 
 
 def _circle_and(registry, footprint, **kw):

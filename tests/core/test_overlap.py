@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 from sensorsched import PlanningError, ScenarioError
-from sensorsched.build import build_scenario, world_of
+from sensorsched.build import build_problem, world_of
 from sensorsched.evaluate.simulate import sample_instants, simulate
-from sensorsched.geometry import find_overlaps, sensing_intervals
+from sensorsched.geometry import sensing_intervals
+from sensorsched.intervals import find_overlaps
 from sensorsched.kalman import riccati_update
+from sensorsched.problem import Point, Problem
 from sensorsched.profile import VelocityProfile
-from sensorsched.scenario import Point, Scenario
 from sensorsched.spec import parse_spec
 
 
@@ -25,10 +26,10 @@ def _scenario(registry, path, footprint, xy, W, V=4.0, v_max=30.0):
     ivs = sensing_intervals(path, footprint, xy)
     pts = tuple(Point((float(a), float(b)), float("nan"), tuple(iv), V)
                 for (a, b), iv in zip(xy, ivs, strict=True))
-    return Scenario(path, footprint, pts, np.asarray(W, dtype=float), 1.0, 0.1, v_max)
+    return Problem.of(pts, np.asarray(W, dtype=float), rate=1.0, length=path.length, v_min=0.1, v_max=v_max)
 
 
-def _dense_reference(sc: Scenario, profile: VelocityProfile, theta0: float, duration: float, P0: np.ndarray):
+def _dense_reference(sc: Problem, profile: VelocityProfile, theta0: float, duration: float, P0: np.ndarray):
     """Textbook Kalman covariance: growth W dt, then one update with H stacking every observed row."""
     times = sample_instants(duration, sc.rate)
     theta = profile.positions(np.array([theta0]), times)[0]
@@ -112,8 +113,7 @@ def test_two_intervals_halve_the_gap(registry):
     path = _hairpin(registry)
     fp = registry.get("footprint", "disk")(radius=8.0)
     both = _scenario(registry, path, fp, [(100.0, 5.0)], [0.5], v_max=5.0)
-    one = Scenario(path, fp, (Point((100.0, 5.0), float("nan"), both.points[0].intervals[:1], 4.0),),
-                   np.array([0.5]), 1.0, 0.1, 5.0)
+    one = both.replace(points=(Point((100.0, 5.0), float("nan"), both.points[0].intervals[:1], 4.0),))
     profile = VelocityProfile(np.full(41, 1 / 5.0), both.length)
     trace = registry.get("objective", "trace")()
     kw = dict(initial_positions=[0.0, 50.0], duration=800.0, window=300.0, objectives=[trace])
@@ -142,16 +142,16 @@ def test_overlap_error_refuses_and_allow_builds_a_stacked_scenario(registry):
         world = world_of(spec, registry)
         if mode == "error":
             with pytest.raises(ScenarioError, match="points 0 and 1 overlap.*overlap: allow"):
-                build_scenario(spec, 0, world)
+                build_problem(spec, 0, world)
         else:
-            sc = build_scenario(spec, 0, world)
+            sc = build_problem(spec, 0, world)
             assert find_overlaps(sc.intervals, sc.length) == [(0, 1)]
 
 
 def test_require_disjoint_single_intervals(registry, tiny):
     tiny.require_disjoint_single_intervals("knockdown")  # the paper's geometry passes
     spec = parse_spec(_spec("allow"), registry=registry)
-    sc = build_scenario(spec, 0, world_of(spec, registry))
+    sc = build_problem(spec, 0, world_of(spec, registry))
     with pytest.raises(PlanningError, match=r"^knockdown: .*points 0 and 1 overlap"):
         sc.require_disjoint_single_intervals("knockdown")
     path = _hairpin(registry)

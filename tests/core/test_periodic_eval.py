@@ -15,7 +15,6 @@ from sensorsched.evaluate.periodic import (
 from sensorsched.evaluate.simulate import simulate
 from sensorsched.kalman import riccati_update
 from sensorsched.profile import VelocityProfile, is_whole, pad_to_whole
-from sensorsched.scenario import Scenario
 from sensorsched.testing import seeded_rng, tiny_scenario
 
 
@@ -115,8 +114,8 @@ def test_mobius_path_equals_dare_path(objectives):
         np.testing.assert_allclose(a.values, b.values, rtol=1e-9)
 
 
-def _with_W(sc: Scenario, W: np.ndarray) -> Scenario:
-    return Scenario(sc.path, sc.footprint, sc.points, W, sc.rate, sc.v_min, sc.v_max)
+def _with_W(sc, W: np.ndarray):
+    return sc.replace(points=sc.points, W=W)
 
 
 @pytest.mark.parametrize("full", [False, True])

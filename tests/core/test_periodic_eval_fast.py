@@ -12,12 +12,11 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from sensorsched import Objective
+from sensorsched import Objective, Problem
 from sensorsched.evaluate import periodic
 from sensorsched.evaluate.periodic import cycle_covariances, lifted_dare, pad_profile, phase_patterns, steady_state
 from sensorsched.evaluate.simulate import observation_mask
 from sensorsched.profile import VelocityProfile
-from sensorsched.scenario import Scenario
 from sensorsched.testing import seeded_rng, tiny_scenario
 
 
@@ -56,11 +55,11 @@ class NegTrace(Objective):
         return -var.sum(axis=-1)
 
 
-def with_W(sc: Scenario, W: np.ndarray) -> Scenario:
-    return Scenario(sc.path, sc.footprint, sc.points, W, sc.rate, sc.v_min, sc.v_max)
+def with_W(sc: Problem, W: np.ndarray) -> Problem:
+    return sc.replace(points=sc.points, W=W)
 
 
-def se_W(sc: Scenario, length: float, nugget: float = 0.01, groups: np.ndarray | None = None,
+def se_W(sc: Problem, length: float, nugget: float = 0.01, groups: np.ndarray | None = None,
          leak: float = 0.0) -> np.ndarray:
     """Squared-exponential W over arc distance; points in different ``groups`` uncorrelated (+ ``leak``)."""
     pos = sc.positions
@@ -75,7 +74,7 @@ def se_W(sc: Scenario, length: float, nugget: float = 0.01, groups: np.ndarray |
     return W + nugget * w.mean() * np.eye(sc.N)
 
 
-def random_case(rng, n: int, full: bool, length: float = 80.0) -> tuple[Scenario, VelocityProfile]:
+def random_case(rng, n: int, full: bool, length: float = 80.0) -> tuple[Problem, VelocityProfile]:
     pos = np.sort(rng.choice(np.arange(20, 480, 40), n, replace=False)).astype(float)
     sc = tiny_scenario(positions=pos, W=rng.uniform(0.05, 1, n), v_max=float(rng.uniform(10, 50)))
     if full:
@@ -84,7 +83,7 @@ def random_case(rng, n: int, full: bool, length: float = 80.0) -> tuple[Scenario
     return sc, VelocityProfile(alpha, sc.length)
 
 
-def brute_pattern_values(sc: Scenario, prof: VelocityProfile, objectives) -> tuple[np.ndarray, np.ndarray]:
+def brute_pattern_values(sc: Problem, prof: VelocityProfile, objectives) -> tuple[np.ndarray, np.ndarray]:
     """Every distinct pattern solved on the whole W (one block), objectives at every instant: (P, M), (P, N)."""
     prof, _ = pad_profile(sc, prof)
     _, obs = phase_patterns(sc, prof)

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sensorsched import ScenarioError, SpecError
-from sensorsched.build import build_scenario, world_of
+from sensorsched.build import build_problem, world_of
 from sensorsched.kalman import update_diagonal, update_matrix
 from sensorsched.spec import parse_spec
 
@@ -44,7 +44,7 @@ def test_random_valid_specs_load_and_build(v):
     sc["path"]["perimeter"] = v["perimeter"]
     raw["schedulers"][0]["segments"] = v["segments"]
     spec = parse_spec(raw, source="random.yaml")
-    s = build_scenario(spec, 0, world_of(spec))
+    s = build_problem(spec, 0, world_of(spec))
     assert s.N == v["count"] and np.all(s.V == v["V"])
 
 
@@ -79,7 +79,7 @@ def test_mutated_specs_give_clean_errors(path, value, delete):
         node[path[-1]] = value
     try:
         spec = parse_spec(raw, source="mutated.yaml")
-        build_scenario(spec, 0, world_of(spec))
+        build_problem(spec, 0, world_of(spec))
     except SpecError as e:
         msg = str(e)
         assert msg.startswith("mutated.yaml") and "\n" not in msg, msg

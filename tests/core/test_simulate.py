@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from sensorsched.evaluate.simulate import observation_mask, run_kernel, simulate
+from sensorsched.problem import SensingInterval
 from sensorsched.profile import VelocityProfile
-from sensorsched.scenario import SensingInterval
 
 
 def _objs(registry):

@@ -11,9 +11,9 @@ import pytest
 import yaml
 
 from sensorsched import ScenarioError, SpecError
-from sensorsched.build import build_scenario, world_of
+from sensorsched.build import build_problem, world_of
 from sensorsched.experiment import run
-from sensorsched.geometry import find_overlaps
+from sensorsched.intervals import find_overlaps
 from sensorsched.spec import expand_sweep, load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -64,7 +64,7 @@ def test_trial_seed_does_not_depend_on_trial_count():
     s3, s9 = load_spec(CONST, trials=3), load_spec(CONST, trials=9)
     w3, w9 = world_of(s3), world_of(s9)
     for t in range(3):
-        a, b = build_scenario(s3, t, w3), build_scenario(s9, t, w9)
+        a, b = build_problem(s3, t, w3), build_problem(s9, t, w9)
         assert np.array_equal(a.positions, b.positions) and np.array_equal(a.W, b.W)
 
 
@@ -93,7 +93,7 @@ def test_random_points_never_overlap(sampler):
     spec = load_spec(CONST, overrides=[f"points.sampler={sampler}", "points.count=9"])
     world = world_of(spec)
     for t in range(5):
-        sc = build_scenario(spec, t, world)
+        sc = build_problem(spec, t, world)
         assert sc.N == 9 and not find_overlaps(sc.intervals, sc.length)
         assert np.all(np.diff(sc.positions) > 0) and np.all((sc.W >= 0) & (sc.W <= 1))
 
@@ -101,7 +101,7 @@ def test_random_points_never_overlap(sampler):
 def test_whole_set_rejection_is_bounded():
     spec = load_spec(CONST, overrides=["points.count=16", "points.max_attempts=20"])
     with pytest.raises(ScenarioError, match="in 20 attempts.*sequential"):
-        build_scenario(spec, 0, world_of(spec))
+        build_problem(spec, 0, world_of(spec))
 
 
 def test_workers_send_the_stored_json_with_non_finite_record_numbers_as_null():

@@ -30,7 +30,7 @@ def paper_circle(v_max: float, *, orientation: str = "travel",
                  positions=(40.0, 130.0, 210.0, 290.0, 370.0, 450.0), W=(0.9, 0.2, 0.5, 0.05, 0.7, 0.35)):
     """The paper's 500 m circle with the 30 m x 17.32 m footprint (optionally axis-aligned)."""
     from sensorsched.geometry import sensing_intervals
-    from sensorsched.scenario import Point, Scenario
+    from sensorsched.problem import Point
 
     sc = tiny_scenario(positions=positions, W=W, v_max=v_max)
     if orientation == "travel":
@@ -39,9 +39,10 @@ def paper_circle(v_max: float, *, orientation: str = "travel",
 
     fp = get_registry().get("footprint", "camera-rectangle")(along=30.0, across=17.32, orientation="axes")
     xy = np.array([p.xy for p in sc.points])
-    ivs = sensing_intervals(sc.path, fp, xy)
+    path = get_registry().get("path", "circle")(perimeter=500.0)
+    ivs = sensing_intervals(path, fp, xy)
     pts = tuple(Point(p.xy, p.position, tuple(iv), p.V) for p, iv in zip(sc.points, ivs, strict=True))
-    return Scenario(sc.path, fp, pts, sc.W, sc.rate, sc.v_min, sc.v_max)
+    return sc.replace(points=pts)
 
 
 def _rows_hold(sc, sched, rtol=1e-9):

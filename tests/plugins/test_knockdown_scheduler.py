@@ -12,9 +12,9 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from sensorsched import PlanningError, Point, Scenario, SensingInterval
+from sensorsched import PlanningError, Point, SensingInterval
 from sensorsched.evaluate.simulate import WindowWarning, observation_mask, sample_instants, simulate
-from sensorsched.geometry import find_overlaps
+from sensorsched.intervals import find_overlaps
 from sensorsched.lp import shared_segments
 from sensorsched.profile import pad_to_whole
 from sensorsched.testing import check_scheduler, tiny_scenario
@@ -194,7 +194,7 @@ def test_overlapping_regions_use_pulp_and_keep_the_guarantees(registry):
 def test_full_W_reports_diagonal_bounds_only(registry):
     sc0 = tiny_scenario(positions=(40.0, 200.0), W=(0.5, 0.5))
     W = np.array([[0.5, 0.2], [0.2, 0.5]])
-    sc = Scenario(sc0.path, sc0.footprint, sc0.points, W, sc0.rate, sc0.v_min, sc0.v_max)
+    sc = sc0.replace(points=sc0.points, W=W)
     s = Knockdown().plan(sc, _objective())
     assert s.bound is None and s.diagnostics["bounds"] == {} and s.point_bounds.shape == (2,)
     res = simulate(sc, s.profile, initial_positions=[0.0, 7.0], duration=40 * s.cycle_time,
@@ -206,11 +206,11 @@ def test_refuses_points_with_several_or_no_intervals(registry):
     sc0 = tiny_scenario(positions=(40.0, 200.0), W=(0.5, 0.5))
     p = sc0.points[1]
     two = Point(p.xy, p.position, (SensingInterval(190.0, 195.0), SensingInterval(205.0, 210.0)), p.V)
-    sc = Scenario(sc0.path, sc0.footprint, (sc0.points[0], two), sc0.W, sc0.rate, sc0.v_min, sc0.v_max)
+    sc = sc0.replace(points=(sc0.points[0], two))
     with pytest.raises(PlanningError, match="point 1 has 2 sensing intervals"):
         Knockdown().plan(sc, _objective())
     none = Point(p.xy, p.position, (), p.V)
-    sc = Scenario(sc0.path, sc0.footprint, (sc0.points[0], none), sc0.W, sc0.rate, sc0.v_min, sc0.v_max)
+    sc = sc0.replace(points=(sc0.points[0], none))
     with pytest.raises(PlanningError, match="point 1 is never inside the footprint"):
         Knockdown().plan(sc, _objective())
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sensorsched import PlanningError
+from sensorsched import PlanningError, Problem
 from sensorsched.evaluate.periodic import steady_state
 from sensorsched.profile import is_whole
-from sensorsched.scenario import Scenario
 from sensorsched.testing import check_scheduler, seeded_rng, tiny_scenario
 
 
@@ -29,7 +28,7 @@ def KD(reg):
     return reg.get("scheduler", "knockdown")
 
 
-def correlated(rng, n: int = 6, length: float = 80.0, nugget: float = 0.01, v_max: float = 30.0) -> Scenario:
+def correlated(rng, n: int = 6, length: float = 80.0, nugget: float = 0.01, v_max: float = 30.0) -> Problem:
     """The paper's circle, W_ij = sqrt(W_i W_j) exp(-d_ij^2 / (2 l^2)) over arc distance, plus a nugget."""
     while True:
         pos = np.sort(rng.uniform(0, 500, n))
@@ -41,7 +40,7 @@ def correlated(rng, n: int = 6, length: float = 80.0, nugget: float = 0.01, v_ma
     s = np.sqrt(w)
     W = s[:, None] * s[None, :] * np.exp(-(d**2) / (2 * length**2)) + nugget * w.mean() * np.eye(n)
     sc = tiny_scenario(positions=pos, W=w, v_max=v_max)
-    return Scenario(sc.path, sc.footprint, sc.points, W, sc.rate, sc.v_min, sc.v_max)
+    return sc.replace(points=sc.points, W=W)
 
 
 def test_contract(PR):

@@ -73,9 +73,9 @@ import numpy as np
 
 from ..errors import EvaluationError
 from ..interfaces import Objective
+from ..intervals import observation_mask, pieces
+from ..problem import Problem
 from ..profile import VelocityProfile, ceil_samples, is_whole, pad_to_whole
-from ..scenario import Scenario
-from .simulate import observation_mask
 
 __all__ = ["PeriodicResult", "phase_patterns", "pad_profile", "steady_state", "cycle_covariances",
            "lifted_dare", "solve_lifted", "COND_LIMIT"]
@@ -157,7 +157,7 @@ def _one_blas_thread() -> Iterator[None]:
 
 
 # --- padding and phases ---------------------------------------------------------------------------
-def pad_profile(scenario: Scenario, profile: VelocityProfile) -> tuple[VelocityProfile, bool]:
+def pad_profile(problem: Problem, profile: VelocityProfile) -> tuple[VelocityProfile, bool]:
     """``profile`` padded to a whole number of sampling periods, on segments outside every region.
 
     When those segments cannot absorb the extra time within v_min (or there are none: every segment
@@ -169,38 +169,38 @@ def pad_profile(scenario: Scenario, profile: VelocityProfile) -> tuple[VelocityP
     EvaluationError
         When the whole path at v_min cannot absorb the extra time.
     """
-    if is_whole(profile.cycle_time, scenario.rate):
+    if is_whole(profile.cycle_time, problem.rate):
         return profile, False
-    ov = scenario.segment_overlaps(profile.segments)
+    ov = problem.segment_overlaps(profile.segments)
     free = np.bincount(ov.indices[ov.data > 0], minlength=profile.segments) == 0
-    a_max = 1.0 / scenario.v_min
-    target = float(ceil_samples(profile.cycle_time, scenario.rate)) / scenario.rate
+    a_max = 1.0 / problem.v_min
+    target = float(ceil_samples(profile.cycle_time, problem.rate)) / problem.rate
     room = float(np.sum(np.maximum(a_max - profile.alpha[free], 0.0))) * profile.segment_length
     try:
         if room >= (target - profile.cycle_time) * (1 + 1e-9):
-            return pad_to_whole(profile, scenario.rate, free, a_max)
+            return pad_to_whole(profile, problem.rate, free, a_max)
         alpha = np.array(profile.alpha)
         alpha[free] = np.maximum(alpha[free], a_max)
         slowed = VelocityProfile(alpha, profile.length)
-        if is_whole(slowed.cycle_time, scenario.rate):
+        if is_whole(slowed.cycle_time, problem.rate):
             return slowed, True
-        out, _ = pad_to_whole(slowed, scenario.rate, ~free, a_max)
+        out, _ = pad_to_whole(slowed, problem.rate, ~free, a_max)
         return out, True
     except ValueError as e:
         raise EvaluationError(f"exact evaluator: {e}") from None
 
 
-def _samples(scenario: Scenario, profile: VelocityProfile) -> int:
-    if not is_whole(profile.cycle_time, scenario.rate):
+def _samples(problem: Problem, profile: VelocityProfile) -> int:
+    if not is_whole(profile.cycle_time, problem.rate):
         raise EvaluationError(f"exact evaluator: a cycle of {profile.cycle_time:.12g} s is not a whole "
-                              f"number of sampling periods at {scenario.rate:g} Hz (pad it first)")
-    return int(ceil_samples(profile.cycle_time, scenario.rate))
+                              f"number of sampling periods at {problem.rate:g} Hz (pad it first)")
+    return int(ceil_samples(profile.cycle_time, problem.rate))
 
 
-def _phase_points(scenario: Scenario, profile: VelocityProfile) -> np.ndarray:
+def _phase_points(problem: Problem, profile: VelocityProfile) -> np.ndarray:
     """One phase (s, in [0, dt)) in every gap between consecutive merged phase events, in cyclic order."""
-    dt = 1.0 / scenario.rate
-    bounds = [b for ivs in scenario.intervals for iv in ivs for b in (iv.start, iv.end)]
+    dt = 1.0 / problem.rate
+    bounds = [b for ivs in problem.intervals for iv in ivs for b in (iv.start, iv.end)]
     if not bounds:
         return np.array([0.5 * dt])
     ev = np.sort(np.mod(profile.time_at(np.array(bounds, dtype=float)), dt))
@@ -233,25 +233,13 @@ class _Patterns:
         return k.astype(np.int64) * self.N + pt
 
 
-def _pieces(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    a, b, who = [], [], []
-    for i, ivs in enumerate(scenario.intervals):
-        for iv in ivs:
-            for s, e in iv.pieces(scenario.length):
-                a.append(s)
-                b.append(e)
-                who.append(i)
-    order = np.argsort(a, kind="stable")
-    return np.array(a, dtype=float)[order], np.array(b, dtype=float)[order], np.array(who, dtype=np.int64)[order]
-
-
-def _pattern_set(scenario: Scenario, profile: VelocityProfile) -> _Patterns:
+def _pattern_set(problem: Problem, profile: VelocityProfile) -> _Patterns:
     """The observations at every representative phase (same membership test as ``observation_mask``)."""
-    K = _samples(scenario, profile)
-    N = scenario.N
-    dt = 1.0 / scenario.rate
-    phases = _phase_points(scenario, profile)
-    a_s, b_s, w_s = _pieces(scenario)
+    K = _samples(problem, profile)
+    N = problem.N
+    dt = 1.0 / problem.rate
+    phases = _phase_points(problem, profile)
+    a_s, b_s, w_s = pieces(problem.intervals, problem.length, sort=True)
     disjoint = a_s.size == 0 or bool(np.all(a_s[1:] >= b_s[:-1]))
     ks, pts, counts = [], [], np.zeros(phases.size, dtype=np.int64)
     chunk = max(1, int(2_000_000 // max(K * (1 if disjoint else N), 1)))
@@ -268,7 +256,7 @@ def _pattern_set(scenario: Scenario, profile: VelocityProfile) -> _Patterns:
             r, k = np.nonzero(hit)
             pt = w_s[jj[r, k]]
         else:
-            mask = observation_mask(scenario.intervals, scenario.length, theta)
+            mask = observation_mask(problem.intervals, problem.length, theta)
             r, k, pt = np.nonzero(mask)
         ks.append(k)
         pts.append(pt)
@@ -279,7 +267,7 @@ def _pattern_set(scenario: Scenario, profile: VelocityProfile) -> _Patterns:
     return _Patterns(phases, ptr, k_all, pt_all, K, N)
 
 
-def phase_patterns(scenario: Scenario, profile: VelocityProfile) -> tuple[np.ndarray, np.ndarray]:
+def phase_patterns(problem: Problem, profile: VelocityProfile) -> tuple[np.ndarray, np.ndarray]:
     """Every distinct observation pattern of a cycle, with a representative phase (dense; small cases).
 
     ``profile.cycle_time * rate`` must be whole (K samples a cycle).
@@ -289,7 +277,7 @@ def phase_patterns(scenario: Scenario, profile: VelocityProfile) -> tuple[np.nda
     phases : (P,) s, in [0, 1 / rate)
     observed : (P, K, N) bool, point i observed at sample k = 0 .. K-1 (at time phase + k / rate)
     """
-    pat = _pattern_set(scenario, profile)
+    pat = _pattern_set(problem, profile)
     ids, first = _distinct([pat.codes(p) for p in range(pat.phases.size)])
     out = np.zeros((len(first), pat.K, pat.N), dtype=bool)
     for q, p in enumerate(first):
@@ -486,7 +474,7 @@ class _Element:
 def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: int, dt: float) -> None:
     """Solve the lifted DARE of every element (batched by block size); fills ``X`` and ``Gt``.
 
-    ``W`` (N, N) and ``V`` (N,) are the scenario's; each element's block is ``W[idx][:, idx]``. Blocks of
+    ``W`` (N, N) and ``V`` (N,) are the problem's; each element's block is ``W[idx][:, idx]``. Blocks of
     at least ``_WARM_MIN`` points are solved one sub-pattern after the other, each from the previous
     one's covariance by plain fixed-point iteration of the lifted cycle map (neighbouring patterns differ
     by a few observations, and the iteration contracts fast); doubling is the fallback and the start.
@@ -789,7 +777,7 @@ def _diagonal_at(q: int, events: np.ndarray, key: np.ndarray, ks: np.ndarray, po
 
 # --- the evaluator ------------------------------------------------------------------------------------
 def steady_state(
-    scenario: Scenario,
+    problem: Problem,
     profile: VelocityProfile,
     objectives: Sequence[Objective],
     *,
@@ -797,11 +785,11 @@ def steady_state(
     method: Literal["auto", "mobius", "dare"] = "auto",
     patterns: Literal["worst", "all"] = "worst",
 ) -> PeriodicResult:
-    """Exact periodic steady state of ``profile`` on ``scenario``, worst case over every sampling phase.
+    """Exact periodic steady state of ``profile`` on ``problem``, worst case over every sampling phase.
 
     Parameters
     ----------
-    scenario : Scenario
+    problem : Problem
     profile : VelocityProfile
         Padded to a whole number of sampling periods first when needed.
     objectives : M objectives
@@ -819,20 +807,20 @@ def steady_state(
     """
     if patterns not in ("worst", "all"):
         raise ValueError(f"patterns must be 'worst' or 'all', got {patterns!r}")
-    prof, padded = pad_profile(scenario, profile)
-    pat = _pattern_set(scenario, prof)
+    prof, padded = pad_profile(problem, profile)
+    pat = _pattern_set(problem, prof)
     K, N = pat.K, pat.N
-    dt = 1.0 / scenario.rate
-    V = scenario.V
-    P0 = scenario.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
+    dt = 1.0 / problem.rate
+    V = problem.V
+    P0 = problem.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
     p0 = np.diag(P0) if P0.ndim == 2 else P0
     if method == "auto":
-        method = "mobius" if scenario.diagonal else "dare"
-    if method == "mobius" and not scenario.diagonal:
+        method = "mobius" if problem.diagonal else "dare"
+    if method == "mobius" and not problem.diagonal:
         raise EvaluationError("exact evaluator: the Mobius path needs a diagonal W")
     if method not in ("mobius", "dare"):
         raise ValueError(f"unknown method {method!r}")
-    w = scenario.W_diag
+    w = problem.W_diag
     noisy = w > 0
     codes = [pat.codes(p) for p in range(pat.phases.size)]
     ids, first = _distinct(codes)
@@ -850,7 +838,7 @@ def steady_state(
         values, worst_q, vals_q, peaks_q, point_peaks, solved = _mobius_values(ctx, w, objectives)
     else:
         with _one_blas_thread():
-            values, worst_q, vals_q, peaks_q, point_peaks, solved = _dare_values(ctx, scenario.W_matrix, objectives,
+            values, worst_q, vals_q, peaks_q, point_peaks, solved = _dare_values(ctx, problem.W_matrix, objectives,
                                                                                  patterns == "all")
     unobserved = np.asarray(unobserved_q.any(axis=0), dtype=bool)
     point_peaks = np.where(unobserved, np.inf, point_peaks)
@@ -1144,10 +1132,10 @@ def _values_whole(o: Objective, rule: str, blocks: list[np.ndarray], sub_ids: li
             col[q] = best
 
 
-def _exact_eval(scenario: Scenario, schedule: Any, spec: Any, objectives: list[Objective],
+def _exact_eval(problem: Problem, schedule: Any, spec: Any, objectives: list[Objective],
                 P0: np.ndarray) -> list[tuple[Any, int, float, dict]]:
     """The ``exact`` evaluator of trial.py: one row per objective, no initial position."""
-    res = steady_state(scenario, schedule.profile, objectives, initial_covariance=P0)
+    res = steady_state(problem, schedule.profile, objectives, initial_covariance=P0)
     return [(None, m, float(res.values[m]), {"cycle_time": res.cycle_time, "padded": bool(res.padded)})
             for m in range(len(objectives))]
 

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import interval_pieces
 from ..interfaces import Objective
+from ..intervals import observation_mask
 from ..kalman import update_diagonal, update_matrix
+from ..problem import Problem
 from ..profile import VelocityProfile
-from ..scenario import Scenario, SensingInterval
 
 __all__ = ["SimulationResult", "simulate", "sample_instants", "observation_mask", "run_kernel", "WindowWarning"]
 
@@ -79,28 +79,6 @@ def sample_instants(duration: float, rate: float) -> np.ndarray:
 def window_start(duration: float, window: float, rate: float) -> int:
     """Index of the first sample instant in [duration - window, duration]."""
     return max(int(np.ceil((duration - window) * rate * (1 - _TOL) - _TOL)), 0)
-
-
-def observation_mask(
-    intervals: Sequence[Sequence[SensingInterval]], length: float, theta: np.ndarray
-) -> np.ndarray:
-    """Which point is observed at which arc position: theta (shape S, in [0, L)) -> bool S + (N,)."""
-    a, b, who = interval_pieces(intervals, length)
-    out = np.zeros(theta.shape + (len(intervals),), dtype=bool)
-    if not a.size:
-        return out
-    order = np.argsort(a)
-    a_s, b_s, w_s = a[order], b[order], who[order]
-    if np.all(a_s[1:] >= b_s[:-1]):  # disjoint pieces: one binary search per sample
-        k = np.searchsorted(a_s, theta, side="right") - 1
-        kk = np.maximum(k, 0)
-        hit = (k >= 0) & (theta < b_s[kk])
-        idx = np.nonzero(hit)
-        out[idx + (w_s[kk[idx]],)] = True
-    else:  # overlapping regions: a point may share a sample with others
-        for s, e, i in zip(a_s, b_s, w_s, strict=True):
-            out[..., i] |= (theta >= s) & (theta < e)
-    return out
 
 
 def run_kernel(
@@ -264,7 +242,7 @@ class _Simpson:
 
 
 def simulate(
-    scenario: Scenario,
+    problem: Problem,
     profile: VelocityProfile,
     *,
     initial_positions: Sequence[float] | np.ndarray,
@@ -274,7 +252,7 @@ def simulate(
     initial_covariance: np.ndarray | None = None,
     series: bool = False,
 ) -> SimulationResult:
-    """Simulate ``profile`` on ``scenario`` from each initial arc position theta(0) (m).
+    """Simulate ``profile`` on ``problem`` from each initial arc position theta(0) (m).
 
     ``initial_covariance`` is (N,) variances or (N, N); default diag(V). The matrix path runs when W
     or the initial covariance is a full matrix. Returns a batch over the initial positions.
@@ -282,8 +260,8 @@ def simulate(
     if window > duration or window < 0:
         raise ValueError(f"window {window} s must lie within the run of {duration} s")
     theta0 = np.atleast_1d(np.asarray(initial_positions, dtype=float))
-    times = sample_instants(duration, scenario.rate)
-    k0 = window_start(duration, window, scenario.rate)
+    times = sample_instants(duration, problem.rate)
+    k0 = window_start(duration, window, problem.rate)
     if window < 2 * profile.cycle_time:
         warnings.warn(
             f"the steady-state window of {window:g} s holds fewer than two cycles of {profile.cycle_time:.4g} s",
@@ -291,18 +269,18 @@ def simulate(
             stacklevel=2,
         )
     theta = profile.positions(theta0, times)
-    observed = observation_mask(scenario.intervals, scenario.length, theta)
+    observed = observation_mask(problem.intervals, problem.length, theta)
     B = theta0.size
-    P0 = scenario.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
-    full = not scenario.diagonal or P0.ndim == 2
+    P0 = problem.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
+    full = not problem.diagonal or P0.ndim == 2
     if full:
-        W = np.broadcast_to(scenario.W_matrix, (B,) + scenario.W_matrix.shape)
+        W = np.broadcast_to(problem.W_matrix, (B,) + problem.W_matrix.shape)
         P = np.diag(P0) if P0.ndim == 1 else P0
     else:
-        W = np.broadcast_to(scenario.W_diag, (B, scenario.N))
+        W = np.broadcast_to(problem.W_diag, (B, problem.N))
         P = P0
-    V = np.broadcast_to(scenario.V, (B, scenario.N))
-    return run_kernel(W, V, P, observed, scenario.rate, k0, objectives, series=series,
+    V = np.broadcast_to(problem.V, (B, problem.N))
+    return run_kernel(W, V, P, observed, problem.rate, k0, objectives, series=series,
                       span=(duration - window, duration))
 
 
@@ -315,14 +293,14 @@ def _slice(res: SimulationResult, a: int, b: int) -> SimulationResult:
 
 
 def simulate_many(
-    cases: Sequence[tuple[Scenario, VelocityProfile, np.ndarray | None]],
+    cases: Sequence[tuple[Problem, VelocityProfile, np.ndarray | None]],
     *,
     initial_positions: Sequence[float] | np.ndarray,
     duration: float,
     window: float,
     objectives: Sequence[Objective],
 ) -> list[SimulationResult]:
-    """:func:`simulate` for many (scenario, profile, initial covariance) cases in few kernel calls.
+    """:func:`simulate` for many (problem, profile, initial covariance) cases in few kernel calls.
 
     Cases with the same number of points, sampling rate and kind of covariance (diagonal or full) advance
     together, so the per-sample Python work is paid once per group instead of once per case. Each
@@ -334,26 +312,26 @@ def simulate_many(
     B = theta0.size
     groups: dict[tuple, list[int]] = {}
     prepared = []
-    for i, (sc, prof, P0) in enumerate(cases):
-        P = sc.V if P0 is None else np.asarray(P0, dtype=float)
-        full = not sc.diagonal or P.ndim == 2
-        prepared.append((sc, prof, P, full))
-        groups.setdefault((sc.N, sc.rate, full), []).append(i)
+    for i, (problem, prof, P0) in enumerate(cases):
+        P = problem.V if P0 is None else np.asarray(P0, dtype=float)
+        full = not problem.diagonal or P.ndim == 2
+        prepared.append((problem, prof, P, full))
+        groups.setdefault((problem.N, problem.rate, full), []).append(i)
     out: list[SimulationResult | None] = [None] * len(cases)
     for (n, rate, full), idx in groups.items():
         times = sample_instants(duration, rate)
         k0 = window_start(duration, window, rate)
         obs, Ws, Vs, Ps = [], [], [], []
         for i in idx:
-            sc, prof, P, _ = prepared[i]
-            obs.append(observation_mask(sc.intervals, sc.length, prof.positions(theta0, times)))
+            problem, prof, P, _ = prepared[i]
+            obs.append(observation_mask(problem.intervals, problem.length, prof.positions(theta0, times)))
             if full:
-                Ws.append(np.broadcast_to(sc.W_matrix, (B, n, n)))
+                Ws.append(np.broadcast_to(problem.W_matrix, (B, n, n)))
                 Ps.append(np.broadcast_to(np.diag(P) if P.ndim == 1 else P, (B, n, n)))
             else:
-                Ws.append(np.broadcast_to(sc.W_diag, (B, n)))
+                Ws.append(np.broadcast_to(problem.W_diag, (B, n)))
                 Ps.append(np.broadcast_to(P, (B, n)))
-            Vs.append(np.broadcast_to(sc.V, (B, n)))
+            Vs.append(np.broadcast_to(problem.V, (B, n)))
         res = run_kernel(np.concatenate(Ws), np.concatenate(Vs), np.concatenate(Ps), np.concatenate(obs), rate, k0,
                          objectives, span=(duration - window, duration))
         for k, i in enumerate(idx):

@@ -21,19 +21,19 @@ from dataclasses import dataclass
 from typing import ClassVar, Literal
 
 import numpy as np
-from sensorsched import Objective, ParameterError, Scenario, Schedule, Scheduler
+from sensorsched import Objective, ParameterError, Problem, Schedule, Scheduler
 from sensorsched.lp import min_time_profile
 
 __all__ = ["Proportional", "required_times"]
 
 
-def required_times(scenario: Scenario, budget: float, min_samples: int) -> np.ndarray:
+def required_times(problem: Problem, budget: float, min_samples: int) -> np.ndarray:
     """Seconds per cycle each point's sensing region must be occupied, shape (N,)."""
-    W = scenario.W_diag
+    W = problem.W_diag
     total = float(W.sum())
-    share = budget * W / total if total > 0 else np.zeros(scenario.N)
-    through = scenario.region_lengths / scenario.v_max
-    return np.maximum.reduce([through, np.full(scenario.N, min_samples / scenario.rate), share])
+    share = budget * W / total if total > 0 else np.zeros(problem.N)
+    through = problem.region_lengths / problem.v_max
+    return np.maximum.reduce([through, np.full(problem.N, min_samples / problem.rate), share])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,9 +52,9 @@ class Proportional(Scheduler):
         if not (isinstance(self.min_samples, int) and self.min_samples >= 0):
             raise ParameterError("min_samples", f"must be a whole number >= 0, got {self.min_samples!r}")
 
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
-        required = required_times(scenario, self.budget, self.min_samples)
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        required = required_times(problem, self.budget, self.min_samples)
         # PlanningError (with the first point that cannot be served even at v_min) when infeasible
-        alpha, info = min_time_profile(scenario, required, self.segments, method=self.lp)
+        alpha, info = min_time_profile(problem, required, self.segments, method=self.lp)
         diagnostics = {"required_time": required.tolist(), "budget": self.budget, **info}
-        return Schedule.from_alpha(alpha, scenario.length, diagnostics=diagnostics)
+        return Schedule.from_alpha(alpha, problem.length, diagnostics=diagnostics)

@@ -7,7 +7,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, Scenario, Schedule, Scheduler
+from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -22,12 +22,12 @@ class SlowInRegions(Scheduler):
         if not self.speed > 0:
             raise ParameterError("speed", f"must be a positive speed in m/s, got {self.speed}")
 
-    def plan(self, scenario: Scenario, objective: Objective) -> Schedule:
+    def plan(self, problem: Problem, objective: Objective) -> Schedule:
         # This simple method ignores the objective; a real one would aim to minimise it.
-        if not scenario.v_min <= self.speed <= scenario.v_max:
+        if not problem.v_min <= self.speed <= problem.v_max:
             raise PlanningError(f"slow-in-regions: speed {self.speed} m/s is outside "
-                                f"[v_min, v_max] = [{scenario.v_min}, {scenario.v_max}] m/s")
-        overlap = scenario.segment_overlaps(self.segments)  # sparse (N, J), metres
+                                f"[v_min, v_max] = [{problem.v_min}, {problem.v_max}] m/s")
+        overlap = problem.segment_overlaps(self.segments)  # sparse (N, J), metres
         touched = np.asarray(overlap.sum(axis=0)).ravel() > 0
-        alpha = np.where(touched, 1.0 / self.speed, 1.0 / scenario.v_max)  # inverse speeds, s/m
-        return Schedule.from_alpha(alpha, scenario.length, diagnostics={"slow_segments": int(touched.sum())})
+        alpha = np.where(touched, 1.0 / self.speed, 1.0 / problem.v_max)  # inverse speeds, s/m
+        return Schedule.from_alpha(alpha, problem.length, diagnostics={"slow_segments": int(touched.sum())})

@@ -1,0 +1,232 @@
+"""The problem every scheduler plans on and every evaluator evaluates: plain, frozen value objects.
+
+A :class:`Problem` holds numbers only (no path or footprint objects): the points with their sensing
+intervals on each vehicle's path and their observation noise, the process noise W, the sampling rate and
+each vehicle's path length and limits. A trial record stores exactly this, so ``verify``, ``report`` and
+``export`` rebuild the same Problem from ``trials.jsonl`` alone.
+
+Units: metres, seconds, metres per second; W per second; covariances in the state's units squared.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import sparse
+
+from . import intervals as _iv
+from .intervals import SensingInterval
+
+__all__ = ["SensingInterval", "Point", "PointSet", "Vehicle", "Problem"]
+
+
+@dataclass(frozen=True)
+class Point:
+    """A point of interest: planar position ``xy`` (m), arc ``position`` on the first vehicle's path (m,
+    NaN when not on it), its sensing ``intervals`` along that path, and its observation noise variance
+    ``V`` (> 0)."""
+
+    xy: tuple[float, float]
+    position: float
+    intervals: tuple[SensingInterval, ...]
+    V: float
+
+
+@dataclass(frozen=True, eq=False)
+class PointSet:
+    """What a process model may use to build W: point coordinates and arc positions."""
+
+    xy: np.ndarray  # (N, 2), m
+    position: np.ndarray  # (N,), m; NaN for points off the path
+    path_length: float
+
+    def __len__(self) -> int:
+        return int(self.xy.shape[0])
+
+    def arc_distance(self) -> np.ndarray:
+        """Shortest distance along the closed path between every pair of points, (N, N) in m."""
+        d = np.abs(self.position[:, None] - self.position[None, :])
+        return np.minimum(d, self.path_length - d)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Vehicle:
+    """One vehicle: the ``length`` of its closed path (m) and its speed limits ``v_min`` < ``v_max`` (m/s)."""
+
+    length: float
+    v_min: float
+    v_max: float
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Everything a scheduler and an evaluator need about one trial.
+
+    Attributes
+    ----------
+    points : tuple of Point
+        The N points, with their sensing intervals on the first vehicle's path.
+    W : (N,) or (N, N) array
+        Process noise per second: the variances of a diagonal W, or the full symmetric PSD matrix.
+    rate : float
+        Sampling rate in Hz (samples at t_k = k / rate).
+    vehicles : tuple of Vehicle
+        The vehicles (one today); the first one's path is the one the points' intervals lie on.
+
+    Derived quantities (``V``, ``region_lengths``, ``segment_overlaps(J)``, ...) are computed from these
+    on first use and kept; treat every array as read-only.
+    """
+
+    points: tuple[Point, ...]
+    W: np.ndarray
+    rate: float
+    vehicles: tuple[Vehicle, ...]
+    _memo: dict[Any, Any] = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        w = np.array(self.W, dtype=float)
+        w.setflags(write=False)
+        object.__setattr__(self, "W", w)
+        object.__setattr__(self, "points", tuple(self.points))
+        object.__setattr__(self, "vehicles", tuple(self.vehicles))
+        n = len(self.points)
+        if w.shape not in ((n,), (n, n)):
+            raise ValueError(f"W has shape {w.shape} for {n} points")
+        if not self.vehicles:
+            raise ValueError("a problem needs at least one vehicle")
+
+    @classmethod
+    def of(cls, points: Sequence[Point], W: np.ndarray | Sequence[float], *, rate: float, length: float,
+           v_min: float, v_max: float) -> Problem:
+        """A problem with one vehicle on a path of ``length`` m."""
+        return cls(tuple(points), np.asarray(W, dtype=float), float(rate),
+                   (Vehicle(length=float(length), v_min=float(v_min), v_max=float(v_max)),))
+
+    def replace(self, **changes: Any) -> Problem:
+        """A copy with some fields replaced (``points``, ``W``, ``rate``, ``vehicles``)."""
+        kw: dict[str, Any] = {"points": self.points, "W": self.W, "rate": self.rate, "vehicles": self.vehicles}
+        kw.update(changes)
+        return Problem(**kw)
+
+    def _cached(self, key: Any, make: Any) -> Any:
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key]
+
+    # --- sizes, noise, the first vehicle ------------------------------------------------------------
+    @property
+    def N(self) -> int:
+        return len(self.points)
+
+    @property
+    def vehicle(self) -> Vehicle:
+        """The first vehicle."""
+        return self.vehicles[0]
+
+    @property
+    def length(self) -> float:
+        """Path length L of the first vehicle, m."""
+        return self.vehicles[0].length
+
+    @property
+    def v_min(self) -> float:
+        return self.vehicles[0].v_min
+
+    @property
+    def v_max(self) -> float:
+        return self.vehicles[0].v_max
+
+    @property
+    def V(self) -> np.ndarray:
+        """Observation noise variances, (N,)."""
+        return self._cached("V", lambda: np.array([p.V for p in self.points], dtype=float))
+
+    @property
+    def diagonal(self) -> bool:
+        """True when W is diagonal (given as a vector, or a matrix with zero off-diagonal entries)."""
+        return self._cached("diagonal", lambda: self.W.ndim == 1 or not np.any(self.W - np.diag(np.diag(self.W))))
+
+    @property
+    def W_diag(self) -> np.ndarray:
+        """The variances W_i, (N,)."""
+        return self._cached("W_diag", lambda: self.W.copy() if self.W.ndim == 1 else np.diag(self.W).copy())
+
+    @property
+    def W_matrix(self) -> np.ndarray:
+        """W as an (N, N) matrix."""
+        return self._cached("W_matrix", lambda: np.diag(self.W) if self.W.ndim == 1 else self.W.copy())
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Arc positions of the points (m), (N,)."""
+        return self._cached("positions", lambda: np.array([p.position for p in self.points], dtype=float))
+
+    def point_set(self) -> PointSet:
+        """The points as a process model sees them."""
+        return PointSet(np.array([p.xy for p in self.points], dtype=float), self.positions, self.length)
+
+    # --- sensing regions on the first vehicle's path -----------------------------------------------
+    @property
+    def intervals(self) -> tuple[tuple[SensingInterval, ...], ...]:
+        return tuple(p.intervals for p in self.points)
+
+    @property
+    def region_lengths(self) -> np.ndarray:
+        """|F_i|: total arc length (m) from which each point is sensed, (N,)."""
+        return self._cached("region_lengths", lambda: _iv.region_lengths(self.intervals, self.length))
+
+    @property
+    def union_length(self) -> float:
+        """Length (m) of the union of all sensing regions along the path (overlaps counted once)."""
+        return self._cached("union_length", lambda: _iv.union_length(self.intervals, self.length))
+
+    @property
+    def single_interval(self) -> bool:
+        """True when every point has exactly one sensing interval."""
+        return all(len(p.intervals) == 1 for p in self.points)
+
+    def segment_overlaps(self, segments: int) -> sparse.csr_array:
+        """|segment_j ∩ F_i| in m for J = ``segments`` equal segments: sparse (N, J), kept per J.
+
+        Treat the result as read-only: it is shared by every caller for this problem.
+        """
+        return self._cached(("overlaps", segments),
+                            lambda: _iv.segment_overlaps(self.intervals, self.length, segments))
+
+    def require_disjoint_single_intervals(self, who: str) -> None:
+        """Refuse geometry outside the paper's assumption: one sensing interval per point, none overlapping.
+
+        Schedulers whose method or bound needs that assumption call this first in ``plan``.
+
+        Parameters
+        ----------
+        who : str
+            The caller's name (e.g. the scheduler's registered name), put at the head of the message.
+
+        Raises
+        ------
+        PlanningError
+            Naming the first point with other than one interval, or the first pair of points whose
+            sensing regions share a stretch of positive length.
+        """
+        from .errors import PlanningError
+
+        found = _iv.single_interval_problems(self.intervals, self.length)
+        if found is None:
+            return
+        kind, info = found
+        if kind == "count":
+            i, n = info
+            raise PlanningError(
+                f"{who}: needs exactly one sensing interval per point, but point {i} has {n} "
+                "(its region is entered more than once per cycle); use a scheduler that handles "
+                "multi-interval regions"
+            )
+        i, j, count = info
+        raise PlanningError(
+            f"{who}: needs sensing regions that do not overlap, but the regions of points {i} and {j} "
+            f"overlap ({count} overlapping pair(s)); use a scheduler that handles overlapping regions"
+        )

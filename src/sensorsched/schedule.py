@@ -1,0 +1,82 @@
+"""A scheduler's plan: the inverse-speed profile and what the scheduler guarantees about it."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .profile import VelocityProfile
+
+if TYPE_CHECKING:
+    from .interfaces import Objective
+
+__all__ = ["Schedule"]
+
+
+@dataclass(frozen=True, eq=False)
+class Schedule:
+    """A scheduler's plan: the inverse-speed profile and what the scheduler knows about it.
+
+    Attributes
+    ----------
+    profile : VelocityProfile
+        The J inverse speeds (s/m).
+    dwell : (N,) int array or None
+        Observations per cycle d_i the scheduler planned for, where it has them.
+    bounds : mapping of objective name to float
+        Guaranteed bounds on the steady-state objectives, for any sampling phase (e.g.
+        ``{"spectral-radius": 21.7}``); only for the objectives the scheduler can bound.
+    point_bounds : (N,) array or None
+        Guaranteed bounds on each point's steady-state variance (valid for diagonal W). For a diagonal
+        W they bound every monotone objective missing from ``bounds`` too (:meth:`bound_on`).
+    diagnostics : mapping
+        Free-form JSON-serialisable facts (LP path, solver, iterations, ...).
+    """
+
+    profile: VelocityProfile
+    dwell: np.ndarray | None = None
+    bounds: Mapping[str, float] = field(default_factory=dict)
+    point_bounds: np.ndarray | None = None
+    diagnostics: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "bounds", {str(k): float(v) for k, v in dict(self.bounds).items()
+                                            if v is not None})
+
+    @property
+    def alpha(self) -> np.ndarray:
+        return self.profile.alpha
+
+    @property
+    def cycle_time(self) -> float:
+        return self.profile.cycle_time
+
+    @property
+    def bound(self) -> float | None:
+        """The bound on the spectral radius, when the scheduler gives one."""
+        return self.bounds.get("spectral-radius")
+
+    def bound_on(self, objective: Objective, diagonal: bool) -> float | None:
+        """The guaranteed bound on ``objective``: from ``bounds``, else (diagonal W, monotone objective)
+        the objective of ``point_bounds``; None when the schedule guarantees nothing about it."""
+        if objective.name in self.bounds:
+            return self.bounds[objective.name]
+        if self.point_bounds is not None and diagonal and objective.monotone:
+            return float(objective.of_diagonal(np.asarray(self.point_bounds, dtype=float)))
+        return None
+
+    @classmethod
+    def from_alpha(cls, alpha: Sequence[float] | np.ndarray, length: float, **kw: Any) -> Schedule:
+        return cls(profile=VelocityProfile(np.asarray(alpha, dtype=float), length), **kw)
+
+
+def finite_or_none(x: float | None) -> float | None:
+    """``x`` as a float, None when it is None or not finite (the records' convention)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
