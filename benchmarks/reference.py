@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 import pulp
 
-from sensorsched.build import build_problem, initial_covariance, world_of
-from sensorsched.spec import Spec, expand_sweep
+from sensorsched._internal.resolve import initial_covariance, resolve
+from sensorsched._internal.spec import Spec
 
 #: T * rate within this relative distance of a whole number counts as that number (as the framework).
 _WHOLE = 1e-9
@@ -300,10 +300,10 @@ def run_reference(spec: Spec, trials: int | None = None) -> dict[tuple, float]:
     """Spectral-radius values keyed by (sweep label, trial, scheduler label, initial position)."""
     out: dict[tuple, float] = {}
     ev = spec.evaluation
-    for sp in expand_sweep(spec):
-        world = world_of(sp.spec)
+    for sp in resolve(spec).points:
+        world = resolve(sp.spec).points[0]
         for t in range(trials if trials is not None else spec.trials):
-            sc = build_problem(sp.spec, t, world)
+            sc = world.problem(t)
             P0 = initial_covariance(sp.spec, sc)
             for entry in sp.spec.schedulers:
                 label = str(entry.get("label", entry["type"]))

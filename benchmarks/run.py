@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 PAPER = ["fig4c-points", "fig4c-noise", "fig4c-speed", "fig4b-timeseries", "robustness", "table1"]
-PLUGINS = "paths,footprints,processes,objectives,constant,knockdown,first-order,periodic-riccati"
+PLUGINS = "builtin"
 TOL = 1e-9
 
 
@@ -54,7 +54,7 @@ def scenario_spec(n: int, *, full_w: bool = False, length: float = 80.0) -> Any:
     """The paper's setting with n points: the 500 m circle (whole-set sampler) for n <= 8, else a 50 km
     circle with the sequential sampler (regions never overlap); full W: squared exponential over arc
     distance (correlation length ``length`` m) plus a 1 % nugget."""
-    from sensorsched.spec import parse_spec
+    from sensorsched._internal.spec import parse_spec
 
     big = n > 8
     process: dict[str, Any] = {"type": "wiener", "low": 0.0, "high": 1.0}
@@ -73,21 +73,21 @@ def scenario_spec(n: int, *, full_w: bool = False, length: float = 80.0) -> Any:
 
 
 def scenarios(n: int, trials: range, **kw: Any) -> list[Any]:
-    from sensorsched.build import build_problem, world_of
+    from sensorsched._internal.resolve import resolve
 
     spec = scenario_spec(n, **kw)
-    world = world_of(spec)
-    return [build_problem(spec, t, world) for t in trials]
+    world = resolve(spec).points[0]
+    return [world.problem(t) for t in trials]
 
 
 def objective(name: str = "spectral-radius") -> Any:
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     return get_registry().get("objective", name)()
 
 
 def scheduler(name: str, J: int) -> Any:
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     return get_registry().get("scheduler", name)(segments=J)
 
@@ -187,17 +187,16 @@ def case_paper_plans(kind: str, repeats: int) -> dict[str, Any]:
     """Plan every scenario of the specs/paper trials (the Fig. 4 sweeps and the robustness set: 1500
     scenarios, N = 2 to 8) with one scheduler; the scenarios are built and their overlaps computed first."""
     import sensorsched
-    from sensorsched.build import build_problem, world_of
-    from sensorsched.registry import get_registry
-    from sensorsched.spec import expand_sweep
+    from sensorsched._internal.registry import get_registry
+    from sensorsched._internal.resolve import resolve
 
     reg = get_registry()
     scs = []
     for name in ("fig4c-points", "fig4c-noise", "fig4c-speed", "robustness"):
         spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
-        for p in expand_sweep(spec, source=name, registry=reg):
-            world = world_of(p.spec, reg)
-            scs += [build_problem(p.spec, t, world) for t in range(p.spec.trials)]
+        for p in resolve(spec, reg, name).points:
+            world = resolve(p.spec, reg).points[0]
+            scs += [world.problem(t) for t in range(p.spec.trials)]
     s, obj = scheduler(kind, 200), objective()
     for sc in scs:
         sc.segment_overlaps(200)

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-BUILTIN_PLUGINS = "paths,footprints,processes,objectives,constant,knockdown,first-order,periodic-riccati"
+BUILTIN_PLUGINS = "builtin"
 os.environ.setdefault("SENSORSCHED_PLUGINS", BUILTIN_PLUGINS)
 
 
@@ -27,6 +27,6 @@ def tiny():
 
 @pytest.fixture
 def registry():
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     return get_registry()

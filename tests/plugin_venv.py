@@ -37,7 +37,7 @@ class PluginVenv:
         lines = "".join(f"import site; site.addsitedir({p!r})\n" for p in parents)
         (Path(purelib) / "_sensorsched_tests_parent.pth").write_text(lines)
         for name, call in (("pip", "from pip._internal.cli.main import main"),
-                           ("sensorsched", "from sensorsched.cli import main")):
+                           ("sensorsched", "from sensorsched._internal.cli import main")):
             shim = self.bin / name
             shim.write_text(f"#!{self.python}\nimport sys\n{call}\nsys.exit(main())\n")
             shim.chmod(0o755)

@@ -31,13 +31,13 @@ def test_reference_equals_framework_on_paper_trials(name, trials):
 
 def test_reference_plans_equal_the_framework(registry):
     import sensorsched
-    from sensorsched.build import build_problem, world_of
+    from sensorsched._internal.resolve import resolve
 
     obj = registry.get("objective", "spectral-radius")()
     spec = sensorsched.load_spec(ROOT / "specs/paper/fig4c-speed.yaml", overrides=["vehicle.v_max=50.0"], trials=2)
-    world = world_of(spec)
+    world = resolve(spec).points[0]
     for t in range(2):
-        sc = build_problem(spec, t, world)
+        sc = world.problem(t)
         for kind in ("knockdown", "first-order"):
             fw = registry.get("scheduler", kind)(segments=200).plan(sc, obj).alpha
             ref = reference.plan(sc, kind, 200)

@@ -11,7 +11,7 @@ CHECKER = ROOT.parent / "shared" / "tools" / "check_contract.py"
 
 
 def test_constant_spec_writes_the_contract(tmp_path):
-    from sensorsched.cli import main
+    from sensorsched._internal.cli import main
 
     out = tmp_path / "out"
     assert main(["run", str(ROOT / "specs/examples/constant.yaml"), "--out", str(out), "--executor", "serial",

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from sensorsched.cli import main
-from sensorsched.results import read_results_csv
+from sensorsched._internal.cli import main
+from sensorsched._internal.results import read_results_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs" / "examples"

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from sensorsched.cli import main
-from sensorsched.report import write_report
+from sensorsched._internal.cli import main
+from sensorsched._internal.report import write_report
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "specs/paper").glob("*.yaml")) + sorted((ROOT / "specs/paper/published").glob("*.yaml"))

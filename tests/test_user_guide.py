@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from sensorsched import spec as S
+from sensorsched._internal import spec as S
 
 ROOT = Path(__file__).resolve().parents[1]
 

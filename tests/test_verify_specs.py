@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from sensorsched.cli import main
+from sensorsched._internal.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "specs").rglob("*.yaml"))

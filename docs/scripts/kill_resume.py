@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sensorsched.results import stored_trials
+from sensorsched._internal.results import stored_trials
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -28,7 +28,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--trials", type=int, default=1000)
     ap.add_argument("--spec", default=str(ROOT / "specs/examples/nominal.yaml"))
     a = ap.parse_args(argv)
-    base = [sys.executable, "-m", "sensorsched.cli", "run", a.spec, "--trials", str(a.trials), "--no-progress",
+    base = [sys.executable, "-m", "sensorsched", "run", a.spec, "--trials", str(a.trials), "--no-progress",
             "--set", "sweep={points.count: [4, 6]}"]
     total = 2 * a.trials
     with tempfile.TemporaryDirectory() as tmp:

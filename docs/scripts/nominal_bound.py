@@ -21,9 +21,9 @@ from collections.abc import Callable
 import numpy as np
 
 from sensorsched import Problem
-from sensorsched.build import build_problem, world_of
-from sensorsched.registry import get_registry
-from sensorsched.spec import parse_spec
+from sensorsched._internal.registry import get_registry
+from sensorsched._internal.resolve import resolve
+from sensorsched._internal.spec import parse_spec
 from sensorsched_knockdown import Knockdown
 from sensorsched_knockdown.bound import peak_from_samples
 from sensorsched_knockdown.cycle import CycleModel
@@ -61,8 +61,8 @@ def scenarios(changes: dict | None = None, *, seed: int = 2019, trials: int = 10
             node = node[k]
         node[last] = value
     spec = parse_spec(raw, source="nominal_bound.py")
-    world = world_of(spec)
-    return [build_problem(spec, t, world) for t in range(trials)]
+    world = resolve(spec).points[0]
+    return [world.problem(t) for t in range(trials)]
 
 
 OBJ = get_registry().get("objective", "spectral-radius")()

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import sensorsched
-from sensorsched.report import load_run, normalise, reference_label, robustness
+from sensorsched._internal.report import load_run, normalise, reference_label, robustness
 
 ROOT = Path(__file__).resolve().parents[2]
 NAMES = ["fig4c-points", "fig4c-noise", "fig4c-speed", "fig4b-timeseries", "robustness", "table1"]

@@ -92,7 +92,7 @@ ARG_CASES = [
 
 
 def _cli(args: list[str]) -> tuple[int, str]:
-    from sensorsched.cli import main
+    from sensorsched._internal.cli import main
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
@@ -149,8 +149,7 @@ def render(results: list[tuple[str, int, str]]) -> str:
 
 
 def main(argv: list[str]) -> int:
-    os.environ.setdefault("SENSORSCHED_PLUGINS", "paths,footprints,processes,objectives,constant,knockdown,"
-                                                  "first-order,periodic-riccati")
+    os.environ.setdefault("SENSORSCHED_PLUGINS", "builtin")
     text = render(collect())
     table_start = "| bad input |"
     if "--check" in argv:

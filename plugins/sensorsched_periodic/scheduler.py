@@ -69,7 +69,7 @@ class PeriodicRiccati(Scheduler):
 
     def start(self, problem: Problem, objective: Objective) -> Schedule:
         """Knockdown's schedule for diag(W), the starting point of the search."""
-        from sensorsched.registry import get_registry
+        from sensorsched import get_registry
 
         try:
             cls = get_registry().get("scheduler", "knockdown")

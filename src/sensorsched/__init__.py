@@ -3,6 +3,8 @@
 The public face of the package; import from here, not from submodules.
 """
 
+from typing import Any
+
 from .errors import (
     EvaluationError,
     ParameterError,
@@ -13,8 +15,9 @@ from .errors import (
     SensorschedError,
     SpecError,
 )
+from .evaluation import Case, Evaluation, Value
 from .hookspecs import hookimpl
-from .interfaces import Component, Footprint, Objective, Path, ProcessModel, Scheduler
+from .interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
 from .intervals import SensingInterval
 from .problem import Point, PointSet, Problem, Vehicle
 from .profile import VelocityProfile, ceil_samples
@@ -24,26 +27,25 @@ from .schedule import Schedule
 __version__ = "0.1.0"
 
 __all__ = [
-    "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler",
+    "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler", "Evaluator", "Case", "Evaluation",
+    "Value",
     "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
     "ceil_samples",
-    "hookimpl", "load_spec", "run", "run_file", "Results", "get_registry",
+    "hookimpl", "load_spec", "run", "run_file", "Results", "get_registry", "resolve", "Experiment",
     "SensorschedError", "SpecError", "PluginError", "ScenarioError", "PlanningError", "EvaluationError",
     "ResultsError", "ParameterError",
 ]
 
 
-def __getattr__(name: str):  # lazy: keep `import sensorsched` light for plugins
-    if name in ("run", "run_file", "Results"):
-        from . import experiment
+_LAZY = {  # keep `import sensorsched` light for plugins: orchestration loads on first use
+    "run": "experiment", "run_file": "experiment", "Results": "experiment", "load_spec": "spec",
+    "get_registry": "registry", "resolve": "resolve", "Experiment": "resolve",
+}
 
-        return getattr(experiment, name)
-    if name == "load_spec":
-        from .spec import load_spec
 
-        return load_spec
-    if name == "get_registry":
-        from .registry import get_registry
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
 
-        return get_registry
-    raise AttributeError(name)
+        return getattr(importlib.import_module(f"._internal.{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'sensorsched' has no attribute {name!r}")

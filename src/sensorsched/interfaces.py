@@ -11,16 +11,18 @@ process noise ``W`` per second. Arrays put points along axis 0 unless a batch ax
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from .evaluation import Case, Evaluation
     from .problem import PointSet, Problem
     from .schedule import Schedule
 
-__all__ = ["Component", "Path", "Footprint", "ProcessModel", "Objective", "Scheduler"]
+__all__ = ["Component", "Path", "Footprint", "ProcessModel", "Objective", "Scheduler", "Evaluator"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -160,7 +162,32 @@ class Scheduler(Component, ABC):
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
         """Plan a schedule for ``problem`` that aims to minimise ``objective``.
 
-        Must return a :class:`~sensorsched.problem.Schedule` with ``segments`` inverse speeds within
+        Must return a :class:`~sensorsched.schedule.Schedule` with ``segments`` inverse speeds within
         [1/v_max, 1/v_min]. Raise :class:`~sensorsched.errors.PlanningError` with a one-line reason
         when the problem is outside what the method supports or its program is infeasible.
         """
+
+
+@dataclass(frozen=True, kw_only=True)
+class Evaluator(Component, ABC):
+    """Turns a schedule on a problem into values of the objectives (the rows of ``results.csv``).
+
+    A spec names evaluators in ``evaluation.method``; the evaluator's fields are filled from the keys
+    of the spec's ``evaluation`` section that have their names (``duration``, ``window``,
+    ``initial_positions``, ...), so evaluators share those settings.
+    """
+
+    kind: ClassVar[str] = "evaluator"
+
+    @abstractmethod
+    def evaluate(self, case: Case, objectives: Sequence[Objective]) -> Evaluation:
+        """Evaluate one case (a problem, a schedule and the initial covariance) under ``objectives``.
+
+        Raise :class:`~sensorsched.errors.EvaluationError` with a one-line reason when the schedule
+        cannot be evaluated.
+        """
+
+    def evaluate_many(self, cases: Sequence[Case], objectives: Sequence[Objective]) -> list[Evaluation]:
+        """:meth:`evaluate` for several cases (of one sweep point); an evaluator may batch them, as
+        long as each result equals the one of :meth:`evaluate` alone."""
+        return [self.evaluate(c, objectives) for c in cases]

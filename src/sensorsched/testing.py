@@ -12,12 +12,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ._internal.registry import get_registry
 from .errors import PlanningError
 from .evaluate.simulate import simulate
 from .interfaces import Footprint, Objective, Path, ProcessModel, Scheduler
 from .intervals import SensingInterval
 from .problem import Point, PointSet, Problem
-from .registry import get_registry
 from .schedule import Schedule
 
 __all__ = ["tiny_problem", "tiny_scenario", "seeded_rng", "check_scheduler", "check_path", "check_footprint",

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from sensorsched.cli import main
+from sensorsched._internal.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = yaml.safe_load((ROOT / "specs/examples/constant.yaml").read_text())

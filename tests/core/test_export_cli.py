@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from sensorsched import ResultsError
-from sensorsched.cli import main
-from sensorsched.export import SPEED_COLUMNS, WAYPOINT_COLUMNS, export_results, write_schedule
+from sensorsched._internal.cli import main
+from sensorsched._internal.export import SPEED_COLUMNS, WAYPOINT_COLUMNS, export_results, write_schedule
 from sensorsched.profile import VelocityProfile
 
 
@@ -140,7 +140,7 @@ def test_export_errors(tmp_path, capsys):
 
 def test_parquet_on_request_holds_the_results_table(tmp_path, capsys):
     pq = pytest.importorskip("pyarrow.parquet")
-    from sensorsched.results import read_results_csv
+    from sensorsched._internal.results import read_results_csv
 
     out = tmp_path / "out"
     assert main(["run", str(_spec(tmp_path)), "--out", str(out), "--no-progress", "--trials", "2"]) == 0

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
+from sensorsched._internal.experiment import run
+from sensorsched._internal.spec import parse_spec
 from sensorsched.evaluate.simulate import sample_instants, simulate
-from sensorsched.experiment import run
 from sensorsched.kalman import riccati_update
 from sensorsched.profile import VelocityProfile
-from sensorsched.spec import parse_spec
 from sensorsched.testing import tiny_scenario
 
 pytestmark = pytest.mark.filterwarnings("ignore::sensorsched.evaluate.simulate.WindowWarning")
@@ -105,16 +105,16 @@ def _spec() -> dict:
 
 
 def test_trials_jsonl_holds_point_peaks_and_results_the_time_average(registry, tmp_path):
-    spec = parse_spec(_spec(), registry=registry)
+    spec = parse_spec(_spec())
     res = run(spec, out=tmp_path / "out", progress=False)
     records = [json.loads(line) for line in (tmp_path / "out" / "trials.jsonl").read_text().splitlines()]
     assert len(records) == 2
     objs = [registry.get("objective", n)() for n in spec.eval_objectives]
-    from sensorsched.build import build_problem, world_of
+    from sensorsched._internal.resolve import resolve
 
-    world = world_of(spec, registry)
+    world = resolve(spec, registry).points[0]
     for rec in records:
-        sc = build_problem(spec, rec["trial"], world)
+        sc = world.problem(rec["trial"])
         for s in rec["schedules"]:
             profile = VelocityProfile(np.array(s["alpha"]), sc.length)
             sim = simulate(sc, profile, initial_positions=rec["initial_positions"], duration=300.0,

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from sensorsched import PlanningError, ScenarioError
-from sensorsched.build import build_problem, world_of
+from sensorsched._internal.resolve import resolve
+from sensorsched._internal.spec import parse_spec
 from sensorsched.evaluate.simulate import sample_instants, simulate
 from sensorsched.geometry import sensing_intervals
 from sensorsched.intervals import find_overlaps
 from sensorsched.kalman import riccati_update
 from sensorsched.problem import Point, Problem
 from sensorsched.profile import VelocityProfile
-from sensorsched.spec import parse_spec
 
 
 def _objectives(registry):
@@ -138,20 +138,20 @@ def _spec(overlap: str) -> dict:
 
 def test_overlap_error_refuses_and_allow_builds_a_stacked_scenario(registry):
     for mode in ("error", "allow"):
-        spec = parse_spec(_spec(mode), registry=registry)
-        world = world_of(spec, registry)
+        spec = parse_spec(_spec(mode))
+        world = resolve(spec, registry).points[0]
         if mode == "error":
             with pytest.raises(ScenarioError, match="points 0 and 1 overlap.*overlap: allow"):
-                build_problem(spec, 0, world)
+                world.problem(0)
         else:
-            sc = build_problem(spec, 0, world)
+            sc = world.problem(0)
             assert find_overlaps(sc.intervals, sc.length) == [(0, 1)]
 
 
 def test_require_disjoint_single_intervals(registry, tiny):
     tiny.require_disjoint_single_intervals("knockdown")  # the paper's geometry passes
-    spec = parse_spec(_spec("allow"), registry=registry)
-    sc = build_problem(spec, 0, world_of(spec, registry))
+    spec = parse_spec(_spec("allow"))
+    sc = resolve(spec, registry).points[0].problem(0)
     with pytest.raises(PlanningError, match=r"^knockdown: .*points 0 and 1 overlap"):
         sc.require_disjoint_single_intervals("knockdown")
     path = _hairpin(registry)

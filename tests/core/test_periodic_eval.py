@@ -20,7 +20,7 @@ from sensorsched.testing import seeded_rng, tiny_scenario
 
 @pytest.fixture(scope="module")
 def objectives():
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     reg = get_registry()
     return [reg.get("objective", n)() for n in ("spectral-radius", "trace", "log-det")]
@@ -174,7 +174,7 @@ def test_patterns_are_distinct_and_cover_every_event():
 
 def test_unobserved_and_noiseless_points():
     sc = tiny_scenario(positions=(40.0, 130.0, 260.0), W=(0.9, 0.0, 0.5), v_max=50.0)
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     sr = get_registry().get("objective", "spectral-radius")()
     # a region shorter than one sample's travel, flown at v_max with T whole: some phase misses point 0
@@ -217,8 +217,8 @@ def test_pad_to_whole_spreads_time_outside_regions():
 
 
 def test_registered_evaluator_rows(tmp_path):
-    from sensorsched.experiment import run
-    from sensorsched.spec import parse_spec
+    from sensorsched._internal.experiment import run
+    from sensorsched._internal.spec import parse_spec
 
     raw = {
         "name": "exact-rows", "seed": 3, "trials": 2,
@@ -242,7 +242,7 @@ def test_registered_evaluator_rows(tmp_path):
 
 def _knockdown():
     from sensorsched import PluginError
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     try:
         return get_registry().get("scheduler", "knockdown")
@@ -253,7 +253,7 @@ def _knockdown():
 def test_worst_phase_equals_the_knockdown_bound_on_padded_schedules():
     """Lemma 3's bound is tight: on a schedule padded to whole sampling periods some phase attains it."""
     Knockdown = _knockdown()
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     sr = get_registry().get("objective", "spectral-radius")()
     rng = seeded_rng(17)

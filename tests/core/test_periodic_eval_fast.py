@@ -22,7 +22,7 @@ from sensorsched.testing import seeded_rng, tiny_scenario
 
 @pytest.fixture(scope="module")
 def objectives():
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     reg = get_registry()
     return [reg.get("objective", n)() for n in ("spectral-radius", "trace", "log-det")]

@@ -15,7 +15,7 @@ import pytest
 
 from entry_point_plugin import entry_point_env
 from sensorsched import PluginError, Schedule, Scheduler
-from sensorsched.registry import Registry
+from sensorsched._internal.registry import Registry
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -53,11 +53,12 @@ class _Dup(Scheduler):
 
 
 def test_duplicate_names_are_refused_naming_both_packages():
+    from sensorsched._internal.registry import Registrar
+
     reg = Registry()
     reg.load_entry_points()
-    reg._current_package = "thirdparty"
     with pytest.raises(PluginError, match=r"registered twice: by sensorsched:constant .* and by thirdparty"):
-        reg.add_scheduler(_Dup)
+        Registrar(reg, "thirdparty").add_scheduler(_Dup)
 
 
 def test_unknown_name_lists_available_and_close_matches(registry):
@@ -99,14 +100,14 @@ PLUGIN = textwrap.dedent('''
 
 def test_external_entry_point_plugin_is_discovered_and_runs(tmp_path):
     env = entry_point_env(tmp_path / "site", "halfspeed_plugin", PLUGIN, "halfspeed", "halfspeed-plugin")
-    listing = subprocess.run([sys.executable, "-m", "sensorsched.cli", "plugins"], env=env, capture_output=True,
+    listing = subprocess.run([sys.executable, "-m", "sensorsched", "plugins"], env=env, capture_output=True,
                              text=True, check=True).stdout
     assert any("half-speed" in ln and "halfspeed-plugin:halfspeed" in ln for ln in listing.splitlines()), listing
     spec = (ROOT / "specs/examples/constant.yaml").read_text().replace("type: constant, segments: 200",
                                                                         "type: half-speed, segments: 50")
     (tmp_path / "s.yaml").write_text(spec)
     out = tmp_path / "out"
-    r = subprocess.run([sys.executable, "-m", "sensorsched.cli", "run", str(tmp_path / "s.yaml"), "--out", str(out),
+    r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(tmp_path / "s.yaml"), "--out", str(out),
                         "--trials", "2", "--executor", "serial"], env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     rows = (out / "results.csv").read_text().splitlines()

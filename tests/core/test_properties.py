@@ -11,9 +11,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sensorsched import ScenarioError, SpecError
-from sensorsched.build import build_problem, world_of
+from sensorsched._internal.resolve import resolve
+from sensorsched._internal.spec import parse_spec
 from sensorsched.kalman import update_diagonal, update_matrix
-from sensorsched.spec import parse_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = yaml.safe_load((ROOT / "specs/examples/constant.yaml").read_text())
@@ -44,7 +44,7 @@ def test_random_valid_specs_load_and_build(v):
     sc["path"]["perimeter"] = v["perimeter"]
     raw["schedulers"][0]["segments"] = v["segments"]
     spec = parse_spec(raw, source="random.yaml")
-    s = build_problem(spec, 0, world_of(spec))
+    s = resolve(spec).points[0].problem(0)
     assert s.N == v["count"] and np.all(s.V == v["V"])
 
 
@@ -79,7 +79,7 @@ def test_mutated_specs_give_clean_errors(path, value, delete):
         node[path[-1]] = value
     try:
         spec = parse_spec(raw, source="mutated.yaml")
-        build_problem(spec, 0, world_of(spec))
+        resolve(spec).points[0].problem(0)
     except SpecError as e:
         msg = str(e)
         assert msg.startswith("mutated.yaml") and "\n" not in msg, msg

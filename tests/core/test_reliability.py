@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from sensorsched.cli import main
-from sensorsched.experiment import run
-from sensorsched.results import stored_trials
-from sensorsched.spec import load_spec
+from sensorsched._internal.cli import main
+from sensorsched._internal.experiment import run
+from sensorsched._internal.results import stored_trials
+from sensorsched._internal.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 CONST = ROOT / "specs/examples/constant.yaml"
@@ -39,7 +39,7 @@ def test_serial_processes_and_dask_give_identical_tables(tmp_path):
 def test_every_start_method_gives_the_serial_table(tmp_path, monkeypatch, method):
     import multiprocessing as mp
 
-    from sensorsched import experiment
+    from sensorsched._internal import experiment
 
     if method not in mp.get_all_start_methods():
         pytest.skip(f"no {method} on this platform")
@@ -59,7 +59,8 @@ def test_every_start_method_gives_the_serial_table(tmp_path, monkeypatch, method
 def test_start_method_is_fork_only_without_threads(monkeypatch):
     import threading
 
-    from sensorsched import SensorschedError, experiment
+    from sensorsched import SensorschedError
+    from sensorsched._internal import experiment
 
     monkeypatch.delenv(experiment.START_METHOD_ENV, raising=False)
     stop = threading.Event()
@@ -82,7 +83,7 @@ def test_sigkill_mid_sweep_then_resume_equals_uninterrupted(tmp_path):
     trials = 150
     args = ["run", str(CONST), "--trials", str(trials), "--no-progress"] + sum((["--set", o] for o in over), [])
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-m", "sensorsched.cli", *args, "--out", str(killed), "--workers", "2"],
+    proc = subprocess.Popen([sys.executable, "-m", "sensorsched", *args, "--out", str(killed), "--workers", "2"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.time() + 120
     while stored_trials(killed) < trials // 2 and time.time() < deadline and proc.poll() is None:

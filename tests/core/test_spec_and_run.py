@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from sensorsched import ScenarioError, SpecError
-from sensorsched.build import build_problem, world_of
-from sensorsched.experiment import run
+from sensorsched._internal.experiment import run
+from sensorsched._internal.resolve import resolve
+from sensorsched._internal.spec import load_spec, parse_spec
 from sensorsched.intervals import find_overlaps
-from sensorsched.spec import expand_sweep, load_spec, parse_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 CONST = ROOT / "specs/examples/constant.yaml"
@@ -22,7 +22,7 @@ CONST = ROOT / "specs/examples/constant.yaml"
 
 def test_sweep_grid_labels_and_values():
     spec = load_spec(CONST, overrides=["sweep={points.count: [2, 4], vehicle.v_max: [10, 30]}"])
-    pts = expand_sweep(spec)
+    pts = resolve(spec).points
     assert [p.label for p in pts] == ["points.count=2,vehicle.v_max=10", "points.count=2,vehicle.v_max=30",
                                       "points.count=4,vehicle.v_max=10", "points.count=4,vehicle.v_max=30"]
     assert [p.spec.scenario.points.count for p in pts] == [2, 2, 4, 4]
@@ -32,7 +32,7 @@ def test_sweep_grid_labels_and_values():
 def test_sweep_value_errors_name_the_sweep_point():
     spec = load_spec(CONST, overrides=["sweep={vehicle.v_max: [30, 0.05]}"])
     with pytest.raises(SpecError, match=r"sweep vehicle.v_max=0.05.*scenario.vehicle"):
-        expand_sweep(spec, source="x.yaml")
+        resolve(spec, source="x.yaml")
 
 
 def test_toml_and_yaml_give_the_same_spec(tmp_path):
@@ -62,9 +62,9 @@ def test_same_spec_and_seed_give_identical_results(tmp_path):
 
 def test_trial_seed_does_not_depend_on_trial_count():
     s3, s9 = load_spec(CONST, trials=3), load_spec(CONST, trials=9)
-    w3, w9 = world_of(s3), world_of(s9)
+    w3, w9 = resolve(s3).points[0], resolve(s9).points[0]
     for t in range(3):
-        a, b = build_problem(s3, t, w3), build_problem(s9, t, w9)
+        a, b = w3.problem(t), w9.problem(t)
         assert np.array_equal(a.positions, b.positions) and np.array_equal(a.W, b.W)
 
 
@@ -91,9 +91,9 @@ def test_rerun_resumes_and_other_spec_is_refused(tmp_path):
 @pytest.mark.parametrize("sampler", ["whole-set", "sequential"])
 def test_random_points_never_overlap(sampler):
     spec = load_spec(CONST, overrides=[f"points.sampler={sampler}", "points.count=9"])
-    world = world_of(spec)
+    world = resolve(spec).points[0]
     for t in range(5):
-        sc = build_problem(spec, t, world)
+        sc = world.problem(t)
         assert sc.N == 9 and not find_overlaps(sc.intervals, sc.length)
         assert np.all(np.diff(sc.positions) > 0) and np.all((sc.W >= 0) & (sc.W <= 1))
 
@@ -101,26 +101,34 @@ def test_random_points_never_overlap(sampler):
 def test_whole_set_rejection_is_bounded():
     spec = load_spec(CONST, overrides=["points.count=16", "points.max_attempts=20"])
     with pytest.raises(ScenarioError, match="in 20 attempts.*sequential"):
-        build_problem(spec, 0, world_of(spec))
+        resolve(spec).points[0].problem(0)
 
 
-def test_workers_send_the_stored_json_with_non_finite_record_numbers_as_null():
+def test_records_keep_every_float_and_write_non_finite_numbers_as_null():
     import json
     import math
 
-    from sensorsched.trial import _encode
-
-    rows = [{"value": math.inf, "bound": None}]
-    rec = {"trial": 3, "W": [0.1 + 0.2, 1e-300, 5e-324, 1.7976931348623157e308], "bound": math.inf, "x": math.nan}
-    rows_json, record_json = _encode((rows, rec))
-    assert json.loads(rows_json) == rows  # rows keep infinity (results.csv writes inf)
-    back = json.loads(record_json)
-    assert back["W"] == rec["W"]  # every float reads back to the same bits
-    assert back["bound"] is None and back["x"] is None
-    assert _encode("PlanningError: no room") == "PlanningError: no room"
     import numpy as np
 
-    _, text = _encode((rows, {"a": np.float64(0.1) + 0.2, "b": np.int64(7), "c": np.arange(3.0), "d": np.float16(2)}))
+    from sensorsched.record import encode
+
+    rec = {"trial": 3, "W": [0.1 + 0.2, 1e-300, 5e-324, 1.7976931348623157e308], "bound": math.inf, "x": math.nan}
+    back = json.loads(encode(rec))
+    assert back["W"] == rec["W"]  # every float reads back to the same bits
+    assert back["bound"] is None and back["x"] is None
+    text = encode({"a": np.float64(0.1) + 0.2, "b": np.int64(7), "c": np.arange(3.0), "d": np.float16(2)})
     assert json.loads(text) == {"a": 0.1 + 0.2, "b": 7, "c": [0.0, 1.0, 2.0], "d": 2.0}
-    msg = _encode((rows, {"where": object()}))
-    assert isinstance(msg, str) and msg.startswith("ResultsError: the trial's results cannot be stored as JSON")
+    with pytest.raises(TypeError):
+        encode({"where": object()})
+
+
+def test_a_record_json_cannot_hold_fails_the_trial_with_a_typed_error(monkeypatch):
+    from sensorsched._internal import trial
+    from sensorsched._internal.spec import load_spec as load
+
+    point = resolve(load(CONST, trials=1, overrides=["executor=serial"])).points[0]
+    original = trial.trial_record
+    monkeypatch.setattr(trial, "trial_record", lambda **kw: {**original(**kw), "where": object()})
+    out = trial.run_point(point, [0])[0]
+    assert isinstance(out, trial.TrialFailure) and out.kind == "ResultsError"
+    assert out.message.startswith("the trial's results cannot be stored as JSON")

@@ -43,7 +43,7 @@ def test_dead_worker_is_reported_and_the_rest_resumes(tmp_path):
     spec = (ROOT / "specs/examples/constant.yaml").read_text().replace("type: constant, segments: 200",
                                                                         "type: fragile, segments: 50")
     (tmp_path / "s.yaml").write_text(spec)
-    args = [sys.executable, "-m", "sensorsched.cli", "run", str(tmp_path / "s.yaml"), "--trials", "40",
+    args = [sys.executable, "-m", "sensorsched", "run", str(tmp_path / "s.yaml"), "--trials", "40",
             "--set", "evaluation.duration=120", "--set", "evaluation.window=40", "--no-progress"]
     out = tmp_path / "out"
     r = subprocess.run([*args, "--out", str(out), "--workers", "2"], env=env, capture_output=True, text=True)

@@ -16,7 +16,7 @@ def FirstOrder(registry_module):
 
 @pytest.fixture(scope="module")
 def registry_module():
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     return get_registry()
 
@@ -35,7 +35,7 @@ def paper_circle(v_max: float, *, orientation: str = "travel",
     sc = tiny_scenario(positions=positions, W=W, v_max=v_max)
     if orientation == "travel":
         return sc
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     fp = get_registry().get("footprint", "camera-rectangle")(along=30.0, across=17.32, orientation="axes")
     xy = np.array([p.xy for p in sc.points])
@@ -185,8 +185,8 @@ def test_published_form_is_feasible_but_degenerate(FirstOrder, obj):
 
 def test_bad_parameters():
     from sensorsched import SpecError
-    from sensorsched.registry import get_registry
-    from sensorsched.spec import build_component
+    from sensorsched._internal.registry import get_registry
+    from sensorsched._internal.resolve import build_component
 
     with pytest.raises(SpecError, match="form"):
         build_component("scheduler", {"type": "first-order", "form": "paper"}, registry=get_registry(),

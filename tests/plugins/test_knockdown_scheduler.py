@@ -41,7 +41,7 @@ def scenarios(draw, n_max: int = 4, zero_w: bool = True):
 
 
 def _objective(name="spectral-radius"):
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     return get_registry().get("objective", name)()
 
@@ -223,7 +223,7 @@ def test_refuses_regions_shorter_than_a_sample_at_v_min(registry):
 
 def test_parameters_are_validated(registry):
     from sensorsched import ParameterError, SpecError
-    from sensorsched.spec import build_component
+    from sensorsched._internal.resolve import build_component
 
     with pytest.raises(ParameterError, match="max_depth"):
         Knockdown(max_depth=0)
@@ -236,7 +236,7 @@ def test_parameters_are_validated(registry):
 
 
 def test_example_spec_runs_next_to_constant(tmp_path, capsys):
-    from sensorsched.cli import main
+    from sensorsched._internal.cli import main
 
     assert main(["run", str(ROOT / "specs/examples/knockdown.yaml"), "--out", str(tmp_path / "out"),
                  "--executor", "serial", "--trials", "2", "--no-progress"]) == 0

@@ -13,7 +13,7 @@ import pytest
 from networkx.algorithms import approximation as nxa
 
 from sensorsched import ParameterError
-from sensorsched.spec import build_component
+from sensorsched._internal.resolve import build_component
 from sensorsched.testing import check_path
 from sensorsched_paths import GraphTour
 

@@ -13,7 +13,7 @@ from sensorsched.testing import check_scheduler, seeded_rng, tiny_scenario
 
 @pytest.fixture(scope="module")
 def reg():
-    from sensorsched.registry import get_registry
+    from sensorsched._internal.registry import get_registry
 
     return get_registry()
 
@@ -99,7 +99,7 @@ def test_too_many_points_is_refused(PR, reg):
 
 def test_bad_parameters(reg):
     from sensorsched import SpecError
-    from sensorsched.spec import build_component
+    from sensorsched._internal.resolve import build_component
 
     with pytest.raises(SpecError, match="max_steps"):
         build_component("scheduler", {"type": "periodic-riccati", "max_steps": -1}, registry=reg, source="t",
@@ -137,7 +137,7 @@ def test_the_predictor_uses_lemma_3():
 
 def test_bad_screen(reg):
     from sensorsched import SpecError
-    from sensorsched.spec import build_component
+    from sensorsched._internal.resolve import build_component
 
     with pytest.raises(SpecError, match="screen"):
         build_component("scheduler", {"type": "periodic-riccati", "screen": 0}, registry=reg, source="t",

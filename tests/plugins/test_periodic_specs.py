@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sensorsched.experiment import run
-from sensorsched.spec import load_spec
+from sensorsched._internal.experiment import run
+from sensorsched._internal.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,5 +40,5 @@ def test_correlated_spec(tmp_path):
         kd = ex[t, "knockdown", "spectral-radius"]
         assert ex[t, "periodic-riccati", "spectral-radius"] <= kd * (1 + 1e-12)
     rec = res.records[0]
-    W = rec["W"]
+    W = rec.W
     assert len(W) == 6 and len(W[0]) == 6  # a full, correlated W

@@ -1,0 +1,17 @@
+"""Evaluating a schedule on a problem: the time domain (:func:`simulate`) and the exact periodic steady
+state (:func:`steady_state`). The registered ``simulate`` and ``exact`` evaluators are built on these;
+a scheduler may call them directly to score a candidate inside ``plan``."""
+
+from .periodic import PeriodicResult, pad_profile, steady_state
+from .simulate import (
+           SimulationResult,
+           WindowWarning,
+           run_kernel,
+           sample_instants,
+           simulate,
+           simulate_many,
+           window_start,
+)
+
+__all__ = ["simulate", "simulate_many", "SimulationResult", "WindowWarning", "run_kernel", "sample_instants",
+           "window_start", "steady_state", "PeriodicResult", "pad_profile"]

@@ -1130,20 +1130,3 @@ def _values_whole(o: Objective, rule: str, blocks: list[np.ndarray], sub_ids: li
                     full[:, quiet, quiet] = qc
                 best = max(best, float(np.max(o.of_matrix(full))))
             col[q] = best
-
-
-def _exact_eval(problem: Problem, schedule: Any, spec: Any, objectives: list[Objective],
-                P0: np.ndarray) -> list[tuple[Any, int, float, dict]]:
-    """The ``exact`` evaluator of trial.py: one row per objective, no initial position."""
-    res = steady_state(problem, schedule.profile, objectives, initial_covariance=P0)
-    return [(None, m, float(res.values[m]), {"cycle_time": res.cycle_time, "padded": bool(res.padded)})
-            for m in range(len(objectives))]
-
-
-def _register() -> None:
-    from ..trial import register_evaluator
-
-    register_evaluator("exact", _exact_eval)
-
-
-_register()

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import re
 from collections.abc import Sequence
@@ -34,9 +33,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import ResultsError, SensorschedError
-from .interfaces import Path
-from .profile import VelocityProfile
+from ..errors import ResultsError, SensorschedError
+from ..interfaces import Path
+from ..profile import VelocityProfile
+from ..record import TrialRecord, read_records
 from .results import format_cell, write_atomic
 
 __all__ = ["SPEED_COLUMNS", "WAYPOINT_COLUMNS", "Exported", "speed_profile_rows", "waypoint_rows",
@@ -129,19 +129,13 @@ def _slug(text: str) -> str:
 
 
 def _paths_by_sweep(spec_doc: dict[str, Any], source: str) -> dict[str, Path]:
-    from .registry import get_registry
-    from .spec import build_component, expand_sweep, parse_spec
+    from .resolve import resolve
+    from .spec import parse_spec
 
-    registry = get_registry()
-    spec = parse_spec(spec_doc, source=source, registry=registry)
-    out: dict[str, Path] = {}
-    for point in expand_sweep(spec, source=source, registry=registry):
-        out[point.label] = build_component("path", point.spec.scenario.path, registry=registry, source=source,
-                                           field="scenario.path")  # type: ignore[assignment]
-    return out
+    return {p.label: p.path for p in resolve(parse_spec(spec_doc, source=source)).points}
 
 
-def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
     spec_file, trials_file = results_dir / "spec.resolved.yaml", results_dir / "trials.jsonl"
     for f in (spec_file, trials_file):
         if not f.exists():
@@ -150,11 +144,7 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     doc = yaml.safe_load(spec_file.read_text())
     if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
         raise ResultsError(f"{spec_file}: holds no resolved spec under 'spec'")
-    try:
-        records = [json.loads(line) for line in trials_file.read_text().splitlines() if line.strip()]
-    except json.JSONDecodeError as e:
-        raise ResultsError(f"{trials_file}: not valid JSON lines ({e})") from None
-    return doc["spec"], records
+    return doc["spec"], list(read_records(trials_file))
 
 
 def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
@@ -180,17 +170,16 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
     dest = FsPath(out) if out is not None else rd / "export"
     done: list[Exported] = []
     for rec in records:
-        sweep = str(rec["sweep"])
+        sweep = rec.sweep
         if sweep not in paths:
-            raise ResultsError(f"{rd}: trial {rec['trial']} is of sweep point {sweep!r}, not in the spec")
+            raise ResultsError(f"{rd}: trial {rec.trial} is of sweep point {sweep!r}, not in the spec")
         path = paths[sweep]
-        for s in rec["schedules"]:
-            profile = VelocityProfile(np.asarray(s["alpha"], dtype=float), float(rec["path_length"]))
-            name = _slug(f"{s['scheduler']}--{s['plan_objective']}")
-            d = dest / _slug(sweep) / f"trial-{int(rec['trial']):04d}" / name
+        for s in rec.schedules:
+            profile = s.profile(rec.path_length)
+            name = _slug(f"{s.scheduler}--{s.plan_objective}")
+            d = dest / _slug(sweep) / f"trial-{rec.trial:04d}" / name
             write_schedule(d, path, profile, spacing)
-            done.append(Exported(sweep, int(rec["trial"]), str(s["scheduler"]), str(s["plan_objective"]),
-                                 profile.cycle_time, d))
+            done.append(Exported(sweep, rec.trial, s.scheduler, s.plan_objective, profile.cycle_time, d))
     index = [{"sweep": e.sweep, "trial": e.trial, "scheduler": e.scheduler,
               "plan_objective": e.plan_objective, "cycle_time_s": e.cycle_time,
               "directory": str(e.directory.relative_to(dest))} for e in done]

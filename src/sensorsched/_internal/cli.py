@@ -8,7 +8,7 @@ import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
-from .errors import SensorschedError
+from ..errors import SensorschedError
 
 __all__ = ["main"]
 
@@ -71,10 +71,11 @@ def _cmd_run(a: argparse.Namespace) -> int:
 
 
 def _cmd_validate(a: argparse.Namespace) -> int:
-    from .spec import expand_sweep, load_spec
+    from .resolve import resolve
+    from .spec import load_spec
 
     spec = load_spec(a.spec, overrides=a.overrides)
-    points = expand_sweep(spec, source=a.spec)
+    points = resolve(spec).points
     print(f"{a.spec}: ok ({len(points)} sweep point(s) x {spec.trials} trial(s), {len(spec.schedulers)} scheduler(s))")
     return 0
 

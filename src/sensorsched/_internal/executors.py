@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .errors import SensorschedError
+from ..errors import SensorschedError
 
 __all__ = ["dask_client"]
 

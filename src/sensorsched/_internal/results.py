@@ -11,9 +11,7 @@ sweep, trial, scheduler, plan_objective, evaluator, objective, initial_position,
 cycle_time. Floats are written with ``repr`` so they read back exactly; infinity is ``inf``; an empty
 cell is "none" (no initial position for exact rows, no bound).
 
-trials.jsonl records are encoded by :func:`encode_record` (orjson: the shortest text that reads back
-to the same float, ten times faster than the standard library on these float-heavy records); a
-non-finite number in a record is written as null, the records' convention for "none" and "infinite".
+trials.jsonl records are written by :mod:`sensorsched.record` (its schema, reader and writer).
 """
 
 from __future__ import annotations
@@ -29,28 +27,14 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-import orjson
+from ..errors import ResultsError
+from ..record import encode
 
-from .errors import ResultsError
-
-__all__ = ["COLUMNS", "ResultStore", "encode_record", "stored_trials", "write_atomic", "format_cell",
+__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell",
            "read_results_csv", "write_parquet"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
-
-
-def _plain(x: Any) -> Any:
-    # what orjson does not take itself: numpy scalars beyond its own (float16, longdouble, ...)
-    if hasattr(x, "item") and hasattr(x, "dtype"):
-        return x.item()
-    raise TypeError(f"{type(x).__name__} is not JSON serializable")
-
-
-def encode_record(record: dict[str, Any]) -> str:
-    """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null; numpy
-    scalars and arrays are written as the numbers they hold. Raises TypeError on anything else."""
-    return orjson.dumps(record, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
 def format_cell(v: Any) -> str:
@@ -119,7 +103,7 @@ class ResultStore:
 
     def add_many(self, items: list[tuple[int, int, list[dict[str, Any]], dict[str, Any]]]) -> None:
         """Commit finished trials in one transaction: all of them are stored, or none."""
-        self.add_encoded([(s, t, json.dumps(rows), encode_record(rec)) for s, t, rows, rec in items])
+        self.add_encoded([(s, t, json.dumps(rows), encode(rec)) for s, t, rows, rec in items])
 
     def add_encoded(self, items: Sequence[tuple[int, int, str, str]]) -> None:
         """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record JSON)."""

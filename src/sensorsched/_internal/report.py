@@ -8,7 +8,6 @@ averaged.
 
 from __future__ import annotations
 
-import json
 import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
@@ -17,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..record import TrialRecord, read_records
 from .results import read_results_csv, rows_to_csv, write_atomic
 
 __all__ = ["summarise", "summary_text", "normalise", "robustness", "write_report", "load_run"]
@@ -87,33 +87,33 @@ def summary_text(rows: Iterable[dict[str, Any]]) -> str:
     return text
 
 
-def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRecord]]:
     d = Path(directory)
     rows = read_results_csv(d / "results.csv")
-    records = [json.loads(ln) for ln in (d / "trials.jsonl").read_text().splitlines() if ln.strip()]
-    return rows, records
+    return rows, list(read_records(d / "trials.jsonl"))
 
 
-def reference_label(records: list[dict[str, Any]], prefer: str | None = None) -> str | None:
-    """The scheduler label whose bound normalises the run: ``prefer``, else the first knockdown one."""
-    labels = {s["scheduler"]: s["plugin"] for r in records for s in r["schedules"]}
+def reference_label(records: Sequence[TrialRecord], prefer: str | None = None) -> str | None:
+    """The scheduler label whose spectral-radius bound normalises the run: ``prefer`` when given (None when
+    the run has no such label), else the first label, in the spec's order, whose schedules planned for the
+    spectral radius carry a bound (the paper's Eq. 21 normalises to the knockdown bound)."""
+    labels = list(dict.fromkeys(s.scheduler for r in records for s in r.schedules))
     if prefer:
         return prefer if prefer in labels else None
-    for label, plugin in labels.items():
-        if plugin == "knockdown":
-            return label
-    return None
+    bounded = {s.scheduler for r in records for s in r.schedules
+               if s.plan_objective == "spectral-radius" and s.bound is not None}
+    return next((label for label in labels if label in bounded), None)
 
 
-def normalise(rows: list[dict[str, Any]], records: list[dict[str, Any]], reference: str | None) -> None:
+def normalise(rows: list[dict[str, Any]], records: Sequence[TrialRecord], reference: str | None) -> None:
     """Add ``normalised`` (Eq. 21) to every spectral-radius row, in place."""
     if reference is None:
         return
     wc = {}
     for r in records:
-        for s in r["schedules"]:
-            if s["scheduler"] == reference and s["plan_objective"] == "spectral-radius" and s["bound"]:
-                wc[(r["sweep"], r["trial"])] = float(s["bound"])
+        s = r.schedule(reference, "spectral-radius")
+        if s is not None and s.bound:
+            wc[(r.sweep, r.trial)] = float(s.bound)
     for row in rows:
         b = wc.get((row["sweep"], row["trial"]))
         if row["objective"] == "spectral-radius" and b:
@@ -216,9 +216,9 @@ def boxplot(rows: list[dict[str, Any]], out: Path, key: str = "normalised") -> l
     return _save(fig, out, "boxplot")
 
 
-def timeseries(records: list[dict[str, Any]], out: Path) -> list[Path]:
+def timeseries(records: Sequence[TrialRecord], out: Path) -> list[Path]:
     """The maximum eigenvalue against time of each controller (the paper's Fig. 4(b))."""
-    series = [(r, s) for r in records for s in r.get("series", [])]
+    series = [(r, s) for r in records for s in (r.series or [])]
     if not series:
         return []
     plt = _plt()
@@ -236,7 +236,7 @@ def timeseries(records: list[dict[str, Any]], out: Path) -> list[Path]:
         tt = np.repeat(t, 2)
         yy = np.column_stack([pre, post]).ravel()
         ax.plot(tt, yy, lw=0.9, ls=styles[k % len(styles)], label=s["scheduler"])
-    ax.axvspan(rec0["duration"] - rec0["window"], rec0["duration"], color="0.9", zorder=0, label="window")
+    ax.axvspan(rec0.duration - rec0.window, rec0.duration, color="0.9", zorder=0, label="window")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("$\\lambda_{max}(\\Sigma)$")
     ax.legend(fontsize=8)
@@ -244,12 +244,12 @@ def timeseries(records: list[dict[str, Any]], out: Path) -> list[Path]:
     return _save(fig, out, "timeseries")
 
 
-def scenario_drawing(records: list[dict[str, Any]], spec_json: dict[str, Any] | None, out: Path) -> list[Path]:
+def scenario_drawing(records: Sequence[TrialRecord], spec_json: dict[str, Any] | None, out: Path) -> list[Path]:
     """Path, points, sensing regions and the speed along the path of the first trial (Fig. 4(a) style)."""
     if not records or spec_json is None:
         return []
     from .registry import get_registry
-    from .spec import build_component
+    from .resolve import build_component
 
     reg = get_registry()
     try:
@@ -261,29 +261,29 @@ def scenario_drawing(records: list[dict[str, Any]], spec_json: dict[str, Any] | 
         return []
     plt = _plt()
     rec = records[0]
-    L = float(rec["path_length"])
-    scheds = rec["schedules"]
+    L = float(rec.path_length)
+    scheds = rec.schedules
     fig, axes = plt.subplots(1, len(scheds), figsize=(4.2 * len(scheds), 4.2), squeeze=False)
     th = np.linspace(0, L, 2001)
     xy = path.position(th)  # type: ignore[attr-defined]
     for ax, s in zip(axes[0], scheds, strict=True):
-        alpha = np.asarray(s["alpha"])
+        alpha = np.asarray(s.alpha)
         J = alpha.size
         speed = 1.0 / alpha[np.minimum((th / (L / J)).astype(int), J - 1)]
         from matplotlib.colors import LogNorm
 
         sc = ax.scatter(xy[:, 0], xy[:, 1], c=speed, s=6, cmap="viridis",
-                        norm=LogNorm(vmin=max(rec["v_min"], rec["v_max"] / 100), vmax=rec["v_max"]))
-        for i, p in enumerate(rec["points"]):
-            for a, b in p["intervals"]:
+                        norm=LogNorm(vmin=max(rec.v_min, rec.v_max / 100), vmax=rec.v_max))
+        for i, p in enumerate(rec.points):
+            for a, b in p.intervals:
                 seg = np.linspace(a, b if b > a else b + L, 50)
                 q = path.position(seg)  # type: ignore[attr-defined]
                 hd = path.heading(seg)  # type: ignore[attr-defined]
                 off = 0.03 * np.ptp(xy, axis=0).max()  # drawn just left of the path
                 ax.plot(q[:, 0] - off * np.sin(hd), q[:, 1] + off * np.cos(hd), color="orange", lw=3,
                         solid_capstyle="butt")
-            ax.plot(*p["xy"], "k^", ms=6)
-            ax.annotate(f"q{i + 1}", p["xy"], textcoords="offset points", xytext=(4, 4), fontsize=7)
+            ax.plot(*(p.xy or (0.0, 0.0)), "k^", ms=6)
+            ax.annotate(f"q{i + 1}", p.xy, textcoords="offset points", xytext=(4, 4), fontsize=7)
         # the footprint drawn once, at theta = 0
         pose = path.position(np.array(0.0))  # type: ignore[attr-defined]
         h = float(path.heading(np.array(0.0)))  # type: ignore[attr-defined]
@@ -292,7 +292,7 @@ def scenario_drawing(records: list[dict[str, Any]], spec_json: dict[str, Any] | 
         ax.contour(gx + pose[0], gy + pose[1], inside.astype(float), levels=[0.5], colors="red", linewidths=0.8)
         ax.plot(*pose, "ro", ms=4)
         ax.set_aspect("equal")
-        ax.set_title(f"{s['scheduler']}: T = {s['cycle_time']:.3g} s", fontsize=9)
+        ax.set_title(f"{s.scheduler}: T = {s.cycle_time:.3g} s", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
     fig.colorbar(sc, ax=axes[0].tolist(), label="speed (m/s)", shrink=0.8)

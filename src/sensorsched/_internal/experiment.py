@@ -20,11 +20,13 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from .errors import SensorschedError
+from ..errors import SensorschedError
+from ..record import TrialRecord, parse_record
 from .registry import get_registry
+from .resolve import Experiment, resolve
 from .results import ResultStore
-from .spec import Spec, expand_sweep, load_spec
-from .trial import run_chunk
+from .spec import Spec, load_spec
+from .trial import TrialFailure, experiment_payload, run_chunk
 
 __all__ = ["run", "Results", "run_file"]
 
@@ -43,9 +45,9 @@ class Results:
     warnings: list[str] = field(default_factory=list)
 
     @cached_property
-    def records(self) -> list[dict[str, Any]]:
+    def records(self) -> list[TrialRecord]:
         """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
-        return [json.loads(t) for t in self.record_texts]
+        return [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
 
     def to_pandas(self) -> Any:
         """The results table as a pandas DataFrame (one row per result)."""
@@ -106,7 +108,7 @@ def _shared_pool(workers: int) -> ProcessPoolExecutor:
 
         ctx = mp.get_context(start_method())
         if ctx.get_start_method() == "forkserver":
-            ctx.set_forkserver_preload(["sensorsched.worker"])
+            ctx.set_forkserver_preload(["sensorsched._internal.worker"])
         _POOL = (workers, ProcessPoolExecutor(max_workers=workers, mp_context=ctx))
     return _POOL[1]
 
@@ -127,18 +129,18 @@ def _chunks(tasks: Sequence[tuple[int, int]], workers: int) -> list[list[tuple[i
     return [list(tasks[i : i + size]) for i in range(0, len(tasks), size)]
 
 
-def _serial(spec_json: dict[str, Any], digest: str, chunks: list[list[tuple[int, int]]]) -> Iterator[list]:
+def _serial(experiment: Experiment, chunks: list[list[tuple[int, int]]]) -> Iterator[list]:
     for c in chunks:
-        yield run_chunk(spec_json, digest, c)
+        yield run_chunk(experiment, c)
 
 
-def _pool(executor: Executor, spec_json: dict[str, Any], digest: str,
-          chunks: list[list[tuple[int, int]]], inflight: int) -> Iterator[list]:
+def _pool(executor: Executor, payload: tuple[str, bytes], chunks: list[list[tuple[int, int]]],
+          inflight: int) -> Iterator[list]:
     pending: set[Future] = set()
     queue = list(reversed(chunks))
     while queue or pending:
         while queue and len(pending) < inflight:
-            pending.add(executor.submit(run_chunk, spec_json, digest, queue.pop()))
+            pending.add(executor.submit(run_chunk, payload, queue.pop()))
         done, pending = wait(pending, return_when=FIRST_COMPLETED)
         for fut in done:
             yield fut.result()
@@ -158,24 +160,27 @@ def _progress(total: int, initial: int, enabled: bool | None) -> Any:
 
 
 def run(
-    spec: Spec,
+    spec: Spec | Experiment,
     *,
     out: str | os.PathLike[str] | None = None,
     executor: str | None = None,
     workers: int | None = None,
     progress: bool | None = None,
-    source: str = "<spec>",
+    source: str | None = None,
     on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None = None,
 ) -> Results:
-    """Run every trial of every sweep point of ``spec`` and export the results.
+    """Run every trial of every sweep point of ``spec`` (a Spec, resolved here, or an Experiment) and
+    export the results.
 
     ``out`` is the results directory (a temporary one when None). A directory that holds a partial run
     of the same spec is resumed: only the missing trials run. Returns the exported :class:`Results`.
     """
     registry = get_registry()
-    points = expand_sweep(spec, source=source, registry=registry)
+    experiment = spec if isinstance(spec, Experiment) else resolve(spec, registry, source)
+    spec = experiment.spec
+    source = experiment.source
     spec_json = spec.model_dump(mode="json")
-    digest = spec.digest()
+    digest = experiment.digest
     tmp = None
     if out is None:
         tmp = tempfile.TemporaryDirectory(prefix="sensorsched-")
@@ -184,7 +189,7 @@ def run(
     from .provenance import write_resolved_spec
 
     write_resolved_spec(Path(out), spec_json, digest)
-    tasks = [(p.index, t) for p in points for t in range(spec.trials)]
+    tasks = experiment.tasks
     done = store.done()
     todo = [t for t in tasks if t not in done]
     kind = executor or spec.executor
@@ -193,32 +198,34 @@ def run(
         kind = "serial"  # starting worker processes costs more than a handful of trials
     chunks = _chunks(todo, n_workers)
     bar = _progress(len(tasks), len(tasks) - len(todo), progress)
-    labels = {p.index: p.label for p in points}
+    labels = {p.index: p.label for p in experiment.points}
     pool: Any = None
     client: Any = None
     try:
         if kind == "serial":
-            stream: Iterator[list] = _serial(spec_json, digest, chunks)
+            stream: Iterator[list] = _serial(experiment, chunks)
         elif kind == "processes":
             pool = _shared_pool(n_workers)
-            stream = _pool(pool, spec_json, digest, chunks, inflight=2 * n_workers)
+            stream = _pool(pool, experiment_payload(experiment), chunks, inflight=2 * n_workers)
         elif kind == "dask":
             from .executors import dask_client
 
             client = dask_client(spec.dask_address, n_workers)
-            stream = _pool(client.get_executor(), spec_json, digest, chunks, inflight=4 * n_workers)
+            stream = _pool(client.get_executor(), experiment_payload(experiment), chunks, inflight=4 * n_workers)
         else:
             raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
         hook = registry.pm.hook.sensorsched_trial_done
         observed = on_trial is not None or bool(hook.get_hookimpls())
         for chunk in stream:
             finished = []
-            failure = None
+            failure: SensorschedError | None = None
             for s, t, output in chunk:
-                if isinstance(output, str):
-                    failure = failure or f"{source}: sweep {labels[s]!r} trial {t}: {output.split(': ', 1)[-1]}"
+                if isinstance(output, TrialFailure):
+                    if failure is None:
+                        err = output.error()
+                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.message}")
                     continue
-                finished.append((s, t, output[0], output[1]))
+                finished.append((s, t, output.rows_json, output.record_json))
             store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
             for s, t, rows_json, _ in finished if observed else ():
                 rows = json.loads(rows_json)
@@ -227,8 +234,8 @@ def run(
                 hook(sweep=labels[s], trial=t, rows=rows)
             if bar is not None:
                 bar.update(len(finished))
-            if failure:
-                raise SensorschedError(failure)
+            if failure is not None:
+                raise failure
     except BrokenExecutor as e:
         _drop_pool(cancel=True)
         n = len(store.done())
@@ -272,5 +279,4 @@ def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
 def run_file(path: str | Path, *, overrides: Sequence[str] = (), trials: int | None = None,
              **kw: Any) -> Results:
     """Load the spec at ``path`` (with ``KEY=VALUE`` overrides) and :func:`run` it."""
-    spec = load_spec(path, overrides=overrides, trials=trials)
-    return run(spec, source=str(path), **kw)
+    return run(load_spec(path, overrides=overrides, trials=trials), **kw)

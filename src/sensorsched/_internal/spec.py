@@ -9,26 +9,23 @@ from __future__ import annotations
 
 import copy
 import difflib
-import functools
 import hashlib
 import itertools
 import json
 import math
 import tomllib
-from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import MISSING, dataclass, fields
+from collections.abc import Mapping, Sequence
 from pathlib import Path as FsPath
 from typing import Any, Literal
 
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
-from .errors import ParameterError, PluginError, SpecError
-from .interfaces import Component
-from .registry import Registry, get_registry
+from ..errors import ParameterError, SpecError
 
-__all__ = ["Spec", "SweepPoint", "load_spec", "parse_spec", "apply_override", "expand_sweep", "build_component"]
+__all__ = ["Spec", "load_spec", "parse_spec", "apply_override", "read_raw", "parse_value", "sweep_overrides",
+           "first_error"]
 
 
 class _Model(BaseModel):
@@ -121,7 +118,7 @@ class EvaluationSpec(_Model):
     a list of N variances, an N x N matrix, or ``{W: c}`` for c W. ``objectives`` defaults to the spec's
     objectives. ``series: true`` records the objective at every sample of the first initial position."""
 
-    method: Literal["simulate", "exact"] | list[Literal["simulate", "exact"]] = "simulate"
+    method: str | list[str] = "simulate"
     duration: float = Field(default=600.0, gt=0, allow_inf_nan=False)
     window: float = Field(default=150.0, ge=0, allow_inf_nan=False)
     initial_positions: list[float] = Field(default_factory=lambda: [0.0], min_length=1)
@@ -158,6 +155,8 @@ class Spec(_Model):
     executor: Literal["serial", "processes", "dask"] = "processes"
     workers: int | None = Field(default=None, ge=1)
     dask_address: str | None = None
+    #: the file (or ``<dict>``, ``<string>``) the spec came from; named in errors, not part of the spec
+    _source: str = PrivateAttr(default="<spec>")
 
     @field_validator("sweep")
     @classmethod
@@ -168,12 +167,23 @@ class Spec(_Model):
         return v
 
     @property
+    def source(self) -> str:
+        """Where the spec came from (a file name, ``<dict>`` or ``<string>``)."""
+        return self._source
+
+    @property
     def eval_objectives(self) -> list[str]:
         return list(self.evaluation.objectives or self.objectives)
 
     def labels(self) -> list[str]:
         """The label of every scheduler entry (its ``label``, default its type)."""
         return [str(s.get("label", s.get("type"))) for s in self.schedulers]
+
+    def __eq__(self, other: object) -> bool:  # the content; where it came from does not count
+        return isinstance(other, Spec) and self.model_dump() == other.model_dump()
+
+    def __hash__(self) -> int:
+        return hash(self.digest())
 
     def digest(self) -> str:
         """A hash of the resolved spec; equal specs give equal digests."""
@@ -183,15 +193,6 @@ class Spec(_Model):
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
                             Spec) for f in m.model_fields}
-
-
-@dataclass(frozen=True)
-class SweepPoint:
-    """One point of the sweep grid: its index, its label (``points.count=6``) and its resolved spec."""
-
-    index: int
-    label: str
-    spec: Spec
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -255,7 +256,7 @@ def _loc(loc: Sequence[Any]) -> str:
     return _fmt_path([p for p in loc if isinstance(p, (int, str))])
 
 
-def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
+def first_error(e: pydantic.ValidationError) -> tuple[str, str]:
     err = e.errors()[0]
     cause = (err.get("ctx") or {}).get("error")
     if isinstance(cause, ParameterError):  # raised by a component's __post_init__
@@ -271,88 +272,20 @@ def _first_error(e: pydantic.ValidationError) -> tuple[str, str]:
     return _loc(err["loc"]), msg
 
 
-@functools.lru_cache(maxsize=256)
-def _adapter(cls: Any) -> pydantic.TypeAdapter:
-    return pydantic.TypeAdapter(cls)
+def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>") -> Spec:
+    """Validate a raw spec mapping against the schema; errors name ``source`` and the field.
 
-
-def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, source: str, field: str,
-                    ignore: Sequence[str] = ()) -> Component:
-    """Instantiate the ``kind`` component named by ``entry['type']`` with the other keys as parameters."""
-    if not isinstance(entry, Mapping):
-        raise SpecError(f"must be a mapping with a 'type' key, got {entry!r}", source=source, field=field)
-    if "type" not in entry:
-        raise SpecError(f"needs a 'type' (a registered {kind} name)", source=source, field=field)
-    try:
-        cls = registry.get(kind, str(entry["type"]))
-    except PluginError as e:
-        raise SpecError(str(e), source=source, field=f"{field}.type") from None
-    params = {k: v for k, v in entry.items() if k != "type" and k not in ignore}
-    known = [f.name for f in fields(cls) if f.init]
-    for k in params:
-        if k not in known:
-            close = difflib.get_close_matches(k, known, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise SpecError(f"{cls.name} has no parameter {k!r}{hint} (parameters: {', '.join(known) or 'none'})",
-                            source=source, field=f"{field}.{k}")
-    try:
-        obj = _adapter(cls).validate_python(params)  # type: ignore[arg-type]
-    except pydantic.ValidationError as e:
-        loc, msg = _first_error(e)
-        raise SpecError(msg, source=source, field=f"{field}.{loc}" if loc else field) from None
-    except ParameterError as e:
-        raise SpecError(e.message, source=source, field=f"{field}.{e.field}") from None
-    except (ValueError, TypeError) as e:
-        raise SpecError(str(e).splitlines()[0], source=source, field=field) from None
-    return obj
-
-
-def _check_components(spec: Spec, registry: Registry, source: str) -> None:
-    sc = spec.scenario
-    build_component("path", sc.path, registry=registry, source=source, field="scenario.path")
-    build_component("footprint", sc.footprint, registry=registry, source=source, field="scenario.footprint")
-    build_component("process", sc.process, registry=registry, source=source, field="scenario.process")
-    labels = spec.labels()
-    for i, s in enumerate(spec.schedulers):
-        build_component("scheduler", s, registry=registry, source=source, field=f"schedulers[{i}]",
-                        ignore=("label", "objectives"))
-        if labels.count(labels[i]) > 1:
-            raise SpecError(f"label {labels[i]!r} is used by two schedulers; give each a distinct label",
-                            source=source, field=f"schedulers[{i}].label")
-    for where, names in (("objectives", spec.objectives), ("evaluation.objectives", spec.eval_objectives)):
-        for i, n in enumerate(names):
-            try:
-                registry.get("objective", n)
-            except PluginError as e:
-                raise SpecError(str(e), source=source, field=f"{where}[{i}]") from None
-    for i, s in enumerate(spec.schedulers):
-        for k, n in enumerate(s.get("objectives") or []):
-            try:
-                registry.get("objective", n)
-            except PluginError as e:
-                raise SpecError(str(e), source=source, field=f"schedulers[{i}].objectives[{k}]") from None
-    pts = sc.points
-    n_explicit = len(pts.explicit) if pts.explicit is not None else None
-    if isinstance(sc.sensor.V, list):
-        n_points = n_explicit if n_explicit is not None else pts.count
-        if len(sc.sensor.V) != n_points:
-            raise SpecError(f"has {len(sc.sensor.V)} variances for {n_points} points", source=source,
-                            field="scenario.sensor.V")
-    ic = spec.evaluation.initial_covariance
-    if isinstance(ic, (int, float)) and not (math.isfinite(ic) and ic >= 0):
-        raise SpecError("must be >= 0", source=source, field="evaluation.initial_covariance")
-
-
-def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>", registry: Registry | None = None) -> Spec:
-    """Validate a raw spec mapping (components included); errors name ``source`` and the field."""
+    Components (``type: circle`` and their parameters) are checked when the spec is resolved
+    (:func:`sensorsched._internal.resolve.resolve`), which builds them.
+    """
     if not isinstance(raw, Mapping):
         raise SpecError("a spec must be a mapping at the top level", source=source)
     try:
         spec = Spec.model_validate(dict(raw))
     except pydantic.ValidationError as e:
-        loc, msg = _first_error(e)
+        loc, msg = first_error(e)
         raise SpecError(msg, source=source, field=loc or None) from None
-    _check_components(spec, registry or get_registry(), source)
+    spec._source = source
     for key in spec.sweep:
         try:
             _parse_key(key)
@@ -368,16 +301,20 @@ def read_raw(path: str | FsPath) -> dict[str, Any]:
         text = p.read_text()
     except OSError as e:
         raise SpecError(f"cannot read: {e.strerror}", source=str(p)) from None
+    return _parse_text(text, str(p), toml=p.suffix == ".toml")
+
+
+def _parse_text(text: str, source: str, *, toml: bool) -> dict[str, Any]:
     try:
-        data = tomllib.loads(text) if p.suffix == ".toml" else yaml.safe_load(text)
+        data = tomllib.loads(text) if toml else yaml.safe_load(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpecError(f"not valid YAML{where}: {getattr(e, 'problem', e)}", source=str(p)) from None
+        raise SpecError(f"not valid YAML{where}: {getattr(e, 'problem', e)}", source=source) from None
     except tomllib.TOMLDecodeError as e:
-        raise SpecError(f"not valid TOML: {e}", source=str(p)) from None
+        raise SpecError(f"not valid TOML: {e}", source=source) from None
     if not isinstance(data, dict):
-        raise SpecError("a spec must be a mapping at the top level", source=str(p))
+        raise SpecError("a spec must be a mapping at the top level", source=source)
     return data
 
 
@@ -390,14 +327,22 @@ def parse_value(text: str) -> Any:
 
 
 def load_spec(
-    path: str | FsPath,
+    source: str | FsPath | Mapping[str, Any],
     *,
     overrides: Sequence[str] = (),
     trials: int | None = None,
-    registry: Registry | None = None,
 ) -> Spec:
-    """Load, override (``KEY=VALUE`` strings) and validate a spec file."""
-    raw = read_raw(path)
+    """Load a spec from a file (YAML or TOML), YAML text, or a mapping; apply ``KEY=VALUE`` overrides.
+
+    A string is a file name unless it holds a newline or a ``:`` followed by a space (then it is YAML
+    text). Errors name the file (``<string>``, ``<dict>``) or ``--set`` and the field.
+    """
+    if isinstance(source, Mapping):
+        raw, name = copy.deepcopy(dict(source)), "<dict>"
+    elif isinstance(source, str) and ("\n" in source or ": " in source) and not FsPath(source).exists():
+        raw, name = _parse_text(source, "<string>", toml=False), "<string>"
+    else:
+        raw, name = read_raw(source), str(source)
     for item in overrides:
         if "=" not in item:
             raise SpecError(f"expected KEY=VALUE, got {item!r}", source="--set")
@@ -405,42 +350,21 @@ def load_spec(
         apply_override(raw, key.strip(), parse_value(value), source="--set")
     if trials is not None:
         raw["trials"] = trials
-    return parse_spec(raw, source=str(path), registry=registry)
+    return parse_spec(raw, source=name)
 
 
 def _label_value(v: Any) -> str:
     return json.dumps(v, separators=(",", ":")) if isinstance(v, (dict, list)) else str(v)
 
 
-def expand_sweep(spec: Spec, *, source: str = "<spec>", registry: Registry | None = None) -> list[SweepPoint]:
-    """The grid of the spec's sweep, in order (last key fastest); a single point labelled ``base``."""
+def sweep_overrides(spec: Spec) -> list[tuple[str, list[tuple[str, Any]]]]:
+    """The sweep grid in order (last key fastest): the label of each point (``points.count=6``, or
+    ``base`` without a sweep) and the (key, value) pairs it sets."""
     if not spec.sweep:
-        return [SweepPoint(0, "base", spec)]
+        return [("base", [])]
     keys = list(spec.sweep)
-    base = spec.model_dump(mode="json")
-    base["sweep"] = {}
     out = []
-    for index, combo in enumerate(itertools.product(*(spec.sweep[k] for k in keys))):
-        raw = copy.deepcopy(base)
-        for k, v in zip(keys, combo, strict=True):
-            apply_override(raw, k, copy.deepcopy(v), source=f"{source}: sweep")
+    for combo in itertools.product(*(spec.sweep[k] for k in keys)):
         label = ",".join(f"{k}={_label_value(v)}" for k, v in zip(keys, combo, strict=True))
-        out.append(SweepPoint(index, label, parse_spec(raw, source=f"{source} (sweep {label})", registry=registry)))
-    return out
-
-
-def iter_labels(points: Sequence[SweepPoint]) -> Iterator[str]:
-    yield from (p.label for p in points)
-
-
-def dataclass_defaults(cls: type) -> dict[str, Any]:
-    """Parameter defaults of a component class (for docs and ``plugins`` listings)."""
-    out: dict[str, Any] = {}
-    for f in fields(cls):
-        if not f.init:
-            continue
-        if f.default is not MISSING:
-            out[f.name] = f.default
-        elif f.default_factory is not MISSING:
-            out[f.name] = f.default_factory()
+        out.append((label, list(zip(keys, combo, strict=True))))
     return out

@@ -18,9 +18,9 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import ScenarioError
-from .geometry import PathGrid
-from .intervals import SensingInterval
+from ..errors import ScenarioError
+from ..geometry import PathGrid
+from ..intervals import SensingInterval
 
 __all__ = ["draw_positions", "Sampler"]
 

@@ -1,0 +1,211 @@
+"""The plugin manager and the registry of components, keyed by registered name.
+
+Plugins are found through the ``sensorsched`` entry-point group and registered with pluggy; their
+``sensorsched_register`` hook is called through pluggy's own hook calling, one plugin at a time, with a
+:class:`Registrar` that knows which package is registering. Environment variables:
+
+``SENSORSCHED_PLUGINS``
+    Comma-separated entry-point names to load; when set, every other entry point is skipped. The name
+    ``builtin`` stands for every entry point of the sensorsched distribution itself.
+``SENSORSCHED_DISABLE_PLUGINS``
+    Comma-separated entry-point names not to load.
+``SENSORSCHED_TRACE_PLUGINS``
+    When set, prints every hook call (registration included) to standard error.
+"""
+
+from __future__ import annotations
+
+import difflib
+import os
+import sys
+from dataclasses import dataclass, is_dataclass
+from importlib.metadata import entry_points
+from typing import Any
+
+import pluggy
+
+from .. import hookspecs
+from ..errors import PluginError
+from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
+
+__all__ = ["Registry", "Registrar", "Registration", "get_registry", "reset_registry", "KINDS", "DISABLE_ENV"]
+
+GROUP = "sensorsched"
+DISABLE_ENV = "SENSORSCHED_DISABLE_PLUGINS"
+KINDS: dict[str, type[Component]] = {
+    "path": Path,
+    "footprint": Footprint,
+    "process": ProcessModel,
+    "objective": Objective,
+    "scheduler": Scheduler,
+    "evaluator": Evaluator,
+}
+
+
+@dataclass(frozen=True)
+class Registration:
+    """One registered component: its class and the package (distribution) that registered it."""
+
+    kind: str
+    name: str
+    cls: type[Component]
+    package: str
+
+
+class Registrar:
+    """What a plugin's ``sensorsched_register`` hook receives: ``add_*`` methods and nothing else.
+
+    Every class registered through it is attributed to the plugin's package.
+    """
+
+    def __init__(self, registry: Registry, package: str) -> None:
+        self._registry, self._package = registry, package
+
+    def add(self, kind: str, cls: type[Component], *, aliases: tuple[str, ...] = ()) -> None:
+        """Register component class ``cls`` of ``kind`` under ``cls.name`` (and ``aliases``)."""
+        self._registry._add(kind, cls, self._package, aliases)
+
+    def add_path(self, cls: type[Path], **kw: Any) -> None:
+        self.add("path", cls, **kw)
+
+    def add_footprint(self, cls: type[Footprint], **kw: Any) -> None:
+        self.add("footprint", cls, **kw)
+
+    def add_process(self, cls: type[ProcessModel], **kw: Any) -> None:
+        self.add("process", cls, **kw)
+
+    def add_objective(self, cls: type[Objective], **kw: Any) -> None:
+        self.add("objective", cls, **kw)
+
+    def add_scheduler(self, cls: type[Scheduler], **kw: Any) -> None:
+        self.add("scheduler", cls, **kw)
+
+    def add_evaluator(self, cls: type[Evaluator], **kw: Any) -> None:
+        self.add("evaluator", cls, **kw)
+
+
+class Registry:
+    """Components by kind and name, filled by the plugins' ``sensorsched_register`` hooks."""
+
+    def __init__(self) -> None:
+        self._items: dict[str, dict[str, Registration]] = {k: {} for k in KINDS}
+        self._aliases: dict[str, dict[str, str]] = {k: {} for k in KINDS}
+        self.pm = pluggy.PluginManager(hookspecs.PROJECT)
+        self.pm.add_hookspecs(hookspecs)
+        if os.environ.get("SENSORSCHED_TRACE_PLUGINS"):
+            self.pm.trace.root.setwriter(lambda s: sys.stderr.write(s))
+            self.pm.enable_tracing()
+
+    # --- registration -------------------------------------------------------------------------
+    def _add(self, kind: str, cls: type[Component], package: str, aliases: tuple[str, ...]) -> None:
+        if kind not in KINDS:
+            raise PluginError(f"{package}: unknown component kind {kind!r}; kinds are {', '.join(KINDS)}")
+        base = KINDS[kind]
+        name = getattr(cls, "name", "")
+        if not (isinstance(cls, type) and issubclass(cls, base)):
+            raise PluginError(f"{package}: {cls!r} is not a subclass of sensorsched.{base.__name__}")
+        if not is_dataclass(cls):
+            raise PluginError(f"{package}: {cls.__name__} must be a dataclass")
+        if not isinstance(name, str) or not name:
+            raise PluginError(f"{package}: {cls.__name__} has no class attribute 'name'")
+        for n in (name, *aliases):
+            prior = self._items[kind].get(n) or self._items[kind].get(self._aliases[kind].get(n, ""))
+            if prior is not None:
+                raise PluginError(
+                    f"{kind} name {n!r} is registered twice: by {prior.package} ({prior.cls.__qualname__})"
+                    f" and by {package} ({cls.__qualname__})"
+                )
+        self._items[kind][name] = Registration(kind, name, cls, package)
+        for a in aliases:
+            self._aliases[kind][a] = name
+
+    def register_plugin(self, plugin: object, package: str) -> None:
+        """Register a plugin module or object with pluggy and call its ``sensorsched_register`` hook
+        (through pluggy, for this plugin alone) with a :class:`Registrar` for ``package``."""
+        self.pm.register(plugin, name=package)
+        self.pm.check_pending()
+        others = [p for p in self.pm.get_plugins() if p is not plugin]
+        call = self.pm.subset_hook_caller("sensorsched_register", remove_plugins=others)
+        call(registry=Registrar(self, package))
+
+    def load_entry_points(self) -> None:
+        """Load every plugin of the ``sensorsched`` entry-point group (filtered by the environment).
+
+        A plugin that fails to import (whatever it raises, SystemExit and KeyboardInterrupt included)
+        or to register is reported naming its entry point, its package and the variable that disables it.
+        """
+        only = _names(os.environ.get("SENSORSCHED_PLUGINS"))
+        skip = _names(os.environ.get(DISABLE_ENV))
+        for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name):
+            dist = ep.dist.name if ep.dist is not None else ep.value
+            admitted = only is None or ep.name in only or ("builtin" in only and dist == "sensorsched")
+            if not admitted or (skip and ep.name in skip):
+                continue
+            hint = f"(set {DISABLE_ENV}={ep.name} to run without it)"
+            try:
+                module = ep.load()
+            except BaseException as e:  # a broken third-party plugin must say who it is
+                raise PluginError(f"plugin {ep.name!r} from {dist} failed to load: "
+                                  f"{type(e).__name__}: {_first_line(e)} {hint}") from None
+            try:
+                self.register_plugin(module, f"{dist}:{ep.name}")
+            except PluginError as e:
+                raise PluginError(f"{e} {hint}") from None
+            except BaseException as e:
+                raise PluginError(f"plugin {ep.name!r} from {dist} failed in sensorsched_register: "
+                                  f"{type(e).__name__}: {_first_line(e)} {hint}") from None
+
+    # --- lookup -------------------------------------------------------------------------------
+    def names(self, kind: str) -> list[str]:
+        return sorted(self._items[kind])
+
+    def registration(self, kind: str, name: str) -> Registration:
+        items = self._items[kind]
+        name = self._aliases[kind].get(name, name)
+        if name in items:
+            return items[name]
+        known = sorted(items) + sorted(self._aliases[kind])
+        close = difflib.get_close_matches(name, known, n=3, cutoff=0.5)
+        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        raise PluginError(f"unknown {kind} {name!r}{hint} (available: {', '.join(sorted(items)) or 'none'})")
+
+    def canonical(self, kind: str, name: str) -> str:
+        """The registered name behind ``name`` (itself or an alias); raises like :meth:`get`."""
+        return self.registration(kind, name).name
+
+    def get(self, kind: str, name: str) -> type[Component]:
+        """The class registered as ``name`` of ``kind``; a helpful error when there is none."""
+        return self.registration(kind, name).cls
+
+    def all(self) -> list[Registration]:
+        return [r for k in KINDS for r in sorted(self._items[k].values(), key=lambda r: r.name)]
+
+
+def _first_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else "no message"
+
+
+def _names(value: str | None) -> set[str] | None:
+    if value is None:
+        return None
+    return {v.strip() for v in value.split(",") if v.strip()}
+
+
+_DEFAULT: Registry | None = None
+
+
+def get_registry() -> Registry:
+    """The process-wide registry, loaded from entry points on first use."""
+    global _DEFAULT
+    if _DEFAULT is None:
+        reg = Registry()
+        reg.load_entry_points()
+        _DEFAULT = reg
+    return _DEFAULT
+
+
+def reset_registry() -> None:
+    """Forget the process-wide registry (tests use this after changing the environment)."""
+    global _DEFAULT
+    _DEFAULT = None

@@ -1,0 +1,99 @@
+"""Re-compute every result of a run directory from its trial records alone.
+
+``verify`` reads ``trials.jsonl`` through :mod:`sensorsched.record` (the problem, the evaluation's
+duration, window, initial positions and covariance, each schedule's inverse speeds), re-evaluates each
+schedule from scratch with the evaluator each row names (the registered ``simulate`` and ``exact``
+evaluators, built from the record's settings), and compares with every row of ``results.csv``. It never
+reads the spec, so it checks that the records are complete and that the table follows from them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import PluginError, ResultsError
+from ..evaluation import Case
+from ..record import TrialRecord, read_records
+from ..schedule import Schedule
+from .registry import get_registry
+from .results import read_results_csv
+
+__all__ = ["Mismatch", "verify_directory"]
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """A results row that the records do not reproduce."""
+
+    line: int
+    key: tuple
+    recorded: float | None
+    recomputed: float | None
+
+    def __str__(self) -> str:
+        sw, tr, sched, po, obj, th = self.key
+        return (f"results.csv:{self.line}: sweep {sw!r} trial {tr} {sched!r} (planned for {po}) {obj} at "
+                f"theta0={th}: recorded {self.recorded!r}, re-simulated {self.recomputed!r}")
+
+
+def _same(a: float, b: float, rtol: float) -> bool:
+    if math.isinf(a) or math.isinf(b) or math.isnan(a) or math.isnan(b):
+        return a == b or (math.isnan(a) and math.isnan(b))
+    return abs(a - b) <= rtol * max(abs(a), abs(b), 1e-300)
+
+
+def _evaluator(name: str, rec: TrialRecord) -> Any:
+    """The registered evaluator ``name`` with the record's evaluation settings as its parameters."""
+    reg = get_registry()
+    try:
+        cls = reg.get("evaluator", name)
+    except PluginError as e:
+        raise ResultsError(f"results.csv names evaluator {name!r}: {e}") from None
+    settings = {"duration": rec.duration, "window": rec.window, "initial_positions": tuple(rec.initial_positions)}
+    return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
+
+
+def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int, list[Mismatch]]:
+    """Re-compute every row of ``directory``'s results.csv; returns (rows checked, mismatches)."""
+    d = Path(directory)
+    try:
+        rows = read_results_csv(d / "results.csv")
+    except (OSError, ValueError, KeyError) as e:
+        raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
+    records = list(read_records(d / "trials.jsonl"))
+    by_trial = {(r.sweep, r.trial): r for r in records}
+    groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    for n, row in enumerate(rows, 2):
+        groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
+    reg = get_registry()
+    bad: list[Mismatch] = []
+    checked = 0
+    for (method, sw, tr, label, po), items in groups.items():
+        rec = by_trial.get((sw, tr))
+        sched = None if rec is None else rec.schedule(label, po)
+        if rec is None or sched is None:
+            bad += [Mismatch(n, (sw, tr, label, po, r["objective"], r["initial_position"]), r["value"], None)
+                    for n, r in items]
+            continue
+        names = sorted({r["objective"] for _, r in items})
+        objectives = [reg.get("objective", o)() for o in names]
+        problem = rec.problem()
+        case = Case(problem, Schedule(profile=sched.profile(problem.length)), rec.P0)
+        ev = _evaluator(method, rec).evaluate(case, objectives)
+        found = {(names[v.objective], v.initial_position): v.value for v in ev.values}
+        for n, r in items:
+            checked += 1
+            theta = r["initial_position"]
+            key = (sw, tr, label, po, r["objective"], theta if method != "exact" else "exact")
+            v = found.get((r["objective"], None if theta is None else float(theta)))
+            if v is None:
+                bad.append(Mismatch(n, key, r["value"], None))
+            elif not _same(float(r["value"]), float(v), rtol):
+                bad.append(Mismatch(n, key, r["value"], float(np.float64(v))))
+    return checked, bad

@@ -1,0 +1,251 @@
+"""The trial record: one line of ``trials.jsonl``, everything needed to re-compute a trial's rows.
+
+This module is the one reader and writer of records. :func:`trial_record` builds a record from a trial's
+problem and schedules, :func:`encode` writes it as one compact JSON line, :func:`read_records` reads a
+file back into :class:`TrialRecord` objects (validated, each error naming the file's line), and
+:meth:`TrialRecord.problem` rebuilds the :class:`~sensorsched.problem.Problem` from the record alone.
+:func:`json_schema` is the published JSON Schema (``sensorsched schema record``).
+
+Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number is written as null (for
+``bound`` and ``point_peaks`` that means "none" or "infinite"); later schema versions add keys and never
+rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema`` and each
+schedule's ``bounds`` (objective name -> bound).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+from typing import Any
+
+import numpy as np
+import orjson
+import pydantic
+from pydantic import BaseModel, ConfigDict, Field
+
+from .errors import ResultsError
+from .intervals import SensingInterval
+from .problem import Point, Problem
+from .profile import VelocityProfile
+from .schedule import Schedule
+
+__all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
+           "PointRecord", "read_records", "parse_record", "json_schema", "jsonable"]
+
+SCHEMA_VERSION = 2
+
+
+@dataclass(frozen=True, eq=False)
+class PlannedSchedule:
+    """A schedule of a trial as the record lists it: scheduler ``label``, registered ``plugin`` name,
+    planning objective, the schedule, and the time-domain per-point peaks when evaluated."""
+
+    label: str
+    plugin: str
+    plan_objective: str
+    schedule: Schedule
+    point_peaks: np.ndarray | None = None
+
+
+def _num(x: float | None) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def jsonable(x: Any) -> Any:
+    """``x`` as plain JSON data: numpy arrays and scalars as numbers, non-finite floats as None,
+    mappings with string keys; anything else as its ``str``."""
+    if isinstance(x, Mapping):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return _num(float(x))
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, (str, int, bool)) or x is None:
+        return x
+    return str(x)
+
+
+def _list(a: np.ndarray | None) -> list[Any] | None:
+    return None if a is None else np.asarray(a).tolist()
+
+
+def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, window: float,
+                 initial_positions: Sequence[float], initial_covariance: np.ndarray,
+                 schedules: Sequence[PlannedSchedule]) -> dict[str, Any]:
+    """The record of one trial (schema :data:`SCHEMA_VERSION`) as a mapping, ready for :func:`encode`."""
+    return {
+        "sweep": sweep,
+        "trial": trial,
+        "path_length": problem.length,
+        "rate": problem.rate,
+        "v_min": problem.v_min,
+        "v_max": problem.v_max,
+        "duration": duration,
+        "window": window,
+        "initial_positions": [float(t) for t in initial_positions],
+        "initial_covariance": np.asarray(initial_covariance).tolist(),
+        "W": problem.W.tolist(),
+        "points": [
+            {"position": _num(p.position), "xy": list(p.xy), "intervals": [[iv.start, iv.end] for iv in p.intervals],
+             "V": p.V}
+            for p in problem.points
+        ],
+        "schedules": [
+            {
+                "scheduler": e.label,
+                "plugin": e.plugin,
+                "plan_objective": e.plan_objective,
+                "alpha": e.schedule.alpha.tolist(),
+                "dwell": _list(e.schedule.dwell),
+                "bound": _num(e.schedule.bound),
+                "bounds": {k: _num(v) for k, v in e.schedule.bounds.items()},
+                "cycle_time": e.schedule.cycle_time,
+                "point_bounds": _list(e.schedule.point_bounds),
+                "diagnostics": jsonable(dict(e.schedule.diagnostics)),
+                **({"point_peaks": jsonable(e.point_peaks)} if e.point_peaks is not None else {}),
+            }
+            for e in schedules
+        ],
+        "schema": SCHEMA_VERSION,
+    }
+
+
+def _plain(x: Any) -> Any:
+    # what orjson does not take itself: numpy scalars beyond its own (float16, longdouble, ...)
+    if hasattr(x, "item") and hasattr(x, "dtype"):
+        return x.item()
+    raise TypeError(f"{type(x).__name__} is not JSON serializable")
+
+
+def encode(record: Mapping[str, Any]) -> str:
+    """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null; numpy
+    scalars and arrays are written as the numbers they hold. Raises TypeError on anything else."""
+    return orjson.dumps(record, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+# --- reading -------------------------------------------------------------------------------------------
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+
+class PointRecord(_Model):
+    """A point of a record: arc ``position`` (null off the path), ``xy``, ``intervals`` [[start, end], ...]
+    on the first vehicle's path (m) and its noise ``V``."""
+
+    position: float | None
+    xy: tuple[float, float] | None = None
+    intervals: list[tuple[float, float]]
+    V: float = Field(gt=0)
+
+
+class ScheduleRecord(_Model):
+    """A schedule of a record (``alpha`` in s/m on equal segments; ``bounds`` by objective, schema 2)."""
+
+    scheduler: str
+    plugin: str
+    plan_objective: str
+    alpha: list[float] = Field(min_length=1)
+    dwell: list[int] | None = None
+    bound: float | None = None
+    bounds: dict[str, float | None] = Field(default_factory=dict)
+    cycle_time: float
+    point_bounds: list[float | None] | None = None
+    diagnostics: dict[str, Any] = Field(default_factory=dict)
+    point_peaks: list[float | None] | None = None
+
+    def profile(self, length: float) -> VelocityProfile:
+        """The planned profile on a path of ``length`` m."""
+        return VelocityProfile(np.asarray(self.alpha, dtype=float), length)
+
+
+class TrialRecord(_Model):
+    """One trial: its problem, the evaluation's settings and its schedules."""
+
+    sweep: str
+    trial: int = Field(ge=0)
+    path_length: float = Field(gt=0)
+    rate: float = Field(gt=0)
+    v_min: float = Field(gt=0)
+    v_max: float = Field(gt=0)
+    duration: float
+    window: float
+    initial_positions: list[float]
+    initial_covariance: list[float] | list[list[float]]
+    W: list[float] | list[list[float]]
+    points: list[PointRecord]
+    schedules: list[ScheduleRecord]
+    series: list[dict[str, Any]] | None = None
+    schema_version: int = Field(default=1, alias="schema")
+
+    def problem(self) -> Problem:
+        """The trial's :class:`~sensorsched.problem.Problem`, rebuilt from the record alone."""
+        pts = tuple(Point(tuple(p.xy) if p.xy is not None else (0.0, 0.0),  # type: ignore[arg-type]
+                          p.position if p.position is not None else math.nan,
+                          tuple(SensingInterval(float(a), float(b)) for a, b in p.intervals), float(p.V))
+                    for p in self.points)
+        return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
+                          v_min=self.v_min, v_max=self.v_max)
+
+    @property
+    def P0(self) -> np.ndarray:
+        """The initial covariance, (N,) or (N, N)."""
+        return np.array(self.initial_covariance, dtype=float)
+
+    def schedule(self, label: str, plan_objective: str) -> ScheduleRecord | None:
+        """The schedule of scheduler ``label`` planned for ``plan_objective``, None when absent."""
+        return next((s for s in self.schedules if s.scheduler == label and s.plan_objective == plan_objective),
+                    None)
+
+
+def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
+    """One record from its JSON line; :class:`ResultsError` naming ``where`` and the first problem."""
+    try:
+        data = orjson.loads(line)
+    except orjson.JSONDecodeError as e:
+        raise ResultsError(f"{where}: not valid JSON ({e})") from None
+    if not isinstance(data, dict):
+        raise ResultsError(f"{where}: a record must be a JSON object, got {type(data).__name__}")
+    try:
+        return TrialRecord.model_validate(data)
+    except pydantic.ValidationError as e:
+        err = e.errors()[0]
+        loc = ".".join(str(x) for x in err["loc"])
+        raise ResultsError(f"{where}: {loc}: {err['msg']}") from None
+
+
+def read_records(path: str | FsPath) -> Iterator[TrialRecord]:
+    """The records of a ``trials.jsonl`` file, in file order (blank lines skipped); errors name the line."""
+    p = FsPath(path)
+    try:
+        f = open(p, encoding="utf-8")
+    except OSError as e:
+        raise ResultsError(f"{p}: cannot read ({e.strerror})") from None
+    with f:
+        for n, line in enumerate(f, 1):
+            if line.strip():
+                yield parse_record(line, f"{p}:{n}")
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema of a trials.jsonl record (draft 2020-12), from the reader's models."""
+    schema = TrialRecord.model_json_schema(by_alias=True)
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "sensorsched trial record"
+    schema["description"] = (f"One line of trials.jsonl, schema version {SCHEMA_VERSION}. Units: m, s, m/s; W per "
+                             "second. Non-finite numbers are null. Later versions add keys, never rename or drop.")
+    return schema
+
+
+def schema_text() -> str:
+    """:func:`json_schema` as indented JSON text."""
+    return json.dumps(json_schema(), indent=2) + "\n"
