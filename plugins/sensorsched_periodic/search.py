@@ -79,7 +79,7 @@ class DwellScorer:
         return self.cache[key]
 
     def _score(self, dwell: np.ndarray) -> Candidate:
-        from sensorsched.evaluate.periodic import pad_profile, steady_state
+        from sensorsched.evaluate import pad_profile, steady_state
         from sensorsched.lp import min_time_profile
 
         problem = self.problem

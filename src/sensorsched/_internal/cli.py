@@ -42,7 +42,26 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--spacing", type=float, help="largest distance between waypoints in m (default: the path's "
                     "resolution)")
     ex.add_argument("--parquet", action="store_true", help="also write RESULTS_DIR/results.parquet (needs pyarrow)")
+    sc = sub.add_parser("schema", help="print the JSON Schema of trials.jsonl records or of spec files")
+    sc.add_argument("what", choices=["record", "spec"], help="record: a line of trials.jsonl; spec: a spec file")
     return p
+
+
+def _cmd_schema(a: argparse.Namespace) -> int:
+    import json
+
+    if a.what == "record":
+        from ..record import schema_text
+
+        sys.stdout.write(schema_text())
+    else:
+        from .spec import Spec
+
+        doc = Spec.model_json_schema()
+        doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+        doc["title"] = "sensorsched spec file"
+        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+    return 0
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
@@ -136,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify,
            "report": _cmd_report,
-           "export": _cmd_export}[args.command]
+           "export": _cmd_export, "schema": _cmd_schema}[args.command]
     try:
         return cmd(args)
     except SensorschedError as e:
