@@ -109,6 +109,7 @@ def plugin_venv(tmp_path_factory):
     return PluginVenv(tmp_path_factory.mktemp("guide-venv") / "venv")
 
 
+@pytest.mark.slow
 def test_a_new_user_following_the_guide_gets_a_scheduler_listed_and_running(plugin_venv, tmp_path):
     work = tmp_path / "work"
     work.mkdir()

@@ -48,17 +48,23 @@ class CameraRectangle(Footprint):
                 if v is None or not (math.isfinite(v) and v > 0):
                     raise ParameterError(f, f"must be a positive size in m, got {v}")
         else:
-            if any(a is None for a in angles):
+            h, fa, fc = angles
+            if h is None or fa is None or fc is None:
                 raise ParameterError("along", "needs along and across, or altitude, half_fov_along_deg "
                                      "and half_fov_across_deg")
-            if not (self.altitude > 0):  # type: ignore[operator]
-                raise ParameterError("altitude", f"must be positive, got {self.altitude}")
-            for f in ("half_fov_along_deg", "half_fov_across_deg"):
-                v = getattr(self, f)
+            if not (h > 0):
+                raise ParameterError("altitude", f"must be positive, got {h}")
+            for f, v in (("half_fov_along_deg", fa), ("half_fov_across_deg", fc)):
                 if not (0 < v < 90):
                     raise ParameterError(f, f"must be a half-angle strictly between 0 and 90 degrees, got {v}")
-            object.__setattr__(self, "along", 2 * self.altitude * math.tan(math.radians(self.half_fov_along_deg)))
-            object.__setattr__(self, "across", 2 * self.altitude * math.tan(math.radians(self.half_fov_across_deg)))
+            object.__setattr__(self, "along", 2 * h * math.tan(math.radians(fa)))
+            object.__setattr__(self, "across", 2 * h * math.tan(math.radians(fc)))
+
+    @property
+    def _size(self) -> tuple[float, float]:
+        """(along, across) in m; both set once __post_init__ has run."""
+        assert self.along is not None and self.across is not None
+        return self.along, self.across
 
     @property
     def heading_relative(self) -> bool:
@@ -66,24 +72,27 @@ class CameraRectangle(Footprint):
 
     @property
     def reach(self) -> float:
-        return 0.5 * math.hypot(self.along, self.across)  # type: ignore[arg-type]
+        return 0.5 * math.hypot(*self._size)
 
     @property
     def resolution(self) -> float:
-        return float(min(self.along, self.across))  # type: ignore[type-var]
+        return float(min(self._size))
 
     def contains(self, offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
         offset = np.asarray(offset, dtype=float)
         dx, dy = offset[..., 0], offset[..., 1]
         yaw = math.radians(self.yaw_deg)
+        along, across = self._size
+        u: np.ndarray
+        v: np.ndarray
         if self.orientation == "axes":
             if yaw == 0.0:
                 u, v = dx, dy
             else:
-                c, s = math.cos(yaw), math.sin(yaw)
-                u, v = c * dx + s * dy, -s * dx + c * dy
+                cy, sy = math.cos(yaw), math.sin(yaw)
+                u, v = cy * dx + sy * dy, -sy * dx + cy * dy
         else:
             angle = np.asarray(heading, dtype=float) + yaw
             c, s = np.cos(angle), np.sin(angle)
             u, v = c * dx + s * dy, -s * dx + c * dy
-        return (np.abs(u) <= 0.5 * self.along) & (np.abs(v) <= 0.5 * self.across)  # type: ignore[operator]
+        return (np.abs(u) <= 0.5 * along) & (np.abs(v) <= 0.5 * across)

@@ -192,7 +192,7 @@ def diagonal_peaks(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: np.
 
     one, zero = np.ones(W.shape), np.zeros(W.shape)
     power = rescale((1.0 + sw * iv, sw, iv, one))
-    res = (one, zero, zero, one)
+    res: tuple[np.ndarray, ...] = (one, zero, zero, one)
     e = d.astype(np.int64) - 1
     while np.any(e > 0):
         odd = (e & 1).astype(bool)

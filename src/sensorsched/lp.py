@@ -76,7 +76,7 @@ def _silence_highs_banner() -> None:
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), 1)
-            highspy.Highs()
+            highspy.Highs()  # type: ignore[no-untyped-call]
     finally:
         os.dup2(saved, 1)
         os.close(saved)
@@ -136,7 +136,7 @@ def new_highs() -> Any:
     except ImportError as e:
         raise PlanningError("LP solver 'highs' is not available (install highspy for 'highs')") from e
     _silence_highs_banner()
-    h = highspy.Highs()
+    h = highspy.Highs()  # type: ignore[no-untyped-call]
     h.setOptionValue("output_flag", False)
     return h
 
@@ -327,7 +327,7 @@ def _solve_highs(ov: sparse.csr_array, required: np.ndarray, lo: float, hi: floa
     import highspy
 
     _silence_highs_banner()
-    h = highspy.Highs()
+    h = highspy.Highs()  # type: ignore[no-untyped-call]
     h.setOptionValue("output_flag", False)
     order = sorted(touched.tolist(), key=lambda j: f"a{j}")
     index = {j: k for k, j in enumerate(order)}
@@ -366,7 +366,7 @@ def _canonical_shared(alpha: np.ndarray, ov: sparse.csr_array, cols: np.ndarray,
     Segments with identical overlap columns are interchangeable: they get their mean (which keeps every
     row and the objective). Values within _SNAP of a bound are snapped onto it.
     """
-    keys: dict[tuple, list[int]] = {}
+    keys: dict[tuple[Any, ...], list[int]] = {}
     if ov.has_canonical_format:  # the entries of the columns in CSC order, from the CSR arrays
         rows = np.repeat(np.arange(ov.shape[0]), np.diff(ov.indptr))
         keep = np.isin(ov.indices, cols) & (ov.data > 0)
