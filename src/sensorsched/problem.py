@@ -54,11 +54,14 @@ class PointSet:
 
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
-    """One vehicle: the ``length`` of its closed path (m) and its speed limits ``v_min`` < ``v_max`` (m/s)."""
+    """One vehicle: the ``length`` of its closed path (m), its speed limits ``v_min`` < ``v_max`` (m/s) and
+    ``a_max``, the largest change of speed per second along the path (m/s^2, braking and accelerating
+    alike; None: unlimited, the speed may jump)."""
 
     length: float
     v_min: float
     v_max: float
+    a_max: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,10 +103,11 @@ class Problem:
 
     @classmethod
     def of(cls, points: Sequence[Point], W: np.ndarray | Sequence[float], *, rate: float, length: float,
-           v_min: float, v_max: float) -> Problem:
+           v_min: float, v_max: float, a_max: float | None = None) -> Problem:
         """A problem with one vehicle on a path of ``length`` m."""
-        return cls(tuple(points), np.asarray(W, dtype=float), float(rate),
-                   (Vehicle(length=float(length), v_min=float(v_min), v_max=float(v_max)),))
+        vehicle = Vehicle(length=float(length), v_min=float(v_min), v_max=float(v_max),
+                          a_max=None if a_max is None else float(a_max))
+        return cls(tuple(points), np.asarray(W, dtype=float), float(rate), (vehicle,))
 
     def replace(self, **changes: Any) -> Problem:
         """A copy with some fields replaced (``points``, ``W``, ``rate``, ``vehicles``)."""
@@ -138,6 +142,11 @@ class Problem:
     @property
     def v_max(self) -> float:
         return self.vehicles[0].v_max
+
+    @property
+    def a_max(self) -> float | None:
+        """The first vehicle's acceleration limit (m/s^2), None when unlimited."""
+        return self.vehicles[0].a_max
 
     @property
     def V(self) -> np.ndarray:

@@ -8,8 +8,11 @@ file back into :class:`TrialRecord` objects (validated, each error naming the fi
 
 Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number is written as null (for
 ``bound`` and ``point_peaks`` that means "none" or "infinite"); later schema versions add keys and never
-rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema`` and each
-schedule's ``bounds`` (objective name -> bound).
+rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema``, each
+schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2, null when unlimited)
+and, for a schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2
+linear in theta between knots) and ``bound_planned`` (the plan's bound without the limits); such a
+schedule's ``cycle_time`` and ``bound`` are those of the trajectory.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from .intervals import SensingInterval
 from .problem import Point, Problem
 from .profile import VelocityProfile
 from .schedule import Schedule
+from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
            "PointRecord", "read_records", "parse_record", "json_schema", "jsonable"]
@@ -100,6 +104,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
              "V": p.V}
             for p in problem.points
         ],
+        "a_max": problem.a_max,
         "schedules": [
             {
                 "scheduler": e.label,
@@ -113,11 +118,19 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
                 "point_bounds": _list(e.schedule.point_bounds),
                 "diagnostics": jsonable(dict(e.schedule.diagnostics)),
                 **({"point_peaks": jsonable(e.point_peaks)} if e.point_peaks is not None else {}),
+                **_flown(e.schedule),
             }
             for e in schedules
         ],
         "schema": SCHEMA_VERSION,
     }
+
+
+def _flown(schedule: Schedule) -> dict[str, Any]:
+    """The keys of a schedule that flies a trajectory: its knots and the bound of the plan."""
+    if schedule.trajectory is None:
+        return {}
+    return {"trajectory": schedule.trajectory.knots(), "bound_planned": _num(schedule.bound_planned)}
 
 
 def _plain(x: Any) -> Any:
@@ -162,10 +175,23 @@ class ScheduleRecord(_Model):
     point_bounds: list[float | None] | None = None
     diagnostics: dict[str, Any] = Field(default_factory=dict)
     point_peaks: list[float | None] | None = None
+    trajectory: list[tuple[float, float]] | None = None
+    bound_planned: float | None = None
 
     def profile(self, length: float) -> VelocityProfile:
         """The planned profile on a path of ``length`` m."""
         return VelocityProfile(np.asarray(self.alpha, dtype=float), length)
+
+    def flown(self, length: float) -> Motion:
+        """What the vehicle flies: the recorded trajectory (knots), else the planned profile."""
+        if self.trajectory is None:
+            return self.profile(length)
+        return Trajectory.from_knots(self.trajectory, length)
+
+    def schedule(self, length: float) -> Schedule:
+        """The schedule as evaluators take it (the plan and, where recorded, the flown trajectory)."""
+        traj = None if self.trajectory is None else Trajectory.from_knots(self.trajectory, length)
+        return Schedule(profile=self.profile(length), trajectory=traj)
 
 
 class TrialRecord(_Model):
@@ -184,6 +210,7 @@ class TrialRecord(_Model):
     W: list[float] | list[list[float]]
     points: list[PointRecord]
     schedules: list[ScheduleRecord]
+    a_max: float | None = None
     series: list[dict[str, Any]] | None = None
     schema_version: int = Field(default=1, alias="schema")
 
@@ -194,7 +221,7 @@ class TrialRecord(_Model):
                           tuple(SensingInterval(float(a), float(b)) for a, b in p.intervals), float(p.V))
                     for p in self.points)
         return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
-                          v_min=self.v_min, v_max=self.v_max)
+                          v_min=self.v_min, v_max=self.v_max, a_max=self.a_max)
 
     @property
     def P0(self) -> np.ndarray:

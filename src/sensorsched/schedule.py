@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .profile import VelocityProfile
+from .trajectory import Motion, Trajectory
 
 if TYPE_CHECKING:
     from .interfaces import Objective
@@ -24,12 +25,18 @@ class Schedule:
     Attributes
     ----------
     profile : VelocityProfile
-        The J inverse speeds (s/m).
+        The planned J inverse speeds (s/m).
+    trajectory : Trajectory or None
+        What the vehicle flies, when it differs from the plan (an acceleration limit): knots with
+        constant acceleration between them. Every evaluator flies it; ``cycle_time`` is its period.
     dwell : (N,) int array or None
         Observations per cycle d_i the scheduler planned for, where it has them.
     bounds : mapping of objective name to float
-        Guaranteed bounds on the steady-state objectives, for any sampling phase (e.g.
-        ``{"spectral-radius": 21.7}``); only for the objectives the scheduler can bound.
+        Guaranteed bounds on the steady-state objectives of what is flown, for any sampling phase
+        (e.g. ``{"spectral-radius": 21.7}``); only for the objectives the scheduler can bound.
+    bounds_planned : mapping of objective name to float
+        The same bounds for the plan as if flown without acceleration limits, where they differ (a
+        trajectory is flown).
     point_bounds : (N,) array or None
         Guaranteed bounds on each point's steady-state variance (valid for diagonal W). For a diagonal
         W they bound every monotone objective missing from ``bounds`` too (:meth:`bound_on`).
@@ -42,10 +49,18 @@ class Schedule:
     bounds: Mapping[str, float] = field(default_factory=dict)
     point_bounds: np.ndarray | None = None
     diagnostics: Mapping[str, Any] = field(default_factory=dict)
+    trajectory: Trajectory | None = None
+    bounds_planned: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "bounds", {str(k): float(v) for k, v in dict(self.bounds).items()
-                                            if v is not None})
+        for name in ("bounds", "bounds_planned"):
+            given = dict(getattr(self, name))
+            object.__setattr__(self, name, {str(k): float(v) for k, v in given.items() if v is not None})
+
+    @property
+    def flown(self) -> Motion:
+        """What the vehicle flies: the trajectory when there is one, else the planned profile."""
+        return self.trajectory if self.trajectory is not None else self.profile
 
     @property
     def alpha(self) -> np.ndarray:
@@ -53,12 +68,18 @@ class Schedule:
 
     @property
     def cycle_time(self) -> float:
-        return self.profile.cycle_time
+        """T in s of what is flown."""
+        return self.flown.cycle_time
 
     @property
     def bound(self) -> float | None:
         """The bound on the spectral radius, when the scheduler gives one."""
         return self.bounds.get("spectral-radius")
+
+    @property
+    def bound_planned(self) -> float | None:
+        """The spectral-radius bound of the plan flown without acceleration limits (with a trajectory)."""
+        return self.bounds_planned.get("spectral-radius")
 
     def bound_on(self, objective: Objective, diagonal: bool) -> float | None:
         """The guaranteed bound on ``objective``: from ``bounds``, else (diagonal W, monotone objective)

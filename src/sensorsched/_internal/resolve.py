@@ -301,7 +301,8 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
     points = tuple(
         Point((float(xy_a[i, 0]), float(xy_a[i, 1])), float(arc_a[i]), tuple(intervals[i]), V[i]) for i in range(n)
     )
-    problem = Problem.of(points, W, rate=sc.sensor.rate, length=L, v_min=sc.vehicle.v_min, v_max=sc.vehicle.v_max)
+    problem = Problem.of(points, W, rate=sc.sensor.rate, length=L, v_min=sc.vehicle.v_min, v_max=sc.vehicle.v_max,
+                         a_max=sc.vehicle.a_max)
     return Scenario(path, point.footprint, problem)
 
 

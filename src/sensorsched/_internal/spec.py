@@ -81,10 +81,12 @@ class SensorSpec(_Model):
 
 
 class VehicleSpec(_Model):
-    """Speed limits in m/s: 0 < v_min < v_max."""
+    """Speed limits in m/s: 0 < v_min < v_max; ``a_max`` (m/s^2, the largest change of speed per second
+    along the path, braking and accelerating alike), absent or null for unlimited."""
 
     v_min: float = Field(default=0.1, gt=0, allow_inf_nan=False)
     v_max: float = Field(default=30.0, gt=0, allow_inf_nan=False)
+    a_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _ordered(self) -> VehicleSpec:
@@ -186,10 +188,25 @@ class Spec(_Model):
         return hash(self.digest())
 
     def digest(self) -> str:
-        """A hash of the resolved spec; equal specs give equal digests."""
-        text = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        """A hash of the resolved spec; equal specs give equal digests.
+
+        Keys added by later versions are left out while they hold their default (:data:`LATER_KEYS`),
+        so a spec that does not use them keeps its digest and its results directories stay resumable.
+        """
+        doc = self.model_dump(mode="json")
+        for path, default in LATER_KEYS.items():
+            node = doc
+            *head, last = path.split(".")
+            for k in head:
+                node = node.get(k) if isinstance(node, dict) else None  # type: ignore[assignment]
+            if isinstance(node, dict) and last in node and node[last] == default:
+                del node[last]
+        text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+
+#: spec keys added after the first wave, with their defaults (left out of the digest while at them)
+LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None}
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
                             Spec) for f in m.model_fields}

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import pickle
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -23,6 +23,7 @@ from ..evaluation import Case, Evaluation
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, trial_record
 from ..schedule import Schedule
+from ..trajectory import limit
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
 __all__ = ["TrialOutput", "TrialFailure", "Plan", "plan_all", "run_point", "run_chunk", "experiment_payload"]
@@ -73,7 +74,23 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
         raise PlanningError(f"scheduler {label!r} returned inverse speeds outside [1/v_max, 1/v_min]")
     if abs(schedule.profile.length - problem.length) > 1e-9 * problem.length:
         raise PlanningError(f"scheduler {label!r} planned for a path of another length")
+    if schedule.trajectory is not None:
+        if abs(schedule.trajectory.length - problem.length) > 1e-9 * problem.length:
+            raise PlanningError(f"scheduler {label!r} returned a trajectory for a path of another length")
+        why = schedule.trajectory.within(problem.v_min, problem.v_max, problem.a_max)
+        if why is not None:
+            raise PlanningError(f"scheduler {label!r} returned a trajectory outside the vehicle's limits: {why}")
+    elif problem.a_max is not None:
+        schedule = flown_within_limits(schedule, problem.a_max)
     return schedule
+
+
+def flown_within_limits(schedule: Schedule, a_max: float) -> Schedule:
+    """A plan made without the acceleration limit, flown as the fastest trajectory within it
+    (:func:`sensorsched.trajectory.limit`). Its bounds were for the plan: they become ``bounds_planned``
+    and the flown schedule guarantees nothing."""
+    return replace(schedule, trajectory=limit(schedule.profile, a_max), bounds={}, point_bounds=None,
+                   bounds_planned=schedule.bounds)
 
 
 def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:

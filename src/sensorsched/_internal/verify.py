@@ -20,7 +20,6 @@ import numpy as np
 from ..errors import PluginError, ResultsError
 from ..evaluation import Case
 from ..record import TrialRecord, read_records
-from ..schedule import Schedule
 from .registry import get_registry
 from .results import read_results_csv
 
@@ -42,6 +41,38 @@ class Mismatch:
                 f"theta0={th}: recorded {self.recorded!r}, re-simulated {self.recomputed!r}")
 
 
+@dataclass(frozen=True)
+class RecordIssue:
+    """A trial record that is not what the run could have produced (e.g. knots outside the limits)."""
+
+    line: int
+    message: str
+
+    def __str__(self) -> str:
+        return f"trials.jsonl:{self.line}: {self.message}"
+
+
+def _check_flown(rec: TrialRecord, line: int) -> list[RecordIssue]:
+    """Every recorded trajectory within the record's vehicle limits and of the recorded cycle time."""
+    out = []
+    for s in rec.schedules:
+        if s.trajectory is None:
+            continue
+        who = f"{s.scheduler!r} (planned for {s.plan_objective})"
+        try:
+            traj = s.flown(rec.path_length)
+        except ValueError as e:
+            out.append(RecordIssue(line, f"{who}: trajectory: {e}"))
+            continue
+        why = traj.within(rec.v_min, rec.v_max, rec.a_max)  # type: ignore[union-attr]
+        if why is not None:
+            out.append(RecordIssue(line, f"{who}: trajectory outside the vehicle's limits: {why}"))
+        if not _same(traj.cycle_time, s.cycle_time, 1e-9):
+            out.append(RecordIssue(line, f"{who}: trajectory takes {traj.cycle_time!r} s, recorded cycle_time "
+                                         f"{s.cycle_time!r} s"))
+    return out
+
+
 def _same(a: float, b: float, rtol: float) -> bool:
     if math.isinf(a) or math.isinf(b) or math.isnan(a) or math.isnan(b):
         return a == b or (math.isnan(a) and math.isnan(b))
@@ -59,20 +90,23 @@ def _evaluator(name: str, rec: TrialRecord) -> Any:
     return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
 
 
-def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int, list[Mismatch]]:
-    """Re-compute every row of ``directory``'s results.csv; returns (rows checked, mismatches)."""
+def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int, list[Mismatch | RecordIssue]]:
+    """Re-compute every row of ``directory``'s results.csv and check the records' trajectories; returns
+    (rows checked, problems found)."""
     d = Path(directory)
     try:
         rows = read_results_csv(d / "results.csv")
     except (OSError, ValueError, KeyError) as e:
         raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
     records = list(read_records(d / "trials.jsonl"))
+    bad: list[Mismatch | RecordIssue] = []
+    for line, rec in enumerate(records, 1):
+        bad += _check_flown(rec, line)
     by_trial = {(r.sweep, r.trial): r for r in records}
     groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     for n, row in enumerate(rows, 2):
         groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
     reg = get_registry()
-    bad: list[Mismatch] = []
     checked = 0
     for (method, sw, tr, label, po), items in groups.items():
         rec = by_trial.get((sw, tr))
@@ -84,7 +118,7 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         names = sorted({r["objective"] for _, r in items})
         objectives = [reg.get("objective", o)() for o in names]
         problem = rec.problem()
-        case = Case(problem, Schedule(profile=sched.profile(problem.length)), rec.P0)
+        case = Case(problem, sched.schedule(problem.length), rec.P0)
         ev = _evaluator(method, rec).evaluate(case, objectives)
         found = {(names[v.objective], v.initial_position): v.value for v in ev.values}
         for n, r in items:

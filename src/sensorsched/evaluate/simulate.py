@@ -22,7 +22,7 @@ from ..interfaces import Objective
 from ..intervals import observation_mask
 from ..kalman import update_diagonal, update_matrix
 from ..problem import Problem
-from ..profile import VelocityProfile
+from ..trajectory import Motion
 
 __all__ = ["SimulationResult", "simulate", "sample_instants", "observation_mask", "run_kernel", "WindowWarning"]
 
@@ -243,7 +243,7 @@ class _Simpson:
 
 def simulate(
     problem: Problem,
-    profile: VelocityProfile,
+    profile: Motion,
     *,
     initial_positions: Sequence[float] | np.ndarray,
     duration: float,
@@ -252,7 +252,8 @@ def simulate(
     initial_covariance: np.ndarray | None = None,
     series: bool = False,
 ) -> SimulationResult:
-    """Simulate ``profile`` on ``problem`` from each initial arc position theta(0) (m).
+    """Simulate ``profile`` (a planned profile or a flown trajectory) on ``problem`` from each initial arc
+    position theta(0) (m).
 
     ``initial_covariance`` is (N,) variances or (N, N); default diag(V). The matrix path runs when W
     or the initial covariance is a full matrix. Returns a batch over the initial positions.
@@ -293,7 +294,7 @@ def _slice(res: SimulationResult, a: int, b: int) -> SimulationResult:
 
 
 def simulate_many(
-    cases: Sequence[tuple[Problem, VelocityProfile, np.ndarray | None]],
+    cases: Sequence[tuple[Problem, Motion, np.ndarray | None]],
     *,
     initial_positions: Sequence[float] | np.ndarray,
     duration: float,
