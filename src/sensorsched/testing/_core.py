@@ -291,4 +291,5 @@ def relative_excess(value: float, limit: float) -> str:
     excess = abs(value - limit)
     if limit == 0 or not math.isfinite(limit):
         return f"{excess:.3g}"
-    return f"{excess / abs(limit) * 100:.3g} %"
+    pct = excess / abs(limit) * 100
+    return f"{pct:.0f} %" if pct >= 100 else f"{pct:.3g} %"

@@ -151,18 +151,19 @@ def check_path_periodic(path: Path, ctx: PathContext) -> None:
     th = seeded_rng(11).uniform(0, L, 64)
     p = np.asarray(path.position(th), dtype=float)
     h = np.asarray(path.heading(th), dtype=float)
+    p_ok, h_ok = np.all(np.isfinite(p), axis=-1), np.isfinite(h)  # where not, path:finite-* report it
     for shift in (L, -L, 3 * L):
         q = np.asarray(path.position(th + shift), dtype=float)
-        d = np.linalg.norm(q - p, axis=-1)
+        d = np.where(p_ok, np.linalg.norm(q - p, axis=-1), 0.0)
         if not np.all(d <= atol):
-            k = int(np.nanargmax(np.where(np.isfinite(d), d, np.inf)))
+            k = int(np.argmax(np.where(np.isfinite(d), d, np.inf)))
             fail(f"position(theta {shift / L:+g} L) is {d[k]:.3g} m from position(theta) at theta = "
                  f"{th[k]:.6g} m (tolerance {atol:.3g} m = {tol(CLOSE_TOL)} max(1, L)); theta must be taken "
                  "modulo L")
         g = np.asarray(path.heading(th + shift), dtype=float)
-        dh = np.abs(np.angle(np.exp(1j * (g - h))))
+        dh = np.where(h_ok, np.abs(np.angle(np.exp(1j * (g - h)))), 0.0)
         if not np.all(dh <= 1e-6):
-            k = int(np.nanargmax(np.where(np.isfinite(dh), dh, np.inf)))
+            k = int(np.argmax(np.where(np.isfinite(dh), dh, np.inf)))
             fail(f"heading(theta {shift / L:+g} L) differs from heading(theta) by {dh[k]:.3g} rad at theta = "
                  f"{th[k]:.6g} m (tolerance 1e-6 rad); theta must be taken modulo L")
 
@@ -173,9 +174,9 @@ def check_path_arc_length(path: Path, ctx: PathContext) -> None:
     h = ctx.step
     chords = np.linalg.norm(np.diff(ctx.positions[:-1], axis=0), axis=-1)  # the seam is path:closed's
     limit = h * (1 + SPEED_TOL) + TOL * 1e-3 * ctx.scale
-    bad = ~(chords <= limit)
+    bad = chords > limit  # a non-finite position is path:finite-position's to report
     if bad.any():
-        k = int(np.nanargmax(np.where(np.isfinite(chords), chords, np.inf)))
+        k = int(np.argmax(np.where(bad, chords, -np.inf)))
         fail(f"not parameterised by arc length: position moves {chords[k]:.6g} m over the arc step "
              f"{h:.6g} m from theta = {ctx.theta[k]:.6g} m, a speed of {chords[k] / h:.6g} (m per m of theta; "
              f"tolerance 1 + {tol(SPEED_TOL)}); {int(bad.sum())} of {chords.size} steps are too long")
@@ -186,6 +187,8 @@ def check_path_length_matches_curve(path: Path, ctx: PathContext) -> None:
     """The chord sum over [0, L - h] matches L - h: ``length`` is the curve's length and position moves at
     unit speed on average."""
     chords = np.linalg.norm(np.diff(ctx.positions[:-1], axis=0), axis=-1)
+    if not np.all(np.isfinite(chords)):
+        return  # path:finite-position reports it
     arc = float(ctx.theta[-2])
     total = float(chords.sum())
     if not abs(total - arc) <= LENGTH_TOL * arc:
@@ -210,7 +213,7 @@ def check_path_heading_direction(path: Path, ctx: PathContext) -> None:
     step = np.asarray(path.position(th + d), dtype=float) - np.asarray(path.position(th), dtype=float)
     motion = np.arctan2(step[..., 1], step[..., 0])
     err = np.abs(np.angle(np.exp(1j * (h - motion))))
-    err = np.where(np.isfinite(h), err, 0.0)  # a non-finite heading is path:finite-heading's
+    err = np.where(np.isfinite(err), err, 0.0)  # non-finite values are path:finite-*'s to report
     if not np.all(err <= HEADING_TOL):
         k = int(np.nanargmax(err))
         fail(f"heading is {err[k]:.3g} rad off the direction of motion at theta = {th[k]:.6g} m "

@@ -69,7 +69,7 @@ def check_process_finite(process: ProcessModel, ctx: ProcessContext) -> None:
     W = ctx.W.astype(float)
     bad = ~np.isfinite(W)
     if bad.any():
-        fail(f"W has {int(bad.sum())} non-finite entries of {W.size}, e.g. {W[bad][0]!r}")
+        fail(f"W has {int(bad.sum())} non-finite entries of {W.size}, e.g. {float(W[bad][0])}")
 
 
 @register("process:psd")
@@ -84,7 +84,7 @@ def check_process_psd(process: ProcessModel, ctx: ProcessContext) -> None:
     if W.ndim == 1:
         if np.any(W < 0):
             k = int(np.argmin(W))
-            fail(f"variances must be >= 0, but W[{k}] = {W[k]!r} ({int((W < 0).sum())} negative)")
+            fail(f"variances must be >= 0, but W[{k}] = {float(W[k]):g} ({int((W < 0).sum())} negative)")
         return
     scale = max(1.0, float(np.abs(W).max()))
     asym = float(np.abs(W - W.T).max())

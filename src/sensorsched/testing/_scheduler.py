@@ -334,7 +334,7 @@ def check_scheduler_dwell_whole(scheduler: Scheduler, ctx: SchedulerContext) -> 
         bad = ~(np.isfinite(d) & (d >= 0) & (d == np.round(d)))
         if bad.any():
             k = int(np.argmax(bad))
-            fail(f"{p.where()}: dwell[{k}] = {d[k]!r} is not a non-negative whole number of observations")
+            fail(f"{p.where()}: dwell[{k}] = {float(d[k]):g} is not a non-negative whole number of observations")
 
 
 @register("scheduler:bound-holds")
@@ -400,7 +400,7 @@ def _json_problem(x: Any, where: str) -> str | None:
         return None
     if x is None or isinstance(x, (str, bool, int, float, np.bool_, np.integer, np.floating)):
         return None
-    return f"{where} is a {type(x).__name__}"
+    return f"{where} is of type {type(x).__name__}"
 
 
 @register("scheduler:diagnostics-json")

@@ -68,6 +68,9 @@ def sensorsched_checks_fixture() -> Callable[..., None]:
         try:
             check_component(component, **options)
         except ConformanceError as e:
-            pytest.fail(str(e), pytrace=False)
+            report = str(e)
+        else:
+            return
+        pytest.fail(report, pytrace=False)
 
     return run
