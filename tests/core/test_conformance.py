@@ -799,9 +799,11 @@ def test_check_component_raises_naming_every_failing_id():
 
 def test_unknown_options_and_non_components_are_refused():
     with pytest.raises(TypeError, match=r"unknown option\(s\) n for the scheduler checks"):
-        list(checks_for(AtVMax(), n=3))
+        checks_for(AtVMax(), n=3)
     with pytest.raises(TypeError, match="not a sensorsched component"):
-        list(checks_for(object()))
+        checks_for(object())  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="problems must be a non-empty sequence"):
+        checks_for(AtVMax(), problems=[])
     with pytest.raises(ConformanceError, match="path:is-component"):
         check_path(Round())
 
@@ -984,6 +986,11 @@ def test_the_pytest_plugin_provides_the_fixtures(tmp_path):
     assert re.search(r"\b1 failed, 2 passed\b", out), out
     assert "During handling" not in out, out
     assert "test_checks_fail - Failed: sloppy failed 1 of" in out and "objective:diagonal-equals-matrix" in out, out
+    # loading the plugin loads neither the registry nor a component plugin (conftest.py may still choose)
+    probe = ("import sys, sensorsched.testing.pytest_plugin; "
+             "print(sorted(m for m in sys.modules if m == 'sensorsched.registry' or m.startswith('sensorsched_')))")
+    r = _run_pytest([sys.executable, "-c", probe], tmp_path, env)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
     # without the plugin there are no such fixtures
     r = _run_pytest([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_uses_fixtures.py"],
                     tmp_path, env)
@@ -1020,6 +1027,7 @@ def test_an_installed_sensorsched_gives_pytest_the_fixtures_through_its_entry_po
                  "test_uses_fixtures.py", tmp_path)
     out = r.stdout + r.stderr
     assert re.search(r"\b1 failed, 2 passed\b", out) and "objective:diagonal-equals-matrix" in out, out
+    assert "warning" not in out.lower(), out  # e.g. no PytestAssertRewriteWarning from the entry point
     r = venv.run("env -u PYTEST_DISABLE_PLUGIN_AUTOLOAD python -m pytest -q -p no:cacheprovider -p no:sensorsched "
                  "test_uses_fixtures.py", tmp_path)
     assert "fixture 'tiny_problem' not found" in r.stdout, r.stdout

@@ -7,6 +7,8 @@ here.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -22,7 +24,7 @@ FULL_W = [[1.0, 0.2, 0.0, 0.1, 0.0], [0.2, 0.8, 0.1, 0.0, 0.0], [0.0, 0.1, 0.5, 
           [0.1, 0.0, 0.0, 0.4, 0.05], [0.0, 0.0, 0.0, 0.05, 0.3]]
 
 #: (kind, registered name, parameters) of every built-in component configuration checked.
-BUILT_INS = [
+BUILT_INS: list[tuple[str, str, dict[str, Any]]] = [
     ("path", "circle", {}),
     ("path", "circle", {"perimeter": 120.0, "center": (5.0, -3.0)}),
     ("path", "polygon", {"waypoints": PENTAGON}),
@@ -62,11 +64,11 @@ BUILT_INS = [
 EXPECTED_FAILURES: dict[tuple[str, str], str] = {}
 
 
-def build(kind: str, name: str, params: dict):
+def build(kind: str, name: str, params: dict[str, Any]) -> Any:
     return get_registry().get(kind, name)(**params)
 
 
-COMPONENTS = [build(*b) for b in BUILT_INS]
+COMPONENTS = [build(kind, name, params) for kind, name, params in BUILT_INS]
 SCHEDULERS = [c for c, (kind, _, _) in zip(COMPONENTS, BUILT_INS, strict=True) if kind == "scheduler"]
 
 

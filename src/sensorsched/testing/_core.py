@@ -179,11 +179,12 @@ def checks_for(component: Component, **options: Any) -> Iterator[Check]:
         scheduler, ``samples`` for a path or footprint, ``n`` for a process model. An option the kind does
         not take is a TypeError.
 
-    Yields
-    ------
-    Check
-        ``(id, run)``; ``run()`` raises :class:`CheckFailed` when the check fails. The checks of one call
-        share their context, so work such as planning is done once for all of them.
+    Returns
+    -------
+    iterator of Check
+        ``(id, run)`` pairs; ``run()`` raises :class:`CheckFailed` when the check fails. The checks of one
+        call share their context, so work such as planning is done once for all of them, when the first
+        check that needs it runs. Options are validated at the call (TypeError).
     """
     kind = kind_of(component)
     unknown = sorted(set(options) - set(_OPTIONS[kind]))
@@ -191,9 +192,8 @@ def checks_for(component: Component, **options: Any) -> Iterator[Check]:
         raise TypeError(f"unknown option(s) {', '.join(unknown)} for the {kind} checks "
                         f"(they take: {', '.join(_OPTIONS[kind]) or 'no options'})")
     context = _CONTEXTS[kind](component, **options)
-    for spec in _CHECKS[kind]:
-        if _applies(spec, component):
-            yield Check(spec.id, partial(_run, spec, component, context))
+    return iter([Check(spec.id, partial(_run, spec, component, context)) for spec in _CHECKS[kind]
+                 if _applies(spec, component)])
 
 
 def all_check_ids(kind: str | None = None) -> list[str]:
@@ -243,7 +243,7 @@ def check_component(component: Component, *, expected_failed_checks: Mapping[str
 
 
 def _short(value: Any, width: int = 32) -> str:
-    text = repr(value).replace(" ", "")
+    text = repr(value).replace(", ", ",").replace(": ", ":")
     return text if len(text) <= width else text[: width - 3] + "..."
 
 

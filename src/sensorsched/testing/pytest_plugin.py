@@ -15,7 +15,9 @@ pytest loads it automatically (``-p no:sensorsched`` turns it off; with
     (:func:`sensorsched.testing.check_component`) and fails the test with a report naming each failing
     check id and what is wrong.
 
-The module imports sensorsched only when a fixture is used, so loading the plugin costs nothing.
+Loading the plugin imports the sensorsched package (numpy, scipy) but neither the registry nor any
+component plugin: those load on first use, after ``conftest.py`` has set ``SENSORSCHED_PLUGINS`` or the
+like.
 """
 
 from __future__ import annotations
