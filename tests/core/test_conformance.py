@@ -917,8 +917,28 @@ def test_parametrize_with_checks_marks_expected_failures_xfail():
 
 
 def test_parametrize_with_checks_passes_options_to_the_kinds_that_take_them():
-    deco = parametrize_with_checks([AtVMax(), Drawn()], n=3, objectives=[Mean()])
-    assert deco.mark.args[1]
+    seen = []
+
+    @dataclass(frozen=True, kw_only=True)
+    class Sizes(Drawn):
+        name: ClassVar[str] = "sizes"
+
+        def covariance(self, points, rng):
+            seen.append(len(points))
+            return super().covariance(points, rng)
+
+    @dataclass(frozen=True, kw_only=True)
+    class Aims(AtVMax):
+        name: ClassVar[str] = "aims"
+
+        def plan(self, problem, objective):
+            seen.append(objective.name)
+            return super().plan(problem, objective)
+
+    deco = parametrize_with_checks([Aims(), Sizes()], n=3, objectives=[Mean()])
+    for p in deco.mark.args[1]:
+        p.values[1]()
+    assert set(seen) == {3, "mean"}
     with pytest.raises(TypeError, match=r"unknown option\(s\) problems"):
         parametrize_with_checks([Ring(), Drawn()], problems=[tiny_problem()])
 

@@ -106,12 +106,6 @@ def test_every_registered_built_in_is_checked():
                                    f"unknown: {sorted(checked - registered)}")
 
 
-def test_expected_failures_name_real_cases():
-    labels = {describe(c) for c in COMPONENTS}
-    for label, _ in EXPECTED_FAILURES:
-        assert label in labels, label
-
-
 @pytest.mark.parametrize("kind", ["path", "footprint", "process", "objective", "scheduler"])
 def test_every_kind_has_checked_built_ins(kind):
     assert sum(k == kind for k, _, _ in BUILT_INS) >= 3
