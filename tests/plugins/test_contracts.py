@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sensorsched.registry import get_registry
+from sensorsched import get_registry
 from sensorsched.testing import parametrize_with_checks, tiny_problem
 from sensorsched.testing._core import describe
 
