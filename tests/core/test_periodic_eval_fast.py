@@ -12,9 +12,18 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from sensorsched import Objective, Problem
-from sensorsched.evaluate import periodic
-from sensorsched.evaluate.periodic import cycle_covariances, lifted_dare, pad_profile, phase_patterns, steady_state
+from sensorsched import EvaluationError, Objective, Problem
+from sensorsched.evaluate.periodic import (
+    _blocks,
+    cycle_covariances,
+    lifted,
+    lifted_dare,
+    pad_profile,
+    phase_patterns,
+    steady_state,
+)
+from sensorsched.evaluate.periodic.phases import _pattern_set
+from sensorsched.evaluate.periodic.rules import _rule
 from sensorsched.evaluate.simulate import observation_mask
 from sensorsched.profile import VelocityProfile
 from sensorsched.testing import seeded_rng, tiny_scenario
@@ -140,7 +149,7 @@ def test_uncorrelated_blocks_equal_the_whole_solve(objectives, leak):
     sc = tiny_scenario(positions=pos, W=rng.uniform(0.1, 1, pos.size), v_max=30.0)
     groups = np.array([0, 0, 1, 1, 2, 0, 2])
     sc = with_W(sc, se_W(sc, 120.0, groups=groups, leak=leak))
-    assert len(periodic._blocks(sc.W_matrix, sc.W_diag > 0)) == 3
+    assert len(_blocks(sc.W_matrix, sc.W_diag > 0)) == 3
     alpha = np.full(200, 1 / 30)
     alpha[[4, 5, 17, 18, 40, 41]] = 0.15
     prof = VelocityProfile(alpha, sc.length)
@@ -158,7 +167,7 @@ def test_generic_and_non_monotone_objectives_against_brute_force(objectives):
     for full in (False, True):
         sc, prof = random_case(rng, 5, full)
         objs = [Corner(), NegTrace(), objectives[0]]
-        assert periodic._rule(Corner(), False) == "other" and periodic._rule(NegTrace(), False) == "sum"
+        assert _rule(Corner(), False) == "other" and _rule(NegTrace(), False) == "sum"
         res = steady_state(sc, prof, objs)
         vals, _ = brute_pattern_values(sc, prof, objs)
         fin = np.isfinite(vals).all(axis=1)
@@ -192,7 +201,7 @@ def test_sparse_patterns_equal_the_dense_mask():
     for sc in cases:
         alpha = np.where(rng.random(200) < 0.3, rng.uniform(0.03, 0.3, 200), 1 / sc.v_max)
         prof, _ = pad_profile(sc, VelocityProfile(alpha, sc.length))
-        pat = periodic._pattern_set(sc, prof)
+        pat = _pattern_set(sc, prof)
         times = pat.phases[:, None] + np.arange(pat.K)[None, :] / sc.rate
         dense = observation_mask(sc.intervals, sc.length, prof.theta_at(times))
         for p in range(pat.phases.size):
@@ -207,8 +216,8 @@ def test_sparse_patterns_equal_the_dense_mask():
 
 
 def test_doubling_reports_divergence_clearly():
-    with pytest.raises(periodic.EvaluationError, match="did not converge"):
-        periodic._sda(np.full((1, 1, 1), 1.0), np.zeros((1, 1, 1)), np.ones((1, 1, 1)))
+    with pytest.raises(EvaluationError, match="did not converge"):
+        lifted._sda(np.full((1, 1, 1), 1.0), np.zeros((1, 1, 1)), np.ones((1, 1, 1)))
 
 
 def test_warm_started_blocks_equal_doubling(objectives, monkeypatch):
@@ -216,9 +225,9 @@ def test_warm_started_blocks_equal_doubling(objectives, monkeypatch):
     rng = seeded_rng(61)
     for _ in range(3):
         sc, prof = random_case(rng, 7, True, float(rng.choice([40.0, 60.0])))
-        monkeypatch.setattr(periodic, "_WARM_MIN", 10**6)
+        monkeypatch.setattr(lifted, "_WARM_MIN", 10**6)
         a = steady_state(sc, prof, objectives, patterns="all")
-        monkeypatch.setattr(periodic, "_WARM_MIN", 2)
+        monkeypatch.setattr(lifted, "_WARM_MIN", 2)
         b = steady_state(sc, prof, objectives, patterns="all")
         np.testing.assert_allclose(b.phase_values, a.phase_values, rtol=1e-11)
         np.testing.assert_allclose(b.phase_peaks, a.phase_peaks, rtol=1e-11)

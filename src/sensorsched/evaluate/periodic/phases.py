@@ -1,0 +1,178 @@
+"""The observation patterns of a cycle over the sampling phases, and padding to whole sampling periods.
+
+When the cycle time T is K sampling periods (K = T * rate whole), the sample positions repeat every
+cycle: for a sampling phase phi (the time of the first sample after the vehicle passes theta = 0, in
+[0, 1 / rate)) the observation pattern O_0, ..., O_{K-1} is the same in every cycle.
+
+Patterns. A sample at time t observes point i iff t lies in [t(start), t(end)) of one of its intervals,
+so the pattern changes only when phi crosses one of the phase events t(boundary) mod dt. Between
+consecutive events it is constant, so the midpoints between consecutive (merged) events represent every
+pattern. Events closer than 1e-9 dt are merged: patterns that exist only on narrower phase sets are
+artefacts of rounding (for example a dwell of d / rate minus a few ulps). Patterns are kept sparse, as
+the list of (sample, point) observations, never as a (P, K, N) array; the same phase pattern at several
+phases is one distinct pattern.
+
+Padding. A schedule whose T * rate is not whole is first padded to ceil(T * rate) / rate on segments
+outside every region (:func:`pad_profile`); that leaves every dwell unchanged and, since Lemma 3's bound
+depends on T only through ceil(T * rate), also the knockdown bound.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import EvaluationError
+from ...intervals import observation_mask, pieces
+from ...problem import Problem
+from ...profile import VelocityProfile, ceil_samples, is_whole, pad_to_whole
+
+__all__ = ["pad_profile", "phase_patterns"]
+
+#: Events closer than this fraction of a sampling period are merged.
+_EVENT_TOL = 1e-9
+
+
+def pad_profile(problem: Problem, profile: VelocityProfile) -> tuple[VelocityProfile, bool]:
+    """``profile`` padded to a whole number of sampling periods, on segments outside every region.
+
+    When those segments cannot absorb the extra time within v_min (or there are none: every segment
+    touches a region), they are slowed to v_min and the rest is spread uniformly over the other
+    segments. That lengthens some dwells, so every dwell time the schedule guarantees still holds.
+
+    Raises
+    ------
+    EvaluationError
+        When the whole path at v_min cannot absorb the extra time.
+    """
+    if is_whole(profile.cycle_time, problem.rate):
+        return profile, False
+    ov = problem.segment_overlaps(profile.segments)
+    free = np.bincount(ov.indices[ov.data > 0], minlength=profile.segments) == 0
+    a_max = 1.0 / problem.v_min
+    target = float(ceil_samples(profile.cycle_time, problem.rate)) / problem.rate
+    room = float(np.sum(np.maximum(a_max - profile.alpha[free], 0.0))) * profile.segment_length
+    try:
+        if room >= (target - profile.cycle_time) * (1 + 1e-9):
+            return pad_to_whole(profile, problem.rate, free, a_max)
+        alpha = np.array(profile.alpha)
+        alpha[free] = np.maximum(alpha[free], a_max)
+        slowed = VelocityProfile(alpha, profile.length)
+        if is_whole(slowed.cycle_time, problem.rate):
+            return slowed, True
+        out, _ = pad_to_whole(slowed, problem.rate, ~free, a_max)
+        return out, True
+    except ValueError as e:
+        raise EvaluationError(f"exact evaluator: {e}") from None
+
+
+def _samples(problem: Problem, profile: VelocityProfile) -> int:
+    if not is_whole(profile.cycle_time, problem.rate):
+        raise EvaluationError(f"exact evaluator: a cycle of {profile.cycle_time:.12g} s is not a whole "
+                              f"number of sampling periods at {problem.rate:g} Hz (pad it first)")
+    return int(ceil_samples(profile.cycle_time, problem.rate))
+
+
+def _phase_points(problem: Problem, profile: VelocityProfile) -> np.ndarray:
+    """One phase (s, in [0, dt)) in every gap between consecutive merged phase events, in cyclic order."""
+    dt = 1.0 / problem.rate
+    bounds = [b for ivs in problem.intervals for iv in ivs for b in (iv.start, iv.end)]
+    if not bounds:
+        return np.array([0.5 * dt])
+    ev = np.sort(np.mod(profile.time_at(np.array(bounds, dtype=float)), dt))
+    keep = np.concatenate([[True], np.diff(ev) > _EVENT_TOL * dt])
+    ev = ev[keep]
+    if ev.size > 1 and ev[0] + dt - ev[-1] <= _EVENT_TOL * dt:
+        ev = ev[:-1]
+    nxt = np.concatenate([ev[1:], [ev[0] + dt]])
+    return np.mod(0.5 * (ev + nxt), dt)
+
+
+@dataclass(frozen=True, eq=False)
+class _Patterns:
+    """Observations of every phase, sparse: phase p observes point ``pt[j]`` at sample ``k[j]`` for
+    j in ptr[p]:ptr[p+1], sorted by (sample, point)."""
+
+    phases: np.ndarray
+    ptr: np.ndarray
+    k: np.ndarray
+    pt: np.ndarray
+    K: int
+    N: int
+
+    def of(self, p: int) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self.ptr[p], self.ptr[p + 1]
+        return self.k[a:b], self.pt[a:b]
+
+    def codes(self, p: int) -> np.ndarray:
+        k, pt = self.of(p)
+        return k.astype(np.int64) * self.N + pt
+
+
+def _pattern_set(problem: Problem, profile: VelocityProfile) -> _Patterns:
+    """The observations at every representative phase (same membership test as ``observation_mask``)."""
+    K = _samples(problem, profile)
+    N = problem.N
+    dt = 1.0 / problem.rate
+    phases = _phase_points(problem, profile)
+    a_s, b_s, w_s = pieces(problem.intervals, problem.length, sort=True)
+    disjoint = a_s.size == 0 or bool(np.all(a_s[1:] >= b_s[:-1]))
+    ks, pts, counts = [], [], np.zeros(phases.size, dtype=np.int64)
+    chunk = max(1, int(2_000_000 // max(K * (1 if disjoint else N), 1)))
+    steps = np.arange(K) * dt
+    for c0 in range(0, phases.size, chunk):
+        ph = phases[c0 : c0 + chunk]
+        theta = profile.theta_at(ph[:, None] + steps[None, :])
+        if a_s.size == 0:
+            continue
+        if disjoint:
+            j = np.searchsorted(a_s, theta, side="right") - 1
+            jj = np.maximum(j, 0)
+            hit = (j >= 0) & (theta < b_s[jj])
+            r, k = np.nonzero(hit)
+            pt = w_s[jj[r, k]]
+        else:
+            mask = observation_mask(problem.intervals, problem.length, theta)
+            r, k, pt = np.nonzero(mask)
+        ks.append(k)
+        pts.append(pt)
+        counts[c0 : c0 + ph.size] = np.bincount(r, minlength=ph.size)
+    ptr = np.concatenate([[0], np.cumsum(counts)])
+    k_all = np.concatenate(ks).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
+    pt_all = np.concatenate(pts).astype(np.int64) if pts else np.zeros(0, dtype=np.int64)
+    return _Patterns(phases, ptr, k_all, pt_all, K, N)
+
+
+def phase_patterns(problem: Problem, profile: VelocityProfile) -> tuple[np.ndarray, np.ndarray]:
+    """Every distinct observation pattern of a cycle, with a representative phase (dense; small cases).
+
+    ``profile.cycle_time * rate`` must be whole (K samples a cycle).
+
+    Returns
+    -------
+    phases : (P,) s, in [0, 1 / rate)
+    observed : (P, K, N) bool, point i observed at sample k = 0 .. K-1 (at time phase + k / rate)
+    """
+    pat = _pattern_set(problem, profile)
+    ids, first = _distinct([pat.codes(p) for p in range(pat.phases.size)])
+    out = np.zeros((len(first), pat.K, pat.N), dtype=bool)
+    for q, p in enumerate(first):
+        k, pt = pat.of(p)
+        out[q, k, pt] = True
+    return pat.phases[first], out
+
+
+def _distinct(codes: list[np.ndarray]) -> tuple[np.ndarray, list[int]]:
+    """Id of each entry's distinct value (in order of first occurrence) and the first occurrences."""
+    seen: dict[bytes, int] = {}
+    ids = np.empty(len(codes), dtype=np.int64)
+    first: list[int] = []
+    for p, c in enumerate(codes):
+        key = c.tobytes()
+        q = seen.get(key)
+        if q is None:
+            q = seen[key] = len(first)
+            first.append(p)
+        ids[p] = q
+    return ids, first
