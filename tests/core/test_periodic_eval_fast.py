@@ -14,7 +14,6 @@ import pytest
 
 from sensorsched import EvaluationError, Objective, Problem
 from sensorsched.evaluate.periodic import (
-    _blocks,
     cycle_covariances,
     lifted,
     lifted_dare,
@@ -22,6 +21,7 @@ from sensorsched.evaluate.periodic import (
     phase_patterns,
     steady_state,
 )
+from sensorsched.evaluate.periodic.blocks import _blocks
 from sensorsched.evaluate.periodic.phases import _pattern_set
 from sensorsched.evaluate.periodic.rules import _rule
 from sensorsched.evaluate.simulate import observation_mask

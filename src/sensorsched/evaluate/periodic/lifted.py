@@ -178,6 +178,9 @@ def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: 
 
 def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K: int, dt: float, n: int,
                  m: int, X0: np.ndarray | None = None) -> None:
+    """Solve the lifted DARE of ``els`` (blocks of ``n`` points, at most ``m`` observations, padded with
+    dummy observations) at once; from ``X0`` (1, n, n) by fixed-point iteration when given, falling back
+    to doubling. Fills each element's ``X``, ``Gt``, ``W``, ``dt`` and ``K``."""
     B = len(els)
     Wb = np.stack([W[np.ix_(e.idx, e.idx)] for e in els])
     Vb = np.stack([V[e.idx] for e in els])
@@ -257,6 +260,7 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
 
 
 def _check_conditioning(W: np.ndarray, blocks: list[np.ndarray]) -> None:
+    """Raise EvaluationError when W on a block (global indices) has condition number above COND_LIMIT."""
     for idx in blocks:
         if idx.size < 2:
             continue

@@ -68,6 +68,7 @@ def pad_profile(problem: Problem, profile: VelocityProfile) -> tuple[VelocityPro
 
 
 def _samples(problem: Problem, profile: VelocityProfile) -> int:
+    """K, the sampling periods of a cycle that must be a whole number of them."""
     if not is_whole(profile.cycle_time, problem.rate):
         raise EvaluationError(f"exact evaluator: a cycle of {profile.cycle_time:.12g} s is not a whole "
                               f"number of sampling periods at {problem.rate:g} Hz (pad it first)")

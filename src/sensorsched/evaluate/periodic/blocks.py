@@ -1,0 +1,246 @@
+"""The full-W path: blocks of correlated points, their sub-patterns solved, objectives assembled per block.
+
+Points whose process noises are uncorrelated (W_ij = 0 up to 2^-53 / N of sqrt(W_ii W_jj), a
+perturbation of W below its rounding error) evolve independently: W splits into connected blocks, each
+solved on its own sub-patterns (the observations of its points), which are far fewer and far smaller
+than the global patterns. Only the undominated sub-patterns are solved, and those of every needed global
+pattern when an objective needs whole patterns. An objective that is the maximum over blocks
+(:mod:`.rules`) takes the worst block directly; a sum-rule objective adds the blocks' values at the
+pattern's instants; any other is evaluated on the assembled covariance.
+
+A point with W_i > 0 that a sub-pattern never observes makes its objectives infinite; the other points
+of the block keep the steady state of their own (marginal) filter.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ...interfaces import Objective
+from .dominance import _best, _Context, _undominated
+from .lifted import _check_conditioning, _Element, solve_lifted
+from .phases import _distinct
+from .rules import _rule, _spectral
+
+
+def _blocks(W: np.ndarray, noisy: np.ndarray) -> list[np.ndarray]:
+    """Connected blocks of the points with process noise, coupled where |W_ij| > 2^-53 / N sqrt(W_ii W_jj)."""
+    from scipy.sparse.csgraph import connected_components
+
+    act = np.flatnonzero(noisy)
+    if act.size == 0:
+        return []
+    Wa = W[np.ix_(act, act)]
+    d = np.sqrt(np.diag(Wa))
+    link = np.abs(Wa) > (2.0**-53 / act.size) * d[:, None] * d[None, :]
+    ncomp, lab = connected_components(link, directed=False)
+    order = np.argsort(lab, kind="stable")
+    cuts = np.flatnonzero(np.diff(lab[order])) + 1
+    return [act[g] for g in np.split(order, cuts)]
+
+
+def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], report_all: bool) -> tuple:
+    """Worst values (M,), the distinct pattern attaining each, per-pattern values (Q, M) and peaks (Q, N)
+    (with ``report_all``), the point peaks (N,) and the number of block steady states solved."""
+    pat = ctx.pat
+    N, K = pat.N, pat.K
+    W = 0.5 * (W + W.T)
+    blocks = _blocks(W, ctx.noisy)
+    _check_conditioning(W, blocks)
+    Q, M = len(ctx.first), len(objectives)
+    rules = [_rule(o, diagonal=False) for o in objectives]
+    whole = ctx.everything or any(r != "max" for r in rules)
+    # sub-patterns of every block, per distinct global pattern
+    sub_ids: list[np.ndarray] = []
+    sub_codes: list[list[np.ndarray]] = []
+    for idx in blocks:
+        local = np.full(N, -1, dtype=np.int64)
+        local[idx] = np.arange(idx.size)
+        cs = []
+        for c in ctx.dcodes:
+            lc = local[c % N]
+            keep = lc >= 0
+            cs.append((c[keep] // N) * idx.size + lc[keep])
+        sid_q, sfirst = _distinct(cs)
+        sub_ids.append(sid_q)
+        sub_codes.append([cs[q] for q in sfirst])
+    # the sub-patterns to solve: the undominated ones (enough for max-rule objectives and the peaks) and
+    # those of every needed global pattern when an objective needs whole patterns
+    elems_of: list[dict[int, _Element | None]] = []
+    elements: list[_Element] = []
+    for b, idx in enumerate(blocks):
+        n = idx.size
+        nb = _undominated(sub_ids[b][ctx.ids], sub_codes[b], K, n)
+        if whole:
+            nb[np.unique(sub_ids[b][ctx.need_q])] = True
+        got: dict[int, _Element | None] = {}
+        for s in np.flatnonzero(nb):
+            k, lp = np.divmod(sub_codes[b][s], n)
+            present = np.unique(lp)
+            e: _Element | None
+            if present.size == n:
+                e = _Element(idx, k, lp)
+            elif present.size:  # some point never observed: solve the marginal filter of the others
+                remap = np.full(n, -1, dtype=np.int64)
+                remap[present] = np.arange(present.size)
+                e = _Element(idx[present], k, remap[lp], bad=True)
+            else:
+                e = None
+            got[int(s)] = e
+            if e is not None:
+                elements.append(e)
+        elems_of.append(got)
+    solve_lifted(elements, W, ctx.V, K, ctx.dt)
+    point_peaks = np.where(ctx.noisy, -np.inf, 0.0)
+    for e in elements:
+        point_peaks[e.idx] = np.maximum(point_peaks[e.idx], e.diag_at_events().max(axis=0))
+    quiet_lost = ~ctx.noisy & ~ctx.seen.all(axis=0)
+    point_peaks = np.where(ctx.noisy, point_peaks, np.where(quiet_lost, ctx.p0, 0.0))
+    vals = np.full((Q, M), -np.inf)
+    values, worst_q = [], []
+    for j, (o, rule) in enumerate(zip(objectives, rules, strict=True)):
+        if rule == "max":
+            v, q = _values_max(o, blocks, sub_ids, elems_of, ctx, vals[:, j], report_all)
+        else:
+            _values_whole(o, rule, blocks, sub_ids, elems_of, ctx, vals[:, j])
+            vals[ctx.bad_q, j] = np.inf
+            v, q = _best(vals[:, j], ctx.need_q)
+        values.append(v)
+        worst_q.append(q)
+    if report_all:
+        vals[ctx.bad_q] = np.inf
+    peaks_q = None
+    if report_all:
+        peaks_q = np.zeros((Q, N))
+        for q in range(Q):
+            row = np.where(ctx.noisy, -np.inf, 0.0)
+            row[~ctx.noisy] = ctx.quiet_const(q)
+            for b in range(len(blocks)):
+                e = elems_of[b].get(int(sub_ids[b][q]))
+                if e is not None:
+                    row[e.idx] = e.diag_at_events().max(axis=0)
+            peaks_q[q] = row
+    return values, worst_q, vals, peaks_q, point_peaks, len(elements)
+
+
+def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray], elems_of: list[dict],
+                ctx: _Context, col: np.ndarray, report_all: bool) -> tuple[float, int]:
+    """A max-rule objective: worst over blocks and their solved sub-patterns (and noiseless points).
+
+    Fills ``col`` (Q,) with every pattern's value when ``report_all`` (every sub-pattern is solved then).
+    For the largest eigenvalue, instants are skipped that cannot beat the value that matters (the worst
+    so far; that of its own pattern with ``report_all``): observations only lower the covariance, so by
+    Weyl's inequality lambda(Sigma(t)) <= lambda(Sigma(t_f)) + (t - t_f) lambda(W) after an evaluated t_f.
+    """
+    Q = len(ctx.first)
+    spectral = o.monotone and _spectral(o)
+    order = []
+    for b in range(len(blocks)):
+        for s, e in elems_of[b].items():
+            lead = np.inf if (e is None or e.bad) else float(e.diag_at_events().max())
+            order.append((lead, b, s, e))
+    order.sort(key=lambda t: -t[0])
+    best, best_q = -np.inf, 0
+    lam_w: dict[int, float] = {}
+    val_s: list[dict[int, float]] = [{} for _ in blocks]
+    for _, b, s, e in order:
+        if e is None or e.bad:
+            v = np.inf
+        elif not spectral:
+            ks = e.events()[0] if o.monotone else np.arange(e.K)
+            v = -np.inf
+            for c0 in range(0, ks.size, 64):
+                v = max(v, float(np.max(o.of_matrix(e.covs_at(ks[c0 : c0 + 64])))))
+        else:
+            if e.idx.size not in lam_w:
+                lam_w.clear()
+            lw = lam_w.setdefault(e.idx.size, float(np.linalg.eigvalsh(e.W)[-1]))
+            v = _max_eigen_chain(o, e, lw, -np.inf if report_all else best)
+        val_s[b][s] = v
+        if v > best:
+            best, best_q = v, int(np.flatnonzero(sub_ids[b] == s)[0])
+    if report_all:
+        for b in range(len(blocks)):
+            for q in range(Q):
+                col[q] = max(col[q], val_s[b][int(sub_ids[b][q])])
+    if (~ctx.noisy).any():
+        for q in range(Q):
+            v = float(np.max(o.of_matrix(ctx.quiet_const(q)[:, None, None])))
+            if v > best:
+                best, best_q = v, q
+            if report_all:
+                col[q] = max(col[q], v)
+    return best, best_q
+
+
+def _top_eigenvalues(covs: np.ndarray) -> np.ndarray:
+    """Largest eigenvalue of each symmetric matrix (LAPACK dsyevr for that eigenvalue alone)."""
+    from scipy.linalg import eigh
+
+    n = covs.shape[-1]
+    if n <= 32:
+        return np.linalg.eigvalsh(covs)[:, -1]
+    return np.array([eigh(c, eigvals_only=True, subset_by_index=[n - 1, n - 1], driver="evr",
+                         check_finite=False)[0] for c in covs])
+
+
+def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run: int = 1) -> float:
+    """Largest eigenvalue of ``e``'s covariance over its observation instants, or any value <= ``floor``
+    when it cannot exceed ``floor``; evaluates only instants the Weyl chain cannot rule out. (``o`` is
+    the top eigenvalue, checked by :func:`_spectral`; it is computed here for that eigenvalue alone.)"""
+    ks = e.events()[0]
+    t = (ks - ks[0]) * e.dt
+    v = -np.inf
+    offset = np.inf  # min over evaluated instants g of lambda_g - t_g lambda_W
+    i = 0
+    while i < ks.size:
+        if t[i] * lam_w + offset <= max(v, floor):
+            i += 1
+            continue
+        f = _top_eigenvalues(e.covs_at(ks[i : i + run]))
+        v = max(v, float(f.max()))
+        offset = min(offset, float(np.min(f - t[i : i + run] * lam_w)))
+        i += run
+    return v
+
+
+def _values_whole(o: Objective, rule: str, blocks: list[np.ndarray], sub_ids: list[np.ndarray],
+                  elems_of: list[dict], ctx: _Context, col: np.ndarray) -> None:
+    """A sum-rule or other objective of every needed pattern at the pattern's instants; fills ``col``."""
+    pat = ctx.pat
+    N, K = pat.N, pat.K
+    quiet = np.flatnonzero(~ctx.noisy)
+    memo: dict[tuple[int, int], np.ndarray] = {}
+    for q in np.flatnonzero(ctx.need_q & ~ctx.bad_q):
+        ks = ctx.instants(int(q), o.monotone)
+        qc = ctx.quiet_const(int(q))
+        if rule == "sum":
+            total = np.zeros(ks.size)
+            for b in range(len(blocks)):
+                s = int(sub_ids[b][q])
+                e = elems_of[b][s]
+                arr = memo.get((b, s))
+                if arr is None:
+                    arr = memo[(b, s)] = np.full(K, np.nan)
+                miss = ks[np.isnan(arr[ks])]
+                for c0 in range(0, miss.size, 256):
+                    kk = miss[c0 : c0 + 256]
+                    arr[kk] = o.of_matrix(e.covs_at(kk))
+                total += arr[ks]
+            for c in qc:
+                total += float(o.of_matrix(np.array([[c]])))
+            col[q] = float(np.max(total))
+        else:
+            best = -np.inf
+            for c0 in range(0, ks.size, 64):
+                kk = ks[c0 : c0 + 64]
+                full = np.zeros((kk.size, N, N))
+                for b in range(len(blocks)):
+                    e = elems_of[b][int(sub_ids[b][q])]
+                    full[np.ix_(np.arange(kk.size), e.idx, e.idx)] = e.covs_at(kk)
+                if quiet.size:
+                    full[:, quiet, quiet] = qc
+                best = max(best, float(np.max(o.of_matrix(full))))
+            col[q] = best
