@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ... import mobius
 from ...interfaces import Objective
 from .dominance import _best, _Context
 from .phases import _Patterns
@@ -46,26 +47,23 @@ def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarr
     gap[last] = K - ks[last] + ks[start]
     g = gap * dt * W[pts]
     iv = 1.0 / V[pts]
-    # the cycle map of each pair, U at its first observation acting first; rescaled products
-    P = start.size
-    m11, m12, m21, m22 = np.ones(P), np.zeros(P), np.zeros(P), np.ones(P)
+    # the cycle map of each pair, U at its first observation acting first, (4, pairs); each product is
+    # rescaled to unit largest entry as by mobius.rescale but without its guard for an all-zero matrix,
+    # which keeps an overflowed cycle (largest entry NaN) as it is instead of all NaN: NaN results
+    # either way, but with the other sign bit
+    m = mobius.identity((start.size,))
     for j in range(int(count.max())):
         act = np.flatnonzero(count > j)
         r = start[act] + j
-        a21 = m21[act] + m11[act] * iv[r]
-        a22 = m22[act] + m12[act] * iv[r]
-        a11 = m11[act] + g[r] * a21
-        a12 = m12[act] + g[r] * a22
-        s = np.maximum(np.maximum(np.abs(a11), np.abs(a12)), np.maximum(np.abs(a21), np.abs(a22)))
-        m11[act], m12[act], m21[act], m22[act] = a11 / s, a12 / s, a21 / s, a22 / s
-    a = m11 - m22
-    root = np.sqrt(a * a + 4.0 * m12 * m21)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam = np.where(a >= 0, (a + root) / (2.0 * m21), 2.0 * m12 / (root - a))
+        a = mobius.then_grow(mobius.then_update(m[:, act], iv[r]), g[r])
+        m[:, act] = a / np.maximum(np.maximum(np.abs(a[0]), np.abs(a[1])), np.maximum(np.abs(a[2]), np.abs(a[3])))
+    lam = mobius.fixed_point(m)
     wpair = W[pts[start]]
     lam = np.where(wpair == 0, 0.0, lam)
     pre = np.empty(key.size)
     post = np.empty(key.size)
+    # through the cycle from the fixed point: p V / (p + V), then + s W (as scalars, not as mobius.apply,
+    # whose form (p + 0) / ((1 / V) p + 1) rounds differently)
     cur = lam.copy()
     for j in range(int(count.max())):
         act = np.flatnonzero(count > j)
