@@ -27,6 +27,7 @@ from ...errors import EvaluationError
 from ...intervals import observation_mask, pieces
 from ...problem import Problem
 from ...profile import VelocityProfile, ceil_samples, is_whole, pad_to_whole
+from ...trajectory import Motion, Trajectory, free_stretches, pad_trajectory
 
 __all__ = ["pad_profile", "phase_patterns"]
 
@@ -34,12 +35,15 @@ __all__ = ["pad_profile", "phase_patterns"]
 _EVENT_TOL = 1e-9
 
 
-def pad_profile(problem: Problem, profile: VelocityProfile) -> tuple[VelocityProfile, bool]:
-    """``profile`` padded to a whole number of sampling periods, on segments outside every region.
+def pad_profile(problem: Problem, profile: Motion) -> tuple[Motion, bool]:
+    """``profile`` padded to a whole number of sampling periods, outside every region.
 
-    When those segments cannot absorb the extra time within v_min (or there are none: every segment
-    touches a region), they are slowed to v_min and the rest is spread uniformly over the other
-    segments. That lengthens some dwells, so every dwell time the schedule guarantees still holds.
+    A planned profile is padded on its segments outside every region. When those segments cannot
+    absorb the extra time within v_min (or there are none: every segment touches a region), they are
+    slowed to v_min and the rest is spread uniformly over the other segments. That lengthens some
+    dwells, so every dwell time the schedule guarantees still holds. A flown trajectory is capped in
+    speed on the stretches outside every region, braking and accelerating within the vehicle's
+    ``a_max`` (:func:`sensorsched.trajectory.pad_trajectory`).
 
     Raises
     ------
@@ -48,6 +52,15 @@ def pad_profile(problem: Problem, profile: VelocityProfile) -> tuple[VelocityPro
     """
     if is_whole(profile.cycle_time, problem.rate):
         return profile, False
+    if isinstance(profile, Trajectory):
+        a, b, _ = pieces(problem.intervals, problem.length)
+        free = free_stretches([list(zip(a.tolist(), b.tolist(), strict=True))], problem.length)
+        try:
+            return pad_trajectory(profile, problem.rate, free, problem.v_min, problem.a_max)
+        except ValueError as e:
+            raise EvaluationError(f"exact evaluator: {e}") from None
+    if not isinstance(profile, VelocityProfile):
+        raise EvaluationError(f"exact evaluator: cannot pad a {type(profile).__name__}")
     ov = problem.segment_overlaps(profile.segments)
     free = np.bincount(ov.indices[ov.data > 0], minlength=profile.segments) == 0
     a_max = 1.0 / problem.v_min
@@ -67,7 +80,7 @@ def pad_profile(problem: Problem, profile: VelocityProfile) -> tuple[VelocityPro
         raise EvaluationError(f"exact evaluator: {e}") from None
 
 
-def _samples(problem: Problem, profile: VelocityProfile) -> int:
+def _samples(problem: Problem, profile: Motion) -> int:
     """K, the sampling periods of a cycle that must be a whole number of them."""
     if not is_whole(profile.cycle_time, problem.rate):
         raise EvaluationError(f"exact evaluator: a cycle of {profile.cycle_time:.12g} s is not a whole "
@@ -75,7 +88,7 @@ def _samples(problem: Problem, profile: VelocityProfile) -> int:
     return int(ceil_samples(profile.cycle_time, problem.rate))
 
 
-def _phase_points(problem: Problem, profile: VelocityProfile) -> np.ndarray:
+def _phase_points(problem: Problem, profile: Motion) -> np.ndarray:
     """One phase (s, in [0, dt)) in every gap between consecutive merged phase events, in cyclic order."""
     dt = 1.0 / problem.rate
     bounds = [b for ivs in problem.intervals for iv in ivs for b in (iv.start, iv.end)]
@@ -111,7 +124,7 @@ class _Patterns:
         return k.astype(np.int64) * self.N + pt
 
 
-def _pattern_set(problem: Problem, profile: VelocityProfile) -> _Patterns:
+def _pattern_set(problem: Problem, profile: Motion) -> _Patterns:
     """The observations at every representative phase (same membership test as ``observation_mask``)."""
     K = _samples(problem, profile)
     N = problem.N
@@ -145,7 +158,7 @@ def _pattern_set(problem: Problem, profile: VelocityProfile) -> _Patterns:
     return _Patterns(phases, ptr, k_all, pt_all, K, N)
 
 
-def phase_patterns(problem: Problem, profile: VelocityProfile) -> tuple[np.ndarray, np.ndarray]:
+def phase_patterns(problem: Problem, profile: Motion) -> tuple[np.ndarray, np.ndarray]:
     """Every distinct observation pattern of a cycle, with a representative phase (dense; small cases).
 
     ``profile.cycle_time * rate`` must be whole (K samples a cycle).

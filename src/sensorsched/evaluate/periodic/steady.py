@@ -23,7 +23,7 @@ import numpy as np
 from ...errors import EvaluationError
 from ...interfaces import Objective
 from ...problem import Problem
-from ...profile import VelocityProfile
+from ...trajectory import Motion
 from .blocks import _dare_values
 from .diagonal import _mobius_values
 from .dominance import _Context, _undominated
@@ -83,7 +83,7 @@ class PeriodicResult:
 
 def steady_state(
     problem: Problem,
-    profile: VelocityProfile,
+    profile: Motion,
     objectives: Sequence[Objective],
     *,
     initial_covariance: np.ndarray | None = None,
@@ -95,7 +95,7 @@ def steady_state(
     Parameters
     ----------
     problem : Problem
-    profile : VelocityProfile
+    profile : VelocityProfile or Trajectory
         Padded to a whole number of sampling periods first when needed.
     objectives : M objectives
         Each is evaluated at the cycle's pre-update instants (those with an observation, for a monotone
