@@ -130,10 +130,12 @@ class Trajectory:
         out[k] = (self.v[k + 1] ** 2 - self.v[k] ** 2) / (2.0 * d[k])
         return out
 
-    def jumps(self) -> np.ndarray:
-        """Indices k of knot pairs (k, k+1) at the same theta with different speeds (speed jumps)."""
+    def jumps(self, rtol: float = 1e-12) -> np.ndarray:
+        """Indices k of knot pairs (k, k+1) at the same theta with speeds more than ``rtol`` (relative)
+        apart: speed jumps."""
         d = np.diff(self.theta)
-        return np.flatnonzero((d == 0) & (self.v[1:] != self.v[:-1]))
+        dv = np.abs(self.v[1:] - self.v[:-1])
+        return np.flatnonzero((d == 0) & (dv > rtol * np.maximum(self.v[1:], self.v[:-1])))
 
     def _interval(self, theta: np.ndarray) -> np.ndarray:
         """The live knot interval holding each theta (in [0, L))."""
@@ -190,7 +192,7 @@ class Trajectory:
             k = int(np.argmax((self.v < v_min * (1 - rtol)) | (self.v > v_max * (1 + rtol))))
             return f"knot {k} has speed {self.v[k]!r} m/s outside [{v_min}, {v_max}]"
         if a_max is not None:
-            j = self.jumps()
+            j = self.jumps(rtol)
             if j.size:
                 return f"knots {j[0]} and {j[0] + 1} jump from {self.v[j[0]]!r} to {self.v[j[0] + 1]!r} m/s"
             acc = np.abs(self.accelerations())
@@ -238,16 +240,17 @@ def limit(profile: VelocityProfile, a_max: float) -> Trajectory:
         peak = s2 + 2.0 * a_max * x_m
         th_list.append(a0)
         v2_list.append(s2)
+        tol = KNOT_TOL * seg
         if peak > cap:  # the cap is reached: ramp up to it, hold, ramp down
             x1 = (cap - s2) / (2.0 * a_max)
             x2 = seg - (cap - e2) / (2.0 * a_max)
-            if x1 > 0:
+            if x1 > tol:
                 th_list.append(a0 + x1)
                 v2_list.append(cap)
-            if x2 < seg and x2 > x1:
+            if x2 < seg - tol and x2 > x1 + tol:
                 th_list.append(a0 + x2)
                 v2_list.append(cap)
-        elif 0 < x_m < seg:  # the ramps meet below the cap
+        elif tol < x_m < seg - tol:  # the ramps meet below the cap
             th_list.append(a0 + x_m)
             v2_list.append(peak)
     th_list.append(L)
