@@ -25,7 +25,17 @@ from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, PluginError, Problem, Schedule, Scheduler
+from sensorsched import (
+    Objective,
+    ParameterError,
+    PlanningError,
+    PluginError,
+    Problem,
+    Schedule,
+    Scheduler,
+    VelocityProfile,
+)
+from sensorsched.trajectory import Trajectory
 
 from .search import DwellScorer, MovePredictor, local_search
 
@@ -136,5 +146,10 @@ class PeriodicRiccati(Scheduler):
             "solver": best.lp.get("solver"),
             "bounds": {objective.name: best.value},
         }
-        return Schedule(profile=best.profile, dwell=best.dwell.copy(), bounds={objective.name: best.value},
-                        point_bounds=best.point_peaks, diagnostics=diagnostics)
+        flown = best.profile
+        if isinstance(flown, VelocityProfile):  # no acceleration limit: the padded plan is flown as planned
+            return Schedule(profile=flown, dwell=best.dwell.copy(), bounds={objective.name: best.value},
+                            point_bounds=best.point_peaks, diagnostics=diagnostics)
+        assert isinstance(flown, Trajectory) and best.plan is not None
+        return Schedule(profile=best.plan, trajectory=flown, dwell=best.dwell.copy(),
+                        bounds={objective.name: best.value}, point_bounds=best.point_peaks, diagnostics=diagnostics)

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorsched import EvaluationError, Objective, PlanningError, Problem, VelocityProfile
+from sensorsched.trajectory import Motion, limit
 
 __all__ = ["Candidate", "SearchResult", "DwellScorer", "local_search", "diagonal_peaks", "MovePredictor"]
 
@@ -35,14 +36,16 @@ _IMPROVE = 1e-12
 
 @dataclass(frozen=True, eq=False)
 class Candidate:
-    """One scored dwell vector: its padded profile, exact worst-case value and per-point peaks."""
+    """One scored dwell vector: what is flown (the padded profile, or with an acceleration limit the
+    padded trajectory), its exact worst-case value and per-point peaks, and the LP's plan."""
 
     dwell: np.ndarray
-    profile: VelocityProfile | None
+    profile: Motion | None
     value: float
     point_peaks: np.ndarray | None = None
     padded: bool = False
     lp: dict = field(default_factory=dict)
+    plan: VelocityProfile | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,11 +88,13 @@ class DwellScorer:
         problem = self.problem
         try:
             alpha, info = min_time_profile(problem, dwell / problem.rate, self.segments, self.lp, self.solver)  # type: ignore[arg-type]
-            prof, padded = pad_profile(problem, VelocityProfile(alpha, problem.length))
+            plan = VelocityProfile(alpha, problem.length)
+            flown: Motion = plan if problem.a_max is None else limit(plan, problem.a_max)
+            prof, padded = pad_profile(problem, flown)
             res = steady_state(problem, prof, [self.objective])
         except (PlanningError, EvaluationError):
             return Candidate(dwell, None, np.inf)
-        return Candidate(dwell, prof, float(res.values[0]), res.point_peaks, padded, info)
+        return Candidate(dwell, prof, float(res.values[0]), res.point_peaks, padded, info, plan)
 
 
 def local_search(score: Callable[[np.ndarray], Candidate], start: np.ndarray, lower: np.ndarray,

@@ -1008,7 +1008,8 @@ def test_the_pytest_plugin_provides_the_fixtures(tmp_path):
     assert "test_checks_fail - Failed: sloppy failed 1 of" in out and "objective:diagonal-equals-matrix" in out, out
     # loading the plugin loads neither the registry nor a component plugin (conftest.py may still choose)
     probe = ("import sys, sensorsched.testing.pytest_plugin; "
-             "print(sorted(m for m in sys.modules if m == 'sensorsched._internal.registry' or m.startswith('sensorsched_')))")
+             "print(sorted(m for m in sys.modules if m == 'sensorsched._internal.registry' "
+             "or m.startswith('sensorsched_')))")
     r = _run_pytest([sys.executable, "-c", probe], tmp_path, env)
     assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
     # without the plugin there are no such fixtures

@@ -33,7 +33,8 @@ def _numeric_time(traj: Trajectory, theta: float) -> float:
         if b <= a:
             continue
         va2, vb2, d = traj.v[k] ** 2, traj.v[k + 1] ** 2, traj.theta[k + 1] - traj.theta[k]
-        t += integrate.quad(lambda x: 1.0 / np.sqrt(va2 + (vb2 - va2) * (x - a) / d), a, b, epsabs=0,
+        t += integrate.quad(lambda x, va2=va2, vb2=vb2, a=a, d=d: 1.0 / np.sqrt(va2 + (vb2 - va2) * (x - a) / d),
+                            a, b, epsabs=0,
                             epsrel=1e-13)[0]
         if traj.theta[k + 1] >= theta:
             break
@@ -134,7 +135,7 @@ def _dense_flight(problem, traj: Trajectory, theta0: float, duration: float, win
         if k >= int(np.ceil((duration - window) * rate - 1e-9)):
             out.append(S.copy())
         tau = np.mod(t0 + k / rate, T)
-        th = optimize.brentq(lambda x: _numeric_time(traj, x) - tau, 0.0, traj.length, xtol=1e-12) \
+        th = optimize.brentq(lambda x, tau=tau: _numeric_time(traj, x) - tau, 0.0, traj.length, xtol=1e-12) \
             if tau > 0 else 0.0
         seen = [i for i, p in enumerate(problem.points) for iv in p.intervals
                 if (iv.start <= th < iv.end) or (iv.end < iv.start and (th >= iv.start or th < iv.end))]

@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import PluginError, ResultsError
 from ..evaluation import Case
 from ..record import TrialRecord, read_records
+from ..trajectory import Trajectory
 from .registry import get_registry
 from .results import read_results_csv
 
@@ -60,11 +61,11 @@ def _check_flown(rec: TrialRecord, line: int) -> list[RecordIssue]:
             continue
         who = f"{s.scheduler!r} (planned for {s.plan_objective})"
         try:
-            traj = s.flown(rec.path_length)
+            traj = Trajectory.from_knots(s.trajectory, rec.path_length)
         except ValueError as e:
             out.append(RecordIssue(line, f"{who}: trajectory: {e}"))
             continue
-        why = traj.within(rec.v_min, rec.v_max, rec.a_max)  # type: ignore[union-attr]
+        why = traj.within(rec.v_min, rec.v_max, rec.a_max)
         if why is not None:
             out.append(RecordIssue(line, f"{who}: trajectory outside the vehicle's limits: {why}"))
         if not _same(traj.cycle_time, s.cycle_time, 1e-9):
@@ -100,8 +101,8 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
     records = list(read_records(d / "trials.jsonl"))
     bad: list[Mismatch | RecordIssue] = []
-    for line, rec in enumerate(records, 1):
-        bad += _check_flown(rec, line)
+    for line, one in enumerate(records, 1):
+        bad += _check_flown(one, line)
     by_trial = {(r.sweep, r.trial): r for r in records}
     groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     for n, row in enumerate(rows, 2):
