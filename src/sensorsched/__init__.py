@@ -23,6 +23,7 @@ from .problem import Point, PointSet, Problem, Vehicle
 from .profile import VelocityProfile, ceil_samples
 from .scenario import Scenario
 from .schedule import Schedule
+from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
@@ -30,6 +31,7 @@ __all__ = [
     "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler", "Evaluator", "Case", "Evaluation",
     "Value",
     "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
+    "Trajectory",
     "ceil_samples",
     "hookimpl", "load_spec", "run", "run_file", "Results", "get_registry", "resolve", "Experiment",
     "SensorschedError", "SpecError", "PluginError", "ScenarioError", "PlanningError", "EvaluationError",
