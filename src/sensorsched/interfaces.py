@@ -111,7 +111,9 @@ class Footprint(Component, ABC):
 
 @dataclass(frozen=True, kw_only=True)
 class ProcessModel(Component, ABC):
-    """The environmental model: a Wiener process x(t + tau) = x(t) + w, w ~ N(mu, tau W)."""
+    """The environmental model: a linear process x' = A x + w at the points, w white noise of intensity
+    W per second. The paper's random walk (Wiener process) has A = 0: x(t + tau) = x(t) + w, w ~ N(0, tau W).
+    """
 
     kind: ClassVar[str] = "process"
 
@@ -122,6 +124,15 @@ class ProcessModel(Component, ABC):
         Returns either shape (N,), the diagonal of a diagonal W, or a symmetric positive semi-definite
         (N, N) matrix. Zero variances are allowed. ``rng`` is the only source of randomness.
         """
+
+    def dynamics(self, points: PointSet, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
+        """W and the drift A of the points, drawn together from ``rng`` (the framework calls this).
+
+        A is None for the random walk, N numbers (per second) for a diagonal A, or an (N, N) matrix.
+        The default is :meth:`covariance` with A = None; a model with dynamics overrides this (and
+        its ``covariance`` returns the W of the same draw).
+        """
+        return self.covariance(points, rng), None
 
 
 @dataclass(frozen=True, kw_only=True)

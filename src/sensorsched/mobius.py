@@ -4,7 +4,9 @@ For one point with observation noise V and process noise W per second, the two s
 linear-fractional maps of the variance p:
 
 - the update u(p) = p V / (p + V), the matrix U = [[1, 0], [1/V, 1]];
-- growth for s seconds g_s(p) = p + s W, the matrix G(s W) = [[1, s W], [0, 1]].
+- growth for s seconds g_s(p) = p + s W, the matrix G(s W) = [[1, s W], [0, 1]]; with a drift a (the
+  point's own dynamics x' = a x + w) the growth is the affine map p -> e^{2 a s} p + q(s), the matrix
+  [[e^{2 a s}, q(s)], [0, 1]] (:func:`affine`).
 
 A matrix [[m11, m12], [m21, m22]] acts as p -> (m11 p + m12) / (m21 p + m22); composing maps multiplies
 matrices (the rightmost acts first), and scaling a matrix does not change its map. Both forms above have
@@ -24,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["identity", "update", "growth", "mul", "rescale", "then_update", "then_grow", "fixed_point",
-           "apply"]
+__all__ = ["identity", "update", "growth", "affine", "mul", "rescale", "then_update", "then_grow", "then_affine",
+           "fixed_point", "apply"]
 
 
 def identity(shape: tuple[int, ...] = ()) -> np.ndarray:
@@ -70,6 +72,19 @@ def then_update(m: np.ndarray, inv_V: np.ndarray | float) -> np.ndarray:
 def then_grow(m: np.ndarray, sW: np.ndarray | float) -> np.ndarray:
     """G(s W) m: the map m followed by growth s W (not rescaled)."""
     return np.stack([m[0] + sW * m[2], m[1] + sW * m[3], m[2], m[3]])
+
+
+def affine(scale: np.ndarray | float, shift: np.ndarray | float) -> np.ndarray:
+    """[[scale, shift], [0, 1]]: the map p -> scale p + shift. With a drift a, s seconds of a point's
+    dynamics are scale = e^{2 a s}, shift = W s exprel(2 a s) (:mod:`sensorsched.discretise`)."""
+    sc = np.asarray(scale, dtype=float)
+    sh = np.broadcast_to(np.asarray(shift, dtype=float), sc.shape)
+    return np.stack([sc, sh, np.zeros(sc.shape), np.ones(sc.shape)])
+
+
+def then_affine(m: np.ndarray, scale: np.ndarray | float, shift: np.ndarray | float) -> np.ndarray:
+    """[[scale, shift], [0, 1]] m: the map m followed by p -> scale p + shift (not rescaled)."""
+    return np.stack([scale * m[0] + shift * m[2], scale * m[1] + shift * m[3], m[2], m[3]])
 
 
 def fixed_point(m: np.ndarray) -> np.ndarray:

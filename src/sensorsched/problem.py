@@ -78,6 +78,9 @@ class Problem:
         Sampling rate in Hz (samples at t_k = k / rate).
     vehicles : tuple of Vehicle
         The vehicles (one today); the first one's path is the one the points' intervals lie on.
+    A : None, (N,) or (N, N) array
+        The process's drift per second, x' = A x + w: None (or zeros) for the random walk, N numbers
+        for a diagonal A, or the matrix (:mod:`sensorsched.discretise` turns it into steps).
 
     Derived quantities (``V``, ``region_lengths``, ``segment_overlaps(J)``, ...) are computed from these
     on first use and kept; treat every array as read-only.
@@ -87,12 +90,19 @@ class Problem:
     W: np.ndarray
     rate: float
     vehicles: tuple[Vehicle, ...]
+    A: np.ndarray | None = None
     _memo: dict[Any, Any] = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self) -> None:
         w = np.array(self.W, dtype=float)
         w.setflags(write=False)
         object.__setattr__(self, "W", w)
+        if self.A is not None:
+            a = np.array(self.A, dtype=float)
+            if a.shape not in ((len(self.points),), (len(self.points),) * 2):
+                raise ValueError(f"A has shape {a.shape} for {len(self.points)} points")
+            a.setflags(write=False)
+            object.__setattr__(self, "A", None if not np.any(a) else a)
         object.__setattr__(self, "points", tuple(self.points))
         object.__setattr__(self, "vehicles", tuple(self.vehicles))
         n = len(self.points)
@@ -103,15 +113,18 @@ class Problem:
 
     @classmethod
     def of(cls, points: Sequence[Point], W: np.ndarray | Sequence[float], *, rate: float, length: float,
-           v_min: float, v_max: float, a_max: float | None = None) -> Problem:
+           v_min: float, v_max: float, a_max: float | None = None,
+           A: np.ndarray | Sequence[float] | None = None) -> Problem:
         """A problem with one vehicle on a path of ``length`` m."""
         vehicle = Vehicle(length=float(length), v_min=float(v_min), v_max=float(v_max),
                           a_max=None if a_max is None else float(a_max))
-        return cls(tuple(points), np.asarray(W, dtype=float), float(rate), (vehicle,))
+        return cls(tuple(points), np.asarray(W, dtype=float), float(rate), (vehicle,),
+                   None if A is None else np.asarray(A, dtype=float))
 
     def replace(self, **changes: Any) -> Problem:
-        """A copy with some fields replaced (``points``, ``W``, ``rate``, ``vehicles``)."""
-        kw: dict[str, Any] = {"points": self.points, "W": self.W, "rate": self.rate, "vehicles": self.vehicles}
+        """A copy with some fields replaced (``points``, ``W``, ``rate``, ``vehicles``, ``A``)."""
+        kw: dict[str, Any] = {"points": self.points, "W": self.W, "rate": self.rate, "vehicles": self.vehicles,
+                              "A": self.A}
         kw.update(changes)
         return Problem(**kw)
 
@@ -162,6 +175,26 @@ class Problem:
     def W_diag(self) -> np.ndarray:
         """The variances W_i, (N,)."""
         return self._cached("W_diag", lambda: self.W.copy() if self.W.ndim == 1 else np.diag(self.W).copy())
+
+    @property
+    def random_walk(self) -> bool:
+        """True when the process has no drift (A = 0): the paper's Wiener process."""
+        return self.A is None
+
+    @property
+    def drift_diagonal(self) -> bool:
+        """True when A is diagonal (or zero): every point's own dynamics are independent."""
+        return self._cached("drift_diagonal", lambda: self.A is None or self.A.ndim == 1
+                            or not np.any(self.A - np.diag(np.diag(self.A))))
+
+    @property
+    def A_diag(self) -> np.ndarray:
+        """The diagonal of the drift, (N,) per second (zeros for the random walk)."""
+        def make() -> np.ndarray:
+            if self.A is None:
+                return np.zeros(self.N)
+            return self.A.copy() if self.A.ndim == 1 else np.diag(self.A).copy()
+        return self._cached("A_diag", make)
 
     @property
     def W_matrix(self) -> np.ndarray:

@@ -10,6 +10,7 @@ Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number 
 ``bound`` and ``point_peaks`` that means "none" or "infinite"); later schema versions add keys and never
 rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema``, each
 schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2, null when unlimited)
+the process's drift ``A`` (N numbers or an N x N matrix per second; absent for the random walk, A = 0)
 and, for a schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2
 linear in theta between knots) and ``bound_planned`` (the plan's bound without the limits); such a
 schedule's ``cycle_time`` and ``bound`` are those of the trajectory.
@@ -105,6 +106,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
             for p in problem.points
         ],
         "a_max": problem.a_max,
+        **({} if problem.A is None else {"A": problem.A.tolist()}),
         "schedules": [
             {
                 "scheduler": e.label,
@@ -211,6 +213,7 @@ class TrialRecord(_Model):
     points: list[PointRecord]
     schedules: list[ScheduleRecord]
     a_max: float | None = None
+    A: list[float] | list[list[float]] | None = None
     series: list[dict[str, Any]] | None = None
     schema_version: int = Field(default=1, alias="schema")
 
@@ -221,7 +224,8 @@ class TrialRecord(_Model):
                           tuple(SensingInterval(float(a), float(b)) for a, b in p.intervals), float(p.V))
                     for p in self.points)
         return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
-                          v_min=self.v_min, v_max=self.v_max, a_max=self.a_max)
+                          v_min=self.v_min, v_max=self.v_max, a_max=self.a_max,
+                          A=None if self.A is None else np.array(self.A, dtype=float))
 
     @property
     def P0(self) -> np.ndarray:

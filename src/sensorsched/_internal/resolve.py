@@ -252,6 +252,17 @@ def _check_W(W: np.ndarray, n: int) -> np.ndarray:
     return 0.5 * (W + W.T)
 
 
+def _check_A(A: np.ndarray | None, n: int) -> np.ndarray | None:
+    if A is None:
+        return None
+    A = np.asarray(A, dtype=float)
+    if A.shape not in ((n,), (n, n)):
+        raise ScenarioError(f"scenario.process: the drift A has shape {A.shape} for {n} points")
+    if not np.all(np.isfinite(A)):
+        raise ScenarioError("scenario.process: the drift A has a non-finite entry")
+    return A
+
+
 def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
     """The scenario of ``trial``: explicit or random points, their sensing intervals, W and V."""
     spec = point.spec
@@ -297,12 +308,14 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
                                 "(set scenario.overlap: allow to accept overlapping regions)")
     sv = sc.sensor.V
     V = [float(v) if v is not None else float(sv[i] if isinstance(sv, list) else sv) for i, v in enumerate(own_V)]
-    W = _check_W(point.process.covariance(PointSet(xy_a, arc_a, L), rng_process), n)
+    W_raw, A_raw = point.process.dynamics(PointSet(xy_a, arc_a, L), rng_process)
+    W = _check_W(W_raw, n)
+    A = _check_A(A_raw, n)
     points = tuple(
         Point((float(xy_a[i, 0]), float(xy_a[i, 1])), float(arc_a[i]), tuple(intervals[i]), V[i]) for i in range(n)
     )
     problem = Problem.of(points, W, rate=sc.sensor.rate, length=L, v_min=sc.vehicle.v_min, v_max=sc.vehicle.v_max,
-                         a_max=sc.vehicle.a_max)
+                         a_max=sc.vehicle.a_max, A=A)
     return Scenario(path, point.footprint, problem)
 
 

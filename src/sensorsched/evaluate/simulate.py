@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..discretise import exprel
+from ..discretise import step as discrete_step
 from ..interfaces import Objective
 from ..intervals import observation_mask
 from ..kalman import update_diagonal, update_matrix
@@ -92,8 +94,14 @@ def run_kernel(
     *,
     series: bool = False,
     span: tuple[float, float] | None = None,
+    A: np.ndarray | None = None,
 ) -> SimulationResult:
     """Advance B covariances through K sample instants.
+
+    With a drift ``A`` the covariance between samples follows Sigma(s) = Phi(s) Sigma+ Phi(s)' + Q(s)
+    (:mod:`sensorsched.discretise`) instead of Sigma+ + s W, and only points whose own dynamics are not
+    stable (A_ii >= 0, W_ii > 0) make the values infinite when never observed in the window: a stable
+    point forgets towards its stationary variance.
 
     The time average integrates each objective over the window ``span`` = (t_a, t_b) in s (default
     (t_k0, t_K-1)) and divides by its length. Between sample instants t_k and t_k+1 the covariance is
@@ -116,9 +124,11 @@ def run_kernel(
     k0 : first instant of the steady-state window
     objectives : M objectives
     span : (t_a, t_b), the window of the time average in s (t_a <= t_k0, t_b >= t_K-1)
+    A : None, (B, N) diagonal drift or (B, N, N) drift per second (a full A needs a full W)
     """
     B, K, N = observed.shape
     full = W.ndim == 3
+    flow = None if A is None else _Flow(W, A, full)
     dt = 1.0 / rate
     M = len(objectives)
     peak = np.full((B, M), -np.inf)
@@ -139,7 +149,7 @@ def run_kernel(
         cov = np.array(np.broadcast_to(P0, (B, N, N)), dtype=float)
         step = W * dt
         obs_k = np.moveaxis(observed, 1, 0)  # (K, B, N) view
-        simpson = _Simpson(W, objectives, True, B)
+        simpson = _Simpson(W, objectives, True, B, flow)
         point_peak = np.zeros((B, N))
     else:
         var = np.array(np.broadcast_to(P0, (B, N)).T, dtype=float, order="C")  # (N, B)
@@ -147,11 +157,16 @@ def run_kernel(
         Vt = np.ascontiguousarray(np.broadcast_to(V, (B, N)).T)
         step = Wt * dt
         obs_k = np.ascontiguousarray(np.transpose(observed, (1, 2, 0)))  # (K, N, B)
-        simpson = _Simpson(Wt, objectives, False, B)
+        simpson = _Simpson(Wt, objectives, False, B, flow)
         point_peak = np.zeros((N, B))
     for k in range(K):
         if k:
-            if full:
+            if flow is not None:
+                if full:
+                    cov = flow.advance(cov, dt)
+                else:
+                    var = flow.advance(var, dt)
+            elif full:
                 cov += step
             else:
                 var += step
@@ -175,7 +190,8 @@ def run_kernel(
             simpson.add(cov if full else var, lo - k * dt, hi - k * dt)
     point_peaks = point_peak if full else point_peak.T
     w_diag = np.diagonal(W, axis1=-2, axis2=-1) if full else W
-    missed = (w_diag > 0) & ~observed[:, k0:, :].any(axis=1)
+    lost = w_diag > 0 if flow is None else (w_diag > 0) & (flow.own >= 0)  # points that never forget
+    missed = lost & ~observed[:, k0:, :].any(axis=1)
     bad = missed.any(axis=1)
     peak[bad] = np.inf
     mean = total / max(K - k0, 1)
@@ -200,8 +216,9 @@ class _Simpson:
     BATCH = 256
     BATCH_FLOATS = 250_000
 
-    def __init__(self, W: np.ndarray, objectives: Sequence[Objective], full: bool, B: int):
-        self.W, self.objectives, self.full = W, list(objectives), full
+    def __init__(self, W: np.ndarray, objectives: Sequence[Objective], full: bool, B: int,
+                 flow: _Flow | None = None):
+        self.W, self.objectives, self.full, self.flow = W, list(objectives), full, flow
         self.batch = max(1, min(self.BATCH, self.BATCH_FLOATS // max(3 * W.size, 1)))
         self.sum = np.zeros((B, len(self.objectives)))
         self.var: list[np.ndarray] = []
@@ -210,6 +227,14 @@ class _Simpson:
     def add(self, state: np.ndarray, s0: float, s1: float) -> None:
         """One piece: post-update ``state`` (N, B) variances or (B, N, N), offsets s0 < s1 in s."""
         if not self.objectives:
+            return
+        if self.flow is not None:  # with a drift the nodes are Phi(s) state Phi(s)' + Q(s), evaluated at once
+            nodes = [self.flow.advance(state, x) if x > 0 else state for x in (s0, 0.5 * (s0 + s1), s1)]
+            if self.full:
+                f = np.stack([np.stack([o.of_matrix(n) for o in self.objectives], -1) for n in nodes])
+            else:
+                f = np.stack([np.stack([o.of_diagonal(n.T) for o in self.objectives], -1) for n in nodes])
+            self.sum += (f[0] + 4.0 * f[1] + f[2]) * ((s1 - s0) / 6.0)
             return
         if self.full:
             grow = np.array([s0, 0.5 * (s0 + s1), s1])[:, None, None, None]
@@ -241,6 +266,50 @@ class _Simpson:
         return self.sum.copy()
 
 
+class _Flow:
+    """The covariance flow between samples with a drift A, for a batch, in the kernel's layout.
+
+    Diagonal path: variances point-major (N, B), A (B, N) diagonal, and Sigma(s) = e^{2 a s} Sigma +
+    W s exprel(2 a s). Matrix path: (B, N, N); for a diagonal A, Sigma(s)_ij = e^{(a_i + a_j) s} Sigma_ij
+    + Q_ij(s); for a full A, Phi(s) Sigma Phi(s)' + Q(s) by Van Loan. Steps are kept per offset s.
+    """
+
+    def __init__(self, W: np.ndarray, A: np.ndarray, full: bool):
+        self.full = full
+        B = W.shape[0]
+        self.a_full = A.ndim == 3
+        self.A = np.asarray(A, dtype=float)
+        self.W = np.asarray(W, dtype=float)
+        a = np.diagonal(self.A, axis1=-2, axis2=-1) if self.a_full else self.A
+        self.own = a  # (B, N): each point's own rate
+        if not full:
+            self.at = np.ascontiguousarray(a.T)  # (N, B)
+            self.Wt = np.ascontiguousarray(np.broadcast_to(W, (B, W.shape[-1])).T)
+        self._cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def _step(self, s: float) -> tuple[np.ndarray, np.ndarray]:
+        if s not in self._cache:
+            if not self.full:
+                x = 2.0 * self.at * s
+                self._cache[s] = (np.exp(x), self.Wt * s * exprel(x))
+            elif not self.a_full:
+                x = (self.own[:, :, None] + self.own[:, None, :]) * s
+                Q = self.W * s * exprel(x)
+                self._cache[s] = (np.exp(x), 0.5 * (Q + np.swapaxes(Q, -1, -2)))
+            else:
+                steps = [discrete_step(self.A[b], self.W[b], s) for b in range(self.A.shape[0])]
+                self._cache[s] = (np.stack([st.phi for st in steps]), np.stack([st.q for st in steps]))
+        return self._cache[s]
+
+    def advance(self, state: np.ndarray, s: float) -> np.ndarray:
+        """The state ``s`` seconds on (a new array)."""
+        m, q = self._step(float(s))
+        if self.full and self.a_full:
+            out = m @ state @ np.swapaxes(m, -1, -2) + q
+            return 0.5 * (out + np.swapaxes(out, -1, -2))
+        return m * state + q
+
+
 def simulate(
     problem: Problem,
     profile: Motion,
@@ -269,20 +338,38 @@ def simulate(
             WindowWarning,
             stacklevel=2,
         )
-    theta = profile.positions(theta0, times)
-    observed = observation_mask(problem.intervals, problem.length, theta)
     B = theta0.size
     P0 = problem.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
-    full = not problem.diagonal or P0.ndim == 2
-    if full:
-        W = np.broadcast_to(problem.W_matrix, (B,) + problem.W_matrix.shape)
-        P = np.diag(P0) if P0.ndim == 1 else P0
-    else:
-        W = np.broadcast_to(problem.W_diag, (B, problem.N))
-        P = P0
-    V = np.broadcast_to(problem.V, (B, problem.N))
+    kind = _kind(problem, P0)
+    observed = observation_mask(problem.intervals, problem.length, profile.positions(theta0, times))
+    W, V, P, A = _inputs(problem, P0, kind, B)
     return run_kernel(W, V, P, observed, problem.rate, k0, objectives, series=series,
-                      span=(duration - window, duration))
+                      span=(duration - window, duration), A=A)
+
+
+def _kind(problem: Problem, P0: np.ndarray) -> tuple[bool, str]:
+    """Whether the matrix path is needed, and the drift: ``none``, ``diagonal`` or ``full``."""
+    drift = "none" if problem.random_walk else ("diagonal" if problem.drift_diagonal else "full")
+    return (not problem.diagonal or P0.ndim == 2 or drift == "full"), drift
+
+
+def _inputs(problem: Problem, P0: np.ndarray, kind: tuple[bool, str], B: int) -> tuple[np.ndarray, ...]:
+    """W, V, P0 and A of one case broadcast over B runs, in the kernel's shapes (A None for no drift)."""
+    full, drift = kind
+    n = problem.N
+    if full:
+        W = np.broadcast_to(problem.W_matrix, (B, n, n))
+        P = np.broadcast_to(np.diag(P0) if P0.ndim == 1 else P0, (B, n, n))
+    else:
+        W = np.broadcast_to(problem.W_diag, (B, n))
+        P = np.broadcast_to(P0, (B, n))
+    A: np.ndarray | None = None
+    if drift == "diagonal":
+        A = np.broadcast_to(problem.A_diag, (B, n))
+    elif drift == "full":
+        assert problem.A is not None
+        A = np.broadcast_to(problem.A, (B, n, n))
+    return W, np.broadcast_to(problem.V, (B, n)), P, A  # type: ignore[return-value]
 
 
 def _slice(res: SimulationResult, a: int, b: int) -> SimulationResult:
@@ -315,26 +402,22 @@ def simulate_many(
     prepared = []
     for i, (problem, prof, P0) in enumerate(cases):
         P = problem.V if P0 is None else np.asarray(P0, dtype=float)
-        full = not problem.diagonal or P.ndim == 2
-        prepared.append((problem, prof, P, full))
-        groups.setdefault((problem.N, problem.rate, full), []).append(i)
+        kind = _kind(problem, P)
+        prepared.append((problem, prof, P, kind))
+        groups.setdefault((problem.N, problem.rate, kind), []).append(i)
     out: list[SimulationResult | None] = [None] * len(cases)
-    for (n, rate, full), idx in groups.items():
+    for (_n, rate, kind), idx in groups.items():
         times = sample_instants(duration, rate)
         k0 = window_start(duration, window, rate)
-        obs, Ws, Vs, Ps = [], [], [], []
+        obs, parts = [], []
         for i in idx:
             problem, prof, P, _ = prepared[i]
             obs.append(observation_mask(problem.intervals, problem.length, prof.positions(theta0, times)))
-            if full:
-                Ws.append(np.broadcast_to(problem.W_matrix, (B, n, n)))
-                Ps.append(np.broadcast_to(np.diag(P) if P.ndim == 1 else P, (B, n, n)))
-            else:
-                Ws.append(np.broadcast_to(problem.W_diag, (B, n)))
-                Ps.append(np.broadcast_to(P, (B, n)))
-            Vs.append(np.broadcast_to(problem.V, (B, n)))
+            parts.append(_inputs(problem, P, kind, B))
+        Ws, Vs, Ps, As = zip(*parts, strict=True)
+        A = None if kind[1] == "none" else np.concatenate(As)
         res = run_kernel(np.concatenate(Ws), np.concatenate(Vs), np.concatenate(Ps), np.concatenate(obs), rate, k0,
-                         objectives, span=(duration - window, duration))
+                         objectives, span=(duration - window, duration), A=A)
         for k, i in enumerate(idx):
             out[i] = _slice(res, k * B, (k + 1) * B)
     return out  # type: ignore[return-value]

@@ -15,18 +15,29 @@ from collections.abc import Sequence
 import numpy as np
 
 from ... import mobius
+from ...discretise import exprel, unobserved_variance
 from ...interfaces import Objective
 from .dominance import _best, _Context
 from .phases import _Patterns
 from .rules import _rule
 
 
+def _growth(s: np.ndarray, W: np.ndarray, a: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Scale and shift of the variance over ``s`` seconds: (1, s W) for the random walk, else
+    (e^{2 a s}, W s exprel(2 a s)); all arrays of one shape."""
+    if a is None:
+        return np.ones(np.shape(s)), s * W
+    x = 2.0 * a * s
+    return np.exp(x), W * s * exprel(x)
+
+
 def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarray,
-                    dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                    dt: float, a: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per observation of every (pattern q, point i) pair: keys, samples, pre- and post-update variances.
 
-    Returns key (q * N + i), k, pre, post (sorted by key then k) and the peaks (Q, N) (0 for a point
-    never observed; see the caller).
+    ``a`` (N,): the points' drift per second (None: the random walk). Returns key (q * N + i), k, pre,
+    post (sorted by key then k) and the peaks (Q, N) (0 for a point never observed; see the caller).
     """
     N, K = pat.N, pat.K
     qs = np.concatenate([np.full(pat.ptr[p + 1] - pat.ptr[p], q, dtype=np.int64) for q, p in enumerate(first)]
@@ -46,6 +57,8 @@ def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarr
     last = start + count - 1
     gap[last] = K - ks[last] + ks[start]
     g = gap * dt * W[pts]
+    if a is not None:
+        scale, shift = _growth(gap * dt, W[pts], a[pts])
     iv = 1.0 / V[pts]
     # the cycle map of each pair, U at its first observation acting first, (4, pairs); each product is
     # rescaled to unit largest entry as by mobius.rescale but without its guard for an all-zero matrix,
@@ -55,8 +68,9 @@ def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarr
     for j in range(int(count.max())):
         act = np.flatnonzero(count > j)
         r = start[act] + j
-        a = mobius.then_grow(mobius.then_update(m[:, act], iv[r]), g[r])
-        m[:, act] = a / np.maximum(np.maximum(np.abs(a[0]), np.abs(a[1])), np.maximum(np.abs(a[2]), np.abs(a[3])))
+        u = mobius.then_update(m[:, act], iv[r])
+        x = mobius.then_grow(u, g[r]) if a is None else mobius.then_affine(u, scale[r], shift[r])
+        m[:, act] = x / np.maximum(np.maximum(np.abs(x[0]), np.abs(x[1])), np.maximum(np.abs(x[2]), np.abs(x[3])))
     lam = mobius.fixed_point(m)
     wpair = W[pts[start]]
     lam = np.where(wpair == 0, 0.0, lam)
@@ -71,14 +85,15 @@ def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarr
         pre[r] = cur[act]
         u = cur[act] * V[pts[r]] / (cur[act] + V[pts[r]])
         post[r] = u
-        cur[act] = u + g[r]
+        cur[act] = u + g[r] if a is None else scale[r] * u + shift[r]
     pk = np.maximum.reduceat(pre, start)
     peaks.reshape(-1)[key[start]] = pk
     return key, ks, pre, post, peaks
 
 
 def _diagonal_at(q: int, events: np.ndarray, key: np.ndarray, ks: np.ndarray, post: np.ndarray,
-                 W: np.ndarray, N: int, K: int, dt: float, const: np.ndarray) -> np.ndarray:
+                 W: np.ndarray, N: int, K: int, dt: float, const: np.ndarray,
+                 a: np.ndarray | None = None) -> np.ndarray:
     """Pre-update variances of every point of pattern q at samples ``events``, (E, N).
 
     Points never observed in q get ``const`` (inf for W_i > 0, their initial variance otherwise).
@@ -99,17 +114,23 @@ def _diagonal_at(q: int, events: np.ndarray, key: np.ndarray, ks: np.ndarray, po
     j = np.where(same, j, lastp[None, :])  # wrap: the last observation of the previous cycle
     jj = np.clip(j, 0, kk.size - 1)
     elapsed = np.mod(events[:, None] - kk[jj] - 1, K) + 1
-    val = po[jj] + elapsed * dt * W[None, :]
+    if a is None:
+        val = po[jj] + elapsed * dt * W[None, :]
+    else:
+        scale, shift = _growth(elapsed * dt, W[None, :], a[None, :])
+        val = scale * po[jj] + shift
     return np.where(has[None, :], val, out)
 
 
-def _mobius_values(ctx: _Context, w: np.ndarray, objectives: Sequence[Objective]) -> tuple:
+def _mobius_values(ctx: _Context, w: np.ndarray, objectives: Sequence[Objective],
+                   a: np.ndarray | None = None) -> tuple:
     """Worst values (M,), the distinct pattern attaining each, per-pattern values (Q, M) and peaks (Q, N),
-    the point peaks (N,) and the number of patterns solved, for a diagonal W with diagonal ``w`` (N,)."""
+    the point peaks (N,) and the number of patterns solved, for a diagonal W with diagonal ``w`` (N,) and
+    the drift ``a`` (N,) of a diagonal A (None: the random walk)."""
     pat = ctx.pat
     N, K = pat.N, pat.K
-    key, ks, pre, post, peaks = _diagonal_pairs(pat, ctx.first, w, ctx.V, ctx.dt)
-    const = np.where(ctx.noisy, np.inf, ctx.p0)
+    key, ks, pre, post, peaks = _diagonal_pairs(pat, ctx.first, w, ctx.V, ctx.dt, a)
+    const = np.where(ctx.noisy, np.inf, ctx.p0) if a is None else unobserved_variance(a, w, ctx.p0)
     peaks = np.where(ctx.seen, peaks, const[None, :])
     Q = len(ctx.first)
     vals = np.full((Q, len(objectives)), -np.inf)
@@ -122,7 +143,7 @@ def _mobius_values(ctx: _Context, w: np.ndarray, objectives: Sequence[Objective]
             need = ctx.need_q
             for qi in np.flatnonzero(need & ~ctx.bad_q).tolist():
                 ev = ctx.instants(qi, o.monotone)
-                var = _diagonal_at(qi, ev, key, ks, post, w, N, K, ctx.dt, const)
+                var = _diagonal_at(qi, ev, key, ks, post, w, N, K, ctx.dt, const, a)
                 vals[qi, j] = np.max(o.of_diagonal(var))
         vals[ctx.bad_q, j] = np.inf
         v, q = _best(vals[:, j], need)

@@ -27,6 +27,7 @@ from ...trajectory import Motion
 from .blocks import _dare_values
 from .diagonal import _mobius_values
 from .dominance import _Context, _undominated
+from .drift import _drift_values
 from .lifted import _one_blas_thread
 from .phases import _distinct, _pattern_set, pad_profile
 
@@ -127,6 +128,8 @@ def steady_state(
         raise ValueError(f"unknown method {method!r}")
     w = problem.W_diag
     noisy = w > 0
+    drift = None if problem.random_walk else problem.A_diag
+    lost = noisy if drift is None else noisy & (drift >= 0)  # points that never forget
     codes = [pat.codes(p) for p in range(pat.phases.size)]
     ids, first = _distinct(codes)
     dcodes = [codes[p] for p in first]
@@ -134,13 +137,19 @@ def steady_state(
     seen = np.zeros((Q, N), dtype=bool)
     for q, c in enumerate(dcodes):
         seen[q, c % N] = True
-    unobserved_q = noisy[None, :] & ~seen
+    unobserved_q = lost[None, :] & ~seen
     bad_q = np.asarray(unobserved_q.any(axis=1), dtype=bool)
     everything = patterns == "all" or any(not o.monotone for o in objectives)
     need_q = np.ones(Q, dtype=bool) if everything else _undominated(ids, dcodes, K, N)
     ctx = _Context(pat, ids, first, dcodes, need_q, seen, bad_q, noisy, p0, V, dt, everything)
-    if method == "mobius":
-        values, worst_q, vals_q, peaks_q, point_peaks, solved = _mobius_values(ctx, w, objectives)
+    if method == "mobius" and (drift is None or problem.drift_diagonal):
+        values, worst_q, vals_q, peaks_q, point_peaks, solved = _mobius_values(ctx, w, objectives, drift)
+    elif not problem.random_walk:
+        assert problem.A is not None
+        with _one_blas_thread():
+            values, worst_q, vals_q, peaks_q, point_peaks, solved = _drift_values(
+                ctx, problem.W_matrix, problem.A, objectives, patterns == "all")
+        method = "drift-dare"
     else:
         with _one_blas_thread():
             values, worst_q, vals_q, peaks_q, point_peaks, solved = _dare_values(ctx, problem.W_matrix, objectives,

@@ -1,0 +1,154 @@
+"""Process models with dynamics: fields that forget.
+
+``ornstein-uhlenbeck``
+    Each point reverts to its mean with time constant tau_i: x_i' = -x_i / tau_i + w_i, so A = -1 / tau
+    (diagonal) and, for a diagonal W, the stationary variance is W_i tau_i / 2. ``tau: .inf`` is the
+    random walk.
+``gaussian-field``
+    A separable spatio-temporal Gaussian field: covariance sigma^2 exp(-|dt| / tau) exp(-d^2 / (2 l^2))
+    between points at distance d (along the path or straight). As a state-space model, x' = -x / tau + w
+    with W = (2 sigma^2 / tau) K, K_ij = exp(-d_ij^2 / (2 l^2)): a diagonal A and a full W whose
+    stationary covariance is sigma^2 K (plus a nugget on the diagonal, which the exact evaluator needs).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+
+from sensorsched import ParameterError, PointSet, ProcessModel
+
+__all__ = ["OrnsteinUhlenbeck", "GaussianField"]
+
+
+def _per_point(value: float | list[float], n: int, field: str) -> np.ndarray:
+    v = np.asarray(value, dtype=float)
+    if v.ndim == 0:
+        return np.full(n, float(v))
+    if v.shape != (n,):
+        raise ParameterError(field, f"has {v.size} entries for {n} points")
+    return v.copy()
+
+
+def _distance(points: PointSet, kind: str) -> np.ndarray:
+    if kind == "arc":
+        return points.arc_distance()
+    return np.linalg.norm(points.xy[:, None, :] - points.xy[None, :, :], axis=-1)
+
+
+@dataclass(frozen=True, kw_only=True)
+class OrnsteinUhlenbeck(ProcessModel):
+    """Points that revert to their mean: x_i' = -x_i / tau_i + w_i (A = -1 / tau, diagonal).
+
+    Parameters
+    ----------
+    tau : float or list of float
+        Time constant per point, s (> 0; ``.inf`` for no reversion, the random walk): one number for
+        all points or N numbers. Ignored when ``tau_low`` and ``tau_high`` are given.
+    tau_low, tau_high : float, optional
+        Draw each tau_i from U[tau_low, tau_high] (s) with the trial's generator (after W).
+    variance : float or list of float, optional
+        The stationary variance sigma_i^2 of each point (one or N numbers); then W_i = 2 sigma_i^2 / tau_i
+        (needs finite tau). Without it W is given by ``W`` or drawn from U[``low``, ``high``] as for the
+        Wiener process, so that tau = inf gives exactly the ``wiener`` model.
+    W : float or list of float, optional
+        The noise intensity per second (one or N numbers).
+    low, high : float
+        W_i ~ U[low, high] when neither ``variance`` nor ``W`` is given (default U[0, 1], the paper's).
+    """
+
+    name: ClassVar[str] = "ornstein-uhlenbeck"
+    tau: float | list[float] = math.inf
+    tau_low: float | None = None
+    tau_high: float | None = None
+    variance: float | list[float] | None = None
+    W: float | list[float] | None = None
+    low: float = 0.0
+    high: float = 1.0
+
+    def __post_init__(self) -> None:
+        taus = np.atleast_1d(np.asarray(self.tau, dtype=float))
+        if taus.size == 0 or np.any(np.isnan(taus)) or np.any(taus <= 0):
+            raise ParameterError("tau", f"time constants must be > 0 s (inf for the random walk), got {self.tau}")
+        if (self.tau_low is None) != (self.tau_high is None):
+            raise ParameterError("tau_low", "give both tau_low and tau_high, or neither")
+        if self.tau_low is not None and self.tau_high is not None and not (
+                0 < self.tau_low <= self.tau_high < math.inf):
+            raise ParameterError("tau_low", f"need 0 < tau_low <= tau_high < inf, got {self.tau_low}, {self.tau_high}")
+        if self.variance is not None and self.W is not None:
+            raise ParameterError("variance", "give the stationary variance or W, not both")
+        for f in ("variance", "W"):
+            v = getattr(self, f)
+            if v is not None:
+                a = np.atleast_1d(np.asarray(v, dtype=float))
+                if a.size == 0 or not np.all(np.isfinite(a)) or np.any(a < 0):
+                    raise ParameterError(f, f"must be finite and >= 0, got {v}")
+        if self.variance is not None and np.any(np.isinf(taus)) and self.tau_low is None:
+            raise ParameterError("variance", "a stationary variance needs a finite tau (tau = inf never forgets)")
+        if not (0 <= self.low <= self.high < math.inf):
+            raise ParameterError("low", f"need 0 <= low <= high < inf, got low={self.low}, high={self.high}")
+
+    def dynamics(self, points: PointSet, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
+        n = len(points)
+        if self.variance is None:
+            w = _per_point(self.W, n, "W") if self.W is not None else rng.uniform(self.low, self.high, size=n)
+        if self.tau_low is not None:
+            tau = rng.uniform(self.tau_low, self.tau_high, size=n)
+        else:
+            tau = _per_point(self.tau, n, "tau")
+        if self.variance is not None:
+            w = 2.0 * _per_point(self.variance, n, "variance") / tau
+        with np.errstate(divide="ignore"):
+            a = np.where(np.isinf(tau), 0.0, -1.0 / tau)
+        return w, (None if not np.any(a) else a)
+
+    def covariance(self, points: PointSet, rng: np.random.Generator) -> np.ndarray:
+        return self.dynamics(points, rng)[0]
+
+
+@dataclass(frozen=True, kw_only=True)
+class GaussianField(ProcessModel):
+    """A separable spatio-temporal Gaussian field: exponential in time, squared-exponential in space.
+
+    Parameters
+    ----------
+    variance : float
+        sigma^2, the field's stationary variance at every point (units squared).
+    time_constant : float
+        tau, s (> 0, finite): correlation exp(-|dt| / tau) in time.
+    length_scale : float
+        l, m (> 0): correlation exp(-d^2 / (2 l^2)) in space.
+    distance : {"arc", "euclidean"}
+        d along the path (``arc``) or straight between the points.
+    nugget : float
+        Fraction of sigma^2 added to the stationary variance of each point on its own (independent
+        noise; the squared-exponential kernel alone is nearly singular). Default 0.01.
+    """
+
+    name: ClassVar[str] = "gaussian-field"
+    variance: float = 1.0
+    time_constant: float = 120.0
+    length_scale: float = 80.0
+    distance: Literal["arc", "euclidean"] = "arc"
+    nugget: float = 0.01
+
+    def __post_init__(self) -> None:
+        for f in ("variance", "time_constant", "length_scale"):
+            v = getattr(self, f)
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(f, f"must be positive and finite, got {v}")
+        if not (math.isfinite(self.nugget) and self.nugget >= 0):
+            raise ParameterError("nugget", f"must be >= 0, got {self.nugget}")
+
+    def dynamics(self, points: PointSet, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray | None]:
+        n = len(points)
+        d = _distance(points, self.distance)
+        K = np.exp(-(d**2) / (2.0 * self.length_scale**2)) + self.nugget * np.eye(n)
+        W = (2.0 * self.variance / self.time_constant) * 0.5 * (K + K.T)
+        return W, np.full(n, -1.0 / self.time_constant)
+
+    def covariance(self, points: PointSet, rng: np.random.Generator) -> np.ndarray:
+        return self.dynamics(points, rng)[0]
