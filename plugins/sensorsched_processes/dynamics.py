@@ -95,7 +95,7 @@ class OrnsteinUhlenbeck(ProcessModel):
         n = len(points)
         if self.variance is None:
             w = _per_point(self.W, n, "W") if self.W is not None else rng.uniform(self.low, self.high, size=n)
-        if self.tau_low is not None:
+        if self.tau_low is not None and self.tau_high is not None:
             tau = rng.uniform(self.tau_low, self.tau_high, size=n)
         else:
             tau = _per_point(self.tau, n, "tau")

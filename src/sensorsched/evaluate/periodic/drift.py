@@ -46,10 +46,10 @@ def _lifted_start(obs_k: np.ndarray, obs_p: np.ndarray, K: int, Phi: np.ndarray,
     C = np.stack([powers[k][p] for k, p in zip(obs_k, obs_p, strict=True)])  # (m, n): rows H_j Phi^{k_j}
     R = np.empty((m, m))
     for j in range(m):
-        for l in range(j + 1):
-            a, b = obs_k[j], obs_k[l]  # a >= b
+        for i in range(j + 1):
+            a, b = obs_k[j], obs_k[i]  # a >= b
             cov = powers[a - b] @ Qs[b]  # Cov(eps_a, eps_b)
-            R[j, l] = R[l, j] = cov[obs_p[j], obs_p[l]]
+            R[j, i] = R[i, j] = cov[obs_p[j], obs_p[i]]
     R[np.diag_indices(m)] += V[obs_p]
     S = np.stack([(powers[K - k] @ Qs[k])[:, p] for k, p in zip(obs_k, obs_p, strict=True)], axis=1)  # (n, m)
     A_l, Q_l = powers[K], Qs[K]

@@ -54,7 +54,8 @@ class PeriodicResult:
     padded : bool
         Whether the schedule was padded to a whole number of sampling periods.
     method : str
-        ``"mobius"`` (diagonal W) or ``"dare"`` (lifted DARE, solved by doubling).
+        ``"mobius"`` (diagonal W), ``"dare"`` (lifted DARE, solved by doubling) or ``"drift-dare"`` (a drift A
+        with a full W or A: the lifted periodic Riccati equation through control.dare).
     worst_phases : (M,)
         A sampling phase (s, in [0, 1 / rate)) that attains each objective's worst case.
     patterns : int
@@ -142,6 +143,7 @@ def steady_state(
     everything = patterns == "all" or any(not o.monotone for o in objectives)
     need_q = np.ones(Q, dtype=bool) if everything else _undominated(ids, dcodes, K, N)
     ctx = _Context(pat, ids, first, dcodes, need_q, seen, bad_q, noisy, p0, V, dt, everything)
+    used: str = method
     if method == "mobius" and (drift is None or problem.drift_diagonal):
         values, worst_q, vals_q, peaks_q, point_peaks, solved = _mobius_values(ctx, w, objectives, drift)
     elif not problem.random_walk:
@@ -149,7 +151,7 @@ def steady_state(
         with _one_blas_thread():
             values, worst_q, vals_q, peaks_q, point_peaks, solved = _drift_values(
                 ctx, problem.W_matrix, problem.A, objectives, patterns == "all")
-        method = "drift-dare"
+        used = "drift-dare"
     else:
         with _one_blas_thread():
             values, worst_q, vals_q, peaks_q, point_peaks, solved = _dare_values(ctx, problem.W_matrix, objectives,
@@ -162,4 +164,4 @@ def steady_state(
                  "phase_peaks": np.where(unobserved_q, np.inf, peaks_q)}
     worst = np.array([pat.phases[first[int(q)]] for q in worst_q])
     return PeriodicResult(np.asarray(values, dtype=float), point_peaks, unobserved, K, prof.cycle_time, padded,
-                          method, worst, Q, solved, **extra)
+                          used, worst, Q, solved, **extra)
