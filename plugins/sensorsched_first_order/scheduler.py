@@ -53,6 +53,13 @@ class FirstOrder(Scheduler):
         LP path: ``auto`` takes the closed form when no segment is shared by two regions, else PuLP.
     solver : {"highs", "cbc"} or None
         PuLP solver; default HiGHS (in-process) for the corrected form and CBC for the published form.
+
+    Under a drift (x' = A x + w) the accumulation model means its first-order expansion at zero
+    uncertainty: a point's variance grows at d Sigma_ii / dt = 2 A_ii Sigma_ii + W_ii, which is W_i at
+    Sigma_ii = 0 whatever A is, so p_i = W_i and the plan is that of the random walk with the same W (the
+    model has no saturation; it ignores that a point which forgets needs less dwell). With an
+    acceleration limit the plan is flown as the fastest trajectory within it (its LP has no room for the
+    braking: the stability rows only get more slack when the vehicle is slower).
     """
 
     name: ClassVar[str] = "first-order"

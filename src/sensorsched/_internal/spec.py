@@ -29,7 +29,8 @@ __all__ = ["Spec", "load_spec", "parse_spec", "apply_override", "read_raw", "par
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # infinities are meaningful (tau: .inf, a random walk): keep them as inf in every dump, never null
+    model_config = ConfigDict(extra="forbid", frozen=True, ser_json_inf_nan="constants")
 
 
 class PointSpec(_Model):
