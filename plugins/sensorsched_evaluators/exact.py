@@ -24,6 +24,6 @@ class Exact(Evaluator):
     name: ClassVar[str] = "exact"
 
     def evaluate(self, case: Case, objectives: Sequence[Objective]) -> Evaluation:
-        res = steady_state(case.problem, case.schedule.flown, objectives, initial_covariance=case.P0)
+        res = steady_state(case.problem, case.schedule, objectives, initial_covariance=case.P0)
         cols = {"cycle_time": res.cycle_time, "padded": bool(res.padded)}
         return Evaluation(tuple(Value(m, float(res.values[m]), None, cols) for m in range(len(objectives))))

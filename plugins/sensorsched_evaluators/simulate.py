@@ -56,7 +56,7 @@ class Simulate(Evaluator):
     def evaluate_many(self, cases: Sequence[Case], objectives: Sequence[Objective]) -> list[Evaluation]:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", WindowWarning)  # reported once per run by the experiment
-            results = simulate_many([(c.problem, c.schedule.flown, c.P0) for c in cases],
+            results = simulate_many([(c.problem, c.schedule, c.P0) for c in cases],
                                     initial_positions=self.initial_positions, duration=self.duration,
                                     window=self.window, objectives=objectives)
         return [Evaluation(self._values(res, len(objectives)), res.point_peaks.max(axis=0),
@@ -73,7 +73,7 @@ class Simulate(Evaluator):
         theta0 = self.initial_positions[:1]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", WindowWarning)
-            res = simulate(case.problem, case.schedule.flown, initial_positions=theta0, duration=self.duration,
+            res = simulate(case.problem, case.schedule, initial_positions=theta0, duration=self.duration,
                            window=self.window, objectives=objectives, initial_covariance=case.P0, series=True)
         assert res.series is not None and res.series_post is not None
         return tuple({"objective": o.name, "initial_position": float(theta0[0]), "t": res.times.tolist(),

@@ -22,7 +22,7 @@ from .intervals import SensingInterval
 from .problem import Point, PointSet, Problem, Vehicle
 from .profile import VelocityProfile, ceil_samples
 from .scenario import Scenario
-from .schedule import Schedule
+from .schedule import Schedule, VehiclePlan
 from .trajectory import Trajectory
 
 __version__ = "0.1.0"
@@ -31,7 +31,7 @@ __all__ = [
     "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler", "Evaluator", "Case", "Evaluation",
     "Value",
     "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
-    "Trajectory",
+    "Trajectory", "VehiclePlan",
     "ceil_samples",
     "hookimpl", "load_spec", "run", "run_file", "Results", "get_registry", "resolve", "Experiment",
     "SensorschedError", "SpecError", "PluginError", "ScenarioError", "PlanningError", "EvaluationError",

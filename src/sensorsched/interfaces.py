@@ -161,6 +161,10 @@ class Scheduler(Component, ABC):
     """
 
     kind: ClassVar[str] = "scheduler"
+    #: True when ``plan`` handles a team itself (a problem with several vehicles) and returns one
+    #: VehiclePlan per vehicle; otherwise the framework plans for one vehicle and the team flies that
+    #: plan (:mod:`sensorsched.team`).
+    teams: ClassVar[bool] = False
     segments: int = 200
 
     def __post_init__(self) -> None:

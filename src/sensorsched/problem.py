@@ -27,12 +27,22 @@ __all__ = ["SensingInterval", "Point", "PointSet", "Vehicle", "Problem"]
 class Point:
     """A point of interest: planar position ``xy`` (m), arc ``position`` on the first vehicle's path (m,
     NaN when not on it), its sensing ``intervals`` along that path, and its observation noise variance
-    ``V`` (> 0)."""
+    ``V`` (> 0). In a team, ``by_vehicle`` holds its intervals on every vehicle's path (the first equal
+    to ``intervals``); None for a single vehicle."""
 
     xy: tuple[float, float]
     position: float
     intervals: tuple[SensingInterval, ...]
     V: float
+    by_vehicle: tuple[tuple[SensingInterval, ...], ...] | None = None
+
+    def intervals_on(self, vehicle: int) -> tuple[SensingInterval, ...]:
+        """The point's sensing intervals on the path of ``vehicle`` (0 is the first)."""
+        if self.by_vehicle is None:
+            if vehicle != 0:
+                raise IndexError(f"point has intervals for one vehicle, not for vehicle {vehicle}")
+            return self.intervals
+        return self.by_vehicle[vehicle]
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,6 +224,47 @@ class Problem:
     @property
     def intervals(self) -> tuple[tuple[SensingInterval, ...], ...]:
         return tuple(p.intervals for p in self.points)
+
+    # --- teams ------------------------------------------------------------------------------------
+    @property
+    def team_size(self) -> int:
+        """The number of vehicles (1 for a single vehicle)."""
+        return len(self.vehicles)
+
+    def intervals_of(self, vehicle: int) -> tuple[tuple[SensingInterval, ...], ...]:
+        """Every point's sensing intervals on the path of ``vehicle``."""
+        if vehicle == 0:
+            return self.intervals
+        return self._cached(("intervals_of", vehicle), lambda: tuple(p.intervals_on(vehicle) for p in self.points))
+
+    @property
+    def identical_vehicles(self) -> bool:
+        """True when every vehicle flies the same path (length and intervals) with the same limits: a
+        team that one profile, flown by all at shifted starts, can serve."""
+        v0 = self.vehicles[0]
+        return all(v == v0 and self.intervals_of(k) == self.intervals for k, v in enumerate(self.vehicles))
+
+    def view(self, vehicle: int) -> Problem:
+        """The team seen from ``vehicle`` alone: every point, with its intervals on that vehicle's path
+        (none where it is not seen from there)."""
+        if self.team_size == 1 and vehicle == 0:
+            return self
+        pts = tuple(Point(p.xy, p.position if vehicle == 0 else float("nan"), p.intervals_on(vehicle), p.V)
+                    for p in self.points)
+        return Problem(pts, self.W, self.rate, (self.vehicles[vehicle],), self.A)
+
+    def for_vehicle(self, vehicle: int) -> tuple[Problem, np.ndarray]:
+        """The single-vehicle problem of ``vehicle``: the points seen from its path (their indices are
+        returned too), with their intervals on that path and their block of W (and A)."""
+        seen = np.array([bool(self.points[i].intervals_on(vehicle)) for i in range(self.N)])
+        idx = np.flatnonzero(seen)
+        pts = tuple(Point(self.points[i].xy, self.points[i].position if vehicle == 0 else float("nan"),
+                          self.points[i].intervals_on(vehicle), self.points[i].V) for i in idx)
+        W = self.W[idx] if self.W.ndim == 1 else self.W[np.ix_(idx, idx)]
+        A = None
+        if self.A is not None:
+            A = self.A[idx] if self.A.ndim == 1 else self.A[np.ix_(idx, idx)]
+        return Problem(pts, W, self.rate, (self.vehicles[vehicle],), A), idx
 
     @property
     def region_lengths(self) -> np.ndarray:

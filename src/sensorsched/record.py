@@ -32,9 +32,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from .errors import ResultsError
 from .intervals import SensingInterval
-from .problem import Point, Problem
+from .problem import Point, Problem, Vehicle
 from .profile import VelocityProfile
-from .schedule import Schedule
+from .schedule import Schedule, VehiclePlan
 from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
@@ -102,9 +102,14 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
         "W": problem.W.tolist(),
         "points": [
             {"position": _num(p.position), "xy": list(p.xy), "intervals": [[iv.start, iv.end] for iv in p.intervals],
-             "V": p.V}
+             "V": p.V,
+             "intervals_by_vehicle": [[[iv.start, iv.end] for iv in p.intervals_on(v)]
+                                      for v in range(problem.team_size)]}
             for p in problem.points
         ],
+        "path_lengths": [v.length for v in problem.vehicles],
+        **({} if problem.team_size == 1 else {"vehicle_limits": [{"v_min": v.v_min, "v_max": v.v_max, "a_max": v.a_max}
+                                                               for v in problem.vehicles]}),
         "a_max": problem.a_max,
         **({} if problem.A is None else {"A": problem.A.tolist()}),
         "schedules": [
@@ -121,6 +126,9 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
                 "diagnostics": jsonable(dict(e.schedule.diagnostics)),
                 **({"point_peaks": jsonable(e.point_peaks)} if e.point_peaks is not None else {}),
                 **_flown(e.schedule),
+                "vehicles": [{"alpha": plan.profile.alpha.tolist(), "start": plan.start,
+                              **({} if plan.trajectory is None else {"trajectory": plan.trajectory.knots()})}
+                             for plan in e.schedule.plans()],
             }
             for e in schedules
         ],
@@ -161,6 +169,28 @@ class PointRecord(_Model):
     xy: tuple[float, float] | None = None
     intervals: list[tuple[float, float]]
     V: float = Field(gt=0)
+    intervals_by_vehicle: list[list[tuple[float, float]]] | None = None
+
+
+class VehicleRecord(_Model):
+    """One vehicle of a team's schedule: its ``alpha`` (s/m), ``start`` (m) and, where it differs from the
+    plan, its ``trajectory`` knots."""
+
+    alpha: list[float] = Field(min_length=1)
+    start: float = 0.0
+    trajectory: list[tuple[float, float]] | None = None
+
+    def plan(self, length: float) -> VehiclePlan:
+        traj = None if self.trajectory is None else Trajectory.from_knots(self.trajectory, length)
+        return VehiclePlan(VelocityProfile(np.asarray(self.alpha, dtype=float), length), self.start, traj)
+
+
+class LimitsRecord(_Model):
+    """One vehicle's speed limits (m/s) and acceleration limit (m/s^2, null when unlimited)."""
+
+    v_min: float = Field(gt=0)
+    v_max: float = Field(gt=0)
+    a_max: float | None = None
 
 
 class ScheduleRecord(_Model):
@@ -179,6 +209,7 @@ class ScheduleRecord(_Model):
     point_peaks: list[float | None] | None = None
     trajectory: list[tuple[float, float]] | None = None
     bound_planned: float | None = None
+    vehicles: list[VehicleRecord] | None = None
 
     def profile(self, length: float) -> VelocityProfile:
         """The planned profile on a path of ``length`` m."""
@@ -190,10 +221,15 @@ class ScheduleRecord(_Model):
             return self.profile(length)
         return Trajectory.from_knots(self.trajectory, length)
 
-    def schedule(self, length: float) -> Schedule:
-        """The schedule as evaluators take it (the plan and, where recorded, the flown trajectory)."""
+    def schedule(self, length: float, lengths: Sequence[float] | None = None) -> Schedule:
+        """The schedule as evaluators take it (the plan and, where recorded, the flown trajectory); a team's
+        with one plan per vehicle on paths of ``lengths`` m."""
         traj = None if self.trajectory is None else Trajectory.from_knots(self.trajectory, length)
-        return Schedule(profile=self.profile(length), trajectory=traj)
+        if self.vehicles is None or len(self.vehicles) == 1:
+            return Schedule(profile=self.profile(length), trajectory=traj)
+        assert lengths is not None
+        plans = [v.plan(L) for v, L in zip(self.vehicles, lengths, strict=True)]
+        return Schedule.team(plans)
 
 
 class TrialRecord(_Model):
@@ -214,18 +250,37 @@ class TrialRecord(_Model):
     schedules: list[ScheduleRecord]
     a_max: float | None = None
     A: list[float] | list[list[float]] | None = None
+    path_lengths: list[float] | None = None
+    vehicle_limits: list[LimitsRecord] | None = None
     series: list[dict[str, Any]] | None = None
     schema_version: int = Field(default=1, alias="schema")
 
+    @property
+    def team_size(self) -> int:
+        return len(self.path_lengths) if self.path_lengths else 1
+
     def problem(self) -> Problem:
         """The trial's :class:`~sensorsched.problem.Problem`, rebuilt from the record alone."""
+        team = self.team_size > 1
+
+        def ivs(pairs: Sequence[Sequence[float]]) -> tuple[SensingInterval, ...]:
+            return tuple(SensingInterval(float(a), float(b)) for a, b in pairs)
+
         pts = tuple(Point(tuple(p.xy) if p.xy is not None else (0.0, 0.0),  # type: ignore[arg-type]
-                          p.position if p.position is not None else math.nan,
-                          tuple(SensingInterval(float(a), float(b)) for a, b in p.intervals), float(p.V))
+                          p.position if p.position is not None else math.nan, ivs(p.intervals), float(p.V),
+                          tuple(ivs(v) for v in p.intervals_by_vehicle)
+                          if team and p.intervals_by_vehicle is not None else None)
                     for p in self.points)
-        return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
-                          v_min=self.v_min, v_max=self.v_max, a_max=self.a_max,
-                          A=None if self.A is None else np.array(self.A, dtype=float))
+        A = None if self.A is None else np.array(self.A, dtype=float)
+        if not team:
+            return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
+                              v_min=self.v_min, v_max=self.v_max, a_max=self.a_max, A=A)
+        assert self.path_lengths is not None
+        limits = self.vehicle_limits or [LimitsRecord(v_min=self.v_min, v_max=self.v_max, a_max=self.a_max)] \
+            * self.team_size
+        vehicles = tuple(Vehicle(length=float(L), v_min=lim.v_min, v_max=lim.v_max, a_max=lim.a_max)
+                         for L, lim in zip(self.path_lengths, limits, strict=True))
+        return Problem(pts, np.array(self.W, dtype=float), float(self.rate), vehicles, A)
 
     @property
     def P0(self) -> np.ndarray:

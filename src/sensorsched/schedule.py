@@ -15,7 +15,22 @@ from .trajectory import Motion, Trajectory
 if TYPE_CHECKING:
     from .interfaces import Objective
 
-__all__ = ["Schedule"]
+__all__ = ["Schedule", "VehiclePlan"]
+
+
+@dataclass(frozen=True, eq=False)
+class VehiclePlan:
+    """What one vehicle of a team flies: its planned ``profile``, its ``trajectory`` where it differs
+    (an acceleration limit), and ``start``, the arc offset (m) at which it starts relative to the run's
+    initial position: at t = 0 it is at (theta0 + start) mod L on its own path."""
+
+    profile: VelocityProfile
+    start: float = 0.0
+    trajectory: Trajectory | None = None
+
+    @property
+    def flown(self) -> Motion:
+        return self.trajectory if self.trajectory is not None else self.profile
 
 
 @dataclass(frozen=True, eq=False)
@@ -37,6 +52,9 @@ class Schedule:
     bounds_planned : mapping of objective name to float
         The same bounds for the plan as if flown without acceleration limits, where they differ (a
         trajectory is flown).
+    vehicles : tuple of VehiclePlan or None
+        A team's plan, one entry per vehicle (the first one's profile and trajectory are ``profile``
+        and ``trajectory``); None for a single vehicle starting at the initial position.
     point_bounds : (N,) array or None
         Guaranteed bounds on each point's steady-state variance (valid for diagonal W). For a diagonal
         W they bound every monotone objective missing from ``bounds`` too (:meth:`bound_on`).
@@ -51,11 +69,29 @@ class Schedule:
     diagnostics: Mapping[str, Any] = field(default_factory=dict)
     trajectory: Trajectory | None = None
     bounds_planned: Mapping[str, float] = field(default_factory=dict)
+    vehicles: tuple[VehiclePlan, ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("bounds", "bounds_planned"):
             given = dict(getattr(self, name))
             object.__setattr__(self, name, {str(k): float(v) for k, v in given.items() if v is not None})
+        if self.vehicles is not None:
+            plans = tuple(self.vehicles)
+            if not plans or plans[0].profile is not self.profile or plans[0].trajectory is not self.trajectory:
+                raise ValueError("a team schedule's first vehicle must fly the schedule's own profile and trajectory")
+            object.__setattr__(self, "vehicles", plans)
+
+    @classmethod
+    def team(cls, plans: Sequence[VehiclePlan], **kw: Any) -> Schedule:
+        """A team's schedule from one plan per vehicle (the first gives ``profile`` and ``trajectory``)."""
+        plans = tuple(plans)
+        return cls(profile=plans[0].profile, trajectory=plans[0].trajectory, vehicles=plans, **kw)
+
+    def plans(self) -> tuple[VehiclePlan, ...]:
+        """One plan per vehicle (a single vehicle: its profile, started at the initial position)."""
+        if self.vehicles is not None:
+            return self.vehicles
+        return (VehiclePlan(self.profile, 0.0, self.trajectory),)
 
     @property
     def flown(self) -> Motion:

@@ -138,7 +138,7 @@ def _brute_force(problem, prof, objectives, cycles=4000):
     """Every distinct phase pattern iterated cycle after cycle until the covariance repeats (no DARE)."""
     prof, _ = pad_profile(problem, prof)
     _, patterns = phase_patterns(problem, prof)
-    n, rate = problem.N, problem.rate
+    rate = problem.rate
     st = step(problem.A if problem.A is not None else None, problem.W, 1.0 / rate)
     Phi = np.diag(st.phi) if st.phi.ndim == 1 else st.phi
     Q = np.diag(st.q) if st.q.ndim == 1 else st.q

@@ -23,7 +23,7 @@ from ..errors import ParameterError, PluginError, ScenarioError, SpecError
 from ..geometry import PathGrid
 from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
 from ..intervals import find_overlaps
-from ..problem import Point, PointSet, Problem
+from ..problem import Point, PointSet, Problem, Vehicle
 from ..scenario import Scenario
 from .points import draw_positions
 from .registry import Registry, get_registry
@@ -99,11 +99,23 @@ class PlannedScheduler:
 
 
 @dataclass(frozen=True, eq=False)
+class FleetVehicle:
+    """One vehicle of a sweep point: its built path and footprint and its limits (m/s, m/s^2)."""
+
+    path: Path
+    footprint: Footprint
+    v_min: float
+    v_max: float
+    a_max: float | None
+
+
+@dataclass(frozen=True, eq=False)
 class SweepPoint:
     """One point of the sweep grid, resolved: its spec and its built components.
 
-    ``grid`` (the path sampled for sensing-interval searches) is made on first use in each process and
-    never pickled.
+    ``fleet`` holds every vehicle (one without a team); ``path`` and ``footprint`` are the first one's.
+    ``grid(v)`` (vehicle v's path sampled for sensing-interval searches) is made on first use in each
+    process and never pickled.
     """
 
     index: int
@@ -115,22 +127,33 @@ class SweepPoint:
     schedulers: tuple[PlannedScheduler, ...]
     objectives: tuple[Objective, ...]
     evaluators: tuple[Evaluator, ...]
-    _grid: list[PathGrid] = field(default_factory=list, init=False, repr=False)
+    fleet: tuple[FleetVehicle, ...] = ()
+    _grids: dict[int, PathGrid] = field(default_factory=dict, init=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)
-        state["_grid"] = []
+        state["_grids"] = {}
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         for k, v in state.items():
             object.__setattr__(self, k, v)
 
+    def grid_of(self, vehicle: int) -> PathGrid:
+        """The sampled path of ``vehicle`` (shared by vehicles with the same path and footprint)."""
+        if vehicle not in self._grids:
+            fv = self.fleet[vehicle] if self.fleet else FleetVehicle(self.path, self.footprint, 0, 0, None)
+            for k, g in self._grids.items():
+                if self.fleet and self.fleet[k].path is fv.path and self.fleet[k].footprint is fv.footprint:
+                    self._grids[vehicle] = g
+                    break
+            else:
+                self._grids[vehicle] = PathGrid(fv.path, fv.footprint)
+        return self._grids[vehicle]
+
     @property
     def grid(self) -> PathGrid:
-        if not self._grid:
-            self._grid.append(PathGrid(self.path, self.footprint))
-        return self._grid[0]
+        return self.grid_of(0)
 
     def scenario(self, trial: int) -> Scenario:
         """The scenario of ``trial``: explicit or random points, their sensing intervals, W and V."""
@@ -175,10 +198,29 @@ def _objective(registry: Registry, name: str, field: str) -> Objective:
         raise SpecError(str(e), field=field) from None
 
 
+def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry) -> tuple[FleetVehicle, ...]:
+    sc = spec.scenario
+    out = []
+    for k, e in enumerate(sc.team_entries()):
+        where = f"scenario.vehicles[{k}]"
+        p = path if e.path is None else build_component("path", e.path, registry=registry, field=f"{where}.path")
+        f = footprint if e.footprint is None else build_component("footprint", e.footprint, registry=registry,
+                                                                    field=f"{where}.footprint")
+        v_min = sc.vehicle.v_min if e.v_min is None else e.v_min
+        v_max = sc.vehicle.v_max if e.v_max is None else e.v_max
+        a_max = sc.vehicle.a_max if e.a_max is None else e.a_max
+        if not v_min < v_max:
+            raise SpecError(f"v_min ({v_min}) must be below v_max ({v_max})", field=where)
+        out.append(FleetVehicle(p, f, v_min, v_max, a_max))  # type: ignore[arg-type]
+    return tuple(out)
+
+
 def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> SweepPoint:
     sc = spec.scenario
     path = build_component("path", sc.path, registry=registry, field="scenario.path")
     footprint = build_component("footprint", sc.footprint, registry=registry, field="scenario.footprint")
+    fleet = _fleet(spec, path, footprint, registry)  # type: ignore[arg-type]
+    path, footprint = fleet[0].path, fleet[0].footprint
     process = build_component("process", sc.process, registry=registry, field="scenario.process")
     labels = spec.labels()
     planned = []
@@ -213,7 +255,7 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
     if isinstance(ic, (int, float)) and not (np.isfinite(ic) and ic >= 0):
         raise SpecError("must be >= 0", field="evaluation.initial_covariance")
     return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
-                      objectives, tuple(evaluators))  # type: ignore[arg-type]
+                      objectives, tuple(evaluators), fleet)  # type: ignore[arg-type]
 
 
 def resolve(spec: Spec, registry: Registry | None = None, source: str | None = None) -> Experiment:
@@ -290,32 +332,47 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
             a, b = (int(x) for x in np.unravel_index(int(np.argmin(d)), d.shape))
             raise ScenarioError(f"scenario.points.explicit[{max(a, b)}]: duplicates point {min(a, b)}")
         intervals = grid.intervals(xy_a)
-        for i, ivs in enumerate(intervals):
-            if not ivs:
-                raise ScenarioError(f"scenario.points.explicit[{i}]: no position on the path puts this point "
-                                    "inside the footprint")
+        if len(point.fleet) <= 1:
+            for i, ivs in enumerate(intervals):
+                if not ivs:
+                    raise ScenarioError(f"scenario.points.explicit[{i}]: no position on the path puts this point "
+                                        "inside the footprint")
     else:
         n = int(pts.count)  # type: ignore[arg-type]
         arc_a, intervals = draw_positions(grid, n, rng_points, sampler=pts.sampler, max_attempts=pts.max_attempts)
         xy_a = path.position(arc_a)
         own_V = [None] * n
     n = len(intervals)
+    by_vehicle = [intervals] + [intervals if point.grid_of(v) is grid else point.grid_of(v).intervals(xy_a)
+                                for v in range(1, len(point.fleet))]
+    if len(by_vehicle) > 1:
+        for i in range(n):
+            if not any(ivs[i] for ivs in by_vehicle):
+                raise ScenarioError(f"scenario.points.explicit[{i}]: no vehicle's path puts this point inside "
+                                    "its footprint")
     if sc.overlap == "error":
-        clash = find_overlaps(intervals, L)
-        if clash:
-            first, second = clash[0]
-            raise ScenarioError(f"scenario.points: the sensing regions of points {first} and {second} overlap "
-                                "(set scenario.overlap: allow to accept overlapping regions)")
+        for v, ivs_v in enumerate(by_vehicle):
+            clash = find_overlaps(ivs_v, float(point.fleet[v].path.length) if point.fleet else L)
+            if clash:
+                first, second = clash[0]
+                on = f" on the path of vehicle {v}" if len(by_vehicle) > 1 else ""
+                raise ScenarioError(f"scenario.points: the sensing regions of points {first} and {second} overlap"
+                                    f"{on} (set scenario.overlap: allow to accept overlapping regions)")
     sv = sc.sensor.V
     V = [float(v) if v is not None else float(sv[i] if isinstance(sv, list) else sv) for i, v in enumerate(own_V)]
     W_raw, A_raw = point.process.dynamics(PointSet(xy_a, arc_a, L), rng_process)
     W = _check_W(W_raw, n)
     A = _check_A(A_raw, n)
+    team = len(by_vehicle) > 1
     points = tuple(
-        Point((float(xy_a[i, 0]), float(xy_a[i, 1])), float(arc_a[i]), tuple(intervals[i]), V[i]) for i in range(n)
+        Point((float(xy_a[i, 0]), float(xy_a[i, 1])), float(arc_a[i]), tuple(intervals[i]), V[i],
+              tuple(tuple(ivs[i]) for ivs in by_vehicle) if team else None)
+        for i in range(n)
     )
-    problem = Problem.of(points, W, rate=sc.sensor.rate, length=L, v_min=sc.vehicle.v_min, v_max=sc.vehicle.v_max,
-                         a_max=sc.vehicle.a_max, A=A)
+    fleet = point.fleet or (FleetVehicle(path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max, sc.vehicle.a_max),)
+    vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max)
+                     for fv in fleet)
+    problem = Problem(points, np.asarray(W, dtype=float), float(sc.sensor.rate), vehicles, A)
     return Scenario(path, point.footprint, problem)
 
 

@@ -99,6 +99,22 @@ class VehicleSpec(_Model):
 ComponentSpec = dict[str, Any]
 
 
+class TeamVehicleSpec(_Model):
+    """One vehicle of a team: its own ``path``, ``footprint`` and limits, each defaulting to the scenario's."""
+
+    path: ComponentSpec | None = None
+    footprint: ComponentSpec | None = None
+    v_min: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    v_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    a_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+
+
+class TeamSpec(_Model):
+    """``count`` identical vehicles on the scenario's path."""
+
+    count: int = Field(ge=1)
+
+
 class ScenarioSpec(_Model):
     path: ComponentSpec
     footprint: ComponentSpec
@@ -107,6 +123,20 @@ class ScenarioSpec(_Model):
     sensor: SensorSpec = Field(default_factory=SensorSpec)
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
     overlap: Literal["error", "allow"] = "error"
+    vehicles: list[TeamVehicleSpec] | None = Field(default=None, min_length=1)
+    team: TeamSpec | None = None
+
+    @model_validator(mode="after")
+    def _one_team(self) -> ScenarioSpec:
+        if self.vehicles is not None and self.team is not None:
+            raise ValueError("give vehicles (a list) or team: {count: K}, not both")
+        return self
+
+    def team_entries(self) -> list[TeamVehicleSpec]:
+        """One entry per vehicle: the list, K copies for ``team``, or the scenario's single vehicle."""
+        if self.vehicles is not None:
+            return list(self.vehicles)
+        return [TeamVehicleSpec()] * (self.team.count if self.team is not None else 1)
 
 
 class ScaledW(_Model):
@@ -207,10 +237,10 @@ class Spec(_Model):
 
 
 #: spec keys added after the first wave, with their defaults (left out of the digest while at them)
-LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None}
+LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.vehicles": None, "scenario.team": None}
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
-                            Spec) for f in m.model_fields}
+                            TeamVehicleSpec, TeamSpec, Spec) for f in m.model_fields}
 
 
 # ----------------------------------------------------------------------------------------------------

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import pickle
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,9 +20,11 @@ import numpy as np
 from .. import errors
 from ..errors import PlanningError, SensorschedError
 from ..evaluation import Case, Evaluation
+from ..interfaces import Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, trial_record
-from ..schedule import Schedule
+from ..schedule import Schedule, VehiclePlan
+from ..team import independent, spread
 from ..trajectory import limit
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
@@ -62,48 +64,84 @@ class Plan:
 
 
 def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem) -> Schedule:
+    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J inverse speeds within
+    each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (an acceleration
+    limit) the plans flown through :func:`sensorsched.trajectory.limit`."""
     label = entry.label
     if not isinstance(schedule, Schedule):
         raise PlanningError(f"scheduler {label!r} returned {type(schedule).__name__}, not a Schedule")
-    a = schedule.alpha
-    if a.size != entry.scheduler.segments:
-        raise PlanningError(f"scheduler {label!r} returned {a.size} inverse speeds for "
-                            f"{entry.scheduler.segments} segments")
-    lo, hi = 1.0 / problem.v_max, 1.0 / problem.v_min
-    if np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
-        raise PlanningError(f"scheduler {label!r} returned inverse speeds outside [1/v_max, 1/v_min]")
-    if abs(schedule.profile.length - problem.length) > 1e-9 * problem.length:
-        raise PlanningError(f"scheduler {label!r} planned for a path of another length")
-    if schedule.trajectory is not None:
-        if abs(schedule.trajectory.length - problem.length) > 1e-9 * problem.length:
-            raise PlanningError(f"scheduler {label!r} returned a trajectory for a path of another length")
-        why = schedule.trajectory.within(problem.v_min, problem.v_max, problem.a_max)
-        if why is not None:
-            raise PlanningError(f"scheduler {label!r} returned a trajectory outside the vehicle's limits: {why}")
-    elif problem.a_max is not None:
-        schedule = flown_within_limits(schedule, problem.a_max)
+    plans = schedule.plans()
+    if len(plans) != problem.team_size:
+        raise PlanningError(f"scheduler {label!r} planned {len(plans)} vehicle(s) for a team of {problem.team_size}")
+    limited = []
+    for v, (plan, vehicle) in enumerate(zip(plans, problem.vehicles, strict=True)):
+        who = f"scheduler {label!r}" + (f" (vehicle {v})" if problem.team_size > 1 else "")
+        a = plan.profile.alpha
+        if a.size != entry.scheduler.segments:
+            raise PlanningError(f"{who} returned {a.size} inverse speeds for {entry.scheduler.segments} segments")
+        lo, hi = 1.0 / vehicle.v_max, 1.0 / vehicle.v_min
+        if np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
+            raise PlanningError(f"{who} returned inverse speeds outside [1/v_max, 1/v_min]")
+        if abs(plan.profile.length - vehicle.length) > 1e-9 * vehicle.length:
+            raise PlanningError(f"{who} planned for a path of another length")
+        if not (np.isfinite(plan.start)):
+            raise PlanningError(f"{who} returned a start that is not a finite arc length")
+        if plan.trajectory is not None:
+            if abs(plan.trajectory.length - vehicle.length) > 1e-9 * vehicle.length:
+                raise PlanningError(f"{who} returned a trajectory for a path of another length")
+            why = plan.trajectory.within(vehicle.v_min, vehicle.v_max, vehicle.a_max)
+            if why is not None:
+                raise PlanningError(f"{who} returned a trajectory outside the vehicle's limits: {why}")
+        limited.append(plan.trajectory is None and vehicle.a_max is not None)
+    if any(limited):
+        schedule = flown_within_limits(schedule, problem)
     return schedule
 
 
-def flown_within_limits(schedule: Schedule, a_max: float) -> Schedule:
-    """A plan made without the acceleration limit, flown as the fastest trajectory within it
-    (:func:`sensorsched.trajectory.limit`). Its bounds were for the plan: they become ``bounds_planned``
-    and the flown schedule guarantees nothing."""
-    return replace(schedule, trajectory=limit(schedule.profile, a_max), bounds={}, point_bounds=None,
-                   bounds_planned=schedule.bounds)
+def flown_within_limits(schedule: Schedule, problem: Problem) -> Schedule:
+    """A plan made without the acceleration limit, flown as the fastest trajectory within it by every
+    vehicle that has one (:func:`sensorsched.trajectory.limit`). Its bounds were for the plan: they become
+    ``bounds_planned`` and the flown schedule guarantees nothing."""
+    plans = []
+    for plan, vehicle in zip(schedule.plans(), problem.vehicles, strict=True):
+        traj = plan.trajectory
+        if traj is None and vehicle.a_max is not None:
+            traj = limit(plan.profile, vehicle.a_max)
+        plans.append(VehiclePlan(plan.profile, plan.start, traj))
+    common = {"dwell": schedule.dwell, "bounds": {}, "point_bounds": None, "diagnostics": schedule.diagnostics,
+              "bounds_planned": schedule.bounds}
+    if schedule.vehicles is None:
+        return Schedule(profile=plans[0].profile, trajectory=plans[0].trajectory, **common)  # type: ignore[arg-type]
+    return Schedule.team(plans, **common)
+
+
+def _plan_one(entry: PlannedScheduler, problem: Problem, obj: Objective) -> Schedule:
+    try:
+        return entry.scheduler.plan(problem, obj)
+    except SensorschedError:
+        raise
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+        raise PlanningError(f"scheduler {entry.label!r} failed: {e}") from e
 
 
 def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:
-    """Plan every scheduler entry of ``point`` for each of its planning objectives."""
+    """Plan every scheduler entry of ``point`` for each of its planning objectives.
+
+    A team of vehicles goes to a scheduler that declares ``teams = True`` as it is; any other scheduler
+    plans for one vehicle and the team flies that plan (:mod:`sensorsched.team`): spread over identical
+    vehicles, or one plan per vehicle on the points its path sees.
+    """
     plans = []
     for entry in point.schedulers:
         for obj in entry.objectives:
-            try:
-                schedule = entry.scheduler.plan(problem, obj)
-            except SensorschedError:
-                raise
-            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
-                raise PlanningError(f"scheduler {entry.label!r} failed: {e}") from e
+            if problem.team_size == 1 or getattr(entry.scheduler, "teams", False):
+                schedule = _plan_one(entry, problem, obj)
+            elif problem.identical_vehicles:
+                schedule = spread(_plan_one(entry, problem.for_vehicle(0)[0], obj), problem.team_size)
+            else:
+                subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
+                schedule = independent(problem, [_plan_one(entry, sub, obj) for sub, _ in subs],
+                                       [idx for _, idx in subs])
             plans.append(Plan(entry, obj.name, _check_schedule(schedule, entry, problem)))
     return plans
 

@@ -119,7 +119,7 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         names = sorted({r["objective"] for _, r in items})
         objectives = [reg.get("objective", o)() for o in names]
         problem = rec.problem()
-        case = Case(problem, sched.schedule(problem.length), rec.P0)
+        case = Case(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]), rec.P0)
         ev = _evaluator(method, rec).evaluate(case, objectives)
         found = {(names[v.objective], v.initial_position): v.value for v in ev.values}
         for n, r in items:

@@ -24,9 +24,11 @@ from ..interfaces import Objective
 from ..intervals import observation_mask
 from ..kalman import update_diagonal, update_matrix
 from ..problem import Problem
+from ..schedule import Schedule
 from ..trajectory import Motion
 
-__all__ = ["SimulationResult", "simulate", "sample_instants", "observation_mask", "run_kernel", "WindowWarning"]
+__all__ = ["SimulationResult", "simulate", "sample_instants", "observation_mask", "run_kernel", "WindowWarning",
+           "observations"]
 
 _TOL = 1e-9
 
@@ -119,7 +121,8 @@ def run_kernel(
     W : (B, N) variances per second, or (B, N, N) covariance per second
     V : (B, N) observation noise variances
     P0 : (B, N) or (B, N, N) covariance at t_0 (before the first update)
-    observed : (B, K, N) bool, which point is observed at which instant
+    observed : (B, K, N) bool, which point is observed at which instant, or int: how many observations
+        of it (a team: several vehicles may see one point at the same instant)
     rate : sampling rate in Hz
     k0 : first instant of the steady-state window
     objectives : M objectives
@@ -129,6 +132,7 @@ def run_kernel(
     B, K, N = observed.shape
     full = W.ndim == 3
     flow = None if A is None else _Flow(W, A, full)
+    repeats = 1 if observed.dtype == bool or observed.size == 0 else max(int(observed.max()), 1)
     dt = 1.0 / rate
     M = len(objectives)
     peak = np.full((B, M), -np.inf)
@@ -178,10 +182,17 @@ def run_kernel(
                 np.maximum(point_peak, np.diagonal(cov, axis1=-2, axis2=-1) if full else var, out=point_peak)
             if ser is not None:
                 ser[:, k] = vals
-        if full:
-            update_matrix(cov, V, obs_k[k])
-        else:
-            var = update_diagonal(var, Vt, obs_k[k])
+        if repeats == 1:
+            if full:
+                update_matrix(cov, V, obs_k[k])
+            else:
+                var = update_diagonal(var, Vt, obs_k[k])
+        else:  # a point seen by several vehicles at one instant: one update per observation
+            for r in range(repeats):
+                if full:
+                    update_matrix(cov, V, obs_k[k] > r)
+                else:
+                    var = update_diagonal(var, Vt, obs_k[k] > r)
         if ser_post is not None:
             ser_post[:, k] = objective_values()
         # [t_k, t_k+1] cut to the span; there the covariance is Sigma+_k + s W
@@ -312,7 +323,7 @@ class _Flow:
 
 def simulate(
     problem: Problem,
-    profile: Motion,
+    profile: Motion | Schedule,
     *,
     initial_positions: Sequence[float] | np.ndarray,
     duration: float,
@@ -321,8 +332,8 @@ def simulate(
     initial_covariance: np.ndarray | None = None,
     series: bool = False,
 ) -> SimulationResult:
-    """Simulate ``profile`` (a planned profile or a flown trajectory) on ``problem`` from each initial arc
-    position theta(0) (m).
+    """Simulate ``profile`` (a planned profile, a flown trajectory, or a schedule: a team's too) on
+    ``problem`` from each initial arc position theta(0) (m).
 
     ``initial_covariance`` is (N,) variances or (N, N); default diag(V). The matrix path runs when W
     or the initial covariance is a full matrix. Returns a batch over the initial positions.
@@ -341,10 +352,29 @@ def simulate(
     B = theta0.size
     P0 = problem.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
     kind = _kind(problem, P0)
-    observed = observation_mask(problem.intervals, problem.length, profile.positions(theta0, times))
+    observed = observations(problem, profile, theta0, times)
     W, V, P, A = _inputs(problem, P0, kind, B)
     return run_kernel(W, V, P, observed, problem.rate, k0, objectives, series=series,
                       span=(duration - window, duration), A=A)
+
+
+def observations(problem: Problem, flown: Motion | Schedule, theta0: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """Which point is observed at which sample, from each initial position: (B, K, N).
+
+    ``flown`` is one vehicle's motion, or a schedule (a team: every vehicle v starts at
+    (theta0 + start_v) mod L_v on its own path, and the counts of the vehicles that see a point add up).
+    Bool for one vehicle, int for a team.
+    """
+    plans = flown.plans() if isinstance(flown, Schedule) else None
+    if plans is None or len(plans) == 1:
+        motion = flown.flown if isinstance(flown, Schedule) else flown
+        return observation_mask(problem.intervals, problem.length, motion.positions(theta0, times))
+    out = np.zeros((theta0.size, times.size, problem.N), dtype=np.int64)
+    for v, plan in enumerate(plans):
+        L = problem.vehicles[v].length
+        theta = plan.flown.positions(np.mod(theta0 + plan.start, L), times)
+        out += observation_mask(problem.intervals_of(v), L, theta)
+    return out
 
 
 def _kind(problem: Problem, P0: np.ndarray) -> tuple[bool, str]:
@@ -381,7 +411,7 @@ def _slice(res: SimulationResult, a: int, b: int) -> SimulationResult:
 
 
 def simulate_many(
-    cases: Sequence[tuple[Problem, Motion, np.ndarray | None]],
+    cases: Sequence[tuple[Problem, Motion | Schedule, np.ndarray | None]],
     *,
     initial_positions: Sequence[float] | np.ndarray,
     duration: float,
@@ -412,7 +442,7 @@ def simulate_many(
         obs, parts = [], []
         for i in idx:
             problem, prof, P, _ = prepared[i]
-            obs.append(observation_mask(problem.intervals, problem.length, prof.positions(theta0, times)))
+            obs.append(observations(problem, prof, theta0, times))
             parts.append(_inputs(problem, P, kind, B))
         Ws, Vs, Ps, As = zip(*parts, strict=True)
         A = None if kind[1] == "none" else np.concatenate(As)

@@ -19,6 +19,7 @@ depends on T only through ceil(T * rate), also the knockdown bound.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,8 @@ from ...errors import EvaluationError
 from ...intervals import observation_mask, pieces
 from ...problem import Problem
 from ...profile import VelocityProfile, ceil_samples, is_whole, pad_to_whole
+from ...schedule import Schedule, VehiclePlan
+from ...team import MAX_TEAM_SAMPLES, team_samples
 from ...trajectory import Motion, Trajectory, free_stretches, pad_trajectory
 
 __all__ = ["pad_profile", "phase_patterns"]
@@ -88,13 +91,27 @@ def _samples(problem: Problem, profile: Motion) -> int:
     return int(ceil_samples(profile.cycle_time, problem.rate))
 
 
-def _phase_points(problem: Problem, profile: Motion) -> np.ndarray:
-    """One phase (s, in [0, dt)) in every gap between consecutive merged phase events, in cyclic order."""
+def _phase_points(problem: Problem, profile: Motion, team: Sequence[VehiclePlan] | None = None) -> np.ndarray:
+    """One phase (s, in [0, dt)) in every gap between consecutive merged phase events, in cyclic order.
+
+    A team's events are every vehicle's: the times it crosses a boundary of its own intervals, from its
+    start, modulo dt."""
     dt = 1.0 / problem.rate
-    bounds = [b for ivs in problem.intervals for iv in ivs for b in (iv.start, iv.end)]
-    if not bounds:
-        return np.array([0.5 * dt])
-    ev = np.sort(np.mod(profile.time_at(np.array(bounds, dtype=float)), dt))
+    if team is None:
+        bounds = [b for ivs in problem.intervals for iv in ivs for b in (iv.start, iv.end)]
+        if not bounds:
+            return np.array([0.5 * dt])
+        times = profile.time_at(np.array(bounds, dtype=float))
+    else:
+        parts = []
+        for v, plan in enumerate(team):
+            b = [x for ivs in problem.intervals_of(v) for iv in ivs for x in (iv.start, iv.end)]
+            if b:
+                parts.append(plan.flown.time_at(np.array(b, dtype=float)) - plan.flown.time_at(plan.start))
+        if not parts:
+            return np.array([0.5 * dt])
+        times = np.concatenate(parts)
+    ev = np.sort(np.mod(times, dt))
     keep = np.concatenate([[True], np.diff(ev) > _EVENT_TOL * dt])
     ev = ev[keep]
     if ev.size > 1 and ev[0] + dt - ev[-1] <= _EVENT_TOL * dt:
@@ -156,6 +173,59 @@ def _pattern_set(problem: Problem, profile: Motion) -> _Patterns:
     k_all = np.concatenate(ks).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
     pt_all = np.concatenate(pts).astype(np.int64) if pts else np.zeros(0, dtype=np.int64)
     return _Patterns(phases, ptr, k_all, pt_all, K, N)
+
+
+def _team_pattern_set(problem: Problem, team: Sequence[VehiclePlan], K: int) -> _Patterns:
+    """The observations of a team at every representative phase over its common cycle of K samples: at
+    phase phi vehicle v is at theta_v(t_v(start_v) + phi + k dt); a point seen by several vehicles at
+    one sample is listed once per vehicle."""
+    N = problem.N
+    dt = 1.0 / problem.rate
+    phases = _phase_points(problem, team[0].flown, team)
+    steps = np.arange(K) * dt
+    ks, pts, counts = [], [], np.zeros(phases.size, dtype=np.int64)
+    for p0 in range(phases.size):
+        t = phases[p0] + steps
+        kk, pp = [], []
+        for v, plan in enumerate(team):
+            theta = plan.flown.theta_at(plan.flown.time_at(plan.start) + t)
+            mask = observation_mask(problem.intervals_of(v), problem.vehicles[v].length, theta)
+            k, i = np.nonzero(mask)
+            kk.append(k)
+            pp.append(i)
+        k_all, p_all = np.concatenate(kk), np.concatenate(pp)
+        order = np.lexsort((p_all, k_all))
+        ks.append(k_all[order])
+        pts.append(p_all[order])
+        counts[p0] = k_all.size
+    ptr = np.concatenate([[0], np.cumsum(counts)])
+    k_arr = np.concatenate(ks).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
+    p_arr = np.concatenate(pts).astype(np.int64) if pts else np.zeros(0, dtype=np.int64)
+    return _Patterns(phases, ptr, k_arr, p_arr, K, N)
+
+
+def pad_team(problem: Problem, schedule: Schedule) -> tuple[list[VehiclePlan], int, bool]:
+    """Every vehicle's motion padded to a whole number of sampling periods on its own free stretches, and
+    the team's common cycle K (samples); refuses a team whose cycles have no common multiple below
+    :data:`sensorsched.team.MAX_TEAM_SAMPLES`."""
+    plans, padded = [], False
+    for v, plan in enumerate(schedule.plans()):
+        flown, did = pad_profile(problem.view(v), plan.flown)
+        padded |= did
+        if isinstance(flown, Trajectory):
+            plans.append(VehiclePlan(plan.profile, plan.start, flown))
+        else:
+            plans.append(VehiclePlan(flown, plan.start, None))  # type: ignore[arg-type]
+    cycles = [p.flown.cycle_time for p in plans]
+    try:
+        K = team_samples(cycles, problem.rate)
+    except ValueError as e:
+        raise EvaluationError(f"exact evaluator: {e}") from None
+    if K is None:
+        ks = [int(ceil_samples(c, problem.rate)) for c in cycles]
+        raise EvaluationError(f"exact evaluator: the team is not periodic: its cycles of {ks} sampling periods "
+                              f"have no common multiple below {MAX_TEAM_SAMPLES}")
+    return plans, K, padded
 
 
 def phase_patterns(problem: Problem, profile: Motion) -> tuple[np.ndarray, np.ndarray]:

@@ -23,13 +23,14 @@ import numpy as np
 from ...errors import EvaluationError
 from ...interfaces import Objective
 from ...problem import Problem
+from ...schedule import Schedule
 from ...trajectory import Motion
 from .blocks import _dare_values
 from .diagonal import _mobius_values
 from .dominance import _Context, _undominated
 from .drift import _drift_values
 from .lifted import _one_blas_thread
-from .phases import _distinct, _pattern_set, pad_profile
+from .phases import _distinct, _pattern_set, _team_pattern_set, pad_profile, pad_team
 
 __all__ = ["PeriodicResult", "steady_state"]
 
@@ -85,7 +86,7 @@ class PeriodicResult:
 
 def steady_state(
     problem: Problem,
-    profile: Motion,
+    profile: Motion | Schedule,
     objectives: Sequence[Objective],
     *,
     initial_covariance: np.ndarray | None = None,
@@ -97,8 +98,10 @@ def steady_state(
     Parameters
     ----------
     problem : Problem
-    profile : VelocityProfile or Trajectory
-        Padded to a whole number of sampling periods first when needed.
+    profile : VelocityProfile, Trajectory or Schedule
+        Padded to a whole number of sampling periods first when needed. A team's schedule: every vehicle
+        is padded on its own, and the team's cycle is the least common multiple of theirs (refused above
+        :data:`sensorsched.team.MAX_TEAM_SAMPLES` samples); the worst case is over the common phase.
     objectives : M objectives
         Each is evaluated at the cycle's pre-update instants (those with an observation, for a monotone
         objective); the figure is the maximum.
@@ -114,8 +117,16 @@ def steady_state(
     """
     if patterns not in ("worst", "all"):
         raise ValueError(f"patterns must be 'worst' or 'all', got {patterns!r}")
-    prof, padded = pad_profile(problem, profile)
-    pat = _pattern_set(problem, prof)
+    team = profile.plans() if isinstance(profile, Schedule) else None
+    if team is not None and len(team) > 1:
+        plans, K_team, padded = pad_team(problem, profile)  # type: ignore[arg-type]
+        pat = _team_pattern_set(problem, plans, K_team)
+        cycle_time = K_team / problem.rate
+    else:
+        motion = (profile.flown if isinstance(profile, Schedule) else profile)
+        prof, padded = pad_profile(problem, motion)
+        pat = _pattern_set(problem, prof)
+        cycle_time = prof.cycle_time
     K, N = pat.K, pat.N
     dt = 1.0 / problem.rate
     V = problem.V
@@ -163,5 +174,5 @@ def steady_state(
         extra = {"phases": pat.phases[first], "phase_values": vals_q,
                  "phase_peaks": np.where(unobserved_q, np.inf, peaks_q)}
     worst = np.array([pat.phases[first[int(q)]] for q in worst_q])
-    return PeriodicResult(np.asarray(values, dtype=float), point_peaks, unobserved, K, prof.cycle_time, padded,
+    return PeriodicResult(np.asarray(values, dtype=float), point_peaks, unobserved, K, cycle_time, padded,
                           used, worst, Q, solved, **extra)
