@@ -102,6 +102,9 @@ def main(argv: list[str]) -> int:
         name = run_name(spec)
         if a.only and name not in a.only:
             continue
+        if a.reference is not None and not (a.reference / name / "results.csv").exists():
+            print(f"{name}: new spec, no reference run (not compared)")
+            continue
         d = a.out / name
         if not a.no_run:
             r = subprocess.run(["sensorsched", "run", str(spec), "--out", str(d), "--no-progress"],
