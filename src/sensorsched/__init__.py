@@ -16,8 +16,9 @@ from .errors import (
     SpecError,
 )
 from .evaluation import Case, Evaluation, Value
+from .geo import GeoOrigin
 from .hookspecs import hookimpl
-from .interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
+from .interfaces import Component, Evaluator, Footprint, Objective, Path, PointOfInterest, ProcessModel, Scheduler
 from .intervals import SensingInterval
 from .problem import Point, PointSet, Problem, Vehicle
 from .profile import VelocityProfile, ceil_samples
@@ -31,7 +32,7 @@ __all__ = [
     "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler", "Evaluator", "Case", "Evaluation",
     "Value",
     "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
-    "Trajectory",
+    "Trajectory", "GeoOrigin", "PointOfInterest",
     "ceil_samples",
     "hookimpl", "load_spec", "run", "run_file", "Results", "get_registry", "resolve", "Experiment",
     "SensorschedError", "SpecError", "PluginError", "ScenarioError", "PlanningError", "EvaluationError",

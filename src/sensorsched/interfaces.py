@@ -19,10 +19,12 @@ import numpy as np
 
 if TYPE_CHECKING:
     from .evaluation import Case, Evaluation
+    from .geo import GeoOrigin
     from .problem import PointSet, Problem
     from .schedule import Schedule
 
-__all__ = ["Component", "Path", "Footprint", "ProcessModel", "Objective", "Scheduler", "Evaluator"]
+__all__ = ["Component", "Path", "PointOfInterest", "Footprint", "ProcessModel", "Objective", "Scheduler",
+           "Evaluator"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -31,6 +33,16 @@ class Component:
 
     name: ClassVar[str] = ""
     kind: ClassVar[str] = ""
+
+
+@dataclass(frozen=True)
+class PointOfInterest:
+    """A point a path carries with it (e.g. a Point feature of its source file): planar ``xy`` (m), an
+    optional own observation noise ``V`` (> 0; None: the sensor's) and an optional ``name``."""
+
+    xy: tuple[float, float]
+    V: float | None = None
+    name: str | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,6 +80,24 @@ class Path(Component, ABC):
         resolution before refining boundaries by bisection. Default: L / 2048.
         """
         return self.length / 2048.0
+
+    @property
+    def geo_origin(self) -> GeoOrigin | None:
+        """Where the path's plane lies on the Earth, for a path that knows it (optional).
+
+        A :class:`~sensorsched.geo.GeoOrigin` (WGS 84 latitude and longitude of the plane's (0, 0); x east,
+        y north) for a path read from geographic data, such as the built-in ``geojson`` route; exports
+        then write geographic files (a QGroundControl plan, GeoJSON in WGS 84) unless the spec gives
+        ``scenario.path.origin`` itself. Default None: the path is in local metres only.
+        """
+        return None
+
+    def points_of_interest(self) -> tuple[PointOfInterest, ...]:
+        """Points of interest that come with the path (optional), in the path's plane.
+
+        A spec takes them with ``scenario.points: {from_path: true}``. Default: none.
+        """
+        return ()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -15,7 +15,8 @@ from .results import write_atomic
 
 __all__ = ["provenance", "write_resolved_spec"]
 
-_PACKAGES = ("sensorsched", "numpy", "scipy", "control", "pulp", "highspy", "networkx", "pluggy", "pydantic")
+_PACKAGES = ("sensorsched", "numpy", "scipy", "control", "pulp", "highspy", "networkx", "pluggy", "pydantic",
+             "pyproj")
 
 
 def _git_commit() -> str | None:
