@@ -7,6 +7,7 @@ here.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ from sensorsched.testing._core import describe
 NODES = {"A": (0.0, 0.0), "B": (100.0, 0.0), "C": (100.0, 80.0), "D": (0.0, 80.0), "E": (150.0, 0.0)}
 EDGES = (("A", "B"), ("B", "C"), ("C", "D"), ("D", "A"), ("B", "E"), ("A", "C"))
 PENTAGON = ((0.0, 0.0), (100.0, 0.0), (120.0, 60.0), (50.0, 90.0), (-20.0, 50.0))
+FIELD = str(Path(__file__).resolve().parents[2] / "specs/examples/data/field.geojson")
 FULL_W = [[1.0, 0.2, 0.0, 0.1, 0.0], [0.2, 0.8, 0.1, 0.0, 0.0], [0.0, 0.1, 0.5, 0.0, 0.0],
           [0.1, 0.0, 0.0, 0.4, 0.05], [0.0, 0.0, 0.0, 0.05, 0.3]]
 
@@ -33,6 +35,8 @@ BUILT_INS: list[tuple[str, str, dict[str, Any]]] = [
     ("path", "spline", {"waypoints": ((0.0, 0.0), (300.0, 0.0), (300.0, 20.0), (0.0, 20.0))}),
     ("path", "graph-tour", {"nodes": NODES, "edges": EDGES}),
     ("path", "graph-tour", {"nodes": NODES, "edges": EDGES, "visit": ("A", "C", "E"), "reverse": True}),
+    ("path", "geojson", {"file": FIELD, "feature": "headland-route"}),
+    ("path", "geojson", {"file": FIELD, "feature": "field", "reverse": True}),
     ("footprint", "camera-rectangle", {"along": 30.0, "across": 17.32}),
     ("footprint", "camera-rectangle", {"altitude": 15.0, "half_fov_along_deg": 45.0, "half_fov_across_deg": 30.0,
                                        "yaw_deg": -120.0}),
