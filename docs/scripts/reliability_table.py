@@ -75,6 +75,8 @@ CASES = [
         r["schedulers"].__setitem__(0, dict(KD)), r["scenario"]["vehicle"].update(v_min=29.0),
         r["scenario"]["sensor"].update(rate=0.1))),
     ("unknown executor", at(["executor"], "threads")),
+    ("origin latitude out of range", at(["scenario", "path", "origin"], {"lat": 95.0, "lon": 5.0})),
+    ("points from a path that has none", at(["scenario", "points"], {"from_path": True})),
 ]
 RAW_CASES = [
     ("YAML syntax error", "name: x\nscenario: [unclosed\n"),

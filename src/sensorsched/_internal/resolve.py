@@ -12,14 +12,17 @@ from __future__ import annotations
 import copy
 import difflib
 import functools
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
+from pathlib import Path as FsPath
 from typing import Any
 
 import numpy as np
 import pydantic
 
 from ..errors import ParameterError, PluginError, ScenarioError, SpecError
+from ..geo import GeoOrigin
 from ..geometry import PathGrid
 from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
 from ..intervals import find_overlaps
@@ -103,7 +106,8 @@ class SweepPoint:
     """One point of the sweep grid, resolved: its spec and its built components.
 
     ``grid`` (the path sampled for sensing-interval searches) is made on first use in each process and
-    never pickled.
+    never pickled. ``origin`` places the path's plane on the Earth: the spec's ``scenario.path.origin``,
+    else the path's own :attr:`~sensorsched.interfaces.Path.geo_origin`, else None (local metres only).
     """
 
     index: int
@@ -115,6 +119,7 @@ class SweepPoint:
     schedulers: tuple[PlannedScheduler, ...]
     objectives: tuple[Objective, ...]
     evaluators: tuple[Evaluator, ...]
+    origin: GeoOrigin | None = None
     _grid: list[PathGrid] = field(default_factory=list, init=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -175,9 +180,76 @@ def _objective(registry: Registry, name: str, field: str) -> Objective:
         raise SpecError(str(e), field=field) from None
 
 
+#: component parameters that name a file; a relative name in a spec is taken from the spec file's directory
+FILE_PARAMETERS = ("file",)
+
+
+def _spec_directory(source: str) -> FsPath:
+    """The directory relative file names of a spec are taken from: its file's, else the working directory."""
+    p = FsPath(source)
+    return p.absolute().parent if p.is_file() else FsPath.cwd()
+
+
+def _absolute_files(spec: Spec, base: FsPath) -> Spec:
+    """``spec`` with every relative file parameter (:data:`FILE_PARAMETERS`) of its components made
+    absolute against ``base``, so that the resolved spec (``spec.resolved.yaml``) names the same files
+    from anywhere. The same spec object when there is none."""
+
+    def fix(entry: Any) -> Any:
+        if not isinstance(entry, Mapping):
+            return entry
+        out = dict(entry)
+        for k in FILE_PARAMETERS:
+            f = entry.get(k)
+            if isinstance(f, str) and f and not os.path.isabs(os.path.expanduser(f)):
+                out[k] = os.path.normpath(base / f)
+        return out if out != entry else entry
+
+    sc = spec.scenario
+    scenario = {k: fix(getattr(sc, k)) for k in ("path", "footprint", "process")}
+    scenario = {k: v for k, v in scenario.items() if v is not getattr(sc, k)}
+    schedulers = [fix(e) for e in spec.schedulers]
+    if not scenario and all(a is b for a, b in zip(schedulers, spec.schedulers, strict=True)):
+        return spec
+    return spec.model_copy(update={"scenario": sc.model_copy(update=scenario), "schedulers": schedulers})
+
+
+def _as_origin(value: Any, who: str) -> GeoOrigin | None:
+    if value is None or isinstance(value, GeoOrigin):
+        return value
+    try:
+        lat, lon = value
+        return GeoOrigin(lat, lon)
+    except (TypeError, ValueError):
+        raise PluginError(f"path {who!r}: geo_origin must be a GeoOrigin or (lat, lon), got {value!r}") from None
+
+
+def _build_path(entry: Mapping[str, Any], registry: Registry) -> tuple[Path, GeoOrigin | None]:
+    """The path component and its origin on the Earth. ``origin`` is a spec key of every path: it is taken
+    out of the parameters (and handed to a path class that declares an ``origin`` field of its own, such
+    as ``geojson``, which then projects its data about it)."""
+    where = "scenario.path"
+    origin = None
+    if isinstance(entry, Mapping) and "origin" in entry:
+        if entry["origin"] is not None:
+            try:
+                origin = GeoOrigin.parse(entry["origin"])
+            except ParameterError as e:
+                raise SpecError(e.message, field=f"{where}.origin" + (f".{e.field}" if e.field else "")) from None
+        entry = {k: v for k, v in entry.items() if k != "origin"}
+        try:
+            cls = registry.get("path", str(entry.get("type")))
+        except PluginError:
+            cls = None  # build_component names the unknown type
+        if origin is not None and cls is not None and "origin" in {f.name for f in fields(cls) if f.init}:  # type: ignore[arg-type]
+            entry["origin"] = origin
+    path: Path = build_component("path", entry, registry=registry, field=where)  # type: ignore[assignment]
+    return path, origin if origin is not None else _as_origin(path.geo_origin, path.name)
+
+
 def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> SweepPoint:
     sc = spec.scenario
-    path = build_component("path", sc.path, registry=registry, field="scenario.path")
+    path, origin = _build_path(sc.path, registry)
     footprint = build_component("footprint", sc.footprint, registry=registry, field="scenario.footprint")
     process = build_component("process", sc.process, registry=registry, field="scenario.process")
     labels = spec.labels()
@@ -205,15 +277,18 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
         params = {f.name: ev[f.name] for f in fields(cls) if f.init and f.name in ev}  # type: ignore[arg-type]
         evaluators.append(_instantiate(cls, params, source=None, field="evaluation"))
     pts = sc.points
+    if pts.from_path and not path.points_of_interest():
+        raise SpecError(f"the {path.name} path offers no points of interest", field="scenario.points.from_path")
     if isinstance(sc.sensor.V, list):
-        n_points = len(pts.explicit) if pts.explicit is not None else pts.count
+        n_points = (len(pts.explicit) if pts.explicit is not None
+                    else len(path.points_of_interest()) if pts.from_path else pts.count)
         if len(sc.sensor.V) != n_points:
             raise SpecError(f"has {len(sc.sensor.V)} variances for {n_points} points", field="scenario.sensor.V")
     ic = spec.evaluation.initial_covariance
     if isinstance(ic, (int, float)) and not (np.isfinite(ic) and ic >= 0):
         raise SpecError("must be >= 0", field="evaluation.initial_covariance")
     return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
-                      objectives, tuple(evaluators))  # type: ignore[arg-type]
+                      objectives, tuple(evaluators), origin=origin)  # type: ignore[arg-type]
 
 
 def resolve(spec: Spec, registry: Registry | None = None, source: str | None = None) -> Experiment:
@@ -221,9 +296,11 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     built once. Errors are :class:`SpecError` naming the spec's file once and the field."""
     reg = registry or get_registry()
     src = source or spec.source
+    base = _spec_directory(src)
+    spec = _absolute_files(spec, base)
     points = []
     for index, (label, settings) in enumerate(sweep_overrides(spec)):
-        point_spec = _point_spec(spec, settings, label, src)
+        point_spec = _absolute_files(_point_spec(spec, settings, label, src), base)
         where = src if not settings else f"{src} (sweep {label})"
         try:
             points.append(_resolve_point(point_spec, index, label, reg))
@@ -261,28 +338,34 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
     L = float(path.length)
     pts = sc.points
     own_V: list[float | None]
-    if pts.explicit is not None:
+    if pts.explicit is not None or pts.from_path:
+        given: list[tuple[float | None, Any, float | None]]
+        if pts.from_path:
+            where = "scenario.points.from_path"
+            given = [(None, poi.xy, poi.V) for poi in path.points_of_interest()]
+        else:
+            where = "scenario.points.explicit"
+            given = [(p.position, p.xy, p.V) for p in pts.explicit]  # type: ignore[union-attr]
         xy, arc, own_V = [], [], []
-        for p in pts.explicit:
-            if p.position is not None:
-                arc.append(float(np.mod(p.position, L)))
-                xy.append(path.position(np.array(p.position)))
+        for position, p_xy, p_V in given:
+            if position is not None:
+                arc.append(float(np.mod(position, L)))
+                xy.append(path.position(np.array(position)))
             else:
                 arc.append(float("nan"))
-                xy.append(np.asarray(p.xy, dtype=float))
-            own_V.append(p.V)
+                xy.append(np.asarray(p_xy, dtype=float))
+            own_V.append(p_V)
         xy_a = np.array(xy, dtype=float).reshape(-1, 2)
         arc_a = np.array(arc)
         d = np.linalg.norm(xy_a[:, None] - xy_a[None, :], axis=-1)
         np.fill_diagonal(d, np.inf)
         if np.any(d < 1e-9):
             a, b = (int(x) for x in np.unravel_index(int(np.argmin(d)), d.shape))
-            raise ScenarioError(f"scenario.points.explicit[{max(a, b)}]: duplicates point {min(a, b)}")
+            raise ScenarioError(f"{where}[{max(a, b)}]: duplicates point {min(a, b)}")
         intervals = grid.intervals(xy_a)
         for i, ivs in enumerate(intervals):
             if not ivs:
-                raise ScenarioError(f"scenario.points.explicit[{i}]: no position on the path puts this point "
-                                    "inside the footprint")
+                raise ScenarioError(f"{where}[{i}]: no position on the path puts this point inside the footprint")
     else:
         n = int(pts.count)  # type: ignore[arg-type]
         arc_a, intervals = draw_positions(grid, n, rng_points, sampler=pts.sampler, max_attempts=pts.max_attempts)

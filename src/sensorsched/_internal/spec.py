@@ -49,17 +49,22 @@ class PointSpec(_Model):
 
 
 class PointsSpec(_Model):
-    """Random points (``count``, ``sampler``) or an explicit list (``explicit``)."""
+    """Random points (``count``, ``sampler``), an explicit list (``explicit``) or the path's own points of
+    interest (``from_path: true``, e.g. the Point features of a ``geojson`` route's file)."""
 
     count: int | None = Field(default=None, ge=1)
     sampler: Literal["whole-set", "sequential"] = "whole-set"
     max_attempts: int = Field(default=10_000, ge=1)
     explicit: list[PointSpec] | None = None
+    from_path: bool = False
 
     @model_validator(mode="after")
     def _one_source(self) -> PointsSpec:
-        if (self.count is None) == (self.explicit is None):
-            raise ValueError("give either count (random points) or explicit (a list of points)")
+        if (self.count is not None) + (self.explicit is not None) + self.from_path != 1:
+            if not self.from_path:
+                raise ValueError("give either count (random points) or explicit (a list of points)")
+            raise ValueError("give one of count (random points), explicit (a list of points) or from_path: true "
+                             "(the path's points of interest)")
         if self.explicit is not None and not self.explicit:
             raise ValueError("explicit needs at least one point")
         return self
@@ -206,7 +211,7 @@ class Spec(_Model):
 
 
 #: spec keys added after the first wave, with their defaults (left out of the digest while at them)
-LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None}
+LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.points.from_path": False}
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
                             Spec) for f in m.model_fields}
