@@ -36,11 +36,14 @@ def _parser() -> argparse.ArgumentParser:
     ve = sub.add_parser("verify", help="re-simulate every schedule of a results directory and compare")
     ve.add_argument("directory")
     ve.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance (default 1e-9)")
-    ex = sub.add_parser("export", help="write each schedule as speed_profile.csv and waypoints.csv")
+    ex = sub.add_parser("export", help="write each schedule as CSV files, GeoJSON and a QGroundControl plan")
     ex.add_argument("results_dir", help="a results directory written by `sensorsched run`")
     ex.add_argument("--out", help="where to write (default RESULTS_DIR/export)")
     ex.add_argument("--spacing", type=float, help="largest distance between waypoints in m (default: the path's "
-                    "resolution)")
+                    "resolution in waypoints.csv, none in the mission)")
+    ex.add_argument("--altitude", type=float, default=15.0, help="mission altitude above home in m (default 15)")
+    ex.add_argument("--tolerance", type=float, default=0.5, help="largest distance in m of the mission from the path "
+                    "and from the schedule (default 0.5)")
     ex.add_argument("--parquet", action="store_true", help="also write RESULTS_DIR/results.parquet (needs pyarrow)")
     sc = sub.add_parser("schema", help="print the JSON Schema of trials.jsonl records or of spec files")
     sc.add_argument("what", choices=["record", "spec"], help="record: a line of trials.jsonl; spec: a spec file")
@@ -142,8 +145,10 @@ def _cmd_verify(a: argparse.Namespace) -> int:
 def _cmd_export(a: argparse.Namespace) -> int:
     from .export import export_results
 
-    done = export_results(a.results_dir, out=a.out, spacing=a.spacing)
+    done = export_results(a.results_dir, out=a.out, spacing=a.spacing, altitude=a.altitude, tolerance=a.tolerance)
     print(f"exported {len(done)} schedule(s) to {a.out or f'{a.results_dir}/export'} (listed in index.csv there)")
+    for note in dict.fromkeys(e.note for e in done if e.note):
+        print(f"note: {note} ({sum(e.note == note for e in done)} schedule(s))")
     if a.parquet:
         from .results import write_parquet
 

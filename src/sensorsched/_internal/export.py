@@ -12,6 +12,18 @@ For every trial and schedule of a results directory, :func:`export_results` writ
     boundary and, in between, no further apart than ``spacing`` m (default: the path's resolution), so
     the straight legs between them follow a curved path closely. The last row is the return to
     theta = 0 at t = T (``theta_m`` = L) and carries the first segment's speed for the next lap.
+``route.geojson``
+    The path, the points (index, ``W``, ``V``, arc ``position_m``, ``name`` where the path gave one) and
+    the commanded speeds of the mission below as a GeoJSON FeatureCollection: WGS 84 when the path lies on
+    the Earth, else the local plane's metres (:func:`sensorsched._internal.mission.route_geojson`).
+``mission.plan``
+    Only when the path lies on the Earth (``scenario.path.origin``, or a path with its own origin such as
+    ``geojson``): one lap of what the vehicle flies (the trajectory when one was flown, else the planned
+    profile) as a QGroundControl plan, waypoints with speed-change commands, ``altitude`` m above home
+    (:mod:`sensorsched._internal.mission`). Without an origin it is skipped, and ``index.csv`` says so.
+
+Unlike the two CSV files, which list the planned profile, the mission and the GeoJSON speeds follow the
+flown motion, within ``tolerance`` m of the path and of the schedule.
 
 The path is rebuilt from ``DIR/spec.resolved.yaml`` (the resolved spec under ``spec``) with the same
 registered components, one per sweep point. Files go to ``OUT/<sweep>/trial-<trial>/<scheduler>--<plan
@@ -23,12 +35,13 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
@@ -36,8 +49,12 @@ import yaml
 from ..errors import ResultsError, SensorschedError
 from ..interfaces import Path
 from ..profile import VelocityProfile
-from ..record import TrialRecord, read_records
+from ..record import ScheduleRecord, TrialRecord, read_records
+from .mission import DEFAULT_ALTITUDE, DEFAULT_TOLERANCE, mission_legs, qgc_plan, route_geojson
 from .results import format_cell, write_atomic
+
+if TYPE_CHECKING:
+    from .resolve import SweepPoint
 
 __all__ = ["SPEED_COLUMNS", "WAYPOINT_COLUMNS", "Exported", "speed_profile_rows", "waypoint_rows",
            "write_schedule", "export_results"]
@@ -46,9 +63,14 @@ SPEED_COLUMNS = ["segment", "theta_start_m", "theta_end_m", "speed_mps", "alpha_
 WAYPOINT_COLUMNS = ["t_s", "theta_m", "x_m", "y_m", "heading_rad", "speed_mps"]
 
 
+#: why a schedule has no mission.plan when its path does not lie on the Earth
+NO_ORIGIN = "no mission.plan: the path has no origin on the Earth (set scenario.path.origin: {lat, lon})"
+
+
 @dataclass(frozen=True)
 class Exported:
-    """One exported schedule: where it came from and the directory holding its two CSV files."""
+    """One exported schedule: where it came from, the directory holding its files, its QGroundControl
+    plan (None when the path has no origin on the Earth) and a note on what was left out."""
 
     sweep: str
     trial: int
@@ -56,6 +78,8 @@ class Exported:
     plan_objective: str
     cycle_time: float
     directory: FsPath
+    plan: FsPath | None = None
+    note: str = ""
 
 
 def speed_profile_rows(profile: VelocityProfile) -> list[dict[str, Any]]:
@@ -128,11 +152,31 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._=+-]+", "_", text).strip("_") or "_"
 
 
-def _paths_by_sweep(spec_doc: dict[str, Any], source: str) -> dict[str, Path]:
+def _points_by_sweep(spec_doc: dict[str, Any], source: str) -> dict[str, SweepPoint]:
     from .resolve import resolve
     from .spec import parse_spec
 
-    return {p.label: p.path for p in resolve(parse_spec(spec_doc, source=source)).points}
+    return {p.label: p for p in resolve(parse_spec(spec_doc, source=source)).points}
+
+
+def _geo_files(d: FsPath, point: SweepPoint, rec: TrialRecord, s: ScheduleRecord, *, spacing: float | None,
+               altitude: float, tolerance: float) -> FsPath | None:
+    """Write ``route.geojson`` and, with an origin, ``mission.plan`` of one schedule; the plan's file or None."""
+    legs = mission_legs(point.path, s.flown(rec.path_length), tolerance=tolerance, spacing=spacing)
+    W = np.asarray(rec.W, dtype=float)
+    w = np.diag(W) if W.ndim == 2 else W
+    pois = point.path.points_of_interest() if point.spec.scenario.points.from_path else ()
+    points = [{"index": i, "W": float(w[i]), "V": p.V, "position_m": p.position, "xy": p.xy,
+               **({"name": pois[i].name} if i < len(pois) and pois[i].name is not None else {})}
+              for i, p in enumerate(rec.points)]
+    meta = {"sweep": rec.sweep, "trial": rec.trial, "scheduler": s.scheduler, "plan_objective": s.plan_objective,
+            "cycle_time_s": s.cycle_time, "tolerance_m": tolerance}
+    write_atomic(d / "route.geojson", json.dumps(route_geojson(legs, point.origin, points, meta)) + "\n")
+    if point.origin is None:
+        return None
+    plan = d / "mission.plan"
+    write_atomic(plan, json.dumps(qgc_plan(legs, point.origin, altitude=altitude), indent=4) + "\n")
+    return plan
 
 
 def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
@@ -147,8 +191,8 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
     return doc["spec"], list(read_records(trials_file))
 
 
-def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
-                   spacing: float | None = None) -> list[Exported]:
+def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, spacing: float | None = None, *,
+                   altitude: float = DEFAULT_ALTITUDE, tolerance: float = DEFAULT_TOLERANCE) -> list[Exported]:
     """Export every schedule of every trial in ``results_dir`` (see the module docstring).
 
     Parameters
@@ -158,32 +202,44 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
     out
         Where to write; default ``results_dir/export``.
     spacing
-        Largest distance (m) between consecutive waypoints; default the path's resolution.
+        Largest distance (m) between consecutive waypoints; default the path's resolution for
+        ``waypoints.csv`` and no limit but ``tolerance`` for the mission.
+    altitude
+        Height of the mission above home (m); default 15.
+    tolerance
+        Largest distance (m) of the mission's legs from the path, and of the vehicle flying them from
+        where the schedule puts it; default 0.5.
 
     Returns
     -------
     One :class:`Exported` per schedule, in trial order; ``OUT/index.csv`` lists the same.
     """
+    for name, value in (("altitude", altitude), ("tolerance", tolerance)):
+        if not (math.isfinite(value) and value > 0):
+            raise SensorschedError(f"export: {name} must be a positive length in m, got {value}")
     rd = FsPath(results_dir)
     spec_doc, records = _read(rd)
-    paths = _paths_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
+    points = _points_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
     dest = FsPath(out) if out is not None else rd / "export"
     done: list[Exported] = []
     for rec in records:
         sweep = rec.sweep
-        if sweep not in paths:
+        if sweep not in points:
             raise ResultsError(f"{rd}: trial {rec.trial} is of sweep point {sweep!r}, not in the spec")
-        path = paths[sweep]
+        point = points[sweep]
         for s in rec.schedules:
             profile = s.profile(rec.path_length)
             name = _slug(f"{s.scheduler}--{s.plan_objective}")
             d = dest / _slug(sweep) / f"trial-{rec.trial:04d}" / name
-            write_schedule(d, path, profile, spacing)
-            done.append(Exported(sweep, rec.trial, s.scheduler, s.plan_objective, profile.cycle_time, d))
+            write_schedule(d, point.path, profile, spacing)
+            plan = _geo_files(d, point, rec, s, spacing=spacing, altitude=altitude, tolerance=tolerance)
+            done.append(Exported(sweep, rec.trial, s.scheduler, s.plan_objective, profile.cycle_time, d, plan,
+                                 "" if plan is not None else NO_ORIGIN))
     index = [{"sweep": e.sweep, "trial": e.trial, "scheduler": e.scheduler,
               "plan_objective": e.plan_objective, "cycle_time_s": e.cycle_time,
-              "directory": str(e.directory.relative_to(dest))} for e in done]
+              "directory": str(e.directory.relative_to(dest)),
+              "plan": "" if e.plan is None else e.plan.name, "note": e.note} for e in done]
     dest.mkdir(parents=True, exist_ok=True)
-    columns = ["sweep", "trial", "scheduler", "plan_objective", "cycle_time_s", "directory"]
+    columns = ["sweep", "trial", "scheduler", "plan_objective", "cycle_time_s", "directory", "plan", "note"]
     write_atomic(dest / "index.csv", _csv(index, columns))
     return done
