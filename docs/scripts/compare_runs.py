@@ -102,9 +102,6 @@ def main(argv: list[str]) -> int:
         name = run_name(spec)
         if a.only and name not in a.only:
             continue
-        if a.reference is not None and not (a.reference / name / "results.csv").exists():
-            print(f"{name}: new spec, no reference run (not compared)")
-            continue
         d = a.out / name
         if not a.no_run:
             r = subprocess.run(["sensorsched", "run", str(spec), "--out", str(d), "--no-progress"],
@@ -114,7 +111,9 @@ def main(argv: list[str]) -> int:
                 bad += 1
                 continue
         notes = []
-        if a.reference is not None:
+        if a.reference is not None and not (a.reference / name / "results.csv").exists():
+            notes.append("new spec: no reference run to compare with")
+        elif a.reference is not None:
             diffs = compare(a.reference / name, d)
             notes.append("identical" if not diffs else f"{len(diffs)} difference(s): " + "; ".join(diffs[:3]))
             bad += bool(diffs)
