@@ -11,7 +11,7 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["VelocityProfile", "ceil_samples", "is_whole", "pad_to_whole"]
+__all__ = ["VelocityProfile", "ceil_samples", "is_whole", "pad_to_whole", "pad_to"]
 
 #: Relative tolerance under which T * rate counts as a whole number of sampling periods.
 WHOLE_TOL = 1e-9
@@ -141,11 +141,28 @@ def pad_to_whole(profile: VelocityProfile, rate: float, free: np.ndarray,
     T = profile.cycle_time
     if is_whole(T, rate):
         return profile, False
-    target = float(ceil_samples(T, rate)) / rate
+    return pad_to(profile, float(ceil_samples(T, rate)) / rate, free, alpha_max, rate), True
+
+
+def pad_to(profile: VelocityProfile, target: float, free: np.ndarray, alpha_max: float,
+           rate: float | None = None) -> VelocityProfile:
+    """``profile`` slowed to the cycle time ``target`` (s, at least its own) on the segments flagged
+    ``free``: each gets the same increase of inverse speed, those reaching ``alpha_max`` (s/m) are capped
+    and the rest share the remainder. With ``rate``, rounding is finished so that T rate is whole (the
+    last few ulps on the largest free segment).
+
+    Raises
+    ------
+    ValueError
+        When the free segments cannot absorb the extra time within ``alpha_max``.
+    """
+    T = profile.cycle_time
     free = np.asarray(free, dtype=bool)
     alpha = np.array(profile.alpha, dtype=float)
     seg = profile.segment_length
     extra = (target - T) / seg  # inverse-speed units summed over segments
+    if extra <= 0:
+        return profile
     room = np.where(free, np.maximum(alpha_max - alpha, 0.0), 0.0)
     if room.sum() < extra * (1 - 1e-12):
         raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the {int(free.sum())} "
@@ -159,8 +176,8 @@ def pad_to_whole(profile: VelocityProfile, rate: float, free: np.ndarray,
         alpha[j] += add
         left -= add
     out = VelocityProfile(alpha, profile.length)
-    if not is_whole(out.cycle_time, rate):  # rounding: put the last few ulps on the largest free segment
+    if rate is not None and not is_whole(out.cycle_time, rate):  # rounding: the last ulps on one segment
         j = idx[-1]
         alpha[j] += (target - out.cycle_time) / seg
         out = VelocityProfile(alpha, profile.length)
-    return out, True
+    return out

@@ -28,7 +28,8 @@ import numpy as np
 
 from .profile import VelocityProfile, ceil_samples, is_whole
 
-__all__ = ["Motion", "Trajectory", "limit", "cap_speed", "free_stretches", "pad_trajectory", "KNOT_TOL"]
+__all__ = ["Motion", "Trajectory", "limit", "cap_speed", "free_stretches", "pad_trajectory", "slow_to",
+           "KNOT_TOL"]
 
 #: Relative tolerance (of L, or of v^2) within which knots are checked: theta ends at L, v^2 linear.
 KNOT_TOL = 1e-9
@@ -356,7 +357,23 @@ def pad_trajectory(traj: Trajectory, rate: float, free: Sequence[tuple[float, fl
     T = traj.cycle_time
     if is_whole(T, rate):
         return traj, False
-    target = float(ceil_samples(T, rate)) / rate
+    return slow_to(traj, float(ceil_samples(T, rate)) / rate, free, v_min, a_max, rate), True
+
+
+def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v_min: float,
+            a_max: float | None, rate: float | None = None) -> Trajectory:
+    """``traj`` slowed to the cycle time ``target`` (s) by a speed cap on the stretches ``free``
+    (:func:`cap_speed`, the cap found by bisection): to 1e-12 relative, or with ``rate`` until T rate is
+    whole to the tolerance of :func:`sensorsched.ceil_samples`.
+
+    Raises
+    ------
+    ValueError
+        When the free stretches at v_min cannot absorb the extra time.
+    """
+    T = traj.cycle_time
+    if target <= T:
+        return traj
     slowest = cap_speed(traj, free, v_min, a_max)
     if slowest.cycle_time < target * (1 - 1e-12):
         raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the stretches outside every "
@@ -365,8 +382,10 @@ def pad_trajectory(traj: Trajectory, rate: float, free: Sequence[tuple[float, fl
     for _ in range(200):
         c = 0.5 * (lo + hi)
         cand = cap_speed(traj, free, c, a_max)
-        if is_whole(cand.cycle_time, rate) and cand.cycle_time > T:
-            return cand, True
+        done = (is_whole(cand.cycle_time, rate) if rate is not None
+                else abs(cand.cycle_time - target) <= 1e-12 * target)
+        if done and cand.cycle_time > T:
+            return cand
         if cand.cycle_time > target:
             lo = c
         else:
