@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -111,7 +112,8 @@ class Coordinated(Scheduler):
         K = problem.team_size
         if problem.identical_vehicles:  # one plan flown by every vehicle, T / K apart
             baseline = spread(starts[0], K)
-            shifts = tuple(int(round(v * ceil_samples(starts[0].cycle_time, problem.rate) / K)) for v in range(K))
+            per = int(ceil_samples(starts[0].cycle_time, problem.rate))
+            shifts = tuple(int(round(v * per / K)) for v in range(K))
         else:
             baseline = independent(problem, starts, [idx for _, idx in subs])
             shifts = tuple(0 for _ in starts)
@@ -226,12 +228,12 @@ class _Search:
             coarse = max(1, K // self.owner.start_steps)
             for v in range(1, len(self.subs)):
                 for step in (coarse, -coarse, 1, -1):
-                    out.append(lambda c, v=v, step=step, K=K: (c[0], _shift(c[1], v, step, K)))
+                    out.append(partial(_move_start, v=v, step=step, K=K))
             for v, (sub, _) in enumerate(self.subs):
                 for i in range(sub.N):
                     for delta in (1, -1):
-                        out.append(lambda c, v=v, i=i, delta=delta: (_dwell(c[0], v, i, delta,
-                                                                          self.floors[v], self.caps[v]), c[1]))
+                        out.append(partial(_move_dwell, v=v, i=i, delta=delta, floor=self.floors[v],
+                                           cap=self.caps[v]))
             return out
 
         improved = True
@@ -247,6 +249,14 @@ class _Search:
     def _cycle(self, cand: Candidate) -> float:
         sched = self.schedule(cand)
         return sched.cycle_time if sched is not None else 1.0
+
+
+def _move_start(c: Candidate, *, v: int, step: int, K: int) -> Candidate:
+    return c[0], _shift(c[1], v, step, K)
+
+
+def _move_dwell(c: Candidate, *, v: int, i: int, delta: int, floor: np.ndarray, cap: np.ndarray) -> Candidate:
+    return _dwell(c[0], v, i, delta, floor, cap), c[1]
 
 
 def _shift(shifts: tuple[int, ...], v: int, step: int, K: int) -> tuple[int, ...]:
