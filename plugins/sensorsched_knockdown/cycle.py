@@ -9,18 +9,28 @@ has enough fully covered segments to absorb its extra dwell (otherwise the LP's 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from sensorsched import Problem
+from sensorsched.profile import WHOLE_TOL
 
-__all__ = ["CycleModel", "union_length", "cycle_time"]
+__all__ = ["CycleModel", "union_length", "cycle_time", "samples_per_cycle"]
 
 
 def union_length(problem: Problem) -> float:
     """Length (m) of the union of all sensing regions (:attr:`Problem.union_length`)."""
     return problem.union_length
+
+
+def samples_per_cycle(cycle_time: float, rate: float) -> int:
+    """c = ceil(T rate) for one cycle time T (s): :func:`sensorsched.ceil_samples` in Python floats, the
+    same arithmetic (a product within 1e-9, relative, of a whole number is that number)."""
+    x = cycle_time * rate
+    r = round(x)
+    return r if abs(x - r) <= WHOLE_TOL * max(1.0, abs(x)) else math.ceil(x)
 
 
 def cycle_time(region_lengths: np.ndarray, free_length: float, dwell: np.ndarray, rate: float,
