@@ -10,9 +10,10 @@ import numpy as np
 from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
 from sensorsched.lp import min_time_profile, region_capacity
 
-from .bound import PeakTable, peak_from_samples
-from .cycle import CycleModel
-from .greedy import SCALAR_POINTS, GreedyResult, _samples, greedy_knockdown, v_min_capacity
+from .bound import PeakOracle, Peaks
+from .cycle import CycleModel, samples_per_cycle
+from .gap import gap_convention
+from .greedy import GreedyResult, Rule, greedy_knockdown, v_min_capacity
 
 __all__ = ["Knockdown"]
 
@@ -47,6 +48,10 @@ class Knockdown(Scheduler):
         None (default): the provably safe end condition. An integer reproduces the authors' code, which
         stops as soon as the next observation would bring some d_i to it (6 in their code) without
         evaluating that state, so d_i <= max_depth - 1.
+    accelerate : bool
+        True (default): the greedy runs on the accelerator (:mod:`sensorsched_knockdown.accel`); False: on
+        the readable implementation of Algorithm 1 and Eq. 17 (:mod:`sensorsched_knockdown.greedy`,
+        :mod:`sensorsched_knockdown.bound`), much slower. Both give the same schedule, bit for bit.
 
     Points whose sensing region is not a single interval are refused: the bound assumes one series of
     observations per cycle. With a full W the plan uses its diagonal; ``point_bounds`` then bound the
@@ -58,6 +63,7 @@ class Knockdown(Scheduler):
     solver: Literal["highs", "cbc"] = "highs"
     gap: Literal["corrected", "published-2019"] = "corrected"
     max_depth: int | None = None
+    accelerate: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -69,6 +75,8 @@ class Knockdown(Scheduler):
             raise ParameterError("gap", f"must be corrected or published-2019, got {self.gap!r}")
         if self.max_depth is not None and not (isinstance(self.max_depth, int) and self.max_depth >= 1):
             raise ParameterError("max_depth", f"must be a whole number >= 1 or null, got {self.max_depth!r}")
+        if not isinstance(self.accelerate, bool):
+            raise ParameterError("accelerate", f"must be true or false, got {self.accelerate!r}")
 
     # --- pieces, public so that tests and studies can reuse them ---------------------------------------
     def check(self, problem: Problem) -> None:
@@ -93,6 +101,7 @@ class Knockdown(Scheduler):
 
     def dwell(self, problem: Problem, objective: Objective) -> GreedyResult:
         """Greedy Knockdown dwell counts for ``objective``."""
+        rule: Rule
         if objective.name == "spectral-radius":
             rule, reduce = "max", None
         elif objective.monotone:
@@ -101,23 +110,20 @@ class Knockdown(Scheduler):
             raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs "
                                 "a monotone objective of the per-point peaks")
         return greedy_knockdown(problem.W_diag, problem.V, CycleModel.of(problem), self.capacity(problem),
-                                rule=rule, reduce=reduce, gap=self.gap,  # type: ignore[arg-type]
-                                max_depth=self.max_depth)
+                                rule=rule, reduce=reduce, gap=self.gap, max_depth=self.max_depth,
+                                accelerate=self.accelerate)
 
     def point_bounds(self, problem: Problem, dwell: np.ndarray, cycle_time: float,
-                     table: PeakTable | None = None) -> np.ndarray:
+                     oracle: PeakOracle | None = None) -> np.ndarray:
         """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s); (N,).
 
-        ``table``: the greedy's :class:`PeakTable` of these points, if at hand (the same numbers, faster).
+        ``oracle``: the greedy's peaks of these points (:attr:`GreedyResult.oracle`), if at hand: the same
+        numbers, faster; it must cover ``dwell`` (the greedy's covers the dwell counts it returns).
         """
-        c = _samples(float(cycle_time), problem.rate)  # ceil_samples, for one cycle time
-        d = np.asarray(dwell)
-        if table is not None and table.gap == self.gap and np.all(d <= table.cap):
-            dl = d.tolist()
-            if len(dl) <= SCALAR_POINTS and max(dl) <= c:  # entry by entry in Python floats: the same bits
-                return np.array([table.peak(i, di, c) for i, di in enumerate(dl)])
-            return table(d, c)
-        return peak_from_samples(problem.W_diag, problem.V, d, c, problem.rate, self.gap)
+        gap = gap_convention(self.gap)
+        if oracle is None or oracle.gap != gap:
+            oracle = Peaks(problem.W_diag, problem.V, problem.rate, gap)
+        return oracle(np.asarray(dwell), samples_per_cycle(float(cycle_time), problem.rate))
 
     # --- the Scheduler interface -------------------------------------------------------------------
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
@@ -126,11 +132,11 @@ class Knockdown(Scheduler):
         alpha, info = min_time_profile(problem, g.dwell / problem.rate, self.segments, self.lp, self.solver)
         sched = Schedule.from_alpha(alpha, problem.length)
         T = sched.cycle_time
-        samples = _samples(T, problem.rate)
-        if g.table is not None and samples == _samples(g.cycle_time, problem.rate):
+        samples = samples_per_cycle(T, problem.rate)
+        if samples == samples_per_cycle(g.cycle_time, problem.rate):
             peaks = g.peaks.copy()  # the greedy's peaks of this dwell at this sample count: the same numbers
         else:
-            peaks = self.point_bounds(problem, g.dwell, T, g.table)
+            peaks = self.point_bounds(problem, g.dwell, T, g.oracle)
         diag = problem.diagonal
         bounds = _bounds_of(peaks) if diag else {}
         diagnostics: dict[str, Any] = {

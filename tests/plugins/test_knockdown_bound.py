@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sensorsched_knockdown.bound import PeakTable, gap_times, iterate_peak, peak_from_samples, worst_case_peak
+from sensorsched_knockdown.accel.table import PeakTable
+from sensorsched_knockdown.bound import gap_times, iterate_peak, peak_from_samples, worst_case_peak
 
 
 def _closed(W, V, d, c, rate=1.0, gap="corrected"):
@@ -153,8 +154,13 @@ def _reference_cycle_matrix(W, V, dwell, step, after):
     x = (r11, r12, r11 * iv + r21, r12 * iv + r22)
     aw = after * W
     m11, m12, m21, m22 = rescale((x[0] + aw * x[2], x[1] + aw * x[3], x[2], x[3]))
-    diff = np.maximum(m11 - m22, 0.0)
-    return (diff + np.sqrt(diff * diff + 4.0 * m12 * m21)) / (2.0 * m21)
+    # the positive root of m21 x^2 + (m22 - m11) x - m12 = 0, as sensorsched.mobius.fixed_point takes it; the
+    # original clamped m11 - m22 at 0, which is the same where m11 >= m22 (after >= step: every real
+    # schedule) and the wrong root elsewhere
+    a = m11 - m22
+    root = np.sqrt(a * a + 4.0 * m12 * m21)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(a >= 0, (a + root) / (2.0 * m21), 2.0 * m12 / (root - a))
 
 
 def _reference_peak(W, V, d, c, rate, gap="corrected", clamp=False):

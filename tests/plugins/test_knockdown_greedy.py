@@ -11,20 +11,15 @@ from sensorsched import ceil_samples
 from sensorsched.lp import region_capacity
 from sensorsched.testing import tiny_scenario
 from sensorsched_knockdown import Knockdown
-from sensorsched_knockdown import greedy as greedy_module
-from sensorsched_knockdown.bound import PeakTable, peak_from_samples
-from sensorsched_knockdown.cycle import CycleModel, union_length
-from sensorsched_knockdown.greedy import (
-    _cannot_beat_max,
-    _Few,
-    _hopeless,
-    _least_dwell,
-    _no_witness,
-    _samples,
-    dwell_values,
-    greedy_knockdown,
-    v_min_capacity,
-)
+from sensorsched_knockdown import end as end_module
+from sensorsched_knockdown.accel import few as few_module
+from sensorsched_knockdown.accel.end import cannot_beat_max, hopeless, least_dwell, no_witness
+from sensorsched_knockdown.accel.few import FewPoints
+from sensorsched_knockdown.accel.table import PeakTable
+from sensorsched_knockdown.bound import Peaks, peak_from_samples
+from sensorsched_knockdown.cycle import CycleModel, samples_per_cycle, union_length
+from sensorsched_knockdown.gap import gap_convention
+from sensorsched_knockdown.greedy import dwell_values, greedy_knockdown, v_min_capacity
 
 OBJECTIVES = ("spectral-radius", "trace", "log-det")
 
@@ -245,7 +240,9 @@ def test_least_dwell_is_the_bisection(gap):
         lam = table(lo, c, idx, clamp=True)
         for level in (float(np.median(lam)), float(lam[3]), float(lam.max()) * 1.01, float(lam.min())):
             ref = _reference_least_dwell(W[idx], V[idx], lo, hi, c, level, cyc.rate, gap)
-            assert np.array_equal(_least_dwell(table, idx, lo, hi, c, level), ref)
+            assert np.array_equal(least_dwell(table, idx, lo, hi, c, level), ref)
+            readable = Peaks(W, V, cyc.rate, gap_convention(gap))
+            assert np.array_equal(end_module.least_dwell(readable, idx, lo, hi, c, level), ref)
 
 
 @pytest.mark.parametrize("gap", ["corrected", "published-2019"])
@@ -260,15 +257,17 @@ def test_end_condition_is_the_original_algorithm(gap):
         if act.size == 0:
             continue
         table = PeakTable(W, V, cyc.rate, gap, cap)
+        readable = Peaks(W, V, cyc.rate, gap_convention(gap))
         c = int(ceil_samples(cyc(d), cyc.rate))
         lam = table(d, c)[act]
         levels = [float(lam.max()), float(lam.max()) * (1 + 1e-3), float(np.sort(lam)[-2] if lam.size > 1 else lam[0]),
                   float(lam.max()) * 0.97]
         for best in levels:
             ref = _reference_cannot_beat_max(W, V, d, cap, act, cyc, best, gap)
-            assert _cannot_beat_max(table, d, cap, act, cyc, best) == ref
+            assert cannot_beat_max(table, d, cap, act, cyc, best) == ref
+            assert end_module.cannot_beat_max(readable, d, cap, act, cyc, best) == ref
             counts[ref] += 1
-            for name, quick in (("hopeless", _hopeless), ("no-witness", _no_witness)):
+            for name, quick in (("hopeless", hopeless), ("no-witness", no_witness)):
                 if quick(table, d, cap, act, cyc, best):  # the quick proofs only ever confirm a True
                     assert ref
                     counts[name] += 1
@@ -293,7 +292,7 @@ def test_few_points_take_the_same_path_as_the_arrays(monkeypatch, gap):
     runs = [dict(), dict(end="exhaust"), dict(max_depth=6)]
     few = [[greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
             for kw in runs] for sc in scs]
-    monkeypatch.setattr(greedy_module, "SCALAR_POINTS", 0)
+    monkeypatch.setattr(few_module, "SCALAR_POINTS", 0)
     for sc, results in zip(scs, few, strict=True):
         for kw, got in zip(runs, results, strict=True):
             ref = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
@@ -301,7 +300,7 @@ def test_few_points_take_the_same_path_as_the_arrays(monkeypatch, gap):
 
 
 def test_few_points_end_test_is_the_original_algorithm():
-    """_Few.cannot_beat and _Few.least answer what the original implementation answers, also at ties
+    """FewPoints.cannot_beat and FewPoints.least answer what the original implementation answers, also at ties
     (levels that are peaks of the current state or of states around it) and for extreme W / V."""
     rng = np.random.default_rng(45)
     counts = {True: 0, False: 0}
@@ -311,9 +310,9 @@ def test_few_points_end_test_is_the_original_algorithm():
         if act.size == 0:
             continue
         table = PeakTable(W, V, cyc.rate, "corrected", cap)
-        few = _Few(W, V, cyc, cap, act, table)
+        few = FewPoints(W, V, cyc, cap, act, table)
         c = int(ceil_samples(cyc(d), cyc.rate))
-        assert few.samples(d.tolist()) == _samples(float(cyc(d)), cyc.rate)
+        assert few.samples(d.tolist()) == samples_per_cycle(float(cyc(d)), cyc.rate)
         lam = table(d, c)[act]
         levels = [float(lam.max()), float(lam.max()) * (1 + 1e-3), float(lam.max()) * (1 + 1e-13),
                   float(np.sort(lam)[-2] if lam.size > 1 else lam[0]), float(lam.max()) * 0.97]
@@ -339,7 +338,7 @@ def test_few_points_constants_are_the_tables():
         W, V, cyc, cap, d = _random_state(rng, "corrected")
         act = np.flatnonzero(W > 0)
         table = PeakTable(W, V, cyc.rate, "corrected", cap)
-        few = _Few(W, V, cyc, cap, act, table)
+        few = FewPoints(W, V, cyc, cap, act, table)
         cf, tol = table._constants
         for i in act.tolist():
             got = (few.wr[i], few.D[i], few.pp[i], few.nr2[i], few.tol[i])

@@ -1,0 +1,52 @@
+"""The accelerator: Greedy Knockdown with the same result, bit for bit, at a fraction of the cost.
+
+The readable algorithm (:func:`..greedy.knockdown` on :class:`..bound.Peaks` and the end tests of
+:mod:`..end`) is the definition; this package gives the same dwell counts, peaks, values and step
+counts, which the tests check on every paper scenario and on random ones:
+
+:mod:`.table`
+    :class:`~.table.PeakTable`, the peak oracle with the powers tabulated once per plan, and a closed
+    form of the peak that decides most comparisons with a level.
+:mod:`.end`
+    :func:`~.end.cannot_beat_max`, the ``max`` rule's safe end test on the table and the closed form.
+:mod:`.few`
+    :func:`~.few.greedy_few`, the whole path in Python floats for up to
+    :data:`~.few.SCALAR_POINTS` points with the ``max`` rule (the paper's N <= 8).
+
+:func:`greedy` picks among them; :func:`..greedy.greedy_knockdown` calls it unless ``accelerate=False``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cycle import CycleModel
+from ..end import cannot_beat_budget, end_condition
+from ..gap import Gap
+from ..greedy import GreedyResult, Reduce, Rule, knockdown, make_rule
+from . import few
+from .end import cannot_beat_max
+from .table import PeakTable
+
+__all__ = ["greedy", "PeakTable"]
+
+
+def greedy(W: np.ndarray, V: np.ndarray, cycle: CycleModel, capacity: np.ndarray, active: np.ndarray, *,
+           rule: Rule, objective: Reduce, default: bool, gap: Gap, max_depth: int | None, end: str,
+           max_steps: int) -> GreedyResult:
+    """:func:`..greedy.greedy_knockdown` for points with some W_i > 0 (``active``), accelerated.
+
+    ``objective``: of the active peaks; ``default``: it is the default (max), so that the Python-float
+    path may take the ``max`` rule. Other arguments as there, already checked.
+    """
+    table = PeakTable(W, V, cycle.rate, gap, capacity)
+    if rule == "max" and default and W.size <= few.SCALAR_POINTS and gap.safe_end and W.min() >= 0:
+        return few.greedy_few(table, cycle, capacity, active, gap, end, max_depth, max_steps)
+    if rule == "max":
+        def cannot_beat(d: np.ndarray, best: float) -> bool:
+            return cannot_beat_max(table, d, capacity, active, cycle, best)
+    else:
+        def cannot_beat(d: np.ndarray, best: float) -> bool:
+            return cannot_beat_budget(table, d, capacity, active, cycle, best, objective)
+    return knockdown(table, cycle, make_rule(rule, active, capacity, objective, table, cycle),
+                     end_condition(end, max_depth, cannot_beat), max_steps=max_steps)
