@@ -78,8 +78,8 @@ class Gap:
         return dwell
 
     # --- the closed form of the accelerator (:class:`~sensorsched_knockdown.accel.table.PeakTable`) ---
-    def unit(self, W: np.ndarray, rate: float) -> np.ndarray:
-        """Growth in one step, step W, computed as the closed form takes it; shape of W."""
+    def unit(self, W: Any, rate: float) -> Any:
+        """Growth in one step, step W, computed as the closed form takes it (array or Python float)."""
         raise NotImplementedError
 
     def excess(self, samples: Any, dwell: Any, rate: float) -> Any:
@@ -113,7 +113,7 @@ class Corrected(Gap):
     def clamp(self, dwell: Any, samples: Any, rate: float) -> Any:
         return np.minimum(dwell, samples)
 
-    def unit(self, W: np.ndarray, rate: float) -> np.ndarray:
+    def unit(self, W: Any, rate: float) -> Any:
         return W / rate
 
     def excess(self, samples: Any, dwell: Any, rate: float) -> Any:
@@ -140,7 +140,7 @@ class Published2019(Gap):
     def after(self, samples: Any, dwell: Any, rate: float) -> Any:
         return samples / rate
 
-    def unit(self, W: np.ndarray, rate: float) -> np.ndarray:
+    def unit(self, W: Any, rate: float) -> Any:
         return W
 
     def excess(self, samples: Any, dwell: Any, rate: float) -> Any:
@@ -170,7 +170,7 @@ class Published2020(Gap):
     def clamp(self, dwell: Any, samples: Any, rate: float) -> Any:
         return np.minimum(dwell, np.floor(np.asarray(samples) / rate))
 
-    def unit(self, W: np.ndarray, rate: float) -> np.ndarray:
+    def unit(self, W: Any, rate: float) -> Any:
         return W
 
     def excess(self, samples: Any, dwell: Any, rate: float) -> Any:

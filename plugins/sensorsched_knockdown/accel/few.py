@@ -12,7 +12,6 @@ consulted only at near ties.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -24,7 +23,7 @@ from ..end import EndCondition, end_condition
 from ..gap import Gap
 from ..greedy import GreedyResult
 from .end import cannot_beat_max
-from .table import PeakTable, peaks_of_columns
+from .table import PeakTable, closed_form_constants, peaks_of_columns
 
 __all__ = ["SCALAR_POINTS", "FewPoints", "greedy_few"]
 
@@ -36,7 +35,7 @@ class FewPoints:
 
     Every sample count is that of :func:`..cycle.samples_per_cycle` on :class:`CycleModel`'s cycle time,
     and :meth:`cannot_beat` answers what :func:`.end.cannot_beat_max` answers (corrected gap). The
-    closed-form constants are the table's (:attr:`PeakTable._constants`), as Python floats.
+    closed-form constants are the table's (:func:`.table.closed_form_constants`), in Python floats.
     """
 
     def __init__(self, W: np.ndarray, V: np.ndarray, cycle: CycleModel, cap: np.ndarray, act: np.ndarray,
@@ -52,37 +51,15 @@ class FewPoints:
         self.cross = cycle.crossing.tolist()
         self.rfv = rate * self.fv
         self.rcross = [rate * x for x in self.cross]
-
-    # the closed-form constants, made on first use (only the corrected gap's end test needs them)
-    @functools.cached_property
-    def _lists(self) -> list[list[float]]:
-        cf, tol = self.table._constants
-        return [*cf[:4].tolist(), tol.tolist()]
-
-    @functools.cached_property
-    def wr(self) -> list[float]:
-        """step W per point (W / rate for the corrected gap)."""
-        return self._lists[0]
-
-    @functools.cached_property
-    def D(self) -> list[float]:
-        """sqrt(s W (s W + 4 V)) per point (1 where W = 0)."""
-        return self._lists[1]
-
-    @functools.cached_property
-    def pp(self) -> list[float]:
-        """p+ per point."""
-        return self._lists[2]
-
-    @functools.cached_property
-    def nr2(self) -> list[float]:
-        """-2 log1p(p+ / V) per point."""
-        return self._lists[3]
-
-    @functools.cached_property
-    def tol(self) -> list[float]:
-        """The table's relative margin of the closed form per point."""
-        return self._lists[4]
+        # the table's closed-form constants (PeakTable._constants), active points only, in Python floats
+        self.wr, self.D, self.pp, self.nr2, self.tol = {}, {}, {}, {}, {}
+        gap, step = table.gap, table.step
+        for i in self.act:
+            w, v = float(W[i]), float(V[i])
+            self.wr[i] = gap.unit(w, rate)
+            self.D[i], self.pp[i], self.nr2[i], self.tol[i] = closed_form_constants(step * w, v, math.sqrt,
+                                                                                   math.log1p)
+        self._cf = {i: (self.wr[i], self.D[i], self.pp[i], self.nr2[i]) for i in self.act}
 
     def term(self, j: int, dwell: int) -> float:
         """Point j's term of Eq. 18, max(|F_j| / v_max, d_j / rate) (s)."""
@@ -108,7 +85,7 @@ class FewPoints:
 
     def closed(self, i: int, d: int, c: int) -> float:
         """:meth:`PeakTable.closed` (corrected gap) for one point, d <= c."""
-        wr, D, pp, nr2 = self.wr[i], self.D[i], self.pp[i], self.nr2[i]
+        wr, D, pp, nr2 = self._cf[i]
         e = (c - d) * wr
         q = -math.expm1(nr2 * d)
         B = D - e

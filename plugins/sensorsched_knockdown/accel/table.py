@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -21,7 +23,7 @@ from sensorsched import mobius
 
 from ..gap import Gap, gap_convention
 
-__all__ = ["PeakTable", "peak_of_column", "peaks_of_columns"]
+__all__ = ["PeakTable", "peak_of_column", "peaks_of_columns", "closed_form_constants"]
 
 Column = tuple[float, float, float, float]
 
@@ -81,6 +83,17 @@ def peaks_of_columns(cols: list[Column], aws: list[float]) -> list[float]:
     return out
 
 
+def closed_form_constants(sw: Any, V: Any, sqrt: Callable[[Any], Any], log1p: Callable[[Any], Any]
+                          ) -> tuple[Any, Any, Any, Any]:
+    """D, p+, -2 log1p(p+ / V) and the margin tol of the closed form (:class:`PeakTable`) for step growth
+    ``sw`` = step W > 0 and noise ``V``: arrays with ``np.sqrt, np.log1p``, Python floats with
+    ``math.sqrt, math.log1p`` (the same formula; the two log1p may differ in the last bit, which the margin
+    covers)."""
+    D = sqrt(sw * (sw + 4.0 * V))
+    pp = 0.5 * (sw + D)
+    return D, pp, -2.0 * log1p(pp / V), 1e-12 * (1.0 + 1.0 / sqrt(sw / V))
+
+
 def _scale(m0: np.ndarray, m1: np.ndarray, m2: np.ndarray, m3: np.ndarray) -> np.ndarray:
     """The largest absolute entry, or 1 where all are 0 (:func:`mobius.rescale`)."""
     s = np.maximum(np.maximum(np.abs(m0), np.abs(m1)), np.maximum(np.abs(m2), np.abs(m3)))
@@ -134,8 +147,9 @@ class PeakTable:
         self.cap = np.asarray(capacity, dtype=np.int64)
         if np.any(self.cap < 1):
             raise ValueError("capacities must be >= 1")
-        self.iv = 1.0 / self.V
-        self._powers = [mobius.rescale(mobius.then_grow(mobius.update(self.V), self.step * self.W))]  # A
+        self.iv = iv = 1.0 / self.V
+        sw = self.step * self.W  # A = G(step W) U = [[1 + sW/V, sW], [1/V, 1]] (mobius.then_grow of update)
+        self._powers = [mobius.rescale(np.stack([1.0 + sw * iv, sw, iv, np.ones(sw.shape)]))]
         self.off = np.cumsum(self.cap) - self.cap
         self.size = int(self.cap.sum())
         self._RX: tuple[np.ndarray, np.ndarray] | None = None  # R(e) and U R(e) (:meth:`_arrays`)
@@ -154,14 +168,12 @@ class PeakTable:
         """Closed-form constants per point, rows step W (:meth:`Gap.unit`), D, p+, -2 log1p(p+ / V),
         1 - tol, 1 + tol (one gather serves a batch; a point with W = 0 gets D = 1 and -1, so that its
         peak is 0 without 0 / 0), and tol."""
-        sw = self.step * self.W
         pos = self.W > 0
-        D = np.sqrt(sw * (sw + 4.0 * self.V))
-        pp = 0.5 * (sw + D)
         with np.errstate(divide="ignore"):
-            tol = np.where(pos, 1e-12 * (1.0 + 1.0 / np.sqrt(sw / self.V)), 0.0)
-        cf = np.stack([self.gap.unit(self.W, self.rate), np.where(pos, D, 1.0), pp,
-                       np.where(pos, -2.0 * np.log1p(pp / self.V), -1.0), 1.0 - tol, 1.0 + tol])
+            D, pp, nr2, tol = closed_form_constants(self.step * self.W, self.V, np.sqrt, np.log1p)
+        tol = np.where(pos, tol, 0.0)
+        cf = np.stack([self.gap.unit(self.W, self.rate), np.where(pos, D, 1.0), pp, np.where(pos, nr2, -1.0),
+                       1.0 - tol, 1.0 + tol])
         return cf, tol
 
     @property
