@@ -120,6 +120,9 @@ class Corrected(Gap):
         return samples - dwell
 
     def samples_at(self, excess: np.ndarray, dwell: np.ndarray, rate: float) -> np.ndarray:
+        # The excess counts sampling periods here, so c is dwell + excess; the accelerator has always
+        # scaled it by the rate, which is the same at 1 Hz. Only a guide (every guess is checked), kept
+        # as it is so that the accelerator does the same work.
         return dwell + excess * rate
 
     def least_excess(self, rest: np.ndarray, dwell: np.ndarray, rate: float) -> np.ndarray | None:
