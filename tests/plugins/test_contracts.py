@@ -67,6 +67,9 @@ BUILT_INS: list[tuple[str, str, dict[str, Any]]] = [
     ("scheduler", "knockdown", {"lp": "pulp", "solver": "cbc", "segments": 120}),
     ("scheduler", "knockdown", {"gap": "published-2019", "max_depth": 6}),
     ("scheduler", "periodic-riccati", {}),
+    ("scheduler", "coordinated", {}),
+    ("scheduler", "coordinated", {"max_evaluations": 20, "start_steps": 2}),
+    ("scheduler", "knockdown", {"accelerate": False}),
 ]
 
 #: Known failures of built-ins: {(describe(component), check id): reason}. Empty: every built-in passes.

@@ -27,15 +27,12 @@ OBJECTIVES = ("spectral-radius", "trace", "log-det")
 def _paper_problems(registry):
     """Every trial scenario of the six specs in specs/paper/ (not published/), at their full trial counts."""
     import sensorsched
-    from sensorsched.build import build_problem, world_of
-    from sensorsched.spec import expand_sweep
 
     out = []
     for name in PAPER_SPECS:
         spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
-        for p in expand_sweep(spec, source=name, registry=registry):
-            world = world_of(p.spec, registry)
-            out += [(f"{name}[{p.label}]#{t}", build_problem(p.spec, t, world)) for t in range(p.spec.trials)]
+        for p in sensorsched.resolve(spec, registry, name).points:
+            out += [(f"{name}[{p.label}]#{t}", p.problem(t)) for t in range(p.spec.trials)]
     return out
 
 
@@ -152,7 +149,7 @@ def test_many_points_take_the_array_path(registry):
 
 
 def test_the_readable_path_is_a_scheduler_parameter(registry):
-    from sensorsched.spec import build_component
+    from sensorsched._internal.resolve import build_component
     from sensorsched.testing import check_scheduler
 
     check_scheduler(Knockdown(accelerate=False))
