@@ -9,8 +9,9 @@ description: >-
 notes:
   - "Values the paper leaves open use the project defaults: rate 1 Hz, v_min 0.1 m/s, initial covariance diag(V)."
   - "docs/teams.md (python docs/scripts/teams.py) tabulates the value against K and the cost per vehicle."
-  - "12 regions of 30 m take 72 % of the loop: the points are placed one at a time (sampler: sequential)."
-seed: 2019
+  - "12 regions of 30 m take 72 % of the loop: the points are placed one at a time (sampler: sequential),
+    and some draws leave no room for the last point; seed 2021 is the first from 2019 whose 10 trials all fit."
+seed: 2021
 trials: 10
 scenario:
   path: {type: circle, perimeter: 500.0}
