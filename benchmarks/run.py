@@ -143,7 +143,8 @@ def case_reference_paper(fraction: float) -> dict[str, Any]:
         k = max(1, int(round(full.trials * fraction)))
         spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml", trials=k)
         dt, ref = timed(lambda spec=spec: run_reference(spec))
-        res = sensorsched.run(spec, executor="serial", progress=False, source=name)
+        with tempfile.TemporaryDirectory() as d:
+            res = sensorsched.run(spec, out=Path(d), executor="serial", progress=False, source=name)
         n, w = compare(ref, res.rows)
         check(w, name)
         worst, rows = max(worst, w), rows + n

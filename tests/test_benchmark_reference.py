@@ -18,12 +18,12 @@ reference = pytest.importorskip("reference")
 
 
 @pytest.mark.parametrize("name,trials", [("fig4c-speed", 1), ("robustness", 1), ("fig4c-points", 1)])
-def test_reference_equals_framework_on_paper_trials(name, trials):
+def test_reference_equals_framework_on_paper_trials(name, trials, tmp_path):
     import sensorsched
 
     spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml", trials=trials)
     ref = reference.run_reference(spec)
-    res = sensorsched.run(spec, executor="serial", progress=False)
+    res = sensorsched.run(spec, executor="serial", progress=False, out=tmp_path / "run")
     n, worst = reference.compare(ref, res.rows)
     assert n == len(ref) and n > 0
     assert worst <= 1e-9

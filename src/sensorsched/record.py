@@ -9,7 +9,9 @@ file back into :class:`TrialRecord` objects (validated, each error naming the fi
 Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number is written as null (for
 ``bound`` and ``point_peaks`` that means "none" or "infinite"); later schema versions add keys and never
 rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema`` and each
-schedule's ``bounds`` (objective name -> bound).
+schedule's ``bounds`` (objective name -> bound). ``failures`` (present only when a schedule of the trial
+could not be planned or evaluated) lists each failure as {scheduler, plan_objective, stage, kind,
+message} (and ``evaluator`` for the evaluate stage); each has a row with an ``error`` in results.csv.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from .profile import VelocityProfile
 from .schedule import Schedule
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
-           "PointRecord", "read_records", "parse_record", "json_schema", "jsonable"]
+           "PointRecord", "FailureRecord", "read_records", "parse_record", "json_schema", "jsonable"]
 
 SCHEMA_VERSION = 2
 
@@ -168,6 +170,18 @@ class ScheduleRecord(_Model):
         return VelocityProfile(np.asarray(self.alpha, dtype=float), length)
 
 
+class FailureRecord(_Model):
+    """A schedule of the trial that could not be planned (``stage`` plan) or evaluated (``evaluate``):
+    the scheduler ``label``, its planning objective, the error's class name and one-line message."""
+
+    scheduler: str
+    plan_objective: str
+    stage: str
+    kind: str
+    message: str
+    evaluator: str | None = None
+
+
 class TrialRecord(_Model):
     """One trial: its problem, the evaluation's settings and its schedules."""
 
@@ -185,6 +199,7 @@ class TrialRecord(_Model):
     points: list[PointRecord]
     schedules: list[ScheduleRecord]
     series: list[dict[str, Any]] | None = None
+    failures: list[FailureRecord] = Field(default_factory=list)
     schema_version: int = Field(default=1, alias="schema")
 
     def problem(self) -> Problem:

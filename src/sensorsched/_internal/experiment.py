@@ -8,10 +8,11 @@ own seed, so results do not depend on the executor or on the order in which tria
 from __future__ import annotations
 
 import atexit
+import datetime as _dt
 import json
+import logging
 import os
 import sys
-import tempfile
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
@@ -26,9 +27,13 @@ from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import ResultStore
 from .spec import Spec, load_spec
-from .trial import TrialFailure, experiment_payload, run_chunk
+from .trial import Failure, TrialFailure, TrialOutput, experiment_payload, run_chunk
 
-__all__ = ["run", "Results", "run_file"]
+__all__ = ["run", "Results", "run_file", "default_out", "ERRORS_LOG"]
+
+log = logging.getLogger("sensorsched")
+#: the file of a run directory that keeps the tracebacks of plugin errors
+ERRORS_LOG = "errors.log"
 
 
 @dataclass
@@ -159,6 +164,36 @@ def _progress(total: int, initial: int, enabled: bool | None) -> Any:
     return _Bar(total=total, initial=initial, unit="trial", dynamic_ncols=True, file=sys.stderr)
 
 
+def default_out(name: str, root: str | os.PathLike[str] = "runs") -> Path:
+    """The default results directory of a run: ``runs/NAME/TIMESTAMP`` (UTC, to the second; a suffix
+    ``-2``, ``-3``, ... when that directory exists already)."""
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "experiment"
+    base = Path(root) / safe / stamp
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{stamp}-{k}")
+    return out
+
+
+def _failure_line(source: str, label: str, trial: int, f: Failure) -> str:
+    who = f" scheduler {f.scheduler!r}" if f.scheduler else ""
+    planned = f" (planned for {f.plan_objective})" if f.plan_objective else ""
+    ev = f" evaluator {f.evaluator!r}" if f.evaluator else ""
+    return f"{source}: sweep {label!r} trial {trial}{who}{planned}{ev}: {f.message}"
+
+
+def _log_failures(directory: Path, lines: list[tuple[str, Failure]]) -> None:
+    """Append the failures (with the tracebacks of plugin errors) to ``DIR/errors.log``."""
+    with open(directory / ERRORS_LOG, "a", encoding="utf-8") as fh:
+        for line, f in lines:
+            fh.write(f"{_dt.datetime.now(_dt.UTC).isoformat(timespec='seconds')} {f.stage} failure: {line}\n")
+            if f.traceback:
+                fh.write(f.traceback.rstrip("\n") + "\n")
+            fh.write("\n")
+
+
 def run(
     spec: Spec | Experiment,
     *,
@@ -172,19 +207,20 @@ def run(
     """Run every trial of every sweep point of ``spec`` (a Spec, resolved here, or an Experiment) and
     export the results.
 
-    ``out`` is the results directory (a temporary one when None). A directory that holds a partial run
-    of the same spec is resumed: only the missing trials run. Returns the exported :class:`Results`.
+    ``out`` is the results directory (default :func:`default_out`: ``runs/NAME/TIMESTAMP``). A directory
+    that holds results of the same spec is resumed: only the missing trials run, and a spec with more
+    trials than the directory holds adds them (trial t does not depend on the trial count). A schedule
+    that cannot be planned or evaluated becomes a failure row (``on_error: record``, logged on the
+    ``sensorsched`` logger and in ``DIR/errors.log``) or stops the run (``on_error: stop``).
+    Returns the exported :class:`Results`.
     """
     registry = get_registry()
     experiment = spec if isinstance(spec, Experiment) else resolve(spec, registry, source)
     spec = experiment.spec
     source = experiment.source
     spec_json = spec.model_dump(mode="json")
-    digest = experiment.digest
-    tmp = None
-    if out is None:
-        tmp = tempfile.TemporaryDirectory(prefix="sensorsched-")
-        out = tmp.name
+    digest = spec.store_digest()
+    out = Path(out) if out is not None else default_out(spec.name)
     store = ResultStore(out, digest, spec.name)
     from .provenance import write_resolved_spec
 
@@ -199,6 +235,11 @@ def run(
     chunks = _chunks(todo, n_workers)
     bar = _progress(len(tasks), len(tasks) - len(todo), progress)
     labels = {p.index: p.label for p in experiment.points}
+    stop = spec.on_error == "stop"
+    # failure lines wait until some trial has results: a run in which every trial fails ends with one error
+    pending: list[str] = []
+    any_result = bool(done)
+    first_failure: tuple[Failure, str] | None = None
     pool: Any = None
     client: Any = None
     try:
@@ -219,14 +260,35 @@ def run(
         for chunk in stream:
             finished = []
             failure: SensorschedError | None = None
+            failed: list[tuple[str, Failure]] = []
             for s, t, output in chunk:
                 if isinstance(output, TrialFailure):
                     if failure is None:
                         err = output.error()
                         failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.message}")
                     continue
+                assert isinstance(output, TrialOutput)
+                lines = [(_failure_line(source, labels[s], t, f), f) for f in output.failures]
+                failed += lines
+                if stop and output.failures:
+                    if failure is None:
+                        err = output.failures[0].error()
+                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.failures[0].message}")
+                    continue
+                for line, f in lines:
+                    first_failure = first_failure or (f, line)
+                    pending.append(f"failed: {line}" + (f" (traceback in {Path(out) / ERRORS_LOG})"
+                                                        if f.traceback else ""))
+                if len(json.loads(output.rows_json)) > len(output.failures):
+                    any_result = True
+                if any_result:
+                    for text in pending:
+                        log.warning("%s", text)
+                    pending.clear()
                 finished.append((s, t, output.rows_json, output.record_json))
             store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
+            if failed:
+                _log_failures(Path(out), failed)
             for s, t, rows_json, _ in finished if observed else ():
                 rows = json.loads(rows_json)
                 if on_trial is not None:
@@ -235,6 +297,8 @@ def run(
             if bar is not None:
                 bar.update(len(finished))
             if failure is not None:
+                if any(f.traceback for _, f in failed):
+                    failure = type(failure)(f"{failure} (traceback in {Path(out) / ERRORS_LOG})")
                 raise failure
     except BrokenExecutor as e:
         _drop_pool(cancel=True)
@@ -250,15 +314,18 @@ def run(
             _drop_pool(cancel=True)  # an interrupted or failed run leaves no workers behind
         if client is not None:
             client.close()
-    rows, texts = store.export()
+    if not any_result and first_failure is not None:
+        store.close()
+        f, line = first_failure
+        err = f.error()
+        n = len(tasks)
+        raise type(err)(line if n == 1 else f"{line} (and every other of the {n} trials failed: no results)")
+    rows, texts = store.export(keep=set(tasks))
     store.close()
     notes = _window_notes(spec, rows)
     for note in notes:
         warnings.warn(note, stacklevel=2)
-    res = Results(spec, rows, texts, None if tmp else Path(out), notes)
-    if tmp is not None:
-        tmp.cleanup()
-    return res
+    return Results(spec, rows, texts, Path(out), notes)
 
 
 def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
@@ -267,7 +334,7 @@ def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
     w = spec.evaluation.window
     short: dict[tuple[str, int, str, str], None] = {}  # one entry per schedule, in table order
     for r in rows:
-        if r["evaluator"] == "simulate" and w < 2 * r["cycle_time"]:
+        if r["evaluator"] == "simulate" and r["cycle_time"] is not None and w < 2 * r["cycle_time"]:
             short[(r["sweep"], r["trial"], r["scheduler"], r["plan_objective"])] = None
     if not short:
         return []

@@ -111,24 +111,34 @@ class ResultStore:
             self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-        """All rows and records, in (sweep index, trial) order."""
+        """All rows and records, in (sweep index, trial) order (a trial without a scenario has no record)."""
         rows: list[dict[str, Any]] = []
         records: list[dict[str, Any]] = []
         for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
             rows.extend(json.loads(r))
-            records.append(json.loads(rec))
+            if rec:
+                records.append(json.loads(rec))
         return rows, records
 
     def close(self) -> None:
         self.db.close()
 
-    def export(self, columns: Sequence[str] | None = None) -> tuple[list[dict[str, Any]], list[str]]:
-        """Write results.csv and trials.jsonl atomically; returns the rows and the records' JSON texts."""
+    def export(self, columns: Sequence[str] | None = None,
+               keep: set[tuple[int, int]] | None = None) -> tuple[list[dict[str, Any]], list[str]]:
+        """Write results.csv and trials.jsonl atomically; returns the rows and the records' JSON texts.
+
+        ``keep``: the (sweep index, trial) pairs to export (default all stored); a run of fewer trials
+        than the store holds exports only its own.
+        """
         rows: list[dict[str, Any]] = []
         texts: list[str] = []
-        for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
+        query = "SELECT sweep_index, trial, rows, record FROM trials ORDER BY sweep_index, trial"
+        for s, t, r, rec in self.db.execute(query):
+            if keep is not None and (s, t) not in keep:
+                continue
             rows.extend(json.loads(r))
-            texts.append(rec)
+            if rec:  # a trial whose scenario could not be built has a failure row and no record
+                texts.append(rec)
         write_atomic(self.dir / "results.csv", rows_to_csv(rows, columns))
         # the stored text is the record's JSON as committed: written as it is, not encoded again
         write_atomic(self.dir / "trials.jsonl", "".join(t + "\n" for t in texts))
@@ -213,5 +223,7 @@ def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
                 row[k] = int(row[k])
             for k in ("initial_position", "value", "bound", "cycle_time"):
                 row[k] = None if row.get(k, "") == "" else float(row[k])
+            if "error" in row and row["error"] == "":
+                row["error"] = None
             out.append(row)
     return out

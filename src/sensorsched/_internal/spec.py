@@ -155,6 +155,7 @@ class Spec(_Model):
     executor: Literal["serial", "processes", "dask"] = "processes"
     workers: int | None = Field(default=None, ge=1)
     dask_address: str | None = None
+    on_error: Literal["record", "stop"] = "record"
     #: the file (or ``<dict>``, ``<string>``) the spec came from; named in errors, not part of the spec
     _source: str = PrivateAttr(default="<spec>")
 
@@ -189,6 +190,20 @@ class Spec(_Model):
         """A hash of the resolved spec; equal specs give equal digests."""
         text = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def store_digest(self) -> str:
+        """A hash of what a trial's results depend on: the spec without ``trials`` (trial t does not depend
+        on the trial count) and without how the run is carried out (executor, workers, on_error). A
+        results directory of the same store digest is resumed, with more trials or fewer."""
+        doc = self.model_dump(mode="json")
+        for key in _RUN_ONLY:
+            doc.pop(key, None)
+        text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+#: top-level keys that say how a run is carried out, not what its trials compute
+_RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
 
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,

@@ -5,12 +5,19 @@ and kept per process) and a chunk of (sweep index, trial) tasks; the trials of o
 planned one by one and then evaluated together, each evaluator taking all of their schedules at once.
 Each task ends as a :class:`TrialOutput` (the rows and the record, already encoded as the store keeps
 them) or a :class:`TrialFailure` (the error's type and one-line message).
+
+A scheduler that refuses a problem, a plugin that raises, or an evaluator that cannot evaluate one
+schedule does not end the trial: it becomes a :class:`Failure` (a results row with an ``error`` and an
+entry of the record's ``failures``) and the trial's other schedules go on. A trial whose scenario
+cannot be built has one failure and no record. With ``on_error: stop`` the experiment stops at the
+first failure instead (:func:`sensorsched._internal.experiment.run`).
 """
 
 from __future__ import annotations
 
 import json
 import pickle
+import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -20,20 +27,61 @@ import numpy as np
 from .. import errors
 from ..errors import PlanningError, SensorschedError
 from ..evaluation import Case, Evaluation
+from ..interfaces import Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, trial_record
 from ..schedule import Schedule
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
-__all__ = ["TrialOutput", "TrialFailure", "Plan", "plan_all", "run_point", "run_chunk", "experiment_payload"]
+__all__ = ["TrialOutput", "TrialFailure", "Failure", "Plan", "plan_all", "run_point", "run_chunk",
+           "experiment_payload"]
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A schedule (or a whole trial, ``stage == "scenario"``) that could not be planned or evaluated.
+
+    ``kind`` is the error's class name, ``message`` its one-line reason; ``traceback`` is kept for the
+    run's log (``errors.log``) when the error is not one the framework raises on purpose.
+    """
+
+    stage: str  # "scenario", "plan" or "evaluate"
+    kind: str
+    message: str
+    scheduler: str = ""
+    plugin: str = ""
+    plan_objective: str = ""
+    evaluator: str = ""
+    traceback: str = ""
+
+    def entry(self) -> dict[str, Any]:
+        """The failure as the record's ``failures`` list holds it."""
+        d = {"scheduler": self.scheduler, "plan_objective": self.plan_objective, "stage": self.stage,
+             "kind": self.kind, "message": self.message}
+        if self.evaluator:
+            d["evaluator"] = self.evaluator
+        return d
+
+    def row(self, sweep: str, trial: int) -> dict[str, Any]:
+        """The failure as a results row: the normal columns where they apply, and ``error``."""
+        return {"sweep": sweep, "trial": trial, "scheduler": self.scheduler, "plan_objective": self.plan_objective,
+                "evaluator": self.evaluator, "objective": None, "initial_position": None, "value": None,
+                "bound": None, "cycle_time": None, "plugin": self.plugin, "error": self.message}
+
+    def error(self) -> SensorschedError:
+        """The failure as the framework's exception type (as :meth:`TrialFailure.error`)."""
+        return TrialFailure(self.kind, self.message).error()
 
 
 @dataclass(frozen=True)
 class TrialOutput:
-    """A finished trial: its results rows and its record, as the JSON texts the store keeps."""
+    """A finished trial: its results rows and its record, as the JSON texts the store keeps, and the
+    failures among its schedules (their rows are in ``rows_json``). ``record_json`` is empty when the
+    trial's scenario could not be built."""
 
     rows_json: str
     record_json: str
+    failures: tuple[Failure, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -76,19 +124,53 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
     return schedule
 
 
+def _one_line(e: BaseException) -> str:
+    text = str(e).strip()
+    return text.splitlines()[0] if text else "no message"
+
+
+def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
+    try:
+        schedule = entry.scheduler.plan(problem, obj)
+    except SensorschedError:
+        raise
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
+        raise PlanningError(f"scheduler {entry.label!r} failed: {e}") from e
+    return _check_schedule(schedule, entry, problem)
+
+
+def _caught(e: Exception, stage: str, **where: str) -> Failure:
+    """A failure from an exception: one line for the framework's own errors, the traceback kept for others."""
+    if isinstance(e, SensorschedError):
+        return Failure(stage, type(e).__name__, str(e), **where)
+    who = f"scheduler {where['scheduler']!r}" if where.get("scheduler") else "a plugin"
+    if stage == "evaluate":
+        who = f"evaluator {where.get('evaluator', '')!r}"
+    return Failure(stage, type(e).__name__, f"{who} raised {type(e).__name__}: {_one_line(e)}", **where,
+                   traceback="".join(traceback.format_exception(e)))
+
+
 def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:
-    """Plan every scheduler entry of ``point`` for each of its planning objectives."""
-    plans = []
+    """Plan every scheduler entry of ``point`` for each of its planning objectives (the first error raises)."""
+    return [Plan(entry, obj.name, _plan_one(entry, obj, problem)) for entry in point.schedulers
+            for obj in entry.objectives]
+
+
+def plan_each(point: SweepPoint, problem: Problem, *, stop: bool = False) -> tuple[list[Plan], list[Failure]]:
+    """Plan every scheduler entry for each objective; a refusal or an exception becomes a :class:`Failure`
+    and planning goes on (``stop``: planning ends at the first failure)."""
+    plans: list[Plan] = []
+    failures: list[Failure] = []
     for entry in point.schedulers:
         for obj in entry.objectives:
             try:
-                schedule = entry.scheduler.plan(problem, obj)
-            except SensorschedError:
-                raise
-            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
-                raise PlanningError(f"scheduler {entry.label!r} failed: {e}") from e
-            plans.append(Plan(entry, obj.name, _check_schedule(schedule, entry, problem)))
-    return plans
+                plans.append(Plan(entry, obj.name, _plan_one(entry, obj, problem)))
+            except Exception as e:  # a plugin's bug must not end the experiment
+                failures.append(_caught(e, "plan", scheduler=entry.label, plugin=entry.plugin,
+                                        plan_objective=obj.name))
+                if stop:
+                    return plans, failures
+    return plans, failures
 
 
 @dataclass(eq=False)
@@ -97,16 +179,19 @@ class _Prepared:
     problem: Problem
     P0: np.ndarray
     plans: list[Plan]
+    failures: list[Failure]
 
 
 def _prepare(point: SweepPoint, trial: int) -> _Prepared:
     problem = point.problem(trial)
     P0 = initial_covariance(point.spec, problem)
-    return _Prepared(trial, problem, P0, plan_all(point, problem))
+    plans, failures = plan_each(point, problem, stop=point.spec.on_error == "stop")
+    return _Prepared(trial, problem, P0, plans, failures)
 
 
-def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation]]) -> TrialOutput:
-    """Rows and record of a prepared trial; ``evaluations[e][k]``: evaluator e's result for plan k."""
+def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation | Failure]]) -> TrialOutput:
+    """Rows and record of a prepared trial; ``evaluations[e][k]``: evaluator e's result for plan k (or
+    the failure to evaluate it)."""
     objectives = point.objectives
     rows: list[dict[str, Any]] = []
     peaks: list[np.ndarray | None] = [None] * len(p.plans)
@@ -117,6 +202,8 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation]]
         bounds = [schedule.bound_on(o, diagonal) for o in objectives]
         for evaluator, results in zip(point.evaluators, evaluations, strict=True):
             ev = results[k]
+            if isinstance(ev, Failure):
+                continue
             if ev.point_peaks is not None:
                 prior = peaks[k]
                 peaks[k] = ev.point_peaks if prior is None else np.maximum(prior, ev.point_peaks)
@@ -137,9 +224,12 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation]]
                 }
                 row.update(extra)
                 rows.append(row)
+    failures = list(p.failures) + [ev for results in evaluations for ev in results if isinstance(ev, Failure)]
+    rows += [f.row(point.label, p.trial) for f in failures]
     for k, plan in enumerate(p.plans):  # series entries plan by plan, in evaluator order
         for results in evaluations:
-            for s in results[k].series:
+            ev = results[k]
+            for s in ([] if isinstance(ev, Failure) else ev.series):
                 series.append({"scheduler": plan.entry.label, "plan_objective": plan.objective, **jsonable(s)})
     ev_spec = point.spec.evaluation
     record = trial_record(
@@ -149,8 +239,10 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation]]
                    for plan, pk in zip(p.plans, peaks, strict=True)])
     if series:
         record["series"] = series
+    if failures:
+        record["failures"] = [f.entry() for f in failures]
     try:
-        return TrialOutput(json.dumps(rows), encode(record))
+        return TrialOutput(json.dumps(rows), encode(record), tuple(failures))
     except (TypeError, ValueError) as e:  # a plugin put something into its rows or record that JSON cannot hold
         raise errors.ResultsError(f"the trial's results cannot be stored as JSON: {e}") from None
 
@@ -166,32 +258,31 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
     for t in trials:
         try:
             ready.append(_prepare(point, t))
-        except SensorschedError as e:
-            out[t] = _failure(e)
+        except Exception as e:  # the scenario cannot be built: one failure, no record
+            f = _caught(e, "scenario")
+            out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
     cases = [Case(p.problem, plan.schedule, p.P0) for p in ready for plan in p.plans]
-    per_evaluator: list[list[Evaluation | SensorschedError]] = []
+    who = [plan for p in ready for plan in p.plans]
+    per_evaluator: list[list[Evaluation | Failure]] = []
     for evaluator in point.evaluators:
         try:
-            got: list[Evaluation | SensorschedError] = list(evaluator.evaluate_many(cases, point.objectives))
-        except SensorschedError:  # find the cases that fail, one by one
+            got: list[Evaluation | Failure] = list(evaluator.evaluate_many(cases, point.objectives))
+        except Exception:  # find the cases that fail, one by one
             got = []
-            for c in cases:
+            for c, plan in zip(cases, who, strict=True):
                 try:
                     got.append(evaluator.evaluate(c, point.objectives))
-                except SensorschedError as e:
-                    got.append(e)
+                except Exception as e:
+                    got.append(_caught(e, "evaluate", scheduler=plan.entry.label, plugin=plan.entry.plugin,
+                                       plan_objective=plan.objective, evaluator=evaluator.name))
         per_evaluator.append(got)
     k = 0
     for p in ready:
         n = len(p.plans)
         mine = [results[k : k + n] for results in per_evaluator]
         k += n
-        failed = next((r for results in mine for r in results if isinstance(r, SensorschedError)), None)
-        if failed is not None:
-            out[p.trial] = _failure(failed)
-            continue
         try:
-            out[p.trial] = _finish(point, p, mine)  # type: ignore[arg-type]
+            out[p.trial] = _finish(point, p, mine)
         except SensorschedError as e:
             out[p.trial] = _failure(e)
     return out

@@ -38,6 +38,9 @@ class Mismatch:
 
     def __str__(self) -> str:
         sw, tr, sched, po, obj, th = self.key
+        if obj == "failure":
+            return (f"results.csv:{self.line}: sweep {sw!r} trial {tr} {sched!r} (planned for {po}): a failure row "
+                    "that the trial's record does not list")
         return (f"results.csv:{self.line}: sweep {sw!r} trial {tr} {sched!r} (planned for {po}) {obj} at "
                 f"theta0={th}: recorded {self.recorded!r}, re-simulated {self.recomputed!r}")
 
@@ -59,6 +62,16 @@ def _evaluator(name: str, rec: TrialRecord) -> Any:
     return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
 
 
+def _expected_failure(row: dict[str, Any], rec: TrialRecord | None) -> bool:
+    """A failure row is expected when its trial's record lists the same failure; a trial without a record
+    (its scenario could not be built) may have exactly one failure row, with no scheduler."""
+    if rec is None:
+        return not row["scheduler"]
+    return any(f.scheduler == row["scheduler"] and f.plan_objective == row["plan_objective"]
+               and (f.evaluator or "") == (row["evaluator"] or "") and f.message == row["error"]
+               for f in rec.failures)
+
+
 def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int, list[Mismatch]]:
     """Re-compute every row of ``directory``'s results.csv; returns (rows checked, mismatches)."""
     d = Path(directory)
@@ -69,11 +82,17 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
     records = list(read_records(d / "trials.jsonl"))
     by_trial = {(r.sweep, r.trial): r for r in records}
     groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
-    for n, row in enumerate(rows, 2):
-        groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
-    reg = get_registry()
     bad: list[Mismatch] = []
     checked = 0
+    for n, row in enumerate(rows, 2):
+        if row.get("error"):  # a failure row: expected when the trial's record lists it
+            checked += 1
+            if not _expected_failure(row, by_trial.get((row["sweep"], row["trial"]))):
+                bad.append(Mismatch(n, (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"],
+                                        "failure", None), None, None))
+            continue
+        groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
+    reg = get_registry()
     for (method, sw, tr, label, po), items in groups.items():
         rec = by_trial.get((sw, tr))
         sched = None if rec is None else rec.schedule(label, po)
