@@ -34,8 +34,9 @@ def test_paper_spec_runs_reduced(tmp_path, spec):
     if "timeseries" in spec.name:
         assert "timeseries.png" in pngs
     else:
-        assert "boxplot.png" in pngs
+        assert "boxplot-spectral-radius.png" in pngs
     assert rep["reference"] == "knockdown" and rep["normalised"]
+    assert {r["objective"] for r in rep["normalised"]} == {"spectral-radius"}
     if spec.parent.name == "paper":  # the corrected bound holds for knockdown in every row
         kd = [r for r in rep["rows"] if r["scheduler"] == "knockdown" and r["objective"] == "spectral-radius"]
         assert kd and all(r["normalised"] <= 1e-7 for r in kd)

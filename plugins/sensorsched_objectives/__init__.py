@@ -43,6 +43,7 @@ class LogDet(Objective):
     """Natural logarithm of the determinant (log of the volume of uncertainty); -inf when singular."""
 
     name: ClassVar[str] = "log-det"
+    logarithmic: ClassVar[bool] = True
 
     def of_matrix(self, cov: np.ndarray) -> np.ndarray:
         sign, logabs = np.linalg.slogdet(cov)

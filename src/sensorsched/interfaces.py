@@ -132,6 +132,10 @@ class Objective(Component, ABC):
     #: True when the objective is non-decreasing in the Loewner order; then the objective of
     #: per-point variance bounds bounds the objective of a diagonal covariance.
     monotone: ClassVar[bool] = True
+    #: True when the value is the logarithm of a volume-like quantity (log-det): reports then compare a
+    #: value v with a reference r by the change of the geometric-mean variance, exp((v - r) / N) - 1,
+    #: rather than by (v - r) / r, which has no meaning for a logarithm.
+    logarithmic: ClassVar[bool] = False
 
     @abstractmethod
     def of_matrix(self, cov: np.ndarray) -> np.ndarray:

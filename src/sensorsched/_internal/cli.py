@@ -122,7 +122,7 @@ def _cmd_report(a: argparse.Namespace) -> int:
     from .report import summary_text, write_report
 
     rep = write_report(a.directory, normalise_by=a.normalise_by)
-    print(summary_text(rep["rows"]))
+    print(summary_text(rep["rows"], rep["references"]))
     print(f"\nwrote {rep['directory']}/summary.md, summary.csv and {len(rep['figures'])} figure file(s)")
     return 0
 

@@ -62,11 +62,10 @@ class Results:
 
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
-        from .report import normalise, reference_label, summary_text
+        from .report import normalise, summary_text
 
         rows = [dict(r) for r in self.rows]
-        normalise(rows, self.records, reference_label(self.records))
-        return summary_text(rows)
+        return summary_text(rows, normalise(rows, self.records, None))
 
 
 #: below this many trials to run, the ``processes`` executor runs them in this process instead

@@ -24,12 +24,44 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator,
 
 from ..errors import ParameterError, SpecError
 
-__all__ = ["Spec", "load_spec", "parse_spec", "apply_override", "read_raw", "parse_value", "sweep_overrides",
+__all__ = ["Spec", "load_spec", "unit_of", "UNITS", "parse_spec", "apply_override", "read_raw", "parse_value", "sweep_overrides",
            "first_error"]
 
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+#: units of the spec's own numeric keys (dotted, ``scenario.`` left out), for tables, figures and the reference
+UNITS: dict[str, str] = {
+    "seed": "", "trials": "", "workers": "",
+    "points.count": "", "points.max_attempts": "", "points.explicit[].position": "m", "points.explicit[].xy": "m",
+    "points.explicit[].V": "state units^2",
+    "sensor.rate": "Hz", "sensor.V": "state units^2",
+    "vehicle.v_min": "m/s", "vehicle.v_max": "m/s",
+    "evaluation.duration": "s", "evaluation.window": "s", "evaluation.initial_positions": "m",
+    "evaluation.initial_covariance": "state units^2",
+}
+
+
+def unit_of(key: str) -> str:
+    """The unit of a (dotted, sweepable) spec key: ``vehicle.v_max`` -> ``m/s``; empty when unknown or none.
+
+    Component parameters carry their unit in their documentation; common ones are recognised by name
+    (``perimeter``, ``radius``, ... in m; ``*_deg`` in degrees; ``speed`` in m/s).
+    """
+    k = key[len("scenario."):] if key.startswith("scenario.") else key
+    if k in UNITS:
+        return UNITS[k]
+    last = k.rsplit(".", 1)[-1]
+    if last.endswith("_deg"):
+        return "deg"
+    if last in {"perimeter", "radius", "range", "along", "across", "altitude", "straight", "width",
+                "correlation_length", "length"}:
+        return "m"
+    if last in {"speed", "v_min", "v_max"}:
+        return "m/s"
+    return ""
 
 
 class PointSpec(_Model):

@@ -1,0 +1,168 @@
+"""Reports of a results directory: tables (Markdown, CSV, text, HTML) and figures (PNG, SVG, PDF).
+
+``write_report(DIR)`` writes ``DIR/report/``:
+
+- ``summary.md`` and ``index.html`` (every table and figure; the page is self-contained);
+- ``summary.csv`` (raw values), ``normalised.csv``, ``robustness.csv``, ``failures.csv``: keyed by every group
+  key (sweep point, scheduler label, planning objective, evaluator, objective);
+- figures: ``boxplot-OBJECTIVE``, ``sweep-KEY-OBJECTIVE``, ``timeseries``, ``scenario[-SWEEP]``.
+
+See :mod:`.tables` for the normalisation and :mod:`.figures` for the figures.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from ...errors import ResultsError
+from ...record import TrialRecord, read_records
+from ..results import read_results_csv, rows_to_csv, write_atomic
+from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
+from .tables import (
+    FAILURE_COLUMNS,
+    GROUP,
+    NORMALISED_COLUMNS,
+    ROBUSTNESS_COLUMNS,
+    STATS,
+    VALUE_COLUMNS,
+    Reference,
+    failures,
+    normalise,
+    normalised_table,
+    reference_label,
+    references,
+    robustness,
+    summarise,
+    summary_text,
+    table_md,
+)
+
+__all__ = ["summarise", "summary_text", "normalise", "references", "reference_label", "robustness", "failures",
+           "write_report", "load_run", "sweep_values", "Reference", "GROUP", "STATS", "check_run_directory"]
+
+
+def check_run_directory(directory: str | Path) -> Path:
+    """``directory`` as a finished results directory, or a :class:`ResultsError` saying what is missing."""
+    d = Path(directory)
+    if not d.is_dir():
+        raise ResultsError(f"{d}: no such results directory")
+    for name in ("results.csv", "trials.jsonl"):
+        if not (d / name).exists():
+            if (d / "store.sqlite").exists():
+                raise ResultsError(f"{d}: has no {name}: the run did not finish; run the same `sensorsched run` "
+                                   "command again to resume it")
+            raise ResultsError(f"{d}: has no {name} (not a results directory of `sensorsched run`)")
+    return d
+
+
+def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRecord]]:
+    """The rows of ``DIR/results.csv`` (numbers as floats) and the records of ``DIR/trials.jsonl``."""
+    d = check_run_directory(directory)
+    try:
+        rows = read_results_csv(d / "results.csv")
+    except (OSError, ValueError, KeyError) as e:
+        raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
+    return rows, list(read_records(d / "trials.jsonl"))
+
+
+def _resolved(d: Path) -> dict[str, Any]:
+    f = d / "spec.resolved.yaml"
+    if not f.exists():
+        return {}
+    import yaml
+
+    doc = yaml.safe_load(f.read_text())
+    return doc if isinstance(doc, dict) else {}
+
+
+def sweep_values(spec_json: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
+    """The value of every swept key at every sweep point, by sweep label (``{}`` without a sweep)."""
+    if not spec_json or not spec_json.get("sweep"):
+        return {}
+    from ..spec import Spec, sweep_overrides
+
+    spec = Spec.model_validate(spec_json)
+    return {label: dict(settings) for label, settings in sweep_overrides(spec)}
+
+
+def write_report(directory: str | Path, *, normalise_by: str | None = None,
+                 series_window: tuple[float, float] | None = None, figures: bool = True) -> dict[str, Any]:
+    """Write ``DIR/report/`` (see the module docstring). Returns what was written and the tables.
+
+    ``normalise_by`` names the reference schedule (its bound where it has one, else its values);
+    ``series_window`` the time range (s) of the time series.
+    """
+    d = Path(directory)
+    rows, records = load_run(d)
+    doc = _resolved(d)
+    spec_json = doc.get("spec")
+    refs = normalise(rows, records, references(rows, normalise_by))
+    out = d / "report"
+    out.mkdir(exist_ok=True)
+    summary = summarise(rows)
+    norm = normalised_table(rows, refs)
+    rob = robustness(rows)
+    fails = failures(rows)
+    notes = []
+    objectives = list(dict.fromkeys(r["objective"] for r in rows if r.get("objective")))
+    missing = [o for o in objectives if o not in refs]
+    if missing:
+        notes.append(f"no reference for {', '.join(missing)}: no schedule planned for it carries a bound; "
+                     "raw values only (name a reference schedule with --normalise-by LABEL)")
+    if fails:
+        n = sum(1 for r in rows if r.get("error"))
+        notes.append(f"{n} schedule(s) could not be planned or evaluated: see the failures table and the "
+                     "error column of results.csv")
+    figs: list[Path] = []
+    if figures:
+        figs += boxplots(rows, refs, out)
+        figs += sweep_figures(rows, sweep_values(spec_json), out, refs)
+        figs += timeseries(records, out, series_window)
+        drawn, why = scenario_drawings(records, spec_json, out)
+        figs += drawn
+        notes += why
+    ref_text = "; ".join(r.describe() for r in refs.values())
+    md = [f"# Report of `{d}`", ""]
+    md += [f"> {n}" for n in notes] + ([""] if notes else [])
+    md += ["## Values", "", table_md(summary, VALUE_COLUMNS)]
+    if norm:
+        md += ["", "## Normalised (%)", "", f"References: {ref_text}.", "", table_md(norm, NORMALISED_COLUMNS)]
+    if rob:
+        md += ["", "## Range across initial positions (normalised, percentage points)", "",
+               table_md(rob, ROBUSTNESS_COLUMNS)]
+    if fails:
+        md += ["", "## Failures", "", table_md(fails, FAILURE_COLUMNS)]
+    if figs:
+        md += ["", "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in figs if f.suffix == ".png"]
+    write_atomic(out / "summary.md", "\n".join(md) + "\n")
+    write_atomic(out / "summary.csv", rows_to_csv(summary, VALUE_COLUMNS))
+    tables = {"normalised.csv": (norm, NORMALISED_COLUMNS), "robustness.csv": (rob, ROBUSTNESS_COLUMNS),
+              "failures.csv": (fails, FAILURE_COLUMNS)}
+    for name, (table, cols) in tables.items():
+        if table:
+            write_atomic(out / name, rows_to_csv(table, cols))
+        elif (out / name).exists():
+            (out / name).unlink()  # a table of an earlier report that this one no longer has
+    from .html import page
+
+    prov = doc.get("provenance") or {}
+    meta = [f"directory {d}", f"spec {spec_json.get('name', '') if spec_json else ''}, digest {doc.get('digest', '')}",
+            f"commit {prov.get('git_commit')}, created {prov.get('created')}, sensorsched "
+            f"{(prov.get('versions') or {}).get('sensorsched')}"]
+    html_tables = [
+        ("summary", "Values", "Median, quartiles, mean, min and max of the finite values per group; unbounded "
+         "(infinite) values are counted apart.", summary, VALUE_COLUMNS),
+        ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, NORMALISED_COLUMNS),
+        ("robustness", "Range across initial positions", "Per trial, the range of the normalised value across "
+         "the initial positions (percentage points), summarised per schedule.", rob, ROBUSTNESS_COLUMNS),
+        ("failures", "Failures", "Schedules that could not be planned or evaluated, with the first reason.", fails,
+         FAILURE_COLUMNS),
+    ]
+    title = f"Report: {spec_json.get('name', d.name) if spec_json else d.name}"
+    write_atomic(out / "index.html", page(title=title, meta=meta, notes=notes, tables=html_tables,
+                                          figures=[f for f in figs if f.suffix == ".svg"]))
+    first = refs.get("spectral-radius") or next(iter(refs.values()), None)
+    return {"directory": out, "summary": summary, "normalised": norm, "robustness": rob, "failures": fails,
+            "figures": figs, "reference": first.label if first else None, "references": refs, "rows": rows,
+            "records": records, "notes": notes}

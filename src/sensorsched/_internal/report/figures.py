@@ -1,0 +1,489 @@
+"""The report's figures, fit for a paper: PNG at 300 dpi, and compact SVG and PDF (text kept as text).
+
+- :func:`boxplots`: per objective, box plots per sweep point and schedule (normalised where the objective
+  has a reference, raw values otherwise), one panel per evaluator (the paper's Fig. 4(c));
+- :func:`sweep_figures`: per numeric sweep key and objective, the median value against the key with the
+  interquartile band, one line per schedule;
+- :func:`timeseries`: the objectives against time over a chosen window (the paper's Fig. 4(b));
+- :func:`scenario_drawings`: the path coloured by speed, the sensing regions, the points with their W,
+  the footprint at the start, a scale bar and a legend, one panel per schedule (the paper's Fig. 4(a)).
+
+Figures draw only through the public :class:`~sensorsched.interfaces.Path` and ``Footprint``
+interfaces; points and sensing intervals come from the trial records.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ...record import TrialRecord
+from ..spec import unit_of
+from .tables import Reference, series_name
+
+__all__ = ["boxplots", "sweep_figures", "timeseries", "scenario_drawings", "DPI", "FORMATS", "slug"]
+
+DPI = 300
+FORMATS = ("png", "svg", "pdf")
+#: the look of every figure: small type for a column of a paper, text as text in SVG and PDF
+STYLE = {"font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 7, "xtick.labelsize": 7,
+         "ytick.labelsize": 7, "svg.fonttype": "none", "pdf.fonttype": 42, "axes.spines.top": False,
+         "axes.spines.right": False, "savefig.dpi": DPI, "figure.dpi": 100, "svg.hashsalt": "sensorsched",
+         "path.simplify": True}
+
+
+def slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9._=+-]+", "_", text).strip("_") or "_"
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, out: Path, stem: str) -> list[Path]:
+    paths = []
+    for ext in FORMATS:
+        p = out / f"{stem}.{ext}"
+        tmp = p.with_name(f".{p.name}.tmp.{ext}")
+        meta = {"Date": None} if ext in ("svg", "pdf") else {}  # reproducible files: no time stamp
+        fig.savefig(tmp, dpi=DPI, bbox_inches="tight", metadata=meta or None)
+        tmp.replace(p)
+        paths.append(p)
+    _plt().close(fig)
+    return paths
+
+
+def _colors(n: int) -> list[Any]:
+    plt = _plt()
+    cmap = plt.get_cmap("tab10" if n <= 10 else "tab20")
+    return [cmap(i % cmap.N) for i in range(n)]
+
+
+def objective_label(objective: str, normalised: Reference | None = None) -> str:
+    if normalised is not None:
+        what = "bound" if normalised.kind == "bound" else "value"
+        return f"{objective}, vs {normalised.label}'s {what} (%)"
+    if objective.startswith("log"):
+        return f"{objective} of $\\Sigma_\\infty$ (log of units$^{{2N}}$)"
+    return f"{objective} of $\\Sigma_\\infty$ (units$^2$)"
+
+
+def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]], dict[tuple[str, str], str]]:
+    series = list(dict.fromkeys((r["scheduler"], r["plan_objective"]) for r in rows))
+    plans: dict[str, set[str]] = defaultdict(set)
+    for sc, po in series:
+        plans[sc].add(po)
+    names = {(sc, po): series_name(sc, po, len(plans[sc]) > 1) for sc, po in series}
+    return series, names
+
+
+def _sweep_axis_label(sweeps: Sequence[str]) -> tuple[str, list[str]]:
+    """The x label and tick labels of categorical sweep points: ``key (unit)`` and the values when the
+    sweep has one key; the labels themselves otherwise."""
+    keys = {s.split("=", 1)[0] for s in sweeps if "=" in s}
+    if len(keys) == 1 and all("," not in s for s in sweeps):
+        key = keys.pop()
+        unit = unit_of(key)
+        return (f"{key} ({unit})" if unit else key), [s.split("=", 1)[1] for s in sweeps]
+    return "sweep point", [s.replace(",", "\n") for s in sweeps]
+
+
+def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Path) -> list[Path]:
+    """One figure per objective: box plots per sweep point and schedule, a panel per evaluator."""
+    plt = _plt()
+    paths: list[Path] = []
+    objectives = list(dict.fromkeys(r["objective"] for r in rows if r.get("objective")))
+    for o in objectives:
+        ref = refs.get(o)
+        key = "normalised" if ref is not None else "value"
+        data = [r for r in rows if r.get("objective") == o and r.get(key) is not None]
+        if not data:
+            continue
+        evaluators = list(dict.fromkeys(r["evaluator"] for r in data))
+        sweeps = list(dict.fromkeys(r["sweep"] for r in data))
+        series, names = _series_of(data)
+        colors = _colors(len(series))
+        vals: dict[tuple, list[float]] = defaultdict(list)
+        for r in data:
+            vals[(r["evaluator"], r["sweep"], r["scheduler"], r["plan_objective"])].append(float(r[key]))
+        S = len(series)
+        with plt.rc_context(STYLE):
+            width = min(7.0, max(3.2, 0.28 * len(sweeps) * (S + 1)))
+            ncols = 1 if width > 4.5 else min(2, len(evaluators))
+            nrows = math.ceil(len(evaluators) / ncols)
+            fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, 2.6 * nrows), squeeze=False,
+                                     sharey=False)
+            for ax in axes.flat[len(evaluators):]:
+                ax.set_visible(False)
+            for ax, ev in zip(axes.flat, evaluators, strict=False):
+                pos, box, cols, unbounded = [], [], [], []
+                for i, sw in enumerate(sweeps):
+                    for j, s in enumerate(series):
+                        v = vals.get((ev, sw, *s), [])
+                        fin = [x for x in v if math.isfinite(x)]
+                        x = i * (S + 1) + j
+                        if len(v) > len(fin):
+                            unbounded.append((x, len(v) - len(fin)))
+                        if fin:
+                            pos.append(x)
+                            box.append(fin)
+                            cols.append(colors[j])
+                if box:
+                    bp = ax.boxplot(box, positions=pos, widths=0.7, patch_artist=True, showfliers=True,
+                                    medianprops={"color": "black", "lw": 1.0},
+                                    flierprops={"marker": ".", "markersize": 2.5, "alpha": 0.6})
+                    for patch, c in zip(bp["boxes"], cols, strict=True):
+                        patch.set_facecolor(c)
+                        patch.set_alpha(0.55)
+                for x, n in unbounded:  # unbounded results are counted, never drawn or averaged
+                    ax.annotate(f"{n} inf", (x, 1.0), xycoords=("data", "axes fraction"), ha="center",
+                                va="bottom", fontsize=5.5, color="darkred", rotation=90)
+                xlabel, ticks = _sweep_axis_label(sweeps)
+                ax.set_xticks([i * (S + 1) + (S - 1) / 2 for i in range(len(sweeps))], ticks)
+                ax.set_xlim(-1, len(sweeps) * (S + 1) - 1)
+                ax.set_xlabel(xlabel)
+                if ref is not None:
+                    ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
+                ax.set_ylabel(objective_label(o, ref))
+                ax.set_title(f"evaluator: {ev}")
+                ax.grid(axis="y", alpha=0.3, lw=0.5)
+            handles = [plt.Rectangle((0, 0), 1, 1, fc=c, alpha=0.55) for c in colors]
+            fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
+                       frameon=False, title="schedule")
+            fig.tight_layout()
+            paths += _save(fig, out, f"boxplot-{slug(o)}")
+    return paths
+
+
+def _numeric_keys(sweep_values: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    keys: list[str] = []
+    for settings in sweep_values.values():
+        for k in settings:
+            if k not in keys:
+                keys.append(k)
+
+    def numeric(v: Any) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
+
+    return [k for k in keys if all(numeric(s.get(k)) for s in sweep_values.values())
+            and len({float(s[k]) for s in sweep_values.values()}) > 1]
+
+
+def sweep_figures(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping[str, Any]],
+                  out: Path, refs: Mapping[str, Reference] | None = None) -> list[Path]:
+    """Per numeric sweep key and objective: median against the key, interquartile band, a line per schedule;
+    panels per evaluator (columns) and per value of the other sweep keys (rows). Raw values always, and
+    the normalised values too where the objective has a reference (``refs``)."""
+    paths: list[Path] = []
+    for key in _numeric_keys(sweep_values):
+        for o in dict.fromkeys(r["objective"] for r in rows if r.get("objective")):
+            paths += _sweep_figure(rows, sweep_values, out, key, o, "value", None)
+            if refs and o in refs:
+                paths += _sweep_figure(rows, sweep_values, out, key, o, "normalised", refs[o])
+    return paths
+
+
+def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping[str, Any]], out: Path, key: str,
+                  o: str, value_key: str, ref: Reference | None) -> list[Path]:
+    plt = _plt()
+    paths: list[Path] = []
+    data = [r for r in rows if r.get(value_key) is not None and r["sweep"] in sweep_values]
+    others = [k for k in dict.fromkeys(k for s in sweep_values.values() for k in s) if k != key]
+    mine = [r for r in data if r["objective"] == o]
+    if not mine:
+        return []
+    evaluators = list(dict.fromkeys(r["evaluator"] for r in mine))
+    combos = list(dict.fromkeys(tuple((k, repr(sweep_values[r["sweep"]].get(k))) for k in others)
+                                for r in mine))
+    series, names = _series_of(mine)
+    colors = _colors(len(series))
+    groups: dict[tuple, list[float]] = defaultdict(list)
+    for r in mine:
+        sv = sweep_values[r["sweep"]]
+        combo = tuple((k, repr(sv.get(k))) for k in others)
+        groups[(r["evaluator"], combo, r["scheduler"], r["plan_objective"], float(sv[key]))].append(
+            float(r[value_key]))
+    xs = sorted({float(s[key]) for s in sweep_values.values()})
+    logx = xs[0] > 0 and xs[-1] / xs[0] >= 4
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(len(combos), len(evaluators), figsize=(3.0 * len(evaluators),
+                                                                        2.4 * len(combos)),
+                                 squeeze=False)
+        for a, combo in enumerate(combos):
+            for b, ev in enumerate(evaluators):
+                ax = axes[a, b]
+                for s, c in zip(series, colors, strict=True):
+                    pts = []
+                    for x in xs:
+                        v = np.array(groups.get((ev, combo, *s, x), []), dtype=float)
+                        v = v[np.isfinite(v)]
+                        if v.size:
+                            pts.append((x, *np.percentile(v, [25, 50, 75])))
+                    if not pts:
+                        continue
+                    p = np.array(pts)
+                    ax.fill_between(p[:, 0], p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
+                    ax.plot(p[:, 0], p[:, 2], color=c, marker="o", ms=3, lw=1.2, label=names[s])
+                if logx:
+                    ax.set_xscale("log")
+                ax.set_xticks(xs, [f"{x:g}" for x in xs])
+                ax.minorticks_off()
+                unit = unit_of(key)
+                ax.set_xlabel(f"{key} ({unit})" if unit else key)
+                ax.set_ylabel(objective_label(o, ref))
+                if ref is not None:
+                    ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
+                title = f"evaluator: {ev}"
+                if combo:
+                    title += "\n" + ", ".join(f"{k}={v}" for k, v in combo)
+                ax.set_title(title)
+                ax.grid(alpha=0.3, lw=0.5)
+        handles = [plt.Line2D([], [], color=c, marker="o", ms=3, lw=1.2) for c in colors]
+        fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
+                   frameon=False, title="schedule (median,\ninterquartile band)")
+        fig.tight_layout()
+        suffix = "-normalised" if ref is not None else ""
+        paths += _save(fig, out, f"sweep-{slug(key)}-{slug(o)}{suffix}")
+    return paths
+
+
+def timeseries(records: Sequence[TrialRecord], out: Path, window: tuple[float, float] | None = None) -> list[Path]:
+    """The objectives against time for every schedule of the first trial that records them (the paper's
+    Fig. 4(b)); ``window`` (s) is the time range drawn, default the steady-state window and as much before."""
+    rec = next((r for r in records if r.series), None)
+    if rec is None:
+        return []
+    plt = _plt()
+    series = rec.series or []
+    objectives = list(dict.fromkeys(s["objective"] for s in series))
+    keys = list(dict.fromkeys((s["scheduler"], s["plan_objective"]) for s in series))
+    plans: dict[str, set[str]] = defaultdict(set)
+    for sc, po in keys:
+        plans[sc].add(po)
+    colors = dict(zip(keys, _colors(len(keys)), strict=True))
+    # dash styles too: schedules that coincide (first-order is often constant speed) stay visible
+    styles = dict(zip(keys, [("-", 1.0), ((0, (4, 2)), 1.0), ((0, (1, 1.5)), 1.3), ((0, (6, 2, 1, 2)), 1.0)]
+                      * (len(keys) // 4 + 1), strict=False))
+    w0 = rec.duration - rec.window
+    t0, t1 = window if window is not None else (max(0.0, rec.duration - 2 * max(rec.window, 1e-9)), rec.duration)
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(len(objectives), 1, figsize=(6.0, 1.9 * len(objectives) + 0.4), sharex=True,
+                                 squeeze=False)
+        for ax, o in zip(axes[:, 0], objectives, strict=True):
+            for s in series:
+                if s["objective"] != o:
+                    continue
+                t = np.asarray(s["t"], dtype=float)
+                pre, post = np.asarray(s["pre"], dtype=float), np.asarray(s["post"], dtype=float)
+                keep = (t >= t0) & (t <= t1)
+                # a sawtooth: grow to the pre-update value, drop to the post-update value at each sample
+                tt = np.repeat(t[keep], 2)
+                yy = np.column_stack([pre[keep], post[keep]]).ravel()
+                k = (s["scheduler"], s["plan_objective"])
+                ls, lw = styles[k]
+                ax.plot(tt, yy, lw=lw, ls=ls, color=colors[k], label=series_name(*k, len(plans[k[0]]) > 1))
+            if w0 < t1:
+                ax.axvspan(max(w0, t0), t1, color="0.92", zorder=0, lw=0)
+            ax.set_ylabel(objective_label(o))
+            ax.grid(alpha=0.3, lw=0.5)
+        axes[-1, 0].set_xlim(t0, t1)
+        axes[-1, 0].set_xlabel("time (s)")
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        handles.append(plt.Rectangle((0, 0), 1, 1, fc="0.92"))
+        labels.append("steady-state window")
+        fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False,
+                   title=f"sweep {rec.sweep}, trial {rec.trial},\nfrom theta(0) = {rec.initial_positions[0]:g} m")
+        fig.tight_layout()
+        return _save(fig, out, "timeseries")
+
+
+def _nice(length: float) -> float:
+    """A round length (1, 2 or 5 times a power of ten) near ``length``."""
+    e = math.floor(math.log10(length))
+    for m in (5, 2, 1):
+        if m * 10**e <= length:
+            return float(m * 10**e)
+    return float(10**e)
+
+
+def _runs(alpha: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of equal inverse speed: (first segment, one past the last)."""
+    edges = np.flatnonzero(np.diff(alpha) != 0) + 1
+    starts = np.concatenate([[0], edges])
+    ends = np.concatenate([edges, [alpha.size]])
+    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def simplify(xy: np.ndarray, tol: float) -> np.ndarray:
+    """Indices of the vertices of the polyline ``xy`` (M, 2) that Ramer-Douglas-Peucker keeps at tolerance
+    ``tol`` (the first and last always): a straight stretch becomes one segment, a curve keeps what shows."""
+    keep = np.zeros(len(xy), dtype=bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, len(xy) - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        a, b = xy[i], xy[j]
+        d = b - a
+        seg = xy[i + 1 : j] - a
+        norm = math.hypot(*d)
+        dist = np.abs(d[0] * seg[:, 1] - d[1] * seg[:, 0]) / norm if norm > 0 else np.hypot(seg[:, 0], seg[:, 1])
+        k = int(np.argmax(dist))
+        if dist[k] > tol:
+            m = i + 1 + k
+            keep[m] = True
+            stack += [(i, m), (m, j)]
+    return np.flatnonzero(keep)
+
+
+def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: str,
+                  max_columns: int = 3) -> list[Path]:
+    """One trial's scenario, a panel per schedule (see the module docstring)."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import LogNorm, Normalize
+    from matplotlib.lines import Line2D
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    plt = _plt()
+    L = float(rec.path_length)
+    scheds = rec.schedules
+    if not scheds:
+        return []
+    n = len(scheds)
+    ncols = min(n, max_columns)
+    nrows = math.ceil(n / ncols)
+    step = min(float(getattr(path, "resolution", L / 2048)), L / 400)
+    th = np.linspace(0.0, L, int(math.ceil(L / step)) + 1)
+    xy = np.asarray(path.position(th), dtype=float)
+    extent = float(np.ptp(xy, axis=0).max()) or 1.0
+    speeds = [1.0 / np.asarray(s.alpha, dtype=float) for s in scheds]
+    lo = min(float(v.min()) for v in speeds)
+    hi = max(float(v.max()) for v in speeds)
+    norm = LogNorm(vmin=lo, vmax=hi) if hi > lo * 1.0001 else Normalize(vmin=lo * 0.9, vmax=hi * 1.1)
+    W = np.asarray(rec.W, dtype=float)
+    w_diag = W if W.ndim == 1 else np.diag(W)
+    plans: dict[str, set[str]] = defaultdict(set)
+    for s in scheds:
+        plans[s.scheduler].add(s.plan_objective)
+    from matplotlib.colors import LinearSegmentedColormap
+
+    # slow (where the vehicle dwells) dark, fast light: the eye goes to the dwells
+    cmap = LinearSegmentedColormap.from_list("speed", plt.get_cmap("Blues_r")(np.linspace(0.0, 0.72, 256)))
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(nrows, ncols, figsize=(2.4 * ncols + 0.9, 2.5 * nrows + 0.7), squeeze=False,
+                                 sharex=True, sharey=True, layout="constrained")
+        for ax in axes.flat[n:]:
+            ax.set_visible(False)
+        tol = extent / 1500  # well under a pixel of a panel at 300 dpi: what simplification drops never shows
+        kept = np.zeros(th.size, dtype=bool)
+        kept[simplify(xy, tol)] = True
+        off = 0.035 * extent  # sensing regions drawn just left of the path
+        region_lines = []
+        for p in rec.points:
+            for a, b in p.intervals:
+                seg = np.linspace(a, b if b > a else b + L, 60)
+                q = np.asarray(path.position(np.mod(seg, L)), dtype=float)
+                hd = np.asarray(path.heading(np.mod(seg, L)), dtype=float)
+                line = np.column_stack([q[:, 0] - off * np.sin(hd), q[:, 1] + off * np.cos(hd)])
+                region_lines.append(line[simplify(line, tol)])
+        # the footprint at the vehicle's start, theta = 0: its outline, found once on a grid
+        import contourpy
+
+        pose = np.asarray(path.position(np.array(0.0)), dtype=float)
+        h0 = float(path.heading(np.array(0.0)))
+        r = float(footprint.reach)
+        g = np.linspace(-1.05 * r, 1.05 * r, 161)
+        gx, gy = np.meshgrid(g, g)
+        inside = np.asarray(footprint.contains(np.stack([gx, gy], -1), np.full(gx.shape, h0)), dtype=float)
+        outline = [c[simplify(c, tol)] + pose for c in contourpy.contour_generator(gx, gy, inside).lines(0.5)]
+        for k, (ax, s) in enumerate(zip(axes.flat, scheds, strict=False)):
+            J = len(s.alpha)
+            pieces, colours = [], []
+            for j0, j1 in _runs(np.asarray(s.alpha, dtype=float)):
+                keep = (th > j0 * L / J) & (th < j1 * L / J) & kept
+                ends = np.asarray(path.position(np.array([j0 * L / J, j1 * L / J])), dtype=float)
+                piece = np.vstack([ends[:1], xy[keep], ends[1:]])
+                pieces.append(piece)
+                colours.append(cmap(norm(speeds[k][j0])))
+            ax.add_collection(LineCollection(pieces, colors=colours, linewidths=1.6, capstyle="butt",
+                                             zorder=2))
+            ax.add_collection(LineCollection(region_lines, colors="tab:orange", linewidths=2.6, capstyle="butt",
+                                             zorder=1))
+            pxy = np.array([p.xy if p.xy is not None else (math.nan, math.nan) for p in rec.points], dtype=float)
+            ax.plot(pxy[:, 0], pxy[:, 1], "^", color="black", ms=3.5, zorder=3, ls="none")
+            for i, (x, y) in enumerate(pxy):
+                if np.isfinite(x):
+                    ax.annotate(f"{w_diag[i]:.2g}", (x, y), textcoords="offset points", xytext=(2.5, 2.5),
+                                fontsize=5.5, color="0.15")
+            ax.add_collection(LineCollection(outline, colors="red", linewidths=0.8, zorder=4))
+            ax.plot(*pose, "o", color="red", ms=2.5, zorder=5)
+            ax.set_aspect("equal")
+            ax.autoscale_view()
+            ax.set_title(f"{series_name(s.scheduler, s.plan_objective, len(plans[s.scheduler]) > 1)}\n"
+                         f"cycle T = {s.cycle_time:.1f} s")
+            bar = _nice(extent / 5)
+            ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} m", "center", pad=0.3, frameon=False,
+                                          size_vertical=extent / 200, fontproperties={"size": 6}))
+            if k // ncols == nrows - 1 or k + ncols >= n:
+                ax.set_xlabel("x (m)")
+                ax.tick_params(labelbottom=True)
+            if k % ncols == 0:
+                ax.set_ylabel("y (m)")
+        pad = 0.12 * extent
+        x0, y0 = np.nanmin(xy, axis=0) - pad
+        x1, y1 = np.nanmax(xy, axis=0) + pad
+        axes[0, 0].set_xlim(x0, x1)
+        axes[0, 0].set_ylim(y0, y1)
+        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        cb = fig.colorbar(sm, ax=axes.ravel().tolist(), label="speed (m/s)", shrink=0.6, pad=0.02)
+        ticks = [t for t in (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200) if lo <= t <= hi] or [lo, hi]
+        ticks = sorted(set(ticks) | {round(lo, 3), round(hi, 3)})
+        cb.set_ticks(ticks, labels=[f"{t:.3g}" for t in ticks])
+        cb.minorticks_off()
+        handles = [Line2D([], [], color=cmap(0.6), lw=1.6), Line2D([], [], color="tab:orange", lw=2.6),
+                   Line2D([], [], color="black", marker="^", ms=3.5, ls="none"),
+                   Line2D([], [], color="red", lw=0.8), Line2D([], [], color="red", marker="o", ms=2.5, ls="none")]
+        labels = ["vehicle path (colour: speed)", "sensing region", "point, labelled with its $W_i$ (per s)",
+                  "footprint at the start", "vehicle at theta = 0"]
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False)
+        fig.suptitle(f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on a {L:.4g} m path",
+                     fontsize=8)
+        return _save(fig, out, stem)
+
+
+def scenario_drawings(records: Sequence[TrialRecord], spec_json: dict[str, Any] | None, out: Path,
+                      max_figures: int = 6) -> tuple[list[Path], list[str]]:
+    """The first trial of each sweep point (up to ``max_figures``): ``scenario`` for the first sweep point,
+    ``scenario-SWEEP`` for the others; returns the files and notes on what could not be drawn."""
+    if not records or spec_json is None:
+        return [], []
+    from .. import resolve as _resolve
+    from ..spec import parse_spec
+
+    try:
+        points = {p.label: p for p in _resolve.resolve(parse_spec(spec_json, source="spec.resolved.yaml")).points}
+    except Exception as e:  # a component whose plugin is missing here: no drawing, but say why
+        return [], [f"scenario drawing skipped: the spec's components cannot be built here ({e})"]
+    firsts: dict[str, TrialRecord] = {}
+    for r in records:
+        firsts.setdefault(r.sweep, r)
+    paths: list[Path] = []
+    for k, (label, rec) in enumerate(firsts.items()):
+        if k >= max_figures or label not in points:
+            break
+        p = points[label]
+        stem = "scenario" if k == 0 else f"scenario-{slug(label)}"  # scenario.png: the first sweep point
+        paths += draw_scenario(rec, p.path, p.footprint, out, stem)
+    return paths, []
