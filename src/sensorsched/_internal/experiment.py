@@ -40,7 +40,9 @@ ERRORS_LOG = "errors.log"
 class Results:
     """Rows of results.csv and records of trials.jsonl of a finished run, with the directory they live in.
 
-    ``record_texts`` are the lines of trials.jsonl; ``records`` decodes them on first use.
+    ``record_texts`` are the lines of trials.jsonl; ``records`` decodes them on first use. In a notebook a
+    Results shows its summary table; :meth:`to_pandas` gives the rows as a DataFrame with a numeric
+    column per swept key; :meth:`report` writes the report. :meth:`load` reads a results directory.
     """
 
     spec: Spec
@@ -49,16 +51,68 @@ class Results:
     directory: Path | None = None
     warnings: list[str] = field(default_factory=list)
 
+    @classmethod
+    def load(cls, directory: str | os.PathLike[str]) -> Results:
+        """The results of a directory written by ``sensorsched run`` (results.csv, trials.jsonl and the
+        resolved spec)."""
+        import yaml
+
+        from .report import check_run_directory
+        from .results import read_results_csv
+
+        d = check_run_directory(directory)
+        doc = yaml.safe_load((d / "spec.resolved.yaml").read_text()) if (d / "spec.resolved.yaml").exists() else {}
+        if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
+            raise SensorschedError(f"{d}: spec.resolved.yaml holds no resolved spec")
+        from .spec import parse_spec
+
+        spec = parse_spec(doc["spec"], source=str(d / "spec.resolved.yaml"))
+        texts = [ln for ln in (d / "trials.jsonl").read_text(encoding="utf-8").splitlines() if ln.strip()]
+        return cls(spec, read_results_csv(d / "results.csv"), texts, d)
+
     @cached_property
     def records(self) -> list[TrialRecord]:
         """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
         return [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
 
+    @property
+    def failures(self) -> list[dict[str, Any]]:
+        """The failure rows (a schedule that could not be planned or evaluated; ``error`` holds why)."""
+        return [r for r in self.rows if r.get("error")]
+
+    def sweep_values(self) -> dict[str, dict[str, Any]]:
+        """The value of every swept key at each sweep point, by the sweep label of the ``sweep`` column."""
+        from .spec import sweep_overrides
+
+        return {label: dict(settings) for label, settings in sweep_overrides(self.spec)} if self.spec.sweep else {}
+
     def to_pandas(self) -> Any:
-        """The results table as a pandas DataFrame (one row per result)."""
+        """The results table as a pandas DataFrame: one row per result, the columns of results.csv, and
+        after ``sweep`` one column per swept key holding its value (numeric where the values are numbers),
+        named by the key (``vehicle.v_max``)."""
         import pandas as pd
 
-        return pd.DataFrame(self.rows)
+        from .results import all_columns
+
+        df = pd.DataFrame(self.rows, columns=all_columns(self.rows))
+        values = self.sweep_values()
+        at = 1
+        for key in self.spec.sweep:
+            name = key if key not in df.columns else f"sweep.{key}"
+            col = df["sweep"].map(lambda label, k=key: values.get(label, {}).get(k))
+            if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values_of(values, key)):
+                col = pd.to_numeric(col)
+            df.insert(at, name, col)
+            at += 1
+        for c in ("value", "bound", "cycle_time", "initial_position"):
+            df[c] = pd.to_numeric(df[c])
+        return df
+
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """The summary table (:func:`sensorsched._internal.report.summarise`) as a list of rows."""
+        from .report import summarise
+
+        return summarise(self.rows)
 
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
@@ -66,6 +120,33 @@ class Results:
 
         rows = [dict(r) for r in self.rows]
         return summary_text(rows, normalise(rows, self.records, None))
+
+    def report(self, *, normalise_by: str | None = None) -> Path:
+        """Write the report into ``DIRECTORY/report`` and return the path of its ``index.html``."""
+        if self.directory is None:
+            raise SensorschedError("this Results has no directory to write a report into")
+        from .report import write_report
+
+        return Path(write_report(self.directory, normalise_by=normalise_by)["directory"]) / "index.html"
+
+    def __repr__(self) -> str:
+        trials = len(self.record_texts)
+        fails = len(self.failures)
+        return (f"<Results {self.spec.name!r}: {len(self.rows)} rows, {trials} trial record(s)"
+                + (f", {fails} failure(s)" if fails else "") + f", in {self.directory}>")
+
+    def _repr_html_(self) -> str:
+        import html as _html
+
+        from .report.html import _table
+        from .report.tables import VALUE_COLUMNS
+
+        head = _html.escape(repr(self))
+        return f"<p>{head}</p>" + _table("summary", self.summary_rows(), VALUE_COLUMNS)
+
+
+def values_of(values: dict[str, dict[str, Any]], key: str) -> list[Any]:
+    return [v.get(key) for v in values.values()]
 
 
 #: below this many trials to run, the ``processes`` executor runs them in this process instead

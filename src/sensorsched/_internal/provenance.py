@@ -1,8 +1,14 @@
-"""Provenance of a run: package versions, git commit, platform; written beside the resolved spec."""
+"""Provenance of a run: package versions, git commit, plugins, platform; written beside the resolved spec.
+
+The commit comes from git when sensorsched runs from a source checkout or an editable install, else from
+``sensorsched/_build.json``, which the build writes (``setup.py``), else from the installer's record of a
+VCS install (``direct_url.json``).
+"""
 
 from __future__ import annotations
 
 import datetime as _dt
+import json
 import platform
 import subprocess
 from importlib import metadata
@@ -19,7 +25,41 @@ _PACKAGES = ("sensorsched", "numpy", "scipy", "control", "pulp", "highspy", "net
 
 
 def _git_commit() -> str | None:
+    return _git_here() or _built_commit()
+
+
+def _built_commit() -> str | None:
+    """The commit recorded at build time, or by pip for a VCS install; None when neither knows."""
+    built = Path(__file__).resolve().parents[1] / "_build.json"
+    try:
+        commit = json.loads(built.read_text()).get("git_commit")
+        if commit:
+            return str(commit)
+    except (OSError, ValueError):
+        pass
+    try:
+        text = metadata.distribution("sensorsched").read_text("direct_url.json")
+        info = json.loads(text or "{}").get("vcs_info") or {}
+        return info.get("commit_id")
+    except (metadata.PackageNotFoundError, ValueError):
+        return None
+
+
+def _plugins() -> dict[str, str]:
+    """Every plugin entry point of the ``sensorsched`` group with its distribution and version."""
+    from importlib.metadata import entry_points
+
+    out = {}
+    for ep in sorted(entry_points(group="sensorsched"), key=lambda e: e.name):
+        dist = ep.dist
+        out[ep.name] = f"{dist.name} {dist.version}" if dist is not None else "unknown"
+    return out
+
+
+def _git_here() -> str | None:
     here = Path(__file__).resolve().parent
+    if not (here.parents[2] / ".git").exists() and not (here.parents[1] / ".git").exists():
+        return None  # installed into site-packages: git here would describe some other repository
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
     except (OSError, subprocess.SubprocessError):
@@ -42,6 +82,7 @@ def provenance() -> dict[str, Any]:
         "versions": versions,
         "lp_solvers": _lp_solvers(),
         "git_commit": _git_commit(),
+        "plugins": _plugins(),
         "python": platform.python_version(),
         "platform": platform.platform(),
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),

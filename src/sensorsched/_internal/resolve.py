@@ -24,7 +24,7 @@ from ..geometry import PathGrid
 from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
 from ..intervals import find_overlaps
 from ..problem import Point, PointSet, Problem
-from ..scenario import Scenario
+from ..scenario import Scenario, check_W as _check_W
 from .points import draw_positions
 from .registry import Registry, get_registry
 from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides
@@ -175,6 +175,20 @@ def _objective(registry: Registry, name: str, field: str) -> Objective:
         raise SpecError(str(e), field=field) from None
 
 
+def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[Objective, ...]:
+    """The objectives of a list, each once: an alias of one already listed (``logdet`` after ``log-det``) is
+    an error, as it would plan and evaluate the same objective twice."""
+    out: list[Objective] = []
+    for k, n in enumerate(names):
+        obj = _objective(registry, n, f"{prefix}[{k}]")
+        prior = next((i for i, o in enumerate(out) if o.name == obj.name), None)
+        if prior is not None:
+            raise SpecError(f"{n!r} is {obj.name!r}, already listed as {prefix}[{prior}]; list each objective once",
+                            field=f"{prefix}[{k}]")
+        out.append(obj)
+    return tuple(out)
+
+
 def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> SweepPoint:
     sc = spec.scenario
     path = build_component("path", sc.path, registry=registry, field="scenario.path")
@@ -190,10 +204,15 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
                             field=f"{where}.label")
         names = entry.get("objectives") or spec.objectives
         prefix = f"{where}.objectives" if entry.get("objectives") else "objectives"
-        objs = tuple(_objective(registry, n, f"{prefix}[{k}]") for k, n in enumerate(names))
+        objs = _objectives(registry, names, prefix)
         planned.append(PlannedScheduler(labels[i], sched.name, sched, objs))  # type: ignore[arg-type]
     where_obj = "evaluation.objectives" if spec.evaluation.objectives else "objectives"
-    objectives = tuple(_objective(registry, n, f"{where_obj}[{k}]") for k, n in enumerate(spec.eval_objectives))
+    objectives = _objectives(registry, spec.eval_objectives, where_obj)
+    L = float(path.length)  # type: ignore[attr-defined]
+    for k, theta in enumerate(spec.evaluation.initial_positions):
+        if not (0.0 <= theta < L):
+            raise SpecError(f"{theta:g} m is not on the path: initial positions are arc lengths in [0, L) and the "
+                            f"path is {L:.6g} m long", field=f"evaluation.initial_positions[{k}]")
     ev = spec.evaluation.model_dump()
     evaluators = []
     for k, method in enumerate(spec.evaluation.methods):
@@ -232,24 +251,6 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
                 raise
             raise SpecError(e.message, source=where, field=e.field) from None
     return Experiment(spec, src, spec.digest(), tuple(points))
-
-
-def _check_W(W: np.ndarray, n: int) -> np.ndarray:
-    W = np.asarray(W, dtype=float)
-    if W.shape not in ((n,), (n, n)):
-        raise ScenarioError(f"scenario.process: W has shape {W.shape} for {n} points")
-    if not np.all(np.isfinite(W)):
-        raise ScenarioError("scenario.process: W has a non-finite entry")
-    if W.ndim == 1:
-        if np.any(W < 0):
-            raise ScenarioError("scenario.process: W has a negative variance")
-        return W
-    scale = max(1.0, float(np.abs(W).max()))
-    if np.abs(W - W.T).max() > 1e-12 * scale:
-        raise ScenarioError("scenario.process: W is not symmetric")
-    if np.linalg.eigvalsh(0.5 * (W + W.T))[0] < -1e-10 * scale:
-        raise ScenarioError("scenario.process: W is not positive semi-definite")
-    return 0.5 * (W + W.T)
 
 
 def _build_scenario(point: SweepPoint, trial: int) -> Scenario:

@@ -226,4 +226,20 @@ def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
             if "error" in row and row["error"] == "":
                 row["error"] = None
             out.append(row)
+    for col in (c for c in (out[0] if out else {}) if c not in COLUMNS and c not in _TEXT_COLUMNS):
+        cells = [r[col] for r in out]
+        if all(c in ("", "true", "false") for c in cells):
+            for r in out:
+                r[col] = None if r[col] == "" else r[col] == "true"
+            continue
+        try:
+            nums = [None if c == "" else float(c) for c in cells]
+        except ValueError:
+            continue  # a text column of a plugin's
+        for r, v in zip(out, nums, strict=True):
+            r[col] = v
     return out
+
+
+#: extra columns that hold text (the others are read back as numbers or booleans where they parse)
+_TEXT_COLUMNS = ("plugin", "error")

@@ -272,7 +272,17 @@ def _fmt_path(parts: Sequence[str | int]) -> str:
 
 
 def apply_override(raw: dict[str, Any], key: str, value: Any, *, source: str = "--set") -> None:
-    """Set ``key`` (a dotted path, e.g. ``vehicle.v_max``) to ``value`` in the raw spec mapping."""
+    """Set ``key`` (a dotted path, e.g. ``vehicle.v_max``) to ``value`` in the raw spec mapping.
+
+    ``sweep.KEY`` sets the sweep over KEY (``sweep.points.count=[5, 10]``): sweep keys are dotted paths
+    themselves, so everything after ``sweep.`` is the key.
+    """
+    if key.startswith("sweep.") and len(key) > len("sweep."):
+        sweep = raw.setdefault("sweep", {})
+        if not isinstance(sweep, dict):
+            raise SpecError("is not a mapping", source=source, field="sweep")
+        sweep[key[len("sweep."):]] = value if isinstance(value, list) else [value]
+        return
     try:
         parts = _parse_key(key)
     except ValueError as e:
