@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 import warnings
 from collections.abc import Sequence
@@ -13,12 +14,26 @@ from ..errors import SensorschedError
 __all__ = ["main"]
 
 
+def _version() -> str:
+    from .. import __version__
+
+    return f"sensorsched {__version__}"
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sensorsched", description="Sensor scheduling for persistent monitoring.")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-q", "--quiet", action="store_const", const=-1, dest="verbosity", default=argparse.SUPPRESS,
+                        help="print errors only (no summary, no failure lines, no progress bar)")
+    common.add_argument("-v", "--verbose", action="store_const", const=1, dest="verbosity",
+                        default=argparse.SUPPRESS, help="print more: the tracebacks of plugin errors, progress notes")
+    p = argparse.ArgumentParser(prog="sensorsched", description="Sensor scheduling for persistent monitoring.",
+                                parents=[common])
+    p.add_argument("--version", action="version", version=_version())
     sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="run a spec and write the results table")
+    r = sub.add_parser("run", help="run a spec and write the results table", parents=[common])
     r.add_argument("spec", help="spec file (YAML or TOML)")
-    r.add_argument("--out", help="results directory (resumed when it holds a partial run of the same spec)")
+    r.add_argument("--out", help="results directory (default runs/NAME/TIMESTAMP; a directory of the same spec is "
+                   "resumed, with more trials too)")
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a spec value, e.g. --set vehicle.v_max=50 (repeatable)")
     r.add_argument("--trials", type=int, help="override the number of trials")
@@ -26,23 +41,36 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--workers", type=int, help="number of worker processes")
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--report", action="store_true", help="also write the report (tables and figures)")
-    v = sub.add_parser("validate", help="check a spec without running it")
+    v = sub.add_parser("validate", help="check a spec without running it", parents=[common])
     v.add_argument("spec")
     v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
-    sub.add_parser("plugins", help="list every registered component and the package it came from")
-    rp = sub.add_parser("report", help="write summary tables (Markdown, CSV) and figures of a results directory")
+    sh = sub.add_parser("show", help="print the resolved spec (extends, --set and defaults applied) as YAML",
+                        parents=[common])
+    sh.add_argument("spec")
+    sh.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    sh.add_argument("--trials", type=int, help="override the number of trials")
+    sub.add_parser("plugins", help="list every registered component and the package it came from", parents=[common])
+    rp = sub.add_parser("report", help="write the report (tables, figures, index.html) of a results directory",
+                        parents=[common])
     rp.add_argument("directory")
-    rp.add_argument("--normalise-by", help="scheduler label whose bound normalises the figures (default: knockdown)")
-    ve = sub.add_parser("verify", help="re-simulate every schedule of a results directory and compare")
+    rp.add_argument("--normalise-by", metavar="LABEL",
+                    help="reference schedule: its bound where it has one for an objective, else its values "
+                    "(default: the first label whose schedules carry a bound on the objective)")
+    rp.add_argument("--series-window", metavar="T0:T1", help="time range of the time series in s (default: the "
+                    "steady-state window and as much before)")
+    ve = sub.add_parser("verify", help="re-simulate every schedule of a results directory and compare",
+                        parents=[common])
     ve.add_argument("directory")
     ve.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance (default 1e-9)")
-    ex = sub.add_parser("export", help="write each schedule as speed_profile.csv and waypoints.csv")
+    ex = sub.add_parser("export", help="write each schedule as speed_profile.csv and waypoints.csv",
+                        parents=[common])
     ex.add_argument("results_dir", help="a results directory written by `sensorsched run`")
     ex.add_argument("--out", help="where to write (default RESULTS_DIR/export)")
     ex.add_argument("--spacing", type=float, help="largest distance between waypoints in m (default: the path's "
                     "resolution)")
     ex.add_argument("--parquet", action="store_true", help="also write RESULTS_DIR/results.parquet (needs pyarrow)")
-    sc = sub.add_parser("schema", help="print the JSON Schema of trials.jsonl records or of spec files")
+    sc = sub.add_parser("schema", help="print the JSON Schema of trials.jsonl records or of spec files",
+                        parents=[common])
     sc.add_argument("what", choices=["record", "spec"], help="record: a line of trials.jsonl; spec: a spec file")
     return p
 
@@ -55,12 +83,9 @@ def _cmd_schema(a: argparse.Namespace) -> int:
 
         sys.stdout.write(schema_text())
     else:
-        from .spec import Spec
+        from .spec import json_schema
 
-        doc = Spec.model_json_schema()
-        doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-        doc["title"] = "sensorsched spec file"
-        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+        sys.stdout.write(json.dumps(json_schema(), indent=2) + "\n")
     return 0
 
 
@@ -68,23 +93,29 @@ def _cmd_run(a: argparse.Namespace) -> int:
     from .experiment import run
     from .spec import load_spec
 
+    from .experiment import default_out
+
     if a.trials is not None and a.trials < 1:
         raise SensorschedError("--trials: must be >= 1")
     spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
+    out = a.out or default_out(spec.name)
+    if not a.out and a.verbosity >= 0:
+        print(f"results go to {out} (choose with --out DIR)", file=sys.stderr)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = run(spec, out=a.out, executor=a.executor, workers=a.workers,
-                  progress=False if a.no_progress else None, source=a.spec)
-    print(res.summary())
+        res = run(spec, out=out, executor=a.executor, workers=a.workers,
+                  progress=False if a.no_progress or a.verbosity < 0 else None, source=a.spec)
+    if a.verbosity >= 0:
+        print(res.summary())
     for w in caught:
-        if issubclass(w.category, UserWarning):
+        if issubclass(w.category, UserWarning) and a.verbosity >= 0:
             print(f"warning: {w.message}", file=sys.stderr)
     if a.report:
-        if res.directory is None:
-            raise SensorschedError("--report needs --out DIR")
-        _print_report(res.directory, None)
-    if res.directory is not None:
-        print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows) and trials.jsonl "
+        _print_report(res.directory, None, a.verbosity)
+    fails = len(res.failures)
+    if a.verbosity >= 0:
+        note = f"; {fails} failure row(s), see the error column" if fails else ""
+        print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows{note}) and trials.jsonl "
               f"({len(res.records)} trials)")
     return 0
 
@@ -99,6 +130,20 @@ def _cmd_validate(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_show(a: argparse.Namespace) -> int:
+    import yaml
+
+    from .resolve import resolve
+    from .spec import load_spec
+
+    if a.trials is not None and a.trials < 1:
+        raise SensorschedError("--trials: must be >= 1")
+    spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
+    resolve(spec)  # the components are checked too
+    sys.stdout.write(yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False))
+    return 0
+
+
 def _cmd_plugins(a: argparse.Namespace) -> int:
     from .registry import get_registry
 
@@ -110,27 +155,52 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-def _print_report(directory: str | Path, normalise_by: str | None) -> None:
+def _print_report(directory: str | Path | None, normalise_by: str | None, verbosity: int = 0,
+                  series_window: tuple[float, float] | None = None) -> dict:
     from .report import write_report
 
-    rep = write_report(directory, normalise_by=normalise_by)
-    print(f"\nreport: {rep['directory']}/summary.md", *(str(f) for f in rep["figures"] if f.suffix == ".png"),
-          sep="\n  ")
+    if directory is None:
+        raise SensorschedError("--report needs a results directory")
+    rep = write_report(directory, normalise_by=normalise_by, series_window=series_window)
+    if verbosity >= 0:
+        for n in rep["notes"]:
+            print(f"note: {n}", file=sys.stderr)
+        print(f"\nreport: {rep['directory']}/index.html", f"{rep['directory']}/summary.md",
+              *(str(f) for f in rep["figures"] if f.suffix == ".png"), sep="\n  ")
+    return rep
+
+
+def _window(text: str | None) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        a, b = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise SensorschedError(f"--series-window: expected T0:T1 in s, e.g. 0:600, got {text!r}") from None
+    if not a < b:
+        raise SensorschedError(f"--series-window: T0 must be below T1, got {text!r}")
+    return a, b
 
 
 def _cmd_report(a: argparse.Namespace) -> int:
-    from .report import summary_text, write_report
+    from .report import summary_text
 
-    rep = write_report(a.directory, normalise_by=a.normalise_by)
-    print(summary_text(rep["rows"], rep["references"]))
-    print(f"\nwrote {rep['directory']}/summary.md, summary.csv and {len(rep['figures'])} figure file(s)")
+    window = _window(a.series_window)
+    rep = _print_report(a.directory, a.normalise_by, -1, window)
+    if a.verbosity >= 0:
+        print(summary_text(rep["rows"], rep["references"]))
+        for n in rep["notes"]:
+            print(f"note: {n}", file=sys.stderr)
+        print(f"\nwrote {rep['directory']}/index.html, summary.md, summary.csv and {len(rep['figures'])} figure "
+              "file(s)")
     return 0
 
 
 def _cmd_verify(a: argparse.Namespace) -> int:
+    from .report import check_run_directory
     from .verify import verify_directory
 
-    checked, bad = verify_directory(a.directory, rtol=a.rtol)
+    checked, bad = verify_directory(check_run_directory(a.directory), rtol=a.rtol)
     for m in bad[:50]:
         print(m)
     if len(bad) > 50:
@@ -151,11 +221,29 @@ def _cmd_export(a: argparse.Namespace) -> int:
     return 0
 
 
+class _Console(logging.Handler):
+    """The ``sensorsched`` logger on standard error: one line per message (``-v`` adds tracebacks)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(record.getMessage(), file=sys.stderr)
+
+
+def _logging(verbosity: int) -> None:
+    log = logging.getLogger("sensorsched")
+    for h in [h for h in log.handlers if isinstance(h, _Console)]:
+        log.removeHandler(h)
+    log.addHandler(_Console())
+    log.propagate = False
+    log.setLevel(logging.ERROR if verbosity < 0 else logging.DEBUG if verbosity > 0 else logging.WARNING)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    cmd = {"run": _cmd_run, "validate": _cmd_validate, "plugins": _cmd_plugins, "verify": _cmd_verify,
-           "report": _cmd_report,
-           "export": _cmd_export, "schema": _cmd_schema}[args.command]
+    if not hasattr(args, "verbosity"):
+        args.verbosity = 0
+    _logging(args.verbosity)
+    cmd = {"run": _cmd_run, "validate": _cmd_validate, "show": _cmd_show, "plugins": _cmd_plugins,
+           "verify": _cmd_verify, "report": _cmd_report, "export": _cmd_export, "schema": _cmd_schema}[args.command]
     try:
         return cmd(args)
     except SensorschedError as e:

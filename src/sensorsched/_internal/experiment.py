@@ -361,6 +361,9 @@ def run(
                                                         if f.traceback else ""))
                 if len(json.loads(output.rows_json)) > len(output.failures):
                     any_result = True
+                for _, f in lines:
+                    if f.traceback:
+                        log.debug("%s", f.traceback.rstrip())
                 if any_result:
                     for text in pending:
                         log.warning("%s", text)

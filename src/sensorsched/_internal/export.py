@@ -164,7 +164,9 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
     -------
     One :class:`Exported` per schedule, in trial order; ``OUT/index.csv`` lists the same.
     """
-    rd = FsPath(results_dir)
+    from .report import check_run_directory
+
+    rd = check_run_directory(results_dir)
     spec_doc, records = _read(rd)
     paths = _paths_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
     dest = FsPath(out) if out is not None else rd / "export"

@@ -242,14 +242,20 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     src = source or spec.source
     points = []
     for index, (label, settings) in enumerate(sweep_overrides(spec)):
-        point_spec = _point_spec(spec, settings, label, src)
+        try:
+            point_spec = _point_spec(spec, settings, label, src)
+        except SpecError as e:
+            who = spec.blame(e.field)
+            if who is None:
+                raise
+            raise SpecError(e.message, source=f"{who} (sweep {label})", field=e.field) from None
         where = src if not settings else f"{src} (sweep {label})"
         try:
             points.append(_resolve_point(point_spec, index, label, reg))
         except SpecError as e:
             if e.source is not None:
                 raise
-            raise SpecError(e.message, source=where, field=e.field) from None
+            raise SpecError(e.message, source=spec.blame(e.field) or where, field=e.field) from None
     return Experiment(spec, src, spec.digest(), tuple(points))
 
 

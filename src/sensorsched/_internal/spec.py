@@ -24,7 +24,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator,
 
 from ..errors import ParameterError, SpecError
 
-__all__ = ["Spec", "load_spec", "unit_of", "UNITS", "parse_spec", "apply_override", "read_raw", "parse_value", "sweep_overrides",
+__all__ = ["Spec", "load_spec", "unit_of", "UNITS", "json_schema", "parse_spec", "apply_override", "read_raw", "parse_value", "sweep_overrides",
            "first_error"]
 
 
@@ -190,6 +190,8 @@ class Spec(_Model):
     on_error: Literal["record", "stop"] = "record"
     #: the file (or ``<dict>``, ``<string>``) the spec came from; named in errors, not part of the spec
     _source: str = PrivateAttr(default="<spec>")
+    #: the ``--set`` overrides applied, by the spec path they set: errors in those values blame ``--set``
+    _overrides: dict[str, str] = PrivateAttr(default_factory=dict)
 
     @field_validator("sweep")
     @classmethod
@@ -203,6 +205,10 @@ class Spec(_Model):
     def source(self) -> str:
         """Where the spec came from (a file name, ``<dict>`` or ``<string>``)."""
         return self._source
+
+    def blame(self, field: str | None) -> str | None:
+        """``--set KEY=VALUE`` when the error at spec path ``field`` lies in a value an override set."""
+        return blame(self._overrides, field)
 
     @property
     def eval_objectives(self) -> list[str]:
@@ -239,7 +245,7 @@ _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
 
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
-                            Spec) for f in m.model_fields}
+                            Spec) for f in m.model_fields} | {"extends"}
 
 
 # ----------------------------------------------------------------------------------------------------
@@ -309,12 +315,54 @@ def apply_override(raw: dict[str, Any], key: str, value: Any, *, source: str = "
         node[last] = value
 
 
+def override_path(key: str) -> str:
+    """The spec path an override key sets: ``vehicle.v_max`` -> ``scenario.vehicle.v_max``; a sweep key
+    ``sweep.points.count`` -> ``scenario.points.count`` (the values it sweeps)."""
+    k = key[len("sweep."):] if key.startswith("sweep.") else key
+    try:
+        return _fmt_path(_parse_key(k))
+    except ValueError:
+        return k
+
+
+def blame(overrides: Mapping[str, str], field: str | None) -> str | None:
+    """The override (``--set KEY=VALUE``) whose value the error at ``field`` is about, if any: the field
+    itself, a field inside it, or the mapping that holds it (a check across its keys)."""
+    if not field or not overrides:
+        return None
+    for path, text in overrides.items():
+        if field == path or field.startswith((path + ".", path + "[")) or path.startswith(field + "."):
+            return f"--set {text}"
+    return None
+
+
 def _loc(loc: Sequence[Any]) -> str:
     return _fmt_path([p for p in loc if isinstance(p, (int, str))])
 
 
+_TAG_TEXT = {"str": "a name", "list[str]": "a list of names", "float": "a number", "int": "a whole number",
+             "list[float]": "a list of numbers", "list[list[float]]": "a matrix (a list of rows)", "ScaledW": "{W: c}",
+             "bool": "true or false", "none": "null"}
+
+
+def _is_tag(part: Any) -> bool:
+    """Whether a location part is pydantic's tag of a union member (``literal['V']``, ``float``, ``ScaledW``),
+    not a field of the spec."""
+    if not isinstance(part, str):
+        return False
+    return (not part.isidentifier() or part in _TAG_TEXT or part in {"list", "dict"}
+            or (part[:1].isupper() and len(part) > 1 and part not in _KNOWN_KEYS))
+
+
+def _tag_text(tag: str) -> str:
+    if tag.startswith("literal["):
+        return " or ".join(x.strip() for x in tag[len("literal["):-1].split(","))
+    return _TAG_TEXT.get(tag, tag)
+
+
 def first_error(e: pydantic.ValidationError) -> tuple[str, str]:
-    err = e.errors()[0]
+    errs = e.errors()
+    err = errs[0]
     cause = (err.get("ctx") or {}).get("error")
     if isinstance(cause, ParameterError):  # raised by a component's __post_init__
         loc = _loc(err["loc"])
@@ -324,6 +372,18 @@ def first_error(e: pydantic.ValidationError) -> tuple[str, str]:
         name = str(err["loc"][-1])
         close = difflib.get_close_matches(name, sorted(_KNOWN_KEYS), n=1)
         return _loc(err["loc"]), "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
+    loc = list(err["loc"])
+    k = next((i for i, part in enumerate(loc) if _is_tag(part)), None)
+    if k is not None:  # a union (e.g. a number, a list of numbers or 'V'): say what each member wants
+        base = loc[:k]
+        tags = list(dict.fromkeys(str(x["loc"][k]) for x in errs
+                                  if list(x["loc"][:k]) == base and len(x["loc"]) > k and _is_tag(x["loc"][k])))
+        got = err.get("input")
+        for x in errs:  # the input at the union's location, not inside one member
+            if list(x["loc"][:k]) == base and len(x["loc"]) == k + 1:
+                got = x.get("input")
+                break
+        return _loc(base), f"expected {', or '.join(_tag_text(t) for t in tags)}; got {got!r}"
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     return _loc(err["loc"]), msg
@@ -375,6 +435,81 @@ def _parse_text(text: str, source: str, *, toml: bool) -> dict[str, Any]:
     return data
 
 
+def _merge(base: Any, over: Any) -> Any:
+    """``over`` on top of ``base``: mappings merge key by key (recursively); anything else replaces."""
+    if isinstance(base, dict) and isinstance(over, dict):
+        out = dict(base)
+        for k, v in over.items():
+            out[k] = _merge(base[k], v) if k in base else copy.deepcopy(v)
+        return out
+    return copy.deepcopy(over)
+
+
+def _extended(raw: dict[str, Any], source: str, seen: tuple[FsPath, ...] = ()) -> dict[str, Any]:
+    """``raw`` composed on the specs it ``extends`` (a file name or a list, relative to ``source``'s
+    directory; later ones and then ``raw`` itself win; mappings merge, lists and values replace)."""
+    raw = dict(raw)
+    ext = raw.pop("extends")
+    bases = ext if isinstance(ext, list) else [ext]
+    here = FsPath(source).parent if not source.startswith("<") else FsPath.cwd()
+    merged: dict[str, Any] = {}
+    for k, b in enumerate(bases):
+        field = "extends" if not isinstance(ext, list) else f"extends[{k}]"
+        if not isinstance(b, str) or not b:
+            raise SpecError(f"expected a spec file name (relative to this file), got {b!r}", source=source,
+                            field=field)
+        path = FsPath(b) if FsPath(b).is_absolute() else here / b
+        key = path.resolve()
+        if key in seen:
+            raise SpecError(f"{b} is already being extended (a cycle of extends)", source=source, field=field)
+        base = read_raw(path)
+        if "extends" in base:
+            base = _extended(base, str(path), (*seen, key))
+        merged = _merge(merged, base)
+    return _merge(merged, raw)  # type: ignore[no-any-return]
+
+
+def _absolute_files(raw: dict[str, Any], source: str) -> None:
+    """Make the file parameters of the spec's components (fields typed ``pathlib.Path``) absolute, relative
+    to the spec file's directory, in place; components the registry does not know are left to resolve."""
+    if source.startswith("<"):
+        here = FsPath.cwd()
+    else:
+        here = FsPath(source).resolve().parent
+    entries: list[tuple[str, Any]] = []
+    sc = raw.get("scenario")
+    if isinstance(sc, dict):
+        entries += [(k, sc.get(k)) for k in ("path", "footprint", "process")]
+    if isinstance(raw.get("schedulers"), list):
+        entries += [("scheduler", e) for e in raw["schedulers"]]
+    files = [(kind, e) for kind, e in entries if isinstance(e, dict) and "type" in e]
+    if not files:
+        return
+    import typing
+
+    from .registry import get_registry
+
+    reg = get_registry()
+    for kind, entry in files:
+        try:
+            cls = reg.get(kind, str(entry["type"]))
+            hints = typing.get_type_hints(cls)
+        except Exception:
+            continue
+        for name, hint in hints.items():
+            value = entry.get(name)
+            if isinstance(value, str) and _is_file_type(hint) and not FsPath(value).is_absolute():
+                entry[name] = str(here / value)
+
+
+def _is_file_type(hint: Any) -> bool:
+    import pathlib
+    import typing
+
+    args = typing.get_args(hint) or (hint,)
+    return any(isinstance(a, type) and issubclass(a, pathlib.PurePath) for a in args)
+
+
 def parse_value(text: str) -> Any:
     """A ``--set`` value: YAML scalar or flow collection (``30``, ``[1, 2]``, ``{type: disk}``)."""
     try:
@@ -400,14 +535,29 @@ def load_spec(
         raw, name = _parse_text(source, "<string>", toml=False), "<string>"
     else:
         raw, name = read_raw(source), str(source)
+    if "extends" in raw:
+        raw = _extended(raw, name)
+    applied: dict[str, str] = {}
     for item in overrides:
         if "=" not in item:
             raise SpecError(f"expected KEY=VALUE, got {item!r}", source="--set")
         key, value = item.split("=", 1)
-        apply_override(raw, key.strip(), parse_value(value), source="--set")
+        apply_override(raw, key.strip(), parse_value(value), source=f"--set {item.strip()}")
+        applied[override_path(key.strip())] = item.strip()
+        if key.strip().startswith("sweep.") or key.strip() == "sweep":
+            applied.setdefault("sweep", item.strip())
     if trials is not None:
         raw["trials"] = trials
-    return parse_spec(raw, source=name)
+    _absolute_files(raw, name)
+    try:
+        spec = parse_spec(raw, source=name)
+    except SpecError as e:
+        who = blame(applied, e.field)
+        if who is None:
+            raise
+        raise SpecError(e.message, source=who, field=e.field) from None
+    spec._overrides = applied
+    return spec
 
 
 def _label_value(v: Any) -> str:
@@ -425,3 +575,56 @@ def sweep_overrides(spec: Spec) -> list[tuple[str, list[tuple[str, Any]]]]:
         label = ",".join(f"{k}={_label_value(v)}" for k, v in zip(keys, combo, strict=True))
         out.append((label, list(zip(keys, combo, strict=True))))
     return out
+
+
+def _component_schema(kind: str, name: str, cls: type, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The JSON Schema of one registered component as a spec names it: ``type`` and its parameters."""
+    try:
+        schema = pydantic.TypeAdapter(cls).json_schema()
+    except Exception:  # a parameter type JSON Schema cannot express: parameters unchecked by the editor
+        schema = {"type": "object"}
+    props = {"type": {"const": name, "description": f"the registered {kind} name"}}
+    props.update(schema.get("properties", {}))
+    props.update(extra or {})
+    doc = (cls.__doc__ or "").strip().splitlines()
+    out: dict[str, Any] = {"type": "object", "title": f"{kind} {name}", "properties": props, "required": ["type"],
+                           "additionalProperties": False}
+    if doc:
+        out["description"] = doc[0]
+    if "$defs" in schema:
+        out["$defs"] = schema["$defs"]
+    return out
+
+
+def json_schema(registry: Any | None = None) -> dict[str, Any]:
+    """The JSON Schema of spec files (draft 2020-12), for editors' YAML completion: the spec's own keys
+    with their types, defaults and units, and each registered component with its parameters."""
+    doc = Spec.model_json_schema()
+    doc["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    doc["title"] = "sensorsched spec file"
+    doc["properties"]["extends"] = {"description": "spec file(s) this one builds on, relative to this file",
+                                    "anyOf": [{"type": "string"}, {"type": "array", "items": {"type": "string"}}]}
+    if registry is None:
+        from .registry import get_registry
+
+        registry = get_registry()
+    defs = doc.setdefault("$defs", {})
+
+    def choices(kind: str, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+        options = []
+        for name in registry.names(kind):
+            sch = _component_schema(kind, name, registry.get(kind, name), extra)
+            defs.update(sch.pop("$defs", {}))
+            ref = f"{kind}-{name}"
+            defs[ref] = sch
+            options.append({"$ref": f"#/$defs/{ref}"})
+        return {"anyOf": options} if options else {"type": "object"}
+
+    sc = defs["ScenarioSpec"]["properties"]
+    for key, kind in (("path", "path"), ("footprint", "footprint"), ("process", "process")):
+        sc[key] = {**{k: v for k, v in sc[key].items() if k in ("default", "description", "title")}, **choices(kind)}
+    sched_extra = {"label": {"type": "string", "description": "the schedule's name in the results (default: type)"},
+                   "objectives": {"type": "array", "items": {"type": "string"},
+                                  "description": "the objectives this entry plans for (default: the spec's)"}}
+    doc["properties"]["schedulers"]["items"] = choices("scheduler", sched_extra)
+    return doc
