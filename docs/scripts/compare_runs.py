@@ -111,7 +111,9 @@ def main(argv: list[str]) -> int:
                 bad += 1
                 continue
         notes = []
-        if a.reference is not None:
+        if a.reference is not None and not (a.reference / name / "results.csv").exists():
+            notes.append("new spec, no reference run to compare with")
+        elif a.reference is not None:
             diffs = compare(a.reference / name, d)
             notes.append("identical" if not diffs else f"{len(diffs)} difference(s): " + "; ".join(diffs[:3]))
             bad += bool(diffs)

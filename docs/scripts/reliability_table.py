@@ -74,7 +74,15 @@ CASES = [
     ("infeasible robust LP (v_min too fast to dwell)", lambda r: (
         r["schedulers"].__setitem__(0, dict(KD)), r["scenario"]["vehicle"].update(v_min=29.0),
         r["scenario"]["sensor"].update(rate=0.1))),
+    ("same, with on_error: stop", lambda r: (
+        r["schedulers"].__setitem__(0, dict(KD)), r["scenario"]["vehicle"].update(v_min=29.0),
+        r["scenario"]["sensor"].update(rate=0.1), r.update(on_error="stop"))),
     ("unknown executor", at(["executor"], "threads")),
+    ("unknown on_error", at(["on_error"], "ignore")),
+    ("a value of none of a union's kinds", at(["evaluation", "initial_covariance"], "X")),
+    ("objective listed twice (an alias)", at(["objectives"], ["log-det", "logdet"])),
+    ("initial position off the path", at(["evaluation", "initial_positions"], [0.0, 4000.0])),
+    ("extends a file that does not exist", at(["extends"], "nothere.yaml")),
 ]
 RAW_CASES = [
     ("YAML syntax error", "name: x\nscenario: [unclosed\n"),
@@ -87,7 +95,15 @@ ARG_CASES = [
     ("--trials 0", ["run", "SPEC", "--trials", "0"]),
     ("spec file that does not exist", ["run", "missing.yaml"]),
     ("results directory of another spec", ["run", "SPEC", "--out", "out", "--set", "seed=99"]),
+    ("--set value out of range (blamed on --set)", ["run", "SPEC", "--set", "vehicle.v_max=-1"]),
+    ("--set of a sweep with a bad value", ["run", "SPEC", "--set", "sweep.vehicle.v_max=[10, -1]"]),
+    ("show with a bad --set", ["show", "SPEC", "--set", "trials=0"]),
     ("verify on a directory without results", ["verify", "nowhere"]),
+    ("report on a directory that does not exist", ["report", "nowhere"]),
+    ("report on an interrupted run", ["report", "interrupted"]),
+    ("export of an interrupted run", ["export", "interrupted"]),
+    ("report --normalise-by an unknown label", ["report", "out", "--normalise-by", "konstant"]),
+    ("report --series-window without a colon", ["report", "out", "--series-window", "600"]),
 ]
 
 
@@ -113,6 +129,8 @@ def collect() -> list[tuple[str, int, str]]:
             base = copy.deepcopy(BASE)
             Path("SPEC").write_text(yaml.safe_dump(base))
             _cli(["run", "SPEC", "--out", "out", "--executor", "serial", "--no-progress"])
+            Path("interrupted").mkdir()
+            Path("interrupted/store.sqlite").write_bytes(b"")  # a run killed before its first export
             for k, (name, mutate) in enumerate(CASES):
                 raw = copy.deepcopy(BASE)
                 mutate(raw)
@@ -124,7 +142,8 @@ def collect() -> list[tuple[str, int, str]]:
                 Path("bad.yaml").write_text(text)
                 out.append((name, *_cli(["validate", "bad.yaml"])))
             for name, args in ARG_CASES:
-                extra = ["--executor", "serial", "--no-progress"] if args[0] == "run" else []
+                extra = ["--executor", "serial", "--no-progress", "--out", "o-args"] if args[0] == "run" and \
+                    "--out" not in args else (["--executor", "serial", "--no-progress"] if args[0] == "run" else [])
                 out.append((name, *_cli(args + extra)))
         finally:
             os.chdir(cwd)
@@ -138,13 +157,16 @@ def render(results: list[tuple[str, int, str]]) -> str:
         "Every user-facing input is validated at the boundary. Each row below was produced by",
         "`python docs/scripts/reliability_table.py` (the tests check the table is current): the input, the",
         "exit code of `sensorsched` and the one line it prints on standard error. No case prints a",
-        "traceback, and none writes a results file.",
+        "traceback, and none writes a results file. A scheduler that refuses one trial of many is not an",
+        "error: it leaves a failure row and the run goes on (docs/user-guide.md, Failure rows); the rows",
+        "below whose every trial fails end with the first failure, as a run with no results at all.",
         "",
         "| bad input | exit | message |",
         "|---|---|---|",
     ]
     for name, code, msg in results:
-        lines.append(f"| {name} | {code} | `{msg.replace('|', '/')}` |")
+        text = msg.replace("|", "/")
+        lines.append(f"| {name} | {code} | `` {text} `` |" if "`" in text else f"| {name} | {code} | `{text}` |")
     return "\n".join(lines) + "\n"
 
 

@@ -1,4 +1,6 @@
 # Every built-in scheduler on the paper's nominal scenario, all three objectives, both evaluators.
+# The scenario is that of constant.yaml; this spec states only what differs.
+extends: constant.yaml
 name: baselines
 description: >-
   constant, first-order (Smith et al. with Eq. 20 read as c_i = T_0 W_i f_s), knockdown (the paper) and
@@ -12,15 +14,6 @@ notes:
   - "The exact evaluator pads a schedule whose T * rate is not whole to the next whole number of sampling
     periods (column padded); its row has no initial position and gives the worst case over every
     sampling phase. See docs/baselines.md."
-seed: 2019
-trials: 10
-scenario:
-  path: {type: circle, perimeter: 500.0}
-  footprint: {type: camera-rectangle, along: 30.0, across: 17.32}
-  points: {count: 6, sampler: whole-set}
-  process: {type: wiener, low: 0.0, high: 1.0}
-  sensor: {rate: 1.0, V: 10.0}
-  vehicle: {v_min: 0.1, v_max: 30.0}
 schedulers:
   - {type: constant, segments: 200, objectives: [spectral-radius]}
   - {type: first-order, segments: 200, form: corrected, noise: W, objectives: [spectral-radius]}
@@ -29,8 +22,3 @@ schedulers:
 objectives: [spectral-radius, trace, log-det]
 evaluation:
   method: [simulate, exact]
-  duration: 600.0
-  window: 150.0
-  initial_positions: [0.0, 6.0, 12.0, 18.0, 24.0]
-  initial_covariance: V
-executor: processes

@@ -122,10 +122,18 @@ def check_path(path: Path) -> None:
     th = np.linspace(0, L, 4001)
     p = path.position(th)
     assert p.shape == (th.size, 2), "position(theta) must return shape theta.shape + (2,)"
-    assert np.allclose(p[0], p[-1], atol=1e-9 * max(1, L)), "the path must be closed: position(L) == position(0)"
+    gap = float(np.linalg.norm(p[0] - p[-1]))
+    assert np.allclose(p[0], p[-1], atol=1e-9 * max(1, L)), (
+        f"the path must be closed: |position(L) - position(0)| = {gap:.3g} m, tolerance {1e-9 * max(1, L):.3g} m")
     steps = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    assert np.all(steps <= (L / 4000) * (1 + 1e-6)), "position must be parameterised by arc length"
-    assert abs(steps.sum() - L) <= 1e-3 * L, "the length must match the curve"
+    d = L / 4000
+    k = int(np.argmax(steps))
+    assert np.all(steps <= d * (1 + 1e-6)), (
+        f"position must be parameterised by arc length: a step of {d:.6g} in theta moved {steps[k]:.6g} m at "
+        f"theta = {th[k]:.6g} m ({steps[k] / d - 1:+.3g} relative; tolerance 1e-6: chords never exceed arcs)")
+    assert abs(steps.sum() - L) <= 1e-3 * L, (
+        f"the length must match the curve: length = {L:.6g} m, the chords of 4000 steps sum to {steps.sum():.6g} m "
+        f"({steps.sum() / L - 1:+.3g} relative; tolerance 1e-3)")
     h = path.heading(th[:-1])
     assert h.shape == th[:-1].shape and np.all(np.isfinite(h)), "heading must be finite, one per theta"
     assert path.resolution > 0, "resolution must be positive"

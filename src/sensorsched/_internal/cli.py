@@ -97,13 +97,16 @@ def _cmd_run(a: argparse.Namespace) -> int:
 
     if a.trials is not None and a.trials < 1:
         raise SensorschedError("--trials: must be >= 1")
+    from .resolve import resolve
+
     spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
+    experiment = resolve(spec, source=a.spec)  # a bad spec fails here, before any directory is made
     out = a.out or default_out(spec.name)
     if not a.out and a.verbosity >= 0:
         print(f"results go to {out} (choose with --out DIR)", file=sys.stderr)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = run(spec, out=out, executor=a.executor, workers=a.workers,
+        res = run(experiment, out=out, executor=a.executor, workers=a.workers,
                   progress=False if a.no_progress or a.verbosity < 0 else None, source=a.spec)
     if a.verbosity >= 0:
         print(res.summary())
@@ -233,7 +236,6 @@ def _logging(verbosity: int) -> None:
     for h in [h for h in log.handlers if isinstance(h, _Console)]:
         log.removeHandler(h)
     log.addHandler(_Console())
-    log.propagate = False
     log.setLevel(logging.ERROR if verbosity < 0 else logging.DEBUG if verbosity > 0 else logging.WARNING)
 
 

@@ -139,7 +139,7 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
     spec_file, trials_file = results_dir / "spec.resolved.yaml", results_dir / "trials.jsonl"
     for f in (spec_file, trials_file):
         if not f.exists():
-            raise ResultsError(f"{results_dir}: no {f.name} (is this a finished `sensorsched run` directory? "
+            raise ResultsError(f"{results_dir}: no {f.name} (is this a finished sensorsched run directory? "
                                "rerun the same command to finish and export it)")
     doc = yaml.safe_load(spec_file.read_text())
     if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
@@ -164,9 +164,9 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None,
     -------
     One :class:`Exported` per schedule, in trial order; ``OUT/index.csv`` lists the same.
     """
-    from .report import check_run_directory
-
-    rd = check_run_directory(results_dir)
+    rd = FsPath(results_dir)
+    if not rd.is_dir():
+        raise ResultsError(f"{rd}: no such results directory")
     spec_doc, records = _read(rd)
     paths = _paths_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
     dest = FsPath(out) if out is not None else rd / "export"

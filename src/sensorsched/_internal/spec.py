@@ -462,7 +462,10 @@ def _extended(raw: dict[str, Any], source: str, seen: tuple[FsPath, ...] = ()) -
         key = path.resolve()
         if key in seen:
             raise SpecError(f"{b} is already being extended (a cycle of extends)", source=source, field=field)
-        base = read_raw(path)
+        try:
+            base = read_raw(path)
+        except SpecError as e:
+            raise SpecError(f"{b}: {e.message}", source=source, field=field) from None
         if "extends" in base:
             base = _extended(base, str(path), (*seen, key))
         merged = _merge(merged, base)

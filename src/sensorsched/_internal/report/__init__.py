@@ -50,9 +50,9 @@ def check_run_directory(directory: str | Path) -> Path:
     for name in ("results.csv", "trials.jsonl"):
         if not (d / name).exists():
             if (d / "store.sqlite").exists():
-                raise ResultsError(f"{d}: has no {name}: the run did not finish; run the same `sensorsched run` "
+                raise ResultsError(f"{d}: has no {name}: the run did not finish; run the same sensorsched run "
                                    "command again to resume it")
-            raise ResultsError(f"{d}: has no {name} (not a results directory of `sensorsched run`)")
+            raise ResultsError(f"{d}: has no {name} (not a results directory of sensorsched run)")
     return d
 
 
