@@ -44,6 +44,44 @@ UNITS: dict[str, str] = {
 }
 
 
+#: what each key of the spec's own sections means (the spec reference and the JSON Schema show these)
+DOCS: dict[str, str] = {
+    "name": "a name, stored with the results and used for the default output directory",
+    "description": "free text", "notes": "free text (a string or a list of strings)",
+    "seed": "the root seed: trial t draws from SeedSequence(seed).spawn(...)[t]",
+    "trials": "trials per sweep point",
+    "scenario": "the world: path, footprint, points, process, sensor, vehicle",
+    "schedulers": "scheduler components, each {type: NAME, label, objectives, ...parameters}",
+    "objectives": "planning objectives (registered names): each scheduler plans one schedule per objective",
+    "evaluation": "how schedules are evaluated",
+    "sweep": "a grid over spec values: {dotted.key: [values]}; every combination runs",
+    "executor": "serial, processes (a local pool) or dask", "workers": "worker processes (default: the cores)",
+    "dask_address": "an existing dask scheduler (tcp://host:8786); default a LocalCluster",
+    "on_error": "record: a schedule that cannot be planned or evaluated is a failure row and the run goes on; "
+                "stop: the run stops",
+    "scenario.path": "a path component {type: NAME, ...parameters}",
+    "scenario.footprint": "a footprint component {type: NAME, ...parameters}",
+    "scenario.points": "random points {count, sampler} or {explicit: [...]}",
+    "scenario.process": "a process model component (default the Wiener process)",
+    "scenario.sensor": "sampling rate and observation noise", "scenario.vehicle": "speed limits",
+    "scenario.overlap": "error: refuse overlapping sensing regions; allow: accept them",
+    "points.count": "number of random points", "points.sampler": "whole-set (the paper's) or sequential",
+    "points.max_attempts": "rejected draws before giving up", "points.explicit": "a list of points",
+    "points.explicit[].position": "arc position on the path", "points.explicit[].xy": "planar coordinates",
+    "points.explicit[].V": "this point's own observation noise",
+    "sensor.rate": "sampling rate (samples at t_k = k / rate)",
+    "sensor.V": "observation noise variance: one for all points, or one per point",
+    "vehicle.v_min": "least speed (> 0)", "vehicle.v_max": "greatest speed (> v_min)",
+    "evaluation.method": "simulate, exact, or a list of both",
+    "evaluation.duration": "length of each simulated run",
+    "evaluation.window": "steady-state window at the end of the run: the maximum over its pre-update instants",
+    "evaluation.initial_positions": "theta(0) of each run, arc lengths in [0, L)",
+    "evaluation.initial_covariance": "V (diag V), a number c (c I), N variances, an N x N matrix, or {W: c}",
+    "evaluation.objectives": "objectives evaluated (default: the planning objectives)",
+    "evaluation.series": "record the objective at every sample of the first initial position (for the time series)",
+}
+
+
 def unit_of(key: str) -> str:
     """The unit of a (dotted, sweepable) spec key: ``vehicle.v_max`` -> ``m/s``; empty when unknown or none.
 
@@ -630,4 +668,9 @@ def json_schema(registry: Any | None = None) -> dict[str, Any]:
                    "objectives": {"type": "array", "items": {"type": "string"},
                                   "description": "the objectives this entry plans for (default: the spec's)"}}
     doc["properties"]["schedulers"]["items"] = choices("scheduler", sched_extra)
+    # a spec that extends another states only what differs: what is required applies to the whole only
+    required = doc.pop("required", [])
+    doc["if"] = {"not": {"required": ["extends"]}}
+    doc["then"] = {"required": required}
+    defs["ScenarioSpec"].pop("required", None)
     return doc
