@@ -151,7 +151,7 @@ def test_adding_trials_resumes_a_finished_run(tmp_path):
     run(spec4.model_copy(update={"trials": 2}), out=tmp_path / "o", progress=False)
     res = run(spec4, out=tmp_path / "o", progress=False, on_trial=lambda s, t, rows: ran.append(t))
     assert ran == [2, 3]  # only the new trials ran
-    fresh = run(spec4, out=tmp_path / "fresh", progress=False)
+    run(spec4, out=tmp_path / "fresh", progress=False)
     assert (tmp_path / "o" / "results.csv").read_bytes() == (tmp_path / "fresh" / "results.csv").read_bytes()
     assert len(res.records) == 4
     # fewer trials than stored: the export holds the run's own trials only

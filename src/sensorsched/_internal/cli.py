@@ -90,10 +90,8 @@ def _cmd_schema(a: argparse.Namespace) -> int:
 
 
 def _cmd_run(a: argparse.Namespace) -> int:
-    from .experiment import run
+    from .experiment import default_out, run
     from .spec import load_spec
-
-    from .experiment import default_out
 
     if a.trials is not None and a.trials < 1:
         raise SensorschedError("--trials: must be >= 1")

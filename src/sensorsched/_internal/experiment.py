@@ -60,7 +60,7 @@ class Results:
         from .report import check_run_directory
         from .results import read_results_csv
 
-        d = check_run_directory(directory)
+        d = check_run_directory(Path(directory))
         doc = yaml.safe_load((d / "spec.resolved.yaml").read_text()) if (d / "spec.resolved.yaml").exists() else {}
         if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
             raise SensorschedError(f"{d}: spec.resolved.yaml holds no resolved spec")

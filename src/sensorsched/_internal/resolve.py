@@ -24,7 +24,8 @@ from ..geometry import PathGrid
 from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
 from ..intervals import find_overlaps
 from ..problem import Point, PointSet, Problem
-from ..scenario import Scenario, check_W as _check_W
+from ..scenario import Scenario
+from ..scenario import check_W as _check_W
 from .points import draw_positions
 from .registry import Registry, get_registry
 from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides

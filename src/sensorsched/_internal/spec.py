@@ -24,8 +24,8 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator,
 
 from ..errors import ParameterError, SpecError
 
-__all__ = ["Spec", "load_spec", "unit_of", "UNITS", "json_schema", "parse_spec", "apply_override", "read_raw", "parse_value", "sweep_overrides",
-           "first_error"]
+__all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
+           "parse_value", "sweep_overrides", "first_error", "blame", "override_path"]
 
 
 class _Model(BaseModel):
@@ -410,10 +410,10 @@ def first_error(e: pydantic.ValidationError) -> tuple[str, str]:
         name = str(err["loc"][-1])
         close = difflib.get_close_matches(name, sorted(_KNOWN_KEYS), n=1)
         return _loc(err["loc"]), "unknown key" + (f"; did you mean {close[0]!r}?" if close else "")
-    loc = list(err["loc"])
-    k = next((i for i, part in enumerate(loc) if _is_tag(part)), None)
+    where = list(err["loc"])
+    k = next((i for i, part in enumerate(where) if _is_tag(part)), None)
     if k is not None:  # a union (e.g. a number, a list of numbers or 'V'): say what each member wants
-        base = loc[:k]
+        base = where[:k]
         tags = list(dict.fromkeys(str(x["loc"][k]) for x in errs
                                   if list(x["loc"][:k]) == base and len(x["loc"]) > k and _is_tag(x["loc"][k])))
         got = err.get("input")

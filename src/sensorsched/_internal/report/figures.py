@@ -407,7 +407,8 @@ def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: 
         g = np.linspace(-1.05 * r, 1.05 * r, 161)
         gx, gy = np.meshgrid(g, g)
         inside = np.asarray(footprint.contains(np.stack([gx, gy], -1), np.full(gx.shape, h0)), dtype=float)
-        outline = [c[simplify(c, tol)] + pose for c in contourpy.contour_generator(gx, gy, inside).lines(0.5)]
+        lines: Any = contourpy.contour_generator(gx, gy, inside).lines(0.5)
+        outline = [np.asarray(c, dtype=float)[simplify(np.asarray(c, dtype=float), tol)] + pose for c in lines]
         for k, (ax, s) in enumerate(zip(axes.flat, scheds, strict=False)):
             J = len(s.alpha)
             pieces, colours = [], []

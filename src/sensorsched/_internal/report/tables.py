@@ -47,7 +47,7 @@ class Reference:
     logarithmic: bool = False
 
     def describe(self) -> str:
-        what = f"the bound of `{self.label}`" if self.kind == "bound" else f"the value of `{self.label}`"
+        what = f"the bound of {self.label}" if self.kind == "bound" else f"the value of {self.label}"
         how = "100 (exp((v - r) / N) - 1), %" if self.logarithmic else "100 (v - r) / r, %"
         return f"{self.objective}: {what} ({how})"
 
