@@ -28,8 +28,8 @@ def test_paper_spec_runs_reduced(tmp_path, spec):
     out = tmp_path / "out"
     assert main(["run", str(spec), "--out", str(out), "--trials", "3", "--executor", "serial", "--no-progress",
                  "--report"]) == 0
-    rep = write_report(out)
-    pngs = {f.name for f in rep["figures"] if f.suffix == ".png"}
+    rep = write_report(out, figures=False)  # the tables again; the figures are those --report wrote
+    pngs = {f.name for f in (out / "report").glob("*.png")}
     assert "scenario.png" in pngs
     if "timeseries" in spec.name:
         assert "timeseries.png" in pngs

@@ -458,9 +458,8 @@ def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: 
                    Line2D([], [], color="red", lw=0.8), Line2D([], [], color="red", marker="o", ms=2.5, ls="none")]
         labels = ["vehicle path (colour: speed)", "sensing region", "point, labelled with its $W_i$ (per s)",
                   "footprint at the start", "vehicle at theta = 0"]
-        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False)
-        fig.suptitle(f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on a {L:.4g} m path",
-                     fontsize=8)
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False,
+                   title=f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on a {L:.4g} m path")
         return _save(fig, out, stem)
 
 
