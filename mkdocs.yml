@@ -37,6 +37,7 @@ plugins:
             docstring_style: numpy
             show_source: false
             show_root_heading: true
+            show_root_full_path: false
             members_order: source
             heading_level: 2
             show_if_no_docstring: false

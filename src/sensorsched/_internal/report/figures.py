@@ -215,7 +215,10 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
         groups[(r["evaluator"], combo, r["scheduler"], r["plan_objective"], float(sv[key]))].append(
             float(r[value_key]))
     xs = sorted({float(s[key]) for s in sweep_values.values()})
-    logx = xs[0] > 0 and xs[-1] / xs[0] >= 4
+    logx = xs[0] > 0 and xs[-1] / xs[0] >= 10  # a decade or more: a log axis spaces the values evenly
+    # markers and dashes too: schedules that coincide (first-order is often constant speed) stay visible
+    marks = [("o", "-"), ("s", (0, (4, 2))), ("^", (0, (1, 1.5))), ("D", (0, (6, 2, 1, 2))), ("v", "-"),
+             ("P", (0, (4, 2)))]
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(len(combos), len(evaluators), figsize=(3.0 * len(evaluators),
                                                                         2.4 * len(combos)),
@@ -223,7 +226,8 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
         for a, combo in enumerate(combos):
             for b, ev in enumerate(evaluators):
                 ax = axes[a, b]
-                for s, c in zip(series, colors, strict=True):
+                for n, (s, c) in enumerate(zip(series, colors, strict=True)):
+                    marker, ls = marks[n % len(marks)]
                     pts = []
                     for x in xs:
                         v = np.array(groups.get((ev, combo, *s, x), []), dtype=float)
@@ -234,7 +238,8 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
                         continue
                     p = np.array(pts)
                     ax.fill_between(p[:, 0], p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
-                    ax.plot(p[:, 0], p[:, 2], color=c, marker="o", ms=3, lw=1.2, label=names[s])
+                    ax.plot(p[:, 0], p[:, 2], color=c, marker=marker, ms=3.5, lw=1.2, ls=ls, label=names[s],
+                            markerfacecolor="none" if n % 2 else c)
                 if logx:
                     ax.set_xscale("log")
                 ax.set_xticks(xs, [f"{x:g}" for x in xs])
@@ -249,7 +254,8 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
                     title += "\n" + ", ".join(f"{k}={v}" for k, v in combo)
                 ax.set_title(title)
                 ax.grid(alpha=0.3, lw=0.5)
-        handles = [plt.Line2D([], [], color=c, marker="o", ms=3, lw=1.2) for c in colors]
+        handles = [plt.Line2D([], [], color=c, marker=marks[n % len(marks)][0], ls=marks[n % len(marks)][1], ms=3.5,
+                              lw=1.2, markerfacecolor="none" if n % 2 else c) for n, c in enumerate(colors)]
         fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
                    frameon=False, title="schedule (median,\ninterquartile band)")
         fig.tight_layout()
