@@ -16,7 +16,7 @@ PUBLIC = {"sensorsched", "sensorsched.interfaces", "sensorsched.problem", "senso
           "sensorsched.scenario", "sensorsched.intervals", "sensorsched.mobius", "sensorsched.profile",
           "sensorsched.kalman", "sensorsched.lp", "sensorsched.evaluate", "sensorsched.evaluation",
           "sensorsched.errors", "sensorsched.hookspecs", "sensorsched.testing", "sensorsched.record",
-          "sensorsched.geometry"}
+          "sensorsched.geometry", "sensorsched.api"}
 
 
 def _module_name(path: Path) -> str:

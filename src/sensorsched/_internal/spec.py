@@ -583,6 +583,9 @@ def load_spec(
         if "=" not in item:
             raise SpecError(f"expected KEY=VALUE, got {item!r}", source="--set")
         key, value = item.split("=", 1)
+        if key.strip() == "extends":
+            raise SpecError("extends is read before any --set applies: write it in the spec file",
+                            source=f"--set {item.strip()}")
         apply_override(raw, key.strip(), parse_value(value), source=f"--set {item.strip()}")
         applied[override_path(key.strip())] = item.strip()
         if key.strip().startswith("sweep.") or key.strip() == "sweep":
