@@ -78,12 +78,31 @@ def _table(name: str, rows: Sequence[Mapping[str, Any]], cols: Sequence[str]) ->
             f"<tbody>{''.join(body)}</tbody></table></div>")
 
 
+def caption(stem: str) -> str:
+    """What a figure of the report shows, from its file name."""
+    if stem.startswith("boxplot-"):
+        return (f"Box plots of {stem[len('boxplot-'):]} per sweep point and schedule, a panel per evaluator "
+                "(normalised where the objective has a reference; unbounded results counted above the panel).")
+    if stem.startswith("sweep-"):
+        norm = stem.endswith("-normalised")
+        return (f"{stem}: the median against the swept key, with the interquartile band over trials and initial "
+                f"positions, a line per schedule{' (normalised)' if norm else ''}.")
+    if stem == "timeseries":
+        return "The objectives against time from the first initial position; the steady-state window shaded."
+    if stem.startswith("scenario"):
+        return ("The scenario of the first trial" + (f" of {stem[len('scenario-'):]}" if "-" in stem else "")
+                + ": the path coloured by speed, the sensing regions, the points with their W, the footprint at "
+                "the start; a panel per schedule.")
+    return stem
+
+
 def _figure(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     mime = "image/svg+xml" if path.suffix == ".svg" else "image/png"
     name = html.escape(path.stem)
-    return (f'<figure id="fig-{name}"><img src="data:{mime};base64,{data}" alt="{name}">'
-            f"<figcaption>{name} (files: {name}.png, .svg, .pdf)</figcaption></figure>")
+    files = " ".join(f'<a href="{html.escape(path.stem)}.{ext}">{ext.upper()}</a>' for ext in ("png", "svg", "pdf"))
+    return (f'<figure id="fig-{name}"><img src="data:{mime};base64,{data}" alt="{html.escape(caption(path.stem))}">'
+            f"<figcaption>{html.escape(caption(path.stem))} Files: {files}</figcaption></figure>")
 
 
 def page(*, title: str, meta: Sequence[str], notes: Sequence[str],
