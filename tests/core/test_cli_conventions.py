@@ -56,7 +56,8 @@ def test_every_documented_set_form_sets_a_sweep(form):
 def test_extends_merges_mappings_and_replaces_lists(tmp_path):
     (tmp_path / "base.yaml").write_text(CONSTANT.read_text())
     (tmp_path / "child.yaml").write_text(
-        "extends: base.yaml\nname: child\nscenario:\n  vehicle: {v_max: 12.0}\nevaluation:\n  initial_positions: [3.0]\n")
+        "extends: base.yaml\nname: child\nscenario:\n  vehicle: {v_max: 12.0}\n"
+        "evaluation:\n  initial_positions: [3.0]\n")
     child = load_spec(tmp_path / "child.yaml")
     base = load_spec(CONSTANT)
     assert child.name == "child" and child.scenario.vehicle.v_max == 12.0
