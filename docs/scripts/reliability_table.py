@@ -93,6 +93,7 @@ ARG_CASES = [
     ("--set without '='", ["run", "SPEC", "--set", "vehicle.v_max"]),
     ("--set of an out-of-range index", ["run", "SPEC", "--set", "schedulers[3].segments=5"]),
     ("--trials 0", ["run", "SPEC", "--trials", "0"]),
+    ("--workers -1", ["run", "SPEC", "--workers", "-1"]),
     ("spec file that does not exist", ["run", "missing.yaml"]),
     ("results directory of another spec", ["run", "SPEC", "--out", "out", "--set", "seed=99"]),
     ("--set value out of range (blamed on --set)", ["run", "SPEC", "--set", "vehicle.v_max=-1"]),

@@ -103,3 +103,18 @@ def test_each_objective_is_normalised_to_a_label_with_a_bound_on_it():
     assert by_c["trace"].kind == "value"
     with pytest.raises(sensorsched.ResultsError, match="did you mean 'c'"):
         references(rows, "cc")
+
+
+def test_a_bug_is_one_line_and_minus_v_shows_its_traceback(monkeypatch, capsys):
+    from sensorsched._internal import cli
+
+    def broken(a):
+        raise RuntimeError("something inside broke")
+
+    monkeypatch.setattr(cli, "_cmd_plugins", broken)
+    assert main(["plugins"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.splitlines() == ["error: internal error: RuntimeError: something inside broke (run again with -v for "
+                                "the traceback, and please report it)"]
+    with pytest.raises(RuntimeError):
+        main(["plugins", "-v"])

@@ -95,6 +95,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
 
     if a.trials is not None and a.trials < 1:
         raise SensorschedError("--trials: must be >= 1")
+    if a.workers is not None and a.workers < 1:
+        raise SensorschedError("--workers: must be >= 1")
     from .resolve import resolve
 
     spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
@@ -252,6 +254,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted: finished trials are stored; run the same command again to resume", file=sys.stderr)
         return 130
+    except Exception as e:  # a bug, not bad input: one line, the traceback with -v
+        if args.verbosity > 0:
+            raise
+        text = str(e).strip().splitlines()
+        print(f"error: internal error: {type(e).__name__}: {text[0] if text else 'no message'} (run again with -v "
+              "for the traceback, and please report it)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

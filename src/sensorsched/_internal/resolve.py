@@ -85,6 +85,10 @@ def _instantiate(cls: type[Component], params: Mapping[str, Any], *, source: str
         raise SpecError(e.message, source=source, field=f"{field}.{e.field}") from None
     except (ValueError, TypeError) as e:
         raise SpecError(str(e).splitlines()[0], source=source, field=field) from None
+    except Exception as e:  # a bug in the component's own checks: still one line naming the field
+        text = str(e).strip().splitlines()
+        raise SpecError(f"{cls.name} raised {type(e).__name__}: {text[0] if text else 'no message'}",
+                        source=source, field=field) from None
     return obj
 
 
