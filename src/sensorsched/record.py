@@ -9,11 +9,17 @@ file back into :class:`TrialRecord` objects (validated, each error naming the fi
 Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number is written as null (for
 ``bound`` and ``point_peaks`` that means "none" or "infinite"); later schema versions add keys and never
 rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema``, each
-schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2, null when unlimited)
-the process's drift ``A`` (N numbers or an N x N matrix per second; absent for the random walk, A = 0)
-and, for a schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2
-linear in theta between knots) and ``bound_planned`` (the plan's bound without the limits); such a
-schedule's ``cycle_time`` and ``bound`` are those of the trajectory.
+schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2, null when unlimited),
+the process's drift ``A`` (N numbers or an N x N matrix per second; absent for the random walk, A = 0),
+``path_lengths`` and each point's ``intervals_by_vehicle`` (one entry per vehicle of a team, the first
+equal to ``path_length`` and ``intervals``), each schedule's ``vehicles`` (per vehicle its ``alpha``,
+``start`` (m, relative to the run's initial position) and ``trajectory`` where it has one) and, for a
+schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2 linear in
+theta between knots) and ``bound_planned`` (the plan's bound without the limits); such a schedule's
+``cycle_time`` and ``bound`` are those of the trajectory. ``failures`` (present only when a schedule of
+the trial could not be planned or evaluated) lists each failure as {scheduler, plan_objective, stage,
+kind, message} (and ``evaluator`` for the evaluate stage); each has a row with an ``error`` in
+results.csv.
 """
 
 from __future__ import annotations
@@ -38,7 +44,7 @@ from .schedule import Schedule, VehiclePlan
 from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
-           "PointRecord", "read_records", "parse_record", "json_schema", "jsonable"]
+           "PointRecord", "FailureRecord", "read_records", "parse_record", "json_schema", "jsonable"]
 
 SCHEMA_VERSION = 2
 
@@ -232,6 +238,18 @@ class ScheduleRecord(_Model):
         return Schedule.team(plans)
 
 
+class FailureRecord(_Model):
+    """A schedule of the trial that could not be planned (``stage`` plan) or evaluated (``evaluate``):
+    the scheduler ``label``, its planning objective, the error's class name and one-line message."""
+
+    scheduler: str
+    plan_objective: str
+    stage: str
+    kind: str
+    message: str
+    evaluator: str | None = None
+
+
 class TrialRecord(_Model):
     """One trial: its problem, the evaluation's settings and its schedules."""
 
@@ -253,6 +271,7 @@ class TrialRecord(_Model):
     path_lengths: list[float] | None = None
     vehicle_limits: list[LimitsRecord] | None = None
     series: list[dict[str, Any]] | None = None
+    failures: list[FailureRecord] = Field(default_factory=list)
     schema_version: int = Field(default=1, alias="schema")
 
     @property

@@ -8,10 +8,11 @@ own seed, so results do not depend on the executor or on the order in which tria
 from __future__ import annotations
 
 import atexit
+import datetime as _dt
 import json
+import logging
 import os
 import sys
-import tempfile
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
@@ -26,16 +27,22 @@ from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import ResultStore
 from .spec import Spec, load_spec
-from .trial import TrialFailure, experiment_payload, run_chunk
+from .trial import Failure, TrialFailure, TrialOutput, experiment_payload, run_chunk
 
-__all__ = ["run", "Results", "run_file"]
+__all__ = ["run", "Results", "run_file", "default_out", "ERRORS_LOG"]
+
+log = logging.getLogger("sensorsched")
+#: the file of a run directory that keeps the tracebacks of plugin errors
+ERRORS_LOG = "errors.log"
 
 
 @dataclass
 class Results:
     """Rows of results.csv and records of trials.jsonl of a finished run, with the directory they live in.
 
-    ``record_texts`` are the lines of trials.jsonl; ``records`` decodes them on first use.
+    ``record_texts`` are the lines of trials.jsonl; ``records`` decodes them on first use. In a notebook a
+    Results shows its summary table; :meth:`to_pandas` gives the rows as a DataFrame with a numeric
+    column per swept key; :meth:`report` writes the report. :meth:`load` reads a results directory.
     """
 
     spec: Spec
@@ -44,24 +51,102 @@ class Results:
     directory: Path | None = None
     warnings: list[str] = field(default_factory=list)
 
+    @classmethod
+    def load(cls, directory: str | os.PathLike[str]) -> Results:
+        """The results of a directory written by ``sensorsched run`` (results.csv, trials.jsonl and the
+        resolved spec)."""
+        import yaml
+
+        from .report import check_run_directory
+        from .results import read_results_csv
+
+        d = check_run_directory(Path(directory))
+        doc = yaml.safe_load((d / "spec.resolved.yaml").read_text()) if (d / "spec.resolved.yaml").exists() else {}
+        if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
+            raise SensorschedError(f"{d}: spec.resolved.yaml holds no resolved spec")
+        from .spec import parse_spec
+
+        spec = parse_spec(doc["spec"], source=str(d / "spec.resolved.yaml"))
+        texts = [ln for ln in (d / "trials.jsonl").read_text(encoding="utf-8").splitlines() if ln.strip()]
+        return cls(spec, read_results_csv(d / "results.csv"), texts, d)
+
     @cached_property
     def records(self) -> list[TrialRecord]:
         """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
         return [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
 
+    @property
+    def failures(self) -> list[dict[str, Any]]:
+        """The failure rows (a schedule that could not be planned or evaluated; ``error`` holds why)."""
+        return [r for r in self.rows if r.get("error")]
+
+    def sweep_values(self) -> dict[str, dict[str, Any]]:
+        """The value of every swept key at each sweep point, by the sweep label of the ``sweep`` column."""
+        from .spec import sweep_overrides
+
+        return {label: dict(settings) for label, settings in sweep_overrides(self.spec)} if self.spec.sweep else {}
+
     def to_pandas(self) -> Any:
-        """The results table as a pandas DataFrame (one row per result)."""
+        """The results table as a pandas DataFrame: one row per result, the columns of results.csv, and
+        after ``sweep`` one column per swept key holding its value (numeric where the values are numbers),
+        named by the key (``vehicle.v_max``)."""
         import pandas as pd
 
-        return pd.DataFrame(self.rows)
+        from .results import all_columns
+
+        df = pd.DataFrame(self.rows, columns=all_columns(self.rows))
+        values = self.sweep_values()
+        at = 1
+        for key in self.spec.sweep:
+            name = key if key not in df.columns else f"sweep.{key}"
+            col = df["sweep"].map(lambda label, k=key: values.get(label, {}).get(k))
+            if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values_of(values, key)):
+                col = pd.to_numeric(col)
+            df.insert(at, name, col)
+            at += 1
+        for c in ("value", "bound", "cycle_time", "initial_position"):
+            df[c] = pd.to_numeric(df[c])
+        return df
+
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """The summary table (:func:`sensorsched._internal.report.summarise`) as a list of rows."""
+        from .report import summarise
+
+        return summarise(self.rows)
 
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
-        from .report import normalise, reference_label, summary_text
+        from .report import normalise, summary_text
 
         rows = [dict(r) for r in self.rows]
-        normalise(rows, self.records, reference_label(self.records))
-        return summary_text(rows)
+        return summary_text(rows, normalise(rows, self.records, None))
+
+    def report(self, *, normalise_by: str | None = None) -> Path:
+        """Write the report into ``DIRECTORY/report`` and return the path of its ``index.html``."""
+        if self.directory is None:
+            raise SensorschedError("this Results has no directory to write a report into")
+        from .report import write_report
+
+        return Path(write_report(self.directory, normalise_by=normalise_by)["directory"]) / "index.html"
+
+    def __repr__(self) -> str:
+        trials = len(self.record_texts)
+        fails = len(self.failures)
+        return (f"<Results {self.spec.name!r}: {len(self.rows)} rows, {trials} trial record(s)"
+                + (f", {fails} failure(s)" if fails else "") + f", in {self.directory}>")
+
+    def _repr_html_(self) -> str:
+        import html as _html
+
+        from .report.html import _table
+        from .report.tables import VALUE_COLUMNS
+
+        head = _html.escape(repr(self))
+        return f"<p>{head}</p>" + _table("summary", self.summary_rows(), VALUE_COLUMNS)
+
+
+def values_of(values: dict[str, dict[str, Any]], key: str) -> list[Any]:
+    return [v.get(key) for v in values.values()]
 
 
 #: below this many trials to run, the ``processes`` executor runs them in this process instead
@@ -159,6 +244,36 @@ def _progress(total: int, initial: int, enabled: bool | None) -> Any:
     return _Bar(total=total, initial=initial, unit="trial", dynamic_ncols=True, file=sys.stderr)
 
 
+def default_out(name: str, root: str | os.PathLike[str] = "runs") -> Path:
+    """The default results directory of a run: ``runs/NAME/TIMESTAMP`` (UTC, to the second; a suffix
+    ``-2``, ``-3``, ... when that directory exists already)."""
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "experiment"
+    base = Path(root) / safe / stamp
+    out, k = base, 1
+    while out.exists():
+        k += 1
+        out = base.with_name(f"{stamp}-{k}")
+    return out
+
+
+def _failure_line(source: str, label: str, trial: int, f: Failure) -> str:
+    who = f" scheduler {f.scheduler!r}" if f.scheduler else ""
+    planned = f" (planned for {f.plan_objective})" if f.plan_objective else ""
+    ev = f" evaluator {f.evaluator!r}" if f.evaluator else ""
+    return f"{source}: sweep {label!r} trial {trial}{who}{planned}{ev}: {f.message}"
+
+
+def _log_failures(directory: Path, lines: list[tuple[str, Failure]]) -> None:
+    """Append the failures (with the tracebacks of plugin errors) to ``DIR/errors.log``."""
+    with open(directory / ERRORS_LOG, "a", encoding="utf-8") as fh:
+        for line, f in lines:
+            fh.write(f"{_dt.datetime.now(_dt.UTC).isoformat(timespec='seconds')} {f.stage} failure: {line}\n")
+            if f.traceback:
+                fh.write(f.traceback.rstrip("\n") + "\n")
+            fh.write("\n")
+
+
 def run(
     spec: Spec | Experiment,
     *,
@@ -172,19 +287,20 @@ def run(
     """Run every trial of every sweep point of ``spec`` (a Spec, resolved here, or an Experiment) and
     export the results.
 
-    ``out`` is the results directory (a temporary one when None). A directory that holds a partial run
-    of the same spec is resumed: only the missing trials run. Returns the exported :class:`Results`.
+    ``out`` is the results directory (default :func:`default_out`: ``runs/NAME/TIMESTAMP``). A directory
+    that holds results of the same spec is resumed: only the missing trials run, and a spec with more
+    trials than the directory holds adds them (trial t does not depend on the trial count). A schedule
+    that cannot be planned or evaluated becomes a failure row (``on_error: record``, logged on the
+    ``sensorsched`` logger and in ``DIR/errors.log``) or stops the run (``on_error: stop``).
+    Returns the exported :class:`Results`.
     """
     registry = get_registry()
     experiment = spec if isinstance(spec, Experiment) else resolve(spec, registry, source)
     spec = experiment.spec
     source = experiment.source
     spec_json = spec.model_dump(mode="json")
-    digest = experiment.digest
-    tmp = None
-    if out is None:
-        tmp = tempfile.TemporaryDirectory(prefix="sensorsched-")
-        out = tmp.name
+    digest = spec.store_digest()
+    out = Path(out) if out is not None else default_out(spec.name)
     store = ResultStore(out, digest, spec.name)
     from .provenance import write_resolved_spec
 
@@ -199,6 +315,11 @@ def run(
     chunks = _chunks(todo, n_workers)
     bar = _progress(len(tasks), len(tasks) - len(todo), progress)
     labels = {p.index: p.label for p in experiment.points}
+    stop = spec.on_error == "stop"
+    # failure lines wait until some trial has results: a run in which every trial fails ends with one error
+    pending: list[str] = []
+    any_result = bool(done)
+    first_failure: tuple[Failure, str] | None = None
     pool: Any = None
     client: Any = None
     try:
@@ -219,14 +340,38 @@ def run(
         for chunk in stream:
             finished = []
             failure: SensorschedError | None = None
+            failed: list[tuple[str, Failure]] = []
             for s, t, output in chunk:
                 if isinstance(output, TrialFailure):
                     if failure is None:
                         err = output.error()
                         failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.message}")
                     continue
+                assert isinstance(output, TrialOutput)
+                lines = [(_failure_line(source, labels[s], t, f), f) for f in output.failures]
+                failed += lines
+                if stop and output.failures:
+                    if failure is None:
+                        err = output.failures[0].error()
+                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.failures[0].message}")
+                    continue
+                for line, f in lines:
+                    first_failure = first_failure or (f, line)
+                    pending.append(f"failed: {line}" + (f" (traceback in {Path(out) / ERRORS_LOG})"
+                                                        if f.traceback else ""))
+                if len(json.loads(output.rows_json)) > len(output.failures):
+                    any_result = True
+                for _, f in lines:
+                    if f.traceback:
+                        log.debug("%s", f.traceback.rstrip())
+                if any_result:
+                    for text in pending:
+                        log.warning("%s", text)
+                    pending.clear()
                 finished.append((s, t, output.rows_json, output.record_json))
             store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
+            if failed:
+                _log_failures(Path(out), failed)
             for s, t, rows_json, _ in finished if observed else ():
                 rows = json.loads(rows_json)
                 if on_trial is not None:
@@ -235,6 +380,8 @@ def run(
             if bar is not None:
                 bar.update(len(finished))
             if failure is not None:
+                if any(f.traceback for _, f in failed):
+                    failure = type(failure)(f"{failure} (traceback in {Path(out) / ERRORS_LOG})")
                 raise failure
     except BrokenExecutor as e:
         _drop_pool(cancel=True)
@@ -250,15 +397,18 @@ def run(
             _drop_pool(cancel=True)  # an interrupted or failed run leaves no workers behind
         if client is not None:
             client.close()
-    rows, texts = store.export()
+    if not any_result and first_failure is not None:
+        store.close()
+        f, line = first_failure
+        err = f.error()
+        n = len(tasks)
+        raise type(err)(line if n == 1 else f"{line} (and every other of the {n} trials failed: no results)")
+    rows, texts = store.export(keep=set(tasks))
     store.close()
     notes = _window_notes(spec, rows)
     for note in notes:
         warnings.warn(note, stacklevel=2)
-    res = Results(spec, rows, texts, None if tmp else Path(out), notes)
-    if tmp is not None:
-        tmp.cleanup()
-    return res
+    return Results(spec, rows, texts, Path(out), notes)
 
 
 def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
@@ -267,7 +417,7 @@ def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
     w = spec.evaluation.window
     short: dict[tuple[str, int, str, str], None] = {}  # one entry per schedule, in table order
     for r in rows:
-        if r["evaluator"] == "simulate" and w < 2 * r["cycle_time"]:
+        if r["evaluator"] == "simulate" and r["cycle_time"] is not None and w < 2 * r["cycle_time"]:
             short[(r["sweep"], r["trial"], r["scheduler"], r["plan_objective"])] = None
     if not short:
         return []

@@ -183,7 +183,7 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
     spec_file, trials_file = results_dir / "spec.resolved.yaml", results_dir / "trials.jsonl"
     for f in (spec_file, trials_file):
         if not f.exists():
-            raise ResultsError(f"{results_dir}: no {f.name} (is this a finished `sensorsched run` directory? "
+            raise ResultsError(f"{results_dir}: no {f.name} (is this a finished sensorsched run directory? "
                                "rerun the same command to finish and export it)")
     doc = yaml.safe_load(spec_file.read_text())
     if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
@@ -218,6 +218,8 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
         if not (math.isfinite(value) and value > 0):
             raise SensorschedError(f"export: {name} must be a positive length in m, got {value}")
     rd = FsPath(results_dir)
+    if not rd.is_dir():
+        raise ResultsError(f"{rd}: no such results directory")
     spec_doc, records = _read(rd)
     points = _points_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
     dest = FsPath(out) if out is not None else rd / "export"
