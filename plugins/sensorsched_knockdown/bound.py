@@ -32,6 +32,7 @@ from typing import Protocol
 import numpy as np
 
 from sensorsched import ceil_samples, mobius
+from sensorsched.discretise import exprel
 
 from .gap import GAP_CONVENTIONS, Gap, GapConvention, gap_convention
 
@@ -74,14 +75,30 @@ def _power(m: np.ndarray, e: np.ndarray) -> np.ndarray:
     return result
 
 
-def _cycle(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarray, after: np.ndarray) -> np.ndarray:
-    """M = G(after W) U (G(step W) U)^(d - 1), rescaled, stacked (4,) + broadcast shape."""
-    W, V, d, step, after = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (W, V, dwell, step, after)))
+def _grow(m: np.ndarray, s: np.ndarray, W: np.ndarray, a: np.ndarray | None) -> np.ndarray:
+    """The map m followed by s seconds of growth: p + s W for the random walk, else the affine
+    e^{2 a s} p + W s exprel(2 a s) of a point with drift a (:mod:`sensorsched.discretise`)."""
+    if a is None:
+        return mobius.then_grow(m, s * W)
+    x = 2.0 * a * s
+    return mobius.then_affine(m, np.exp(x), W * s * exprel(x))
+
+
+def _cycle(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarray, after: np.ndarray,
+           a: np.ndarray | None = None) -> np.ndarray:
+    """M = G(after) U (G(step) U)^(d - 1), rescaled, stacked (4,) + broadcast shape; G the growth of the
+    random walk, or with a drift ``a`` (per second) the affine map of the point's own dynamics."""
+    arrays = [np.asarray(x, dtype=float) for x in (W, V, dwell, step, after)]
+    if a is not None:
+        arrays.append(np.asarray(a, dtype=float))
+    b = np.broadcast_arrays(*arrays)
+    W, V, d, step, after = b[:5]
+    aa = b[5] if a is not None else None
     e = np.rint(d).astype(np.int64) - 1
     if np.any(e < 0):
         raise ValueError("dwell counts must be >= 1")
-    series = _power(mobius.rescale(mobius.then_grow(mobius.update(V), step * W)), e)  # (G(step W) U)^(d-1)
-    return mobius.rescale(mobius.then_grow(mobius.then_update(series, 1.0 / V), after * W))
+    series = _power(mobius.rescale(_grow(mobius.update(V), step, W, aa)), e)  # (G(step) U)^(d-1)
+    return mobius.rescale(_grow(mobius.then_update(series, 1.0 / V), after, W, aa))
 
 
 def cycle_matrix(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarray,
@@ -95,7 +112,8 @@ def cycle_matrix(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, step: np.ndarr
 
 
 def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: np.ndarray | int, rate: float,
-                      gap: str | Gap = "corrected", *, clamp: bool = False) -> np.ndarray:
+                      gap: str | Gap = "corrected", *, clamp: bool = False,
+                      drift: np.ndarray | None = None) -> np.ndarray:
     """Worst-case peak variance lambda_i given ceil(T rate) = ``samples``; broadcast over all inputs.
 
     Parameters
@@ -112,6 +130,11 @@ def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: 
         extended by its value there, which for ``corrected`` is the peak under continuous sampling. The
         extension stays non-increasing in d_i and non-decreasing in ``samples``, which the greedy's end
         condition relies on.
+    drift : array or None
+        a_i, the points' own drift per second (x_i' = a_i x_i + w_i; None or 0: the random walk). The
+        growth over s seconds is then p -> e^{2 a s} p + W s exprel(2 a s), still a linear-fractional
+        map; longer gaps still give larger peaks (the variance stays below the stationary W / (-2 a) of a
+        stable point), so the same worst case (d_i observations, then the longest gap) bounds it.
 
     Returns
     -------
@@ -121,7 +144,9 @@ def peak_from_samples(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, samples: 
     if clamp:
         dwell = g.clamp(np.asarray(dwell), np.asarray(samples), rate)
     step, after = gap_times(samples, dwell, rate, g)
-    return mobius.fixed_point(_cycle(W, V, dwell, step, after))
+    if drift is not None and not np.any(drift):
+        drift = None
+    return mobius.fixed_point(_cycle(W, V, dwell, step, after, drift))
 
 
 def worst_case_peak(W: np.ndarray, V: np.ndarray, dwell: np.ndarray, cycle_time: float | np.ndarray,
@@ -190,18 +215,22 @@ class Peaks:
         Sampling rate in Hz.
     gap : Gap
         Gap convention.
+    drift : (N,) or None
+        The points' own drift per second (None: the random walk).
     """
 
     W: np.ndarray
     V: np.ndarray
     rate: float
     gap: Gap
+    drift: np.ndarray | None = None
 
     def __call__(self, dwell: np.ndarray, samples: np.ndarray | int, idx: np.ndarray | None = None, *,
                  clamp: bool = False) -> np.ndarray:
         """lambda of points ``idx`` (default all) for ``dwell`` and ``samples`` (broadcast together)."""
         W, V = (self.W, self.V) if idx is None else (self.W[idx], self.V[idx])
-        return peak_from_samples(W, V, dwell, samples, self.rate, self.gap, clamp=clamp)
+        a = self.drift if self.drift is None or idx is None else self.drift[idx]
+        return peak_from_samples(W, V, dwell, samples, self.rate, self.gap, clamp=clamp, drift=a)
 
     def after_moves(self, dwell: np.ndarray, movers: np.ndarray, samples: np.ndarray) -> np.ndarray:
         """Peaks after one more observation of each of ``movers`` (one row each, at ``samples``)."""

@@ -180,7 +180,7 @@ def cannot_beat_budget(peaks: PeakOracle, dwell: np.ndarray, capacity: np.ndarra
     rate = cycle.rate
     T = float(cycle(dwell))
     c0 = int(ceil_samples(T, rate))
-    own = np.maximum(cycle.crossing, dwell / rate)
+    own = cycle.own(dwell)  # each point's term of the cycle time, at least d_i / rate
     rest = (T - own)[active]  # s, cycle time of everything but point i (others at their current dwell)
     da, capa = dwell[active], capacity[active]
     c_hi = max(int(np.max(capa + np.ceil(rate * rest))) + 1, c0)

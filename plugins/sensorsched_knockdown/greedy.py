@@ -123,12 +123,11 @@ class DecreaseRule:
 
     def choose(self, dwell: np.ndarray, peaks: np.ndarray, cycle_time: float) -> int | None:
         """The best admissible move (lowest index on ties); None when every active point is at capacity."""
-        act, cross, rate = self.active, self.cycle.crossing, self.cycle.rate
+        act, rate = self.active, self.cycle.rate
         movers = act[dwell[act] < self.capacity[act]]
         if movers.size == 0:
             return None
-        own = np.maximum(cross, dwell / rate)  # each point's term of Eq. 18, s
-        T = cycle_time - own[movers] + np.maximum(cross[movers], (dwell[movers] + 1) / rate)
+        T = self.cycle.moved_times(dwell, movers, cycle_time)
         after = self.peaks.after_moves(dwell, movers, ceil_samples(T, rate))
         return int(movers[np.argmin(self.objective(after[:, act]))])
 
@@ -199,6 +198,7 @@ def greedy_knockdown(
     end: Literal["safe", "exhaust"] = "safe",
     max_steps: int = 1_000_000,
     accelerate: bool = True,
+    drift: np.ndarray | None = None,
 ) -> GreedyResult:
     """Greedy Knockdown dwell counts.
 
@@ -225,7 +225,11 @@ def greedy_knockdown(
     max_steps : int
         Hard limit on the number of steps.
     accelerate : bool
-        True (default): the accelerator (:mod:`.accel`); False: the readable pieces. Same result.
+        True (default): the accelerator (:mod:`.accel`); False: the readable pieces. Same result. The
+        accelerator covers the paper's model (Eq. 18, the random walk); with another cycle model (braking,
+        a team's pass period) or a ``drift`` the readable pieces run.
+    drift : (N,) or None
+        The points' own drift per second (a diagonal A; None: the random walk), for the peaks.
     """
     W = np.asarray(W, dtype=float)
     V = np.asarray(V, dtype=float)
@@ -236,19 +240,21 @@ def greedy_knockdown(
     if end == "safe" and max_depth is None and not g.safe_end:
         raise ValueError(f"the safe end condition is proved for the corrected and published-2019 gaps, not "
                          f"{g.name!r}; give max_depth or end='exhaust'")
+    if drift is not None and not np.any(drift):
+        drift = None
     act = np.flatnonzero(W > 0)
     if act.size == 0:
         d = np.ones(W.size, dtype=np.int64)
         T = float(cycle(d))
-        lam = peak_from_samples(W, V, d, ceil_samples(T, cycle.rate), cycle.rate, g)
+        lam = peak_from_samples(W, V, d, ceil_samples(T, cycle.rate), cycle.rate, g, drift=drift)
         return GreedyResult(d, lam, 0.0, T, 0, np.zeros(1), "trivial")
     objective = reduce if reduce is not None else _largest
-    if accelerate:
+    if accelerate and drift is None and cycle.eq18:
         from . import accel  # (the accelerator builds on this module)
 
         return accel.greedy(W, V, cycle, cap, act, rule=rule, objective=objective, default=reduce is None,
                             gap=g, max_depth=max_depth, end=end, max_steps=max_steps)
-    peaks = Peaks(W, V, cycle.rate, g)
+    peaks = Peaks(W, V, cycle.rate, g, drift)
     if rule == "max":
         def cannot_beat(d: np.ndarray, best: float) -> bool:
             return cannot_beat_max(peaks, d, cap, act, cycle, best)

@@ -8,10 +8,14 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
+from sensorsched.intervals import pieces
 from sensorsched.lp import min_time_profile, region_capacity
+from sensorsched.profile import pad_to
+from sensorsched.team import independent, spread
+from sensorsched.trajectory import Trajectory, free_stretches, limit, slow_to
 
 from .bound import PeakOracle, Peaks
-from .cycle import CycleModel, samples_per_cycle
+from .cycle import BrakingCycle, CycleModel, PassCycle, samples_per_cycle
 from .gap import gap_convention
 from .greedy import GreedyResult, Rule, greedy_knockdown, v_min_capacity
 
@@ -52,6 +56,18 @@ class Knockdown(Scheduler):
         True (default): the greedy runs on the accelerator (:mod:`sensorsched_knockdown.accel`); False: on
         the readable implementation of Algorithm 1 and Eq. 17 (:mod:`sensorsched_knockdown.greedy`,
         :mod:`sensorsched_knockdown.bound`), much slower. Both give the same schedule, bit for bit.
+    plan_limits : bool
+        With an acceleration limit (``vehicle.a_max``): True (default) plans with the braking into and out
+        of every dwell in the greedy's cycle time (:class:`~sensorsched_knockdown.cycle.BrakingCycle`);
+        False plans as without the limit. Either way the plan is flown as the fastest trajectory within
+        the limit, and the bound is recomputed for its longer cycle (``bound``; the plan's own is
+        ``bound_planned``).
+
+    A drift (a diagonal A: points that forget, x_i' = a_i x_i + w_i) enters the bound through each point's
+    growth p -> e^{2 a s} p + W s exprel(2 a s) (:mod:`sensorsched_knockdown.bound`). A team of identical
+    vehicles on one path is planned for the time between passes, T / K, and flies the plan T / K apart
+    (the cycle padded so that passes are whole sampling periods apart, where the bound is tight); a team
+    on different paths gets one plan per vehicle on the points it sees.
 
     Points whose sensing region is not a single interval are refused: the bound assumes one series of
     observations per cycle. With a full W the plan uses its diagonal; ``point_bounds`` then bound the
@@ -64,6 +80,8 @@ class Knockdown(Scheduler):
     gap: Literal["corrected", "published-2019"] = "corrected"
     max_depth: int | None = None
     accelerate: bool = True
+    plan_limits: bool = True
+    teams: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -77,6 +95,8 @@ class Knockdown(Scheduler):
             raise ParameterError("max_depth", f"must be a whole number >= 1 or null, got {self.max_depth!r}")
         if not isinstance(self.accelerate, bool):
             raise ParameterError("accelerate", f"must be true or false, got {self.accelerate!r}")
+        if not isinstance(self.plan_limits, bool):
+            raise ParameterError("plan_limits", f"must be true or false, got {self.plan_limits!r}")
 
     # --- pieces, public so that tests and studies can reuse them ---------------------------------------
     def check(self, problem: Problem) -> None:
@@ -99,8 +119,29 @@ class Knockdown(Scheduler):
                                 f"takes less than one sampling period even at v_min = {problem.v_min:g} m/s")
         return cap
 
-    def dwell(self, problem: Problem, objective: Objective) -> GreedyResult:
-        """Greedy Knockdown dwell counts for ``objective``."""
+    def drift(self, problem: Problem) -> np.ndarray | None:
+        """The points' own drift (a diagonal A, per second), None for the random walk; refuses what the
+        bound does not cover (a drift that couples points, or a drift with a published gap)."""
+        if problem.random_walk:
+            return None
+        if not problem.drift_diagonal:
+            raise PlanningError("knockdown: the drift A couples points (it is not diagonal); the bound needs each "
+                                "point's own dynamics: use periodic-riccati")
+        if self.gap != "corrected":
+            raise PlanningError(f"knockdown: the {self.gap} gap convention is the random walk's; with a drift "
+                                "use gap: corrected")
+        return problem.A_diag
+
+    def cycle_model(self, problem: Problem, vehicles: int = 1) -> CycleModel:
+        """The greedy's cycle time: Eq. 18, with the braking of every dwell under an acceleration limit
+        (``plan_limits``), and for a team of identical vehicles the time between passes."""
+        a_max = problem.a_max
+        base = (BrakingCycle.braking(problem, a_max) if a_max is not None and self.plan_limits
+                else CycleModel.of(problem))
+        return base if vehicles == 1 else PassCycle.of_team(base, vehicles)
+
+    def dwell(self, problem: Problem, objective: Objective, vehicles: int = 1) -> GreedyResult:
+        """Greedy Knockdown dwell counts for ``objective`` (for a team of ``vehicles`` identical ones)."""
         rule: Rule
         if objective.name == "spectral-radius":
             rule, reduce = "max", None
@@ -109,28 +150,80 @@ class Knockdown(Scheduler):
         else:
             raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs "
                                 "a monotone objective of the per-point peaks")
-        return greedy_knockdown(problem.W_diag, problem.V, CycleModel.of(problem), self.capacity(problem),
-                                rule=rule, reduce=reduce, gap=self.gap, max_depth=self.max_depth,
-                                accelerate=self.accelerate)
+        return greedy_knockdown(problem.W_diag, problem.V, self.cycle_model(problem, vehicles),
+                                self.capacity(problem), rule=rule, reduce=reduce, gap=self.gap,
+                                max_depth=self.max_depth, accelerate=self.accelerate, drift=self.drift(problem))
 
     def point_bounds(self, problem: Problem, dwell: np.ndarray, cycle_time: float,
                      oracle: PeakOracle | None = None) -> np.ndarray:
-        """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s); (N,).
+        """Worst-case peak of every point for ``dwell`` and the realised ``cycle_time`` (s; for a team the
+        time between passes); (N,).
 
         ``oracle``: the greedy's peaks of these points (:attr:`GreedyResult.oracle`), if at hand: the same
         numbers, faster; it must cover ``dwell`` (the greedy's covers the dwell counts it returns).
         """
         gap = gap_convention(self.gap)
         if oracle is None or oracle.gap != gap:
-            oracle = Peaks(problem.W_diag, problem.V, problem.rate, gap)
+            oracle = Peaks(problem.W_diag, problem.V, problem.rate, gap, self.drift(problem))
         return oracle(np.asarray(dwell), samples_per_cycle(float(cycle_time), problem.rate))
 
     # --- the Scheduler interface -------------------------------------------------------------------
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        if problem.team_size == 1:
+            return self._plan(problem, objective)
+        if problem.identical_vehicles:  # the pass period T / K (the docstring of .cycle.PassCycle)
+            return self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
+        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
+        plans = []
+        for v, (sub, _) in enumerate(subs):
+            try:
+                plans.append(self._plan(sub, objective))
+            except PlanningError as e:
+                raise PlanningError(f"knockdown (vehicle {v}): {e}") from None
+        return independent(problem, plans, [idx for _, idx in subs])
+
+    def _plan(self, problem: Problem, objective: Objective, vehicles: int = 1) -> Schedule:
+        """One vehicle's plan, or with ``vehicles`` > 1 the plan every vehicle of an identical team flies,
+        spaced T / K apart (the cycle padded so that the passes are whole sampling periods apart)."""
         self.check(problem)
-        g = self.dwell(problem, objective)
+        g = self.dwell(problem, objective, vehicles)
         alpha, info = min_time_profile(problem, g.dwell / problem.rate, self.segments, self.lp, self.solver)
         sched = Schedule.from_alpha(alpha, problem.length)
+        if problem.a_max is None and vehicles == 1:
+            return self._schedule(problem, objective, g, sched, info)
+        profile = sched.profile
+        flown: Any = profile if problem.a_max is None else limit(profile, problem.a_max)
+        if vehicles > 1:  # whole sampling periods between passes, where the bound is tight
+            passes = float(np.ceil(flown.cycle_time * problem.rate / vehicles * (1 - 1e-12)))
+            flown = _pad(problem, flown, vehicles * passes / problem.rate, self.segments)
+            if problem.a_max is None:
+                profile = flown
+        T = flown.cycle_time
+        peaks = self.point_bounds(problem, g.dwell, T / vehicles, g.oracle)
+        planned = self.point_bounds(problem, g.dwell, sched.cycle_time / vehicles, g.oracle)
+        diag = problem.diagonal
+        bounds = _bounds_of(peaks) if diag else {}
+        diagnostics: dict[str, Any] = {
+            "dwell": g.dwell.tolist(), "cycle_time": T, "cycle_time_planned": sched.cycle_time,
+            "cycle_time_model": g.cycle_time * vehicles, "samples_per_cycle": samples_per_cycle(T, problem.rate),
+            "bounds": bounds, "bound_planned": float(np.max(planned)), "lp": info["lp"], "solver": info["solver"],
+            "lp_nudges": info["nudges"], "plan_limits": self.plan_limits, "a_max": problem.a_max,
+            "vehicles": vehicles,
+            "greedy": {"rule": "max" if objective.name == "spectral-radius" else "decrease",
+                       "objective": objective.name, "steps": g.steps, "best_step": g.best_step,
+                       "stopped": g.stopped},
+            "gap": self.gap, "max_depth": self.max_depth,
+        }
+        if not diag:
+            diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound diagonal entries only"
+        one = Schedule(profile=profile, trajectory=flown if problem.a_max is not None else None,
+                       dwell=g.dwell.copy(), bounds=bounds, point_bounds=peaks, diagnostics=diagnostics,
+                       bounds_planned=_bounds_of(planned) if diag and problem.a_max is not None else {})
+        return one if vehicles == 1 else spread(one, vehicles)
+
+    def _schedule(self, problem: Problem, objective: Objective, g: GreedyResult, sched: Schedule,
+                  info: dict[str, Any]) -> Schedule:
+        """The paper's case (one vehicle, no acceleration limit): the plan is flown as planned."""
         T = sched.cycle_time
         samples = samples_per_cycle(T, problem.rate)
         if samples == samples_per_cycle(g.cycle_time, problem.rate):
@@ -159,3 +252,17 @@ class Knockdown(Scheduler):
             diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound diagonal entries only"
         return Schedule(profile=sched.profile, dwell=g.dwell.copy(), bounds=bounds, point_bounds=peaks,
                         diagnostics=diagnostics)
+
+
+def _pad(problem: Problem, flown: Any, target: float, segments: int) -> Any:
+    """``flown`` (a profile or a trajectory) slowed to ``target`` s outside every region."""
+    try:
+        if isinstance(flown, Trajectory):
+            a, b, _ = pieces(problem.intervals, problem.length)
+            free = free_stretches([list(zip(a.tolist(), b.tolist(), strict=True))], problem.length)
+            return slow_to(flown, target, free, problem.v_min, problem.a_max, problem.rate)
+        ov = problem.segment_overlaps(segments)
+        free_seg = np.bincount(ov.indices[ov.data > 0], minlength=segments) == 0
+        return pad_to(flown, target, free_seg, 1.0 / problem.v_min, problem.rate)
+    except ValueError as e:
+        raise PlanningError(f"knockdown: cannot space the team's passes by whole sampling periods: {e}") from None

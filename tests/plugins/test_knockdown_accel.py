@@ -55,8 +55,8 @@ def _recording(monkeypatch) -> list[GreedyResult]:
     seen: list[GreedyResult] = []
     dwell = Knockdown.dwell
 
-    def record(self, problem, objective):
-        seen.append(dwell(self, problem, objective))
+    def record(self, problem, objective, vehicles=1):
+        seen.append(dwell(self, problem, objective, vehicles))
         return seen[-1]
 
     monkeypatch.setattr(Knockdown, "dwell", record)
