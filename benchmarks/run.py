@@ -125,7 +125,7 @@ def case_paper(executor: str, repeats: int, start_method: str | None = None) -> 
         total = time.perf_counter() - t0
     from sensorsched import experiment
 
-    method = experiment._POOL[1]._mp_context.get_start_method() if experiment._POOL else "none (serial)"
+    method = experiment.pool_start_method() if experiment._POOL else "none (serial)"
     return {"seconds": total, "per_spec": per, "trials": trials, "start_method": method}
 
 

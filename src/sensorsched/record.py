@@ -24,12 +24,14 @@ results.csv.
 
 from __future__ import annotations
 
+import gzip
 import json
 import math
+import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import orjson
@@ -44,9 +46,15 @@ from .schedule import Schedule, VehiclePlan
 from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
-           "PointRecord", "FailureRecord", "read_records", "parse_record", "json_schema", "jsonable"]
+           "PointRecord", "FailureRecord", "read_records", "record_texts", "records_source", "parse_record",
+           "json_schema", "jsonable", "pack", "unpack", "RECORD_FILES"]
 
 SCHEMA_VERSION = 2
+#: the files a results directory keeps its records in, by the export's ``records`` form (``store``: none,
+#: the records are only in ``store.sqlite``)
+RECORD_FILES = {"jsonl": "trials.jsonl", "gz": "trials.jsonl.gz"}
+#: gzip level of a packed record (level 6 is 12 % smaller than 1 for 1.6 times the time, about 0.1 ms a trial)
+PACK_LEVEL = 6
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,6 +168,20 @@ def encode(record: Mapping[str, Any]) -> str:
     """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null; numpy
     scalars and arrays are written as the numbers they hold. Raises TypeError on anything else."""
     return orjson.dumps(record, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+
+
+def pack(text: str) -> bytes:
+    """A record's JSON line as the store keeps it: one gzip member of ``text`` and its newline (no time
+    stamp, so equal records pack equally); a sequence of them is a valid trials.jsonl.gz."""
+    return gzip.compress((text + "\n").encode(), compresslevel=PACK_LEVEL, mtime=0)
+
+
+def unpack(stored: str | bytes) -> str:
+    """The record's JSON text (no newline) from what the store holds: a :func:`pack` member, or the text
+    itself (stores written before records were packed)."""
+    if isinstance(stored, str):
+        return stored
+    return gzip.decompress(stored).decode().rstrip("\n")
 
 
 # --- reading -------------------------------------------------------------------------------------------
@@ -328,17 +350,84 @@ def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
         raise ResultsError(f"{where}: {loc}: {err['msg']}") from None
 
 
-def read_records(path: str | FsPath) -> Iterator[TrialRecord]:
-    """The records of a ``trials.jsonl`` file, in file order (blank lines skipped); errors name the line."""
+def records_source(path: str | FsPath) -> FsPath:
+    """Where the records of a results directory (or of a named trials.jsonl) are: ``trials.jsonl``, else
+    ``trials.jsonl.gz``, else the directory's ``store.sqlite`` (a run exported with ``--records store``).
+    Raises :class:`ResultsError` when there is none."""
     p = FsPath(path)
+    d, name = (p, "trials.jsonl") if p.is_dir() else (p.parent, p.name)
+    for c in [d / name] if name.endswith(".gz") else [d / name, d / f"{name}.gz"]:
+        if c.is_file():
+            return c
+    if _exported_to_store(d / "store.sqlite"):
+        return d / "store.sqlite"
+    raise ResultsError(f"{d / name}: cannot read (no such file, no trials.jsonl.gz, and no store.sqlite of a run "
+                       "exported with --records store)")
+
+
+def _exported_to_store(db: FsPath) -> bool:
+    """Whether ``db`` is the store of a run whose last export kept the records only there."""
+    if not db.is_file():
+        return False
     try:
-        f = open(p, encoding="utf-8")
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+        try:
+            row = con.execute("SELECT value FROM meta WHERE key='export_records'").fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error:
+        return False
+    return row is not None and row[0] == "store"
+
+
+def record_texts(path: str | FsPath) -> Iterator[tuple[str, str]]:
+    """(where, JSON text) of every record of a results directory or records file, in order, streamed:
+    ``where`` names the file and line (``trials.jsonl:3``) or the store and the trial."""
+    src = records_source(path)
+    if src.name == "store.sqlite":
+        yield from _store_texts(src)
+        return
+    try:
+        f: IO[str] = gzip.open(src, "rt", encoding="utf-8") if src.suffix == ".gz" else open(src, encoding="utf-8")
     except OSError as e:
-        raise ResultsError(f"{p}: cannot read ({e.strerror})") from None
+        raise ResultsError(f"{src}: cannot read ({e.strerror})") from None
     with f:
-        for n, line in enumerate(f, 1):
-            if line.strip():
-                yield parse_record(line, f"{p}:{n}")
+        try:
+            for n, line in enumerate(f, 1):
+                if line.strip():
+                    yield f"{src}:{n}", line
+        except (OSError, EOFError, UnicodeDecodeError) as e:  # a damaged or cut gzip file
+            raise ResultsError(f"{src}: cannot read ({e})") from None
+
+
+def _store_texts(db: FsPath) -> Iterator[tuple[str, str]]:
+    """The records of a store, in (sweep index, trial) order, within the extent its last export held."""
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
+    except sqlite3.Error as e:
+        raise ResultsError(f"{db}: cannot read ({e})") from None
+    try:
+        meta = dict(con.execute("SELECT key, value FROM meta WHERE key IN ('export_points', 'export_trials')"))
+        conds, args = ["record != ''"], []
+        for key, column in (("export_points", "sweep_index"), ("export_trials", "trial")):
+            if meta.get(key):
+                conds.append(f"{column} < ?")
+                args.append(int(meta[key]))
+        query = f"SELECT sweep_index, trial, record FROM trials WHERE {' AND '.join(conds)} ORDER BY sweep_index, trial"
+        for s, t, rec in con.execute(query, args):
+            yield f"{db}: sweep index {s} trial {t}", unpack(rec)
+    except (sqlite3.Error, OSError, EOFError, UnicodeDecodeError) as e:
+        raise ResultsError(f"{db}: cannot read the records ({e})") from None
+    finally:
+        con.close()
+
+
+def read_records(path: str | FsPath) -> Iterator[TrialRecord]:
+    """The records of a results directory, in order, streamed: from ``trials.jsonl``, else
+    ``trials.jsonl.gz``, else ``store.sqlite`` (:func:`records_source`); ``path`` is the directory or the
+    records file. Blank lines are skipped; errors name the file's line (or the store's trial)."""
+    for where, text in record_texts(path):
+        yield parse_record(text, where)
 
 
 def json_schema() -> dict[str, Any]:

@@ -50,7 +50,7 @@ def test_every_start_method_gives_the_serial_table(tmp_path, monkeypatch, method
     try:
         run(spec, out=tmp_path / method, executor="processes", workers=2, progress=False)
         assert experiment._POOL is not None
-        assert experiment._POOL[1]._mp_context.get_start_method() == method
+        assert experiment.pool_start_method() == method
     finally:
         experiment._drop_pool()
     assert _table(tmp_path / "serial") == _table(tmp_path / method)

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import SensorschedError
+from .interrupt import Interrupted, signal_name, stop_on_signals
 
 __all__ = ["main"]
 
@@ -39,6 +40,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--trials", type=int, help="override the number of trials")
     r.add_argument("--executor", choices=["serial", "processes", "dask"], help="override the spec's executor")
     r.add_argument("--workers", type=int, help="number of worker processes")
+    r.add_argument("--dask-address", metavar="tcp://HOST:PORT",
+                   help="the dask scheduler to run on (implies --executor dask; default: a LocalCluster)")
+    r.add_argument("--records", choices=["jsonl", "gz", "store"], default="jsonl",
+                   help="keep the trial records in trials.jsonl (default), trials.jsonl.gz, or only in "
+                   "store.sqlite (huge sweeps); verify, report and export read any of them")
+    r.add_argument("--parquet", action="store_true", help="also write results.parquet (needs pyarrow)")
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--report", action="store_true", help="also write the report (tables and figures)")
     v = sub.add_parser("validate", help="check a spec without running it", parents=[common])
@@ -107,22 +114,29 @@ def _cmd_run(a: argparse.Namespace) -> int:
     out = a.out or default_out(spec.name)
     if not a.out and a.verbosity >= 0:
         print(f"results go to {out} (choose with --out DIR)", file=sys.stderr)
+    executor = a.executor or ("dask" if a.dask_address else None)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        res = run(experiment, out=out, executor=a.executor, workers=a.workers,
-                  progress=False if a.no_progress or a.verbosity < 0 else None, source=a.spec)
+        res = run(experiment, out=out, executor=executor, workers=a.workers, dask_address=a.dask_address,
+                  progress=False if a.no_progress or a.verbosity < 0 else None, source=a.spec,
+                  records=a.records, parquet=a.parquet)
     if a.verbosity >= 0:
-        print(res.summary())
+        if res.lazy:
+            print(f"{res.n_records} trials: the summary of a sweep this large is left to `sensorsched report "
+                  f"{res.directory}` (or a query of results.parquet: see the user guide)")
+        else:
+            print(res.summary())
     for w in caught:
         if issubclass(w.category, UserWarning) and a.verbosity >= 0:
             print(f"warning: {w.message}", file=sys.stderr)
     if a.report:
         _print_report(res.directory, None, a.verbosity)
-    fails = len(res.failures)
+    fails = res.n_failures
     if a.verbosity >= 0:
         note = f"; {fails} failure row(s), see the error column" if fails else ""
-        print(f"\nwrote {res.directory}/results.csv ({len(res.rows)} rows{note}) and trials.jsonl "
-              f"({len(res.records)} trials)")
+        where = {"jsonl": "trials.jsonl", "gz": "trials.jsonl.gz", "store": "store.sqlite"}[a.records]
+        print(f"\nwrote {res.directory}/results.csv ({res.n_rows} rows{note}) and the records to {where} "
+              f"({res.n_records} trials)" + (f" and {res.directory}/results.parquet" if a.parquet else ""))
     return 0
 
 
@@ -252,10 +266,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     cmd = {"run": _cmd_run, "validate": _cmd_validate, "show": _cmd_show, "plugins": _cmd_plugins,
            "verify": _cmd_verify, "report": _cmd_report, "export": _cmd_export, "schema": _cmd_schema}[args.command]
     try:
-        return cmd(args)
-    except SensorschedError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        with stop_on_signals():  # SIGINT and SIGTERM: one line, exit 130 or 143, nothing left behind
+            try:
+                return cmd(args)
+            except SensorschedError as e:
+                print(f"error: {e}", file=sys.stderr)
+                return 2
+            except Interrupted as e:
+                if not e.message:
+                    e.message = (f"interrupted by {signal_name(e.signum)} before any trial ran: nothing new is "
+                                 "stored; run the same command again")
+                print(e.message, file=sys.stderr)
+                return e.exit_status
     except KeyboardInterrupt:
         print("interrupted: finished trials are stored; run the same command again to resume", file=sys.stderr)
         return 130

@@ -1,14 +1,258 @@
-"""Executors beyond the standard library's: a dask.distributed client."""
+"""Executors: a pool of worker processes of our own, and a dask.distributed client.
+
+:class:`WorkerPool` runs chunks of trials in worker processes that it starts itself (forked, forkserver
+or spawned; :func:`sensorsched._internal.experiment.start_method`), one pipe per worker and no thread in
+this process: the parent waits on the pipes and on each process's sentinel, so it knows which chunk a
+worker had when it died and runs that chunk again on a new worker. Each worker gets the pickled
+experiment once per run, not with every chunk. Workers ignore SIGINT (a Ctrl-C in a terminal reaches the
+whole process group; the parent decides) and are killed by the kernel when the parent dies
+(``PR_SET_PDEATHSIG`` on Linux), so no worker outlives its run, however the parent ends.
+
+:func:`dask_stream` sends the chunks to a ``dask.distributed`` cluster (an address, or a LocalCluster):
+the experiment is scattered to every worker once; a worker that dies has its tasks rescheduled by the
+dask scheduler on the others.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import sys
+import time
+from collections import deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import SensorschedError
 
-__all__ = ["dask_client"]
+__all__ = ["WorkerPool", "WorkerDied", "dask_client", "dask_stream", "close_dask", "worker_main"]
+
+Chunk = list[tuple[int, int]]
+#: times a chunk is run again after the worker running it died, before the run stops
+RETRIES = 1
 
 
+class WorkerDied(SensorschedError):
+    """A worker process died (killed, or crashed) running the same chunk more often than :data:`RETRIES`."""
+
+
+# --- the worker side ---------------------------------------------------------------------------------------
+def _die_with_parent(parent: int) -> None:
+    """Ask the kernel to SIGKILL this process when its parent dies (Linux), and exit if it already has."""
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - no prctl: the parent's cleanup has to do
+            pass
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def worker_main(conn: Any, parent: int) -> None:
+    """A worker process: receive (experiment digest, pickled experiment) once per run and chunks of
+    tasks, answer each chunk with ``run_chunk``'s results (or the exception it raised)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _die_with_parent(parent)
+    from .trial import run_chunk
+
+    payloads: dict[str, tuple[str, bytes]] = {}
+    conn.send(("ready",))
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):
+            return
+        if msg is None:
+            return
+        if msg[0] == "payload":
+            payloads.clear()
+            payloads[msg[1]] = (msg[1], msg[2])
+            continue
+        _, chunk_id, digest, tasks = msg
+        try:
+            out: tuple[Any, ...] = ("done", chunk_id, run_chunk(payloads[digest], tasks))
+        except Exception as e:  # a bug in a plugin or here: the parent raises it
+            out = ("error", chunk_id, _portable(e))
+        try:
+            conn.send(out)
+        except (OSError, ValueError):
+            return
+
+
+def _portable(e: BaseException) -> BaseException:
+    import pickle
+
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e
+    except Exception:
+        return RuntimeError(f"{type(e).__name__}: {e}")
+
+
+# --- the parent side ---------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class _Worker:
+    process: Any
+    conn: Any
+    ready: bool = False
+    digest: str = ""
+    chunk: tuple[int, Chunk] | None = None
+
+
+@dataclass(eq=False)
+class WorkerPool:
+    """``size`` worker processes started from the multiprocessing context ``ctx``, kept between runs."""
+
+    size: int
+    ctx: Any
+    workers: list[_Worker] = field(default_factory=list)
+
+    @property
+    def start_method(self) -> str:
+        return str(self.ctx.get_start_method())
+
+    def _spawn(self) -> _Worker:
+        parent, child = self.ctx.Pipe(duplex=True)
+        p = self.ctx.Process(target=worker_main, args=(child, os.getpid()), daemon=True,
+                             name=f"sensorsched-worker-{len(self.workers)}")
+        p.start()
+        child.close()
+        w = _Worker(p, parent)
+        self.workers.append(w)
+        return w
+
+    def start(self) -> None:
+        while len(self.workers) < self.size:
+            self._spawn()
+
+    def pids(self) -> list[int]:
+        return [w.process.pid for w in self.workers]
+
+    def run(self, payload: tuple[str, bytes], chunks: Iterator[Chunk],
+            local: Callable[[Chunk], list[Any]] | None = None) -> Iterator[list[Any]]:
+        """Run every chunk on the workers and yield each chunk's results as it finishes (in any order).
+
+        ``local``: while no worker is ready yet (spawned workers import for a while), this process runs
+        a chunk itself with it. A worker that dies has its chunk run again on a new worker, at most
+        :data:`RETRIES` times per chunk; then :class:`WorkerDied`.
+        """
+        from multiprocessing.connection import wait
+
+        self.start()
+        digest, blob = payload
+        queue: deque[tuple[int, Chunk]] = deque()
+        source = enumerate(chunks)
+        crashes: dict[int, int] = {}
+        busy = 0
+
+        def refill() -> bool:
+            if queue:
+                return True
+            nxt = next(source, None)
+            if nxt is None:
+                return False
+            queue.append(nxt)
+            return True
+
+        while True:
+            for w in self.workers:
+                if w.ready and w.chunk is None and refill():
+                    w.chunk = queue.popleft()
+                    busy += 1
+                    try:  # a worker that died meanwhile is found by its sentinel, its chunk run again
+                        if w.digest != digest:
+                            w.conn.send(("payload", digest, blob))
+                            w.digest = digest
+                        w.conn.send(("chunk", w.chunk[0], digest, w.chunk[1]))
+                    except (OSError, ValueError):
+                        pass
+            if busy == 0 and not refill():
+                return
+            # while no worker is ready (spawned workers import for a while) this process runs chunks itself
+            starting = local is not None and busy == 0 and not any(w.ready for w in self.workers)
+            by_handle: dict[Any, _Worker] = {}
+            for w in self.workers:
+                by_handle[w.conn] = w
+                by_handle[w.process.sentinel] = w
+            handles: list[Any] = wait(list(by_handle), timeout=0.05 if starting else None)
+            if starting and not handles and local is not None:
+                yield local(queue.popleft()[1])
+                continue
+            for handle in handles:
+                w = by_handle[handle]
+                if w not in self.workers:
+                    continue
+                msg: Any = None
+                if handle is w.conn:
+                    with contextlib.suppress(EOFError, OSError):
+                        msg = w.conn.recv()
+                if msg is None:  # the worker died
+                    lost = w.chunk
+                    self._forget(w)
+                    if lost is not None:
+                        busy -= 1
+                        crashes[lost[0]] = crashes.get(lost[0], 0) + 1
+                        if crashes[lost[0]] > RETRIES:
+                            raise WorkerDied(f"a worker process died ({_how(w.process)}) running the same "
+                                             f"trials {crashes[lost[0]]} times")
+                        queue.appendleft(lost)
+                    self._spawn()
+                    continue
+                if msg[0] == "ready":
+                    w.ready = True
+                    continue
+                w.chunk = None
+                busy -= 1
+                if msg[0] == "error":
+                    raise msg[2]
+                yield msg[2]
+
+    def _forget(self, w: _Worker) -> None:
+        self.workers.remove(w)
+        with contextlib.suppress(OSError):
+            w.conn.close()
+        w.process.join(timeout=1)
+
+    def close(self, *, kill: bool = False, timeout: float = 2.0) -> None:
+        """Stop every worker: ask them to exit (``kill``: SIGKILL at once) and reap them within ``timeout``;
+        a worker still alive then is killed."""
+        workers, self.workers = self.workers, []
+        for w in workers:
+            if kill or w.chunk is not None:
+                with contextlib.suppress(OSError, AttributeError):
+                    w.process.kill()
+            else:
+                with contextlib.suppress(OSError, ValueError):
+                    w.conn.send(None)
+        deadline = time.monotonic() + timeout
+        for w in workers:
+            w.process.join(timeout=max(0.0, deadline - time.monotonic()))
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join(timeout=1)
+            with contextlib.suppress(OSError):
+                w.conn.close()
+
+
+def _how(process: Any) -> str:
+    code = process.exitcode
+    if code is None:
+        return "still running"
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit status {code}"
+
+
+# --- dask ------------------------------------------------------------------------------------------------
 def dask_client(address: str | None, workers: int) -> Any:
     """A ``dask.distributed.Client`` at ``address``, or on a new LocalCluster of ``workers`` processes."""
     try:
@@ -18,9 +262,59 @@ def dask_client(address: str | None, workers: int) -> Any:
     if address:
         try:
             return Client(address, timeout=30)
-        except OSError as e:
+        except (OSError, TimeoutError) as e:
             raise SensorschedError(f"dask_address: cannot reach scheduler {address!r}: {e}") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
     client = Client(cluster)
-    client._sensorsched_cluster = cluster  # type: ignore[attr-defined]  # kept alive with the client
+    client._sensorsched_cluster = cluster  # type: ignore[attr-defined]  # closed with the client
     return client
+
+
+def close_dask(client: Any, futures: Any = ()) -> None:
+    """Cancel ``futures``, close the client and the LocalCluster it started (an external cluster goes on)."""
+    with contextlib.suppress(Exception):
+        if futures:
+            client.cancel(list(futures), force=True)
+    with contextlib.suppress(Exception):
+        client.close(timeout=5)
+    cluster = getattr(client, "_sensorsched_cluster", None)
+    if cluster is not None:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=5)
+
+
+def dask_stream(client: Any, payload: tuple[str, bytes], chunks: Iterator[Chunk], inflight: int,
+                pending: set[Any]) -> Iterator[list[Any]]:
+    """Run every chunk on the cluster, ``inflight`` at a time; yield each chunk's results as it finishes.
+    ``pending`` holds the futures in flight (the caller cancels them when the run stops)."""
+    from distributed import as_completed
+
+    from .trial import run_chunk
+
+    remote = client.scatter(payload, broadcast=True, hash=False)
+    ready = as_completed()
+    source = iter(chunks)
+
+    def submit() -> bool:
+        chunk = next(source, None)
+        if chunk is None:
+            return False
+        fut = client.submit(run_chunk, remote, chunk, pure=False, retries=0)
+        pending.add(fut)
+        ready.add(fut)
+        return True
+
+    for _ in range(inflight):
+        if not submit():
+            break
+    for fut in ready:
+        pending.discard(fut)
+        try:
+            out = fut.result()
+        except Exception as e:
+            name = type(e).__name__
+            if name == "KilledWorker":
+                raise WorkerDied(f"dask workers died running the same trials ({e})") from None
+            raise
+        submit()
+        yield out

@@ -14,46 +14,118 @@ import logging
 import os
 import sys
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
-from dataclasses import dataclass, field
-from functools import cached_property
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..errors import SensorschedError
-from ..record import TrialRecord, parse_record
+from ..record import TrialRecord, parse_record, read_records, record_texts
+from .executors import WorkerDied, WorkerPool
+from .interrupt import Interrupted, signal_name, stop_on_signals
 from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import ResultStore
 from .spec import Spec, load_spec
 from .trial import Failure, TrialFailure, TrialOutput, experiment_payload, run_chunk
 
-__all__ = ["run", "Results", "run_file", "default_out", "ERRORS_LOG"]
+__all__ = ["run", "Results", "run_file", "default_out", "ERRORS_LOG", "Interrupted", "stop_on_signals"]
 
 log = logging.getLogger("sensorsched")
 #: the file of a run directory that keeps the tracebacks of plugin errors
 ERRORS_LOG = "errors.log"
 
 
-@dataclass
 class Results:
     """Rows of results.csv and records of trials.jsonl of a finished run, with the directory they live in.
 
     ``record_texts`` are the lines of trials.jsonl; ``records`` decodes them on first use. In a notebook a
     Results shows its summary table; :meth:`to_pandas` gives the rows as a DataFrame with a numeric
     column per swept key; :meth:`report` writes the report. :meth:`load` reads a results directory.
+
+    A *lazy* Results (what :func:`run` returns for a large sweep, or with ``lazy=True``) holds no rows:
+    ``rows``, ``record_texts`` and ``records`` read the directory on first use, and :meth:`iter_rows` and
+    :meth:`iter_records` stream it; ``n_rows``, ``n_records`` and ``n_failures`` are known without reading.
     """
 
-    spec: Spec
-    rows: list[dict[str, Any]]
-    record_texts: list[str]
-    directory: Path | None = None
-    warnings: list[str] = field(default_factory=list)
+    def __init__(self, spec: Spec, rows: list[dict[str, Any]] | None = None, record_texts: list[str] | None = None,
+                 directory: Path | None = None, warnings: list[str] | None = None, *,
+                 counts: tuple[int, int, int] | None = None) -> None:
+        if (rows is None or record_texts is None) and directory is None:
+            raise SensorschedError("a lazy Results needs its directory")
+        self.spec = spec
+        self._rows = rows
+        self._texts = record_texts
+        self.directory = directory
+        self.warnings = list(warnings or [])
+        self._counts = counts
+        self._records: list[TrialRecord] | None = None
+
+    @property
+    def lazy(self) -> bool:
+        """Whether the rows are read from the directory on use rather than held."""
+        return self._rows is None
+
+    @property
+    def rows(self) -> list[dict[str, Any]]:
+        """The rows of results.csv (read from the directory on first use when lazy)."""
+        if self._rows is None:
+            from .results import read_results_csv
+
+            assert self.directory is not None
+            self._rows = read_results_csv(self.directory / "results.csv")
+        return self._rows
+
+    @property
+    def record_texts(self) -> list[str]:
+        """The records' JSON texts (read from the directory on first use when lazy)."""
+        if self._texts is None:
+            assert self.directory is not None
+            self._texts = [t for _, t in record_texts(self.directory)]
+        return self._texts
+
+    def iter_rows(self) -> Iterator[dict[str, Any]]:
+        """The rows one at a time (from the directory when lazy, as :func:`read_results_csv` types them;
+        columns a plugin adds stay text)."""
+        if self._rows is not None:
+            yield from self._rows
+            return
+        import csv
+
+        assert self.directory is not None
+        with open(self.directory / "results.csv", newline="") as f:
+            for r in csv.DictReader(f):
+                row: dict[str, Any] = dict(r)
+                row["trial"] = int(row["trial"])
+                for k in ("initial_position", "value", "bound", "cycle_time"):
+                    row[k] = None if row.get(k, "") == "" else float(row[k])
+                if row.get("error") == "":
+                    row["error"] = None
+                yield row
+
+    def iter_records(self) -> Iterator[TrialRecord]:
+        """The records one at a time (streamed from the directory when lazy)."""
+        if self._texts is not None:
+            for n, t in enumerate(self._texts, 1):
+                yield parse_record(t, f"trials.jsonl:{n}")
+            return
+        assert self.directory is not None
+        yield from read_records(self.directory)
+
+    @property
+    def n_rows(self) -> int:
+        return self._counts[0] if self._counts and self._rows is None else len(self.rows)
+
+    @property
+    def n_records(self) -> int:
+        return self._counts[1] if self._counts and self._texts is None else len(self.record_texts)
+
+    @property
+    def n_failures(self) -> int:
+        return self._counts[2] if self._counts and self._rows is None else len(self.failures)
 
     @classmethod
     def load(cls, directory: str | os.PathLike[str]) -> Results:
-        """The results of a directory written by ``sensorsched run`` (results.csv, trials.jsonl and the
+        """The results of a directory written by ``sensorsched run`` (results.csv, the records and the
         resolved spec)."""
         import yaml
 
@@ -67,13 +139,15 @@ class Results:
         from .spec import parse_spec
 
         spec = parse_spec(doc["spec"], source=str(d / "spec.resolved.yaml"))
-        texts = [ln for ln in (d / "trials.jsonl").read_text(encoding="utf-8").splitlines() if ln.strip()]
+        texts = [t.rstrip("\n") for _, t in record_texts(d)]
         return cls(spec, read_results_csv(d / "results.csv"), texts, d)
 
-    @cached_property
+    @property
     def records(self) -> list[TrialRecord]:
         """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
-        return [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
+        if self._records is None:
+            self._records = [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
+        return self._records
 
     @property
     def failures(self) -> list[dict[str, Any]]:
@@ -130,9 +204,8 @@ class Results:
         return Path(write_report(self.directory, normalise_by=normalise_by)["directory"]) / "index.html"
 
     def __repr__(self) -> str:
-        trials = len(self.record_texts)
-        fails = len(self.failures)
-        return (f"<Results {self.spec.name!r}: {len(self.rows)} rows, {trials} trial record(s)"
+        fails = self.n_failures
+        return (f"<Results {self.spec.name!r}: {self.n_rows} rows, {self.n_records} trial record(s)"
                 + (f", {fails} failure(s)" if fails else "") + f", in {self.directory}>")
 
     def _repr_html_(self) -> str:
@@ -151,9 +224,11 @@ def values_of(values: dict[str, dict[str, Any]], key: str) -> list[Any]:
 
 #: below this many trials to run, the ``processes`` executor runs them in this process instead
 SERIAL_BELOW = 8
+#: above this many trials, :func:`run` returns a lazy :class:`Results` (rows read from the directory on use)
+LAZY_ABOVE = 20_000
 #: environment variable that forces the start method of the worker processes (fork, forkserver, spawn)
 START_METHOD_ENV = "SENSORSCHED_START_METHOD"
-_POOL: tuple[int, ProcessPoolExecutor] | None = None
+_POOL: WorkerPool | None = None
 
 
 def start_method() -> str:
@@ -182,11 +257,11 @@ def start_method() -> str:
     return "forkserver" if "forkserver" in available else "spawn"
 
 
-def _shared_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool kept for the life of this process, so that consecutive runs (a notebook, the
-    benchmarks) do not pay for starting workers each time; workers start by :func:`start_method`."""
+def _shared_pool(workers: int) -> WorkerPool:
+    """A pool of worker processes kept for the life of this process, so that consecutive runs (a notebook,
+    the benchmarks) do not pay for starting workers each time; workers start by :func:`start_method`."""
     global _POOL
-    if _POOL is not None and _POOL[0] != workers:
+    if _POOL is not None and _POOL.size != workers:
         _drop_pool()
     if _POOL is None:
         import multiprocessing as mp
@@ -194,41 +269,45 @@ def _shared_pool(workers: int) -> ProcessPoolExecutor:
         ctx = mp.get_context(start_method())
         if ctx.get_start_method() == "forkserver":
             ctx.set_forkserver_preload(["sensorsched._internal.worker"])
-        _POOL = (workers, ProcessPoolExecutor(max_workers=workers, mp_context=ctx))
-    return _POOL[1]
+        _POOL = WorkerPool(workers, ctx)
+    return _POOL
+
+
+def pool_start_method() -> str | None:
+    """How the workers of the shared pool were started (None: no pool)."""
+    return None if _POOL is None else _POOL.start_method
 
 
 def _drop_pool(cancel: bool = False) -> None:
+    """Stop the shared pool's workers (``cancel``: kill them at once, their chunks are dropped)."""
     global _POOL
     if _POOL is not None:
-        _POOL[1].shutdown(wait=not cancel, cancel_futures=cancel)
-        _POOL = None
+        pool, _POOL = _POOL, None
+        pool.close(kill=cancel)
 
 
 atexit.register(_drop_pool)
 
 
-def _chunks(tasks: Sequence[tuple[int, int]], workers: int) -> list[list[tuple[int, int]]]:
+def _chunk_size(todo: int, workers: int) -> int:
     # a few chunks per worker keeps scheduling overhead small and the load balanced
-    size = max(1, min(64, len(tasks) // (workers * 4) or 1))
-    return [list(tasks[i : i + size]) for i in range(0, len(tasks), size)]
+    return max(1, min(64, todo // (workers * 4) or 1))
 
 
-def _serial(experiment: Experiment, chunks: list[list[tuple[int, int]]]) -> Iterator[list]:
+def _chunks(tasks: Iterable[tuple[int, int]], size: int) -> Iterator[list[tuple[int, int]]]:
+    chunk: list[tuple[int, int]] = []
+    for task in tasks:
+        chunk.append(task)
+        if len(chunk) == size:
+            yield chunk
+            chunk = []
+    if chunk:
+        yield chunk
+
+
+def _serial(experiment: Experiment, chunks: Iterator[list[tuple[int, int]]]) -> Iterator[list]:
     for c in chunks:
         yield run_chunk(experiment, c)
-
-
-def _pool(executor: Executor, payload: tuple[str, bytes], chunks: list[list[tuple[int, int]]],
-          inflight: int) -> Iterator[list]:
-    pending: set[Future] = set()
-    queue = list(reversed(chunks))
-    while queue or pending:
-        while queue and len(pending) < inflight:
-            pending.add(executor.submit(run_chunk, payload, queue.pop()))
-        done, pending = wait(pending, return_when=FIRST_COMPLETED)
-        for fut in done:
-            yield fut.result()
 
 
 def _progress(total: int, initial: int, enabled: bool | None) -> Any:
@@ -283,6 +362,10 @@ def run(
     progress: bool | None = None,
     source: str | None = None,
     on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None = None,
+    dask_address: str | None = None,
+    records: str = "jsonl",
+    parquet: bool = False,
+    lazy: bool | None = None,
 ) -> Results:
     """Run every trial of every sweep point of ``spec`` (a Spec, resolved here, or an Experiment) and
     export the results.
@@ -292,8 +375,28 @@ def run(
     trials than the directory holds adds them (trial t does not depend on the trial count). A schedule
     that cannot be planned or evaluated becomes a failure row (``on_error: record``, logged on the
     ``sensorsched`` logger and in ``DIR/errors.log``) or stops the run (``on_error: stop``).
+
+    ``executor``, ``workers`` and ``dask_address`` override the spec's. ``records``: ``jsonl`` writes
+    trials.jsonl, ``gz`` trials.jsonl.gz, ``store`` keeps the records only in store.sqlite (every reader
+    takes any of them). ``parquet`` also writes results.parquet. ``lazy``: return a :class:`Results`
+    that reads the directory on use instead of holding every row (default: above :data:`LAZY_ABOVE`
+    trials). SIGINT or SIGTERM stop the run within moments (workers are stopped, not waited for) with
+    :class:`Interrupted`; the finished trials are stored and the same call resumes.
     Returns the exported :class:`Results`.
     """
+    with stop_on_signals():
+        return _run(spec, out=out, executor=executor, workers=workers, progress=progress, source=source,
+                    on_trial=on_trial, dask_address=dask_address, records=records, parquet=parquet, lazy=lazy)
+
+
+def _run(spec: Spec | Experiment, *, out: str | os.PathLike[str] | None, executor: str | None,
+         workers: int | None, progress: bool | None, source: str | None,
+         on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None, dask_address: str | None,
+         records: str, parquet: bool, lazy: bool | None) -> Results:
+    from .results import RECORDS
+
+    if records not in RECORDS:
+        raise SensorschedError(f"records: unknown form {records!r} ({', '.join(RECORDS)})")
     registry = get_registry()
     experiment = spec if isinstance(spec, Experiment) else resolve(spec, registry, source)
     spec = experiment.spec
@@ -302,39 +405,67 @@ def run(
     digest = spec.store_digest()
     out = Path(out) if out is not None else default_out(spec.name)
     store = ResultStore(out, digest, spec.name)
-    from .provenance import write_resolved_spec
+    try:
+        from .provenance import write_resolved_spec
 
-    write_resolved_spec(Path(out), spec_json, digest)
-    tasks = experiment.tasks
-    done = store.done()
-    todo = [t for t in tasks if t not in done]
+        write_resolved_spec(Path(out), spec_json, digest)
+        return _execute(experiment, store, Path(out), executor=executor, workers=workers, progress=progress,
+                        source=source, on_trial=on_trial, dask_address=dask_address, records=records,
+                        parquet=parquet, lazy=lazy, registry=registry)
+    except Interrupted as e:
+        raise _interrupted(e, store, experiment, Path(out)) from None
+    finally:
+        store.close()
+
+
+def _interrupted(e: Interrupted, store: ResultStore, experiment: Experiment, out: Path) -> Interrupted:
+    total = len(experiment.points) * experiment.spec.trials
+    try:
+        n = store.count(len(experiment.points), experiment.spec.trials)
+    except Exception:  # the store cannot be read now: say so rather than a number
+        n = -1
+    what = f"{n} of {total} trials are stored" if n >= 0 else "the finished trials are stored"
+    return Interrupted(e.signum, f"interrupted by {signal_name(e.signum)}: {what} in {out}; run the same "
+                       "command again to resume (only the missing trials run)")
+
+
+def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor: str | None, workers: int | None,
+             progress: bool | None, source: str, on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None,
+             dask_address: str | None, records: str, parquet: bool, lazy: bool | None, registry: Any) -> Results:
+    spec = experiment.spec
+    n_points, n_trials = len(experiment.points), spec.trials
+    total = n_points * n_trials
+    stored = store.count(n_points, n_trials)
+    n_todo = total - stored
     kind = executor or spec.executor
     n_workers = workers or spec.workers or os.cpu_count() or 1
-    if kind == "processes" and len(todo) < SERIAL_BELOW:
+    if kind == "processes" and n_todo < SERIAL_BELOW:
         kind = "serial"  # starting worker processes costs more than a handful of trials
-    chunks = _chunks(todo, n_workers)
-    bar = _progress(len(tasks), len(tasks) - len(todo), progress)
+    if kind not in ("serial", "processes", "dask"):
+        raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
+    chunks = _chunks(store.missing(n_points, n_trials), _chunk_size(n_todo, n_workers))
+    bar = _progress(total, stored, progress)
     labels = {p.index: p.label for p in experiment.points}
     stop = spec.on_error == "stop"
     # failure lines wait until some trial has results: a run in which every trial fails ends with one error
     pending: list[str] = []
-    any_result = bool(done)
+    any_result = stored > 0
     first_failure: tuple[Failure, str] | None = None
-    pool: Any = None
+    pool: WorkerPool | None = None
     client: Any = None
+    futures: set[Any] = set()
     try:
-        if kind == "serial":
+        if kind == "serial" or not n_todo:
             stream: Iterator[list] = _serial(experiment, chunks)
         elif kind == "processes":
             pool = _shared_pool(n_workers)
-            stream = _pool(pool, experiment_payload(experiment), chunks, inflight=2 * n_workers)
-        elif kind == "dask":
-            from .executors import dask_client
-
-            client = dask_client(spec.dask_address, n_workers)
-            stream = _pool(client.get_executor(), experiment_payload(experiment), chunks, inflight=4 * n_workers)
+            stream = pool.run(experiment_payload(experiment), chunks,
+                              local=lambda c: run_chunk(experiment, c))
         else:
-            raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
+            from .executors import dask_client, dask_stream
+
+            client = dask_client(dask_address or spec.dask_address, n_workers)
+            stream = dask_stream(client, experiment_payload(experiment), chunks, 2 * n_workers + 2, futures)
         hook = registry.pm.hook.sensorsched_trial_done
         observed = on_trial is not None or bool(hook.get_hookimpls())
         for chunk in stream:
@@ -357,9 +488,9 @@ def run(
                     continue
                 for line, f in lines:
                     first_failure = first_failure or (f, line)
-                    pending.append(f"failed: {line}" + (f" (traceback in {Path(out) / ERRORS_LOG})"
+                    pending.append(f"failed: {line}" + (f" (traceback in {out / ERRORS_LOG})"
                                                         if f.traceback else ""))
-                if len(json.loads(output.rows_json)) > len(output.failures):
+                if output.values > 0:
                     any_result = True
                 for _, f in lines:
                     if f.traceback:
@@ -371,7 +502,7 @@ def run(
                 finished.append((s, t, output.rows_json, output.record_json))
             store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
             if failed:
-                _log_failures(Path(out), failed)
+                _log_failures(out, failed)
             for s, t, rows_json, _ in finished if observed else ():
                 rows = json.loads(rows_json)
                 if on_trial is not None:
@@ -381,14 +512,13 @@ def run(
                 bar.update(len(finished))
             if failure is not None:
                 if any(f.traceback for _, f in failed):
-                    failure = type(failure)(f"{failure} (traceback in {Path(out) / ERRORS_LOG})")
+                    failure = type(failure)(f"{failure} (traceback in {out / ERRORS_LOG})")
                 raise failure
-    except BrokenExecutor as e:
-        _drop_pool(cancel=True)
-        n = len(store.done())
+    except WorkerDied as e:
+        n = store.count(n_points, n_trials)
         raise SensorschedError(
-            f"{source}: a worker process died ({type(e).__name__}); {n} of {len(tasks)} trials are stored, "
-            "the others are missing: run the same command again to resume them"
+            f"{source}: {e}; {n} of {total} trials are stored, the others are missing: run the same command "
+            "again to resume them"
         ) from None
     finally:
         if bar is not None:
@@ -396,34 +526,55 @@ def run(
         if pool is not None and sys.exc_info()[0] is not None:
             _drop_pool(cancel=True)  # an interrupted or failed run leaves no workers behind
         if client is not None:
-            client.close()
+            from .executors import close_dask
+
+            close_dask(client, futures)
     if not any_result and first_failure is not None:
-        store.close()
         f, line = first_failure
         err = f.error()
-        n = len(tasks)
-        raise type(err)(line if n == 1 else f"{line} (and every other of the {n} trials failed: no results)")
-    rows, texts = store.export(keep=set(tasks))
-    store.close()
-    notes = _window_notes(spec, rows)
-    for note in notes:
-        warnings.warn(note, stacklevel=2)
-    return Results(spec, rows, texts, Path(out), notes)
+        raise type(err)(line if total == 1 else f"{line} (and every other of the {total} trials failed: no results)")
+    if lazy is None:
+        lazy = total > LAZY_ABOVE
+    notes = _WindowNotes(spec)
+    exported = store.export(points=n_points, trials=n_trials, records=records, collect=not lazy, observe=notes)
+    if parquet:
+        from .results import write_parquet
+
+        write_parquet(out)
+    texts = notes.notes()
+    for note in texts:
+        warnings.warn(note, stacklevel=4)
+    if lazy:
+        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures))
+    return Results(spec, exported.row_list, exported.texts, out, texts)
 
 
-def _window_notes(spec: Spec, rows: list[dict[str, Any]]) -> list[str]:
-    if "simulate" not in spec.evaluation.methods:
-        return []
-    w = spec.evaluation.window
-    short: dict[tuple[str, int, str, str], None] = {}  # one entry per schedule, in table order
-    for r in rows:
-        if r["evaluator"] == "simulate" and r["cycle_time"] is not None and w < 2 * r["cycle_time"]:
-            short[(r["sweep"], r["trial"], r["scheduler"], r["plan_objective"])] = None
-    if not short:
-        return []
-    sw, t, name, _ = next(iter(short))
-    return [f"{len(short)} schedule(s) have a steady-state window of {w:g} s shorter than two cycles "
-            f"(first: sweep {sw!r} trial {t} {name!r}); lengthen evaluation.window"]
+class _WindowNotes:
+    """The note on schedules whose steady-state window is shorter than two cycles, from the rows streamed
+    by the export (the rows of one schedule are consecutive)."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.window = spec.evaluation.window if "simulate" in spec.evaluation.methods else None
+        self.count = 0
+        self.first: tuple[str, int, str, str] | None = None
+        self._last: tuple[str, int, str, str] | None = None
+
+    def __call__(self, r: dict[str, Any]) -> None:
+        w = self.window
+        if w is None or r["evaluator"] != "simulate" or r["cycle_time"] is None or not w < 2 * r["cycle_time"]:
+            return
+        key = (r["sweep"], r["trial"], r["scheduler"], r["plan_objective"])
+        if key != self._last:
+            self.count += 1
+            self.first = self.first or key
+            self._last = key
+
+    def notes(self) -> list[str]:
+        if not self.count or self.first is None:
+            return []
+        sw, t, name, _ = self.first
+        return [f"{self.count} schedule(s) have a steady-state window of {self.window:g} s shorter than two cycles "
+                f"(first: sweep {sw!r} trial {t} {name!r}); lengthen evaluation.window"]
 
 
 def run_file(path: str | Path, *, overrides: Sequence[str] = (), trials: int | None = None,

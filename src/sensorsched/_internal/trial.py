@@ -19,7 +19,7 @@ import json
 import pickle
 import traceback
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -29,7 +29,7 @@ from ..errors import PlanningError, SensorschedError
 from ..evaluation import Case, Evaluation
 from ..interfaces import Objective
 from ..problem import Problem
-from ..record import PlannedSchedule, encode, jsonable, trial_record
+from ..record import PlannedSchedule, encode, jsonable, pack, trial_record
 from ..schedule import Schedule, VehiclePlan
 from ..team import independent, spread
 from ..trajectory import limit
@@ -77,13 +77,15 @@ class Failure:
 
 @dataclass(frozen=True)
 class TrialOutput:
-    """A finished trial: its results rows and its record, as the JSON texts the store keeps, and the
-    failures among its schedules (their rows are in ``rows_json``). ``record_json`` is empty when the
-    trial's scenario could not be built."""
+    """A finished trial: its results rows and its record as the store keeps them (the rows' JSON text; the
+    record's JSON text or, from :func:`run_chunk`, packed by :func:`sensorsched.record.pack`), the
+    failures among its schedules (their rows are in ``rows_json``) and how many rows are results rather
+    than failures. ``record_json`` is empty when the trial's scenario could not be built."""
 
     rows_json: str
-    record_json: str
+    record_json: str | bytes
     failures: tuple[Failure, ...] = ()
+    values: int = 0
 
 
 @dataclass(frozen=True)
@@ -294,7 +296,7 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
     if failures:
         record["failures"] = [f.entry() for f in failures]
     try:
-        return TrialOutput(json.dumps(rows), encode(record), tuple(failures))
+        return TrialOutput(json.dumps(rows), encode(record), tuple(failures), len(rows) - len(failures))
     except (TypeError, ValueError) as e:  # a plugin put something into its rows or record that JSON cannot hold
         raise errors.ResultsError(f"the trial's results cannot be stored as JSON: {e}") from None
 
@@ -361,7 +363,8 @@ def _experiment(payload: tuple[str, bytes] | Experiment) -> Experiment:
 
 def run_chunk(payload: tuple[str, bytes] | Experiment,
               tasks: list[tuple[int, int]]) -> list[tuple[int, int, TrialOutput | TrialFailure]]:
-    """Run a chunk of (sweep index, trial) tasks of the experiment; results in task order."""
+    """Run a chunk of (sweep index, trial) tasks of the experiment; results in task order, each record
+    packed for the store here, in the worker (:func:`sensorsched.record.pack`)."""
     experiment = _experiment(payload)
     by_point: dict[int, list[int]] = {}
     for s, t in tasks:
@@ -369,5 +372,7 @@ def run_chunk(payload: tuple[str, bytes] | Experiment,
     done: dict[tuple[int, int], TrialOutput | TrialFailure] = {}
     for s, trials in by_point.items():
         for t, result in run_point(experiment.points[s], trials).items():
+            if isinstance(result, TrialOutput) and isinstance(result.record_json, str) and result.record_json:
+                result = replace(result, record_json=pack(result.record_json))
             done[(s, t)] = result
     return [(s, t, done[(s, t)]) for s, t in tasks]
