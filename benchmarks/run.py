@@ -357,6 +357,67 @@ def case_exact(n: int, repeats: int, reference: bool, length: float = 80.0, draw
     return out
 
 
+def _du(d: Path) -> dict[str, int]:
+    return {f.name: f.stat().st_size for f in d.iterdir() if f.is_file()}
+
+
+def case_scale(trials: int, records: str = "gz") -> dict[str, Any]:
+    """``trials`` trials of benchmarks/scale.yaml through the Python API into a new directory (the records
+    as ``records``), timed from the call to the returned lazy Results: trials per second, this process's
+    CPU time and peak RSS (the parent of the workers), and the bytes each file takes per trial."""
+    import sensorsched
+
+    spec = sensorsched.load_spec(HERE / "scale.yaml", trials=trials)
+    with tempfile.TemporaryDirectory(prefix="scale-", dir=os.environ.get("SCALE_DIR")) as d:
+        out = Path(d) / "out"
+        load0 = os.getloadavg()[0]
+        r0 = resource.getrusage(resource.RUSAGE_SELF)
+        t0 = time.perf_counter()
+        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        res = sensorsched.run(spec, out=out, progress=False, records=records, lazy=True)
+        dt = time.perf_counter() - t0
+        r1 = resource.getrusage(resource.RUSAGE_SELF)
+        from sensorsched._internal import experiment
+
+        experiment._drop_pool()  # the workers exit and are reaped: their CPU time is counted below
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        sizes = _du(out)
+        n = res.n_records
+        assert n == trials, (n, trials)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    workers_cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+    return {"seconds": dt, "trials": trials, "trials_per_s": trials / dt, "parent_cpu_s": cpu,
+            "workers_cpu_ms_per_trial": 1e3 * workers_cpu / trials,
+            "parent_cpu_ms_per_trial": 1e3 * cpu / trials, "bytes": sizes,
+            "bytes_per_trial": sum(sizes.values()) / trials, "rows": res.n_rows, "records": records,
+            "load_before": load0, "load_after": os.getloadavg()[0]}
+
+
+def case_cli_paper() -> dict[str, Any]:
+    """The six specs of specs/paper through six ``sensorsched run`` commands one after the other, each a
+    new process (cold), as a user types them; the time is the wall time of the six."""
+    env = dict(os.environ, SENSORSCHED_PLUGINS=PLUGINS)
+    per: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as d:
+        t0 = time.perf_counter()
+        for name in PAPER:
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "sensorsched", "run", str(ROOT / f"specs/paper/{name}.yaml"),
+                            "--out", str(Path(d) / name), "-q", "--no-progress"], check=True, env=env)
+            per[name] = time.perf_counter() - t
+        total = time.perf_counter() - t0
+    return {"seconds": total, "per_spec": per}
+
+
+def case_cli_start(command: str) -> dict[str, Any]:
+    """One cold ``sensorsched`` command (a new process): ``validate`` or ``plugins``."""
+    env = dict(os.environ, SENSORSCHED_PLUGINS=PLUGINS)
+    args = {"validate": ["validate", str(ROOT / "specs/examples/nominal.yaml")], "plugins": ["plugins"]}[command]
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "sensorsched", *args], check=True, env=env, stdout=subprocess.DEVNULL)
+    return {"seconds": time.perf_counter() - t0}
+
+
 @dataclass(frozen=True)
 class Case:
     what: str
@@ -364,6 +425,9 @@ class Case:
     repeats: int
     goal: float | None = None
     cold: bool = False  # each repeat is a new process
+    section: str = ""  # "": the main table; "scale", "cli": a section of its own, kept between runs
+    on_request: bool = False  # only with --only
+    timeout: float | None = None
 
 
 def _cases() -> dict[str, Case]:
@@ -399,6 +463,17 @@ def _cases() -> dict[str, Case]:
                                  lambda r, ref: case_exact(200, r, ref, draws=5), 5, 2.0)
     c["exact-fullW-N200-dense"] = Case("exact evaluator, N = 200, W correlated over 3 km (one block; stress)",
                                        lambda r, ref: case_exact(200, r, False, length=3000.0), 1)
+    for k in (3, 4, 5, 6):
+        c[f"scale-1e{k}"] = Case(f"10^{k} trials of benchmarks/scale.yaml (constant and knockdown, simulate, one "
+                                 "initial position), records in trials.jsonl.gz, lazy Results",
+                                 (lambda r, ref, k=k: case_scale(10**k)), 1, section="scale",
+                                 on_request=k == 6, timeout=6 * 3600.0 if k == 6 else None)
+    c["cli-paper"] = Case("all of specs/paper through six `sensorsched run` commands, cold, one after the other",
+                          lambda r, ref: case_cli_paper(), 5, 4.0, cold=True, section="cli")
+    for cmd in ("validate", "plugins"):
+        c[f"cli-{cmd}"] = Case(f"`sensorsched {cmd}`" + (" specs/examples/nominal.yaml" if cmd == "validate" else "")
+                               + ", one cold command", (lambda r, ref, cmd=cmd: case_cli_start(cmd)), 7, 0.3,
+                               cold=True, section="cli")
     return c
 
 
@@ -488,6 +563,7 @@ def run_case(name: str, reference: bool, fraction: float, timeout: float) -> dic
         return _spawn(["--case", name, "--fraction", str(fraction)], timeout)
     case = CASES[name]
     ref = ["--reference"] if reference else []
+    timeout = case.timeout or timeout
     if not case.cold:
         return _spawn(["--case", name, "--repeats", str(case.repeats), *ref], timeout)
     runs = [_spawn(["--case", name, "--repeats", "1", *ref], timeout) for _ in range(case.repeats)]
@@ -500,7 +576,9 @@ def run_case(name: str, reference: bool, fraction: float, timeout: float) -> dic
     out["times"] = [r["seconds"] for r in runs]
     for key in ("peak_rss_mib", "workers_peak_rss_mib", "all_processes_peak_rss_mib"):
         out[key] = max(r[key] for r in runs)
-    out["per_spec"] = {s: statistics.median(r["per_spec"][s] for r in runs) for s in PAPER}
+    out["fastest"] = secs[0]
+    if "per_spec" in runs[0]:
+        out["per_spec"] = {s: statistics.median(r["per_spec"][s] for r in runs) for s in PAPER}
     return out
 
 
@@ -561,7 +639,7 @@ def report(results: dict[str, dict[str, Any]], started: float, fraction: float) 
          "|---|---|---|---|---|---|---|---|---|"]
     ref_paper = results.get("reference-paper", {})
     for name, r in results.items():
-        if name == "reference-paper":
+        if name == "reference-paper" or CASES[name].section:
             continue
         case = CASES[name]
         goal = "" if case.goal is None else f"< {case.goal:g} s"
@@ -664,19 +742,99 @@ def main(argv: list[str]) -> int:
         print("reference-paper: the reference implementation on specs/paper")
         return 0
     started = time.time()
-    names = a.only or list(CASES)
+    names = a.only or [n for n, c in CASES.items() if not c.on_request]
     if not a.no_reference and (a.only is None or any(n.startswith("paper-") for n in names)):
         names = [n for n in names if n != "reference-paper"] + ["reference-paper"]
     results: dict[str, dict[str, Any]] = {}
     for name in names:
         t = time.perf_counter()
         results[name] = run_case(name, not a.no_reference, a.reference_fraction, a.timeout)
+        results[name]["case_wall_s"] = time.perf_counter() - t
+        results[name]["measured"] = time.strftime("%Y-%m-%d %H:%M")
+        results[name]["commit"] = _commit()
         print(f"{name}: {time.perf_counter() - t:.1f} s {json.dumps(results[name], default=float)[:300]}",
               file=sys.stderr, flush=True)
-    text = report(results, started, a.reference_fraction)
-    Path(a.out).write_text(text)
+    # cases with a section of their own keep their last measurement in SECTIONS, so that one of them
+    # (the 10^6 trials) can be measured alone without the others being lost
+    kept = json.loads(SECTIONS.read_text()) if SECTIONS.exists() else {}
+    kept.update({n: r for n, r in results.items() if n in CASES and CASES[n].section})
+    SECTIONS.write_text(json.dumps(kept, indent=1, default=float, sort_keys=True) + "\n")
+    main_results = {n: r for n, r in results.items() if n not in CASES or not CASES[n].section}
+    out = Path(a.out)
+    if main_results or not out.exists():
+        text = report(main_results, started, a.reference_fraction)
+    else:  # only section cases ran: the main table stays as it was measured
+        old = out.read_text()
+        text = old[:old.index("\n## Scale")] + "\n" if "\n## Scale" in old else old
+    text = text.rstrip("\n") + "\n" + sections(kept)
+    out.write_text(text)
     print(text)
     return 0
+
+
+SECTIONS = HERE / "sections.json"
+
+
+def sections(kept: dict[str, dict[str, Any]]) -> str:
+    """The scale and command-line sections of results.md, from the last measurement of each case."""
+    L = ["", "## Scale", "",
+         "`python benchmarks/run.py --only scale-1e3 scale-1e4 scale-1e5` (and `--only scale-1e6` alone, which "
+         "takes long): the trials of `benchmarks/scale.yaml` through `sensorsched.run(spec, out=<new "
+         "directory>, records=\"gz\", lazy=True)` with the default executor (processes, 2 workers), timed "
+         "from the call to the returned Results (the export included). Parent: the process that calls `run` "
+         "(it stores every trial and writes the export); its peak RSS is `ru_maxrss`. Bytes: every file of "
+         "the directory after the run, per trial. Load: the 1-minute load average before and after (2 cores; "
+         "above 2, other work shared the machine).", "",
+         "| trials | wall (s) | trials / s | parent CPU ms / trial | workers' CPU ms / trial | parent peak RSS MiB "
+         "| workers' peak RSS MiB | bytes / trial (all) | store.sqlite | results.csv | trials.jsonl.gz "
+         "| load before / after | measured |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rate: dict[int, float] = {}
+    peak: dict[int, float] = {}
+    for k in (3, 4, 5, 6):
+        r = kept.get(f"scale-1e{k}")
+        if r is None:
+            L.append(f"| 10^{k} | not measured yet | | | | | | | | | | | |")
+            continue
+        if "error" in r:
+            L.append(f"| 10^{k} | error: {r['error']} | | | | | | | | | | | |")
+            continue
+        n = r["trials"]
+        b = r["bytes"]
+        rate[k], peak[k] = r["trials_per_s"], r["peak_rss_mib"]
+        L.append(f"| 10^{k} | {r['seconds']:.1f} | {r['trials_per_s']:.0f} | {r['parent_cpu_ms_per_trial']:.3f} | "
+                 f"{r.get('workers_cpu_ms_per_trial', float('nan')):.2f} | "
+                 f"{r['peak_rss_mib']:.0f} | {r['workers_peak_rss_mib']:.0f} | {r['bytes_per_trial']:.0f} | "
+                 f"{b.get('store.sqlite', 0) / n:.0f} | {b.get('results.csv', 0) / n:.0f} | "
+                 f"{b.get('trials.jsonl.gz', 0) / n:.0f} | {r['load_before']:.1f} / {r['load_after']:.1f} | "
+                 f"{r.get('measured', '')} at `{r.get('commit', '')}`, case took {r.get('case_wall_s', 0) / 60:.1f} min |")
+    L += ["", "| goal | measured | status |", "|---|---|---|"]
+    if 4 in rate and 6 in rate:
+        ratio = rate[6] / rate[4]
+        L.append(f"| throughput at 10^6 within 10 % of that at 10^4 | {ratio:.3f} of it | "
+                 f"{'met' if ratio >= 0.9 else 'not met'} |")
+    else:
+        L.append("| throughput at 10^6 within 10 % of that at 10^4 | - | not measured |")
+    if 6 in peak:
+        L.append(f"| parent peak RSS at 10^6 below 500 MiB | {peak[6]:.0f} MiB | {'met' if peak[6] < 500 else 'not met'} |")
+    else:
+        L.append("| parent peak RSS at 10^6 below 500 MiB | - | not measured |")
+    L += ["", "## Command line", "",
+          "`python benchmarks/run.py --only cli-paper cli-validate cli-plugins`: each repeat a new process "
+          "started by the harness, as a user runs the command (cold: nothing imported; the file system's "
+          "cache is warm). `cli-paper` is the six `specs/paper` specs through six `sensorsched run SPEC "
+          "--out <new directory> -q` commands one after the other; the time is the wall time of the six.", "",
+          "| case | what | median (s) | fastest (s) | repeats | goal | times |", "|---|---|---|---|---|---|---|"]
+    for name in ("cli-paper", "cli-validate", "cli-plugins"):
+        r = kept.get(name)
+        case = CASES[name]
+        if r is None or "error" in r:
+            L.append(f"| {name} | {case.what} | {'-' if r is None else 'error: ' + r['error']} | | | | |")
+            continue
+        goal = f"< {case.goal:g} s: **{'met' if r['seconds'] < (case.goal or 0) else 'not met'}**" if case.goal else ""
+        L.append(f"| {name} | {case.what} | {r['seconds']:.3f} | {r.get('fastest', r['seconds']):.3f} | "
+                 f"{len(r.get('times', [1]))} | {goal} | {', '.join(f'{t:.3f}' for t in r.get('times', []))} |")
+    return "\n".join(L) + "\n"
 
 
 if __name__ == "__main__":
