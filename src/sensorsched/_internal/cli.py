@@ -109,6 +109,7 @@ def _cmd_run(a: argparse.Namespace) -> int:
         raise SensorschedError("--workers: must be >= 1")
     from .resolve import resolve
 
+    logging.getLogger("sensorsched").info("planning: loading %s and resolving its sweep", a.spec)
     spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
     experiment = resolve(spec, source=a.spec)  # a bad spec fails here, before any directory is made
     out = a.out or default_out(spec.name)

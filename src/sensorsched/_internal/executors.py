@@ -16,6 +16,7 @@ dask scheduler on the others.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import signal
 import sys
@@ -29,6 +30,7 @@ from ..errors import SensorschedError
 
 __all__ = ["WorkerPool", "WorkerDied", "dask_client", "dask_stream", "close_dask", "worker_main"]
 
+log = logging.getLogger("sensorsched")
 Chunk = list[tuple[int, int]]
 #: times a chunk is run again after the worker running it died, before the run stops
 RETRIES = 1
@@ -202,6 +204,8 @@ class WorkerPool:
                             raise WorkerDied(f"a worker process died ({_how(w.process)}) running the same "
                                              f"trials {crashes[lost[0]]} times")
                         queue.appendleft(lost)
+                        log.warning("a worker process died (%s); its %d trial(s) run again on a new worker",
+                                    _how(w.process), len(lost[1]))
                     self._spawn()
                     continue
                 if msg[0] == "ready":

@@ -444,6 +444,8 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     if kind not in ("serial", "processes", "dask"):
         raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
     chunks = _chunks(store.missing(n_points, n_trials), _chunk_size(n_todo, n_workers))
+    log.info("running: %d of %d trials to run (%s%s)", n_todo, total, kind,
+             f", {n_workers} workers" if kind != "serial" else "")
     bar = _progress(total, stored, progress)
     labels = {p.index: p.label for p in experiment.points}
     stop = spec.on_error == "stop"
@@ -536,6 +538,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     if lazy is None:
         lazy = total > LAZY_ABOVE
     notes = _WindowNotes(spec)
+    log.info("exporting: results.csv and the records (%s) of %d trials", records, total)
     exported = store.export(points=n_points, trials=n_trials, records=records, collect=not lazy, observe=notes)
     if parquet:
         from .results import write_parquet

@@ -174,9 +174,10 @@ class ResultStore:
 
     def iter_trials(self, points: int | None = None,
                     trials: int | None = None) -> Iterator[tuple[int, int, str, str | bytes]]:
-        """(sweep index, trial, rows JSON, stored record) in (sweep index, trial) order, streamed."""
+        """(sweep index, trial, rows JSON, stored record) in (sweep index, trial) order, streamed (a cursor:
+        nothing is left to clean up when its reader stops early)."""
         where, args = _extent(points, trials)
-        yield from self.db.execute(
+        return self.db.execute(
             f"SELECT sweep_index, trial, rows, record FROM trials{where} ORDER BY sweep_index, trial", args)
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
