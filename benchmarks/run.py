@@ -807,7 +807,8 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
                  f"{r['peak_rss_mib']:.0f} | {r['workers_peak_rss_mib']:.0f} | {r['bytes_per_trial']:.0f} | "
                  f"{b.get('store.sqlite', 0) / n:.0f} | {b.get('results.csv', 0) / n:.0f} | "
                  f"{b.get('trials.jsonl.gz', 0) / n:.0f} | {r['load_before']:.1f} / {r['load_after']:.1f} | "
-                 f"{r.get('measured', '')} at `{r.get('commit', '')}`, case took {r.get('case_wall_s', 0) / 60:.1f} min |")
+                 f"{r.get('measured', '')} at `{r.get('commit', '')}`, case took "
+                 f"{r.get('case_wall_s', 0) / 60:.1f} min |")
     L += ["", "| goal | measured | status |", "|---|---|---|"]
     if 4 in rate and 6 in rate:
         ratio = rate[6] / rate[4]
@@ -816,7 +817,8 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
     else:
         L.append("| throughput at 10^6 within 10 % of that at 10^4 | - | not measured |")
     if 6 in peak:
-        L.append(f"| parent peak RSS at 10^6 below 500 MiB | {peak[6]:.0f} MiB | {'met' if peak[6] < 500 else 'not met'} |")
+        L.append(f"| parent peak RSS at 10^6 below 500 MiB | {peak[6]:.0f} MiB | "
+                 f"{'met' if peak[6] < 500 else 'not met'} |")
     else:
         L.append("| parent peak RSS at 10^6 below 500 MiB | - | not measured |")
     L += ["", "## Command line", "",

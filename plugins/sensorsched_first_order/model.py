@@ -15,10 +15,12 @@ kappa_i = p_i / c_i (0 when p_i = 0, where the row is void).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from scipy import sparse
+
+if TYPE_CHECKING:  # the overlaps come from Problem.segment_overlaps; loading the plugin needs no scipy
+    from scipy import sparse
 
 from sensorsched import Problem
 

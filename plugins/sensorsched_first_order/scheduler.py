@@ -31,7 +31,6 @@ from sensorsched import Objective, ParameterError, PlanningError, Problem, Sched
 
 from .closed_form import separable, solve_closed_form
 from .model import accumulation_model
-from .program import solve_pulp
 
 __all__ = ["FirstOrder"]
 
@@ -88,6 +87,8 @@ class FirstOrder(Scheduler):
             used_solver = None
         else:
             # the corrected form is solved over groups of equivalent segments: canonical as it comes
+            from .program import solve_pulp  # PuLP is imported when an LP is solved, not when plugins load
+
             alpha, _ = solve_pulp(model, form=self.form, solver_name=solver_name)
             alpha = np.clip(alpha, model.a_min, model.a_max)
             used_solver = solver_name

@@ -22,7 +22,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+
+
+def expm(a: np.ndarray) -> np.ndarray:
+    """scipy.linalg.expm, imported on first use (loading the plugins needs no scipy)."""
+    from scipy.linalg import expm as _expm
+
+    return np.asarray(_expm(a))
 
 __all__ = ["exprel", "Step", "step", "is_random_walk", "stationary_variance", "unobserved_variance"]
 

@@ -10,7 +10,6 @@ smallest feature, so this only happens at a footprint's extreme corner.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .interfaces import Footprint, Path
 from .intervals import SensingInterval
@@ -38,6 +37,8 @@ class PathGrid:
         self.theta = np.arange(self.G) * self.h
         self.xy = path.position(self.theta)
         self.heading = path.heading(self.theta)
+        from scipy.spatial import cKDTree  # here, not at import: `sensorsched validate` needs no scipy
+
         self.tree = cKDTree(self.xy)
 
     @property

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import sparse
+
+if TYPE_CHECKING:  # scipy is imported where it is used, not by `sensorsched validate`
+    from scipy import sparse
 
 __all__ = ["SensingInterval", "Intervals", "pieces", "find_overlaps", "union_length", "region_lengths",
            "segment_overlaps", "observation_mask", "single_interval_problems"]
@@ -111,6 +114,8 @@ def region_lengths(intervals: Intervals, L: float) -> np.ndarray:
 
 def segment_overlaps(intervals: Intervals, L: float, J: int) -> sparse.csr_array:
     """|segment_j ∩ F_i| in m for J equal segments; a sparse (N, J) matrix, exact up to rounding."""
+    from scipy import sparse
+
     n = len(intervals)
     a, b, who = pieces(intervals, L)
     seg = L / J

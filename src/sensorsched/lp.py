@@ -20,11 +20,18 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Iterator
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pulp
-from scipy import sparse
+
+if TYPE_CHECKING:
+    import pulp
+    from scipy import sparse
+else:  # imported on first use: loading the plugins that use this module (validate, plugins) needs neither
+    from ._lazy import LazyModule
+
+    pulp = LazyModule("pulp")
+    sparse = LazyModule("scipy.sparse")
 
 from .errors import PlanningError
 from .problem import Problem

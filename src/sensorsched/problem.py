@@ -12,13 +12,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy import sparse
 
 from . import intervals as _iv
 from .intervals import SensingInterval
+
+if TYPE_CHECKING:  # scipy is imported where it is used, not by `sensorsched validate`
+    from scipy import sparse
 
 __all__ = ["SensingInterval", "Point", "PointSet", "Vehicle", "Problem"]
 

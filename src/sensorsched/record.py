@@ -395,7 +395,7 @@ def record_texts(path: str | FsPath) -> Iterator[tuple[str, str]]:
         try:
             for n, line in enumerate(f, 1):
                 if line.strip():
-                    yield f"{src}:{n}", line
+                    yield f"{src}:{n}", line.rstrip("\r\n")
         except (OSError, EOFError, UnicodeDecodeError) as e:  # a damaged or cut gzip file
             raise ResultsError(f"{src}: cannot read ({e})") from None
 

@@ -180,15 +180,21 @@ def _geo_files(d: FsPath, point: SweepPoint, rec: TrialRecord, s: ScheduleRecord
 
 
 def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
-    spec_file, trials_file = results_dir / "spec.resolved.yaml", results_dir / "trials.jsonl"
-    for f in (spec_file, trials_file):
-        if not f.exists():
-            raise ResultsError(f"{results_dir}: no {f.name} (is this a finished sensorsched run directory? "
-                               "rerun the same command to finish and export it)")
+    from ..record import records_source
+
+    spec_file = results_dir / "spec.resolved.yaml"
+    try:
+        records_source(results_dir)
+        missing = None if spec_file.exists() else spec_file.name
+    except ResultsError:
+        missing = "trials.jsonl"
+    if missing:
+        raise ResultsError(f"{results_dir}: no {missing} (is this a finished sensorsched run directory? "
+                           "rerun the same command to finish and export it)")
     doc = yaml.safe_load(spec_file.read_text())
     if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
         raise ResultsError(f"{spec_file}: holds no resolved spec under 'spec'")
-    return doc["spec"], list(read_records(trials_file))
+    return doc["spec"], list(read_records(results_dir))
 
 
 def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, spacing: float | None = None, *,

@@ -113,7 +113,7 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         rows = read_results_csv(d / "results.csv")
     except (OSError, ValueError, KeyError) as e:
         raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
-    records = list(read_records(d / "trials.jsonl"))
+    records = list(read_records(d))
     bad: list[Mismatch | RecordIssue] = []
     for line, one in enumerate(records, 1):
         bad += _check_flown(one, line)

@@ -47,7 +47,15 @@ def check_run_directory(directory: str | Path) -> Path:
     d = Path(directory)
     if not d.is_dir():
         raise ResultsError(f"{d}: no such results directory")
+    from ...record import records_source
+
     for name in ("results.csv", "trials.jsonl"):
+        if name == "trials.jsonl":  # or trials.jsonl.gz, or the store of a run exported with --records store
+            try:
+                records_source(d)
+                continue
+            except ResultsError:
+                pass
         if not (d / name).exists():
             if (d / "store.sqlite").exists():
                 raise ResultsError(f"{d}: has no {name}: the run did not finish; run the same sensorsched run "
@@ -63,7 +71,7 @@ def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRec
         rows = read_results_csv(d / "results.csv")
     except (OSError, ValueError, KeyError) as e:
         raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
-    return rows, list(read_records(d / "trials.jsonl"))
+    return rows, list(read_records(d))
 
 
 def _resolved(d: Path) -> dict[str, Any]:
