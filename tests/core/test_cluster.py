@@ -61,9 +61,9 @@ def procs():
         ps.close()
 
 
-def _serial(tmp_path: Path) -> Path:
+def _serial(tmp_path: Path, trials: int = TRIALS) -> Path:
     out = tmp_path / "serial"
-    r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(CONST), "--trials", str(TRIALS), *SLOW,
+    r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(CONST), "--trials", str(trials), *SLOW,
                         "--executor", "serial", "--out", str(out), "-q"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     return out
@@ -118,14 +118,15 @@ def test_a_real_dask_cluster_survives_a_killed_worker(tmp_path, procs):
 def test_the_processes_executor_survives_a_killed_worker(tmp_path, procs):
     psutil = pytest.importorskip("psutil")
     out = tmp_path / "processes"
-    run = procs.start([sys.executable, "-m", "sensorsched", "run", str(CONST), "--trials", str(TRIALS), *SLOW,
+    trials = 3 * TRIALS
+    run = procs.start([sys.executable, "-m", "sensorsched", "run", str(CONST), "--trials", str(trials), *SLOW,
                        "--executor", "processes", "--workers", "2", "--out", str(out)], tmp_path / "run.log")
     _wait_stored(out, 10, run)
     children = psutil.Process(run.pid).children()
     assert len(children) == 2, children
-    children[0].send_signal(signal.SIGKILL)
+    for c in children:  # both: a worker is idle only between handing in a chunk and getting the next
+        c.send_signal(signal.SIGKILL)
     assert run.wait(timeout=300) == 0, (tmp_path / "run.log").read_text()
     assert "a worker process died (killed by SIGKILL); its" in (tmp_path / "run.log").read_text()
-    assert not psutil.pid_exists(children[1].pid) or children[1].status() == psutil.STATUS_ZOMBIE
-    _same(out, _serial(tmp_path))
+    _same(out, _serial(tmp_path, trials))
 
