@@ -31,16 +31,23 @@ def _worst_simulated(problem: Problem, schedule, objective, positions: int = 24)
     flown = schedule.flown
     padded, _ = pad_profile(problem, flown)
     theta = padded.theta_at(np.linspace(0, padded.cycle_time, positions, endpoint=False))
-    res = simulate(problem, schedule, initial_positions=theta, duration=60 * flown.cycle_time + 200,
-                   window=3 * flown.cycle_time + 10, objectives=[objective])
+    res = simulate(
+        problem,
+        schedule,
+        initial_positions=theta,
+        duration=60 * flown.cycle_time + 200,
+        window=3 * flown.cycle_time + 10,
+        objectives=[objective],
+    )
     return float(res.values.max())
 
 
 def _random_problem(seed: int, *, n: int, a_max: float | None = None, drift: bool = False) -> Problem:
     rng = np.random.default_rng(seed)
     pos = np.sort(rng.choice(np.arange(15, 485, 35), n, replace=False)).astype(float)
-    p = tiny_problem(positions=pos, W=rng.uniform(0.05, 1.0, n), V=float(rng.uniform(1, 20)),
-                     v_max=float(rng.uniform(10, 40)))
+    p = tiny_problem(
+        positions=pos, W=rng.uniform(0.05, 1.0, n), V=float(rng.uniform(1, 20)), v_max=float(rng.uniform(10, 40))
+    )
     if a_max is not None:
         v = p.vehicle
         p = p.replace(vehicles=(Vehicle(length=v.length, v_min=v.v_min, v_max=v.v_max, a_max=a_max),))
@@ -98,8 +105,10 @@ def test_a_stable_drift_never_raises_the_covariance_and_a_vanishing_one_is_the_r
 def test_team_knockdown_bound_is_the_exact_worst_case_and_holds_at_the_planned_spacing(registry, K):
     obj = _sr(registry)
     p = tiny_problem(positions=(20.0, 95.0, 170.0, 250.0, 330.0, 410.0), W=(0.9, 0.2, 0.5, 0.05, 0.7, 0.35))
-    team = p.replace(vehicles=p.vehicles * K, points=tuple(
-        type(q)(q.xy, q.position, q.intervals, q.V, (q.intervals,) * K) for q in p.points))
+    team = p.replace(
+        vehicles=p.vehicles * K,
+        points=tuple(type(q)(q.xy, q.position, q.intervals, q.V, (q.intervals,) * K) for q in p.points),
+    )
     s = Knockdown().plan(team, obj)
     assert s.vehicles is not None and len(s.vehicles) == K
     T = s.cycle_time
@@ -115,8 +124,21 @@ def test_team_knockdown_bound_is_the_exact_worst_case_and_holds_at_the_planned_s
 @pytest.mark.slow
 def test_every_trajectory_of_the_acceleration_spec_keeps_the_limits_and_verify_checks_the_knots(tmp_path):
     out = tmp_path / "acc"
-    cmd = [sys.executable, "-m", "sensorsched", "run", str(ROOT / "specs/examples/acceleration.yaml"), "--out",
-           str(out), "--trials", "2", "--executor", "serial", "--no-progress", "-q"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sensorsched",
+        "run",
+        str(ROOT / "specs/examples/acceleration.yaml"),
+        "--out",
+        str(out),
+        "--trials",
+        "2",
+        "--executor",
+        "serial",
+        "--no-progress",
+        "-q",
+    ]
     subprocess.run(cmd, check=True, capture_output=True)
     lines = (out / "trials.jsonl").read_text().splitlines()
     flown = 0
