@@ -1,10 +1,14 @@
-"""`sensorsched verify` reproduces every result of every spec in specs/ (reduced to 2 trials)."""
+"""`sensorsched verify` reproduces every result of every spec in specs/ (reduced to 2 trials), and every
+time-domain row agrees to 1e-9 with an independent dense loop that reads nothing but trials.jsonl
+(tests/_dense_loop.py: each vehicle flown from its alpha or trajectory knots, stacked observations, Van
+Loan's Phi and Q)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 import pytest
+from _dense_loop import check_run
 
 from sensorsched._internal.cli import main
 
@@ -12,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "specs").rglob("*.yaml"))
 # the paper specs are verified in tests/test_paper_specs.py; the rest here
 OTHERS = [p for p in SPECS if "paper" not in p.parts]
+# teams, drift and acceleration limits: these must have time-domain rows to re-compute
+MUST_SIMULATE = {"team", "two-loops", "ornstein-uhlenbeck", "gaussian-field", "acceleration", "nominal"}
 
 
 @pytest.mark.parametrize("spec", OTHERS, ids=[p.stem for p in OTHERS])
@@ -22,3 +28,5 @@ def test_verify_passes_on_every_example_spec(tmp_path, capsys, spec):
     assert main(["verify", str(out)]) == 0
     text = capsys.readouterr().out
     assert text.strip().endswith("0 differ") and "verify: 0 result" not in text
+    checked = check_run(out)
+    assert checked > 0 or spec.stem not in MUST_SIMULATE

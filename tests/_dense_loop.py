@@ -1,0 +1,147 @@
+"""An independent re-computation of time-domain rows from ``trials.jsonl`` alone.
+
+Nothing here imports ``sensorsched``: each vehicle is flown from its record (``alpha`` per segment, or the
+``trajectory`` knots under constant acceleration) from ``(theta0 + start) mod L``, every point is tested
+against its recorded intervals on that vehicle's path, and one textbook Kalman filter runs over the stacked
+observations of the whole team (a point seen by two vehicles at one instant gets two rows), with Phi and Q
+from Van Loan's block matrix for a drift. The value is the objective's maximum of the prior covariance
+over the last ``window`` seconds, infinite when a point that never forgets (W_ii > 0, A_ii >= 0) is seen at
+no sample instant of the window (its variance grows without bound).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import expm
+
+
+def _arc_times(L: float, alpha=None, knots=None):
+    """Knot arcs (m) and the time (s) to reach each from arc 0, plus how to place a time inside a piece."""
+    if knots is not None:
+        k = np.asarray(knots, dtype=float)
+        s, v = k[:, 0], k[:, 1]
+        dt = np.where(np.diff(s) > 0, 2 * np.diff(s) / (v[:-1] + v[1:]), 0.0)
+        return s, np.concatenate([[0.0], np.cumsum(dt)]), v
+    a = np.asarray(alpha, dtype=float)
+    s = np.linspace(0.0, L, a.size + 1)
+    return s, np.concatenate([[0.0], np.cumsum(a * (L / a.size))]), None
+
+
+def _arc_at(L, s, tau, v, t):
+    """Arc position (m, in [0, L)) of a vehicle that was at arc 0 at time 0, at times ``t`` (s)."""
+    T = tau[-1]
+    n, r = np.divmod(t, T)
+    j = np.clip(np.searchsorted(tau, r, side="right") - 1, 0, s.size - 2)
+    while np.any(live := (tau[j + 1] - tau[j] <= 0) & (j < s.size - 2)):  # zero-length pieces: step over
+        j = np.where(live, j + 1, j)
+    u = r - tau[j]
+    if v is None:  # constant speed in the piece
+        x = s[j] + u * (s[j + 1] - s[j]) / (tau[j + 1] - tau[j])
+    else:
+        ds = s[j + 1] - s[j]
+        acc = np.where(ds > 0, (v[j + 1] ** 2 - v[j] ** 2) / (2 * np.where(ds > 0, ds, 1.0)), 0.0)
+        x = s[j] + v[j] * u + 0.5 * acc * u**2
+    return np.mod(x, L)
+
+
+def _positions(L, theta_start, alpha, knots, times):
+    s, tau, v = _arc_times(L, alpha, knots)
+    # the time at which a vehicle starting at arc 0 reaches theta_start
+    t0 = float(np.interp(theta_start, s, tau)) if v is None else _time_to(theta_start, s, tau, v)
+    return _arc_at(L, s, tau, v, times + t0)
+
+
+def _time_to(x, s, tau, v):
+    j = int(np.clip(np.searchsorted(s, x, side="right") - 1, 0, s.size - 2))
+    d = x - s[j]
+    ds = s[j + 1] - s[j]
+    if ds <= 0:
+        return float(tau[j])
+    v_x = np.sqrt(max(v[j] ** 2 + (v[j + 1] ** 2 - v[j] ** 2) * d / ds, 0.0))
+    return float(tau[j] + 2 * d / (v[j] + v_x))
+
+
+def _inside(theta, intervals):
+    hit = np.zeros(theta.shape, dtype=bool)
+    for a, b in intervals:
+        hit |= ((theta >= a) | (theta < b)) if a > b else ((theta >= a) & (theta < b))
+    return hit
+
+
+def dense_values(rec: dict, schedule: dict, theta0: float) -> dict[str, float]:
+    """The spectral radius, trace and log-det maxima of the prior covariance over the window."""
+    rate, duration, window = rec["rate"], rec["duration"], rec["window"]
+    points = rec["points"]
+    n = len(points)
+    lengths = rec.get("path_lengths") or [rec["path_length"]]
+    times = np.arange(int(duration * rate + 1e-9) + 1) / rate
+    plans = schedule.get("vehicles") or [{"alpha": schedule["alpha"], "start": 0.0,
+                                          **({"trajectory": schedule["trajectory"]} if "trajectory" in schedule else {})}]
+    seen = np.zeros((times.size, n), dtype=int)
+    for v, plan in enumerate(plans):
+        L = lengths[v]
+        theta = _positions(L, np.mod(theta0 + plan["start"], L), plan.get("alpha"), plan.get("trajectory"), times)
+        for i, p in enumerate(points):
+            ivs = p["intervals_by_vehicle"][v] if "intervals_by_vehicle" in p else p["intervals"]
+            seen[:, i] += _inside(theta, ivs)
+    W = np.asarray(rec["W"], dtype=float)
+    W = np.diag(W) if W.ndim == 1 else W
+    A = np.asarray(rec.get("A", np.zeros(n)), dtype=float)
+    A = np.diag(A) if A.ndim == 1 else A
+    big = np.zeros((2 * n, 2 * n))
+    big[:n, :n], big[:n, n:], big[n:, n:] = -A, W, A.T
+    E = expm(big / rate)
+    Phi = E[n:, n:].T
+    Q = Phi @ E[:n, n:]
+    P = np.asarray(rec["initial_covariance"], dtype=float)
+    P = np.diag(P) if P.ndim == 1 else P
+    Vn = np.array([p["V"] for p in points], dtype=float)
+    k0 = int(np.ceil((duration - window) * rate - 1e-9))
+    pre = []
+    for k in range(times.size):
+        if k:
+            P = Phi @ P @ Phi.T + Q
+        if k >= k0:
+            pre.append(P)
+        rows = [i for i in range(n) for _ in range(seen[k, i])]
+        if rows:
+            H = np.eye(n)[rows]
+            P = P - P @ H.T @ np.linalg.inv(H @ P @ H.T + np.diag(Vn[rows])) @ H @ P
+            P = 0.5 * (P + P.T)
+    pre = np.array(pre)
+    if np.any((np.diag(W) > 0) & (np.diag(A) >= 0) & (seen[k0:].sum(axis=0) == 0)):
+        return dict.fromkeys(("spectral-radius", "trace", "log-det"), float("inf"))
+    return {"spectral-radius": float(np.linalg.eigvalsh(pre)[:, -1].max()),
+            "trace": float(np.trace(pre, axis1=1, axis2=2).max()),
+            "log-det": float(np.linalg.slogdet(pre)[1].max())}
+
+
+def check_run(out_dir, *, rtol: float = 1e-9) -> int:
+    """Compare every time-domain row of a run directory with :func:`dense_values`; returns rows checked."""
+    import csv
+    import json
+    from pathlib import Path
+
+    out = Path(out_dir)
+    recs = {(r["sweep"], r["trial"]): r for r in map(json.loads, (out / "trials.jsonl").read_text().splitlines())}
+    cache: dict = {}
+    checked = 0
+    with open(out / "results.csv", newline="") as f:
+        for row in csv.DictReader(f):
+            if row["evaluator"] != "simulate" or not row["value"] or row.get("error"):
+                continue
+            rec = recs[(row["sweep"], int(row["trial"]))]
+            key = (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["initial_position"])
+            if key not in cache:
+                sched = next(s for s in rec["schedules"]
+                             if s["scheduler"] == row["scheduler"] and s["plan_objective"] == row["plan_objective"])
+                cache[key] = dense_values(rec, sched, float(row["initial_position"]))
+            want = cache[key][row["objective"]]
+            got = float(row["value"])
+            if want == float("inf"):
+                assert got == want, (key, row["objective"], got, want)
+                checked += 1
+                continue
+            assert abs(got - want) <= rtol * abs(want) + 1e-12, (key, row["objective"], got, want)
+            checked += 1
+    return checked
