@@ -75,8 +75,13 @@ def dense_values(rec: dict, schedule: dict, theta0: float) -> dict[str, float]:
     n = len(points)
     lengths = rec.get("path_lengths") or [rec["path_length"]]
     times = np.arange(int(duration * rate + 1e-9) + 1) / rate
-    plans = schedule.get("vehicles") or [{"alpha": schedule["alpha"], "start": 0.0,
-                                          **({"trajectory": schedule["trajectory"]} if "trajectory" in schedule else {})}]
+    plans = schedule.get("vehicles") or [
+        {
+            "alpha": schedule["alpha"],
+            "start": 0.0,
+            **({"trajectory": schedule["trajectory"]} if "trajectory" in schedule else {}),
+        }
+    ]
     seen = np.zeros((times.size, n), dtype=int)
     for v, plan in enumerate(plans):
         L = lengths[v]
@@ -111,9 +116,11 @@ def dense_values(rec: dict, schedule: dict, theta0: float) -> dict[str, float]:
     pre = np.array(pre)
     if np.any((np.diag(W) > 0) & (np.diag(A) >= 0) & (seen[k0:].sum(axis=0) == 0)):
         return dict.fromkeys(("spectral-radius", "trace", "log-det"), float("inf"))
-    return {"spectral-radius": float(np.linalg.eigvalsh(pre)[:, -1].max()),
-            "trace": float(np.trace(pre, axis1=1, axis2=2).max()),
-            "log-det": float(np.linalg.slogdet(pre)[1].max())}
+    return {
+        "spectral-radius": float(np.linalg.eigvalsh(pre)[:, -1].max()),
+        "trace": float(np.trace(pre, axis1=1, axis2=2).max()),
+        "log-det": float(np.linalg.slogdet(pre)[1].max()),
+    }
 
 
 def check_run(out_dir, *, rtol: float = 1e-9) -> int:
@@ -133,8 +140,11 @@ def check_run(out_dir, *, rtol: float = 1e-9) -> int:
             rec = recs[(row["sweep"], int(row["trial"]))]
             key = (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["initial_position"])
             if key not in cache:
-                sched = next(s for s in rec["schedules"]
-                             if s["scheduler"] == row["scheduler"] and s["plan_objective"] == row["plan_objective"])
+                sched = next(
+                    s
+                    for s in rec["schedules"]
+                    if s["scheduler"] == row["scheduler"] and s["plan_objective"] == row["plan_objective"]
+                )
                 cache[key] = dense_values(rec, sched, float(row["initial_position"]))
             want = cache[key][row["objective"]]
             got = float(row["value"])

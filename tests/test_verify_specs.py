@@ -8,8 +8,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from _dense_loop import check_run
 
+from _dense_loop import check_run
 from sensorsched._internal.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]

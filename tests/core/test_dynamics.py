@@ -49,8 +49,9 @@ def test_van_loan_phi_and_q_equal_quadrature(rng, diagonal):
     ref = np.zeros((n, n))
     for i in range(n):
         for j in range(n):
-            ref[i, j] = integrate.quad(lambda s, i=i, j=j: (expm(A * s) @ W @ expm(A * s).T)[i, j], 0, tau,
-                                       epsabs=0, epsrel=1e-12)[0]
+            ref[i, j] = integrate.quad(
+                lambda s, i=i, j=j: (expm(A * s) @ W @ expm(A * s).T)[i, j], 0, tau, epsabs=0, epsrel=1e-12
+            )[0]
     assert np.allclose(Q, ref, rtol=1e-10, atol=1e-14)
 
 
@@ -63,8 +64,11 @@ def test_random_walk_and_small_rates_have_no_cancellation():
 
 
 def test_unobserved_variances():
-    got = unobserved_variance(np.array([-0.5, 0.0, 0.1, -0.5, 0.0, 0.2]), np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]),
-                              np.array([3.0, 3.0, 3.0, 3.0, 3.0, 3.0]))
+    got = unobserved_variance(
+        np.array([-0.5, 0.0, 0.1, -0.5, 0.0, 0.2]),
+        np.array([1.0, 1.0, 1.0, 0.0, 0.0, 0.0]),
+        np.array([3.0, 3.0, 3.0, 3.0, 3.0, 3.0]),
+    )
     assert np.array_equal(got, [1.0, np.inf, np.inf, 0.0, 3.0, np.inf])
 
 
@@ -93,8 +97,9 @@ def _dense(problem, prof, theta0, duration, window):
             H = np.eye(n)[seen]
             S = S - S @ H.T @ np.linalg.inv(H @ S @ H.T + np.diag(problem.V[seen])) @ H @ S
     pre = np.array(pre)
-    return np.array([np.linalg.eigvalsh(pre)[:, -1].max(), np.trace(pre, axis1=1, axis2=2).max(),
-                     np.linalg.slogdet(pre)[1].max()])
+    return np.array(
+        [np.linalg.eigvalsh(pre)[:, -1].max(), np.trace(pre, axis1=1, axis2=2).max(), np.linalg.slogdet(pre)[1].max()]
+    )
 
 
 @pytest.mark.parametrize("kind", ["ou", "field", "full-A"])
@@ -128,8 +133,9 @@ def test_a_stable_point_never_observed_keeps_a_finite_value_and_an_unstable_one_
     ex = steady_state(stable, prof, objs)
     assert ex.point_peaks[1] == pytest.approx(0.3 / (2 * 0.05), rel=1e-12) and np.all(np.isfinite(ex.values))
     unstable = stable.replace(A=np.array([-0.1, 0.0]))
-    assert np.all(np.isinf(simulate(unstable, prof, initial_positions=[0.0], duration=900, window=100,
-                                    objectives=objs).values))
+    assert np.all(
+        np.isinf(simulate(unstable, prof, initial_positions=[0.0], duration=900, window=100, objectives=objs).values)
+    )
     assert np.all(np.isinf(steady_state(unstable, prof, objs).values))
 
 
@@ -172,3 +178,31 @@ def test_exact_with_a_drift_equals_brute_force_riccati_iteration(registry, kind)
     assert np.allclose(ex.values, _brute_force(p, prof, objs), rtol=1e-9, atol=1e-12)
     if kind == "ou":  # the diagonal closed form equals the lifted DARE
         assert np.allclose(steady_state(p, prof, objs, method="dare").values, ex.values, rtol=1e-9)
+
+
+# --- a time constant of infinity is the random walk -------------------------------------------------------
+def test_tau_infinity_gives_the_random_walks_results_byte_for_byte(tmp_path):
+    """nominal.yaml with its process replaced by ornstein-uhlenbeck, tau = .inf: the same results.csv, and
+    records without a drift ``A`` (the random walk's)."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from sensorsched._internal.cli import main
+
+    root = Path(__file__).resolve().parents[2] / "specs" / "examples"
+    for f in ("constant.yaml", "nominal.yaml"):
+        shutil.copy(root / f, tmp_path / f)
+    (tmp_path / "ou.yaml").write_text(
+        "extends: nominal.yaml\nscenario:\n  process: {type: ornstein-uhlenbeck, low: 0.0, high: 1.0, tau: .inf}\n"
+    )
+    runs = {}
+    for name in ("nominal", "ou"):
+        out = tmp_path / f"out-{name}"
+        args = ["run", str(tmp_path / f"{name}.yaml"), "--out", str(out), "--trials", "3", "--executor", "serial"]
+        assert main([*args, "--no-progress", "-q"]) == 0
+        runs[name] = out
+    assert (runs["ou"] / "results.csv").read_bytes() == (runs["nominal"] / "results.csv").read_bytes()
+    for line in (runs["ou"] / "trials.jsonl").read_text().splitlines():
+        assert "A" not in json.loads(line)
+    assert "ornstein-uhlenbeck" in (runs["ou"] / "spec.resolved.yaml").read_text()  # the process did change
