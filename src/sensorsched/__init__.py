@@ -19,10 +19,22 @@ from .errors import (
     SpecError,
 )
 from .evaluation import Case, Evaluation, Value
+from .faults import Realisation
 from .geo import GeoOrigin
 from .hookspecs import hookimpl
-from .interfaces import Component, Evaluator, Footprint, Objective, Path, PointOfInterest, ProcessModel, Scheduler
+from .interfaces import (
+    Component,
+    Evaluator,
+    FaultModel,
+    Footprint,
+    Objective,
+    Path,
+    PointOfInterest,
+    ProcessModel,
+    Scheduler,
+)
 from .intervals import SensingInterval
+from .policy import Controller, Policy
 from .problem import Point, PointSet, Problem, Vehicle
 from .profile import VelocityProfile, ceil_samples
 from .scenario import Scenario
@@ -38,7 +50,7 @@ except Exception:  # pragma: no cover - not installed: a source checkout on sys.
 
 __all__ = [
     "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler", "Evaluator", "Case", "Evaluation",
-    "Value",
+    "Value", "FaultModel", "Realisation", "Policy", "Controller",
     "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
     "Trajectory", "VehiclePlan", "GeoOrigin", "PointOfInterest",
     "ceil_samples",

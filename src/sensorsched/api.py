@@ -69,6 +69,12 @@ def simulate(problem: Problem | Scenario, schedule: Schedule | VelocityProfile, 
     objectives)."""
     from .evaluate.simulate import simulate as _simulate
 
+    if isinstance(schedule, Schedule) and schedule.policy is not None:  # closed loop: flown step by step
+        from .evaluate.faulty import simulate_policy
+
+        return simulate_policy(as_problem(problem), schedule, initial_positions=list(initial_positions),
+                               duration=duration, window=window, objectives=_objectives_list(objectives),
+                               initial_covariance=initial_covariance, series=series)[0]
     return _simulate(as_problem(problem), as_profile(schedule), initial_positions=list(initial_positions),
                      duration=duration, window=window, objectives=_objectives_list(objectives),
                      initial_covariance=initial_covariance, series=series)

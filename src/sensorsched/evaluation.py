@@ -16,11 +16,16 @@ __all__ = ["Case", "Value", "Evaluation"]
 
 @dataclass(frozen=True, eq=False)
 class Case:
-    """One schedule to evaluate on its problem, from the initial covariance ``P0`` ((N,) or (N, N))."""
+    """One schedule to evaluate on its problem, from the initial covariance ``P0`` ((N,) or (N, N)).
+
+    ``seed`` is (the spec's seed, the trial), from which fault draws are seeded
+    (:func:`sensorsched.faults.fault_rng`); None outside an experiment (then (0, 0)).
+    """
 
     problem: Problem
     schedule: Schedule
     P0: np.ndarray
+    seed: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -44,9 +49,11 @@ class Evaluation:
 
     ``point_peaks`` ((N,), per-point largest pre-update variance in the window, worst over the initial
     positions) is stored with the schedule as ``point_peaks``; ``series`` entries go to the trial
-    record's ``series`` list.
+    record's ``series`` list, ``runs`` entries (faulty and closed-loop runs: what re-computes their rows)
+    to its ``runs`` list.
     """
 
     values: tuple[Value, ...]
     point_peaks: np.ndarray | None = None
     series: tuple[Mapping[str, Any], ...] = ()
+    runs: tuple[Mapping[str, Any], ...] = ()

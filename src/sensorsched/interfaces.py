@@ -21,12 +21,13 @@ import numpy as np
 
 if TYPE_CHECKING:
     from .evaluation import Case, Evaluation
+    from .faults import Realisation
     from .geo import GeoOrigin
     from .problem import PointSet, Problem
     from .schedule import Schedule
 
 __all__ = ["Component", "Path", "PointOfInterest", "Footprint", "ProcessModel", "Objective", "Scheduler",
-           "Evaluator"]
+           "Evaluator", "FaultModel"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -275,3 +276,40 @@ class Evaluator(Component, ABC):
         """:meth:`evaluate` for several cases (of one sweep point); an evaluator may batch them, as
         long as each result equals the one of :meth:`evaluate` alone."""
         return [self.evaluate(c, objectives) for c in cases]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FaultModel(Component, ABC):
+    """Something that goes wrong in a run: lost samples, a sensor outage, a speed error.
+
+    A spec lists fault models in ``evaluation.faults``; the time-domain evaluator runs every schedule
+    and initial position under each of them ``evaluation.repeats`` times, each run with its own draw
+    (:func:`sensorsched.faults.fault_rng`). ``label`` names the model in ``results.csv`` (``fault``) and
+    reports; the default is the model's name and parameters (:attr:`display`).
+    """
+
+    kind: ClassVar[str] = "fault"
+    label: str = ""
+
+    @property
+    def display(self) -> str:
+        """The label of the fault's rows: ``label``, else e.g. ``dropout p=0.05``."""
+        if self.label:
+            return self.label
+        from dataclasses import fields
+
+        def text(x: Any) -> str:
+            return f"{x:g}" if isinstance(x, float) else str(x).replace(" ", "")
+
+        params = [f"{f.name}={text(getattr(self, f.name))}" for f in fields(self)
+                  if f.init and f.name != "label" and getattr(self, f.name) is not None]
+        return " ".join([self.name, *params])
+
+    @abstractmethod
+    def realise(self, times: np.ndarray, vehicles: int, rng: np.random.Generator) -> Realisation:
+        """Draw what happens in one run with sample instants ``times`` (K,) s, for ``vehicles`` vehicles.
+
+        Returns a :class:`~sensorsched.faults.Realisation`: the lost instants (vehicles, K) and the speed
+        factors (vehicles, K) over each sampling period, or None for no speed error. ``rng`` is the only
+        source of randomness.
+        """

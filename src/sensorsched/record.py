@@ -19,7 +19,10 @@ theta between knots) and ``bound_planned`` (the plan's bound without the limits)
 ``cycle_time`` and ``bound`` are those of the trajectory. ``failures`` (present only when a schedule of
 the trial could not be planned or evaluated) lists each failure as {scheduler, plan_objective, stage,
 kind, message} (and ``evaluator`` for the evaluate stage); each has a row with an ``error`` in
-results.csv.
+results.csv. ``runs`` (present only with ``evaluation.faults`` or a closed-loop schedule) lists every
+faulty or closed-loop run with what re-computes its rows without the random generator
+(:class:`RunRecord`: the lost sample instants and the realised trajectory); a closed-loop schedule has
+``policy`` (its tuning).
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from .schedule import Schedule, VehiclePlan
 from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
-           "PointRecord", "FailureRecord", "read_records", "parse_record", "json_schema", "jsonable"]
+           "PointRecord", "FailureRecord", "RunRecord", "read_records", "parse_record", "json_schema", "jsonable"]
 
 SCHEMA_VERSION = 2
 
@@ -135,6 +138,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
                 "vehicles": [{"alpha": plan.profile.alpha.tolist(), "start": plan.start,
                               **({} if plan.trajectory is None else {"trajectory": plan.trajectory.knots()})}
                              for plan in e.schedule.plans()],
+                **({} if e.schedule.policy is None else {"policy": jsonable(dict(e.schedule.policy.describe()))}),
             }
             for e in schedules
         ],
@@ -216,6 +220,7 @@ class ScheduleRecord(_Model):
     trajectory: list[tuple[float, float]] | None = None
     bound_planned: float | None = None
     vehicles: list[VehicleRecord] | None = None
+    policy: dict[str, Any] | None = None
 
     def profile(self, length: float) -> VelocityProfile:
         """The planned profile on a path of ``length`` m."""
@@ -236,6 +241,42 @@ class ScheduleRecord(_Model):
         assert lengths is not None
         plans = [v.plan(L) for v, L in zip(self.vehicles, lengths, strict=True)]
         return Schedule.team(plans)
+
+
+class RunRecord(_Model):
+    """A faulty or closed-loop run: the schedule (``scheduler``, ``plan_objective``), the fault's label
+    (empty for none), the initial position (m), the Monte-Carlo ``repeat`` (null for a fault-free
+    closed-loop run), the sample instants k (t_k = k / rate) lost while the vehicle saw a point
+    (``dropped``; one list per vehicle for a team) and, when the motion differs from the plan, the realised
+    ``trajectory`` knots [[distance, v], ...] in unwrapped arc length from the vehicle's start (one list
+    per vehicle for a team)."""
+
+    scheduler: str
+    plan_objective: str
+    fault: str = ""
+    initial_position: float
+    repeat: int | None = None
+    dropped: list[int] | list[list[int]] = Field(default_factory=list)
+    trajectory: list[tuple[float, float]] | list[list[tuple[float, float]]] | None = None
+
+    def run(self, vehicles: int, samples: int) -> Any:
+        """The :class:`~sensorsched.evaluate.faulty.Run` this record describes."""
+        from .evaluate import Run
+        from .faults import stack_dropped
+
+        dropped: list[Any] = [self.dropped] if vehicles == 1 else list(self.dropped)
+        if len(dropped) != vehicles or any(not isinstance(d, list) for d in dropped):
+            raise ValueError(f"dropped must hold one list of instants per vehicle ({vehicles})")
+        if any(not isinstance(k, int) or k < 0 or k >= samples for d in dropped for k in d):
+            raise ValueError(f"a dropped instant is outside the run's {samples} sample instants")
+        motion = None
+        if self.trajectory is not None:
+            knots: list[Any] = [self.trajectory] if vehicles == 1 else list(self.trajectory)
+            if len(knots) != vehicles:
+                raise ValueError(f"trajectory must hold one list of knots per vehicle ({vehicles})")
+            motion = tuple(Trajectory.from_knots(k, float(np.asarray(k, dtype=float)[-1, 0])) for k in knots)
+        return Run(self.initial_position, stack_dropped(dropped, samples), motion,  # type: ignore[arg-type]
+                   self.fault, self.repeat)
 
 
 class FailureRecord(_Model):
@@ -271,6 +312,7 @@ class TrialRecord(_Model):
     path_lengths: list[float] | None = None
     vehicle_limits: list[LimitsRecord] | None = None
     series: list[dict[str, Any]] | None = None
+    runs: list[RunRecord] = Field(default_factory=list)
     failures: list[FailureRecord] = Field(default_factory=list)
     schema_version: int = Field(default=1, alias="schema")
 

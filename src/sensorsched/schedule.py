@@ -14,6 +14,7 @@ from .trajectory import Motion, Trajectory
 
 if TYPE_CHECKING:
     from .interfaces import Objective
+    from .policy import Policy
 
 __all__ = ["Schedule", "VehiclePlan"]
 
@@ -55,6 +56,9 @@ class Schedule:
     vehicles : tuple of VehiclePlan or None
         A team's plan, one entry per vehicle (the first one's profile and trajectory are ``profile``
         and ``trajectory``); None for a single vehicle starting at the initial position.
+    policy : Policy or None
+        A closed-loop speed law (:mod:`sensorsched.policy`) that the time domain flies instead of the
+        profile, which is then the policy's nominal plan; None for a fixed schedule.
     point_bounds : (N,) array or None
         Guaranteed bounds on each point's steady-state variance (valid for diagonal W). For a diagonal
         W they bound every monotone objective missing from ``bounds`` too (:meth:`bound_on`).
@@ -70,6 +74,7 @@ class Schedule:
     trajectory: Trajectory | None = None
     bounds_planned: Mapping[str, float] = field(default_factory=dict)
     vehicles: tuple[VehiclePlan, ...] | None = None
+    policy: Policy | None = None
 
     def __post_init__(self) -> None:
         for name in ("bounds", "bounds_planned"):

@@ -70,6 +70,8 @@ BUILT_INS: list[tuple[str, str, dict[str, Any]]] = [
     ("scheduler", "coordinated", {}),
     ("scheduler", "coordinated", {"max_evaluations": 20, "start_steps": 2}),
     ("scheduler", "knockdown", {"accelerate": False}),
+    ("scheduler", "threshold-policy", {}),
+    ("scheduler", "threshold-policy", {"max_extra": 0, "slack": 0.1}),
 ]
 
 #: Known failures of built-ins: {(describe(component), check id): reason}. Empty: every built-in passes.

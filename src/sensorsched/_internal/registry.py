@@ -26,7 +26,7 @@ import pluggy
 
 from .. import hookspecs
 from ..errors import PluginError
-from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
+from ..interfaces import Component, Evaluator, FaultModel, Footprint, Objective, Path, ProcessModel, Scheduler
 
 __all__ = ["Registry", "Registrar", "Registration", "get_registry", "reset_registry", "KINDS", "DISABLE_ENV"]
 
@@ -39,6 +39,7 @@ KINDS: dict[str, type[Component]] = {
     "objective": Objective,
     "scheduler": Scheduler,
     "evaluator": Evaluator,
+    "fault": FaultModel,
 }
 
 
@@ -82,6 +83,9 @@ class Registrar:
 
     def add_evaluator(self, cls: type[Evaluator], **kw: Any) -> None:
         self.add("evaluator", cls, **kw)
+
+    def add_fault(self, cls: type[FaultModel], **kw: Any) -> None:
+        self.add("fault", cls, **kw)
 
 
 class Registry:

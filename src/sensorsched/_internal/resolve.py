@@ -307,6 +307,18 @@ def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[
     return tuple(out)
 
 
+def _faults(spec: Spec, registry: Registry) -> list[Component]:
+    out = []
+    for k, entry in enumerate(spec.evaluation.faults):
+        out.append(build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]"))
+    labels = [f.display for f in out]  # type: ignore[attr-defined]
+    for k, lab in enumerate(labels):
+        if labels.index(lab) != k:
+            raise SpecError(f"label {lab!r} is also evaluation.faults[{labels.index(lab)}]'s; give each fault a "
+                            "distinct label", field=f"evaluation.faults[{k}].label")
+    return out
+
+
 def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> SweepPoint:
     sc = spec.scenario
     path, origin = _build_path(sc.path, registry)
@@ -342,7 +354,12 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
         except PluginError as e:
             raise SpecError(str(e), field=where) from None
         params = {f.name: ev[f.name] for f in fields(cls) if f.init and f.name in ev}  # type: ignore[arg-type]
+        if "faults" in params:
+            params["faults"] = tuple(_faults(spec, registry))
         evaluators.append(_instantiate(cls, params, source=None, field="evaluation"))
+    if spec.evaluation.faults and not any(hasattr(e, "faults") for e in evaluators):
+        raise SpecError("no evaluator of evaluation.method runs faults; add the time domain (simulate)",
+                        field="evaluation.faults")
     pts = sc.points
     if pts.from_path and not path.points_of_interest():
         raise SpecError(f"the {path.name} path offers no points of interest", field="scenario.points.from_path")

@@ -224,7 +224,9 @@ class ScaledW(_Model):
 class EvaluationSpec(_Model):
     """How schedules are evaluated. ``initial_covariance``: ``V`` (diag(V)), a number times the identity,
     a list of N variances, an N x N matrix, or ``{W: c}`` for c W. ``objectives`` defaults to the spec's
-    objectives. ``series: true`` records the objective at every sample of the first initial position."""
+    objectives. ``series: true`` records the objective at every sample of the first initial position.
+    ``faults``: fault models (``{type: dropout, p: 0.05}``, ...) the time domain also runs every schedule
+    under, ``repeats`` draws each per initial position."""
 
     method: str | list[str] = "simulate"
     duration: float = Field(default=600.0, gt=0, allow_inf_nan=False)
@@ -233,6 +235,8 @@ class EvaluationSpec(_Model):
     initial_covariance: Literal["V"] | float | list[float] | list[list[float]] | ScaledW = "V"
     objectives: list[str] | None = None
     series: bool = False
+    faults: list[ComponentSpec] = Field(default_factory=list)
+    repeats: int = Field(default=1, ge=1, le=100_000)
 
     @model_validator(mode="after")
     def _window(self) -> EvaluationSpec:
@@ -337,7 +341,8 @@ _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
 #: spec keys added after the first wave, with their defaults (left out of the digest while at them)
 LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.vehicles": None, "scenario.team": None,
                              "on_error": "record",
-                             "scenario.points.from_path": False}
+                             "scenario.points.from_path": False, "evaluation.faults": [],
+                             "evaluation.repeats": 1}
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
                             TeamVehicleSpec, TeamSpec, Spec) for f in m.model_fields} | {"extends"}

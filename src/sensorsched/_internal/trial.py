@@ -248,6 +248,7 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
     rows: list[dict[str, Any]] = []
     peaks: list[np.ndarray | None] = [None] * len(p.plans)
     series: list[dict[str, Any]] = []
+    runs: list[dict[str, Any]] = []
     diagonal = p.problem.diagonal
     for k, plan in enumerate(p.plans):
         schedule = plan.schedule
@@ -283,6 +284,8 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
             ev = results[k]
             for s in ([] if isinstance(ev, Failure) else ev.series):
                 series.append({"scheduler": plan.entry.label, "plan_objective": plan.objective, **jsonable(s)})
+            for r in ([] if isinstance(ev, Failure) else ev.runs):
+                runs.append({"scheduler": plan.entry.label, "plan_objective": plan.objective, **jsonable(r)})
     ev_spec = point.spec.evaluation
     record = trial_record(
         sweep=point.label, trial=p.trial, problem=p.problem, duration=ev_spec.duration, window=ev_spec.window,
@@ -291,6 +294,8 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
                    for plan, pk in zip(p.plans, peaks, strict=True)])
     if series:
         record["series"] = series
+    if runs:
+        record["runs"] = runs
     if failures:
         record["failures"] = [f.entry() for f in failures]
     try:
@@ -313,7 +318,7 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
         except Exception as e:  # the scenario cannot be built: one failure, no record
             f = _caught(e, "scenario")
             out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
-    cases = [Case(p.problem, plan.schedule, p.P0) for p in ready for plan in p.plans]
+    cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial)) for p in ready for plan in p.plans]
     who = [plan for p in ready for plan in p.plans]
     per_evaluator: list[list[Evaluation | Failure]] = []
     for evaluator in point.evaluators:

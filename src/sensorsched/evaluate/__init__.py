@@ -1,7 +1,9 @@
-"""Evaluating a schedule on a problem: the time domain (:func:`simulate`) and the exact periodic steady
-state (:func:`steady_state`). The registered ``simulate`` and ``exact`` evaluators are built on these;
+"""Evaluating a schedule on a problem: the time domain (:func:`simulate`; runs with faults or a
+closed-loop policy: :func:`realise_runs`, :func:`simulate_runs`, :func:`simulate_policy`) and the exact
+periodic steady state (:func:`steady_state`). The registered ``simulate`` and ``exact`` evaluators are built on these;
 a scheduler may call them directly to score a candidate inside ``plan``."""
 
+from .faulty import Run, realise_runs, simulate_policy, simulate_runs
 from .periodic import PeriodicResult, pad_profile, steady_state
 from .simulate import (
            SimulationResult,
@@ -14,4 +16,5 @@ from .simulate import (
 )
 
 __all__ = ["simulate", "simulate_many", "SimulationResult", "WindowWarning", "run_kernel", "sample_instants",
-           "window_start", "steady_state", "PeriodicResult", "pad_profile"]
+           "window_start", "steady_state", "PeriodicResult", "pad_profile", "Run", "realise_runs", "simulate_runs",
+           "simulate_policy"]

@@ -351,6 +351,8 @@ def simulate(
         )
     B = theta0.size
     P0 = problem.V if initial_covariance is None else np.asarray(initial_covariance, dtype=float)
+    if isinstance(profile, Schedule) and profile.policy is not None:
+        raise ValueError("a closed-loop policy is flown step by step: sensorsched.evaluate.faulty.simulate_policy")
     kind = _kind(problem, P0)
     observed = observations(problem, profile, theta0, times)
     W, V, P, A = _inputs(problem, P0, kind, B)
@@ -432,6 +434,8 @@ def simulate_many(
     prepared = []
     for i, (problem, prof, P0) in enumerate(cases):
         P = problem.V if P0 is None else np.asarray(P0, dtype=float)
+        if isinstance(prof, Schedule) and prof.policy is not None:
+            raise ValueError("a closed-loop policy is flown by simulate() one case at a time, not simulate_many()")
         kind = _kind(problem, P)
         prepared.append((problem, prof, P, kind))
         groups.setdefault((problem.N, problem.rate, kind), []).append(i)

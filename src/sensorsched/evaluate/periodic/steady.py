@@ -117,6 +117,9 @@ def steady_state(
     """
     if patterns not in ("worst", "all"):
         raise ValueError(f"patterns must be 'worst' or 'all', got {patterns!r}")
+    if isinstance(profile, Schedule) and profile.policy is not None:
+        raise EvaluationError("exact evaluator: a closed-loop policy has no periodic steady state to solve for; "
+                              "evaluate it in the time domain (method: simulate)")
     team = profile.plans() if isinstance(profile, Schedule) else None
     if team is not None and len(team) > 1:
         plans, K_team, padded = pad_team(problem, profile)  # type: ignore[arg-type]
