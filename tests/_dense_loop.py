@@ -30,7 +30,7 @@ def _arc_times(L: float, alpha=None, knots=None):
 def _arc_at(L, s, tau, v, t):
     """Arc position (m, in [0, L)) of a vehicle that was at arc 0 at time 0, at times ``t`` (s)."""
     T = tau[-1]
-    n, r = np.divmod(t, T)
+    r = np.mod(t, T) if np.isfinite(L) else np.asarray(t, dtype=float)  # a run: never wraps
     j = np.clip(np.searchsorted(tau, r, side="right") - 1, 0, s.size - 2)
     while np.any(live := (tau[j + 1] - tau[j] <= 0) & (j < s.size - 2)):  # zero-length pieces: step over
         j = np.where(live, j + 1, j)
@@ -41,7 +41,7 @@ def _arc_at(L, s, tau, v, t):
         ds = s[j + 1] - s[j]
         acc = np.where(ds > 0, (v[j + 1] ** 2 - v[j] ** 2) / (2 * np.where(ds > 0, ds, 1.0)), 0.0)
         x = s[j] + v[j] * u + 0.5 * acc * u**2
-    return np.mod(x, L)
+    return np.mod(x, L) if np.isfinite(L) else x
 
 
 def _positions(L, theta_start, alpha, knots, times):
@@ -68,8 +68,10 @@ def _inside(theta, intervals):
     return hit
 
 
-def dense_values(rec: dict, schedule: dict, theta0: float) -> dict[str, float]:
-    """The spectral radius, trace and log-det maxima of the prior covariance over the window."""
+def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = None) -> dict[str, float]:
+    """The spectral radius, trace and log-det maxima of the prior covariance over the window; with a
+    ``run`` (a faulty or closed-loop run of the record), its realised knots flown and its lost instants
+    dropped."""
     rate, duration, window = rec["rate"], rec["duration"], rec["window"]
     points = rec["points"]
     n = len(points)
@@ -83,12 +85,23 @@ def dense_values(rec: dict, schedule: dict, theta0: float) -> dict[str, float]:
         }
     ]
     seen = np.zeros((times.size, n), dtype=int)
+    team = len(plans) > 1
     for v, plan in enumerate(plans):
         L = lengths[v]
-        theta = _positions(L, np.mod(theta0 + plan["start"], L), plan.get("alpha"), plan.get("trajectory"), times)
+        start = np.mod(theta0 + plan["start"], L)
+        if run is not None and run.get("trajectory") is not None:
+            knots = np.asarray(run["trajectory"][v] if team else run["trajectory"], dtype=float)
+            D = knots[-1, 0]
+            s_, tau, vv = _arc_times(D, None, knots)
+            theta = np.mod(start + _arc_at(np.inf, s_, tau, vv, times), L)
+        else:
+            theta = _positions(L, start, plan.get("alpha"), plan.get("trajectory"), times)
+        lost = np.zeros(times.size, dtype=bool)
+        if run is not None:
+            lost[np.asarray(run["dropped"][v] if team else run["dropped"], dtype=int)] = True
         for i, p in enumerate(points):
             ivs = p["intervals_by_vehicle"][v] if "intervals_by_vehicle" in p else p["intervals"]
-            seen[:, i] += _inside(theta, ivs)
+            seen[:, i] += _inside(theta, ivs) & ~lost
     W = np.asarray(rec["W"], dtype=float)
     W = np.diag(W) if W.ndim == 1 else W
     A = np.asarray(rec.get("A", np.zeros(n)), dtype=float)
@@ -133,19 +146,27 @@ def check_run(out_dir, *, rtol: float = 1e-9) -> int:
     recs = {(r["sweep"], r["trial"]): r for r in map(json.loads, (out / "trials.jsonl").read_text().splitlines())}
     cache: dict = {}
     checked = 0
+    runs = {}
+    for (sw, tr), r in recs.items():
+        for u in r.get("runs", []):
+            runs[(sw, tr, u["scheduler"], u["plan_objective"], u["fault"], float(u["initial_position"]),
+                  u["repeat"])] = u
     with open(out / "results.csv", newline="") as f:
         for row in csv.DictReader(f):
             if row["evaluator"] != "simulate" or not row["value"] or row.get("error"):
                 continue
             rec = recs[(row["sweep"], int(row["trial"]))]
-            key = (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["initial_position"])
+            fault, repeat = row.get("fault") or "", row.get("repeat") or None
+            key = (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["initial_position"], fault,
+                   repeat)
             if key not in cache:
-                sched = next(
-                    s
-                    for s in rec["schedules"]
-                    if s["scheduler"] == row["scheduler"] and s["plan_objective"] == row["plan_objective"]
-                )
-                cache[key] = dense_values(rec, sched, float(row["initial_position"]))
+                sched = next(s for s in rec["schedules"]
+                             if s["scheduler"] == row["scheduler"] and s["plan_objective"] == row["plan_objective"])
+                run = None
+                if fault or "policy" in sched:
+                    run = runs[(row["sweep"], int(row["trial"]), row["scheduler"], row["plan_objective"], fault,
+                                float(row["initial_position"]), None if repeat is None else int(repeat))]
+                cache[key] = dense_values(rec, sched, float(row["initial_position"]), run)
             want = cache[key][row["objective"]]
             got = float(row["value"])
             if want == float("inf"):

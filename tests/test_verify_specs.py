@@ -17,13 +17,16 @@ SPECS = sorted((ROOT / "specs").rglob("*.yaml"))
 # the paper specs are verified in tests/test_paper_specs.py; the rest here
 OTHERS = [p for p in SPECS if "paper" not in p.parts]
 # teams, drift and acceleration limits: these must have time-domain rows to re-compute
-MUST_SIMULATE = {"team", "two-loops", "ornstein-uhlenbeck", "gaussian-field", "acceleration", "nominal"}
+MUST_SIMULATE = {"team", "two-loops", "ornstein-uhlenbeck", "gaussian-field", "acceleration", "nominal", "faults"}
+# fewer Monte-Carlo draws where a spec asks for many: the code paths are the same
+REDUCE = {"faults": ["--set", "evaluation.repeats=2"]}
 
 
 @pytest.mark.parametrize("spec", OTHERS, ids=[p.stem for p in OTHERS])
 def test_verify_passes_on_every_example_spec(tmp_path, capsys, spec):
     out = tmp_path / "out"
-    assert main(["run", str(spec), "--out", str(out), "--trials", "2", "--executor", "serial", "--no-progress"]) == 0
+    assert main(["run", str(spec), "--out", str(out), "--trials", "2", "--executor", "serial", "--no-progress",
+                 *REDUCE.get(spec.stem, [])]) == 0
     capsys.readouterr()
     assert main(["verify", str(out)]) == 0
     text = capsys.readouterr().out

@@ -135,11 +135,12 @@ def _fill_tables(model: AccumulationModel) -> _FillTables:
 
 
 def _phi(T: np.ndarray, tau: list[np.ndarray], time: list[np.ndarray], kappa: np.ndarray,
-         T_out: float) -> np.ndarray:
-    """T_out + sum_i h_i(max(kappa_i T, t0_i)) for an array of cycle times T (inf beyond a capacity)."""
+         T_out: float, extra: np.ndarray | None = None) -> np.ndarray:
+    """T_out + sum_i h_i(max(kappa_i T + extra_i, t0_i)) for an array of cycle times T (inf beyond a
+    capacity)."""
     total = np.full(T.shape, T_out)
-    for x, y, k in zip(tau, time, kappa, strict=True):
-        need = np.maximum(k * T, x[0])
+    for i, (x, y, k) in enumerate(zip(tau, time, kappa, strict=True)):
+        need = np.maximum(k * T, x[0]) if extra is None else np.maximum(k * T + extra[i], x[0])
         h = np.interp(need, x, y)
         total += np.where(need <= x[-1] * (1 + 1e-12), h, np.inf)
     return total
@@ -173,22 +174,23 @@ def solve_closed_form(model: AccumulationModel) -> np.ndarray:
     in_region[t.cols] = True
     T_out = model.a_min * s * float(np.count_nonzero(~in_region))
     Tc = model.a_min * s * J
-    cap = min((tau[-1] / k for tau, k in zip(t.tau, kappa, strict=True) if k > 0), default=np.inf)
+    b = [model.extra_of(i) for i in range(len(kappa))]  # the margin's extra time in each region (s)
+    cap = min(((tau[-1] - e) / k for tau, k, e in zip(t.tau, kappa, b, strict=True) if k > 0), default=np.inf)
     if cap < Tc * (1 - 1e-12):
-        ratio = [tau[-1] / k if k > 0 else np.inf for tau, k in zip(t.tau, kappa, strict=True)]
+        ratio = [(tau[-1] - e) / k if k > 0 else np.inf for tau, k, e in zip(t.tau, kappa, b, strict=True)]
         i = int(np.argmin(ratio))
         raise PlanningError(f"first-order: point {i} cannot meet its stability row even at v_min")
     # most problems fly at v_max: then g[0] below needs no candidate list and no np.interp
-    excess = _excess_at_constant_speed(t, kappa, T_out, Tc) if Tc <= cap else None
+    excess = _excess_at_constant_speed(t, kappa, T_out, Tc) if Tc <= cap and model.extra is None else None
     if excess is not None and excess <= 1e-12 * Tc:
         T = Tc
     else:
         tau_knots = [np.array(x) for x in t.tau]
         time_knots = [np.array(y) for y in t.time]
-        knots = [x / k for x, k in zip(tau_knots, kappa, strict=True) if k > 0]
+        knots = [(x - e) / k for x, k, e in zip(tau_knots, kappa, b, strict=True) if k > 0]
         cand = np.concatenate([[Tc], *knots, [cap] if np.isfinite(cap) else []])
         cand = np.unique(cand[(cand >= Tc) & (cand <= cap)])
-        g = _phi(cand, tau_knots, time_knots, model.kappa, T_out) - cand
+        g = _phi(cand, tau_knots, time_knots, model.kappa, T_out, model.extra) - cand
         if g[0] <= 1e-12 * Tc:
             T = Tc
         else:
@@ -200,8 +202,8 @@ def solve_closed_form(model: AccumulationModel) -> np.ndarray:
             T = float(t0 + (t1 - t0) * g0 / (g0 - g1))
     alpha = np.full(J, model.a_min)
     da = model.a_max - model.a_min
-    for tau, bounds, ov, kap in zip(t.tau, t.groups, t.overlap, kappa, strict=True):
-        extra = max(kap * T - tau[0], 0.0)
+    for tau, bounds, ov, kap, e in zip(t.tau, t.groups, t.overlap, kappa, b, strict=True):
+        extra = max(kap * T + (e if kap > 0 else 0.0) - tau[0], 0.0)
         for (k, e), o in zip(bounds, ov, strict=True):
             if extra <= 0:
                 break

@@ -43,6 +43,7 @@ class AccumulationModel:
     overlaps : sparse (N, J) |segment_j ∩ F_i| in m.
     seg : segment length L / J in m.
     a_min, a_max : inverse-speed bounds 1 / v_max and 1 / v_min (s/m).
+    extra : (N,) s, a margin on the stability rows, tau_i >= kappa_i T + extra_i (0 for Smith et al.'s LP).
     """
 
     p: np.ndarray
@@ -53,6 +54,11 @@ class AccumulationModel:
     seg: float
     a_min: float
     a_max: float
+    extra: np.ndarray | None = None
+
+    def extra_of(self, i: int) -> float:
+        """extra_i in s (0 without a margin)."""
+        return 0.0 if self.extra is None else float(self.extra[i])
 
 
 def accumulation_model(problem: Problem, segments: int,

@@ -117,7 +117,7 @@ def _solve_published(model: AccumulationModel, solver_name: str) -> tuple[np.nda
         for i, r in enumerate(rows):
             if kappa[i] > 0:
                 coef = [(a[j], r.get(j, 0.0) - float(kappa[i]) * s) for j in range(J)]
-                prob += _expr(coef) >= 0.0, f"stable{i}"
+                prob += _expr(coef) >= model.extra_of(i), f"stable{i}"
 
     prob = pulp.LpProblem("first_order_peak", pulp.LpMinimize)
     prob += pulp.LpAffineExpression([(B, 1.0)])
@@ -151,7 +151,7 @@ def _solve_grouped(model: AccumulationModel, solver_name: str, direct: bool = Tr
         for i, row in enumerate(per_row):
             tau = [(a[g], o) for g, o in row.items()]
             if kappa[i] > 0:
-                prob += _expr(tau) - float(kappa[i]) * T >= 0.0, f"stable{i}"
+                prob += _expr(tau) - float(kappa[i]) * T >= model.extra_of(i), f"stable{i}"
             if p[i] != 0:
                 prob += float(p[i]) * T - _expr([(v, float(p[i]) * o) for v, o in tau]) - bound <= 0.0, f"peak{i}"
 
@@ -220,7 +220,8 @@ def _solve_grouped_highs(model: AccumulationModel, per_row: list[dict[int, float
         row([t for t in cycle if t[1] != 0.0] + [(t_col, -1.0)], -0.0, -0.0)
         for i, terms in enumerate(per_row):
             if kappa[i] > 0:
-                row([(col[g], o) for g, o in terms.items() if o != 0.0] + [(t_col, -kappa[i])], -0.0, inf)
+                row([(col[g], o) for g, o in terms.items() if o != 0.0] + [(t_col, -kappa[i])],
+                    model.extra_of(i) or -0.0, inf)
             if p[i] != 0:
                 peak = [(t_col, p[i])] + [(col[g], -(p[i] * o)) for g, o in terms.items() if p[i] * o != 0.0]
                 if bound is None:

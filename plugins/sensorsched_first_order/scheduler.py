@@ -22,6 +22,7 @@ long, and otherwise slows down only on the segments of the short regions.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
@@ -53,6 +54,13 @@ class FirstOrder(Scheduler):
         LP path: ``auto`` takes the closed form when no segment is shared by two regions, else PuLP.
     solver : {"highs", "cbc"} or None
         PuLP solver; default HiGHS (in-process) for the corrected form and CBC for the published form.
+    margin : float
+        Extra time in every region, in sampling periods per pass (>= 0): the stability rows become
+        tau_i >= kappa_i T + margin / rate, so a region that the LP would give exactly one sampling period
+        gets 1 + margin, and with margin m >= 1 it still holds a sample when floor(m) samples of the pass
+        are lost or the vehicle is late by up to m sampling periods. 0 (default): Smith et al.'s plan,
+        where a short region gets exactly one sampling period and a timing error of a nanosecond loses it.
+        The first-order plan has no bound; ``diagnostics.margin`` states the margin.
 
     Under a drift (x' = A x + w) the accumulation model means its first-order expansion at zero
     uncertainty: a point's variance grows at d Sigma_ii / dt = 2 A_ii Sigma_ii + W_ii, which is W_i at
@@ -67,14 +75,20 @@ class FirstOrder(Scheduler):
     noise: Literal["W", "V"] = "W"
     method: Literal["auto", "closed-form", "pulp"] = "auto"
     solver: Literal["highs", "cbc"] | None = None
+    margin: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if not (isinstance(self.margin, (int, float)) and np.isfinite(self.margin) and 0 <= self.margin <= 1000):
+            raise ParameterError("margin", f"must be a number of sampling periods in [0, 1000], got {self.margin!r}")
         if self.form == "published" and self.method == "closed-form":
             raise ParameterError("method", "the published form has no closed form; use auto or pulp")
 
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
         model = accumulation_model(problem, self.segments, self.noise)
+        if self.margin:
+            extra = np.where(model.kappa > 0, self.margin / problem.rate, 0.0)
+            model = dataclasses.replace(model, extra=extra)
         sep = separable(model)
         solver_name = self.solver or ("cbc" if self.form == "published" else "highs")
         path = self.method
@@ -107,4 +121,6 @@ class FirstOrder(Scheduler):
             "time_in_region": tau.tolist(),
             "slowed_segments": int(np.count_nonzero(alpha > model.a_min * (1 + 1e-12))),
         }
+        if self.margin:
+            diagnostics["margin"] = self.margin
         return Schedule.from_alpha(alpha, problem.length, diagnostics=diagnostics)

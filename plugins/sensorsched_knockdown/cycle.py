@@ -17,7 +17,7 @@ import numpy as np
 from sensorsched import Problem
 from sensorsched.profile import WHOLE_TOL
 
-__all__ = ["CycleModel", "BrakingCycle", "PassCycle", "union_length", "cycle_time", "samples_per_cycle"]
+__all__ = ["CycleModel", "BrakingCycle", "PassCycle", "MarginCycle", "union_length", "cycle_time", "samples_per_cycle"]
 
 
 def union_length(problem: Problem) -> float:
@@ -148,3 +148,35 @@ class PassCycle(CycleModel):
 
     def moved_times(self, dwell: np.ndarray, movers: np.ndarray, cycle_time: float) -> np.ndarray:
         return self.base.moved_times(dwell, movers, cycle_time * self.vehicles) / self.vehicles
+
+
+@dataclass(frozen=True)
+class MarginCycle(CycleModel):
+    """A plan with ``margin`` m extra samples in every pass, bounded as if m of them were lost.
+
+    Each point dwells d_i + m samples; the bound counts d_i. With at most m samples of a pass lost, the
+    first successful update of a pass is at most m sampling periods later in its pass than the one
+    before, and since an update never grows a variance by more than it would have grown unobserved,
+    the worst case puts the d_i successes first: Lemma 3 with the gap ceil(T rate) + 1 - d_i + m. The
+    greedy sees that as a cycle of T(d + m) + m / rate (one sample count more per lost sample), so the
+    cycle model is all that changes.
+    """
+
+    base: CycleModel = field(default=None)  # type: ignore[assignment]
+    margin: int = 0
+
+    @classmethod
+    def of_margin(cls, base: CycleModel, margin: int) -> MarginCycle:
+        return cls(base.region_lengths, base.free_length, base.rate, base.v_max, base, int(margin))
+
+    def own(self, dwell: np.ndarray) -> np.ndarray:
+        # at least d_i / rate, and T minus any point's term still bounds the rest (the end condition's use)
+        return self.base.own(np.asarray(dwell) + self.margin)
+
+    def __call__(self, dwell: np.ndarray) -> np.ndarray:
+        return self.base(np.asarray(dwell) + self.margin) + self.margin / self.rate
+
+    def moved_times(self, dwell: np.ndarray, movers: np.ndarray, cycle_time: float) -> np.ndarray:
+        moved = np.repeat(np.asarray(dwell)[None, :], movers.size, axis=0)
+        moved[np.arange(movers.size), movers] += 1
+        return np.asarray(self(moved), dtype=float)

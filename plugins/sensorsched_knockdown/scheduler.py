@@ -15,7 +15,7 @@ from sensorsched.team import independent, spread
 from sensorsched.trajectory import Trajectory, free_stretches, limit, slow_to
 
 from .bound import PeakOracle, Peaks
-from .cycle import BrakingCycle, CycleModel, PassCycle, samples_per_cycle
+from .cycle import BrakingCycle, CycleModel, MarginCycle, PassCycle, samples_per_cycle
 from .gap import gap_convention
 from .greedy import GreedyResult, Rule, greedy_knockdown, v_min_capacity
 
@@ -62,6 +62,10 @@ class Knockdown(Scheduler):
         False plans as without the limit. Either way the plan is flown as the fastest trajectory within
         the limit, and the bound is recomputed for its longer cycle (``bound``; the plan's own is
         ``bound_planned``).
+    margin : int
+        m >= 0 extra samples per pass: every point dwells d_i + m samples and the bound counts d_i, so it
+        holds whenever at most m samples of each pass are lost (:class:`~sensorsched_knockdown.cycle.
+        MarginCycle`); ``dwell`` records d_i + m. 0 (default): the paper's plan.
 
     A drift (a diagonal A: points that forget, x_i' = a_i x_i + w_i) enters the bound through each point's
     growth p -> e^{2 a s} p + W s exprel(2 a s) (:mod:`sensorsched_knockdown.bound`). A team of identical
@@ -81,6 +85,7 @@ class Knockdown(Scheduler):
     max_depth: int | None = None
     accelerate: bool = True
     plan_limits: bool = True
+    margin: int = 0
     teams: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
@@ -97,6 +102,8 @@ class Knockdown(Scheduler):
             raise ParameterError("accelerate", f"must be true or false, got {self.accelerate!r}")
         if not isinstance(self.plan_limits, bool):
             raise ParameterError("plan_limits", f"must be true or false, got {self.plan_limits!r}")
+        if not (isinstance(self.margin, int) and not isinstance(self.margin, bool) and 0 <= self.margin <= 1000):
+            raise ParameterError("margin", f"must be a whole number of samples in [0, 1000], got {self.margin!r}")
 
     # --- pieces, public so that tests and studies can reuse them ---------------------------------------
     def check(self, problem: Problem) -> None:
@@ -138,7 +145,8 @@ class Knockdown(Scheduler):
         a_max = problem.a_max
         base = (BrakingCycle.braking(problem, a_max) if a_max is not None and self.plan_limits
                 else CycleModel.of(problem))
-        return base if vehicles == 1 else PassCycle.of_team(base, vehicles)
+        model = base if vehicles == 1 else PassCycle.of_team(base, vehicles)
+        return model if self.margin == 0 else MarginCycle.of_margin(model, self.margin)
 
     def dwell(self, problem: Problem, objective: Objective, vehicles: int = 1) -> GreedyResult:
         """Greedy Knockdown dwell counts for ``objective`` (for a team of ``vehicles`` identical ones)."""
@@ -150,8 +158,13 @@ class Knockdown(Scheduler):
         else:
             raise PlanningError(f"knockdown: objective {objective.name!r} is not monotone; the greedy needs "
                                 "a monotone objective of the per-point peaks")
+        capacity = self.capacity(problem) - self.margin
+        if np.any(capacity < 1):
+            i = int(np.argmax(capacity < 1))
+            raise PlanningError(f"knockdown: point {i} cannot take 1 + margin = {1 + self.margin} samples per "
+                                f"cycle: its region holds {capacity[i] + self.margin} at v_min")
         return greedy_knockdown(problem.W_diag, problem.V, self.cycle_model(problem, vehicles),
-                                self.capacity(problem), rule=rule, reduce=reduce, gap=self.gap,
+                                capacity, rule=rule, reduce=reduce, gap=self.gap,
                                 max_depth=self.max_depth, accelerate=self.accelerate, drift=self.drift(problem))
 
     def point_bounds(self, problem: Problem, dwell: np.ndarray, cycle_time: float,
@@ -187,9 +200,10 @@ class Knockdown(Scheduler):
         spaced T / K apart (the cycle padded so that the passes are whole sampling periods apart)."""
         self.check(problem)
         g = self.dwell(problem, objective, vehicles)
-        alpha, info = min_time_profile(problem, g.dwell / problem.rate, self.segments, self.lp, self.solver)
+        flown_dwell = g.dwell + self.margin
+        alpha, info = min_time_profile(problem, flown_dwell / problem.rate, self.segments, self.lp, self.solver)
         sched = Schedule.from_alpha(alpha, problem.length)
-        if problem.a_max is None and vehicles == 1:
+        if problem.a_max is None and vehicles == 1 and self.margin == 0:
             return self._schedule(problem, objective, g, sched, info)
         profile = sched.profile
         flown: Any = profile if problem.a_max is None else limit(profile, problem.a_max)
@@ -199,12 +213,13 @@ class Knockdown(Scheduler):
             if problem.a_max is None:
                 profile = flown
         T = flown.cycle_time
-        peaks = self.point_bounds(problem, g.dwell, T / vehicles, g.oracle)
-        planned = self.point_bounds(problem, g.dwell, sched.cycle_time / vehicles, g.oracle)
+        lost = self.margin / problem.rate  # the margin's bound: m sample counts more (MarginCycle)
+        peaks = self.point_bounds(problem, g.dwell, T / vehicles + lost, g.oracle)
+        planned = self.point_bounds(problem, g.dwell, sched.cycle_time / vehicles + lost, g.oracle)
         diag = problem.diagonal
         bounds = _bounds_of(peaks) if diag else {}
         diagnostics: dict[str, Any] = {
-            "dwell": g.dwell.tolist(), "cycle_time": T, "cycle_time_planned": sched.cycle_time,
+            "dwell": flown_dwell.tolist(), "cycle_time": T, "cycle_time_planned": sched.cycle_time,
             "cycle_time_model": g.cycle_time * vehicles, "samples_per_cycle": samples_per_cycle(T, problem.rate),
             "bounds": bounds, "bound_planned": float(np.max(planned)), "lp": info["lp"], "solver": info["solver"],
             "lp_nudges": info["nudges"], "plan_limits": self.plan_limits, "a_max": problem.a_max,
@@ -214,10 +229,15 @@ class Knockdown(Scheduler):
                        "stopped": g.stopped},
             "gap": self.gap, "max_depth": self.max_depth,
         }
+        if self.margin:
+            diagnostics["margin"] = self.margin
+            diagnostics["bound_assumes"] = (f"at most {self.margin} lost sample(s) per pass: {self.margin} extra "
+                                            "samples dwelt per point, the bound counts the others")
+            diagnostics["dwell_counted"] = g.dwell.tolist()
         if not diag:
             diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound diagonal entries only"
         one = Schedule(profile=profile, trajectory=flown if problem.a_max is not None else None,
-                       dwell=g.dwell.copy(), bounds=bounds, point_bounds=peaks, diagnostics=diagnostics,
+                       dwell=flown_dwell.copy(), bounds=bounds, point_bounds=peaks, diagnostics=diagnostics,
                        bounds_planned=_bounds_of(planned) if diag and problem.a_max is not None else {})
         return one if vehicles == 1 else spread(one, vehicles)
 

@@ -125,7 +125,21 @@ def warp(motion: Motion, start: float, factor: np.ndarray, rate: float) -> Traje
     keep = np.ones(x.size, dtype=bool)  # drop knots that repeat their neighbour exactly
     keep[1:] = (np.diff(x) != 0) | (np.diff(v) != 0)
     x, v = np.maximum.accumulate(x[keep]), v[keep]
+    x, v = _merge_constant(x, v)
     return Trajectory(x - x[0], v, float(x[-1]))
+
+
+def _merge_constant(x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop interior knots inside a stretch of one constant speed (equal to 1e-12 relative on both
+    sides, positive length on both sides): they carry nothing and would make a long run's record
+    thousands of knots long."""
+    if x.size < 3:
+        return x, v
+    tol = 1e-12 * np.abs(v[1:-1])
+    mid = ((np.abs(v[1:-1] - v[:-2]) <= tol) & (np.abs(v[2:] - v[1:-1]) <= tol)
+           & (x[1:-1] > x[:-2]) & (x[2:] > x[1:-1]))
+    keep = np.concatenate([[True], ~mid, [True]])
+    return x[keep], v[keep]
 
 
 def _commanded_distance(cmd: Trajectory, t_start: float, tau: np.ndarray) -> np.ndarray:

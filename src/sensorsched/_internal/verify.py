@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import PluginError, ResultsError
+from ..evaluate import sample_instants, simulate_runs
 from ..evaluation import Case
+from ..interfaces import Objective
 from ..record import TrialRecord, read_records
 from ..trajectory import Trajectory
 from .registry import get_registry
@@ -119,6 +121,7 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
         bad += _check_flown(one, line)
     by_trial = {(r.sweep, r.trial): r for r in records}
     groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    runs: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     checked = 0
     for n, row in enumerate(rows, 2):
         if row.get("error"):  # a failure row: expected when the trial's record lists it
@@ -127,8 +130,17 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
                 bad.append(Mismatch(n, (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"],
                                         "failure", None), None, None))
             continue
+        rec = by_trial.get((row["sweep"], row["trial"]))
+        sched = None if rec is None else rec.schedule(row["scheduler"], row["plan_objective"])
+        if row.get("fault") or (row["evaluator"] == "simulate" and sched is not None and sched.policy is not None):
+            runs[(row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row.get("fault") or "",
+                  row["initial_position"], row.get("repeat"))].append((n, row))
+            continue
         groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
     reg = get_registry()
+    n_runs, found_bad = _verify_runs(runs, by_trial, rtol)
+    checked += n_runs
+    bad += found_bad
     for (method, sw, tr, label, po), items in groups.items():
         rec = by_trial.get((sw, tr))
         sched = None if rec is None else rec.schedule(label, po)
@@ -151,4 +163,47 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
                 bad.append(Mismatch(n, key, r["value"], None))
             elif not _same(float(r["value"]), float(v), rtol):
                 bad.append(Mismatch(n, key, r["value"], float(np.float64(v))))
+    return checked, bad
+
+
+def _verify_runs(runs: dict[tuple, list[tuple[int, dict[str, Any]]]], by_trial: dict[tuple, TrialRecord],
+                 rtol: float) -> tuple[int, list[Mismatch | RecordIssue]]:
+    """Faulty and closed-loop rows, each re-computed from its run's record (the lost instants and the
+    realised trajectory), never from a random generator."""
+    reg = get_registry()
+    bad: list[Mismatch | RecordIssue] = []
+    checked = 0
+    index: dict[tuple, dict[tuple, Any]] = {}
+    for (sw, tr, label, po, fault, theta, repeat), items in runs.items():
+        rec = by_trial.get((sw, tr))
+        sched = None if rec is None else rec.schedule(label, po)
+        keys = [(sw, tr, label, po, r["objective"], theta) for _, r in items]
+        if rec is None or sched is None:
+            bad += [Mismatch(n, k, r["value"], None) for (n, r), k in zip(items, keys, strict=True)]
+            continue
+        if (sw, tr) not in index:
+            index[(sw, tr)] = {(u.scheduler, u.plan_objective, u.fault, u.initial_position, u.repeat): u
+                               for u in rec.runs}
+        want_repeat = None if repeat in (None, "") else int(repeat)
+        run_rec = index[(sw, tr)].get((label, po, fault, None if theta is None else float(theta), want_repeat))
+        if run_rec is None:
+            bad += [Mismatch(n, k, r["value"], None) for (n, r), k in zip(items, keys, strict=True)]
+            continue
+        problem = rec.problem()
+        schedule = sched.schedule(problem.length, [v.length for v in problem.vehicles])
+        times = sample_instants(rec.duration, problem.rate)
+        try:
+            run = run_rec.run(problem.team_size, times.size)
+        except ValueError as e:
+            bad.append(RecordIssue(0, f"run of {label!r} (planned for {po}) fault {fault!r} repeat {repeat}: {e}"))
+            continue
+        names = sorted({r["objective"] for _, r in items})
+        objectives: list[Objective] = [reg.get("objective", o)() for o in names]  # type: ignore[misc]
+        res, _ = simulate_runs(problem, schedule, rec.P0, [run], duration=rec.duration, window=rec.window,
+                               objectives=objectives)
+        for (n, r), k in zip(items, keys, strict=True):
+            checked += 1
+            v = float(res.values[0, names.index(r["objective"])])
+            if not _same(float(r["value"]), v, rtol):
+                bad.append(Mismatch(n, k, r["value"], v))
     return checked, bad
