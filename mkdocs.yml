@@ -18,6 +18,7 @@ nav:
       - Baselines: baselines.md
       - Paper reproduction: paper-reproduction.md
       - Acceleration limits: acceleration.md
+      - Teams: teams.md
   - Reliability: reliability.md
   - Architecture (contributors): architecture.md
 exclude_docs: |

@@ -1,0 +1,469 @@
+"""Run specs/examples/team.yaml and two-loops.yaml and write docs/teams.md (value against K, coordination).
+
+usage: python docs/scripts/teams.py [--trials N] [--from-data] [--check] [--spot]
+
+Two runs: ``team`` (specs/examples/team.yaml: the paper's circle with 12 points, K = 1, 2, 3, 4 identical
+vehicles, every scheduler) and ``two-loops`` (specs/examples/two-loops.yaml: a circle and a rectangle that
+share two points, one vehicle each). Every number of the page comes from the two results tables and trial
+records (through the digest docs/scripts/data/teams.json; see _docgen.py for the options).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from _docgen import (
+    SPECS,
+    Figure,
+    Run,
+    Source,
+    fixed,
+    lower,
+    main,
+    median,
+    notes,
+    num,
+    pct,
+    plural,
+    pyplot,
+    reduced,
+    regenerate,
+    save,
+    style,
+    table,
+)
+
+PAGE = "teams"
+KEY = "team.count"
+COORD = "coordinated"
+SOURCES = [
+    Source("team", SPECS / "team.yaml", spot=("team.count=2",)),
+    Source("two-loops", SPECS / "two-loops.yaml", spot=("base",)),
+]
+FIG_K, FIG_LOOPS = "teams-value-against-k.png", "teams-two-loops.png"
+
+
+def ks(run: Run) -> list[tuple[str, int]]:
+    return [(sweep, int(settings[KEY])) for sweep, settings in run.sweep.items()]
+
+
+# --- team.yaml ---------------------------------------------------------------------------------------------
+def value_table(run: Run) -> str:
+    labels = run.labels()
+    rows = []
+    for sweep, k in ks(run):
+        cells = [str(k)]
+        for lb in labels:
+            ex, si = run.values(sweep, lb, "exact"), run.values(sweep, lb, "simulate")
+            inf = sum(1 for v in ex + si if not math.isfinite(v))
+            cells.append(f"{num(median(ex))} ({num(median(si))})" + (f", {inf} unbounded" if inf else ""))
+        rows.append(cells)
+    return table(["K"] + labels, rows)
+
+
+def marginal(run: Run, label: str) -> list[tuple[int, float, float]]:
+    """Per added vehicle (K-1 -> K): the median over trials of the change of the exact value and of the
+    change in % of the value with K - 1 vehicles."""
+    out = []
+    points = ks(run)
+    for (s0, _), (s1, k1) in zip(points, points[1:], strict=False):
+        a, b = run.per_trial(s0, label), run.per_trial(s1, label)
+        common = [t for t in a if t in b]
+        out.append((k1, median(b[t] - a[t] for t in common), median(pct(b[t], a[t]) for t in common)))
+    return out
+
+
+def marginal_table(run: Run) -> str:
+    labels = run.labels()
+    per = {lb: marginal(run, lb) for lb in labels}
+    rows = []
+    for i, (_, k) in enumerate(ks(run)[1:]):
+        rows.append([f"{k - 1} -> {k}"] + [f"{fixed(per[lb][i][1], 2, True)} ({fixed(per[lb][i][2], 1, True)} %)"
+                                          for lb in labels])
+    ratio = []
+    points = ks(run)
+    (s1, k1), (sk, kk) = points[0], points[-1]
+    for lb in labels:
+        a, b = run.per_trial(s1, lb), run.per_trial(sk, lb)
+        ratio.append(num(median(b[t] / a[t] for t in a if t in b), 3))
+    rows.append([f"value with K = {kk} / value with K = {k1}"] + ratio)
+    return table(["vehicles"] + labels, rows)
+
+
+def coordination_team(run: Run) -> dict[str, Any]:
+    """On team.yaml: coordinated against the best of the others and against team knockdown, per K."""
+    out = []
+    others = [lb for lb in run.labels() if lb != COORD]
+    for sweep, k in ks(run):
+        c = run.per_trial(sweep, COORD)
+        per = {lb: run.per_trial(sweep, lb) for lb in others}
+        best = {t: min(per[lb][t] for lb in others if t in per[lb]) for t in c}
+        which = {t: min((lb for lb in others if t in per[lb]), key=lambda lb, t=t: per[lb][t]) for t in c}
+        kd = per.get("knockdown", {})
+        pr = per.get("periodic-riccati", {})
+        out.append({
+            "k": k, "n": len(c),
+            "beats_best": sum(1 for t in c if lower(c[t], best[t])),
+            "loses_best": sum(1 for t in c if lower(best[t], c[t])),
+            "loses_kd": sum(1 for t in c if t in kd and lower(kd[t], c[t])),
+            "beats_pr": sum(1 for t in c if t in pr and lower(c[t], pr[t])),
+            "loses_pr": sum(1 for t in c if t in pr and lower(pr[t], c[t])),
+            "beats_kd": sum(1 for t in c if t in kd and lower(c[t], kd[t])),
+            "vs_kd": median(pct(c[t], kd[t]) for t in c if t in kd),
+            "vs_pr": median(pct(c[t], pr[t]) for t in c if t in pr),
+            "best_label": max(set(which.values()), key=list(which.values()).count) if which else "-",
+            "vs_best": median(pct(c[t], best[t]) for t in c),
+        })
+    return {"per_k": out}
+
+
+def coordination_table(co: dict[str, Any]) -> str:
+    rows = [[str(r["k"]), fixed(r["vs_kd"], 2, True), f"{r['beats_kd']} / {r['n'] - r['beats_kd'] - r['loses_kd']} "
+             f"/ {r['loses_kd']}", fixed(r["vs_pr"], 2, True), fixed(r["vs_best"], 2, True), r["best_label"]]
+            for r in co["per_k"]]
+    return table(["K", "coordinated vs knockdown (%)", "trials below / equal / above knockdown",
+                  "coordinated vs periodic-riccati (%)", "coordinated vs the best other (%)",
+                  "the best other most often"], rows)
+
+
+def team_bounds(run: Run) -> str:
+    """Team knockdown's bound against both evaluators."""
+    above, n_sim, off, n_ex, worst = 0, 0, 0, 0, 0.0
+    for sweep in run.sweep:
+        for e in run.schedules(sweep, "knockdown"):
+            if e.bound is None:
+                continue
+            for v in e.simulate:
+                n_sim += 1
+                if v > e.bound * (1 + 1e-9):
+                    above += 1
+                    worst = max(worst, (v - e.bound) / e.bound)
+            if e.exact is not None:
+                n_ex += 1
+                off += not math.isclose(e.exact, e.bound, rel_tol=1e-9)
+    sim = ("no time-domain value of team knockdown is above its bound" if above == 0 else
+           f"**{above} of {n_sim} time-domain values of team knockdown are above its bound** (by up to "
+           f"{100 * worst:.2g} %)")
+    ex = (f"the exact evaluator's worst case equals the bound to 1e-9 in all {n_ex} trials" if off == 0 else
+          f"**the exact evaluator's worst case differs from the bound in {off} of {n_ex} trials**")
+    return f"Over every K, {sim} ({n_sim} values), and {ex}."
+
+
+def stale_bounds(run: Run) -> str:
+    """Schedulers whose recorded bound, in a team, is far above their exact value (a single-vehicle bound)."""
+    out = []
+    for lb in run.labels():
+        if lb in ("knockdown", COORD):
+            continue
+        ratios = []
+        for sweep, k in ks(run):
+            if k == 1:
+                continue
+            for e in run.schedules(sweep, lb):
+                if e.bound is not None and e.exact is not None:
+                    ratios.append(e.bound / e.exact)
+        if ratios:
+            out.append(f"{lb}'s recorded bound is {num(median(ratios), 3)} times its exact value (median over "
+                       f"K > 1 and trials)")
+    if not out:
+        return ""
+    return ("- **Bounds of single-vehicle plans flown by a team.** " + "; ".join(out) + ": the bound recorded "
+            "is that of the single-vehicle plan (one vehicle flying it), which a team flying the same plan only "
+            "improves on. It holds, but it is not the team's bound.")
+
+
+def team_findings(run: Run, co: dict[str, Any]) -> str:
+    lines = []
+    labels = run.labels()
+    pts = ks(run)
+    mono = [lb for lb in labels if all(lower(median(run.values(s1, lb, "exact")), median(run.values(s0, lb, "exact")))
+                                       for (s0, _), (s1, _) in zip(pts, pts[1:], strict=False))]
+    m = {lb: marginal(run, lb) for lb in labels}
+    shrinking = [lb for lb in labels if all(abs(m[lb][i][1]) > abs(m[lb][i + 1][1]) for i in range(len(m[lb]) - 1))]
+    lines.append(f"- **Every added vehicle lowers the value** for {', '.join(mono) or 'no scheduler'}"
+                 + ("" if len(mono) == len(labels) else
+                    f" (not for {', '.join(lb for lb in labels if lb not in mono)})")
+                 + "; the gain of each added vehicle "
+                 + ("shrinks with K for every scheduler" if len(shrinking) == len(labels) else
+                    f"shrinks with K for {', '.join(shrinking) or 'no scheduler'}")
+                 + f" (table above: {pts[0][1]} -> {pts[1][1]} gains most).")
+    last = pts[-1]
+    best_k = min(labels, key=lambda lb: median(run.values(last[0], lb, "exact")))
+    lines.append(f"- **Best with K = {last[1]}: {best_k}** (median exact value "
+                 f"{num(median(run.values(last[0], best_k, 'exact')))}).")
+    multi = [r for r in co["per_k"] if r["k"] > 1]
+    lost = sum(r["loses_kd"] for r in multi)
+    n = sum(r["n"] for r in multi)
+    won = sum(r["beats_kd"] for r in multi)
+    if lost > won:
+        lines.append(f"- **Coordination loses to team knockdown here.** With K > 1 coordinated is above team "
+                     f"knockdown's exact value in {lost} of {plural(n, 'trial')} (below in {won}); median "
+                     + ", ".join(f"{fixed(r['vs_kd'], 1, True)} % at K = {r['k']}" for r in multi)
+                     + ". Coordinated starts from the single-vehicle knockdown dwell counts spread T / K apart "
+                     "(the plan periodic-riccati's team flies) and improves on that in "
+                     f"{sum(r['beats_pr'] for r in multi)} of these trials (above it in "
+                     f"{sum(r['loses_pr'] for r in multi)}), while team knockdown re-plans the dwell counts for the "
+                     "pass period T / K, which coordinated's search does not reach here.")
+    else:
+        lines.append(f"- **Coordination beats team knockdown** in {won} of {plural(n, 'trial')} with K > 1 "
+                     f"(above it in {lost}); median "
+                     + ", ".join(f"{fixed(r['vs_kd'], 1, True)} % at K = {r['k']}" for r in multi) + ".")
+    lines.append("- " + team_bounds(run))
+    s = stale_bounds(run)
+    if s:
+        lines.append(s)
+    if "first-order" in labels and "constant" in labels:
+        fo = all(math.isclose(a, b, rel_tol=1e-9) for sweep in run.sweep
+                 for a, b in zip(run.values(sweep, "first-order", "exact"), run.values(sweep, "constant", "exact"),
+                                 strict=True))
+        sc = run.spec["scenario"]
+        crossing = float(sc["vehicle"]["v_max"]) / float(sc["sensor"]["rate"])
+        shortest = min(min(t.regions) for t in run.trial_info)
+        lines.append(("- First-order has the same exact value as constant speed in every trial" if fo else
+                      "- First-order differs from constant speed in some trials")
+                     + f"; the shortest sensing region of any trial is {num(shortest)} m, "
+                     + ("at least" if shortest >= crossing else "less than") + f" v_max / rate = {num(crossing)} m.")
+    return "\n".join(lines)
+
+
+# --- two-loops.yaml ----------------------------------------------------------------------------------------
+def loops_data(run: Run) -> dict[str, Any]:
+    sweep = next(iter(run.sweep))
+    c = run.per_trial(sweep, COORD)
+    ind = [lb for lb in run.labels() if lb != COORD]
+    per = {lb: run.per_trial(sweep, lb) for lb in ind}
+    trials = []
+    for t in sorted(c):
+        vals = {lb: per[lb][t] for lb in ind if t in per[lb]}
+        best = min(vals, key=lambda lb: vals[lb])
+        trials.append({"trial": t, "values": vals, "best": best, "coordinated": c[t],
+                       "win": -pct(c[t], vals[best])})
+    return {"sweep": sweep, "trials": trials, "labels": ind}
+
+
+def loops_table(run: Run, d: dict[str, Any]) -> str:
+    rows = []
+    for r in d["trials"]:
+        rows.append([str(r["trial"])] + [num(r["values"][lb]) for lb in d["labels"]]
+                    + [num(r["coordinated"]), r["best"], fixed(r["win"], 2)])
+    return table(["trial"] + [f"{lb} (independent)" for lb in d["labels"]]
+                 + [COORD, "best independent", "coordination wins (%)"], rows)
+
+
+def loops_cycles(run: Run, d: dict[str, Any]) -> str:
+    labels = run.labels()
+    per = {lb: {e.trial: e for e in run.schedules(d["sweep"], lb)} for lb in labels}
+    rows = []
+    for r in d["trials"]:
+        cells = [str(r["trial"])]
+        for lb in labels:
+            e = per[lb].get(r["trial"])
+            vc = (e.vehicle_cycles or []) if e else []
+            cells.append(" / ".join(num(c) for c in vc) + (f" ({num(e.exact_cycle)})" if e else ""))
+        rows.append(cells)
+    return table(["trial"] + labels, rows)
+
+
+def loops_findings(run: Run, d: dict[str, Any]) -> str:
+    sweep = d["sweep"]
+    wins = [r["win"] for r in d["trials"]]
+    n = len(wins)
+    won = [r for r in d["trials"] if lower(r["coordinated"], r["values"][r["best"]])]
+    lost = [r for r in d["trials"] if lower(r["values"][r["best"]], r["coordinated"])]
+    info = run.info(sweep, d["trials"][0]["trial"]) if d["trials"] else None
+    shared = sum(1 for s in info.seen_by if len(s) > 1) if info else 0
+    best_counts = {lb: sum(1 for r in d["trials"] if r["best"] == lb) for lb in d["labels"]}
+    best_txt = ", ".join(f"{lb} in {c}" for lb, c in best_counts.items() if c)
+    if won:
+        head = (f"Coordination wins in {len(won)} of {plural(n, 'trial')}" + (
+            f" ({fixed(won[0]['win'], 1)} % in trial {won[0]['trial']})" if len(won) == 1 else
+            f" ({fixed(min(r['win'] for r in won), 1)} % to {fixed(max(r['win'] for r in won), 1)} %)"))
+    else:
+        head = f"Coordination wins in none of the {plural(n, 'trial')}"
+    lines = [f"- **{head}** over the best of the single-vehicle schedulers flown independently (best: {best_txt}); "
+             f"median over all trials {fixed(median(wins), 1)} %, mean {fixed(float(np.mean(wins)), 1)} %; equal in "
+             f"{n - len(won) - len(lost)}, higher in {len(lost)}."]
+    if lost:
+        lines.append("- **Coordinated is above the best independent plan in "
+                     + ", ".join(f"trial {r['trial']}" for r in lost)
+                     + "**, which its design (never worse than splitting the work) should exclude.")
+    co = {e.trial: e for e in run.schedules(sweep, COORD)}
+    kd = {e.trial: e for e in run.schedules(sweep, "knockdown")}
+    fallback = [t for t in co if t in kd and co[t].vehicle_cycles and kd[t].vehicle_cycles
+                and all(math.isclose(a, b, rel_tol=1e-9) for a, b in zip(co[t].vehicle_cycles, kd[t].vehicle_cycles,
+                                                                            strict=True))]
+    equalised = [t for t in co if co[t].vehicle_cycles and math.isclose(min(co[t].vehicle_cycles),
+                                                                         max(co[t].vehicle_cycles), rel_tol=1e-9)]
+    lines.append(f"- In {plural(len(fallback), 'trial')} coordinated returns the independent knockdown plans (the same "
+                 "cycles per vehicle): its search found no team schedule with equal cycles that beats them. In "
+                 + (", ".join(f"trial {t} (team period {num(co[t].exact_cycle)} s, against "
+                              f"{num(kd[t].exact_cycle)} s for the independent plans)" for t in equalised)
+                    if equalised else "no trial")
+                 + " it flies both vehicles on one equalised cycle.")
+    differ = [lb for lb in d["labels"] if any(e.vehicle_cycles and not math.isclose(min(e.vehicle_cycles),
+                                                                                    max(e.vehicle_cycles), rel_tol=1e-9)
+                                              for e in run.schedules(sweep, lb))]
+    lines.append(f"- {plural(shared, 'point')} of the scenario {'is' if shared == 1 else 'are'} seen from both "
+                 "paths. " + (f"Planned independently ({', '.join(differ)}), the two vehicles' cycles differ, so the "
+                              "relative phase of their passes over the shared points changes from cycle to cycle "
+                              "and the team repeats only after a common multiple of the two padded cycles (the "
+                              "period in brackets above)." if differ else
+                              "Planned independently, the two vehicles' cycles are equal."))
+    return "\n".join(lines)
+
+
+# --- figures -------------------------------------------------------------------------------------------------
+def fig_k(run: Run) -> Figure:
+    def draw(path: Path) -> None:
+        plt = pyplot()
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4.0))
+        pts = ks(run)
+        x = np.array([k for _, k in pts], dtype=float)
+        labels = run.labels()
+        for i, lb in enumerate(labels):
+            off = (i - (len(labels) - 1) / 2) * 0.06
+            vals = [np.asarray(list(run.per_trial(s, lb).values()), dtype=float) for s, _ in pts]
+            med = np.array([np.median(v) for v in vals])
+            lo = med - np.array([np.percentile(v, 25) for v in vals])
+            hi = np.array([np.percentile(v, 75) for v in vals]) - med
+            st = style(lb)
+            ax1.errorbar(x + off, med, yerr=[lo, hi], capsize=3, **st)
+            ratio = []
+            for s, _ in pts:
+                c, v = run.per_trial(s, "constant"), run.per_trial(s, lb)
+                ratio.append(median(v[t] / c[t] for t in v if t in c))
+            ax2.plot(x, ratio, **st)
+        ax1.set_ylabel("exact spectral radius (state units$^2$)")
+        ax1.set_title("Median and interquartile range over trials")
+        ax2.set_ylabel("median of value / constant speed's value (1)")
+        ax2.set_title("Relative to constant speed with the same K")
+        for ax in (ax1, ax2):
+            ax.set_xticks(x)
+            ax.set_xlabel("vehicles in the team K")
+        ax1.legend(loc="upper right")
+        fig.tight_layout()
+        save(fig, path)
+
+    return draw
+
+
+def fig_loops(run: Run, d: dict[str, Any]) -> Figure:
+    def draw(path: Path) -> None:
+        plt = pyplot()
+        fig, ax = plt.subplots(figsize=(6.4, 4.0))
+        trials = d["trials"]
+        labels = d["labels"] + [COORD]
+        x = np.arange(len(trials))
+        for i, lb in enumerate(labels):
+            y = [r["coordinated"] if lb == COORD else r["values"][lb] for r in trials]
+            st = style(lb)
+            ax.plot(x + (i - (len(labels) - 1) / 2) * 0.12, y, linestyle="none", marker=st["marker"],
+                    color=st["color"], markersize=8, markerfacecolor=st.get("markerfacecolor", st["color"]),
+                    label=lb if lb == COORD else f"{lb} (independent)")
+        ax.set_xticks(x, [str(r["trial"]) for r in trials])
+        ax.set_xlabel("trial")
+        ax.set_ylabel("exact spectral radius (state units$^2$)")
+        lo = min(min(r["coordinated"], *r["values"].values()) for r in trials)
+        hi = max(max(r["coordinated"], *r["values"].values()) for r in trials)
+        ax.set_ylim(lo - 0.1 * (hi - lo), hi + 0.45 * (hi - lo))
+        ax.set_title("two-loops.yaml: every trial (lower is better)")
+        ax.legend(loc="upper left", ncol=2, fontsize=8)
+        save(fig, path)
+
+    return draw
+
+
+def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, Figure]]:
+    team, loops = runs["team"], runs["two-loops"]
+    sc = team.spec["scenario"]
+    co = coordination_team(team)
+    d = loops_data(loops)
+    ev = team.spec["evaluation"]
+    fails = team.failures() + loops.failures()
+    k_values = ", ".join(str(k) for _, k in ks(team))
+    text = f"""# Teams{reduced(meta['trials'])}
+
+A team is several vehicles with one sampling clock (every vehicle samples at t_k = k / rate) and one
+estimate: at each sample every vehicle's observations update the one shared Kalman filter
+(`scenario.team: {{count: K}}` for K identical vehicles on the scenario's path, `scenario.vehicles` for
+vehicles with their own paths and limits; see the user guide). The schedulers plan a team in three ways:
+
+- a single-vehicle scheduler (constant, first-order, periodic-riccati) plans for one vehicle and, on a
+  shared path, the team flies that plan with starts spaced by equal travel time, T / K apart; on different
+  paths each vehicle is planned on the points its own path sees and flown independently;
+- team knockdown plans K identical, evenly spaced vehicles itself: each point is seen K times per cycle,
+  with gaps T / K, so the greedy and its tight bound carry over with the pass period T / K;
+- coordinated chooses every vehicle's dwell counts and the relative starts together against the team's
+  exact objective (a local search started from knockdown's single-vehicle dwell counts, the cycles
+  equalised so that the team is periodic) and keeps the single-vehicle plans when nothing beats them.
+
+Two experiments: `specs/examples/team.yaml` (the paper's {sc['path']['perimeter']:g} m circle with
+{sc['points']['count']} random points, V = {sc['sensor']['V']:g}, W_i ~ U[{sc['process']['low']:g},
+{sc['process']['high']:g}], v_max = {sc['vehicle']['v_max']:g} m/s; K = {k_values};
+{plural(team.trials, 'trial')} per K, seed {team.spec['seed']}) and `specs/examples/two-loops.yaml` (a circle and a
+rectangle that cross, one vehicle each, {len(loops.trial_info[0].W) if loops.trial_info else 0} points;
+{plural(loops.trials, 'trial')}, seed {loops.spec['seed']}). {plural(fails, 'failure row')}.
+
+{regenerate(PAGE, meta['command'], SOURCES)}
+
+All values are the spectral radius of the steady-state covariance (the largest point variance, W
+diagonal), in the units of the state squared; lower is better. "Exact" is the team's worst case over
+the common sampling phase (the relative starts are the schedule's); "simulate" the maximum over the last
+{ev['window']:g} s of a {ev['duration']:g} s time-domain run
+({plural(len(ev['initial_positions']), 'initial position')}).
+
+## Value against K (team.yaml)
+
+Median over trials of the exact value; in brackets the median of the time-domain values.
+
+{value_table(team)}
+
+![Median exact spectral radius against the number of vehicles, per scheduler](figures/{FIG_K})
+
+### What each added vehicle buys
+
+Median over trials of the change of the exact value when the K-th vehicle is added (in brackets, in % of
+the value with K - 1 vehicles; negative is a gain), and the median ratio of the value with the largest
+team to the value with one vehicle.
+
+{marginal_table(team)}
+
+### Coordinated against the team plans of the others
+
+Median over trials of 100 (coordinated - other) / other, %, per K.
+
+{coordination_table(co)}
+
+### What the team tables show
+
+{team_findings(team, co)}
+
+## Coordination on two different paths (two-loops.yaml)
+
+Exact values per trial: each single-vehicle scheduler plans each vehicle on the points its own path sees
+and the vehicles fly independently; coordinated plans them together. "Coordination wins": 100 (best
+independent - coordinated) / best independent, %.
+
+{loops_table(loops, d)}
+
+![Exact value per trial of the independent plans and of coordinated on two-loops.yaml](figures/{FIG_LOOPS})
+
+Per trial, each vehicle's flown cycle time (s; vehicle 0 on the circle / vehicle 1 on the rectangle) and
+in brackets the period (s) over which the exact evaluator takes the team's worst case (a common multiple
+of the padded cycles).
+
+{loops_cycles(loops, d)}
+
+{loops_findings(loops, d)}
+
+The specs' notes: {' '.join(dict.fromkeys(notes(team.spec) + notes(loops.spec)))}
+"""
+    return text, {FIG_K: fig_k(team), FIG_LOOPS: fig_loops(loops, d)}
+
+
+if __name__ == "__main__":
+    sys.exit(main(__doc__ or "", PAGE, SOURCES, render, sys.argv[1:]))
