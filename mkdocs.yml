@@ -19,6 +19,7 @@ nav:
       - Paper reproduction: paper-reproduction.md
       - Acceleration limits: acceleration.md
       - Teams: teams.md
+      - Process models: process-models.md
   - Reliability: reliability.md
   - Architecture (contributors): architecture.md
 exclude_docs: |
