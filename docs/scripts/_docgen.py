@@ -31,6 +31,7 @@ import os
 import shutil
 import sys
 import tempfile
+import textwrap
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -171,7 +172,8 @@ def digest_run(directory: Path, trial_info: bool = True) -> dict[str, Any]:
     labels = list(dict.fromkeys(s.get("label") or s["type"] for s in spec["schedulers"]))
     ranked = sorted(entries.values(), key=lambda e: (order.get(e.sweep, len(order)), e.trial,
                                                      labels.index(e.label) if e.label in labels else len(labels)))
-    return _round({"spec": spec, "sweep": sweep, "trials": columns(trials), "entries": columns([asdict(e) for e in ranked])})
+    return _round({"spec": spec, "sweep": sweep, "trials": columns(trials),
+                   "entries": columns([asdict(e) for e in ranked])})
 
 
 def columns(dicts: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -406,6 +408,7 @@ def main(doc_string: str, page: str, sources: Sequence[Source],
         data = {"page": page, "command": command, "trials": a.trials, "runs": runs_d}
     runs = {k: Run.from_digest(k, v) for k, v in data["runs"].items()}
     text, figs = render(runs, {"trials": data.get("trials"), "command": command, "page": page})
+    text = reflow(text)
     rc = 0
     data_text = dump(data) + "\n"
     if a.check:
@@ -445,6 +448,47 @@ def compare(path: Path, text: str, command: str, diff: bool = True) -> int:
         print("\n".join(list(d)[:60]), file=sys.stderr)
     print(f"{path} is out of date: run {command}", file=sys.stderr)
     return 1
+
+
+def reflow(text: str, width: int = 110) -> str:
+    """``text`` (Markdown) with its paragraphs and list items re-wrapped to ``width`` columns; code blocks,
+    tables, headings and images as they are."""
+    out: list[str] = []
+    blocks = text.strip("\n").split("\n\n")
+    fence = False
+    for block in blocks:
+        lines = block.split("\n")
+        if fence or lines[0].startswith("```"):
+            out.append(block)
+            fence = (fence ^ (block.count("```") % 2 == 1))
+            continue
+        if lines[0].startswith(("|", "#", "![")):
+            out.append(block)
+            continue
+        if lines[0].startswith("- "):
+            items: list[list[str]] = []
+            for ln in lines:
+                if ln.startswith("- "):
+                    items.append([ln[2:]])
+                else:
+                    items[-1].append(ln.strip())
+            out.append("\n".join(textwrap.fill(" ".join(it), width, initial_indent="- ", subsequent_indent="  ",
+                                                break_long_words=False, break_on_hyphens=False) for it in items))
+            continue
+        out.append(textwrap.fill(" ".join(ln.strip() for ln in lines), width, break_long_words=False,
+                                 break_on_hyphens=False))
+    return "\n\n".join(out) + "\n"
+
+
+def failures_text(runs: Sequence[Run]) -> str:
+    """A sentence on the failure rows of ``runs`` (each listed when there are any)."""
+    fails = [(r.name, e) for r in runs for e in r.entries if e.error]
+    if not fails:
+        return "No schedule failed to plan or evaluate."
+    listed = "; ".join(f"{name} {e.sweep} trial {e.trial} {e.label}: {e.error}" for name, e in fails[:5])
+    more = f" and {len(fails) - 5} more" if len(fails) > 5 else ""
+    return (f"**{plural(len(fails), 'schedule')} failed to plan or evaluate** (left out of the tables): "
+            f"{listed}{more}.")
 
 
 # --- numbers -----------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from _docgen import (
     Figure,
     Run,
     Source,
+    failures_text,
     fixed,
     lower,
     main,
@@ -238,9 +239,11 @@ def findings(base: Run, then: Run, data: list[dict[str, Any]]) -> str:
                f" (but only {free['equal']} of {free['n']} trials have equal bounds)")
             + f", median bound {num(median(free['with']['flown']))}.")
         if n_higher:
-            worse = [f"a_max = {b['a']} m/s^2, trial {int(t)}: {num(fw)} with the limits against {num(ft)}"
-                     for b in limited for t, fw, ft in zip(b["with"]["trials"], b["with"]["flown"], b["then"]["flown"],
-                                                           strict=True)
+            worse = [f"a_max = {b['a']} m/s^2, trial {int(t)}: {num(fw)} with the limits (sum d_i = {dw:g}) "
+                     f"against {num(ft)} (sum d_i = {dt:g})"
+                     for b in limited for t, fw, ft, dw, dt in zip(b["with"]["trials"], b["with"]["flown"],
+                                                                   b["then"]["flown"], b["with"]["dwell"],
+                                                                   b["then"]["dwell"], strict=True)
                      if fw > ft * (1 + 1e-9)]
             lines.append("- **Planning with the limits is not always better**: it gives the higher flown bound in "
                          + "; ".join(worse) + ". The greedy's braking term is a model of the flown cycle (it "
@@ -316,7 +319,6 @@ def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, F
     ev = spec["evaluation"]
     n_pos = len(ev["initial_positions"])
     a_values = ", ".join(a_label(s) for s in base.sweep.values())
-    fails = base.failures() + then.failures()
     text = f"""# Acceleration limits{reduced(meta['trials'])}
 
 A vehicle with an acceleration limit a_max (m/s^2, `scenario.vehicle.a_max`: the largest change of speed
@@ -342,7 +344,7 @@ The experiment is `specs/examples/acceleration.yaml`: the paper's nominal scenar
 points on the {sc['path']['perimeter']:g} m circle, V = {sc['sensor']['V']:g}, v_max = {sc['vehicle']['v_max']:g} m/s,
 W_i ~ U[{sc['process']['low']:g}, {sc['process']['high']:g}], rate {sc['sensor']['rate']:g} Hz), a_max swept over
 {a_values}, {plural(base.trials, 'trial')} per a_max (seed {spec['seed']}), beside a second run of the same
-trials with knockdown planned then limited. {plural(fails, 'failure row')}.
+trials with knockdown planned then limited. {failures_text([base, then])}
 
 {regenerate(PAGE, meta['command'], SOURCES)}
 

@@ -22,6 +22,7 @@ from _docgen import (
     Figure,
     Run,
     Source,
+    failures_text,
     fixed,
     lower,
     main,
@@ -187,16 +188,18 @@ def ou_findings(run: Run, data: list[dict[str, Any]]) -> str:
     lines.append(
         f"- **Knockdown's dwell {'grows' if more else 'does not grow'} as the points forget faster, and "
         f"{'concentrates' if median(fast['share']) > median(slow['share']) else 'does not concentrate'} on one "
-        f"point**: not the short dwell one might expect for points that forget. At tau = "
-        f"{tau_label(fast['tau'], True)} the median plan takes {count(median(fast['total']))} samples per cycle, "
-        f"{count(median(fast['top']))} of them at the point with the largest W (all the extra samples there in "
-        f"{fast['all_top']} of {plural(fast['n'], 'trial')}), in a {num(median(fast['cycle']))} s cycle; at tau = "
-        f"{tau_label(slow['tau'], True)} it takes {count(median(slow['total']))} samples "
+        + ("point**: not the short dwell one might expect for points that forget." if more else "point**.")
+        + f" At tau = {tau_label(fast['tau'], True)} the median plan takes {count(median(fast['total']))} samples "
+        f"per cycle, {count(median(fast['top']))} of them at the point with the largest W (all the extra samples "
+        f"there in {fast['all_top']} of {plural(fast['n'], 'trial')}), in a {num(median(fast['cycle']))} s cycle; "
+        f"at tau = {tau_label(slow['tau'], True)} it takes {count(median(slow['total']))} samples "
         f"({count(median(slow['top']))} at that point) in {num(median(slow['cycle']))} s. The spectral radius is "
-        "the largest variance. The other points, away for a cycle of several tau, sit near their stationary "
-        "variances W_i tau / 2 whatever the schedule, so a longer cycle costs them little; the worst point's "
-        "gap (the time spent elsewhere) does not grow with its own dwell, so every extra sample there still "
-        "lowers its peak a little."
+        "the largest variance. "
+        + (f"At tau = {tau_label(fast['tau'], True)} the other points, away for about a cycle "
+           f"({fixed(median(fast['cycle']) / fast['tau'], 1)} tau, median), sit near their stationary variances "
+           "W_i tau / 2, so a longer cycle costs them little, while the worst point's gap (the time spent "
+           "elsewhere) does not grow with its own dwell, so every extra sample there still lowers its peak a "
+           "little." if math.isfinite(fast["tau"]) and median(fast["cycle"]) > 3 * fast["tau"] else "")
         + (f" The dwell buys little: at tau = {tau_label(fast['tau'], True)} knockdown's value is "
            f"{fixed(100 * median(fast['kd_saturation']), 0)} % of the largest stationary variance against "
            f"{fixed(100 * median(fast['saturation']), 0)} % for constant speed (medians)."
@@ -208,7 +211,8 @@ def ou_findings(run: Run, data: list[dict[str, Any]]) -> str:
             f"- **The gain over constant speed is largest at tau = {tau_label(top_gain[0], True)}** "
             f"({fixed(top_gain[1], 1)} % median) and is "
             + ", ".join(f"{fixed(g, 1)} % at {tau_label(t, True)}" for t, g in gains if t != top_gain[0])
-            + ".")
+            + (": it grows with tau, the less the points forget the more a schedule has to win."
+               if all(gains[i][1] < gains[i + 1][1] for i in range(len(gains) - 1)) else "."))
     orders = [tuple(map(tuple, ranking(run, s)["groups"])) for s, _ in pts]
     same = all(o == orders[0] for o in orders)
     lines.append(
@@ -411,7 +415,6 @@ def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, F
     g = gf_data(gf)
     proc = gsc["process"]
     n_ou = sc["points"]["count"]
-    fails = ou.failures() + gf.failures()
     tau_values = ", ".join(tau_label(t) for _, t in taus(ou))
     text = f"""# Process models with dynamics{reduced(meta['trials'])}
 
@@ -429,7 +432,7 @@ the {sc['path']['perimeter']:g} m circle, V = {sc['sensor']['V']:g}, W_i ~ U[{sc
 {ou.spec['seed']}) and `specs/examples/gaussian-field.yaml` ({gsc['points']['count']} points on a
 {gsc['path']['perimeter']:g} m circle, stationary variance {proc['variance']:g}, time constant
 {proc['time_constant']:g} s, length scale {proc['length_scale']:g} m along the path, nugget {proc['nugget']:g},
-V = {gsc['sensor']['V']:g}; {plural(gf.trials, 'trial')}, seed {gf.spec['seed']}). {plural(fails, 'failure row')}.
+V = {gsc['sensor']['V']:g}; {plural(gf.trials, 'trial')}, seed {gf.spec['seed']}). {failures_text([ou, gf])}
 
 {regenerate(PAGE, meta['command'], SOURCES)}
 

@@ -21,6 +21,7 @@ from _docgen import (
     Figure,
     Run,
     Source,
+    failures_text,
     fixed,
     lower,
     main,
@@ -383,7 +384,6 @@ def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, F
     co = coordination_team(team)
     d = loops_data(loops)
     ev = team.spec["evaluation"]
-    fails = team.failures() + loops.failures()
     k_values = ", ".join(str(k) for _, k in ks(team))
     text = f"""# Teams{reduced(meta['trials'])}
 
@@ -406,7 +406,7 @@ Two experiments: `specs/examples/team.yaml` (the paper's {sc['path']['perimeter'
 {sc['process']['high']:g}], v_max = {sc['vehicle']['v_max']:g} m/s; K = {k_values};
 {plural(team.trials, 'trial')} per K, seed {team.spec['seed']}) and `specs/examples/two-loops.yaml` (a circle and a
 rectangle that cross, one vehicle each, {len(loops.trial_info[0].W) if loops.trial_info else 0} points;
-{plural(loops.trials, 'trial')}, seed {loops.spec['seed']}). {plural(fails, 'failure row')}.
+{plural(loops.trials, 'trial')}, seed {loops.spec['seed']}). {failures_text([team, loops])}
 
 {regenerate(PAGE, meta['command'], SOURCES)}
 
