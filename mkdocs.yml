@@ -17,6 +17,7 @@ nav:
       - Greedy Knockdown: knockdown.md
       - Baselines: baselines.md
       - Paper reproduction: paper-reproduction.md
+      - Faults and feedback: faults.md
   - Reliability: reliability.md
   - Architecture (contributors): architecture.md
 exclude_docs: |

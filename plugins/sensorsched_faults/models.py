@@ -30,7 +30,11 @@ class Dropout(FaultModel):
     """
 
     name: ClassVar[str] = "dropout"
+    severity_name: ClassVar[str] = "share of samples lost"
     p: float = 0.05
+
+    def severity(self) -> float:
+        return float(self.p)
 
     def __post_init__(self) -> None:
         _finite("p", self.p, low=0.0, high=1.0, what="a probability in [0, 1]")
@@ -59,9 +63,17 @@ class Outage(FaultModel):
     """
 
     name: ClassVar[str] = "outage"
+    severity_name: ClassVar[str] = "share of time off (random outages)"
     rate: float = 0.01
     mean: float = 10.0
     intervals: tuple[tuple[float, float], ...] | None = None
+
+    def severity(self) -> float:
+        """The long-run share of time the sensor is off: rate mean / (1 + rate mean) (an alternating
+        renewal process); NaN for explicit intervals (their share depends on the run's length)."""
+        if self.intervals is not None:
+            return math.nan
+        return self.rate * self.mean / (1.0 + self.rate * self.mean)
 
     def __post_init__(self) -> None:
         _finite("rate", self.rate, low=0.0, what="a rate >= 0 per second")
@@ -117,6 +129,7 @@ class SpeedError(FaultModel):
     """
 
     name: ClassVar[str] = "speed-error"
+    severity_name: ClassVar[str] = "largest relative speed error |bias| + gust"
     bias: float = 0.0
     gust: float = 0.1
     correlation_time: float = 30.0
@@ -132,6 +145,9 @@ class SpeedError(FaultModel):
         if abs(self.bias) + self.gust >= 1.0:
             raise ParameterError("gust", f"|bias| + gust = {abs(self.bias) + self.gust:g} must be below 1 "
                                  "(the vehicle would stop or fly backwards)")
+
+    def severity(self) -> float:
+        return abs(self.bias) + self.gust
 
     def realise(self, times: np.ndarray, vehicles: int, rng: np.random.Generator) -> Realisation:
         t = np.asarray(times, dtype=float)

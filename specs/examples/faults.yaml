@@ -7,7 +7,8 @@ description: >-
   The paper's nominal scenario (N = 6 on the 500 m circle, V = 10, v_max = 30 m/s), every schedule flown
   in the time domain under seven fault models, 50 Monte-Carlo draws each: no fault (dropout p = 0), each
   sample lost with probability 0.05 and 0.2, random sensor outages (0.01 per second, 10 s on average), one
-  60 s outage, a gust of 10 % of the commanded speed (correlation time 60 s) and a steady 10 % headwind.
+  60 s outage at the start of the steady-state window (450-510 s), a gust of 10 % of the commanded speed
+  (correlation time 60 s) and a steady 10 % headwind.
   Schedulers: constant, first-order and knockdown (each with no margin and a margin of one sample per
   pass), periodic-riccati and the closed-loop threshold-policy.
 notes:
@@ -37,6 +38,6 @@ evaluation:
     - {type: dropout, p: 0.05}
     - {type: dropout, p: 0.2}
     - {type: outage, rate: 0.01, mean: 10.0}
-    - {type: outage, intervals: [[300.0, 360.0]], label: "outage 300-360 s"}
+    - {type: outage, intervals: [[450.0, 510.0]], label: "outage 450-510 s"}
     - {type: speed-error, gust: 0.1, correlation_time: 60.0, hold: 10.0, label: "gust 10%"}
     - {type: speed-error, bias: -0.1, gust: 0.0, label: "headwind 10%"}

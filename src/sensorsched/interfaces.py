@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -304,6 +305,14 @@ class FaultModel(Component, ABC):
         params = [f"{f.name}={text(getattr(self, f.name))}" for f in fields(self)
                   if f.init and f.name != "label" and getattr(self, f.name) is not None]
         return " ".join([self.name, *params])
+
+    #: what :meth:`severity` measures, for the axis of the report's fault figure ("" when it has none)
+    severity_name: ClassVar[str] = ""
+
+    def severity(self) -> float:
+        """How strong the fault is, in the unit :attr:`severity_name` states (the fault level the report
+        plots against; 0 = no fault); NaN when the model has no single such number."""
+        return math.nan
 
     @abstractmethod
     def realise(self, times: np.ndarray, vehicles: int, rng: np.random.Generator) -> Realisation:

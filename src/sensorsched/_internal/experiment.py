@@ -139,10 +139,10 @@ class Results:
         import html as _html
 
         from .report.html import _table
-        from .report.tables import VALUE_COLUMNS
+        from .report.tables import value_columns
 
         head = _html.escape(repr(self))
-        return f"<p>{head}</p>" + _table("summary", self.summary_rows(), VALUE_COLUMNS)
+        return f"<p>{head}</p>" + _table("summary", self.summary_rows(), value_columns(self.rows))
 
 
 def values_of(values: dict[str, dict[str, Any]], key: str) -> list[Any]:

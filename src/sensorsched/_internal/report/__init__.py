@@ -4,8 +4,10 @@
 
 - ``summary.md`` and ``index.html`` (every table and figure; the page is self-contained);
 - ``summary.csv`` (raw values), ``normalised.csv``, ``robustness.csv``, ``failures.csv``: keyed by every group
-  key (sweep point, scheduler label, planning objective, evaluator, objective);
-- figures: ``boxplot-OBJECTIVE``, ``sweep-KEY-OBJECTIVE``, ``timeseries``, ``scenario[-SWEEP]``.
+  key (sweep point, scheduler label, planning objective, evaluator, objective, and fault when the run has
+  faults); ``faults.csv``: per fault model, mean, 95th percentile and share of runs above the bound;
+- figures: ``boxplot-OBJECTIVE``, ``sweep-KEY-OBJECTIVE``, ``faults-OBJECTIVE``, ``timeseries``,
+  ``scenario[-SWEEP]``.
 
 See :mod:`.tables` for the normalisation and :mod:`.figures` for the figures.
 """
@@ -18,17 +20,17 @@ from typing import Any
 from ...errors import ResultsError
 from ...record import TrialRecord, read_records
 from ..results import read_results_csv, rows_to_csv, write_atomic
+from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
 from .tables import (
     FAILURE_COLUMNS,
     GROUP,
-    NORMALISED_COLUMNS,
     ROBUSTNESS_COLUMNS,
     STATS,
-    VALUE_COLUMNS,
     Reference,
     failures,
     normalise,
+    normalised_columns,
     normalised_table,
     reference_label,
     references,
@@ -36,7 +38,12 @@ from .tables import (
     summarise,
     summary_text,
     table_md,
+    value_columns,
 )
+
+FAULTS_NOTE = ("Per fault model (none: the fault-free runs): runs, unbounded runs, the mean of the finite values, "
+               "the 95th percentile (inf when more than 5 % of the runs are unbounded) and, for schedules with a "
+               "bound, its mean and the share of runs above it.")
 
 __all__ = ["summarise", "summary_text", "normalise", "references", "reference_label", "robustness", "failures",
            "write_report", "load_run", "sweep_values", "Reference", "GROUP", "STATS", "check_run_directory"]
@@ -104,6 +111,8 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     norm = normalised_table(rows, refs)
     rob = robustness(rows)
     fails = failures(rows)
+    faulty = fault_table(rows)
+    vcols, ncols = value_columns(rows), normalised_columns(rows)
     notes = []
     objectives = list(dict.fromkeys(r["objective"] for r in rows if r.get("objective")))
     missing = [o for o in objectives if o not in refs]
@@ -118,6 +127,7 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     if figures:
         figs += boxplots(rows, refs, out)
         figs += sweep_figures(rows, sweep_values(spec_json), out, refs)
+        figs += fault_figures(faulty, fault_axes(spec_json), out)
         figs += timeseries(records, out, series_window)
         drawn, why = scenario_drawings(records, spec_json, out)
         figs += drawn
@@ -125,9 +135,11 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     ref_text = "; ".join(r.describe() for r in refs.values())
     md = [f"# Report of `{d}`", ""]
     md += [f"> {n}" for n in notes] + ([""] if notes else [])
-    md += ["## Values", "", table_md(summary, VALUE_COLUMNS)]
+    md += ["## Values", "", table_md(summary, vcols)]
     if norm:
-        md += ["", "## Normalised (%)", "", f"References: {ref_text}.", "", table_md(norm, NORMALISED_COLUMNS)]
+        md += ["", "## Normalised (%)", "", f"References: {ref_text}.", "", table_md(norm, ncols)]
+    if faulty:
+        md += ["", "## Under faults", "", FAULTS_NOTE, "", table_md(faulty, FAULT_COLUMNS)]
     if rob:
         md += ["", "## Range across initial positions (normalised, percentage points)", "",
                table_md(rob, ROBUSTNESS_COLUMNS)]
@@ -136,9 +148,9 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     if figs:
         md += ["", "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in figs if f.suffix == ".png"]
     write_atomic(out / "summary.md", "\n".join(md) + "\n")
-    write_atomic(out / "summary.csv", rows_to_csv(summary, VALUE_COLUMNS))
-    tables = {"normalised.csv": (norm, NORMALISED_COLUMNS), "robustness.csv": (rob, ROBUSTNESS_COLUMNS),
-              "failures.csv": (fails, FAILURE_COLUMNS)}
+    write_atomic(out / "summary.csv", rows_to_csv(summary, vcols))
+    tables = {"normalised.csv": (norm, ncols), "robustness.csv": (rob, ROBUSTNESS_COLUMNS),
+              "failures.csv": (fails, FAILURE_COLUMNS), "faults.csv": (faulty, FAULT_COLUMNS)}
     for name, (table, cols) in tables.items():
         if table:
             write_atomic(out / name, rows_to_csv(table, cols))
@@ -152,8 +164,9 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
             f"{(prov.get('versions') or {}).get('sensorsched')}"]
     html_tables = [
         ("summary", "Values", "Median, quartiles, mean, min and max of the finite values per group; unbounded "
-         "(infinite) values are counted apart.", summary, VALUE_COLUMNS),
-        ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, NORMALISED_COLUMNS),
+         "(infinite) values are counted apart.", summary, vcols),
+        ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, ncols),
+        ("faults", "Under faults", FAULTS_NOTE, faulty, FAULT_COLUMNS),
         ("robustness", "Range across initial positions", "Per trial, the range of the normalised value across "
          "the initial positions (percentage points), summarised per schedule.", rob, ROBUSTNESS_COLUMNS),
         ("failures", "Failures", "Schedules that could not be planned or evaluated, with the first reason.", fails,
@@ -164,5 +177,6 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
                                           figures=[f for f in figs if f.suffix == ".svg"]))
     first = refs.get("spectral-radius") or next(iter(refs.values()), None)
     return {"directory": out, "summary": summary, "normalised": norm, "robustness": rob, "failures": fails,
+            "faults": faulty,
             "figures": figs, "reference": first.label if first else None, "references": refs, "rows": rows,
             "records": records, "notes": notes}

@@ -30,7 +30,8 @@ import numpy as np
 from ...errors import ResultsError
 from ...record import TrialRecord
 
-__all__ = ["GROUP", "STATS", "Reference", "summarise", "references", "normalise", "robustness", "failures",
+__all__ = ["GROUP", "STATS", "group_keys", "value_columns", "normalised_columns",
+           "Reference", "summarise", "references", "normalise", "robustness", "failures",
            "reference_label", "summary_text", "table_text", "table_md", "fmt", "labels_of", "series_name"]
 
 GROUP = ("sweep", "scheduler", "plan_objective", "evaluator", "objective")
@@ -69,19 +70,35 @@ def summarise(rows: Iterable[dict[str, Any]], key: str = "value") -> list[dict[s
     """Per sweep point, scheduler, planning objective, evaluator and objective: count, unbounded results
     (counted apart), and median, quartiles, mean, min and max of the finite values of ``key``. Failure
     rows (no value) are left out; :func:`failures` counts them."""
+    rows = list(rows)
+    keys = group_keys(rows)
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get(key) is None:
             continue
-        groups[tuple(r[k] for k in GROUP)].append(r)
+        groups[tuple(r.get(k) or "" for k in keys)].append(r)
     out = []
     for k, rs in groups.items():
-        d = dict(zip(GROUP, k, strict=True))
+        d = dict(zip(keys, k, strict=True))
         d.update(_stats([float(r[key]) for r in rs]))
         b = [float(r["bound"]) for r in rs if r.get("bound") not in (None, "")]
         d["mean_bound"] = float(np.mean(b)) if b else math.nan
         out.append(d)
     return out
+
+
+def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
+    """The keys the summaries group by: :data:`GROUP`, and ``fault`` when some row has a fault."""
+    return GROUP + ("fault",) if any(r.get("fault") for r in rows) else GROUP
+
+
+def value_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
+    """The columns of the values table of ``rows`` (:data:`VALUE_COLUMNS`, with ``fault`` when grouped by it)."""
+    return list(group_keys(rows)) + list(STATS) + ["mean_bound"]
+
+
+def normalised_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
+    return list(group_keys(rows)) + ["reference"] + list(STATS)
 
 
 def labels_of(rows: Iterable[Mapping[str, Any]]) -> list[str]:
@@ -296,12 +313,18 @@ def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] |
     """The summary as aligned plain-text tables: values, normalised values (where the run has a reference)
     and failures, each keyed by every group key."""
     rows = list(rows)
-    text = table_text(summarise(rows), VALUE_COLUMNS)
+    text = table_text(summarise(rows), value_columns(rows))
     if refs:
         norm = normalised_table(rows, refs)
         if norm:
             text += "\n\nnormalised (%; " + "; ".join(r.describe() for r in refs.values()) + "):\n"
-            text += table_text(norm, NORMALISED_COLUMNS)
+            text += table_text(norm, normalised_columns(rows))
+    from .faults import FAULT_COLUMNS, fault_table
+
+    faulty = fault_table(rows)
+    if faulty:
+        text += "\n\nunder faults (mean of finite values, 95th percentile, share of runs above the bound):\n"
+        text += table_text(faulty, FAULT_COLUMNS)
     fails = failures(rows)
     if fails:
         text += f"\n\nfailures ({sum(f['failed_trials'] for f in fails)} schedule(s) of trials; reasons in " \

@@ -1,0 +1,190 @@
+"""The report's view of faulty evaluations: per fault model, each schedule's mean, 95th percentile and the
+share of runs above its bound (:func:`fault_table`), and those against the fault level
+(:func:`fault_figures`).
+
+Rows without a fault (the fault-free evaluation every faulty run sits beside) appear as fault ``none``.
+The 95th percentile is the smallest value that at least 95 % of the runs do not exceed (the inverted
+empirical distribution function), so it is infinite exactly when more than 5 % of the runs leave a
+point unobserved. The mean is over the finite values; unbounded runs are counted apart, as everywhere
+in the report. A run counts as above its bound when its value exceeds the bound by more than 1e-9
+relative (an unbounded value always does).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .figures import STYLE, _colors, _plt, _save, _series_of, objective_label, slug
+
+__all__ = ["FAULT_COLUMNS", "NO_FAULT", "FaultAxis", "fault_axes", "fault_table", "fault_figures", "has_faults"]
+
+NO_FAULT = "none"
+FAULT_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "fault", "runs", "unbounded", "mean", "p95",
+                 "bound", "above_bound"]
+ABOVE_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class FaultAxis:
+    """Where a fault model sits on its figure: its kind (one panel per kind), its level and what that
+    level measures (NaN level: the panel is categorical)."""
+
+    kind: str
+    level: float
+    level_name: str
+
+
+def has_faults(rows: Sequence[Mapping[str, Any]]) -> bool:
+    return any(r.get("fault") for r in rows)
+
+
+def fault_axes(spec_json: Mapping[str, Any] | None) -> dict[str, FaultAxis]:
+    """Each fault label of the spec's ``evaluation.faults``, with its kind and level (from the fault
+    model's :meth:`~sensorsched.interfaces.FaultModel.severity`). Labels whose model cannot be built
+    here (a plugin not installed) are left out: they are drawn as categories."""
+    from ..registry import get_registry
+    from ..resolve import build_component
+
+    out: dict[str, FaultAxis] = {}
+    entries = ((spec_json or {}).get("evaluation") or {}).get("faults") or []
+    for k, entry in enumerate(entries):
+        try:
+            model = build_component("fault", entry, registry=get_registry(), field=f"evaluation.faults[{k}]")
+        except Exception:  # a report must not fail on a fault plugin it cannot load
+            continue
+        level = float(model.severity())  # type: ignore[attr-defined]
+        out[model.display] = FaultAxis(str(entry.get("type")), level,  # type: ignore[attr-defined]
+                                       str(getattr(model, "severity_name", "")))
+    return out
+
+
+def _p95(v: np.ndarray) -> float:
+    return float(np.percentile(v, 95, method="inverted_cdf")) if v.size else math.nan
+
+
+def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per sweep point, schedule, objective and fault model (``none`` for the fault-free rows): the number
+    of runs, the unbounded ones, the mean of the finite values, the 95th percentile, the mean bound and
+    the share of runs above the bound (empty where the schedule has none). Time-domain rows of runs that
+    have faults only; empty for a run without faults."""
+    if not has_faults(rows):
+        return []
+    groups: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r.get("value") is None or r.get("evaluator") != "simulate":
+            continue
+        key = (r["sweep"], r["scheduler"], r["plan_objective"], r["objective"], r.get("fault") or NO_FAULT)
+        groups[key].append(r)
+    out = []
+    for key, rs in groups.items():
+        v = np.array([float(r["value"]) for r in rs])
+        fin = v[np.isfinite(v)]
+        d: dict[str, Any] = dict(zip(FAULT_COLUMNS[:5], key, strict=True))
+        d.update(runs=int(v.size), unbounded=int(v.size - fin.size), mean=float(fin.mean()) if fin.size else math.nan,
+                 p95=_p95(v))
+        bounded = [(float(r["value"]), float(r["bound"])) for r in rs if r.get("bound") not in (None, "")]
+        if bounded:
+            val, b = np.array(bounded).T
+            above = ~(val <= b * (1 + ABOVE_RTOL))  # NaN or inf values count as above
+            d.update(bound=float(np.mean(b)), above_bound=float(above.mean()))
+        else:
+            d.update(bound=math.nan, above_bound=None)
+        out.append(d)
+    return out
+
+
+def _positions(labels: Sequence[str], axes: Mapping[str, FaultAxis]) -> tuple[list[float], list[str], str]:
+    """x positions, tick labels and axis label of one panel's fault labels (``none`` included); the axis
+    label is ``fault model`` when the panel is categorical."""
+    faulty = [lab for lab in labels if lab != NO_FAULT]
+    levels = [axes[lab].level if lab in axes else math.nan for lab in faulty]
+    numeric = bool(faulty) and all(math.isfinite(x) for x in levels) and len(set(levels)) == len(levels)
+    if numeric:
+        xs = dict(zip(faulty, levels, strict=True))
+        if NO_FAULT in labels and 0.0 not in levels:
+            xs[NO_FAULT] = 0.0
+        name = axes[faulty[0]].level_name or "fault level"
+        return [xs.get(lab, math.nan) for lab in labels], [f"{xs[lab]:g}" if lab in xs else "" for lab in labels], name
+    return [float(i) for i in range(len(labels))], [lab.replace(" ", "\n", 1) for lab in labels], "fault model"
+
+
+def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAxis], out: Path) -> list[Path]:
+    """Per objective and sweep point: one panel per kind of fault, each schedule's mean (solid) and 95th
+    percentile (dashed) against the fault level (the fault-free runs at level 0); below, the share of runs
+    above the bound for the schedules that have one. Kinds whose models have no common numeric level are
+    drawn against their labels."""
+    plt = _plt()
+    paths: list[Path] = []
+    sweeps = list(dict.fromkeys(t["sweep"] for t in table))
+    for sw in sweeps:
+        for o in dict.fromkeys(t["objective"] for t in table if t["sweep"] == sw):
+            mine = [t for t in table if t["sweep"] == sw and t["objective"] == o]
+            faults = list(dict.fromkeys(t["fault"] for t in mine))
+            kinds = list(dict.fromkeys(axes[f].kind if f in axes else f for f in faults if f != NO_FAULT))
+            panels = {k: [NO_FAULT] * (NO_FAULT in faults) + [f for f in faults
+                                                               if f != NO_FAULT and (axes[f].kind if f in axes
+                                                                                     else f) == k]
+                      for k in kinds}
+            series, names = _series_of(mine)
+            colors = _colors(len(series))
+            cell = {(t["scheduler"], t["plan_objective"], t["fault"]): t for t in mine}
+            bounded = [s for s in series if any(cell.get((*s, f), {}).get("above_bound") is not None
+                                                for f in faults)]
+            nrows = 2 if bounded else 1
+            with plt.rc_context(STYLE):
+                fig, ax = plt.subplots(nrows, len(kinds), figsize=(2.6 * len(kinds) + 0.4, 2.3 * nrows + 0.3),
+                                       squeeze=False, sharey="row")
+                for j, kind in enumerate(kinds):
+                    labels = panels[kind]
+                    xs, ticks, xname = _positions(labels, axes)
+                    order = np.argsort(xs, kind="stable")
+                    x = np.asarray(xs)[order]
+                    ls_mean, ls_p95 = ("-", (0, (3, 2))) if xname != "fault model" else ("none", "none")
+                    categorical = xname == "fault model"
+                    for n, (s, c) in enumerate(zip(series, colors, strict=True)):
+                        ts = [cell.get((*s, labels[i])) for i in order]
+                        # categories: each schedule a little aside, so coinciding markers stay visible
+                        xn = x + (0.5 * (n - (len(series) - 1) / 2) / len(series) if categorical else 0.0)
+                        mean = np.array([t["mean"] if t else math.nan for t in ts], dtype=float)
+                        p95 = np.array([t["p95"] if t else math.nan for t in ts], dtype=float)
+                        p95 = np.where(np.isinf(p95), np.nan, p95)  # unbounded tails: a gap, counted in the table
+                        mk = "os^Dv<>P*X"[n % 10]
+                        ax[0, j].plot(xn, mean, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean, label=names[s])
+                        ax[0, j].plot(xn, p95, color=c, marker=mk, ms=3, lw=0.9, ls=ls_p95,
+                                      markerfacecolor="none")
+                        if s in bounded:
+                            share = np.array([100 * t["above_bound"] if t and t["above_bound"] is not None
+                                              else math.nan for t in ts], dtype=float)
+                            ax[1, j].plot(xn, share, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean)
+                    for r in range(nrows):
+                        a = ax[r, j]
+                        a.set_xticks(x, [ticks[i] for i in order])
+                        a.set_xlabel(xname)
+                        a.grid(alpha=0.3, lw=0.5)
+                    ax[0, j].set_title(kind)
+                ax[0, 0].set_ylabel(objective_label(o))
+                if bounded:
+                    ax[1, 0].set_ylabel("runs above the bound (%)")
+                    for a in ax[1]:
+                        a.set_ylim(-3, 103)
+                handles = [plt.Line2D([], [], color=c, marker="os^Dv<>P*X"[n % 10], ms=3, lw=1.1)
+                           for n, c in enumerate(colors)]
+                handles += [plt.Line2D([], [], color="0.3", marker="o", ms=3, lw=1.1),
+                            plt.Line2D([], [], color="0.3", marker="o", ms=3, lw=0.9, ls=(0, (3, 2)),
+                                       markerfacecolor="none")]
+                fig.legend(handles, [names[s] for s in series] + ["mean (filled)", "95th percentile (open)"],
+                           loc="center left",
+                           bbox_to_anchor=(1.0, 0.5), frameon=False, title="schedule")
+                title = f"{o} under faults" + (f", {sw}" if len(sweeps) > 1 else "")
+                fig.suptitle(title, fontsize=8)
+                fig.tight_layout()
+                stem = f"faults-{slug(o)}" + (f"-{slug(sw)}" if len(sweeps) > 1 else "")
+                paths += _save(fig, out, stem)
+    return paths
