@@ -1,19 +1,11 @@
-"""The report's view of faulty evaluations: per fault model, each schedule's mean, 95th percentile and the
-share of runs above its bound (:func:`fault_table`), and those against the fault level
-(:func:`fault_figures`).
-
-Rows without a fault (the fault-free evaluation every faulty run sits beside) appear as fault ``none``.
-The 95th percentile is the smallest value that at least 95 % of the runs do not exceed (the inverted
-empirical distribution function), so it is infinite exactly when more than 5 % of the runs leave a
-point unobserved. The mean is over the finite values; unbounded runs are counted apart, as everywhere
-in the report. A run counts as above its bound when its value exceeds the bound by more than 1e-9
-relative (an unbounded value always does).
-"""
+"""The report's figure of faulty evaluations: each schedule's mean, 95th percentile and share of runs
+above its bound (the table :func:`~.tables.fault_table`) against the fault level (:func:`fault_figures`),
+the level from each fault model's :meth:`~sensorsched.interfaces.FaultModel.severity`
+(:func:`fault_axes`)."""
 
 from __future__ import annotations
 
 import math
-from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,13 +14,9 @@ from typing import Any
 import numpy as np
 
 from .figures import STYLE, _colors, _plt, _save, _series_of, objective_label, slug
+from .tables import FAULT_COLUMNS, NO_FAULT, fault_table, has_faults
 
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "FaultAxis", "fault_axes", "fault_table", "fault_figures", "has_faults"]
-
-NO_FAULT = "none"
-FAULT_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "fault", "runs", "unbounded", "mean", "p95",
-                 "bound", "above_bound"]
-ABOVE_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -39,10 +27,6 @@ class FaultAxis:
     kind: str
     level: float
     level_name: str
-
-
-def has_faults(rows: Sequence[Mapping[str, Any]]) -> bool:
-    return any(r.get("fault") for r in rows)
 
 
 def fault_axes(spec_json: Mapping[str, Any] | None) -> dict[str, FaultAxis]:
@@ -62,41 +46,6 @@ def fault_axes(spec_json: Mapping[str, Any] | None) -> dict[str, FaultAxis]:
         level = float(model.severity())  # type: ignore[attr-defined]
         out[model.display] = FaultAxis(str(entry.get("type")), level,  # type: ignore[attr-defined]
                                        str(getattr(model, "severity_name", "")))
-    return out
-
-
-def _p95(v: np.ndarray) -> float:
-    return float(np.percentile(v, 95, method="inverted_cdf")) if v.size else math.nan
-
-
-def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Per sweep point, schedule, objective and fault model (``none`` for the fault-free rows): the number
-    of runs, the unbounded ones, the mean of the finite values, the 95th percentile, the mean bound and
-    the share of runs above the bound (empty where the schedule has none). Time-domain rows of runs that
-    have faults only; empty for a run without faults."""
-    if not has_faults(rows):
-        return []
-    groups: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
-    for r in rows:
-        if r.get("value") is None or r.get("evaluator") != "simulate":
-            continue
-        key = (r["sweep"], r["scheduler"], r["plan_objective"], r["objective"], r.get("fault") or NO_FAULT)
-        groups[key].append(r)
-    out = []
-    for key, rs in groups.items():
-        v = np.array([float(r["value"]) for r in rs])
-        fin = v[np.isfinite(v)]
-        d: dict[str, Any] = dict(zip(FAULT_COLUMNS[:5], key, strict=True))
-        d.update(runs=int(v.size), unbounded=int(v.size - fin.size), mean=float(fin.mean()) if fin.size else math.nan,
-                 p95=_p95(v))
-        bounded = [(float(r["value"]), float(r["bound"])) for r in rs if r.get("bound") not in (None, "")]
-        if bounded:
-            val, b = np.array(bounded).T
-            above = ~(val <= b * (1 + ABOVE_RTOL))  # NaN or inf values count as above
-            d.update(bound=float(np.mean(b)), above_bound=float(above.mean()))
-        else:
-            d.update(bound=math.nan, above_bound=None)
-        out.append(d)
     return out
 
 

@@ -30,9 +30,10 @@ import numpy as np
 from ...errors import ResultsError
 from ...record import TrialRecord
 
-__all__ = ["GROUP", "STATS", "group_keys", "value_columns", "normalised_columns",
-           "Reference", "summarise", "references", "normalise", "robustness", "failures",
-           "reference_label", "summary_text", "table_text", "table_md", "fmt", "labels_of", "series_name"]
+__all__ = ["FAULT_COLUMNS", "NO_FAULT", "fault_table", "has_faults", "GROUP", "STATS", "group_keys",
+           "value_columns", "normalised_columns", "Reference", "summarise", "references", "normalise",
+           "robustness", "failures", "reference_label", "summary_text", "table_text", "table_md", "fmt",
+           "labels_of", "series_name"]
 
 GROUP = ("sweep", "scheduler", "plan_objective", "evaluator", "objective")
 STATS = ("n", "unbounded", "median", "q1", "q3", "mean", "min", "max")
@@ -319,8 +320,6 @@ def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] |
         if norm:
             text += "\n\nnormalised (%; " + "; ".join(r.describe() for r in refs.values()) + "):\n"
             text += table_text(norm, normalised_columns(rows))
-    from .faults import FAULT_COLUMNS, fault_table
-
     faulty = fault_table(rows)
     if faulty:
         text += "\n\nunder faults (mean of finite values, 95th percentile, share of runs above the bound):\n"
@@ -330,3 +329,55 @@ def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] |
         text += f"\n\nfailures ({sum(f['failed_trials'] for f in fails)} schedule(s) of trials; reasons in " \
                 "results.csv, column error):\n" + table_text(fails, FAILURE_COLUMNS)
     return text
+
+
+# --- faulty evaluations -----------------------------------------------------------------------------------
+# Rows without a fault (the fault-free evaluation every faulty run sits beside) appear as fault ``none``.
+# The 95th percentile is the smallest value that at least 95 % of the runs do not exceed (the inverted
+# empirical distribution function), so it is infinite exactly when more than 5 % of the runs leave a point
+# unobserved. The mean is over the finite values; unbounded runs are counted apart, as everywhere in the
+# report. A run is above its bound when its value exceeds the bound by more than 1e-9 relative (an
+# unbounded value always is).
+NO_FAULT = "none"
+FAULT_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "fault", "runs", "unbounded", "mean", "p95",
+                 "bound", "above_bound"]
+ABOVE_RTOL = 1e-9
+
+
+def has_faults(rows: Sequence[Mapping[str, Any]]) -> bool:
+    return any(r.get("fault") for r in rows)
+
+
+def _p95(v: np.ndarray) -> float:
+    return float(np.percentile(v, 95, method="inverted_cdf")) if v.size else math.nan
+
+
+def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per sweep point, schedule, objective and fault model (``none`` for the fault-free rows): the number
+    of runs, the unbounded ones, the mean of the finite values, the 95th percentile, the mean bound and
+    the share of runs above the bound (empty where the schedule has none). Time-domain rows of runs that
+    have faults only; empty for a run without faults."""
+    if not has_faults(rows):
+        return []
+    groups: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r.get("value") is None or r.get("evaluator") != "simulate":
+            continue
+        key = (r["sweep"], r["scheduler"], r["plan_objective"], r["objective"], r.get("fault") or NO_FAULT)
+        groups[key].append(r)
+    out = []
+    for key, rs in groups.items():
+        v = np.array([float(r["value"]) for r in rs])
+        fin = v[np.isfinite(v)]
+        d: dict[str, Any] = dict(zip(FAULT_COLUMNS[:5], key, strict=True))
+        d.update(runs=int(v.size), unbounded=int(v.size - fin.size), mean=float(fin.mean()) if fin.size else math.nan,
+                 p95=_p95(v))
+        bounded = [(float(r["value"]), float(r["bound"])) for r in rs if r.get("bound") not in (None, "")]
+        if bounded:
+            val, b = np.array(bounded).T
+            above = ~(val <= b * (1 + ABOVE_RTOL))  # NaN or inf values count as above
+            d.update(bound=float(np.mean(b)), above_bound=float(above.mean()))
+        else:
+            d.update(bound=math.nan, above_bound=None)
+        out.append(d)
+    return out
