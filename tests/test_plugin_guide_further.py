@@ -68,3 +68,33 @@ def test_a_file_parameter_resolves_against_the_spec_file(tmp_path, monkeypatch):
     bad.write_text(yaml.safe_dump(raw))
     with pytest.raises(sensorsched.SpecError, match=r"scenario.process.table: cannot read .*missing.txt"):
         sensorsched.resolve(sensorsched.load_spec(bad))
+
+
+def test_the_burst_fault_loses_its_long_run_share_in_bursts_of_the_stated_length():
+    BurstLoss = _load("burst").BurstLoss
+    model = BurstLoss(p_bad=0.05, p_good=0.25)
+    lost = model.realise(np.arange(200_000.0), 1, np.random.default_rng(3)).lost[0]
+    assert lost.mean() == pytest.approx(model.severity(), rel=0.05)  # p_bad / (p_bad + p_good) = 1/6
+    starts = np.flatnonzero(np.diff(lost.astype(int)) == 1)
+    ends = np.flatnonzero(np.diff(lost.astype(int)) == -1)
+    lengths = ends[ends > starts[0]][: starts.size - 1] - starts[: starts.size - 1]
+    assert lengths.mean() == pytest.approx(1 / 0.25, rel=0.05)
+    with pytest.raises(sensorsched.ParameterError, match="p_good"):
+        BurstLoss(p_good=0.0)
+
+
+def test_the_hover_policy_flies_within_the_limits_and_beats_constant_speed():
+    from sensorsched.evaluate import simulate, simulate_policy
+
+    HoverUntilScheduler = _load("hover").HoverUntilScheduler
+    problem = tiny_problem()
+    obj = sensorsched.objective("spectral-radius")
+    schedule = HoverUntilScheduler(segments=50, level=0.5).plan(problem, obj)
+    res, runs = simulate_policy(problem, schedule, initial_positions=[0.0, 50.0], duration=600.0, window=150.0,
+                                objectives=[obj])
+    for run in runs:
+        v = run.motion[0].v
+        assert v.min() >= problem.v_min - 1e-12 and v.max() <= problem.v_max + 1e-12
+    constant = sensorsched.component("scheduler", "constant", segments=50).plan(problem, obj)
+    flat = simulate(problem, constant, initial_positions=[0.0, 50.0], duration=600.0, window=150.0, objectives=[obj])
+    assert np.all(res.values < flat.values)
