@@ -303,8 +303,8 @@ def case_exact(n: int, repeats: int, reference: bool, length: float = 80.0, draw
     scenarios (trials 0, 1, ...; the size of the largest block of correlated points varies by draw)."""
     import numpy as np
 
-    from sensorsched.evaluate import periodic
     from sensorsched.evaluate.periodic import pad_profile, phase_patterns, steady_state
+    from sensorsched.evaluate.periodic.blocks import _blocks
 
     J = 200 if n <= 8 else 2000
     scs = scenarios(n, range(draws), full_w=True, length=length)
@@ -317,14 +317,14 @@ def case_exact(n: int, repeats: int, reference: bool, length: float = 80.0, draw
         for _ in range(repeats):
             dt, res = timed(lambda: steady_state(sc, prof, obj))
             times.append(dt)
-        blocks = [max(b.size for b in periodic._blocks(sc.W_matrix, sc.W_diag > 0))]
+        blocks = [max(b.size for b in _blocks(sc.W_matrix, sc.W_diag > 0))]
     else:
         blocks = []
         for s, p in zip(scs, profs, strict=True):
             dt, r = timed(lambda s=s, p=p: steady_state(s, p, obj))
             times.append(dt)
             res = res or r
-            blocks.append(max(b.size for b in periodic._blocks(s.W_matrix, s.W_diag > 0)))
+            blocks.append(max(b.size for b in _blocks(s.W_matrix, s.W_diag > 0)))
     assert res is not None
     out: dict[str, Any] = {"seconds": statistics.median(times), "times": times, "patterns": res.patterns,
                            "block_steady_states": res.solved, "largest_block": blocks if draws > 1 else blocks[0],

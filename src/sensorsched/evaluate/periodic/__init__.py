@@ -22,7 +22,6 @@ The registered ``exact`` evaluator (built-in plugin ``sensorsched_evaluators``) 
 
 from __future__ import annotations
 
-from .blocks import _blocks  # noqa: F401  (benchmarks/run.py reads periodic._blocks)
 from .lifted import COND_LIMIT, cycle_covariances, lifted_dare, solve_lifted
 from .phases import pad_profile, phase_patterns
 from .steady import PeriodicResult, steady_state
