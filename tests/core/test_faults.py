@@ -144,6 +144,15 @@ def test_faults_need_the_time_domain_and_labels_must_differ(tmp_path, capsys):
     assert "evaluation.faults[1].label" in capsys.readouterr().err
 
 
+def test_more_faulty_runs_than_a_record_can_hold_are_refused_before_anything_runs(tmp_path, capsys):
+    # 2 schedules x 1 fault x 2 positions x 2501 repeats = 10,004 runs
+    spec = _spec(tmp_path, faults=[{"type": "dropout", "p": 0.1}], repeats=2501)
+    assert main(["run", str(spec), "--out", str(tmp_path / "out"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "evaluation.repeats" in err and "10004 faulty runs" in err
+    assert not (tmp_path / "out" / "results.csv").exists()
+
+
 def test_the_exact_evaluator_refuses_a_policy_in_one_line(tmp_path, capsys):
     doc = json.loads(json.dumps(BASE))
     doc["schedulers"] = [{"type": "threshold-policy", "segments": 50}]

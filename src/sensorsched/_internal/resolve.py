@@ -53,6 +53,11 @@ def _adapter(cls: Any) -> pydantic.TypeAdapter:
     return pydantic.TypeAdapter(cls)
 
 
+#: the most faulty runs one trial may hold: each stores its lost instants and realised trajectory in the
+#: trial's record (10,000 runs of a 200-segment schedule under speed errors: ~100 MB of JSON, ~1 GB while built)
+MAX_FAULTY_RUNS = 10_000
+
+
 def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, field: str,
                     source: str | None = None, ignore: Sequence[str] = ()) -> Component:
     """Instantiate the ``kind`` component named by ``entry['type']`` with the other keys as parameters.
@@ -360,6 +365,12 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
     if spec.evaluation.faults and not any(hasattr(e, "faults") for e in evaluators):
         raise SpecError("no evaluator of evaluation.method runs faults; add the time domain (simulate)",
                         field="evaluation.faults")
+    runs = (sum(len(p.objectives) for p in planned) * len(spec.evaluation.faults)
+            * len(spec.evaluation.initial_positions) * spec.evaluation.repeats)
+    if runs > MAX_FAULTY_RUNS:
+        raise SpecError(f"{runs} faulty runs per trial (schedules x faults x initial positions x repeats) is more "
+                        f"than one trial's record can hold ({MAX_FAULTY_RUNS}); draw fewer repeats and more trials",
+                        field="evaluation.repeats")
     pts = sc.points
     if pts.from_path and not path.points_of_interest():
         raise SpecError(f"the {path.name} path offers no points of interest", field="scenario.points.from_path")
