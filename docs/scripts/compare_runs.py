@@ -104,7 +104,7 @@ def main(argv: list[str]) -> int:
             continue
         d = a.out / name
         if not a.no_run:
-            r = subprocess.run(["sensorsched", "run", str(spec), "--out", str(d), "--no-progress"],
+            r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(spec), "--out", str(d), "--no-progress"],
                                capture_output=True, text=True)
             if r.returncode != 0:
                 print(f"{name}: run failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}")
@@ -121,7 +121,7 @@ def main(argv: list[str]) -> int:
                     != (d / "trials.jsonl").read_bytes()):
                 notes[-1] = "results.csv identical, trials.jsonl equal up to added keys"
         if not a.no_verify:
-            v = subprocess.run(["sensorsched", "verify", str(d)], capture_output=True, text=True)
+            v = subprocess.run([sys.executable, "-m", "sensorsched", "verify", str(d)], capture_output=True, text=True)
             last = v.stdout.strip().splitlines()[-1] if v.stdout.strip() else v.stderr.strip()
             notes.append(last)
             bad += v.returncode != 0
