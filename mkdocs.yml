@@ -20,6 +20,7 @@ nav:
       - Acceleration limits: acceleration.md
       - Teams: teams.md
       - Process models: process-models.md
+      - Faults and feedback: faults.md
   - Reliability: reliability.md
   - Architecture (contributors): architecture.md
 exclude_docs: |
