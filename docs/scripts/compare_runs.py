@@ -104,7 +104,8 @@ def main(argv: list[str]) -> int:
             continue
         d = a.out / name
         if not a.no_run:
-            r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(spec), "--out", str(d), "--no-progress"],
+            r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(spec), "--out", str(d),
+                                "--no-progress"],
                                capture_output=True, text=True)
             if r.returncode != 0:
                 print(f"{name}: run failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}")
