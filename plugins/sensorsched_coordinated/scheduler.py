@@ -17,9 +17,10 @@ against another's over the points both see. This scheduler:
    then dwell counts one observation at a time, keeping every improvement, within ``max_evaluations``.
 
 The single-vehicle plans flown as the framework flies them for any scheduler (spread T / K apart over
-identical vehicles, else independently) are scored too (when their team is periodic) and returned when
-nothing beats them, so the result is never worse than splitting the work that way. The bound
-reported is the exact worst case found.
+identical vehicles, else independently) are scored too (when their team is periodic), and for identical
+vehicles so is knockdown's own team plan (dwell counts for the pass period T / K), which also starts the
+search when it scores better; the best of these is returned when the search beats none of them, so the
+result is never worse than either. The bound reported is the exact worst case found.
 """
 
 from __future__ import annotations
@@ -121,18 +122,42 @@ class Coordinated(Scheduler):
         search = _Search(self, problem, objective, subs)
         first: Candidate = (tuple(tuple(int(x) for x in s.dwell) for s in starts),  # type: ignore[union-attr]
                             shifts)
+        fallbacks = [("spread" if problem.identical_vehicles else "independent", baseline, base_value)]
+        if problem.identical_vehicles:
+            # knockdown's own team plan (dwell counts re-planned for the pass period T / K): a second
+            # fallback, and a second start for the search when it scores better than the first
+            team = self._team_knockdown(kd, problem, objective)
+            if team is not None:
+                fallbacks.append(("team-knockdown", team, self._value(problem, team, objective)))
+                per = int(ceil_samples(team.plans()[0].flown.cycle_time, problem.rate))
+                other: Candidate = (tuple(tuple(int(x) for x in team.dwell) for _ in range(K)),  # type: ignore[union-attr]
+                                    tuple(int(round(v * per / K)) for v in range(K)))
+                if search.value(other) < search.value(first):
+                    first = other
         best, value, evaluations = search.run(first)
+        chosen, fallback, fallback_value = min(fallbacks, key=lambda f: f[2])
         diagnostics: dict[str, Any] = {"objective": objective.name, "evaluations": evaluations,
                                        "independent_value": base_value, "value": value}
-        if not (value < base_value):  # nothing beats flying the single-vehicle plans independently
-            diagnostics["chosen"] = "spread" if problem.identical_vehicles else "independent"
-            return Schedule.team(baseline.plans(), dwell=None, bounds={objective.name: base_value}
-                                 if np.isfinite(base_value) else {}, diagnostics=diagnostics)
+        if len(fallbacks) > 1:
+            diagnostics["team_knockdown_value"] = fallbacks[1][2]
+        if not (value < fallback_value):  # nothing beats the single-vehicle or knockdown's team plans
+            diagnostics["chosen"] = chosen
+            return Schedule.team(fallback.plans(), dwell=None, bounds={objective.name: fallback_value}
+                                 if np.isfinite(fallback_value) else {}, diagnostics=diagnostics)
         schedule = search.schedule(best)
         assert schedule is not None
         diagnostics.update(chosen="coordinated", dwell=[list(d) for d in best[0]], start_shifts=list(best[1]),
                            cycle_time=schedule.cycle_time)
         return Schedule.team(schedule.plans(), bounds={objective.name: value}, diagnostics=diagnostics)
+
+    @staticmethod
+    def _team_knockdown(kd: Scheduler, problem: Problem, objective: Objective) -> Schedule | None:
+        """Knockdown's plan for the identical team (on diag(W)), or None when it refuses the team."""
+        try:
+            team = kd.plan(problem.replace(W=problem.W_diag), objective)
+        except PlanningError:
+            return None
+        return team if team.dwell is not None else None
 
     @staticmethod
     def _value(problem: Problem, schedule: Schedule, objective: Objective) -> float:
