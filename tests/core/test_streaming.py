@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import gzip
 import json
+import shutil
+import sqlite3
 from pathlib import Path
 
 import pytest
 
 from sensorsched._internal.cli import main
 from sensorsched._internal.experiment import run
-from sensorsched._internal.results import ResultStore, all_columns, rows_to_csv
+from sensorsched._internal.report import check_run_directory, load_run
+from sensorsched._internal.results import ResultStore, all_columns, read_results_csv, rows_to_csv
 from sensorsched._internal.spec import load_spec
 from sensorsched.record import pack, read_records, unpack
 
@@ -45,16 +48,17 @@ def test_every_reader_takes_every_form_of_the_records(tmp_path, jsonl, form, cap
     capsys.readouterr()
     assert main(["verify", str(out)]) == 0
     assert f"{2 * 3 * 2} result(s) re-computed from the records, 0 differ" in capsys.readouterr().out
-    assert main(["report", str(out), "-q"]) == 0
-    assert (out / "report" / "summary.csv").read_text() == _report(jsonl, capsys)
+    # the report reads what it draws through check_run_directory and load_run: the same from every form
+    check_run_directory(out)
+    got_rows, got_records = load_run(out)
+    assert got_rows == read_results_csv(jsonl / "results.csv")
+    assert [r.model_dump() for r in got_records] == [r.model_dump() for r in read_records(jsonl)]
+    if form == "store":  # drawn once: the form that has no records file at all
+        assert main(["report", str(out), "-q"]) == 0
+        assert main(["report", str(jsonl), "-q"]) == 0
+        assert (out / "report" / "summary.csv").read_text() == (jsonl / "report" / "summary.csv").read_text()
     assert main(["export", str(out)]) == 0
     assert len((out / "export" / "index.csv").read_text().splitlines()) == 1 + 2 * 3
-
-
-def _report(d, capsys):
-    if not (d / "report" / "summary.csv").exists():
-        assert main(["report", str(d), "-q"]) == 0
-    return (d / "report" / "summary.csv").read_text()
 
 
 def test_switching_forms_leaves_one_source_of_records(tmp_path, jsonl):
@@ -134,3 +138,58 @@ def test_parquet_streams_in_row_groups_and_duckdb_queries_it(tmp_path, monkeypat
     for s, k, n, med in got:
         values = [r["value"] for r in rows if (r["sweep"], r["scheduler"]) == (s, k)]
         assert n == len(values) and med == pytest.approx(statistics.median(values), rel=1e-12)
+
+
+FAULTS = ROOT / "specs/examples/faults.yaml"
+#: faults.yaml made small: two trials, two fixed schedules (one with a margin), the closed-loop policy, two faults
+FAULTY = ["run", str(FAULTS), "--trials", "2", "--no-progress", "-q", "--executor", "serial",
+          *sum((["--set", o] for o in [
+              "evaluation.repeats=2", "evaluation.duration=300", "evaluation.window=100",
+              "schedulers=[{type: constant, segments: 200}, {type: knockdown, segments: 200, margin: 1, "
+              "label: knockdown-m1}, {type: threshold-policy, segments: 200}]",
+              "evaluation.faults=[{type: dropout, p: 0.2}, {type: speed-error, gust: 0.1, correlation_time: 60.0, "
+              "hold: 10.0, label: gust}]"]), [])]
+
+
+def test_faulty_and_closed_loop_runs_stream_and_read_back_in_every_form(tmp_path, capsys):
+    outs = {form: tmp_path / form for form in ("jsonl", "gz", "store")}
+    base = outs["jsonl"]
+    assert main([*FAULTY, "--out", str(base)]) == 0
+    for form in ("gz", "store"):  # the same store exported again in the other forms (nothing left to run)
+        shutil.copytree(base, outs[form])
+        assert main([*FAULTY, "--out", str(outs[form]), "--records", form]) == 0
+        assert not (outs[form] / "trials.jsonl").exists()
+    # the streamed export writes what the whole-table export wrote: the columns in first-seen order
+    with sqlite3.connect(base / "store.sqlite") as con:
+        rows = [r for (text,) in con.execute("SELECT rows FROM trials ORDER BY sweep_index, trial")
+                for r in json.loads(text)]
+    text = (base / "results.csv").read_text()
+    assert text == rows_to_csv(rows, all_columns(rows))
+    header = text.splitlines()[0].split(",")
+    assert header[-2:] == ["fault", "repeat"]
+    # per trial: 3 schedules x (1 fault-free + 2 faults x 2 repeats) rows
+    assert len(rows) == 2 * 3 * (1 + 2 * 2)
+    assert {r["fault"] for r in rows if "fault" in r} == {"dropout p=0.2", "gust"}
+    assert sorted({r["repeat"] for r in rows if r.get("fault")}) == [0, 1]
+    records = [r.model_dump() for r in read_records(base)]
+    # every faulty run and every fault-free closed-loop run is recorded: per trial 3 x 4 + 1
+    assert [len(r["runs"]) for r in records] == [13, 13]
+    for form, out in outs.items():
+        assert (out / "results.csv").read_bytes() == (base / "results.csv").read_bytes(), form
+        assert [r.model_dump() for r in read_records(out)] == records, form
+        capsys.readouterr()
+        assert main(["verify", str(out)]) == 0, form
+        assert f"{len(rows)} result(s) re-computed from the records, 0 differ" in capsys.readouterr().out
+        assert main(["export", str(out), *(["--parquet"] if form == "store" else [])]) == 0, form
+        assert len((out / "export" / "index.csv").read_text().splitlines()) == 1 + 2 * 3
+        # what the report reads, the same from each form (the report itself is drawn once, below)
+        got_rows, got_records = load_run(out)
+        assert got_rows == read_results_csv(base / "results.csv")
+        assert [r.model_dump() for r in got_records] == records, form
+    assert main(["report", str(outs["store"]), "-q"]) == 0
+    summary = (outs["store"] / "report" / "summary.csv").read_text()
+    assert "threshold-policy" in summary and "knockdown-m1" in summary
+    pq = pytest.importorskip("pyarrow.parquet")
+    table = pq.read_table(outs["store"] / "results.parquet")
+    assert str(table.schema.field("fault").type) == "string" and str(table.schema.field("repeat").type) == "int64"
+    assert table.column("repeat").to_pylist() == [r.get("repeat") for r in rows]
