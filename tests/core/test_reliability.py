@@ -51,9 +51,33 @@ def test_every_start_method_gives_the_serial_table(tmp_path, monkeypatch, method
         run(spec, out=tmp_path / method, executor="processes", workers=2, progress=False)
         assert experiment._POOL is not None
         assert experiment.pool_start_method() == method
+        # the two workers lived through the run (none was replaced: a forkserver worker once took the fork
+        # server for a dead parent, exited at start, and the run went on in this process alone)
+        assert experiment._POOL.started == 2
+        assert all(w.process.is_alive() for w in experiment._POOL.workers)
     finally:
         experiment._drop_pool()
     assert _table(tmp_path / "serial") == _table(tmp_path / method)
+
+
+def test_workers_that_die_as_they_start_stop_the_run(tmp_path, monkeypatch):
+    import multiprocessing as mp
+
+    from sensorsched import SensorschedError
+    from sensorsched._internal import executors, experiment
+
+    if "fork" not in mp.get_all_start_methods():
+        pytest.skip("needs fork (the broken worker is a function of this test)")
+    monkeypatch.setenv(experiment.START_METHOD_ENV, "fork")
+    monkeypatch.setattr(executors, "worker_main", lambda conn, parent: os._exit(3))
+    experiment._drop_pool()
+    spec = load_spec(CONST, trials=64, overrides=FAST)
+    try:
+        with pytest.raises(SensorschedError, match=r"worker processes die as they start \(exit status 3, 7 times\)"):
+            run(spec, out=tmp_path / "o", executor="processes", workers=2, progress=False)
+    finally:
+        experiment._drop_pool()
+    assert stored_trials(tmp_path / "o") < 64  # what the run did itself meanwhile is kept
 
 
 def test_start_method_is_fork_only_without_threads(monkeypatch):

@@ -34,6 +34,9 @@ log = logging.getLogger("sensorsched")
 Chunk = list[tuple[int, int]]
 #: times a chunk is run again after the worker running it died, before the run stops
 RETRIES = 1
+#: workers per pool slot that may die before they are ready, in one run, before the run stops (a worker
+#: that cannot start, say a plugin that fails to import, would otherwise be replaced without end)
+START_FAILURES = 3
 
 
 class WorkerDied(SensorschedError):
@@ -42,7 +45,13 @@ class WorkerDied(SensorschedError):
 
 # --- the worker side ---------------------------------------------------------------------------------------
 def _die_with_parent(parent: int) -> None:
-    """Ask the kernel to SIGKILL this process when its parent dies (Linux), and exit if it already has."""
+    """Ask the kernel to SIGKILL this process when its parent process dies (Linux), and exit if the run's
+    process ``parent`` is gone already.
+
+    The parent process is the run's process for fork and spawn, and the fork server for forkserver (which
+    exits when the run's process does, so its workers go with it); hence the check is whether ``parent``
+    is alive, not whether it is this process's parent.
+    """
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -51,7 +60,11 @@ def _die_with_parent(parent: int) -> None:
             libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
         except (OSError, AttributeError):  # pragma: no cover - no prctl: the parent's cleanup has to do
             pass
-    if os.getppid() != parent:
+    try:
+        os.kill(parent, 0)
+    except ProcessLookupError:  # the run ended before this worker started
+        os._exit(1)
+    except PermissionError:  # pragma: no cover - a process of another user took the pid: the run is gone
         os._exit(1)
 
 
@@ -114,6 +127,8 @@ class WorkerPool:
     size: int
     ctx: Any
     workers: list[_Worker] = field(default_factory=list)
+    #: worker processes started over the pool's life (``size`` while none has died)
+    started: int = 0
 
     @property
     def start_method(self) -> str:
@@ -127,6 +142,7 @@ class WorkerPool:
         child.close()
         w = _Worker(p, parent)
         self.workers.append(w)
+        self.started += 1
         return w
 
     def start(self) -> None:
@@ -151,6 +167,7 @@ class WorkerPool:
         queue: deque[tuple[int, Chunk]] = deque()
         source = enumerate(chunks)
         crashes: dict[int, int] = {}
+        unready_deaths = 0
         busy = 0
 
         def refill() -> bool:
@@ -197,6 +214,11 @@ class WorkerPool:
                 if msg is None:  # the worker died
                     lost = w.chunk
                     self._forget(w)
+                    if not w.ready:
+                        unready_deaths += 1
+                        if unready_deaths > START_FAILURES * self.size:
+                            raise WorkerDied(f"worker processes die as they start ({_how(w.process)}, "
+                                             f"{unready_deaths} times)")
                     if lost is not None:
                         busy -= 1
                         crashes[lost[0]] = crashes.get(lost[0], 0) + 1
