@@ -135,8 +135,9 @@ def _cmd_run(a: argparse.Namespace) -> int:
     fails = res.n_failures
     if a.verbosity >= 0:
         note = f"; {fails} failure row(s), see the error column" if fails else ""
-        where = {"jsonl": "trials.jsonl", "gz": "trials.jsonl.gz", "store": "store.sqlite"}[a.records]
-        print(f"\nwrote {res.directory}/results.csv ({res.n_rows} rows{note}) and the records to {where} "
+        # the default form's line is the one printed before --records existed (scripts and guides quote it)
+        where = {"jsonl": "trials.jsonl", "gz": "trials.jsonl.gz", "store": "the records in store.sqlite"}[a.records]
+        print(f"\nwrote {res.directory}/results.csv ({res.n_rows} rows{note}) and {where} "
               f"({res.n_records} trials)" + (f" and {res.directory}/results.parquet" if a.parquet else ""))
     return 0
 

@@ -183,11 +183,12 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
     from ..record import records_source
 
     spec_file = results_dir / "spec.resolved.yaml"
-    try:
-        records_source(results_dir)
-        missing = None if spec_file.exists() else spec_file.name
-    except ResultsError:
-        missing = "trials.jsonl"
+    missing = None if spec_file.exists() else spec_file.name  # the spec first, as before the records had forms
+    if missing is None:
+        try:
+            records_source(results_dir)
+        except ResultsError:
+            missing = "trials.jsonl"
     if missing:
         raise ResultsError(f"{results_dir}: no {missing} (is this a finished sensorsched run directory? "
                            "rerun the same command to finish and export it)")
