@@ -249,7 +249,10 @@ class _Console(logging.Handler):
     """The ``sensorsched`` logger on standard error: one line per message (``-v`` adds tracebacks)."""
 
     def emit(self, record: logging.LogRecord) -> None:
-        print(record.getMessage(), file=sys.stderr)
+        # one write, the newline with the message: a signal handled between two writes (print writes the
+        # end separately) would put the interruption's line on the end of this one
+        sys.stderr.write(record.getMessage() + "\n")
+        sys.stderr.flush()
 
 
 def _logging(verbosity: int) -> None:
