@@ -49,14 +49,11 @@ def test_every_reader_takes_every_form_of_the_records(tmp_path, jsonl, form, cap
     assert main(["verify", str(out)]) == 0
     assert f"{2 * 3 * 2} result(s) re-computed from the records, 0 differ" in capsys.readouterr().out
     # the report reads what it draws through check_run_directory and load_run: the same from every form
+    # (the report itself is drawn from a store by the faulty-run test below)
     check_run_directory(out)
     got_rows, got_records = load_run(out)
     assert got_rows == read_results_csv(jsonl / "results.csv")
     assert [r.model_dump() for r in got_records] == [r.model_dump() for r in read_records(jsonl)]
-    if form == "store":  # drawn once: the form that has no records file at all
-        assert main(["report", str(out), "-q"]) == 0
-        assert main(["report", str(jsonl), "-q"]) == 0
-        assert (out / "report" / "summary.csv").read_text() == (jsonl / "report" / "summary.csv").read_text()
     assert main(["export", str(out)]) == 0
     assert len((out / "export" / "index.csv").read_text().splitlines()) == 1 + 2 * 3
 
