@@ -61,6 +61,7 @@ class OrnsteinUhlenbeck(ProcessModel):
     """
 
     name: ClassVar[str] = "ornstein-uhlenbeck"
+    infinite: ClassVar[tuple[str, ...]] = ("tau",)
     tau: float | list[float] = math.inf
     tau_low: float | None = None
     tau_high: float | None = None
@@ -88,6 +89,8 @@ class OrnsteinUhlenbeck(ProcessModel):
                     raise ParameterError(f, f"must be finite and >= 0, got {v}")
         if self.variance is not None and np.any(np.isinf(taus)) and self.tau_low is None:
             raise ParameterError("variance", "a stationary variance needs a finite tau (tau = inf never forgets)")
+        for f in ("low", "high"):  # -0.0 is 0: U[0, -0.0] draws zeros, as U[0, 0] does
+            object.__setattr__(self, f, getattr(self, f) + 0.0)
         if not (0 <= self.low <= self.high < math.inf):
             raise ParameterError("low", f"need 0 <= low <= high < inf, got low={self.low}, high={self.high}")
 

@@ -18,12 +18,14 @@ class Wiener(ProcessModel):
     Variances: ``variance`` gives them (one number for all points, a list of N, or a full N x N matrix);
     otherwise each W_i is drawn from U[``low``, ``high``] with the trial's generator.
 
-    Correlation (when ``correlation_length`` is set, m): W_ij = sqrt(W_i W_j) exp(-d_ij^2 / (2 l^2)), with
+    Correlation (when ``correlation_length`` is set, m; ``.inf`` for a fully correlated W): W_ij =
+    sqrt(W_i W_j) exp(-d_ij^2 / (2 l^2)), with
     d the ``distance`` between points (``arc`` along the path, or ``euclidean``). Such a W is nearly
     singular; ``nugget`` adds that fraction of the mean variance to the diagonal (e.g. 0.01).
     """
 
     name: ClassVar[str] = "wiener"
+    infinite: ClassVar[tuple[str, ...]] = ("correlation_length",)
     variance: float | list[float] | list[list[float]] | None = None
     low: float = 0.0
     high: float = 1.0
@@ -32,6 +34,8 @@ class Wiener(ProcessModel):
     nugget: float = 0.0
 
     def __post_init__(self) -> None:
+        for f in ("low", "high"):  # -0.0 is 0: U[0, -0.0] draws zeros, as U[0, 0] does
+            object.__setattr__(self, f, getattr(self, f) + 0.0)
         if not (0 <= self.low <= self.high and math.isfinite(self.high)):
             raise ParameterError("low", f"need 0 <= low <= high < inf, got low={self.low}, high={self.high}")
         if self.correlation_length is not None and not self.correlation_length > 0:

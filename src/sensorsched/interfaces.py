@@ -31,10 +31,16 @@ __all__ = ["Component", "Path", "PointOfInterest", "Footprint", "ProcessModel", 
 
 @dataclass(frozen=True, kw_only=True)
 class Component:
-    """Base of all components: a registered ``name`` and a ``kind`` (path, footprint, ...)."""
+    """Base of all components: a registered ``name`` and a ``kind`` (path, footprint, ...).
+
+    ``infinite`` names the parameters for which infinity is meaningful (``tau = .inf``: no reversion);
+    a spec giving any other numeric parameter an infinity, NaN, a boolean or a magnitude above 1e100
+    is refused with one line naming the field before the component is built.
+    """
 
     name: ClassVar[str] = ""
     kind: ClassVar[str] = ""
+    infinite: ClassVar[tuple[str, ...]] = ()
 
 
 @dataclass(frozen=True)

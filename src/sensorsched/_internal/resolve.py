@@ -30,6 +30,7 @@ from ..problem import Point, PointSet, Problem, Vehicle
 from ..scenario import Scenario
 from ..scenario import check_W as _check_W
 from .points import draw_positions
+from .numbers import check_component_numbers
 from .registry import Registry, get_registry
 from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides
 
@@ -79,6 +80,9 @@ def _instantiate(cls: type[Component], params: Mapping[str, Any], *, source: str
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise SpecError(f"{cls.name} has no parameter {k!r}{hint} (parameters: {', '.join(known) or 'none'})",
                             source=source, field=f"{field}.{k}")
+    bad = check_component_numbers(cls, params)
+    if bad is not None:
+        raise SpecError(bad[1], source=source, field=f"{field}.{bad[0]}")
     try:
         obj = _adapter(cls).validate_python(dict(params))  # type: ignore[arg-type]
     except pydantic.ValidationError as e:

@@ -13,16 +13,16 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FsPath
 from typing import Any, Literal
 
 import pydantic
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from ..errors import ParameterError, SpecError
+from .numbers import check_spec_numbers
+from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_yaml
 
 __all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
            "parse_value", "sweep_overrides", "first_error", "blame", "override_path"]
@@ -492,6 +492,9 @@ def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>") -> Spec:
     """
     if not isinstance(raw, Mapping):
         raise SpecError("a spec must be a mapping at the top level", source=source)
+    bad = check_spec_numbers(raw, Spec)
+    if bad is not None:
+        raise SpecError(bad[1], source=source, field=bad[0] or None)
     try:
         spec = Spec.model_validate(dict(raw))
     except pydantic.ValidationError as e:
@@ -507,24 +510,23 @@ def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>") -> Spec:
 
 
 def read_raw(path: str | FsPath) -> dict[str, Any]:
-    """Read a YAML (safe loader) or TOML spec file into a mapping; one-line errors."""
+    """Read a YAML (safe loader) or TOML spec file into a mapping; one-line errors
+    (:mod:`sensorsched._internal.loader` states the limits)."""
     p = FsPath(path)
     try:
-        text = p.read_text()
+        size = p.stat().st_size
+        if size > MAX_BYTES:
+            raise SpecError(f"is {size:,} bytes, above the limit of {MAX_BYTES:,} for a spec file", source=str(p))
+        data = p.read_bytes()
+    except IsADirectoryError:
+        raise SpecError("is a folder, not a spec file", source=str(p)) from None
     except OSError as e:
         raise SpecError(f"cannot read: {e.strerror}", source=str(p)) from None
-    return _parse_text(text, str(p), toml=p.suffix == ".toml")
+    return _parse_text(decode(data, str(p)), str(p), toml=p.suffix == ".toml")
 
 
 def _parse_text(text: str, source: str, *, toml: bool) -> dict[str, Any]:
-    try:
-        data = tomllib.loads(text) if toml else yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpecError(f"not valid YAML{where}: {getattr(e, 'problem', e)}", source=source) from None
-    except tomllib.TOMLDecodeError as e:
-        raise SpecError(f"not valid TOML: {e}", source=source) from None
+    data = load_toml(text, source) if toml else load_yaml(text, source)
     if not isinstance(data, dict):
         raise SpecError("a spec must be a mapping at the top level", source=source)
     return data
@@ -609,10 +611,14 @@ def _is_file_type(hint: Any) -> bool:
 
 
 def parse_value(text: str) -> Any:
-    """A ``--set`` value: YAML scalar or flow collection (``30``, ``[1, 2]``, ``{type: disk}``)."""
+    """A ``--set`` value: YAML scalar or flow collection (``30``, ``[1, 2]``, ``{type: disk}``), read by the
+    safe loader; text that is not YAML is taken as a string, but a value beyond the loader's limits (an
+    alias bomb, a key given twice) is an error."""
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
+        return load_yaml(text, "--set")
+    except LimitError:
+        raise
+    except SpecError:
         return text
 
 
@@ -628,6 +634,7 @@ def load_spec(
     text). Errors name the file (``<string>``, ``<dict>``) or ``--set`` and the field.
     """
     if isinstance(source, Mapping):
+        check_depth(source, "<dict>")
         raw, name = copy.deepcopy(dict(source)), "<dict>"
     elif isinstance(source, str) and ("\n" in source or ": " in source) and not FsPath(source).exists():
         raw, name = _parse_text(source, "<string>", toml=False), "<string>"
@@ -643,7 +650,12 @@ def load_spec(
         if key.strip() == "extends":
             raise SpecError("extends is read before any --set applies: write it in the spec file",
                             source=f"--set {item.strip()}")
-        apply_override(raw, key.strip(), parse_value(value), source=f"--set {item.strip()}")
+        try:
+            parsed = parse_value(value)
+        except SpecError as e:
+            text = item.strip()
+            raise SpecError(e.message, source=f"--set {text if len(text) <= 60 else text[:57] + '...'}") from None
+        apply_override(raw, key.strip(), parsed, source=f"--set {item.strip()}")
         applied[override_path(key.strip())] = item.strip()
         if key.strip().startswith("sweep.") or key.strip() == "sweep":
             applied.setdefault("sweep", item.strip())
