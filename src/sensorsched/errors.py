@@ -24,6 +24,35 @@ class PluginError(SensorschedError):
     """A component name is unknown, registered twice, or a plugin is malformed."""
 
 
+class PluginFailure(PluginError):
+    """A plugin raised, or returned what its interface does not allow, in one of its hooks (methods):
+    ``plugin X (package P) failed in HOOK for sweep S trial T: reason``.
+
+    Built by :meth:`of` (the message alone also makes one, so that it crosses processes as text).
+    """
+
+    def __init__(self, message: str, *, plugin: str = "", package: str = "", hook: str = "", reason: str = "",
+                 detail: str = ""):
+        self.plugin, self.package, self.hook, self.reason, self.detail = plugin, package, hook, reason, detail
+        super().__init__(message)
+
+    @classmethod
+    def of(cls, plugin: str, package: str, hook: str, reason: str, *, sweep: str | None = None,
+           trial: int | None = None, detail: str = "") -> PluginFailure:
+        """The failure of ``plugin`` in ``hook``; ``detail`` (e.g. ``planning for trace``) follows the trial."""
+        where = f" for sweep {sweep!r} trial {trial}" if sweep is not None and trial is not None else ""
+        more = f" ({detail})" if detail else ""
+        return cls(f"plugin {plugin!r} (package {package}) failed in {hook}{where}{more}: {reason}", plugin=plugin,
+                   package=package, hook=hook, reason=reason, detail=detail)
+
+    def at(self, sweep: str, trial: int, detail: str = "") -> PluginFailure:
+        """The same failure, saying the sweep point and trial it happened in (and ``detail``)."""
+        if not self.plugin or " for sweep " in str(self):
+            return self
+        return PluginFailure.of(self.plugin, self.package, self.hook, self.reason, sweep=sweep, trial=trial,
+                                detail=detail or self.detail)
+
+
 class ScenarioError(SensorschedError):
     """A scenario cannot be built: overlapping regions, a point never sensed, too many rejections."""
 

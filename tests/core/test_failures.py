@@ -116,11 +116,13 @@ def test_a_plugin_exception_keeps_its_traceback_in_the_log(tmp_path, picky_regis
         res = run(resolve(spec, picky_registry), out=tmp_path / "o", progress=False)
     bugs = [r for r in res.rows if r.get("error")]
     assert {r["sweep"] for r in bugs} == {"points.count=3"} and len(bugs) == 4 * 2
-    assert bugs[0]["error"] == "scheduler 'picky' raised KeyError: 'no such key'"
+    assert bugs[0]["error"] == ("plugin 'picky' (package tests) failed in plan for sweep 'points.count=3' trial 0 "
+                                "(planning for spectral-radius): KeyError: 'no such key'")
     log = (tmp_path / "o" / ERRORS_LOG).read_text()
     assert "Traceback (most recent call last)" in log and "raise KeyError" in log
     line = next(m.getMessage() for m in caplog.records if "KeyError" in m.getMessage())
-    assert "\n" not in line and "sweep 'points.count=3' trial 0 scheduler 'picky'" in line and ERRORS_LOG in line
+    assert "\n" not in line and "plugin 'picky' (package tests) failed in plan for sweep 'points.count=3' trial 0" \
+        in line and ERRORS_LOG in line
     assert {r["sweep"] for r in res.rows if r["value"] is not None} == {"points.count=2", "points.count=3"}
 
 

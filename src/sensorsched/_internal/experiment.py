@@ -27,7 +27,7 @@ from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import ResultStore
 from .spec import Spec, load_spec
-from .trial import Failure, TrialFailure, TrialOutput, experiment_payload, run_chunk
+from .trial import Failure, TrialFailure, TrialOutput, bound_notes, experiment_payload, run_chunk
 
 __all__ = ["run", "Results", "run_file", "default_out", "ERRORS_LOG"]
 
@@ -257,7 +257,16 @@ def default_out(name: str, root: str | os.PathLike[str] = "runs") -> Path:
     return out
 
 
+def _at(source: str, label: str, trial: int, message: str) -> str:
+    """``SOURCE: sweep S trial T: message``; a plugin failure's message names its sweep and trial itself."""
+    if message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in message:
+        return f"{source}: {message}"
+    return f"{source}: sweep {label!r} trial {trial}: {message}"
+
+
 def _failure_line(source: str, label: str, trial: int, f: Failure) -> str:
+    if f.message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in f.message:
+        return f"{source}: {f.message}"
     who = f" scheduler {f.scheduler!r}" if f.scheduler else ""
     planned = f" (planned for {f.plan_objective})" if f.plan_objective else ""
     ev = f" evaluator {f.evaluator!r}" if f.evaluator else ""
@@ -335,8 +344,8 @@ def run(
             stream = _pool(client.get_executor(), experiment_payload(experiment), chunks, inflight=4 * n_workers)
         else:
             raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
-        hook = registry.pm.hook.sensorsched_trial_done
-        observed = on_trial is not None or bool(hook.get_hookimpls())
+        hook = registry.trial_observer(lambda text: log.warning("warning: %s", text))
+        observed = on_trial is not None or bool(registry.pm.hook.sensorsched_trial_done.get_hookimpls())
         for chunk in stream:
             finished = []
             failure: SensorschedError | None = None
@@ -345,7 +354,7 @@ def run(
                 if isinstance(output, TrialFailure):
                     if failure is None:
                         err = output.error()
-                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.message}")
+                        failure = type(err)(_at(source, labels[s], t, output.message))
                     continue
                 assert isinstance(output, TrialOutput)
                 lines = [(_failure_line(source, labels[s], t, f), f) for f in output.failures]
@@ -353,7 +362,7 @@ def run(
                 if stop and output.failures:
                     if failure is None:
                         err = output.failures[0].error()
-                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.failures[0].message}")
+                        failure = type(err)(_at(source, labels[s], t, output.failures[0].message))
                     continue
                 for line, f in lines:
                     first_failure = first_failure or (f, line)
@@ -405,7 +414,7 @@ def run(
         raise type(err)(line if n == 1 else f"{line} (and every other of the {n} trials failed: no results)")
     rows, texts = store.export(keep=set(tasks))
     store.close()
-    notes = _window_notes(spec, rows)
+    notes = _window_notes(spec, rows) + bound_notes(rows)
     for note in notes:
         warnings.warn(note, stacklevel=2)
     return Results(spec, rows, texts, Path(out), notes)

@@ -20,6 +20,7 @@ import os
 import sys
 from dataclasses import dataclass, is_dataclass
 from importlib.metadata import entry_points
+from collections.abc import Callable
 from typing import Any
 
 import pluggy
@@ -154,6 +155,31 @@ class Registry:
             except BaseException as e:
                 raise PluginError(f"plugin {ep.name!r} from {dist} failed in sensorsched_register: "
                                   f"{type(e).__name__}: {_first_line(e)} {hint}") from None
+
+    def trial_observer(self, warn: Callable[[str], None]) -> Callable[..., None]:
+        """A caller of the ``sensorsched_trial_done`` hook that calls each plugin's implementation on its
+        own: one that raises (SystemExit too) is reported once through ``warn`` as ``plugin X (package P)
+        failed in sensorsched_trial_done for sweep S trial T: reason`` and not called again in this run;
+        the trial's results are stored before observers hear of it, so nothing is lost."""
+        broken: set[str] = set()
+
+        def notify(*, sweep: str, trial: int, rows: list[dict[str, Any]]) -> None:
+            given = {"sweep": sweep, "trial": trial, "rows": rows}
+            for impl in reversed(self.pm.hook.sensorsched_trial_done.get_hookimpls()):
+                if impl.plugin_name in broken:
+                    continue
+                try:
+                    impl.function(**{k: given[k] for k in impl.argnames if k in given})
+                except KeyboardInterrupt:
+                    raise
+                except BaseException as e:
+                    broken.add(impl.plugin_name)
+                    name = impl.plugin_name.rsplit(":", 1)[-1]
+                    warn(f"plugin {name!r} (package {impl.plugin_name}) failed in sensorsched_trial_done for "
+                         f"sweep {sweep!r} trial {trial}: {type(e).__name__}: {_first_line(e)} (the trial's "
+                         "results are stored; this observer is not called again in this run)")
+
+        return notify
 
     # --- lookup -------------------------------------------------------------------------------
     def names(self, kind: str) -> list[str]:

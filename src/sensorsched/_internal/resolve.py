@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pydantic
 
-from ..errors import ParameterError, PluginError, ScenarioError, SpecError
+from ..errors import ParameterError, PluginError, PluginFailure, ScenarioError, SpecError
 from ..geo import GeoOrigin
 from ..geometry import PathGrid
 from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
@@ -30,6 +30,8 @@ from ..problem import Point, PointSet, Problem, Vehicle
 from ..scenario import Scenario
 from ..scenario import check_W as _check_W
 from .points import draw_positions
+from .boundary import guard, probe_footprint, probe_objective, probe_path
+from .boundary import call as plugin_call
 from .numbers import check_component_numbers
 from .registry import Registry, get_registry
 from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides
@@ -108,6 +110,7 @@ class PlannedScheduler:
     plugin: str
     scheduler: Scheduler
     objectives: tuple[Objective, ...]
+    package: str = "unknown package"
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,6 +146,8 @@ class SweepPoint:
     evaluators: tuple[Evaluator, ...]
     fleet: tuple[FleetVehicle, ...] = ()
     origin: GeoOrigin | None = None
+    #: the package that registered each component, by ``KIND:NAME`` (named when a plugin fails)
+    packages: Mapping[str, str] = field(default_factory=dict)
     _grids: dict[int, PathGrid] = field(default_factory=dict, init=False, repr=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -163,7 +168,10 @@ class SweepPoint:
                     self._grids[vehicle] = g
                     break
             else:
-                self._grids[vehicle] = PathGrid(fv.path, fv.footprint)
+                where = f"scenario.vehicles[{vehicle}]" if len(self.fleet) > 1 else "scenario"
+                self._grids[vehicle] = PathGrid(guard(fv.path, "path", self.packages, f"{where}.path"),
+                                                guard(fv.footprint, "footprint", self.packages,
+                                                      f"{where}.footprint"))
         return self._grids[vehicle]
 
     @property
@@ -294,7 +302,15 @@ def _build_path(entry: Mapping[str, Any], registry: Registry) -> tuple[Path, Geo
         if origin is not None and cls is not None and "origin" in {f.name for f in fields(cls) if f.init}:  # type: ignore[arg-type]
             entry["origin"] = origin
     path: Path = build_component("path", entry, registry=registry, field=where)  # type: ignore[assignment]
-    return path, origin if origin is not None else _as_origin(path.geo_origin, path.name)
+    try:
+        pkg = registry.registration("path", path.name).package
+    except PluginError:
+        pkg = "unknown package"
+    try:
+        own = plugin_call(path.name, pkg, "geo_origin", getattr, path, "geo_origin")
+    except PluginError as e:
+        raise SpecError(str(e), field=where) from None
+    return path, origin if origin is not None else _as_origin(own, path.name)
 
 
 def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[Objective, ...]:
@@ -307,6 +323,10 @@ def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[
         if prior is not None:
             raise SpecError(f"{n!r} is {obj.name!r}, already listed as {prefix}[{prior}]; list each objective once",
                             field=f"{prefix}[{k}]")
+        try:
+            probe_objective(obj, registry.registration("objective", obj.name).package)
+        except PluginError as e:
+            raise SpecError(str(e), field=f"{prefix}[{k}]") from None
         out.append(obj)
     return tuple(out)
 
@@ -329,9 +349,17 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
         names = entry.get("objectives") or spec.objectives
         prefix = f"{where}.objectives" if entry.get("objectives") else "objectives"
         objs = _objectives(registry, names, prefix)
-        planned.append(PlannedScheduler(labels[i], sched.name, sched, objs))  # type: ignore[arg-type]
+        try:
+            package = registry.registration("scheduler", sched.name).package  # type: ignore[attr-defined]
+        except PluginError:
+            package = "unknown package"
+        planned.append(PlannedScheduler(labels[i], sched.name, sched, objs, package))  # type: ignore[arg-type]
     where_obj = "evaluation.objectives" if spec.evaluation.objectives else "objectives"
     objectives = _objectives(registry, spec.eval_objectives, where_obj)
+    packages = _packages(registry, [("path", fv.path) for fv in fleet] + [("footprint", fv.footprint) for fv in fleet]
+                         + [("process", process)] + [("scheduler", p.scheduler) for p in planned]
+                         + [("objective", o) for p in planned for o in p.objectives])
+    _probe(fleet, packages)
     L = float(path.length)  # type: ignore[attr-defined]
     for k, theta in enumerate(spec.evaluation.initial_positions):
         if not (0.0 <= theta < L):
@@ -358,8 +386,36 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
     ic = spec.evaluation.initial_covariance
     if isinstance(ic, (int, float)) and not (np.isfinite(ic) and ic >= 0):
         raise SpecError("must be >= 0", field="evaluation.initial_covariance")
+    packages.update(_packages(registry, [("objective", o) for o in objectives]
+                              + [("evaluator", e) for e in evaluators]))
     return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
-                      objectives, tuple(evaluators), fleet, origin=origin)  # type: ignore[arg-type]
+                      objectives, tuple(evaluators), fleet, origin=origin, packages=packages)  # type: ignore[arg-type]
+
+
+def _packages(registry: Registry, items: Sequence[tuple[str, Any]]) -> dict[str, str]:
+    """``KIND:NAME`` -> the package that registered it, for built components."""
+    out = {}
+    for kind, comp in items:
+        name = getattr(type(comp), "name", "")
+        try:
+            out[f"{kind}:{name}"] = registry.registration(kind, name).package
+        except PluginError:
+            out[f"{kind}:{name}"] = "unknown package"
+    return out
+
+
+def _probe(fleet: Sequence[FleetVehicle], packages: Mapping[str, str]) -> None:
+    """Each vehicle's path and footprint tried once through the boundary: a plugin that fails on every
+    input, or gives what its interface does not allow, is refused before any trial runs."""
+    for k, fv in enumerate(fleet):
+        where = f"scenario.vehicles[{k}]" if len(fleet) > 1 else "scenario"
+        for kind, comp, probe in (("path", fv.path, probe_path), ("footprint", fv.footprint, probe_footprint)):
+            try:
+                probe(guard(comp, kind, packages, f"{where}.{kind}"))
+            except PluginError as e:
+                raise SpecError(str(e), field=f"{where}.{kind}") from None
+            except ScenarioError as e:  # a parameter error, already naming its field
+                raise SpecError(str(e)) from None
 
 
 def resolve(spec: Spec, registry: Registry | None = None, source: str | None = None) -> Experiment:
@@ -400,11 +456,19 @@ def _check_A(A: np.ndarray | None, n: int) -> np.ndarray | None:
 
 
 def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
-    """The scenario of ``trial``: explicit or random points, their sensing intervals, W and V."""
+    """The scenario of ``trial``: explicit or random points, their sensing intervals, W and V. A plugin
+    that fails on the way is named with the sweep point and the trial."""
+    try:
+        return _scenario_of(point, trial)
+    except PluginFailure as e:
+        raise e.at(point.label, trial) from None
+
+
+def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
     spec = point.spec
     sc = spec.scenario
     rng_points, rng_process = trial_generators(spec.seed, trial)
-    path, grid = point.path, point.grid
+    path, grid = guard(point.path, "path", point.packages), point.grid
     L = float(path.length)
     pts = sc.points
     own_V: list[float | None]
@@ -460,7 +524,7 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
                                     f"{on} (set scenario.overlap: allow to accept overlapping regions)")
     sv = sc.sensor.V
     V = [float(v) if v is not None else float(sv[i] if isinstance(sv, list) else sv) for i, v in enumerate(own_V)]
-    W_raw, A_raw = point.process.dynamics(PointSet(xy_a, arc_a, L), rng_process)
+    W_raw, A_raw = guard(point.process, "process", point.packages).dynamics(PointSet(xy_a, arc_a, L), rng_process)
     W = _check_W(W_raw, n)
     A = _check_A(A_raw, n)
     team = len(by_vehicle) > 1
@@ -469,11 +533,11 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
               tuple(tuple(ivs[i]) for ivs in by_vehicle) if team else None)
         for i in range(n)
     )
-    fleet = point.fleet or (FleetVehicle(path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max, sc.vehicle.a_max),)
+    fleet = point.fleet or (FleetVehicle(point.path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max, sc.vehicle.a_max),)
     vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max)
                      for fv in fleet)
     problem = Problem(points, np.asarray(W, dtype=float), float(sc.sensor.rate), vehicles, A)
-    return Scenario(path, point.footprint, problem)
+    return Scenario(point.path, point.footprint, problem)
 
 
 def initial_covariance(spec: Spec, problem: Problem) -> np.ndarray:

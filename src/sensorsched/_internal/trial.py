@@ -16,23 +16,25 @@ first failure instead (:func:`sensorsched._internal.experiment.run`).
 from __future__ import annotations
 
 import json
+import math
 import pickle
 import traceback
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .. import errors
-from ..errors import PlanningError, SensorschedError
-from ..evaluation import Case, Evaluation
-from ..interfaces import Objective
+from ..errors import PluginFailure, SensorschedError
+from ..evaluation import Case, Evaluation, Value
+from ..interfaces import Evaluator, Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, trial_record
 from ..schedule import Schedule, VehiclePlan
 from ..team import independent, spread
 from ..trajectory import limit
+from .boundary import BOUND_RTOL, bound_broken, reason_of
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
 __all__ = ["TrialOutput", "TrialFailure", "Failure", "Plan", "plan_all", "run_point", "run_chunk",
@@ -110,39 +112,109 @@ class Plan:
     schedule: Schedule
 
 
+def _fail(entry: PlannedScheduler, reason: str) -> PluginFailure:
+    return PluginFailure.of(entry.plugin, entry.package, "plan", reason)
+
+
 def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem) -> Schedule:
-    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J inverse speeds within
-    each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (an acceleration
-    limit) the plans flown through :func:`sensorsched.trajectory.limit`."""
-    label = entry.label
+    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
+    within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (an
+    acceleration limit) the plans flown through :func:`sensorsched.trajectory.limit`; bounds that are
+    numbers >= 0 (any number for a logarithmic objective) or +inf, one point bound per point; dwell counts
+    whole and >= 0; diagnostics JSON data. A violation is a :class:`PluginFailure` naming the plugin."""
     if not isinstance(schedule, Schedule):
-        raise PlanningError(f"scheduler {label!r} returned {type(schedule).__name__}, not a Schedule")
+        raise _fail(entry, f"returned {type(schedule).__name__}, not a Schedule")
     plans = schedule.plans()
     if len(plans) != problem.team_size:
-        raise PlanningError(f"scheduler {label!r} planned {len(plans)} vehicle(s) for a team of {problem.team_size}")
+        raise _fail(entry, f"planned {len(plans)} vehicle(s) for a team of {problem.team_size}")
     limited = []
     for v, (plan, vehicle) in enumerate(zip(plans, problem.vehicles, strict=True)):
-        who = f"scheduler {label!r}" + (f" (vehicle {v})" if problem.team_size > 1 else "")
+        who = f"vehicle {v}: " if problem.team_size > 1 else ""
         a = plan.profile.alpha
         if a.size != entry.scheduler.segments:
-            raise PlanningError(f"{who} returned {a.size} inverse speeds for {entry.scheduler.segments} segments")
+            raise _fail(entry, f"{who}returned {a.size} inverse speeds for {entry.scheduler.segments} segments")
         lo, hi = 1.0 / vehicle.v_max, 1.0 / vehicle.v_min
-        if np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
-            raise PlanningError(f"{who} returned inverse speeds outside [1/v_max, 1/v_min]")
+        if not np.all(np.isfinite(a)) or np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
+            j = int(np.flatnonzero(~np.isfinite(a) | (a < lo * (1 - 1e-9)) | (a > hi * (1 + 1e-9)))[0])
+            raise _fail(entry, f"{who}returned the inverse speed {float(a[j])!r} s/m on segment {j}, outside "
+                               f"[1/v_max, 1/v_min] = [{lo:.6g}, {hi:.6g}] s/m (tolerance 1e-9 relative)")
         if abs(plan.profile.length - vehicle.length) > 1e-9 * vehicle.length:
-            raise PlanningError(f"{who} planned for a path of another length")
+            raise _fail(entry, f"{who}planned for a path of {plan.profile.length!r} m, not the {vehicle.length!r} m "
+                               "path")
         if not (np.isfinite(plan.start)):
-            raise PlanningError(f"{who} returned a start that is not a finite arc length")
+            raise _fail(entry, f"{who}returned a start that is not a finite arc length")
         if plan.trajectory is not None:
             if abs(plan.trajectory.length - vehicle.length) > 1e-9 * vehicle.length:
-                raise PlanningError(f"{who} returned a trajectory for a path of another length")
+                raise _fail(entry, f"{who}returned a trajectory for a path of another length")
             why = plan.trajectory.within(vehicle.v_min, vehicle.v_max, vehicle.a_max)
             if why is not None:
-                raise PlanningError(f"{who} returned a trajectory outside the vehicle's limits: {why}")
+                raise _fail(entry, f"{who}returned a trajectory outside the vehicle's limits: {why}")
         limited.append(plan.trajectory is None and vehicle.a_max is not None)
+    why = _claims_problem(schedule, entry, problem)
+    if why is not None:
+        raise _fail(entry, why)
     if any(limited):
         schedule = flown_within_limits(schedule, problem)
     return schedule
+
+
+def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem) -> str | None:
+    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None."""
+    logarithmic = {o.name for o in entry.objectives if getattr(o, "logarithmic", False)}
+    for attr in ("bounds", "bounds_planned"):
+        for name, b in getattr(schedule, attr).items():
+            if math.isnan(b) or b == -math.inf or (b < 0 and name not in logarithmic):
+                what = "its bound" if attr == "bounds" else "its planned bound"
+                return (f"{what} on {name} is {b!r}: a bound must be a number >= 0 (any number for a logarithmic "
+                        "objective) or +inf")
+    n = problem.N
+    if schedule.point_bounds is not None:
+        try:
+            pb = np.asarray(schedule.point_bounds, dtype=float)
+        except (TypeError, ValueError):
+            return f"its point bounds are {type(schedule.point_bounds).__name__}, not numbers"
+        if pb.shape != (n,):
+            return f"returned point bounds of shape {pb.shape} for {n} points (one per point)"
+        if np.any(np.isnan(pb)) or np.any(pb < 0):
+            i = int(np.flatnonzero(np.isnan(pb) | (pb < 0))[0])
+            return f"its bound on point {i}'s variance is {float(pb[i])!r}: a variance bound must be >= 0 or +inf"
+    if schedule.dwell is not None:
+        try:
+            d = np.asarray(schedule.dwell, dtype=float)
+        except (TypeError, ValueError):
+            return f"its dwell counts are {type(schedule.dwell).__name__}, not numbers"
+        if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d < 0) or np.any(d != np.round(d)):
+            return "its dwell counts are not a list of whole numbers >= 0"
+    where = _not_json(schedule.diagnostics, "diagnostics")
+    if where is not None:
+        return where
+    return None
+
+
+def _not_json(x: Any, where: str, depth: int = 0) -> str | None:
+    """Where ``x`` holds something that is not JSON data (numbers, strings, booleans, null, lists,
+    mappings with string keys; numpy scalars and arrays count as their numbers), or None."""
+    if depth > 32:
+        return f"{where} nests deeper than 32 levels"
+    if x is None or isinstance(x, (str, bool, int, float, np.integer, np.floating, np.bool_)):
+        return None
+    if isinstance(x, np.ndarray):
+        return None if x.dtype.kind in "biuf" else f"{where} is an array of {x.dtype}, not numbers"
+    if isinstance(x, Mapping):
+        for k, v in x.items():
+            if not isinstance(k, str):
+                return f"{where} has the key {k!r}, not a string"
+            got = _not_json(v, f"{where}[{k!r}]", depth + 1)
+            if got is not None:
+                return got
+        return None
+    if isinstance(x, (list, tuple)):
+        for k, v in enumerate(x):
+            got = _not_json(v, f"{where}[{k}]", depth + 1)
+            if got is not None:
+                return got
+        return None
+    return f"{where} is of type {type(x).__name__}, not JSON data (numbers, strings, lists and mappings)"
 
 
 def flown_within_limits(schedule: Schedule, problem: Problem) -> Schedule:
@@ -168,13 +240,15 @@ def _one_line(e: BaseException) -> str:
 
 
 def _plan_raw(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
-    """The plugin's own plan (unchecked); a bare ValueError, ArithmeticError or LinAlgError is a refusal."""
+    """The plugin's own plan (unchecked). A :class:`~sensorsched.errors.SensorschedError` it raises is its
+    refusal; anything else it raises (SystemExit too; a KeyboardInterrupt stays the user's) is a
+    :class:`PluginFailure` naming it, the exception kept as the cause for the run's log."""
     try:
         return entry.scheduler.plan(problem, obj)
-    except SensorschedError:
+    except (SensorschedError, KeyboardInterrupt):
         raise
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as e:
-        raise PlanningError(f"scheduler {entry.label!r} failed: {e}") from e
+    except BaseException as e:
+        raise PluginFailure.of(entry.plugin, entry.package, "plan", reason_of(e)) from e
 
 
 def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
@@ -191,15 +265,19 @@ def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Sche
     return _check_schedule(schedule, entry, problem)
 
 
-def _caught(e: Exception, stage: str, **where: str) -> Failure:
-    """A failure from an exception: one line for the framework's own errors, the traceback kept for others."""
+def _caught(e: BaseException, stage: str, **where: str) -> Failure:
+    """A failure from an exception: one line; the traceback of a plugin's own exception kept for the log."""
+    cause = e.__cause__ if isinstance(e, PluginFailure) else e
+    tb = ""
+    if cause is not None and not isinstance(cause, SensorschedError):
+        tb = "".join(traceback.format_exception(cause))
     if isinstance(e, SensorschedError):
-        return Failure(stage, type(e).__name__, str(e), **where)
+        return Failure(stage, type(e).__name__, str(e), **where, traceback=tb)
     who = f"scheduler {where['scheduler']!r}" if where.get("scheduler") else "a plugin"
     if stage == "evaluate":
         who = f"evaluator {where.get('evaluator', '')!r}"
     return Failure(stage, type(e).__name__, f"{who} raised {type(e).__name__}: {_one_line(e)}", **where,
-                   traceback="".join(traceback.format_exception(e)))
+                   traceback=tb)
 
 
 def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:
@@ -208,7 +286,8 @@ def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:
             for obj in entry.objectives]
 
 
-def plan_each(point: SweepPoint, problem: Problem, *, stop: bool = False) -> tuple[list[Plan], list[Failure]]:
+def plan_each(point: SweepPoint, problem: Problem, *, stop: bool = False,
+              trial: int | None = None) -> tuple[list[Plan], list[Failure]]:
     """Plan every scheduler entry for each objective; a refusal or an exception becomes a :class:`Failure`
     and planning goes on (``stop``: planning ends at the first failure)."""
     plans: list[Plan] = []
@@ -218,6 +297,9 @@ def plan_each(point: SweepPoint, problem: Problem, *, stop: bool = False) -> tup
             try:
                 plans.append(Plan(entry, obj.name, _plan_one(entry, obj, problem)))
             except Exception as e:  # a plugin's bug must not end the experiment
+                if isinstance(e, PluginFailure) and trial is not None:
+                    who = f"scheduler {entry.label!r} " if entry.label != entry.plugin else ""
+                    e = _with_cause(e.at(point.label, trial, f"{who}planning for {obj.name}"), e)
                 failures.append(_caught(e, "plan", scheduler=entry.label, plugin=entry.plugin,
                                         plan_objective=obj.name))
                 if stop:
@@ -234,10 +316,15 @@ class _Prepared:
     failures: list[Failure]
 
 
+def _with_cause(new: PluginFailure, old: BaseException) -> PluginFailure:
+    new.__cause__ = old.__cause__
+    return new
+
+
 def _prepare(point: SweepPoint, trial: int) -> _Prepared:
     problem = point.problem(trial)
     P0 = initial_covariance(point.spec, problem)
-    plans, failures = plan_each(point, problem, stop=point.spec.on_error == "stop")
+    plans, failures = plan_each(point, problem, stop=point.spec.on_error == "stop", trial=trial)
     return _Prepared(trial, problem, P0, plans, failures)
 
 
@@ -276,6 +363,7 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
                 }
                 row.update(extra)
                 rows.append(row)
+    _flag_broken_bounds(point, p, rows)
     failures = list(p.failures) + [ev for results in evaluations for ev in results if isinstance(ev, Failure)]
     rows += [f.row(point.label, p.trial) for f in failures]
     for k, plan in enumerate(p.plans):  # series entries plan by plan, in evaluator order
@@ -299,6 +387,58 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
         raise errors.ResultsError(f"the trial's results cannot be stored as JSON: {e}") from None
 
 
+def _flag_broken_bounds(point: SweepPoint, p: _Prepared, rows: list[dict[str, Any]]) -> None:
+    """Mark ``bound_exceeded: true`` on the rows of every schedule whose claimed bound on an objective is
+    below its own steady-state value (:func:`~sensorsched._internal.boundary.bound_broken`); rows of
+    honest schedules get no such key, so a table without broken claims has no such column."""
+    by_objective = {o.name: o for o in point.objectives}
+    for plan in p.plans:
+        mine = [r for r in rows if r["scheduler"] == plan.entry.label and r["plan_objective"] == plan.objective]
+        for name in dict.fromkeys(r["objective"] for r in mine):
+            of = [r for r in mine if r["objective"] == name]
+            if bound_broken(p.problem, plan.schedule, by_objective[name], of[0]["bound"], p.P0,
+                            [r["value"] for r in of]) is not None:
+                for r in of:
+                    r["bound_exceeded"] = True
+
+
+def bound_notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The run's warning about schedules whose claimed bound is below their own steady state, or none."""
+    broken = [r for r in rows if r.get("bound_exceeded") in (True, "true")]
+    if not broken:
+        return []
+    keys = dict.fromkeys((r["sweep"], r["trial"], r["scheduler"], r["plan_objective"], r["objective"]) for r in broken)
+    sw, t, name, po, obj = next(iter(keys))
+    first = [r for r in broken if (r["sweep"], r["trial"], r["scheduler"], r["plan_objective"], r["objective"])
+             == (sw, t, name, po, obj)]
+    worst = max(float(r["value"]) for r in first)
+    return [f"{len(keys)} schedule(s) claim a bound below their own steady-state value (first: sweep {sw!r} trial "
+            f"{t} {name!r} (planned for {po}) on {obj}: bound {first[0]['bound']!r}, value up to {worst!r}; "
+            f"tolerance {BOUND_RTOL:g} relative); their rows have bound_exceeded = true"]
+
+
+def _evaluation_problem(ev: object, objectives: Sequence[Objective]) -> str | None:
+    """What is wrong with an evaluator's output for one case, or None: an Evaluation whose values each
+    name one of the objectives and hold a number (+inf for unbounded; -inf only for a logarithmic
+    objective, the log-det of a singular covariance), never NaN."""
+    if not isinstance(ev, Evaluation):
+        return f"returned {type(ev).__name__}, not an Evaluation"
+    for v in ev.values:
+        if not isinstance(v, Value):
+            return f"returned a value of type {type(v).__name__}, not a Value"
+        if not (isinstance(v.objective, (int, np.integer)) and 0 <= v.objective < len(objectives)):
+            return f"returned a value for objective number {v.objective!r} of {len(objectives)}"
+        x, obj = v.value, objectives[int(v.objective)]
+        try:
+            x = float(x)
+        except (TypeError, ValueError):
+            return f"returned {type(v.value).__name__} as the value of {obj.name}, not a number"
+        if math.isnan(x) or (x == -math.inf and not getattr(obj, "logarithmic", False)):
+            return (f"the value of objective {obj.name!r} is {x!r}: values must be numbers or +inf "
+                    "(-inf only for a logarithmic objective)")
+    return None
+
+
 def _failure(e: SensorschedError) -> TrialFailure:
     return TrialFailure(type(e).__name__, str(e))
 
@@ -314,19 +454,38 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
             f = _caught(e, "scenario")
             out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
     cases = [Case(p.problem, plan.schedule, p.P0) for p in ready for plan in p.plans]
-    who = [plan for p in ready for plan in p.plans]
+    who = [(p.trial, plan) for p in ready for plan in p.plans]
     per_evaluator: list[list[Evaluation | Failure]] = []
     for evaluator in point.evaluators:
+        package = point.packages.get(f"evaluator:{evaluator.name}", "unknown package")
+
+        def failure(trial: int, plan: Plan, reason: str, cause: BaseException | None = None,
+                    evaluator: Evaluator = evaluator, package: str = package) -> Failure:
+            e = PluginFailure.of(evaluator.name, package, "evaluate", reason, sweep=point.label, trial=trial,
+                                 detail=f"schedule {plan.entry.label!r} planned for {plan.objective}")
+            e.__cause__ = cause
+            return _caught(e, "evaluate", scheduler=plan.entry.label, plugin=plan.entry.plugin,
+                           plan_objective=plan.objective, evaluator=evaluator.name)
+
         try:
             got: list[Evaluation | Failure] = list(evaluator.evaluate_many(cases, point.objectives))
-        except Exception:  # find the cases that fail, one by one
+            if len(got) != len(cases):
+                raise ValueError(f"evaluate_many returned {len(got)} evaluations for {len(cases)} cases")
+        except (Exception, SystemExit):  # find the cases that fail, one by one
             got = []
-            for c, plan in zip(cases, who, strict=True):
+            for c, (t, plan) in zip(cases, who, strict=True):
                 try:
                     got.append(evaluator.evaluate(c, point.objectives))
-                except Exception as e:
+                except SensorschedError as e:  # the evaluator's own refusal (an EvaluationError)
                     got.append(_caught(e, "evaluate", scheduler=plan.entry.label, plugin=plan.entry.plugin,
                                        plan_objective=plan.objective, evaluator=evaluator.name))
+                except (Exception, SystemExit) as e:
+                    got.append(failure(t, plan, reason_of(e), e))
+        for i, ev in enumerate(got):
+            if not isinstance(ev, Failure):
+                why = _evaluation_problem(ev, point.objectives)
+                if why is not None:
+                    got[i] = failure(who[i][0], who[i][1], why)
         per_evaluator.append(got)
     k = 0
     for p in ready:
