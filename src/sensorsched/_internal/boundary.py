@@ -63,7 +63,8 @@ def _check_position(out: Any, args: tuple[Any, ...]) -> str | None:
     if a is None:
         return f"returned {type(out).__name__}, not an array of positions"
     if a.shape != theta.shape + (2,):
-        return f"returned positions of shape {a.shape} for arc lengths of shape {theta.shape} (expected {theta.shape + (2,)})"
+        return (f"returned positions of shape {a.shape} for arc lengths of shape {theta.shape} "
+                f"(expected {theta.shape + (2,)})")
     if not np.all(np.isfinite(a)):
         k = int(np.flatnonzero(~np.isfinite(a).all(axis=-1).ravel())[0])
         return f"returned a position that is not finite ({a.reshape(-1, 2)[k].tolist()} at theta = " \

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import sys
 import warnings
 from collections.abc import Sequence
@@ -100,6 +101,11 @@ def _cmd_run(a: argparse.Namespace) -> int:
         raise SensorschedError("--trials: must be >= 1")
     if a.workers is not None and a.workers < 1:
         raise SensorschedError("--workers: must be >= 1")
+    from .limits import check_workers
+
+    check_workers(a.workers, "--workers")
+    if a.out is not None and not a.out.strip():
+        raise SensorschedError("--out: the folder name is empty; give a folder, e.g. --out results/run1")
     from .resolve import resolve
 
     spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
@@ -206,6 +212,8 @@ def _cmd_verify(a: argparse.Namespace) -> int:
     from .report import check_run_directory
     from .verify import verify_directory
 
+    if not (math.isfinite(a.rtol) and a.rtol >= 0):
+        raise SensorschedError(f"--rtol: must be a finite number >= 0, got {a.rtol!r}")
     checked, bad = verify_directory(check_run_directory(a.directory), rtol=a.rtol)
     for m in bad[:50]:
         print(m)

@@ -23,6 +23,7 @@ from typing import Any
 
 from ..errors import SensorschedError
 from ..record import TrialRecord, parse_record
+from .limits import check_workers
 from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import ResultStore
@@ -309,6 +310,8 @@ def run(
     source = experiment.source
     spec_json = spec.model_dump(mode="json")
     digest = spec.store_digest()
+    n_workers = workers or spec.workers or os.cpu_count() or 1
+    check_workers(n_workers, "workers")  # before anything is written
     out = Path(out) if out is not None else default_out(spec.name)
     store = ResultStore(out, digest, spec.name)
     from .provenance import write_resolved_spec
@@ -318,7 +321,6 @@ def run(
     done = store.done()
     todo = [t for t in tasks if t not in done]
     kind = executor or spec.executor
-    n_workers = workers or spec.workers or os.cpu_count() or 1
     if kind == "processes" and len(todo) < SERIAL_BELOW:
         kind = "serial"  # starting worker processes costs more than a handful of trials
     chunks = _chunks(todo, n_workers)

@@ -101,7 +101,7 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
         return path, (f"expected a {'whole ' if whole else ''}number, got {_describe(bool(value))} "
                       "(a boolean is not a number)")
     if isinstance(value, (float, np.floating, int, np.integer)):
-        return _number(float(value) if isinstance(value, (float, np.floating)) else value, infinite, path)
+        return _number(float(value) if isinstance(value, (float, np.floating)) else int(value), infinite, path)
     if isinstance(value, Mapping):
         records = [m for m in members if _is_record_type(m)]
         for m in records:
@@ -115,7 +115,7 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
         value_hints = [typing.get_args(m)[1] for m in members
                        if typing.get_origin(m) in (dict, Mapping, typing.Mapping) and len(typing.get_args(m)) == 2]
         if value_hints:
-            h = typing.Union[tuple(value_hints)] if len(value_hints) > 1 else value_hints[0]
+            h = typing.Union[tuple(value_hints)] if len(value_hints) > 1 else value_hints[0]  # noqa: UP007
             for k, v in value.items():
                 got = number_problem(v, h, infinite=infinite, path=f"{path}.{k}", untyped=untyped)
                 if got is not None:
@@ -138,7 +138,7 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
             hints = items + [a[k] for a in fixed if k < len(a)]
             if not hints:
                 continue
-            h = typing.Union[tuple(hints)] if len(hints) > 1 else hints[0]
+            h = typing.Union[tuple(hints)] if len(hints) > 1 else hints[0]  # noqa: UP007
             got = number_problem(v, h, infinite=infinite, path=f"{path}[{k}]", untyped=untyped)
             if got is not None:
                 return got

@@ -17,7 +17,7 @@ from typing import Any
 
 import yaml
 
-from .results import write_atomic
+from .results import MARKER, write_atomic
 
 __all__ = ["provenance", "write_resolved_spec"]
 
@@ -100,6 +100,7 @@ def _lp_solvers() -> list[str]:
 
 
 def write_resolved_spec(directory: Path, spec_json: dict[str, Any], digest: str) -> None:
-    """Write DIR/spec.resolved.yaml: the fully resolved spec, its digest and the provenance."""
-    doc = {"digest": digest, "spec": spec_json, "provenance": provenance()}
+    """Write DIR/spec.resolved.yaml: the marker of a results folder (``kind``), the fully resolved spec, its
+    digest and the provenance."""
+    doc = {"kind": MARKER, "digest": digest, "spec": spec_json, "provenance": provenance()}
     write_atomic(directory / "spec.resolved.yaml", yaml.safe_dump(doc, sort_keys=False))

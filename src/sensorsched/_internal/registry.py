@@ -18,9 +18,9 @@ from __future__ import annotations
 import difflib
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, is_dataclass
 from importlib.metadata import entry_points
-from collections.abc import Callable
 from typing import Any
 
 import pluggy

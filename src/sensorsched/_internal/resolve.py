@@ -29,10 +29,11 @@ from ..intervals import find_overlaps
 from ..problem import Point, PointSet, Problem, Vehicle
 from ..scenario import Scenario
 from ..scenario import check_W as _check_W
-from .points import draw_positions
-from .boundary import guard, probe_footprint, probe_objective, probe_path
 from .boundary import call as plugin_call
+from .boundary import guard, probe_footprint, probe_objective, probe_path
+from .limits import MAX_CYCLE_SAMPLES, MAX_SEGMENTS, MAX_SIMULATION_BYTES, human_bytes, simulation_bytes
 from .numbers import check_component_numbers
+from .points import draw_positions
 from .registry import Registry, get_registry
 from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides
 
@@ -386,10 +387,53 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
     ic = spec.evaluation.initial_covariance
     if isinstance(ic, (int, float)) and not (np.isfinite(ic) and ic >= 0):
         raise SpecError("must be >= 0", field="evaluation.initial_covariance")
+    _check_sizes(spec, fleet, planned, evaluators)  # type: ignore[arg-type]
     packages.update(_packages(registry, [("objective", o) for o in objectives]
                               + [("evaluator", e) for e in evaluators]))
     return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
                       objectives, tuple(evaluators), fleet, origin=origin, packages=packages)  # type: ignore[arg-type]
+
+
+def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[PlannedScheduler],
+                 evaluators: Sequence[Evaluator]) -> None:
+    """What one trial of this sweep point would allocate, against the stated limits (:mod:`.limits`); and a
+    steady-state window that holds a sample instant."""
+    from ..evaluate.simulate import window_start
+
+    sc, ev = spec.scenario, spec.evaluation
+    rate = float(sc.sensor.rate)
+    for k, entry in enumerate(planned):
+        J = int(getattr(entry.scheduler, "segments", 0) or 0)
+        if J > MAX_SEGMENTS:
+            raise SpecError(f"{J:,} segments is above the limit of {MAX_SEGMENTS:,}: every trial's record would hold "
+                            f"{J:,} inverse speeds per schedule (about {human_bytes(20.0 * J)})",
+                            field=f"schedulers[{k}].segments")
+    samples = ev.duration * rate
+    if any("window" in {f.name for f in fields(e)} for e in evaluators):  # type: ignore[arg-type]
+        k_max = int(np.floor(samples * (1 + 1e-9) + 1e-9)) if samples < 1e18 else None
+        if k_max is not None and window_start(ev.duration, ev.window, rate) > k_max:
+            raise SpecError(f"no sample instant falls in the steady-state window of {ev.window:g} s (the last "
+                            f"{ev.window:g} s of {ev.duration:g} s) at {rate:g} Hz, one sample every {1 / rate:g} s: "
+                            "every value would be infinite; lengthen evaluation.window or raise scenario.sensor.rate",
+                            field="evaluation.window")
+    pts = sc.points
+    n = (len(pts.explicit) if pts.explicit is not None else len(fleet[0].path.points_of_interest()) if pts.from_path
+         else int(pts.count or 0))
+    schedules = sum(len(p.objectives) for p in planned)
+    need = simulation_bytes(samples + 1, len(ev.initial_positions), schedules, n * len(fleet))
+    if need > MAX_SIMULATION_BYTES:
+        raise SpecError(f"one trial's simulation needs about {human_bytes(need)} ({samples + 1:.3g} samples of "
+                        f"{ev.duration:g} s at {rate:g} Hz x {len(ev.initial_positions)} initial position(s) x "
+                        f"{schedules} schedule(s) x {n} point(s)), above the limit of "
+                        f"{human_bytes(MAX_SIMULATION_BYTES)}; lower evaluation.duration or scenario.sensor.rate",
+                        field="evaluation.duration")
+    for v, fv in enumerate(fleet):
+        fastest = float(fv.path.length) / fv.v_max * rate
+        if fastest > MAX_CYCLE_SAMPLES:
+            where = "scenario.sensor.rate" if len(fleet) == 1 else f"scenario.vehicles[{v}]"
+            raise SpecError(f"even the fastest cycle ({float(fv.path.length):g} m at {fv.v_max:g} m/s) holds "
+                            f"{fastest:.3g} sample instants at {rate:g} Hz, above the limit of {MAX_CYCLE_SAMPLES:,} "
+                            "that an evaluation of one cycle may take", field=where)
 
 
 def _packages(registry: Registry, items: Sequence[tuple[str, Any]]) -> dict[str, str]:
@@ -533,7 +577,8 @@ def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
               tuple(tuple(ivs[i]) for ivs in by_vehicle) if team else None)
         for i in range(n)
     )
-    fleet = point.fleet or (FleetVehicle(point.path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max, sc.vehicle.a_max),)
+    fleet = point.fleet or (FleetVehicle(point.path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max,
+                                         sc.vehicle.a_max),)
     vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max)
                      for fv in fleet)
     problem = Problem(points, np.asarray(W, dtype=float), float(sc.sensor.rate), vehicles, A)

@@ -20,18 +20,24 @@ import contextlib
 import csv
 import io
 import json
+import logging
 import math
 import os
+import re
 import sqlite3
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from ..errors import ResultsError
+import orjson
+
+from ..errors import ResultsError, SensorschedError
 from ..record import encode
 
-__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell",
-           "read_results_csv", "write_parquet"]
+log = logging.getLogger("sensorsched")
+
+__all__ = ["COLUMNS", "MARKER", "ResultStore", "stored_trials", "write_atomic", "write_temporary", "replace_from",
+           "check_out_directory", "clean_temporaries", "format_cell", "read_results_csv", "write_parquet"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -51,22 +57,160 @@ def format_cell(v: Any) -> str:
     return str(v)
 
 
+def _temporary(path: Path) -> Path:
+    return path.with_name(f".{path.name}.tmp{os.getpid()}")
+
+
+def write_temporary(path: Path, text: str) -> Path:
+    """Write ``text`` beside ``path`` as a temporary file (fsynced) and return its name; a file-system error
+    (full, read-only, not a folder) is a :class:`ResultsError` naming ``path``, with nothing left behind."""
+    tmp = _temporary(path)
+    try:
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+    except BaseException as e:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if isinstance(e, OSError):
+            raise ResultsError(f"{path}: cannot write ({e.strerror or e}); the previous {path.name}, if any, is "
+                               "left as it was") from None
+        raise
+    return tmp
+
+
+def replace_from(tmp: Path, path: Path) -> None:
+    """Move a temporary file written by :func:`write_temporary` into place (atomic)."""
+    try:
+        os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise ResultsError(f"{path}: cannot replace it ({e.strerror or e}); the previous {path.name}, if any, is "
+                           "left as it was") from None
+
+
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file, fsync and rename (readers never see half)."""
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "w", newline="") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` through a temporary file, fsync and rename (readers never see half); on a
+    file-system error (disk full, read-only) the previous file stays as it was and the temporary is removed."""
+    replace_from(write_temporary(path, text), path)
+
+
+#: what a results folder of ``sensorsched run`` records about itself, in store.sqlite and spec.resolved.yaml
+MARKER = "sensorsched results"
+#: files a results folder may hold besides its temporaries
+_OWN = {"store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal", "results.csv",
+        "trials.jsonl", "spec.resolved.yaml", "errors.log", "results.parquet", "report", "export"}
+_STALE = re.compile(r"^\.(?P<name>.+)\.tmp(?P<pid>\d+)$")
+
+
+def clean_temporaries(directory: Path) -> list[Path]:
+    """Remove the temporary files (``.NAME.tmpPID``) an interrupted writer left in ``directory``: those of
+    processes that no longer run. Returns the files removed."""
+    out: list[Path] = []
+    try:
+        entries = list(directory.iterdir())
+    except OSError:
+        return out
+    for f in entries:
+        m = _STALE.match(f.name)
+        if m is None or not f.is_file():
+            continue
+        pid = int(m["pid"])
+        if pid != os.getpid() and _alive(pid):
+            continue
+        with contextlib.suppress(OSError):
+            f.unlink()
+            out.append(f)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def _resolved_digest(directory: Path) -> tuple[bool, str | None]:
+    """(whether ``DIR/spec.resolved.yaml`` is one this package wrote, the digest it records)."""
+    f = directory / "spec.resolved.yaml"
+    if not f.is_file():
+        return False, None
+    try:
+        from .loader import decode, load_yaml
+
+        doc = load_yaml(decode(f.read_bytes(), str(f)), str(f))
+    except (OSError, SensorschedError):
+        return False, None
+    if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict) or "digest" not in doc:
+        return False, None
+    return doc.get("kind", MARKER) == MARKER, str(doc["digest"])
+
+
+def _store_digest(db: Path) -> tuple[bool, str | None]:
+    """(whether ``db`` is a results store, the digest it records), read-only."""
+    try:
+        with _read_only(db, timeout=5) as con:
+            rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    except sqlite3.Error:
+        return False, None
+    if "digest" not in rows or rows.get("kind", MARKER) != MARKER:
+        return False, None
+    return True, str(rows["digest"])
+
+
+def check_out_directory(directory: Path, digest: str) -> None:
+    """Refuse a folder ``sensorsched run`` must not write into: a file; a folder that is not empty and holds
+    no results of this package (nothing there is ever replaced); a results folder of another spec, by its
+    store or, when the store was deleted, by its ``spec.resolved.yaml``. An empty or new folder is fine."""
+    d = directory
+    if d.exists() and not d.is_dir():
+        raise ResultsError(f"{d}: is a file, not a folder; choose another --out folder")
+    if not d.exists():
+        return
+    try:
+        entries = sorted(p.name for p in d.iterdir() if not _STALE.match(p.name))
+    except OSError as e:
+        raise ResultsError(f"{d}: cannot read the folder ({e.strerror or e})") from None
+    if not entries:
+        return
+    db = d / "store.sqlite"
+    ours_db, db_digest = _store_digest(db) if db.is_file() else (False, None)
+    ours_spec, spec_digest = _resolved_digest(d)
+    if not (ours_db or ours_spec):
+        shown = ", ".join(entries[:3]) + (f" and {len(entries) - 3} more" if len(entries) > 3 else "")
+        what = "a store.sqlite that is not a results store, " if db.exists() else ""
+        raise ResultsError(f"{d}: is not empty and is not a sensorsched results folder (it holds {what}{shown}); "
+                           "choose an empty or new --out folder")
+    if not db.exists() and spec_digest is not None and spec_digest != digest:
+        raise ResultsError(f"{d}: holds results of a different spec (spec.resolved.yaml records digest {spec_digest}, "
+                           f"this spec {digest}; its store.sqlite is gone); choose another --out directory or "
+                           "delete it")
+    strangers = [e for e in entries if e not in _OWN]
+    if strangers and not ours_db:
+        raise ResultsError(f"{d}: holds files a results folder does not ({', '.join(strangers[:3])}); choose an "
+                           "empty or new --out folder")
 
 
 class ResultStore:
-    """SQLite store of finished trials in ``DIR/store.sqlite``, keyed by (sweep index, trial)."""
+    """SQLite store of finished trials in ``DIR/store.sqlite``, keyed by (sweep index, trial).
+
+    Opening it checks the folder first (:func:`check_out_directory`) and removes the temporaries of
+    interrupted exports; the store records :data:`MARKER` and the spec's digest in its ``meta`` table."""
 
     def __init__(self, directory: str | os.PathLike[str], digest: str, spec_name: str = ""):
         self.dir = Path(directory)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        check_out_directory(self.dir, digest)
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ResultsError(f"{self.dir}: cannot create the results folder ({e.strerror or e})") from None
+        clean_temporaries(self.dir)
         self.path = self.dir / "store.sqlite"
         try:
             self.db = sqlite3.connect(self.path, timeout=30)
@@ -82,11 +226,12 @@ class ResultStore:
             self.db.commit()
             row = self.db.execute("SELECT value FROM meta WHERE key='digest'").fetchone()
         except sqlite3.DatabaseError as e:
-            raise ResultsError(f"{self.path}: not a usable results store ({e})") from None
+            raise ResultsError(_store_problem(self.path, e)) from None
         if row is None:
-            with self.db:
+            with self._writing("set up"):
                 self.db.execute("INSERT INTO meta VALUES ('digest', ?)", (digest,))
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES ('name', ?)", (spec_name,))
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('kind', ?)", (MARKER,))
         elif row[0] != digest:
             raise ResultsError(
                 f"{self.dir}: holds results of a different spec (digest {row[0]}, this spec {digest}); "
@@ -95,7 +240,20 @@ class ResultStore:
         self.digest = digest
 
     def done(self) -> set[tuple[int, int]]:
-        return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
+        """The (sweep index, trial) pairs stored whole. A stored trial whose rows or record are not valid
+        JSON (a damaged row) is not counted, so that the run computes it again and replaces it; a warning
+        says so."""
+        try:
+            rows = self.db.execute("SELECT sweep_index, trial, json_valid(rows) AND (record = '' OR json_valid(record))"
+                                   " FROM trials").fetchall()
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
+        damaged = [(s, t) for s, t, ok in rows if not ok]
+        if damaged:
+            s, t = damaged[0]
+            log.warning("warning: %s: %d stored trial(s) are damaged (not valid JSON; first: sweep point %d trial %d) "
+                        "and are run again", self.path, len(damaged), s, t)
+        return {(s, t) for s, t, ok in rows if ok}
 
     def add(self, sweep_index: int, trial: int, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
         """Commit one finished trial (idempotent)."""
@@ -107,8 +265,19 @@ class ResultStore:
 
     def add_encoded(self, items: Sequence[tuple[int, int, str, str]]) -> None:
         """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record JSON)."""
-        with self.db:
+        with self._writing("store finished trials"):
             self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
+
+    @contextlib.contextmanager
+    def _writing(self, what: str) -> Iterator[None]:
+        """One transaction; a file-system or database error (full, read-only, damaged) is one line, and
+        every trial committed before stays stored."""
+        try:
+            with self.db:
+                yield
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(f"{_store_problem(self.path, e, what)}; the trials stored before are kept: fix "
+                               "that and run the same command again to resume") from None
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         """All rows and records, in (sweep index, trial) order (a trial without a scenario has no record)."""
@@ -128,21 +297,56 @@ class ResultStore:
         """Write results.csv and trials.jsonl atomically; returns the rows and the records' JSON texts.
 
         ``keep``: the (sweep index, trial) pairs to export (default all stored); a run of fewer trials
-        than the store holds exports only its own.
+        than the store holds exports only its own. Everything is read and checked before either file is
+        replaced, and both are written before either replaces its predecessor: a damaged stored trial or
+        a file-system error leaves the previous results.csv and trials.jsonl as they were.
         """
         rows: list[dict[str, Any]] = []
         texts: list[str] = []
         query = "SELECT sweep_index, trial, rows, record FROM trials ORDER BY sweep_index, trial"
-        for s, t, r, rec in self.db.execute(query):
-            if keep is not None and (s, t) not in keep:
-                continue
-            rows.extend(json.loads(r))
-            if rec:  # a trial whose scenario could not be built has a failure row and no record
-                texts.append(rec)
-        write_atomic(self.dir / "results.csv", rows_to_csv(rows, columns))
-        # the stored text is the record's JSON as committed: written as it is, not encoded again
-        write_atomic(self.dir / "trials.jsonl", "".join(t + "\n" for t in texts))
+        try:
+            for s, t, r, rec in self.db.execute(query):
+                if keep is not None and (s, t) not in keep:
+                    continue
+                try:
+                    rows.extend(json.loads(r))
+                    if rec:  # a trial whose scenario could not be built has a failure row and no record
+                        orjson.loads(rec)
+                except ValueError as e:
+                    raise ResultsError(f"{self.path}: the stored trial of sweep point {s} trial {t} is damaged (not "
+                                       f"valid JSON: {e}); nothing was exported, results.csv and trials.jsonl are "
+                                       "left as they were (run the same command again to compute it anew)") from None
+                if rec:
+                    texts.append(rec)
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
+        csv_path, jsonl_path = self.dir / "results.csv", self.dir / "trials.jsonl"
+        csv_tmp = write_temporary(csv_path, rows_to_csv(rows, columns))
+        try:
+            # the stored text is the record's JSON as committed: written as it is, not encoded again
+            jsonl_tmp = write_temporary(jsonl_path, "".join(t + "\n" for t in texts))
+        except BaseException:
+            with contextlib.suppress(OSError):
+                csv_tmp.unlink()
+            raise
+        replace_from(csv_tmp, csv_path)
+        replace_from(jsonl_tmp, jsonl_path)
         return rows, texts
+
+
+def _store_problem(path: Path, e: sqlite3.Error, what: str = "open") -> str:
+    """One line for a database error of the store."""
+    text = str(e)
+    if "malformed" in text or "not a database" in text:
+        return (f"{path}: is damaged ({text}); the finished tables beside it are untouched: move the folder "
+                "aside and run into a new one")
+    if "readonly" in text or "read-only" in text:
+        return f"{path}: cannot {what}: the folder is read-only ({text})"
+    if "full" in text:
+        return f"{path}: cannot {what}: the disk is full ({text})"
+    if "unable to open" in text:
+        return f"{path}: cannot {what}: the file cannot be opened ({text}; is the folder writable?)"
+    return f"{path}: cannot {what} ({text})"
 
 
 def stored_trials(directory: str | os.PathLike[str]) -> int:

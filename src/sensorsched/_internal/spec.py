@@ -21,8 +21,9 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from ..errors import ParameterError, SpecError
-from .numbers import check_spec_numbers
+from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, max_workers
 from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_yaml
+from .numbers import check_spec_numbers
 
 __all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
            "parse_value", "sweep_overrides", "first_error", "blame", "override_path"]
@@ -269,6 +270,23 @@ class Spec(_Model):
     #: the ``--set`` overrides applied, by the spec path they set: errors in those values blame ``--set``
     _overrides: dict[str, str] = PrivateAttr(default_factory=dict)
 
+    @field_validator("dask_address")
+    @classmethod
+    def _dask_address(cls, v: str | None) -> str | None:
+        if v is None:
+            return v
+        scheme, sep, rest = v.partition("://")
+        if not sep:
+            scheme, rest = "tcp", v
+        if scheme not in _DASK_SCHEMES:
+            raise ValueError(f"unknown scheme {scheme!r} in {v!r}: a dask scheduler's address is SCHEME://HOST:PORT "
+                             f"with scheme {', '.join(_DASK_SCHEMES)} (e.g. tcp://10.0.0.5:8786)")
+        host, colon, port = rest.rpartition(":")
+        if scheme != "inproc" and (not colon or not host or not port.isdigit() or not 0 < int(port) < 65536):
+            raise ValueError(f"{v!r} has no port: a dask scheduler's address is SCHEME://HOST:PORT (e.g. "
+                             "tcp://10.0.0.5:8786)")
+        return v
+
     @field_validator("sweep")
     @classmethod
     def _sweep_values(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
@@ -329,6 +347,9 @@ class Spec(_Model):
         text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+
+#: the schemes of dask's comm layer a scheduler's address may use
+_DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 
 #: top-level keys that say how a run is carried out, not what its trials compute
 _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
@@ -501,12 +522,56 @@ def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>") -> Spec:
         loc, msg = first_error(e)
         raise SpecError(msg, source=source, field=loc or None) from None
     spec._source = source
+    _check_sweep(spec, source)
+    _check_sizes(spec, source)
+    return spec
+
+
+#: top-level keys that belong to the whole run, not to one sweep point: a sweep over them cannot work
+_WHOLE_RUN = ("name", "description", "notes", "trials", "sweep", "extends", "executor", "workers", "dask_address",
+              "on_error")
+
+
+def _check_sweep(spec: Spec, source: str) -> None:
+    """Every sweep key names a per-point setting, and no two keys set the same value (one inside the other)."""
+    paths: dict[str, str] = {}
     for key in spec.sweep:
         try:
-            _parse_key(key)
+            parts = _parse_key(key)
         except ValueError as e:
             raise SpecError(str(e), source=source, field=f"sweep.{key}") from None
-    return spec
+        if parts and parts[0] in _WHOLE_RUN:
+            raise SpecError(f"{parts[0]} applies to the whole run, not to one sweep point; it cannot be swept "
+                            f"(set it outside the sweep, or run once per value)", source=source, field=f"sweep.{key}")
+        path = _fmt_path(parts)
+        for other_key, other in paths.items():
+            if path == other:
+                raise SpecError(f"{key!r} and {other_key!r} both set {path}; sweep it once", source=source,
+                                field=f"sweep.{key}")
+            inner, outer = (path, other) if len(path) > len(other) else (other, path)
+            if inner.startswith((outer + ".", outer + "[")):
+                raise SpecError(f"{key!r} and {other_key!r} overlap: {outer} holds {inner}; sweep one of them",
+                                source=source, field=f"sweep.{key}")
+        paths[key] = path
+
+
+def _check_sizes(spec: Spec, source: str) -> None:
+    """The sweep grid, the run's trials and its worker processes within the stated limits (:mod:`.limits`)."""
+    points = 1
+    for values in spec.sweep.values():
+        points *= len(values)
+    if points > MAX_SWEEP_POINTS:
+        sizes = " x ".join(str(len(v)) for v in spec.sweep.values())
+        raise SpecError(f"the grid has {points:,} sweep points ({sizes} values), above the limit of "
+                        f"{MAX_SWEEP_POINTS:,}; sweep fewer values", source=source, field="sweep")
+    if points * spec.trials > MAX_TRIALS:
+        raise SpecError(f"{points:,} sweep point(s) x {spec.trials:,} trials is {points * spec.trials:,} trials, above "
+                        f"the limit of {MAX_TRIALS:,} per run (each is a task, a row of store.sqlite and a record "
+                        "of trials.jsonl); run fewer trials or split the sweep over several runs", source=source,
+                        field="trials")
+    if spec.workers is not None and spec.workers > max_workers():
+        raise SpecError(f"{spec.workers:,} worker processes is above the limit of {max_workers()} on this machine "
+                        "(4 per core, at least 32)", source=source, field="workers")
 
 
 def read_raw(path: str | FsPath) -> dict[str, Any]:
@@ -665,7 +730,7 @@ def load_spec(
     try:
         spec = parse_spec(raw, source=name)
     except SpecError as e:
-        who = blame(applied, e.field)
+        who = "--trials" if trials is not None and e.field == "trials" else blame(applied, e.field)
         if who is None:
             raise
         raise SpecError(e.message, source=who, field=e.field) from None

@@ -1,0 +1,68 @@
+"""Sizes estimated before a run, and the stated limits above which a spec is refused.
+
+What cannot fit is refused up front with the estimate in the message, instead of being attempted until
+memory or the process table runs out. The estimates are upper bounds of what the framework allocates
+(plugins may need more):
+
+- the trials of a run, over every sweep point: each is a task, a store row and a record;
+- the sweep grid, the product of the values of every swept key;
+- worker processes, against this machine's cores;
+- one trial's time-domain simulation: samples (duration x rate) x initial positions x schedules x
+  (points + 16) bytes, the observation mask and the positions along the run;
+- the exact evaluator's cycle: even the fastest cycle (the path at v_max) has length x rate / v_max
+  samples;
+- the inverse speeds of a schedule (segments), each stored in every trial's record;
+- the waypoints of an exported schedule (``sensorsched export --spacing``).
+"""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import SensorschedError
+
+__all__ = ["MAX_TRIALS", "MAX_SWEEP_POINTS", "MAX_SIMULATION_BYTES", "MAX_CYCLE_SAMPLES", "MAX_SEGMENTS",
+           "MAX_EXPORT_ROWS", "max_workers", "check_workers", "simulation_bytes", "human_bytes"]
+
+#: the most trials of one run, over every sweep point
+MAX_TRIALS = 1_000_000
+#: the most points of a sweep grid
+MAX_SWEEP_POINTS = 100_000
+#: the most memory one trial's time-domain simulation may take (bytes)
+MAX_SIMULATION_BYTES = 2_000_000_000
+#: the most sample instants in the shortest cycle the exact evaluator could meet
+MAX_CYCLE_SAMPLES = 10_000_000
+#: the most segments (inverse speeds) of one schedule
+MAX_SEGMENTS = 1_000_000
+#: the most waypoints of one exported schedule
+MAX_EXPORT_ROWS = 10_000_000
+
+
+def max_workers() -> int:
+    """The most worker processes a run may start here: four per core, and at least 32."""
+    return max(32, 4 * (os.cpu_count() or 1))
+
+
+def check_workers(workers: int | None, source: str) -> None:
+    """Refuse a worker count this machine cannot hold (``source`` names where it was given)."""
+    if workers is None:
+        return
+    if workers < 1:
+        raise SensorschedError(f"{source}: must be >= 1, got {workers}")
+    limit = max_workers()
+    if workers > limit:
+        raise SensorschedError(f"{source}: {workers:,} worker processes is above the limit of {limit} on this "
+                               f"machine (4 per core for its {os.cpu_count() or 1} core(s), at least 32)")
+
+
+def human_bytes(n: float) -> str:
+    for unit in ("bytes", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}" if unit != "bytes" else f"{n:.0f} bytes"
+        n /= 1000.0
+    return f"{n:.3g} PB"  # pragma: no cover
+
+
+def simulation_bytes(samples: float, runs: int, schedules: int, points: int) -> float:
+    """Bytes one trial's simulation allocates: the observation mask and positions of every run."""
+    return float(samples) * runs * max(schedules, 1) * (points + 16)
