@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import orjson
 import pydantic
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from .errors import ResultsError
 from .intervals import SensingInterval
@@ -171,6 +171,15 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="allow", frozen=True)
 
 
+def _inverse_speeds(v: list[float]) -> list[float]:
+    """``alpha`` as a record holds it: positive finite inverse speeds (s/m)."""
+    for j, a in enumerate(v):
+        if not (math.isfinite(a) and a > 0):
+            raise ValueError(f"inverse speed {j} is {a!r}: every inverse speed must be a positive finite number "
+                             "of s/m")
+    return v
+
+
 class PointRecord(_Model):
     """A point of a record: arc ``position`` (null off the path), ``xy``, ``intervals`` [[start, end], ...]
     on the first vehicle's path (m) and its noise ``V``."""
@@ -189,6 +198,8 @@ class VehicleRecord(_Model):
     alpha: list[float] = Field(min_length=1)
     start: float = 0.0
     trajectory: list[tuple[float, float]] | None = None
+
+    _alpha = field_validator("alpha")(_inverse_speeds)
 
     def plan(self, length: float) -> VehiclePlan:
         traj = None if self.trajectory is None else Trajectory.from_knots(self.trajectory, length)
@@ -221,6 +232,8 @@ class ScheduleRecord(_Model):
     bound_planned: float | None = None
     vehicles: list[VehicleRecord] | None = None
     policy: dict[str, Any] | None = None
+
+    _alpha = field_validator("alpha")(_inverse_speeds)
 
     def profile(self, length: float) -> VelocityProfile:
         """The planned profile on a path of ``length`` m."""

@@ -34,6 +34,7 @@ with ``repr`` so they read back exactly.
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import math
@@ -50,8 +51,9 @@ from ..errors import ResultsError, SensorschedError
 from ..interfaces import Path
 from ..profile import VelocityProfile
 from ..record import ScheduleRecord, TrialRecord, read_records
+from .limits import MAX_EXPORT_ROWS
 from .mission import DEFAULT_ALTITUDE, DEFAULT_TOLERANCE, mission_legs, qgc_plan, route_geojson
-from .results import format_cell, write_atomic
+from .results import clean_temporaries, format_cell, write_atomic
 
 if TYPE_CHECKING:
     from .resolve import SweepPoint
@@ -101,11 +103,19 @@ def waypoint_thetas(profile: VelocityProfile, spacing: float) -> tuple[np.ndarra
     if not (math.isfinite(spacing) and spacing > 0):
         raise SensorschedError(f"export: spacing must be a positive length in m, got {spacing}")
     J, seg = profile.segments, profile.segment_length
-    per = max(1, int(math.ceil(seg / spacing - 1e-9)))
+    per = max(1, int(math.ceil(min(seg / spacing, 1e18) - 1e-9)))
+    check_export_rows(J * per + 1, spacing)
     j = np.repeat(np.arange(J), per)
     frac = np.tile(np.arange(per) / per, J)
     theta = (j + frac) * seg
     return np.append(theta, profile.length), np.append(j, 0)
+
+
+def check_export_rows(rows: float, spacing: float) -> None:
+    """Refuse a waypoint table longer than :data:`~.limits.MAX_EXPORT_ROWS` rows, with the estimate."""
+    if rows > MAX_EXPORT_ROWS:
+        raise SensorschedError(f"--spacing: {spacing:g} m between waypoints gives about {rows:.3g} waypoints per "
+                               f"schedule, above the limit of {MAX_EXPORT_ROWS:,}; give a larger --spacing")
 
 
 def waypoint_rows(path: Path, profile: VelocityProfile, spacing: float | None = None) -> list[dict[str, Any]]:
@@ -141,7 +151,8 @@ def write_schedule(directory: str | FsPath, path: Path, profile: VelocityProfile
                    spacing: float | None = None) -> tuple[FsPath, FsPath]:
     """Write ``speed_profile.csv`` and ``waypoints.csv`` for one schedule into ``directory``."""
     d = FsPath(directory)
-    d.mkdir(parents=True, exist_ok=True)
+    _mkdir(d)
+    clean_temporaries(d)
     sp, wp = d / "speed_profile.csv", d / "waypoints.csv"
     write_atomic(sp, _csv(speed_profile_rows(profile), SPEED_COLUMNS))
     write_atomic(wp, _csv(waypoint_rows(path, profile, spacing), WAYPOINT_COLUMNS))
@@ -150,6 +161,29 @@ def write_schedule(directory: str | FsPath, path: Path, profile: VelocityProfile
 
 def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._=+-]+", "_", text).strip("_") or "_"
+
+
+def _slugs(names: Sequence[str]) -> dict[str, str]:
+    """A folder name for each of ``names``: its :func:`_slug`, and where two names share one (``a,b`` and
+    ``a;b``), each of those followed by a short hash of the name, so that no export replaces another."""
+    plain: dict[str, list[str]] = {}
+    for n in dict.fromkeys(names):
+        plain.setdefault(_slug(n), []).append(n)
+    out = {}
+    for slug, group in plain.items():
+        for n in group:
+            out[n] = slug if len(group) == 1 else f"{slug}-{hashlib.sha256(n.encode()).hexdigest()[:8]}"
+    return out
+
+
+def _mkdir(d: FsPath) -> None:
+    """Create a folder of the export; a file in the way or a file-system error is one line."""
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ResultsError(f"{d}: is a file, not a folder; give export another --out folder") from None
+    except OSError as e:
+        raise ResultsError(f"{d}: cannot create the folder ({e.strerror or e})") from None
 
 
 def _points_by_sweep(spec_doc: dict[str, Any], source: str) -> dict[str, SweepPoint]:
@@ -214,7 +248,8 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
     -------
     One :class:`Exported` per schedule, in trial order; ``OUT/index.csv`` lists the same.
     """
-    for name, value in (("altitude", altitude), ("tolerance", tolerance)):
+    for name, value in (("altitude", altitude), ("tolerance", tolerance)) + ((("spacing", spacing),) if spacing
+                                                                                 is not None else ()):
         if not (math.isfinite(value) and value > 0):
             raise SensorschedError(f"export: {name} must be a positive length in m, got {value}")
     rd = FsPath(results_dir)
@@ -223,6 +258,15 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
     spec_doc, records = _read(rd)
     points = _points_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
     dest = FsPath(out) if out is not None else rd / "export"
+    if dest.exists() and not dest.is_dir():
+        raise ResultsError(f"{dest}: is a file, not a folder; give export another --out folder")
+    if spacing is not None:  # every waypoint table within the limit before anything is written
+        for rec in records:
+            for s in rec.schedules:
+                seg = rec.path_length / max(len(s.alpha), 1)
+                check_export_rows(len(s.alpha) * math.ceil(min(seg / spacing, 1e18) - 1e-9) + 1, spacing)
+    sweeps = _slugs([rec.sweep for rec in records])
+    names = _slugs([f"{s.scheduler}--{s.plan_objective}" for rec in records for s in rec.schedules])
     done: list[Exported] = []
     for rec in records:
         sweep = rec.sweep
@@ -231,8 +275,7 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
         point = points[sweep]
         for s in rec.schedules:
             profile = s.profile(rec.path_length)
-            name = _slug(f"{s.scheduler}--{s.plan_objective}")
-            d = dest / _slug(sweep) / f"trial-{rec.trial:04d}" / name
+            d = dest / sweeps[sweep] / f"trial-{rec.trial:04d}" / names[f"{s.scheduler}--{s.plan_objective}"]
             write_schedule(d, point.path, profile, spacing)
             plan = _geo_files(d, point, rec, s, spacing=spacing, altitude=altitude, tolerance=tolerance)
             done.append(Exported(sweep, rec.trial, s.scheduler, s.plan_objective, profile.cycle_time, d, plan,
@@ -241,7 +284,7 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
               "plan_objective": e.plan_objective, "cycle_time_s": e.cycle_time,
               "directory": str(e.directory.relative_to(dest)),
               "plan": "" if e.plan is None else e.plan.name, "note": e.note} for e in done]
-    dest.mkdir(parents=True, exist_ok=True)
+    _mkdir(dest)
     columns = ["sweep", "trial", "scheduler", "plan_objective", "cycle_time_s", "directory", "plan", "note"]
     write_atomic(dest / "index.csv", _csv(index, columns))
     return done

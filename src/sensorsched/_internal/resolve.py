@@ -437,10 +437,15 @@ def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[Pl
     n = (len(pts.explicit) if pts.explicit is not None else len(fleet[0].path.points_of_interest()) if pts.from_path
          else int(pts.count or 0))
     schedules = sum(len(p.objectives) for p in planned)
-    need = simulation_bytes(samples + 1, len(ev.initial_positions), schedules, n * len(fleet))
+    # the runs of one fault are simulated together: initial positions x repeats
+    runs = len(ev.initial_positions) * (ev.repeats if ev.faults else 1)
+    need = simulation_bytes(samples + 1, runs, schedules, n * len(fleet))
     if need > MAX_SIMULATION_BYTES:
+        how = (f"{len(ev.initial_positions)} initial position(s)" if not ev.faults else
+               f"{runs:,} run(s) per fault ({len(ev.initial_positions)} initial position(s) x {ev.repeats} "
+               "repeat(s))")
         raise SpecError(f"one trial's simulation needs about {human_bytes(need)} ({samples + 1:.3g} samples of "
-                        f"{ev.duration:g} s at {rate:g} Hz x {len(ev.initial_positions)} initial position(s) x "
+                        f"{ev.duration:g} s at {rate:g} Hz x {how} x "
                         f"{schedules} schedule(s) x {n} point(s)), above the limit of "
                         f"{human_bytes(MAX_SIMULATION_BYTES)}; lower evaluation.duration or scenario.sensor.rate",
                         field="evaluation.duration")

@@ -244,8 +244,8 @@ class ResultStore:
         JSON (a damaged row) is not counted, so that the run computes it again and replaces it; a warning
         says so."""
         try:
-            rows = self.db.execute("SELECT sweep_index, trial, json_valid(rows) AND (record = '' OR json_valid(record))"
-                                   " FROM trials").fetchall()
+            rows = [(s, t, _whole(r, rec)) for s, t, r, rec in
+                    self.db.execute("SELECT sweep_index, trial, rows, record FROM trials")]
         except sqlite3.DatabaseError as e:
             raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
         damaged = [(s, t) for s, t, ok in rows if not ok]
@@ -332,6 +332,15 @@ class ResultStore:
         replace_from(csv_tmp, csv_path)
         replace_from(jsonl_tmp, jsonl_path)
         return rows, texts
+
+
+def _whole(rows: Any, record: Any) -> bool:
+    """Whether a stored trial reads back: its rows a JSON list (written by :func:`json.dumps`, so possibly
+    with Infinity and NaN) and its record empty or a JSON object."""
+    try:
+        return isinstance(json.loads(rows), list) and (not record or isinstance(orjson.loads(record), dict))
+    except (ValueError, TypeError):
+        return False
 
 
 def _store_problem(path: Path, e: sqlite3.Error, what: str = "open") -> str:

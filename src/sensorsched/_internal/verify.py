@@ -21,8 +21,9 @@ from ..errors import PluginError, ResultsError
 from ..evaluate import sample_instants, simulate_runs
 from ..evaluation import Case
 from ..interfaces import Objective
-from ..record import TrialRecord, read_records
+from ..record import TrialRecord, parse_record
 from ..trajectory import Trajectory
+from .boundary import bound_broken
 from .registry import get_registry
 from .results import read_results_csv
 
@@ -45,6 +46,17 @@ class Mismatch:
                     "that the trial's record does not list")
         return (f"results.csv:{self.line}: sweep {sw!r} trial {tr} {sched!r} (planned for {po}) {obj} at "
                 f"theta0={th}: recorded {self.recorded!r}, re-simulated {self.recomputed!r}")
+
+
+@dataclass(frozen=True)
+class RowIssue:
+    """A row of results.csv that is wrong as a row (a duplicate, a bound that is not its schedule's)."""
+
+    line: int
+    message: str
+
+    def __str__(self) -> str:
+        return f"results.csv:{self.line}: {self.message}"
 
 
 @dataclass(frozen=True)
@@ -106,24 +118,74 @@ def _expected_failure(row: dict[str, Any], rec: TrialRecord | None) -> bool:
                for f in rec.failures)
 
 
-def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int, list[Mismatch | RecordIssue]]:
-    """Re-compute every row of ``directory``'s results.csv and check the records' trajectories; returns
-    (rows checked, problems found)."""
+def _read_records(path: Path) -> list[tuple[int, TrialRecord]]:
+    """(line number, record) of every record of ``trials.jsonl``; a line that is not a record is a
+    :class:`ResultsError` naming it."""
+    try:
+        f = open(path, encoding="utf-8")
+    except OSError as e:
+        raise ResultsError(f"{path}: cannot read ({e.strerror or e})") from None
+    out = []
+    with f:
+        try:
+            for n, line in enumerate(f, 1):
+                if line.strip():
+                    out.append((n, parse_record(line, f"{path}:{n}")))
+        except UnicodeDecodeError as e:
+            raise ResultsError(f"{path}: not UTF-8 text ({e.reason})") from None
+    return out
+
+
+def _cell(row: dict[str, Any]) -> tuple:
+    """What identifies a row: its schedule, evaluator, objective and run (initial position, fault, repeat)."""
+    rep = row.get("repeat")
+    repeat = None if rep in (None, "") else int(float(rep))
+    th = row["initial_position"]
+    return (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["evaluator"] or "",
+            row["objective"], None if th is None else float(th), str(row.get("fault") or ""), repeat)
+
+
+def _describe(key: tuple) -> str:
+    sw, tr, label, po, ev, obj, th, fault, repeat = key
+    run = "" if th is None else f" at theta0={th}"
+    run += f" fault {fault!r}" if fault else ""
+    run += f" repeat {repeat}" if repeat is not None else ""
+    return f"sweep {sw!r} trial {tr} {label!r} (planned for {po}) {ev} {obj}{run}"
+
+
+def verify_directory(directory: str | Path, *,
+                     rtol: float = 1e-9) -> tuple[int, list[Mismatch | RecordIssue | RowIssue]]:
+    """Re-compute every row of ``directory``'s results.csv, check the table's completeness and bounds and
+    the records' trajectories; returns (rows checked, problems found)."""
 
     d = Path(directory)
     try:
         rows = read_results_csv(d / "results.csv")
-    except (OSError, ValueError, KeyError) as e:
+    except (OSError, ValueError, KeyError, UnicodeDecodeError) as e:
         raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
-    records = list(read_records(d / "trials.jsonl"))
-    bad: list[Mismatch | RecordIssue] = []
-    for line, one in enumerate(records, 1):
+    bad: list[Mismatch | RecordIssue | RowIssue] = []
+    by_trial: dict[tuple, TrialRecord] = {}
+    line_of: dict[tuple, int] = {}
+    for line, one in _read_records(d / "trials.jsonl"):
+        trial = (one.sweep, one.trial)
+        if trial in by_trial:
+            differs = "" if one == by_trial[trial] else " with other contents (which of the two the rows came " \
+                "from cannot be told)"
+            bad.append(RecordIssue(line, f"sweep {one.sweep!r} trial {one.trial} is recorded again{differs}; first at "
+                                         f"line {line_of[trial]}"))
+            continue
+        by_trial[trial], line_of[trial] = one, line
         bad += _check_flown(one, line)
-    by_trial = {(r.sweep, r.trial): r for r in records}
     groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
     runs: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    seen: dict[tuple, int] = {}
     checked = 0
     for n, row in enumerate(rows, 2):
+        cell = (*_cell(row)[:5], "failure", row["error"]) if row.get("error") else _cell(row)
+        if cell in seen:
+            bad.append(RowIssue(n, f"{_describe(_cell(row))}: the same row as line {seen[cell]}"))
+            continue
+        seen[cell] = n
         if row.get("error"):  # a failure row: expected when the trial's record lists it
             checked += 1
             if not _expected_failure(row, by_trial.get((row["sweep"], row["trial"]))):
@@ -138,7 +200,7 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
             continue
         groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
     reg = get_registry()
-    n_runs, found_bad = _verify_runs(runs, by_trial, rtol)
+    n_runs, found_bad = _verify_runs(runs, by_trial, line_of, rtol)
     checked += n_runs
     bad += found_bad
     for (method, sw, tr, label, po), items in groups.items():
@@ -163,15 +225,139 @@ def verify_directory(directory: str | Path, *, rtol: float = 1e-9) -> tuple[int,
                 bad.append(Mismatch(n, key, r["value"], None))
             elif not _same(float(r["value"]), float(v), rtol):
                 bad.append(Mismatch(n, key, r["value"], float(np.float64(v))))
+    bad += _check_bounds(rows, by_trial, rtol)
+    bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(d))
     return checked, bad
 
 
+def _spec_evaluation(d: Path) -> dict[str, list[str]]:
+    """Evaluator -> evaluated objectives (registered names) as the run's ``spec.resolved.yaml`` gives them;
+    empty when it is missing or unreadable (the table alone then says which there are)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load((d / "spec.resolved.yaml").read_text(encoding="utf-8"))
+        spec = doc["spec"]
+        ev = spec.get("evaluation") or {}
+        methods = ev.get("method", "simulate")
+        names = ev.get("objectives") or spec.get("objectives") or ["spectral-radius"]
+        reg = get_registry()
+        objectives = list(dict.fromkeys(str(reg.get("objective", str(o)).name) for o in names))
+        return {str(reg.get("evaluator", str(m)).name): objectives
+                for m in ([methods] if isinstance(methods, str) else methods)}
+    except Exception:  # no spec to go by: the table's own evaluators and objectives
+        return {}
+
+
+def _timed(evaluator: str, rows_say: bool) -> bool:
+    """Whether an evaluator gives one row per initial position (it takes ``initial_positions``)."""
+    try:
+        cls = get_registry().get("evaluator", evaluator)
+    except PluginError:
+        return rows_say
+    return "initial_positions" in {f.name for f in fields(cls)}  # type: ignore[arg-type]
+
+
+def _check_bounds(rows: list[dict[str, Any]], by_trial: dict[tuple, TrialRecord],
+                  rtol: float) -> list[RowIssue]:
+    """Each row's bound is its schedule's recorded bound on the row's objective, and ``bound_exceeded`` is
+    set exactly on the schedules whose claimed bound is below their own steady state (as the run decides
+    it: :func:`~sensorsched._internal.boundary.bound_broken`)."""
+    out: list[RowIssue] = []
+    reg = get_registry()
+    groups: dict[tuple, list[tuple[int, dict[str, Any]]]] = defaultdict(list)
+    for n, row in enumerate(rows, 2):
+        if row.get("error") or row.get("value") is None:
+            continue
+        rec = by_trial.get((row["sweep"], row["trial"]))
+        sched = None if rec is None else rec.schedule(row["scheduler"], row["plan_objective"])
+        if sched is None:
+            continue  # reported as a row the records do not reproduce
+        b = row.get("bound")
+        if row["objective"] in sched.bounds:
+            want = sched.bounds[row["objective"]]
+            same = (b is None or math.isinf(b)) if want is None else (b is not None and _same(b, want, rtol))
+            if not same:
+                out.append(RowIssue(n, f"{_describe(_cell(row))}: bound {b!r}, but the record's bound is {want!r}"))
+                continue
+        groups[(row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["objective"])].append((n, row))
+    for (sw, tr, label, po, obj), items in groups.items():
+        rec = by_trial[(sw, tr)]
+        bound = items[0][1].get("bound")
+        flagged = [n for n, r in items if r.get("bound_exceeded") in (True, "true")]
+        if bound is None or not math.isfinite(bound):
+            broken = None
+        else:
+            problem = rec.problem()
+            sched = rec.schedule(label, po)
+            assert sched is not None
+            try:
+                objective = reg.get("objective", obj)()
+            except PluginError:
+                continue
+            broken = bound_broken(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]),
+                                  objective, bound, rec.P0, [float(r["value"]) for _, r in items])
+        n0, r0 = items[0]
+        if broken is not None and len(flagged) < len(items):
+            n1 = next(n for n, r in items if n not in flagged)
+            out.append(RowIssue(n1, f"{_describe(_cell(r0))}: bound {bound!r} is below the schedule's own steady "
+                                    f"state {broken!r}, and the row does not say so (bound_exceeded)"))
+        elif broken is None and flagged:
+            out.append(RowIssue(flagged[0], f"{_describe(_cell(r0))}: marked bound_exceeded, but the steady state "
+                                            f"is within the bound {bound!r}"))
+    return out
+
+
+def _check_complete(rows: list[dict[str, Any]], seen: dict[tuple, int], by_trial: dict[tuple, TrialRecord],
+                    line_of: dict[tuple, int], spec: dict[str, list[str]]) -> list[RecordIssue]:
+    """Every row the records imply is in the table: each schedule of each record, for every evaluator and
+    objective of the run's spec (``spec``) and of the table, once (a steady-state evaluator) or at every
+    initial position and every run the record lists for the schedule (a time-domain one); unless the
+    record lists the schedule's failure for that evaluator."""
+    timed: dict[str, bool] = {}
+    objectives: dict[str, dict[str, None]] = defaultdict(dict)
+    for r in rows:
+        if r.get("error") or not r.get("evaluator"):
+            continue
+        timed[r["evaluator"]] = timed.get(r["evaluator"], False) or r["initial_position"] is not None
+        objectives[r["evaluator"]][r["objective"]] = None
+    for ev, names in spec.items():
+        timed.setdefault(ev, False)
+        objectives[ev].update(dict.fromkeys(names))
+    timed = {ev: _timed(ev, t) for ev, t in timed.items()}
+    out: list[RecordIssue] = []
+    for key, rec in by_trial.items():
+        failed = {(f.scheduler, f.plan_objective, f.evaluator) for f in rec.failures}
+        runs: dict[tuple, list[tuple]] = defaultdict(list)
+        for u in rec.runs:
+            runs[(u.scheduler, u.plan_objective)].append((float(u.initial_position), u.fault, u.repeat))
+        missing = []
+        for s in rec.schedules:
+            for ev, is_timed in timed.items():
+                if (s.scheduler, s.plan_objective, ev) in failed:
+                    continue
+                if not is_timed:
+                    cells: list[tuple] = [(None, "", None)]
+                else:  # the fault-free run from every initial position, and every recorded run
+                    cells = list(dict.fromkeys([(float(t), "", None) for t in rec.initial_positions]
+                                               + runs.get((s.scheduler, s.plan_objective), [])))
+                for obj in objectives[ev]:
+                    for th, fault, repeat in cells:
+                        cell = (rec.sweep, rec.trial, s.scheduler, s.plan_objective, ev, obj, th, fault, repeat)
+                        if cell not in seen:
+                            missing.append(cell)
+        if missing:
+            more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+            out.append(RecordIssue(line_of[key], f"results.csv has no row for {_describe(missing[0])}{more}"))
+    return out
+
+
 def _verify_runs(runs: dict[tuple, list[tuple[int, dict[str, Any]]]], by_trial: dict[tuple, TrialRecord],
-                 rtol: float) -> tuple[int, list[Mismatch | RecordIssue]]:
+                 line_of: dict[tuple, int], rtol: float) -> tuple[int, list[Mismatch | RecordIssue | RowIssue]]:
     """Faulty and closed-loop rows, each re-computed from its run's record (the lost instants and the
     realised trajectory), never from a random generator."""
     reg = get_registry()
-    bad: list[Mismatch | RecordIssue] = []
+    bad: list[Mismatch | RecordIssue | RowIssue] = []
     checked = 0
     index: dict[tuple, dict[tuple, Any]] = {}
     for (sw, tr, label, po, fault, theta, repeat), items in runs.items():
@@ -195,7 +381,8 @@ def _verify_runs(runs: dict[tuple, list[tuple[int, dict[str, Any]]]], by_trial: 
         try:
             run = run_rec.run(problem.team_size, times.size)
         except ValueError as e:
-            bad.append(RecordIssue(0, f"run of {label!r} (planned for {po}) fault {fault!r} repeat {repeat}: {e}"))
+            bad.append(RecordIssue(line_of[(sw, tr)], f"run of {label!r} (planned for {po}) fault {fault!r} repeat "
+                                                      f"{repeat}: {e}"))
             continue
         names = sorted({r["objective"] for _, r in items})
         objectives: list[Objective] = [reg.get("objective", o)() for o in names]  # type: ignore[misc]

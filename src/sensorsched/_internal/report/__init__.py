@@ -152,7 +152,8 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
             f"{(prov.get('versions') or {}).get('sensorsched')}"]
     html_tables = [
         ("summary", "Values", "Median, quartiles, mean, min and max of the finite values per group; unbounded "
-         "(infinite) values are counted apart.", summary, VALUE_COLUMNS),
+         "(+inf) values are counted apart; a log-det of -inf (a point known exactly) is a value.", summary,
+         VALUE_COLUMNS),
         ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, NORMALISED_COLUMNS),
         ("robustness", "Range across initial positions", "Per trial, the range of the normalised value across "
          "the initial positions (percentage points), summarised per schedule.", rob, ROBUSTNESS_COLUMNS),

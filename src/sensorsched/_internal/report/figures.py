@@ -134,7 +134,7 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
                         fin = [x for x in v if math.isfinite(x)]
                         x = i * (S + 1) + j
                         if len(v) > len(fin):
-                            unbounded.append((x, len(v) - len(fin)))
+                            unbounded.append((x, len(v) - len(fin), sum(xv == -math.inf for xv in v)))
                         if fin:
                             pos.append(x)
                             box.append(fin)
@@ -146,8 +146,10 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
                     for patch, c in zip(bp["boxes"], cols, strict=True):
                         patch.set_facecolor(c)
                         patch.set_alpha(0.55)
-                for x, n in unbounded:  # unbounded results are counted, never drawn or averaged
-                    ax.annotate(f"{n} inf", (x, 1.0), xycoords=("data", "axes fraction"), ha="center",
+                for x, n, low in unbounded:  # unbounded results are counted, never drawn or averaged
+                    parts = (f"{n - low} inf" if n > low else "", f"{low} -inf" if low else "")
+                    text = ", ".join(t for t in parts if t)
+                    ax.annotate(text, (x, 1.0), xycoords=("data", "axes fraction"), ha="center",
                                 va="bottom", fontsize=5.5, color="darkred", rotation=90)
                 xlabel, ticks = _sweep_axis_label(sweeps)
                 ax.set_xticks([i * (S + 1) + (S - 1) / 2 for i in range(len(sweeps))], ticks)

@@ -53,10 +53,20 @@ class Reference:
 
 
 def _stats(values: Sequence[float]) -> dict[str, Any]:
+    """Count, unbounded (+inf) results, and the statistics of the others. A value of -inf (the log-det of
+    a covariance that is singular: a point known exactly) is a value, not unbounded: it enters the order
+    statistics (each then the nearest of the sorted values, so no -inf is interpolated into NaN), and the
+    mean and min are -inf."""
     v = np.asarray(values, dtype=float)
     fin = v[np.isfinite(v)]
-    d: dict[str, Any] = {"n": int(v.size), "unbounded": int((~np.isfinite(v)).sum())}
-    if fin.size:
+    d: dict[str, Any] = {"n": int(v.size), "unbounded": int((v == np.inf).sum() + np.isnan(v).sum())}
+    low = v[v == -np.inf]
+    if low.size:
+        kept = np.sort(np.concatenate([low, fin]))
+        q1, med, q3 = np.percentile(kept, [25, 50, 75], method="nearest")
+        d.update(median=float(med), q1=float(q1), q3=float(q3), mean=-math.inf, min=-math.inf,
+                 max=float(kept[-1]))
+    elif fin.size:
         q1, med, q3 = np.percentile(fin, [25, 50, 75])
         d.update(median=float(med), q1=float(q1), q3=float(q3), mean=float(fin.mean()), min=float(fin.min()),
                  max=float(fin.max()))
