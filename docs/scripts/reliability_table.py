@@ -12,7 +12,10 @@ from __future__ import annotations
 import contextlib
 import copy
 import io
+import json
+import math
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -85,11 +88,57 @@ CASES = [
     ("objective listed twice (an alias)", at(["objectives"], ["log-det", "logdet"])),
     ("initial position off the path", at(["evaluation", "initial_positions"], [0.0, 4000.0])),
     ("extends a file that does not exist", at(["extends"], "nothere.yaml")),
+    # numbers: one layer for every numeric field
+    ("infinity where it means nothing (v_max: .inf)", at(["scenario", "vehicle", "v_max"], math.inf)),
+    ("NaN (evaluation.window: .nan)", at(["evaluation", "window"], math.nan)),
+    ("number beyond 1e100 (V = 1e308)", at(["scenario", "sensor", "V"], 1e308)),
+    ("boolean as a number (points.count: true)", at(["scenario", "points", "count"], True)),
+    ("initial position NaN", at(["evaluation", "initial_positions"], [math.nan])),
+    ("point coordinates of 1e300", at(["scenario", "points"], {"explicit": [{"xy": [1e300, 0.0]}]})),
+    ("disk radius of 1e300", at(["scenario", "footprint"], {"type": "disk", "radius": 1e300})),
+    ("3 variances for 4 points", lambda r: (r["scenario"]["points"].update(count=4), r["scenario"].update(
+        process={"type": "wiener", "variance": [1.0, 1.0, 1.0]}))),
+    ("W matrix with a NaN", lambda r: (r["scenario"]["points"].update(count=2), r["scenario"].update(
+        process={"type": "wiener", "variance": [[1.0, math.nan], [math.nan, 1.0]]}))),
+    ("initial covariance with a NaN", at(["evaluation", "initial_covariance"], [1.0, math.nan, 1, 1, 1, 1])),
+    # sweeps
+    ("sweep over a whole-run key (trials)", at(["sweep"], {"trials": [1, 3]})),
+    ("two sweep keys naming one field", at(["sweep"], {"points.count": [2, 3], "scenario.points.count": [4, 5]})),
+    # sizes estimated before the run
+    ("rate so low that no sample falls in the window", at(["scenario", "sensor", "rate"], 0.001)),
+    ("simulation too large (rate 1e9 Hz)", at(["scenario", "sensor", "rate"], 1e9)),
+    ("simulation too large (duration 1e12 s)", at(["evaluation", "duration"], 1e12)),
+    ("10^8 segments", at(["schedulers", 0, "segments"], 100_000_000)),
+    # executors
+    ("dask address without a port", lambda r: r.update(executor="dask", dask_address="10.0.0.5")),
+    ("dask address with an http scheme", lambda r: r.update(executor="dask", dask_address="http://10.0.0.5:8786")),
+    # faults and repeats
+    ("fault probability NaN", at(["evaluation", "faults"], [{"type": "dropout", "p": math.nan}])),
+    ("fault probability true", at(["evaluation", "faults"], [{"type": "dropout", "p": True}])),
+    ("speed error with bias + gust >= 1", at(["evaluation", "faults"],
+                                                  [{"type": "speed-error", "bias": 0.5, "gust": 0.5}])),
+    ("outage interval with a NaN", at(["evaluation", "faults"], [{"type": "outage", "intervals": [[math.nan, 3.0]]}])),
+    ("outage interval ending before it starts", at(["evaluation", "faults"],
+                                                   [{"type": "outage", "intervals": [[5.0, 3.0]]}])),
+    ("unknown fault", at(["evaluation", "faults"], [{"type": "dropot"}])),
+    ("two faults of one label", at(["evaluation", "faults"], [{"type": "dropout", "p": 0.1}] * 2)),
+    ("faults under an evaluator that runs none", lambda r: r["evaluation"].update(
+        method="exact", faults=[{"type": "dropout", "p": 0.1}])),
+    ("repeats: true", lambda r: r["evaluation"].update(repeats=True, faults=[{"type": "dropout"}])),
+    ("repeats: 0", lambda r: r["evaluation"].update(repeats=0, faults=[{"type": "dropout"}])),
 ]
 RAW_CASES = [
     ("YAML syntax error", "name: x\nscenario: [unclosed\n"),
     ("YAML that tries to run code", "name: !!python/object/apply:os.system ['echo hacked']\n"),
     ("spec that is a list", "- 1\n- 2\n"),
+    ("key given twice", "name: a\nname: b\n"),
+    ("YAML nested 2,000 deep", "a: " + "[" * 2000 + "]" * 2000 + "\n"),
+    ("YAML nested 5,000 deep", "a: " + "{b: " * 5000 + "1" + "}" * 5000 + "\n"),
+    ("YAML alias bomb", "a: &a [x,x,x,x,x,x,x,x,x,x]\n" + "".join(
+        f"{n}: &{n} [{', '.join([f'*{p}'] * 10)}]\n" for p, n in zip("abcdef", "bcdefg", strict=True))
+     + "sweep: {seed: *g}\n"),
+    ("YAML that is not UTF-8 (Latin-1)", "name: caf\xe9\n".encode("latin-1")),
+    ("TOML that is not UTF-8 (Latin-1)", ("bad.toml", "name = 'caf\xe9'\n".encode("latin-1"))),
 ]
 ARG_CASES = [
     ("--set without '='", ["run", "SPEC", "--set", "vehicle.v_max"]),
@@ -107,6 +156,17 @@ ARG_CASES = [
     ("export of an interrupted run", ["export", "interrupted"]),
     ("report --normalise-by an unknown label", ["report", "out", "--normalise-by", "konstant"]),
     ("report --series-window without a colon", ["report", "out", "--series-window", "600"]),
+    ("--trials 1000000000", ["run", "SPEC", "--trials", "1000000000"]),
+    ("--out ''", ["run", "SPEC", "--out", ""]),
+    ("--out an existing file", ["run", "SPEC", "--out", "afile"]),
+    ("--out a folder that is not a results folder", ["run", "SPEC", "--out", "foreign"]),
+    ("--out a results folder of another spec whose store was deleted", ["run", "SPEC", "--out", "nostore", "--set",
+                                                                        "seed=99"]),
+    ("verify --rtol nan", ["verify", "out", "--rtol", "nan"]),
+    ("verify a record that is a JSON list", ["verify", "badrecord"]),
+    ("verify a record with a negative inverse speed", ["verify", "negative"]),
+    ("export --spacing 1e-9", ["export", "out", "--spacing", "1e-9"]),
+    ("export --out a file", ["export", "out", "--out", "afile"]),
 ]
 
 
@@ -123,6 +183,21 @@ def _cli(args: list[str]) -> tuple[int, str]:
     return code, lines[-1] if lines else ""
 
 
+def _damaged_folders() -> None:
+    """What the file cases need beside the finished run ``out``: a file, a folder of someone else's, a
+    results folder without its store, and copies of ``out`` with a damaged record."""
+    Path("afile").write_text("not a folder\n")
+    Path("foreign").mkdir()
+    Path("foreign/results.csv").write_text("someone else's table\n")
+    shutil.copytree("out", "nostore")
+    Path("nostore/store.sqlite").unlink()
+    for name, damage in (("badrecord", lambda r: [1, 2]),
+                         ("negative", lambda r: {**r, "schedules": [{**r["schedules"][0], "alpha": [-0.1]}]})):
+        shutil.copytree("out", name)
+        first = json.loads(Path(name, "trials.jsonl").read_text().splitlines()[0])
+        Path(name, "trials.jsonl").write_text(json.dumps(damage(first)) + "\n")
+
+
 def collect() -> list[tuple[str, int, str]]:
     out = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -134,6 +209,7 @@ def collect() -> list[tuple[str, int, str]]:
             _cli(["run", "SPEC", "--out", "out", "--executor", "serial", "--no-progress"])
             Path("interrupted").mkdir()
             Path("interrupted/store.sqlite").write_bytes(b"")  # a run killed before its first export
+            _damaged_folders()
             for k, (name, mutate) in enumerate(CASES):
                 raw = copy.deepcopy(BASE)
                 mutate(raw)
@@ -142,8 +218,9 @@ def collect() -> list[tuple[str, int, str]]:
                 assert not Path(f"o{k}/results.csv").exists(), name
                 out.append((name, *res))
             for name, text in RAW_CASES:
-                Path("bad.yaml").write_text(text)
-                out.append((name, *_cli(["validate", "bad.yaml"])))
+                file, content = text if isinstance(text, tuple) else ("bad.yaml", text)
+                Path(file).write_bytes(content if isinstance(content, bytes) else content.encode())
+                out.append((name, *_cli(["validate", file])))
             for name, args in ARG_CASES:
                 extra = ["--executor", "serial", "--no-progress", "--out", "o-args"] if args[0] == "run" and \
                     "--out" not in args else (["--executor", "serial", "--no-progress"] if args[0] == "run" else [])
@@ -163,6 +240,30 @@ def render(results: list[tuple[str, int, str]]) -> str:
         "traceback, and none writes a results file. A scheduler that refuses one trial of many is not an",
         "error: it leaves a failure row and the run goes on (docs/user-guide.md, Failure rows); the rows",
         "below whose every trial fails end with the first failure, as a run with no results at all.",
+        "",
+        "The cases come in classes, each handled by one mechanism rather than case by case:",
+        "",
+        "- numbers: one validation layer checks every numeric field of a spec before it is built: finite",
+        "  (infinity only where a component lists the field in `infinite`, such as `correlation_length` and",
+        "  `tau`, and then kept exactly through the resolved spec, the digest and the workers), within",
+        "  +-1e100, never a boolean; sizes (trials, sweep points, workers, samples of a simulation,",
+        "  segments, waypoints of an export) are estimated first and refused above the limits of",
+        "  `sensorsched._internal.limits` with the estimate in the message;",
+        "- parsers: keys given twice, nesting beyond 64 levels, alias expansion beyond a million values and",
+        "  text that is not UTF-8 (UTF-16 and UTF-32 with a byte-order mark are read) are refused;",
+        "- files: a run writes only into a new or empty folder or a results folder of its own spec (marked",
+        "  in `store.sqlite` and in `spec.resolved.yaml`); `results.csv` and `trials.jsonl` are replaced",
+        "  only once every stored trial reads back and both new files are written, so a damaged store, a",
+        "  full disk or a read-only folder leaves them as they were; temporaries of dead processes are",
+        "  removed; `verify` names the line of a bad record, and also reports a missing, duplicated or",
+        "  doctored row (tests/core/test_hostile.py);",
+        "- plugins: whatever a plugin raises (SystemExit included) or returns outside its interface (a",
+        "  bound that is NaN or negative, point bounds of the wrong length, a schedule that is not one, a",
+        "  NaN value, a path of non-positive length) is one line, `plugin X (package P) failed in HOOK for",
+        "  sweep S trial T: reason`, and a failure row where the run goes on; a bound below the schedule's",
+        "  own steady state marks its rows `bound_exceeded` (tests/core/test_hostile.py);",
+        "- numerics: the Kalman updates stay finite and accurate from 1e-300 to 1e300; a log-det of -inf",
+        "  (a point known exactly) is a value, not counted as unbounded.",
         "",
         "| bad input | exit | message |",
         "|---|---|---|",

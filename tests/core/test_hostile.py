@@ -14,6 +14,7 @@ import json
 import math
 import os
 import pickle
+import re
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
@@ -397,3 +398,60 @@ def test_a_bound_below_the_schedules_own_value_is_flagged_and_warned(tmp_path, l
         res = run(resolve(load_spec(raw), liar_registry), out=tmp_path / "o", progress=False)
     assert res.rows and all(r.get("bound_exceeded") is True and math.isfinite(r["value"]) for r in res.rows)
     assert verify_directory(tmp_path / "o")[1] == []  # flagged where the bound is broken: consistent
+
+
+def _subclass(reg, kind, name, new_name, **members):
+    base = reg.get(kind, name)
+    cls = dataclass(frozen=True, kw_only=True)(type(new_name.title().replace("-", ""), (base,),
+                                                    {"name": new_name, "__module__": __name__, **members}))
+    reg._add(kind, cls, "broken-package", ())
+    return reg
+
+
+@pytest.mark.parametrize(("kind", "base", "members", "field", "reason"), [
+    ("path", "circle", {"length": property(lambda self: -5.0)}, "scenario.path",
+     "plugin 'broken' (package broken-package) failed in length: gives a length of -5.0 m: it must be positive "
+     "and finite"),
+    ("objective", "trace", {"of_diagonal": lambda self, var: np.full(np.shape(var)[:-1], np.nan)}, "objectives",
+     "plugin 'broken' (package broken-package) failed in of_diagonal: returned nan for a positive definite "
+     "covariance"),
+])
+def test_a_broken_component_is_refused_before_any_trial_naming_plugin_and_package(tmp_path, kind, base, members,
+                                                                                   field, reason):
+    reg = Registry()
+    reg.load_entry_points()
+    _subclass(reg, kind, base, "broken", **members)
+    raw = _raw(trials=1)
+    if kind == "path":
+        raw["scenario"]["path"] = {"type": "broken", "perimeter": 200.0}
+    else:
+        raw["objectives"] = ["broken"]
+    with pytest.raises(Exception, match=re.escape(reason)) as e:
+        run(resolve(load_spec(raw), reg), out=tmp_path / "o", progress=False)
+    assert "\n" not in str(e.value) and not (tmp_path / "o").exists()
+
+
+def test_a_plugin_that_exits_on_import_is_named_not_obeyed(monkeypatch):
+    from sensorsched._internal import registry
+
+    class Exiting:
+        name, value, dist = "exiting", "exiting_plugin:plugin", None
+
+        def load(self):
+            raise SystemExit(0)
+
+    monkeypatch.setattr(registry, "entry_points", lambda group: [Exiting()])
+    monkeypatch.setenv("SENSORSCHED_PLUGINS", "exiting")
+    with pytest.raises(registry.PluginError, match=r"plugin 'exiting' from exiting_plugin:plugin failed to load: "
+                                                   r"SystemExit: 0 \(set SENSORSCHED_DISABLE_PLUGINS=exiting"):
+        Registry().load_entry_points()
+
+
+def test_more_workers_than_the_machine_holds_is_refused_before_anything_is_written(tmp_path):
+    from sensorsched._internal.limits import max_workers
+
+    with pytest.raises(Exception, match=rf"workers: 100,000 worker processes is above the limit of {max_workers()}"):
+        load_spec(_raw(workers=100_000))
+    with pytest.raises(Exception, match=r"workers: must be >= 1, got -3"):
+        run(load_spec(_raw()), out=tmp_path / "o", workers=-3, progress=False)
+    assert not (tmp_path / "o").exists()

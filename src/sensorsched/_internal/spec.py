@@ -735,7 +735,9 @@ def load_spec(
     try:
         spec = parse_spec(raw, source=name)
     except SpecError as e:
-        who = "--trials" if trials is not None and e.field == "trials" else blame(applied, e.field)
+        if trials is not None and e.field == "trials":  # the option is the field
+            raise SpecError(e.message, source="--trials") from None
+        who = blame(applied, e.field)
         if who is None:
             raise
         raise SpecError(e.message, source=who, field=e.field) from None

@@ -17,7 +17,7 @@ from typing import Any
 
 from ...errors import ResultsError
 from ...record import TrialRecord, read_records
-from ..results import read_results_csv, rows_to_csv, write_atomic
+from ..results import clean_temporaries, read_results_csv, rows_to_csv, write_atomic
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
 from .tables import (
     FAILURE_COLUMNS,
@@ -99,7 +99,11 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     spec_json = doc.get("spec")
     refs = normalise(rows, records, references(rows, normalise_by))
     out = d / "report"
-    out.mkdir(exist_ok=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as e:
+        raise ResultsError(f"{out}: cannot create the report folder ({e.strerror or e})") from None
+    clean_temporaries(out)
     summary = summarise(rows)
     norm = normalised_table(rows, refs)
     rob = robustness(rows)
