@@ -30,8 +30,10 @@ import numpy as np
 from ...errors import ResultsError
 from ...record import TrialRecord
 
-__all__ = ["GROUP", "STATS", "Reference", "summarise", "references", "normalise", "robustness", "failures",
-           "reference_label", "summary_text", "table_text", "table_md", "fmt", "labels_of", "series_name"]
+__all__ = ["FAULT_COLUMNS", "NO_FAULT", "fault_table", "has_faults", "GROUP", "STATS", "group_keys",
+           "value_columns", "normalised_columns", "Reference", "summarise", "references", "normalise",
+           "robustness", "failures", "reference_label", "summary_text", "table_text", "table_md", "fmt",
+           "labels_of", "series_name"]
 
 GROUP = ("sweep", "scheduler", "plan_objective", "evaluator", "objective")
 STATS = ("n", "unbounded", "median", "q1", "q3", "mean", "min", "max")
@@ -79,19 +81,35 @@ def summarise(rows: Iterable[dict[str, Any]], key: str = "value") -> list[dict[s
     """Per sweep point, scheduler, planning objective, evaluator and objective: count, unbounded results
     (counted apart), and median, quartiles, mean, min and max of the finite values of ``key``. Failure
     rows (no value) are left out; :func:`failures` counts them."""
+    rows = list(rows)
+    keys = group_keys(rows)
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for r in rows:
         if r.get(key) is None:
             continue
-        groups[tuple(r[k] for k in GROUP)].append(r)
+        groups[tuple(r.get(k) or "" for k in keys)].append(r)
     out = []
     for k, rs in groups.items():
-        d = dict(zip(GROUP, k, strict=True))
+        d = dict(zip(keys, k, strict=True))
         d.update(_stats([float(r[key]) for r in rs]))
         b = [float(r["bound"]) for r in rs if r.get("bound") not in (None, "")]
         d["mean_bound"] = float(np.mean(b)) if b else math.nan
         out.append(d)
     return out
+
+
+def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
+    """The keys the summaries group by: :data:`GROUP`, and ``fault`` when some row has a fault."""
+    return GROUP + ("fault",) if any(r.get("fault") for r in rows) else GROUP
+
+
+def value_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
+    """The columns of the values table of ``rows`` (:data:`VALUE_COLUMNS`, with ``fault`` when grouped by it)."""
+    return list(group_keys(rows)) + list(STATS) + ["mean_bound"]
+
+
+def normalised_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
+    return list(group_keys(rows)) + ["reference"] + list(STATS)
 
 
 def labels_of(rows: Iterable[Mapping[str, Any]]) -> list[str]:
@@ -306,14 +324,71 @@ def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] |
     """The summary as aligned plain-text tables: values, normalised values (where the run has a reference)
     and failures, each keyed by every group key."""
     rows = list(rows)
-    text = table_text(summarise(rows), VALUE_COLUMNS)
+    text = table_text(summarise(rows), value_columns(rows))
     if refs:
         norm = normalised_table(rows, refs)
         if norm:
             text += "\n\nnormalised (%; " + "; ".join(r.describe() for r in refs.values()) + "):\n"
-            text += table_text(norm, NORMALISED_COLUMNS)
+            text += table_text(norm, normalised_columns(rows))
+    faulty = fault_table(rows)
+    if faulty:
+        text += "\n\nunder faults (mean of finite values, 95th percentile, share of runs above the bound):\n"
+        text += table_text(faulty, FAULT_COLUMNS)
     fails = failures(rows)
     if fails:
         text += f"\n\nfailures ({sum(f['failed_trials'] for f in fails)} schedule(s) of trials; reasons in " \
                 "results.csv, column error):\n" + table_text(fails, FAILURE_COLUMNS)
     return text
+
+
+# --- faulty evaluations -----------------------------------------------------------------------------------
+# Rows without a fault (the fault-free evaluation every faulty run sits beside) appear as fault ``none``.
+# The 95th percentile is the smallest value that at least 95 % of the runs do not exceed (the inverted
+# empirical distribution function), so it is infinite exactly when more than 5 % of the runs leave a point
+# unobserved. The mean is over the finite values; unbounded runs are counted apart, as everywhere in the
+# report. A run is above its bound when its value exceeds the bound by more than 1e-9 relative (an
+# unbounded value always is).
+NO_FAULT = "none"
+FAULT_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "fault", "runs", "unbounded", "mean", "p95",
+                 "bound", "above_bound"]
+ABOVE_RTOL = 1e-9
+
+
+def has_faults(rows: Sequence[Mapping[str, Any]]) -> bool:
+    return any(r.get("fault") for r in rows)
+
+
+def _p95(v: np.ndarray) -> float:
+    return float(np.percentile(v, 95, method="inverted_cdf")) if v.size else math.nan
+
+
+def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per sweep point, schedule, objective and fault model (``none`` for the fault-free rows): the number
+    of runs, the unbounded ones, the mean of the finite values, the 95th percentile, the mean bound and
+    the share of runs above the bound (empty where the schedule has none). Time-domain rows of runs that
+    have faults only; empty for a run without faults."""
+    if not has_faults(rows):
+        return []
+    groups: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
+    for r in rows:
+        if r.get("value") is None or r.get("evaluator") != "simulate":
+            continue
+        key = (r["sweep"], r["scheduler"], r["plan_objective"], r["objective"], r.get("fault") or NO_FAULT)
+        groups[key].append(r)
+    out = []
+    for key, rs in groups.items():
+        v = np.array([float(r["value"]) for r in rs])
+        fin = v[np.isfinite(v)]
+        d: dict[str, Any] = dict(zip(FAULT_COLUMNS[:5], key, strict=True))
+        low = bool(np.any(v == -np.inf))  # a log-det of -inf is a value (see _stats), not unbounded
+        d.update(runs=int(v.size), unbounded=int((v == np.inf).sum() + np.isnan(v).sum()),
+                 mean=-math.inf if low else float(fin.mean()) if fin.size else math.nan, p95=_p95(v))
+        bounded = [(float(r["value"]), float(r["bound"])) for r in rs if r.get("bound") not in (None, "")]
+        if bounded:
+            val, b = np.array(bounded).T
+            above = ~(val <= b * (1 + ABOVE_RTOL))  # NaN or inf values count as above
+            d.update(bound=float(np.mean(b)), above_bound=float(above.mean()))
+        else:
+            d.update(bound=math.nan, above_bound=None)
+        out.append(d)
+    return out
