@@ -120,7 +120,7 @@ def test_dropout_zero_is_the_fault_free_run_and_verify_catches_a_tampered_realis
 
 
 @pytest.mark.parametrize(("fault", "field", "words"), [
-    ({"type": "dropout", "p": math.nan}, "evaluation.faults[0].p", "probability"),
+    ({"type": "dropout", "p": math.nan}, "evaluation.faults[0].p", "must be a number, got nan"),  # the number layer
     ({"type": "dropout", "p": 1.5}, "evaluation.faults[0].p", "probability"),
     ({"type": "speed-error", "bias": -0.5, "gust": 0.5}, "evaluation.faults[0].gust", "below 1"),
     ({"type": "outage", "intervals": [[10.0, 5.0]]}, "evaluation.faults[0].intervals[0]", "start < end"),
