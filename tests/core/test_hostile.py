@@ -397,6 +397,10 @@ def test_a_bound_below_the_schedules_own_value_is_flagged_and_warned(tmp_path, l
                                          r"\(first: sweep 'base' trial 0 'liar' .* bound 1e-06, value up to \d"):
         res = run(resolve(load_spec(raw), liar_registry), out=tmp_path / "o", progress=False)
     assert res.rows and all(r.get("bound_exceeded") is True and math.isfinite(r["value"]) for r in res.rows)
+    from sensorsched._internal.report import write_report
+
+    report = write_report(tmp_path / "o", figures=False)
+    assert any("claim a bound below their own steady-state value" in n for n in report["notes"])
     assert verify_directory(tmp_path / "o")[1] == []  # flagged where the bound is broken: consistent
 
 
@@ -455,3 +459,19 @@ def test_more_workers_than_the_machine_holds_is_refused_before_anything_is_writt
     with pytest.raises(Exception, match=r"workers: must be >= 1, got -3"):
         run(load_spec(_raw()), out=tmp_path / "o", workers=-3, progress=False)
     assert not (tmp_path / "o").exists()
+
+
+def test_a_run_stopped_before_its_store_was_set_up_starts_again_but_a_foreign_database_is_refused(tmp_path,
+                                                                                                   spec_file):
+    (tmp_path / "stopped").mkdir()
+    (tmp_path / "stopped" / "store.sqlite").write_bytes(b"")
+    assert _cli("run", str(spec_file), "--out", str(tmp_path / "stopped"), "--no-progress")[0] == 0
+    (tmp_path / "theirs").mkdir()
+    with sqlite3.connect(tmp_path / "theirs" / "store.sqlite") as con:
+        con.execute("CREATE TABLE accounts (id INTEGER)")
+    before = _snapshot(tmp_path / "theirs")
+    code, err = _cli("run", str(spec_file), "--out", str(tmp_path / "theirs"), "--no-progress")
+    assert code == 2 and len(err) == 1
+    assert "is not empty and is not a sensorsched results folder (it holds a store.sqlite that is not a results " \
+           "store)" in err[0]
+    assert _snapshot(tmp_path / "theirs") == before

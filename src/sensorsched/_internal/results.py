@@ -164,6 +164,20 @@ def _store_digest(db: Path) -> tuple[bool, str | None]:
     return True, str(rows["digest"])
 
 
+_STORE_FILES = {"store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal"}
+
+
+def _empty_store(db: Path) -> bool:
+    """Whether ``db`` is missing, of 0 bytes, or an SQLite database without a single table."""
+    if not db.is_file() or db.stat().st_size == 0:
+        return True
+    try:
+        with _read_only(db, timeout=5) as con:
+            return con.execute("SELECT count(*) FROM sqlite_master").fetchone()[0] == 0
+    except sqlite3.Error:
+        return False
+
+
 def check_out_directory(directory: Path, digest: str) -> None:
     """Refuse a folder ``sensorsched run`` must not write into: a file; a folder that is not empty and holds
     no results of this package (nothing there is ever replaced); a results folder of another spec, by its
@@ -182,9 +196,12 @@ def check_out_directory(directory: Path, digest: str) -> None:
     db = d / "store.sqlite"
     ours_db, db_digest = _store_digest(db) if db.is_file() else (False, None)
     ours_spec, spec_digest = _resolved_digest(d)
+    if not (ours_db or ours_spec) and set(entries) <= _STORE_FILES and _empty_store(db):
+        return  # a run stopped before it set its store up: nothing to lose, it starts again
     if not (ours_db or ours_spec):
-        shown = ", ".join(entries[:3]) + (f" and {len(entries) - 3} more" if len(entries) > 3 else "")
-        what = "a store.sqlite that is not a results store, " if db.exists() else ""
+        others = [e for e in entries if e not in _STORE_FILES] if db.exists() else entries
+        shown = ", ".join(others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        what = ("a store.sqlite that is not a results store" + (", and " if others else "")) if db.exists() else ""
         raise ResultsError(f"{d}: is not empty and is not a sensorsched results folder (it holds {what}{shown}); "
                            "choose an empty or new --out folder")
     if not db.exists() and spec_digest is not None and spec_digest != digest:

@@ -127,6 +127,9 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
         n = sum(1 for r in rows if r.get("error"))
         notes.append(f"{n} schedule(s) could not be planned or evaluated: see the failures table and the "
                      "error column of results.csv")
+    from ..trial import bound_notes
+
+    notes += bound_notes(rows)  # claims below the schedule's own steady state (bound_exceeded rows)
     figs: list[Path] = []
     if figures:
         figs += boxplots(rows, refs, out)
