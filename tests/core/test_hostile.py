@@ -475,3 +475,18 @@ def test_a_run_stopped_before_its_store_was_set_up_starts_again_but_a_foreign_da
     assert "is not empty and is not a sensorsched results folder (it holds a store.sqlite that is not a results " \
            "store)" in err[0]
     assert _snapshot(tmp_path / "theirs") == before
+
+
+def test_the_exact_evaluator_is_finite_from_1e_300_to_1e300():
+    import sensorsched
+
+    values = {}
+    square = {"type": "polygon", "waypoints": [[0, 0], [200, 0], [200, 200], [0, 200]]}
+    for V in (1e-300, 1.0, 1e200, 1e300):
+        sc = sensorsched.Scenario.from_points(square, {"type": "disk", "radius": 12.0}, points=[[50, 3], [200, 120]],
+                                              W=[0.9, 0.2], V=V)
+        schedule = sc.plan("knockdown", "trace")
+        values[V] = float(sensorsched.steady_state(sc, schedule, ["trace"]).values[0])
+    assert all(math.isfinite(v) and v > 0 for v in values.values()), values
+    # for a large V the steady state grows as sqrt(V): the last two agree with that to 1e-6
+    assert values[1e300] / values[1e200] == pytest.approx(1e50, rel=1e-6)

@@ -17,6 +17,7 @@ import numpy as np
 from ... import mobius
 from ...discretise import exprel, unobserved_variance
 from ...interfaces import Objective
+from ...kalman import update_diagonal
 from .dominance import _best, _Context
 from .phases import _Patterns
 from .rules import _rule
@@ -77,13 +78,14 @@ def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarr
     pre = np.empty(key.size)
     post = np.empty(key.size)
     # through the cycle from the fixed point: p V / (p + V), then + s W (as scalars, not as mobius.apply,
-    # whose form (p + 0) / ((1 / V) p + 1) rounds differently)
+    # whose form (p + 0) / ((1 / V) p + 1) rounds differently; kalman.update_diagonal is that formula to the
+    # bit away from the float limits)
     cur = lam.copy()
     for j in range(int(count.max())):
         act = np.flatnonzero(count > j)
         r = start[act] + j
         pre[r] = cur[act]
-        u = cur[act] * V[pts[r]] / (cur[act] + V[pts[r]])
+        u = update_diagonal(cur[act], V[pts[r]], True)  # p V / (p + V), stable at the float limits
         post[r] = u
         cur[act] = u + g[r] if a is None else scale[r] * u + shift[r]
     pk = np.maximum.reduceat(pre, start)
