@@ -26,7 +26,7 @@ _LOW, _HIGH = 1e-150, 1e150
 __all__ = ["update_diagonal", "update_matrix", "riccati_update"]
 
 
-def update_diagonal(var: np.ndarray, V: np.ndarray, observed: np.ndarray) -> np.ndarray:
+def update_diagonal(var: np.ndarray, V: np.ndarray, observed: np.ndarray | bool) -> np.ndarray:
     """Variances after observing the points flagged in ``observed``: p V / (p + V) there, p elsewhere.
 
     ``var``, ``V`` and ``observed`` broadcast to a common shape B + (N,). Returns a new array.
