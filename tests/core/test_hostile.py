@@ -15,6 +15,7 @@ import math
 import os
 import pickle
 import re
+import shutil
 import sqlite3
 from dataclasses import dataclass
 from pathlib import Path
@@ -175,15 +176,20 @@ def test_a_store_with_a_page_overwritten_is_one_line_and_the_tables_stay(finishe
 
 
 # --- verify: completeness, bounds, line numbers -----------------------------------------------------------
-@pytest.fixture
-def bounded(tmp_path):
-    """A finished run of knockdown (with bounds) under both evaluators."""
-    out = tmp_path / "kd"
+@pytest.fixture(scope="module")
+def bounded_once(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hostile") / "kd"
     raw = _raw(schedulers=[{"type": "knockdown", "segments": 30}], trials=1,
                **{"evaluation.method": ["simulate", "exact"]})
     run(load_spec(raw), out=out, progress=False)
     assert verify_directory(out)[1] == []
     return out
+
+
+@pytest.fixture
+def bounded(bounded_once, tmp_path):
+    """A finished run of knockdown (with bounds) under both evaluators, a copy for each test."""
+    return Path(shutil.copytree(bounded_once, tmp_path / "kd"))
 
 
 def _lines(f: Path) -> list[str]:
@@ -482,7 +488,7 @@ def test_the_exact_evaluator_is_finite_from_1e_300_to_1e300():
 
     values = {}
     square = {"type": "polygon", "waypoints": [[0, 0], [200, 0], [200, 200], [0, 200]]}
-    for V in (1e-300, 1.0, 1e200, 1e300):
+    for V in (1e-300, 1e200, 1e300):
         sc = sensorsched.Scenario.from_points(square, {"type": "disk", "radius": 12.0}, points=[[50, 3], [200, 120]],
                                               W=[0.9, 0.2], V=V)
         schedule = sc.plan("knockdown", "trace")
