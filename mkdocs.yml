@@ -17,6 +17,9 @@ nav:
       - Greedy Knockdown: knockdown.md
       - Baselines: baselines.md
       - Paper reproduction: paper-reproduction.md
+      - Acceleration limits: acceleration.md
+      - Teams: teams.md
+      - Process models: process-models.md
       - Faults and feedback: faults.md
   - Reliability: reliability.md
   - Architecture (contributors): architecture.md
