@@ -167,6 +167,8 @@ ARG_CASES = [
     ("verify a record with a negative inverse speed", ["verify", "negative"]),
     ("export --spacing 1e-9", ["export", "out", "--spacing", "1e-9"]),
     ("export --out a file", ["export", "out", "--out", "afile"]),
+    ("report of a truncated results.csv", ["report", "truncated"]),
+    ("export with a spec.resolved.yaml that is not UTF-8", ["export", "latin1"]),
 ]
 
 
@@ -196,6 +198,10 @@ def _damaged_folders() -> None:
         shutil.copytree("out", name)
         first = json.loads(Path(name, "trials.jsonl").read_text().splitlines()[0])
         Path(name, "trials.jsonl").write_text(json.dumps(damage(first)) + "\n")
+    shutil.copytree("out", "truncated")
+    Path("truncated/results.csv").write_text(Path("out/results.csv").read_text()[:300])
+    shutil.copytree("out", "latin1")
+    Path("latin1/spec.resolved.yaml").write_bytes(b"name: caf\xe9\n")
 
 
 def collect() -> list[tuple[str, int, str]]:

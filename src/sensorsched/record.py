@@ -391,9 +391,13 @@ def read_records(path: str | FsPath) -> Iterator[TrialRecord]:
     except OSError as e:
         raise ResultsError(f"{p}: cannot read ({e.strerror})") from None
     with f:
-        for n, line in enumerate(f, 1):
-            if line.strip():
-                yield parse_record(line, f"{p}:{n}")
+        n = 0
+        try:
+            for n, line in enumerate(f, 1):
+                if line.strip():
+                    yield parse_record(line, f"{p}:{n}")
+        except UnicodeDecodeError as e:
+            raise ResultsError(f"{p}:{n + 1}: not UTF-8 text ({e.reason}): a damaged file?") from None
 
 
 def json_schema() -> dict[str, Any]:

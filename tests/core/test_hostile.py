@@ -9,6 +9,7 @@ or a numerical check. Every run is tiny (3 points, 60 s, serial) so the file tak
 from __future__ import annotations
 
 import contextlib
+import csv
 import io
 import json
 import math
@@ -30,7 +31,7 @@ from sensorsched._internal.cli import main
 from sensorsched._internal.experiment import run
 from sensorsched._internal.registry import Registry, get_registry
 from sensorsched._internal.resolve import resolve
-from sensorsched._internal.results import ResultStore, read_results_csv
+from sensorsched._internal.results import ResultStore
 from sensorsched._internal.spec import load_spec
 from sensorsched._internal.verify import verify_directory
 from sensorsched.errors import ResultsError
@@ -175,6 +176,21 @@ def test_a_store_with_a_page_overwritten_is_one_line_and_the_tables_stay(finishe
     assert {n: (finished / n).read_bytes() for n in before} == before
 
 
+@pytest.mark.parametrize(("file", "content", "expected"), [
+    ("results.csv", b"\xff\xfe garbage", "results.csv: not UTF-8 text"),
+    ("results.csv", None, "results.csv:3: has "),  # truncated in its second row
+    ("spec.resolved.yaml", b"- 1\n", "spec.resolved.yaml: holds no resolved spec (a damaged file?)"),
+    ("trials.jsonl", b"\xff\n", "trials.jsonl:1: not UTF-8 text"),
+])
+def test_a_damaged_table_or_spec_is_one_line_for_report_and_export(finished, file, content, expected):
+    f = finished / file
+    f.write_bytes(content if content is not None else f.read_bytes()[:300])
+    for command in ("report", "export") if file != "results.csv" else ("report", "verify"):
+        code, err = _cli(command, str(finished))
+        assert code == 2 and len(err) == 1 and expected in err[0], (command, err)
+    assert not (finished / "report").exists() and not (finished / "export").exists()
+
+
 # --- verify: completeness, bounds, line numbers -----------------------------------------------------------
 @pytest.fixture(scope="module")
 def bounded_once(tmp_path_factory):
@@ -276,8 +292,8 @@ def test_export_keeps_labels_that_share_a_folder_name_apart(tmp_path):
     run(load_spec(raw), out=out, progress=False)
     code, _ = _cli("export", str(out))
     assert code == 0
-    index = read_results_csv(out / "export" / "index.csv")  # plain CSV reader with typed columns
-    folders = {r["scheduler"]: r["directory"] for r in index}
+    with open(out / "export" / "index.csv", newline="") as f:
+        folders = {r["scheduler"]: r["directory"] for r in csv.DictReader(f)}
     assert len(set(folders.values())) == 2
     for label, folder in folders.items():
         assert (out / "export" / folder / "waypoints.csv").is_file(), label

@@ -45,7 +45,6 @@ from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import yaml
 
 from ..errors import ResultsError, SensorschedError
 from ..interfaces import Path
@@ -53,7 +52,7 @@ from ..profile import VelocityProfile
 from ..record import ScheduleRecord, TrialRecord, read_records
 from .limits import MAX_EXPORT_ROWS
 from .mission import DEFAULT_ALTITUDE, DEFAULT_TOLERANCE, mission_legs, qgc_plan, route_geojson
-from .results import clean_temporaries, format_cell, write_atomic
+from .results import clean_temporaries, format_cell, read_resolved, write_atomic
 
 if TYPE_CHECKING:
     from .resolve import SweepPoint
@@ -219,8 +218,8 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
         if not f.exists():
             raise ResultsError(f"{results_dir}: no {f.name} (is this a finished sensorsched run directory? "
                                "rerun the same command to finish and export it)")
-    doc = yaml.safe_load(spec_file.read_text())
-    if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
+    doc = read_resolved(results_dir)
+    if not isinstance(doc.get("spec"), dict):
         raise ResultsError(f"{spec_file}: holds no resolved spec under 'spec'")
     return doc["spec"], list(read_records(trials_file))
 

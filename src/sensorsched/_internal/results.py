@@ -37,7 +37,8 @@ from ..record import encode
 log = logging.getLogger("sensorsched")
 
 __all__ = ["COLUMNS", "MARKER", "ResultStore", "stored_trials", "write_atomic", "write_temporary", "replace_from",
-           "check_out_directory", "clean_temporaries", "format_cell", "read_results_csv", "write_parquet"]
+           "check_out_directory", "clean_temporaries", "format_cell", "read_results_csv", "read_resolved",
+           "write_parquet"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -136,18 +137,32 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def read_resolved(directory: str | os.PathLike[str]) -> dict[str, Any]:
+    """``DIR/spec.resolved.yaml`` as written by a run ({} when there is none); a file that is not such a
+    document (not UTF-8, not YAML, not a mapping) is a :class:`ResultsError` naming it."""
+    f = Path(directory) / "spec.resolved.yaml"
+    if not f.exists():
+        return {}
+    from .loader import decode, load_yaml
+
+    try:
+        doc = load_yaml(decode(f.read_bytes(), str(f)), str(f))
+    except OSError as e:
+        raise ResultsError(f"{f}: cannot read ({e.strerror or e})") from None
+    except SensorschedError as e:
+        raise ResultsError(f"{e} (a damaged spec.resolved.yaml?)") from None
+    if not isinstance(doc, dict):
+        raise ResultsError(f"{f}: holds no resolved spec (a damaged file?)")
+    return doc
+
+
 def _resolved_digest(directory: Path) -> tuple[bool, str | None]:
     """(whether ``DIR/spec.resolved.yaml`` is one this package wrote, the digest it records)."""
-    f = directory / "spec.resolved.yaml"
-    if not f.is_file():
-        return False, None
     try:
-        from .loader import decode, load_yaml
-
-        doc = load_yaml(decode(f.read_bytes(), str(f)), str(f))
-    except (OSError, SensorschedError):
+        doc = read_resolved(directory)
+    except ResultsError:
         return False, None
-    if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict) or "digest" not in doc:
+    if not isinstance(doc.get("spec"), dict) or "digest" not in doc:
         return False, None
     return doc.get("kind", MARKER) == MARKER, str(doc["digest"])
 
@@ -444,18 +459,38 @@ def write_parquet(directory: str | os.PathLike[str]) -> Path:
 
 
 def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read results.csv back with numbers as floats (``inf`` included) and empty cells as None."""
+    """Read results.csv back with numbers as floats (``inf`` included) and empty cells as None.
+
+    A file that is not such a table (not UTF-8, a header without the columns of :data:`COLUMNS`, a row of
+    another number of cells than the header, a cell of a number column that is not one: a damaged or
+    truncated file) is a :class:`ResultsError` naming the line."""
     out = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            row: dict[str, Any] = dict(r)
-            for k in ("trial",):
-                row[k] = int(row[k])
-            for k in ("initial_position", "value", "bound", "cycle_time"):
-                row[k] = None if row.get(k, "") == "" else float(row[k])
-            if "error" in row and row["error"] == "":
-                row["error"] = None
-            out.append(row)
+    p = Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            lacking = [c for c in COLUMNS if c not in (header or [])]
+            if header is None or lacking:
+                raise ResultsError(f"{p}: is not a results table (its header lacks {', '.join(lacking)}); a "
+                                   "damaged file? `sensorsched run` with the same spec and --out writes it again")
+            for cells in reader:
+                n = reader.line_num
+                if len(cells) != len(header):
+                    raise ResultsError(f"{p}:{n}: has {len(cells)} cells for the header's {len(header)} (a damaged "
+                                       "or truncated file?)")
+                row: dict[str, Any] = dict(zip(header, cells, strict=True))
+                try:
+                    row["trial"] = int(row["trial"])
+                    for k in ("initial_position", "value", "bound", "cycle_time"):
+                        row[k] = None if row.get(k, "") == "" else float(row[k])
+                except ValueError as e:
+                    raise ResultsError(f"{p}:{n}: {e} (a damaged file?)") from None
+                if "error" in row and row["error"] == "":
+                    row["error"] = None
+                out.append(row)
+    except UnicodeDecodeError as e:
+        raise ResultsError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start}): a damaged file?") from None
     for col in (c for c in (out[0] if out else {}) if c not in COLUMNS and c not in _TEXT_COLUMNS):
         cells = [r[col] for r in out]
         if all(c in ("", "true", "false") for c in cells):

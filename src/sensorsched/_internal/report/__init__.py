@@ -19,7 +19,7 @@ from typing import Any
 
 from ...errors import ResultsError
 from ...record import TrialRecord, read_records
-from ..results import clean_temporaries, read_results_csv, rows_to_csv, write_atomic
+from ..results import clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
 from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
 from .tables import (
@@ -74,13 +74,7 @@ def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRec
 
 
 def _resolved(d: Path) -> dict[str, Any]:
-    f = d / "spec.resolved.yaml"
-    if not f.exists():
-        return {}
-    import yaml
-
-    doc = yaml.safe_load(f.read_text())
-    return doc if isinstance(doc, dict) else {}
+    return read_resolved(d)
 
 
 def sweep_values(spec_json: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
