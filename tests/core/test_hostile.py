@@ -116,16 +116,24 @@ def test_an_empty_or_file_out_is_refused(tmp_path, spec_file, monkeypatch, out, 
 
 def test_a_damaged_stored_trial_never_replaces_the_tables_and_is_run_again(finished, spec_file, caplog):
     tables = {n: (finished / n).read_bytes() for n in ("results.csv", "trials.jsonl")}
-    with sqlite3.connect(finished / "store.sqlite") as con:
-        con.execute("UPDATE trials SET record = '{bad' WHERE trial = 1")
-    store = ResultStore(finished, load_spec(spec_file).store_digest())
-    with pytest.raises(ResultsError, match=r"trial of sweep point 0 trial 1 is damaged .* left as they were"):
-        store.export()
+    for damage in ("record = '{bad'", "rows = 'not json'"):
+        with sqlite3.connect(finished / "store.sqlite") as con:
+            con.execute(f"UPDATE trials SET {damage} WHERE trial = 1")
+        store = ResultStore(finished, load_spec(spec_file).store_digest())
+        with pytest.raises(ResultsError, match=r"1 stored trial\(s\) are damaged \(first: sweep point 0 trial 1, not "
+                                               r"valid JSON: .*\); they are removed from the store and nothing was "
+                                               r"exported: results.csv and trials.jsonl are left as they were"):
+            store.export()
+        assert {n: (finished / n).read_bytes() for n in tables} == tables
+        assert store.done() == {(0, 0)}  # removed, so that a run computes it again ...
+        store.db.close()
+        assert _cli("run", str(spec_file), "--out", str(finished), "--no-progress")[0] == 0
+        assert {n: (finished / n).read_bytes() for n in tables} == tables  # ... the same
+    with sqlite3.connect(finished / "store.sqlite") as con:  # found by the run itself: computed again at once
+        con.execute("UPDATE trials SET record = '[' WHERE trial = 0")
+    code, err = _cli("run", str(spec_file), "--out", str(finished), "--no-progress")
+    assert code == 0 and any("stored trial(s) are damaged" in e and "they are computed again" in e for e in err)
     assert {n: (finished / n).read_bytes() for n in tables} == tables
-    assert store.done() == {(0, 0)}  # the damaged trial is not counted as done ...
-    store.db.close()
-    assert _cli("run", str(spec_file), "--out", str(finished), "--no-progress")[0] == 0
-    assert {n: (finished / n).read_bytes() for n in tables} == tables  # ... and is computed again, the same
 
 
 @pytest.mark.parametrize("errno_name", ["ENOSPC", "EROFS"])

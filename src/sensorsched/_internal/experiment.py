@@ -26,7 +26,7 @@ from ..record import TrialRecord, parse_record
 from .limits import check_workers
 from .registry import get_registry
 from .resolve import Experiment, resolve
-from .results import ResultStore
+from .results import DamagedTrials, ResultStore
 from .spec import Spec, load_spec
 from .trial import Failure, TrialFailure, TrialOutput, bound_notes, experiment_payload, run_chunk
 
@@ -284,6 +284,10 @@ def _log_failures(directory: Path, lines: list[tuple[str, Failure]]) -> None:
             fh.write("\n")
 
 
+#: results folders whose damaged trials are being computed again (a second damage is an error)
+_RETRYING: set[Path] = set()
+
+
 def run(
     spec: Spec | Experiment,
     *,
@@ -414,7 +418,19 @@ def run(
         err = f.error()
         n = len(tasks)
         raise type(err)(line if n == 1 else f"{line} (and every other of the {n} trials failed: no results)")
-    rows, texts = store.export(keep=set(tasks))
+    try:
+        rows, texts = store.export(keep=set(tasks))
+    except DamagedTrials as e:  # removed from the store: computed again, once, then exported
+        store.close()
+        if Path(out) in _RETRYING:
+            raise
+        log.warning("warning: %s", str(e).split("; they are removed", 1)[0] + "; they are computed again")
+        _RETRYING.add(Path(out))
+        try:
+            return run(experiment, out=out, executor=executor, workers=workers, progress=progress, source=source,
+                       on_trial=on_trial)
+        finally:
+            _RETRYING.discard(Path(out))
     store.close()
     notes = _window_notes(spec, rows) + bound_notes(rows)
     for note in notes:

@@ -20,7 +20,6 @@ import contextlib
 import csv
 import io
 import json
-import logging
 import math
 import os
 import re
@@ -34,11 +33,9 @@ import orjson
 from ..errors import ResultsError, SensorschedError
 from ..record import encode
 
-log = logging.getLogger("sensorsched")
-
-__all__ = ["COLUMNS", "MARKER", "ResultStore", "stored_trials", "write_atomic", "write_temporary", "replace_from",
-           "check_out_directory", "clean_temporaries", "format_cell", "read_results_csv", "read_resolved",
-           "write_parquet"]
+__all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "write_temporary",
+           "replace_from", "check_out_directory", "clean_temporaries", "format_cell", "read_results_csv",
+           "read_resolved", "write_parquet"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -272,20 +269,11 @@ class ResultStore:
         self.digest = digest
 
     def done(self) -> set[tuple[int, int]]:
-        """The (sweep index, trial) pairs stored whole. A stored trial whose rows or record are not valid
-        JSON (a damaged row) is not counted, so that the run computes it again and replaces it; a warning
-        says so."""
+        """Every stored (sweep index, trial)."""
         try:
-            rows = [(s, t, _whole(r, rec)) for s, t, r, rec in
-                    self.db.execute("SELECT sweep_index, trial, rows, record FROM trials")]
+            return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
         except sqlite3.DatabaseError as e:
             raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
-        damaged = [(s, t) for s, t, ok in rows if not ok]
-        if damaged:
-            s, t = damaged[0]
-            log.warning("warning: %s: %d stored trial(s) are damaged (not valid JSON; first: sweep point %d trial %d) "
-                        "and are run again", self.path, len(damaged), s, t)
-        return {(s, t) for s, t, ok in rows if ok}
 
     def add(self, sweep_index: int, trial: int, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
         """Commit one finished trial (idempotent)."""
@@ -299,6 +287,17 @@ class ResultStore:
         """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record JSON)."""
         with self._writing("store finished trials"):
             self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
+
+    def _remove_damaged(self, damaged: list[tuple[int, int, str]]) -> None:
+        """Remove stored trials that do not read back and raise :class:`DamagedTrials` (nothing exported)."""
+        with self._writing("remove the damaged trials"):
+            self.db.executemany("DELETE FROM trials WHERE sweep_index = ? AND trial = ?",
+                                [(s, t) for s, t, _ in damaged])
+        s, t, why = damaged[0]
+        raise DamagedTrials(f"{self.path}: {len(damaged)} stored trial(s) are damaged (first: sweep point {s} trial "
+                            f"{t}, {why}); they are removed from the store and nothing was exported: results.csv and "
+                            "trials.jsonl are left as they were; run the same command again to compute them anew",
+                            [(s, t) for s, t, _ in damaged])
 
     @contextlib.contextmanager
     def _writing(self, what: str) -> Iterator[None]:
@@ -335,23 +334,23 @@ class ResultStore:
         """
         rows: list[dict[str, Any]] = []
         texts: list[str] = []
+        damaged: list[tuple[int, int, str]] = []
         query = "SELECT sweep_index, trial, rows, record FROM trials ORDER BY sweep_index, trial"
         try:
             for s, t, r, rec in self.db.execute(query):
                 if keep is not None and (s, t) not in keep:
                     continue
-                try:
-                    rows.extend(json.loads(r))
-                    if rec:  # a trial whose scenario could not be built has a failure row and no record
-                        orjson.loads(rec)
-                except ValueError as e:
-                    raise ResultsError(f"{self.path}: the stored trial of sweep point {s} trial {t} is damaged (not "
-                                       f"valid JSON: {e}); nothing was exported, results.csv and trials.jsonl are "
-                                       "left as they were (run the same command again to compute it anew)") from None
-                if rec:
+                why = _damage(r, rec)
+                if why is not None:
+                    damaged.append((s, t, why))
+                    continue
+                rows.extend(json.loads(r))
+                if rec:  # a trial whose scenario could not be built has a failure row and no record
                     texts.append(rec)
         except sqlite3.DatabaseError as e:
             raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
+        if damaged:
+            self._remove_damaged(damaged)
         csv_path, jsonl_path = self.dir / "results.csv", self.dir / "trials.jsonl"
         csv_tmp = write_temporary(csv_path, rows_to_csv(rows, columns))
         try:
@@ -366,13 +365,26 @@ class ResultStore:
         return rows, texts
 
 
-def _whole(rows: Any, record: Any) -> bool:
-    """Whether a stored trial reads back: its rows a JSON list (written by :func:`json.dumps`, so possibly
-    with Infinity and NaN) and its record empty or a JSON object."""
+class DamagedTrials(ResultsError):
+    """Stored trials that do not read back (``removed``: their (sweep index, trial)); they were removed
+    from the store, so that a run computes them again, and nothing was exported."""
+
+    def __init__(self, message: str, removed: list[tuple[int, int]]):
+        super().__init__(message)
+        self.removed = removed
+
+
+def _damage(rows: Any, record: Any) -> str | None:
+    """Why a stored trial does not read back, or None: its rows must be a JSON list (written by
+    :func:`json.dumps`, so possibly with Infinity and NaN) and its record empty or a JSON object."""
     try:
-        return isinstance(json.loads(rows), list) and (not record or isinstance(orjson.loads(record), dict))
-    except (ValueError, TypeError):
-        return False
+        if not isinstance(json.loads(rows), list):
+            return "its rows are not a list"
+        if record and not isinstance(orjson.loads(record), dict):
+            return "its record is not a JSON object"
+    except (ValueError, TypeError) as e:
+        return f"not valid JSON: {e}"
+    return None
 
 
 def _store_problem(path: Path, e: sqlite3.Error, what: str = "open") -> str:
