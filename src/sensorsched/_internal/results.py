@@ -1,10 +1,17 @@
-"""The results store (durable, resumable) and its tidy export.
+"""The results store (durable, resumable) and its tidy export, streamed in bounded memory.
 
 ``DIR/store.sqlite`` commits each finished trial (its rows and its record) in one transaction, so a run
-killed at any moment leaves every finished trial and nothing half-written. The export writes
-``results.csv`` and ``trials.jsonl`` to temporary files and renames them into place, so readers never
-see a partial file. ``results.parquet`` (the same table, typed) is written on request by
-:func:`write_parquet` (``sensorsched export DIR --parquet``; needs pyarrow).
+killed at any moment leaves every finished trial and nothing half-written. The export reads the store in
+(sweep index, trial) order and streams ``results.csv`` and the records (``trials.jsonl``, or
+``trials.jsonl.gz``, or none beside the store) into temporary files that are renamed into place, so
+readers never see a partial file and memory does not grow with the number of trials.
+``results.parquet`` (the same table, typed) is written on request by :func:`write_parquet`
+(``sensorsched export DIR --parquet``, ``sensorsched run --parquet``; needs pyarrow), also streamed.
+
+The store keeps each record as a gzip member of its trials.jsonl line (:func:`sensorsched.record.pack`),
+compressed by the worker that ran the trial; ``trials.jsonl.gz`` is these members one after the other (a
+multi-member gzip file, which gzip and every gzip reader read as one stream). Stores written before kept
+the record as text; both are read.
 
 results.csv columns (the contract; later work may add columns, never rename or drop these):
 sweep, trial, scheduler, plan_objective, evaluator, objective, initial_position, value, bound,
@@ -24,21 +31,28 @@ import math
 import os
 import re
 import sqlite3
-from collections.abc import Iterable, Iterator, Sequence
+import zlib
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import orjson
 
 from ..errors import ResultsError, SensorschedError
-from ..record import encode
+from ..record import RECORD_FILES, encode, pack, unpack
 
-__all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "write_temporary",
-           "replace_from", "check_out_directory", "clean_temporaries", "format_cell", "read_results_csv",
-           "read_resolved", "write_parquet"]
+__all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "format_cell",
+           "Exported", "RECORDS", "check_out_directory", "clean_temporaries", "read_results_csv", "read_resolved",
+           "write_parquet", "export_extent"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
+#: how the export keeps the trial records: ``jsonl`` (trials.jsonl, the default), ``gz`` (trials.jsonl.gz)
+#: or ``store`` (only in store.sqlite)
+RECORDS = ("jsonl", "gz", "store")
+#: trials per read of the store's keys while planning what to run
+_WINDOW = 4096
 
 
 def format_cell(v: Any) -> str:
@@ -55,19 +69,22 @@ def format_cell(v: Any) -> str:
     return str(v)
 
 
-def _temporary(path: Path) -> Path:
+def _tmp(path: Path) -> Path:
     return path.with_name(f".{path.name}.tmp{os.getpid()}")
 
 
-def write_temporary(path: Path, text: str) -> Path:
-    """Write ``text`` beside ``path`` as a temporary file (fsynced) and return its name; a file-system error
-    (full, read-only, not a folder) is a :class:`ResultsError` naming ``path``, with nothing left behind."""
-    tmp = _temporary(path)
+@contextlib.contextmanager
+def _atomic(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """A file that appears at ``path`` complete or not at all: written to a temporary file, fsynced and
+    renamed; whatever stops the writing (an error, an interrupt) removes the temporary file, and a
+    file-system error (full, read-only, not a folder) is a :class:`ResultsError` naming ``path``."""
+    tmp = _tmp(path)
     try:
-        with open(tmp, "w", newline="", encoding="utf-8") as f:
-            f.write(text)
+        with open(tmp, mode, newline=None if "b" in mode else "", encoding=None if "b" in mode else "utf-8") as f:
+            yield f
             f.flush()
             os.fsync(f.fileno())
+        os.replace(tmp, path)
     except BaseException as e:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -75,31 +92,34 @@ def write_temporary(path: Path, text: str) -> Path:
             raise ResultsError(f"{path}: cannot write ({e.strerror or e}); the previous {path.name}, if any, is "
                                "left as it was") from None
         raise
-    return tmp
-
-
-def replace_from(tmp: Path, path: Path) -> None:
-    """Move a temporary file written by :func:`write_temporary` into place (atomic)."""
-    try:
-        os.replace(tmp, path)
-    except OSError as e:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-        raise ResultsError(f"{path}: cannot replace it ({e.strerror or e}); the previous {path.name}, if any, is "
-                           "left as it was") from None
 
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file, fsync and rename (readers never see half); on a
     file-system error (disk full, read-only) the previous file stays as it was and the temporary is removed."""
-    replace_from(write_temporary(path, text), path)
+    with _atomic(path) as f:
+        f.write(text)
+
+
+@dataclass
+class Exported:
+    """What an export wrote: the number of rows, failure rows and records, the files, and (when asked
+    for) the rows and the records' JSON texts themselves."""
+
+    rows: int = 0
+    failures: int = 0
+    records: int = 0
+    files: list[Path] = field(default_factory=list)
+    row_list: list[dict[str, Any]] | None = None
+    texts: list[str] | None = None
 
 
 #: what a results folder of ``sensorsched run`` records about itself, in store.sqlite and spec.resolved.yaml
 MARKER = "sensorsched results"
 #: files a results folder may hold besides its temporaries
 _OWN = {"store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal", "results.csv",
-        "trials.jsonl", "spec.resolved.yaml", "errors.log", "results.parquet", "report", "export"}
+        "trials.jsonl", "trials.jsonl.gz", "spec.resolved.yaml", "errors.log", "results.parquet", "report",
+        "export"}
 _STALE = re.compile(r"^\.(?P<name>.+)\.tmp(?P<pid>\d+)$")
 
 
@@ -269,11 +289,28 @@ class ResultStore:
         self.digest = digest
 
     def done(self) -> set[tuple[int, int]]:
-        """Every stored (sweep index, trial)."""
+        """Every stored (sweep index, trial); :meth:`missing` plans a large run without holding them."""
         try:
             return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
         except sqlite3.DatabaseError as e:
             raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
+
+    def count(self, points: int | None = None, trials: int | None = None) -> int:
+        """How many trials are stored with sweep index < ``points`` and trial < ``trials`` (None: any)."""
+        where, args = _extent(points, trials)
+        return int(self.db.execute(f"SELECT COUNT(*) FROM trials{where}", args).fetchone()[0])
+
+    def missing(self, points: int, trials: int) -> Iterator[tuple[int, int]]:
+        """The (sweep index, trial) pairs below ``points`` x ``trials`` that are not stored, in order,
+        read from the store a window of trials at a time (memory does not grow with the trial count)."""
+        for s in range(points):
+            for lo in range(0, trials, _WINDOW):
+                hi = min(trials, lo + _WINDOW)
+                have = {t for (t,) in self.db.execute(
+                    "SELECT trial FROM trials WHERE sweep_index=? AND trial>=? AND trial<?", (s, lo, hi))}
+                for t in range(lo, hi):
+                    if t not in have:
+                        yield s, t
 
     def add(self, sweep_index: int, trial: int, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
         """Commit one finished trial (idempotent)."""
@@ -281,12 +318,21 @@ class ResultStore:
 
     def add_many(self, items: list[tuple[int, int, list[dict[str, Any]], dict[str, Any]]]) -> None:
         """Commit finished trials in one transaction: all of them are stored, or none."""
-        self.add_encoded([(s, t, json.dumps(rows), encode(rec)) for s, t, rows, rec in items])
+        self.add_encoded([(s, t, json.dumps(rows), pack(encode(rec))) for s, t, rows, rec in items])
 
-    def add_encoded(self, items: Sequence[tuple[int, int, str, str]]) -> None:
-        """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record JSON)."""
+    def add_encoded(self, items: Sequence[tuple[int, int, str, str | bytes]]) -> None:
+        """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record), the record
+        packed by :func:`sensorsched.record.pack` (or its JSON text; empty: the trial has no record)."""
         with self._writing("store finished trials"):
             self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
+
+    def iter_trials(self, points: int | None = None,
+                    trials: int | None = None) -> Iterator[tuple[int, int, str, str | bytes]]:
+        """(sweep index, trial, rows JSON, stored record) in (sweep index, trial) order, streamed (a cursor:
+        nothing is left to clean up when its reader stops early)."""
+        where, args = _extent(points, trials)
+        return self.db.execute(
+            f"SELECT sweep_index, trial, rows, record FROM trials{where} ORDER BY sweep_index, trial", args)
 
     def _remove_damaged(self, damaged: list[tuple[int, int, str]]) -> None:
         """Remove stored trials that do not read back and raise :class:`DamagedTrials` (nothing exported)."""
@@ -314,55 +360,124 @@ class ResultStore:
         """All rows and records, in (sweep index, trial) order (a trial without a scenario has no record)."""
         rows: list[dict[str, Any]] = []
         records: list[dict[str, Any]] = []
-        for r, rec in self.db.execute("SELECT rows, record FROM trials ORDER BY sweep_index, trial"):
+        for _, _, r, rec in self.iter_trials():
             rows.extend(json.loads(r))
             if rec:
-                records.append(json.loads(rec))
+                records.append(json.loads(unpack(rec)))
         return rows, records
 
     def close(self) -> None:
         self.db.close()
 
-    def export(self, columns: Sequence[str] | None = None,
-               keep: set[tuple[int, int]] | None = None) -> tuple[list[dict[str, Any]], list[str]]:
-        """Write results.csv and trials.jsonl atomically; returns the rows and the records' JSON texts.
+    def export(self, columns: Sequence[str] | None = None, *, points: int | None = None,
+               trials: int | None = None, records: str = "jsonl", collect: bool = True,
+               observe: Callable[[dict[str, Any]], None] | None = None) -> Exported:
+        """Write results.csv and the records (``records``: trials.jsonl, trials.jsonl.gz or only the store)
+        atomically, streaming from the store in two passes (the columns, then the files).
 
-        ``keep``: the (sweep index, trial) pairs to export (default all stored); a run of fewer trials
-        than the store holds exports only its own. Everything is read and checked before either file is
-        replaced, and both are written before either replaces its predecessor: a damaged stored trial or
-        a file-system error leaves the previous results.csv and trials.jsonl as they were.
+        ``points`` and ``trials``: export the sweep points below ``points`` and the trials below
+        ``trials`` (default all stored); a run of fewer trials than the store holds exports only its own.
+        Every trial is read back before it is written: a damaged one is removed from the store and
+        nothing is written (:class:`DamagedTrials`), and a file-system error is one line; the previous
+        files stay as they were either way.
+        ``collect``: also return the rows and the records' texts (small runs; a large one reads them from
+        the directory instead); ``observe`` is called with every row. The other form of the records,
+        left by an earlier export, is removed.
         """
-        rows: list[dict[str, Any]] = []
-        texts: list[str] = []
+        if records not in RECORDS:
+            raise ResultsError(f"records: unknown form {records!r} ({', '.join(RECORDS)})")
+        cols = list(columns) if columns else _columns(r for _, _, r, _ in self.iter_trials(points, trials))
+        out = Exported(row_list=[] if collect else None, texts=[] if collect else None)
+        name = RECORD_FILES.get(records)
         damaged: list[tuple[int, int, str]] = []
-        query = "SELECT sweep_index, trial, rows, record FROM trials ORDER BY sweep_index, trial"
         try:
-            for s, t, r, rec in self.db.execute(query):
-                if keep is not None and (s, t) not in keep:
-                    continue
-                why = _damage(r, rec)
-                if why is not None:
-                    damaged.append((s, t, why))
-                    continue
-                rows.extend(json.loads(r))
-                if rec:  # a trial whose scenario could not be built has a failure row and no record
-                    texts.append(rec)
+            with contextlib.ExitStack() as stack:
+                csv_file = stack.enter_context(_atomic(self.dir / "results.csv"))
+                rec_file = stack.enter_context(_atomic(self.dir / name, "wb")) if name else None
+                w = csv.writer(csv_file, lineterminator="\n")
+                w.writerow(cols)
+                for s, t, r, rec in self.iter_trials(points, trials):
+                    # every trial is read back before it is written; after a damaged one nothing more is
+                    # written, but the others are still read, to name every damaged one
+                    text = None
+                    try:
+                        rows = json.loads(r)
+                        if not isinstance(rows, list):
+                            raise ValueError("its rows are not a list")
+                        if rec and (out.texts is not None or records == "jsonl"):
+                            text = unpack(rec)
+                            if not isinstance(orjson.loads(text), dict):
+                                raise ValueError("its record is not a JSON object")
+                    except (ValueError, TypeError, OSError, EOFError, zlib.error) as e:
+                        damaged.append((s, t, f"not valid JSON: {e}"))
+                        continue
+                    if damaged:
+                        continue
+                    for row in rows:
+                        w.writerow([format_cell(row.get(c)) for c in cols])
+                        out.failures += bool(row.get("error"))
+                        if observe is not None:
+                            observe(row)
+                    out.rows += len(rows)
+                    if out.row_list is not None:
+                        out.row_list.extend(rows)
+                    if not rec:  # a trial whose scenario could not be built has a failure row and no record
+                        continue
+                    out.records += 1
+                    if out.texts is not None:
+                        out.texts.append(text)  # type: ignore[arg-type]
+                    if rec_file is not None:
+                        # the stored text is the record's JSON as committed: written as it is, not encoded again
+                        rec_file.write((f"{text}\n").encode() if records == "jsonl" else
+                                       rec if isinstance(rec, bytes) else pack(rec))
+                if damaged:
+                    raise _Damaged
+        except _Damaged:
+            self._remove_damaged(damaged)
         except sqlite3.DatabaseError as e:
             raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
-        if damaged:
-            self._remove_damaged(damaged)
-        csv_path, jsonl_path = self.dir / "results.csv", self.dir / "trials.jsonl"
-        csv_tmp = write_temporary(csv_path, rows_to_csv(rows, columns))
+        out.files = [self.dir / "results.csv"] + ([self.dir / name] if name else [])
+        for form, other in RECORD_FILES.items():
+            if form != records:
+                with contextlib.suppress(FileNotFoundError):
+                    (self.dir / other).unlink()
+        with self._writing("note what the export holds"):  # for readers of records kept only here
+            self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                                [("export_points", "" if points is None else str(points)),
+                                 ("export_trials", "" if trials is None else str(trials)),
+                                 ("export_records", records)])
+        return out
+
+
+def _extent(points: int | None, trials: int | None) -> tuple[str, tuple[int, ...]]:
+    conds, args = [], []
+    if points is not None:
+        conds.append("sweep_index < ?")
+        args.append(points)
+    if trials is not None:
+        conds.append("trial < ?")
+        args.append(trials)
+    return (" WHERE " + " AND ".join(conds) if conds else ""), tuple(args)
+
+
+def _columns(rows_texts: Iterable[str]) -> list[str]:
+    """:func:`all_columns` of the rows of every trial, read one trial at a time."""
+    extra: dict[str, None] = {}
+    known = set(COLUMNS)
+    for text in rows_texts:
         try:
-            # the stored text is the record's JSON as committed: written as it is, not encoded again
-            jsonl_tmp = write_temporary(jsonl_path, "".join(t + "\n" for t in texts))
-        except BaseException:
-            with contextlib.suppress(OSError):
-                csv_tmp.unlink()
-            raise
-        replace_from(csv_tmp, csv_path)
-        replace_from(jsonl_tmp, jsonl_path)
-        return rows, texts
+            rows = json.loads(text)
+        except (ValueError, TypeError):  # a damaged trial: the export names it
+            continue
+        for r in rows if isinstance(rows, list) else ():
+            for k in r:
+                if k not in known and k not in extra:
+                    extra[k] = None
+    return COLUMNS + list(extra)
+
+
+class _Damaged(Exception):
+    """Stops an export (its files are not written) once every trial was read: some are damaged."""
 
 
 class DamagedTrials(ResultsError):
@@ -372,19 +487,6 @@ class DamagedTrials(ResultsError):
     def __init__(self, message: str, removed: list[tuple[int, int]]):
         super().__init__(message)
         self.removed = removed
-
-
-def _damage(rows: Any, record: Any) -> str | None:
-    """Why a stored trial does not read back, or None: its rows must be a JSON list (written by
-    :func:`json.dumps`, so possibly with Infinity and NaN) and its record empty or a JSON object."""
-    try:
-        if not isinstance(json.loads(rows), list):
-            return "its rows are not a list"
-        if record and not isinstance(orjson.loads(record), dict):
-            return "its record is not a JSON object"
-    except (ValueError, TypeError) as e:
-        return f"not valid JSON: {e}"
-    return None
 
 
 def _store_problem(path: Path, e: sqlite3.Error, what: str = "open") -> str:
@@ -443,11 +545,27 @@ def rows_to_csv(rows: list[dict[str, Any]], columns: Sequence[str] | None = None
     return buf.getvalue()
 
 
+def export_extent(con: sqlite3.Connection) -> tuple[int | None, int | None]:
+    """The (sweep points, trials) the last export of a store held (None: every stored one)."""
+    meta = dict(con.execute("SELECT key, value FROM meta WHERE key IN ('export_points', 'export_trials')"))
+    return (int(meta["export_points"]) if meta.get("export_points") else None,
+            int(meta["export_trials"]) if meta.get("export_trials") else None)
+
+
+#: rows per Parquet row group (and per batch held in memory while writing)
+PARQUET_BATCH = 65_536
+_FLOAT_COLUMNS = ("initial_position", "value", "bound", "cycle_time")
+
+
 def write_parquet(directory: str | os.PathLike[str]) -> Path:
-    """Write ``DIR/results.parquet``: the rows of results.csv (all columns, typed) from ``DIR/store.sqlite``.
+    """Write ``DIR/results.parquet``: the rows of results.csv (all columns, typed) from ``DIR/store.sqlite``,
+    streamed in row groups of :data:`PARQUET_BATCH` rows.
 
     Atomic like the other exports. Raises :class:`ResultsError` when the store is missing or pyarrow is
-    not installed (``pip install sensorsched[parquet]``).
+    not installed (``pip install sensorsched[parquet]``). Column types: text for ``sweep``, ``scheduler``
+    and the other names, int64 ``trial``, float64 ``initial_position``, ``value``, ``bound`` and
+    ``cycle_time`` (null where results.csv has an empty cell); an added column is boolean, int64 or
+    float64 when all its values are, else text.
     """
     d = Path(directory)
     db = d / "store.sqlite"
@@ -458,16 +576,57 @@ def write_parquet(directory: str | os.PathLike[str]) -> Path:
         import pyarrow.parquet as pq
     except ImportError:
         raise ResultsError("export --parquet: needs pyarrow ('pip install sensorsched[parquet]')") from None
-    with _read_only(db, timeout=30) as con:
-        rows = [r for (text,) in con.execute("SELECT rows FROM trials ORDER BY sweep_index, trial")
-                for r in json.loads(text)]
-    cols = all_columns(rows)
-    table = pa.table({c: [r.get(c) for r in rows] for c in cols})
     path = d / "results.parquet"
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    with _read_only(db, timeout=30) as con:
+        where, args = _extent(*export_extent(con))
+        query = f"SELECT rows FROM trials{where} ORDER BY sweep_index, trial"
+        kinds: dict[str, set[type]] = {}
+        for (text,) in con.execute(query, args):
+            for r in json.loads(text):
+                for k, v in r.items():
+                    kinds.setdefault(k, set())
+                    if v is not None:
+                        kinds[k].add(type(v))
+        cols = COLUMNS + [k for k in kinds if k not in COLUMNS]
+        schema = pa.schema([(c, _arrow_type(pa, c, kinds.get(c, set()))) for c in cols])
+        as_text = {c for c in cols if schema.field(c).type == pa.string()}
+
+        def batch(rows: list[dict[str, Any]]) -> Any:
+            data = {c: [(None if r.get(c) is None else str(r[c])) if c in as_text else r.get(c) for r in rows]
+                    for c in cols}
+            return pa.RecordBatch.from_pydict(data, schema=schema)
+
+        with _atomic(path, "wb") as f:
+            writer = pq.ParquetWriter(f, schema)
+            try:
+                pending: list[dict[str, Any]] = []
+                wrote = False
+                for (text,) in con.execute(query, args):
+                    pending.extend(json.loads(text))
+                    if len(pending) >= PARQUET_BATCH:
+                        writer.write_batch(batch(pending))
+                        pending, wrote = [], True
+                if pending or not wrote:
+                    writer.write_batch(batch(pending))
+            finally:
+                writer.close()
     return path
+
+
+def _arrow_type(pa: Any, column: str, kinds: set[type]) -> Any:
+    if column == "trial":
+        return pa.int64()
+    if column in _FLOAT_COLUMNS:
+        return pa.float64()
+    if column in COLUMNS:
+        return pa.string()
+    if kinds == {bool}:
+        return pa.bool_()
+    if kinds == {int}:
+        return pa.int64()
+    if kinds and kinds <= {int, float}:
+        return pa.float64()
+    return pa.string()
 
 
 def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:

@@ -21,7 +21,7 @@ from ..errors import PluginError, ResultsError
 from ..evaluate import sample_instants, simulate_runs
 from ..evaluation import Case
 from ..interfaces import Objective
-from ..record import TrialRecord, parse_record
+from ..record import TrialRecord, parse_record, record_texts
 from ..trajectory import Trajectory
 from .boundary import bound_broken
 from .registry import get_registry
@@ -118,21 +118,14 @@ def _expected_failure(row: dict[str, Any], rec: TrialRecord | None) -> bool:
                for f in rec.failures)
 
 
-def _read_records(path: Path) -> list[tuple[int, TrialRecord]]:
-    """(line number, record) of every record of ``trials.jsonl``; a line that is not a record is a
-    :class:`ResultsError` naming it."""
-    try:
-        f = open(path, encoding="utf-8")
-    except OSError as e:
-        raise ResultsError(f"{path}: cannot read ({e.strerror or e})") from None
+def _read_records(directory: Path) -> list[tuple[int, TrialRecord]]:
+    """(line number, record) of every record of the directory (trials.jsonl, trials.jsonl.gz or the store:
+    :func:`~sensorsched.record.record_texts`); a line that is not a record is a :class:`ResultsError`
+    naming it. For records kept only in the store the number is the record's position."""
     out = []
-    with f:
-        try:
-            for n, line in enumerate(f, 1):
-                if line.strip():
-                    out.append((n, parse_record(line, f"{path}:{n}")))
-        except UnicodeDecodeError as e:
-            raise ResultsError(f"{path}: not UTF-8 text ({e.reason})") from None
+    for k, (where, text) in enumerate(record_texts(directory), 1):
+        line = where.rsplit(":", 1)[-1]
+        out.append((int(line) if line.isdigit() else k, parse_record(text, where)))
     return out
 
 
@@ -166,7 +159,7 @@ def verify_directory(directory: str | Path, *,
     bad: list[Mismatch | RecordIssue | RowIssue] = []
     by_trial: dict[tuple, TrialRecord] = {}
     line_of: dict[tuple, int] = {}
-    for line, one in _read_records(d / "trials.jsonl"):
+    for line, one in _read_records(d):
         trial = (one.sweep, one.trial)
         if trial in by_trial:
             differs = "" if one == by_trial[trial] else " with other contents (which of the two the rows came " \
