@@ -22,11 +22,12 @@ from ..errors import SensorschedError
 from ..record import TrialRecord, parse_record, read_records, record_texts
 from .executors import WorkerDied, WorkerPool
 from .interrupt import Interrupted, signal_name, stop_on_signals
+from .limits import check_workers
 from .registry import get_registry
 from .resolve import Experiment, resolve
-from .results import ResultStore
+from .results import DamagedTrials, ResultStore
 from .spec import Spec, load_spec
-from .trial import Failure, TrialFailure, TrialOutput, experiment_payload, run_chunk
+from .trial import Failure, TrialFailure, TrialOutput, bound_notes, experiment_payload, run_chunk
 
 __all__ = ["run", "Results", "run_file", "default_out", "ERRORS_LOG", "Interrupted", "stop_on_signals"]
 
@@ -336,7 +337,16 @@ def default_out(name: str, root: str | os.PathLike[str] = "runs") -> Path:
     return out
 
 
+def _at(source: str, label: str, trial: int, message: str) -> str:
+    """``SOURCE: sweep S trial T: message``; a plugin failure's message names its sweep and trial itself."""
+    if message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in message:
+        return f"{source}: {message}"
+    return f"{source}: sweep {label!r} trial {trial}: {message}"
+
+
 def _failure_line(source: str, label: str, trial: int, f: Failure) -> str:
+    if f.message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in f.message:
+        return f"{source}: {f.message}"
     who = f" scheduler {f.scheduler!r}" if f.scheduler else ""
     planned = f" (planned for {f.plan_objective})" if f.plan_objective else ""
     ev = f" evaluator {f.evaluator!r}" if f.evaluator else ""
@@ -403,6 +413,8 @@ def _run(spec: Spec | Experiment, *, out: str | os.PathLike[str] | None, executo
     source = experiment.source
     spec_json = spec.model_dump(mode="json")
     digest = spec.store_digest()
+    n_workers = workers or spec.workers or os.cpu_count() or 1
+    check_workers(n_workers, "workers")  # before anything is written
     out = Path(out) if out is not None else default_out(spec.name)
     store = ResultStore(out, digest, spec.name)
     try:
@@ -431,7 +443,8 @@ def _interrupted(e: Interrupted, store: ResultStore, experiment: Experiment, out
 
 def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor: str | None, workers: int | None,
              progress: bool | None, source: str, on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None,
-             dask_address: str | None, records: str, parquet: bool, lazy: bool | None, registry: Any) -> Results:
+             dask_address: str | None, records: str, parquet: bool, lazy: bool | None, registry: Any,
+             retry: bool = True) -> Results:
     spec = experiment.spec
     n_points, n_trials = len(experiment.points), spec.trials
     total = n_points * n_trials
@@ -468,8 +481,8 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
 
             client = dask_client(dask_address or spec.dask_address, n_workers)
             stream = dask_stream(client, experiment_payload(experiment), chunks, 2 * n_workers + 2, futures)
-        hook = registry.pm.hook.sensorsched_trial_done
-        observed = on_trial is not None or bool(hook.get_hookimpls())
+        hook = registry.trial_observer(lambda text: log.warning("warning: %s", text))
+        observed = on_trial is not None or bool(registry.pm.hook.sensorsched_trial_done.get_hookimpls())
         for chunk in stream:
             finished = []
             failure: SensorschedError | None = None
@@ -478,7 +491,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
                 if isinstance(output, TrialFailure):
                     if failure is None:
                         err = output.error()
-                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.message}")
+                        failure = type(err)(_at(source, labels[s], t, output.message))
                     continue
                 assert isinstance(output, TrialOutput)
                 lines = [(_failure_line(source, labels[s], t, f), f) for f in output.failures]
@@ -486,7 +499,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
                 if stop and output.failures:
                     if failure is None:
                         err = output.failures[0].error()
-                        failure = type(err)(f"{source}: sweep {labels[s]!r} trial {t}: {output.failures[0].message}")
+                        failure = type(err)(_at(source, labels[s], t, output.failures[0].message))
                     continue
                 for line, f in lines:
                     first_failure = first_failure or (f, line)
@@ -538,13 +551,29 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     if lazy is None:
         lazy = total > LAZY_ABOVE
     notes = _WindowNotes(spec)
+    broken: list[dict[str, Any]] = []  # rows of schedules whose claimed bound is below their steady state
+
+    def observe(r: dict[str, Any]) -> None:
+        notes(r)
+        if r.get("bound_exceeded"):
+            broken.append(r)
+
     log.info("exporting: results.csv and the records (%s) of %d trials", records, total)
-    exported = store.export(points=n_points, trials=n_trials, records=records, collect=not lazy, observe=notes)
+    try:
+        exported = store.export(points=n_points, trials=n_trials, records=records, collect=not lazy,
+                                observe=observe)
+    except DamagedTrials as e:  # removed from the store: computed again, once, then exported
+        if not retry:
+            raise
+        log.warning("warning: %s", str(e).split("; they are removed", 1)[0] + "; they are computed again")
+        return _execute(experiment, store, out, executor=executor, workers=workers, progress=progress,
+                        source=source, on_trial=on_trial, dask_address=dask_address, records=records,
+                        parquet=parquet, lazy=lazy, registry=registry, retry=False)
     if parquet:
         from .results import write_parquet
 
         write_parquet(out)
-    texts = notes.notes()
+    texts = notes.notes() + bound_notes(broken)
     for note in texts:
         warnings.warn(note, stacklevel=4)
     if lazy:

@@ -29,17 +29,22 @@ import io
 import json
 import math
 import os
+import re
 import sqlite3
+import zlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
-from ..errors import ResultsError
+import orjson
+
+from ..errors import ResultsError, SensorschedError
 from ..record import RECORD_FILES, encode, pack, unpack
 
-__all__ = ["COLUMNS", "ResultStore", "stored_trials", "write_atomic", "format_cell", "Exported", "RECORDS",
-           "read_results_csv", "write_parquet", "export_extent"]
+__all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "format_cell",
+           "Exported", "RECORDS", "check_out_directory", "clean_temporaries", "read_results_csv", "read_resolved",
+           "write_parquet", "export_extent"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -71,22 +76,27 @@ def _tmp(path: Path) -> Path:
 @contextlib.contextmanager
 def _atomic(path: Path, mode: str = "w") -> Iterator[IO[Any]]:
     """A file that appears at ``path`` complete or not at all: written to a temporary file, fsynced and
-    renamed; whatever stops the writing (an error, an interrupt) removes the temporary file."""
+    renamed; whatever stops the writing (an error, an interrupt) removes the temporary file, and a
+    file-system error (full, read-only, not a folder) is a :class:`ResultsError` naming ``path``."""
     tmp = _tmp(path)
     try:
-        with open(tmp, mode, newline=None if "b" in mode else "") as f:
+        with open(tmp, mode, newline=None if "b" in mode else "", encoding=None if "b" in mode else "utf-8") as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             tmp.unlink()
+        if isinstance(e, OSError):
+            raise ResultsError(f"{path}: cannot write ({e.strerror or e}); the previous {path.name}, if any, is "
+                               "left as it was") from None
         raise
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file, fsync and rename (readers never see half)."""
+    """Write ``text`` to ``path`` through a temporary file, fsync and rename (readers never see half); on a
+    file-system error (disk full, read-only) the previous file stays as it was and the temporary is removed."""
     with _atomic(path) as f:
         f.write(text)
 
@@ -104,12 +114,152 @@ class Exported:
     texts: list[str] | None = None
 
 
+#: what a results folder of ``sensorsched run`` records about itself, in store.sqlite and spec.resolved.yaml
+MARKER = "sensorsched results"
+#: files a results folder may hold besides its temporaries
+_OWN = {"store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal", "results.csv",
+        "trials.jsonl", "trials.jsonl.gz", "spec.resolved.yaml", "errors.log", "results.parquet", "report",
+        "export"}
+_STALE = re.compile(r"^\.(?P<name>.+)\.tmp(?P<pid>\d+)$")
+
+
+def clean_temporaries(directory: Path) -> list[Path]:
+    """Remove the temporary files (``.NAME.tmpPID``) an interrupted writer left in ``directory``: those of
+    processes that no longer run. Returns the files removed."""
+    out: list[Path] = []
+    try:
+        entries = list(directory.iterdir())
+    except OSError:
+        return out
+    for f in entries:
+        m = _STALE.match(f.name)
+        if m is None or not f.is_file():
+            continue
+        pid = int(m["pid"])
+        if pid != os.getpid() and _alive(pid):
+            continue
+        with contextlib.suppress(OSError):
+            f.unlink()
+            out.append(f)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True
+
+
+def read_resolved(directory: str | os.PathLike[str]) -> dict[str, Any]:
+    """``DIR/spec.resolved.yaml`` as written by a run ({} when there is none); a file that is not such a
+    document (not UTF-8, not YAML, not a mapping) is a :class:`ResultsError` naming it."""
+    f = Path(directory) / "spec.resolved.yaml"
+    if not f.exists():
+        return {}
+    from .loader import decode, load_yaml
+
+    try:
+        doc = load_yaml(decode(f.read_bytes(), str(f)), str(f))
+    except OSError as e:
+        raise ResultsError(f"{f}: cannot read ({e.strerror or e})") from None
+    except SensorschedError as e:
+        raise ResultsError(f"{e} (a damaged spec.resolved.yaml?)") from None
+    if not isinstance(doc, dict):
+        raise ResultsError(f"{f}: holds no resolved spec (a damaged file?)")
+    return doc
+
+
+def _resolved_digest(directory: Path) -> tuple[bool, str | None]:
+    """(whether ``DIR/spec.resolved.yaml`` is one this package wrote, the digest it records)."""
+    try:
+        doc = read_resolved(directory)
+    except ResultsError:
+        return False, None
+    if not isinstance(doc.get("spec"), dict) or "digest" not in doc:
+        return False, None
+    return doc.get("kind", MARKER) == MARKER, str(doc["digest"])
+
+
+def _store_digest(db: Path) -> tuple[bool, str | None]:
+    """(whether ``db`` is a results store, the digest it records), read-only."""
+    try:
+        with _read_only(db, timeout=5) as con:
+            rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
+    except sqlite3.Error:
+        return False, None
+    if "digest" not in rows or rows.get("kind", MARKER) != MARKER:
+        return False, None
+    return True, str(rows["digest"])
+
+
+_STORE_FILES = {"store.sqlite", "store.sqlite-wal", "store.sqlite-shm", "store.sqlite-journal"}
+
+
+def _empty_store(db: Path) -> bool:
+    """Whether ``db`` is missing, of 0 bytes, or an SQLite database without a single table."""
+    if not db.is_file() or db.stat().st_size == 0:
+        return True
+    try:
+        with _read_only(db, timeout=5) as con:
+            return con.execute("SELECT count(*) FROM sqlite_master").fetchone()[0] == 0
+    except sqlite3.Error:
+        return False
+
+
+def check_out_directory(directory: Path, digest: str) -> None:
+    """Refuse a folder ``sensorsched run`` must not write into: a file; a folder that is not empty and holds
+    no results of this package (nothing there is ever replaced); a results folder of another spec, by its
+    store or, when the store was deleted, by its ``spec.resolved.yaml``. An empty or new folder is fine."""
+    d = directory
+    if d.exists() and not d.is_dir():
+        raise ResultsError(f"{d}: is a file, not a folder; choose another --out folder")
+    if not d.exists():
+        return
+    try:
+        entries = sorted(p.name for p in d.iterdir() if not _STALE.match(p.name))
+    except OSError as e:
+        raise ResultsError(f"{d}: cannot read the folder ({e.strerror or e})") from None
+    if not entries:
+        return
+    db = d / "store.sqlite"
+    ours_db, db_digest = _store_digest(db) if db.is_file() else (False, None)
+    ours_spec, spec_digest = _resolved_digest(d)
+    if not (ours_db or ours_spec) and set(entries) <= _STORE_FILES and _empty_store(db):
+        return  # a run stopped before it set its store up: nothing to lose, it starts again
+    if not (ours_db or ours_spec):
+        others = [e for e in entries if e not in _STORE_FILES] if db.exists() else entries
+        shown = ", ".join(others[:3]) + (f" and {len(others) - 3} more" if len(others) > 3 else "")
+        what = ("a store.sqlite that is not a results store" + (", and " if others else "")) if db.exists() else ""
+        raise ResultsError(f"{d}: is not empty and is not a sensorsched results folder (it holds {what}{shown}); "
+                           "choose an empty or new --out folder")
+    if not db.exists() and spec_digest is not None and spec_digest != digest:
+        raise ResultsError(f"{d}: holds results of a different spec (spec.resolved.yaml records digest {spec_digest}, "
+                           f"this spec {digest}; its store.sqlite is gone); choose another --out directory or "
+                           "delete it")
+    strangers = [e for e in entries if e not in _OWN]
+    if strangers and not ours_db:
+        raise ResultsError(f"{d}: holds files a results folder does not ({', '.join(strangers[:3])}); choose an "
+                           "empty or new --out folder")
+
+
 class ResultStore:
-    """SQLite store of finished trials in ``DIR/store.sqlite``, keyed by (sweep index, trial)."""
+    """SQLite store of finished trials in ``DIR/store.sqlite``, keyed by (sweep index, trial).
+
+    Opening it checks the folder first (:func:`check_out_directory`) and removes the temporaries of
+    interrupted exports; the store records :data:`MARKER` and the spec's digest in its ``meta`` table."""
 
     def __init__(self, directory: str | os.PathLike[str], digest: str, spec_name: str = ""):
         self.dir = Path(directory)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        check_out_directory(self.dir, digest)
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ResultsError(f"{self.dir}: cannot create the results folder ({e.strerror or e})") from None
+        clean_temporaries(self.dir)
         self.path = self.dir / "store.sqlite"
         try:
             self.db = sqlite3.connect(self.path, timeout=30)
@@ -125,11 +275,12 @@ class ResultStore:
             self.db.commit()
             row = self.db.execute("SELECT value FROM meta WHERE key='digest'").fetchone()
         except sqlite3.DatabaseError as e:
-            raise ResultsError(f"{self.path}: not a usable results store ({e})") from None
+            raise ResultsError(_store_problem(self.path, e)) from None
         if row is None:
-            with self.db:
+            with self._writing("set up"):
                 self.db.execute("INSERT INTO meta VALUES ('digest', ?)", (digest,))
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES ('name', ?)", (spec_name,))
+                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('kind', ?)", (MARKER,))
         elif row[0] != digest:
             raise ResultsError(
                 f"{self.dir}: holds results of a different spec (digest {row[0]}, this spec {digest}); "
@@ -139,7 +290,10 @@ class ResultStore:
 
     def done(self) -> set[tuple[int, int]]:
         """Every stored (sweep index, trial); :meth:`missing` plans a large run without holding them."""
-        return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
+        try:
+            return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
 
     def count(self, points: int | None = None, trials: int | None = None) -> int:
         """How many trials are stored with sweep index < ``points`` and trial < ``trials`` (None: any)."""
@@ -169,7 +323,7 @@ class ResultStore:
     def add_encoded(self, items: Sequence[tuple[int, int, str, str | bytes]]) -> None:
         """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record), the record
         packed by :func:`sensorsched.record.pack` (or its JSON text; empty: the trial has no record)."""
-        with self.db:
+        with self._writing("store finished trials"):
             self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
 
     def iter_trials(self, points: int | None = None,
@@ -179,6 +333,28 @@ class ResultStore:
         where, args = _extent(points, trials)
         return self.db.execute(
             f"SELECT sweep_index, trial, rows, record FROM trials{where} ORDER BY sweep_index, trial", args)
+
+    def _remove_damaged(self, damaged: list[tuple[int, int, str]]) -> None:
+        """Remove stored trials that do not read back and raise :class:`DamagedTrials` (nothing exported)."""
+        with self._writing("remove the damaged trials"):
+            self.db.executemany("DELETE FROM trials WHERE sweep_index = ? AND trial = ?",
+                                [(s, t) for s, t, _ in damaged])
+        s, t, why = damaged[0]
+        raise DamagedTrials(f"{self.path}: {len(damaged)} stored trial(s) are damaged (first: sweep point {s} trial "
+                            f"{t}, {why}); they are removed from the store and nothing was exported: results.csv and "
+                            "trials.jsonl are left as they were; run the same command again to compute them anew",
+                            [(s, t) for s, t, _ in damaged])
+
+    @contextlib.contextmanager
+    def _writing(self, what: str) -> Iterator[None]:
+        """One transaction; a file-system or database error (full, read-only, damaged) is one line, and
+        every trial committed before stays stored."""
+        try:
+            with self.db:
+                yield
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(f"{_store_problem(self.path, e, what)}; the trials stored before are kept: fix "
+                               "that and run the same command again to resume") from None
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
         """All rows and records, in (sweep index, trial) order (a trial without a scenario has no record)."""
@@ -201,6 +377,9 @@ class ResultStore:
 
         ``points`` and ``trials``: export the sweep points below ``points`` and the trials below
         ``trials`` (default all stored); a run of fewer trials than the store holds exports only its own.
+        Every trial is read back before it is written: a damaged one is removed from the store and
+        nothing is written (:class:`DamagedTrials`), and a file-system error is one line; the previous
+        files stay as they were either way.
         ``collect``: also return the rows and the records' texts (small runs; a large one reads them from
         the directory instead); ``observe`` is called with every row. The other form of the records,
         left by an earlier export, is removed.
@@ -210,38 +389,59 @@ class ResultStore:
         cols = list(columns) if columns else _columns(r for _, _, r, _ in self.iter_trials(points, trials))
         out = Exported(row_list=[] if collect else None, texts=[] if collect else None)
         name = RECORD_FILES.get(records)
-        with contextlib.ExitStack() as stack:
-            csv_file = stack.enter_context(_atomic(self.dir / "results.csv"))
-            rec_file = stack.enter_context(_atomic(self.dir / name, "wb")) if name else None
-            w = csv.writer(csv_file, lineterminator="\n")
-            w.writerow(cols)
-            for _, _, r, rec in self.iter_trials(points, trials):
-                rows = json.loads(r)
-                for row in rows:
-                    w.writerow([format_cell(row.get(c)) for c in cols])
-                    out.failures += bool(row.get("error"))
-                    if observe is not None:
-                        observe(row)
-                out.rows += len(rows)
-                if out.row_list is not None:
-                    out.row_list.extend(rows)
-                if not rec:  # a trial whose scenario could not be built has a failure row and no record
-                    continue
-                out.records += 1
-                if out.texts is not None or records == "jsonl":
-                    text = unpack(rec)
+        damaged: list[tuple[int, int, str]] = []
+        try:
+            with contextlib.ExitStack() as stack:
+                csv_file = stack.enter_context(_atomic(self.dir / "results.csv"))
+                rec_file = stack.enter_context(_atomic(self.dir / name, "wb")) if name else None
+                w = csv.writer(csv_file, lineterminator="\n")
+                w.writerow(cols)
+                for s, t, r, rec in self.iter_trials(points, trials):
+                    # every trial is read back before it is written; after a damaged one nothing more is
+                    # written, but the others are still read, to name every damaged one
+                    text = None
+                    try:
+                        rows = json.loads(r)
+                        if not isinstance(rows, list):
+                            raise ValueError("its rows are not a list")
+                        if rec and (out.texts is not None or records == "jsonl"):
+                            text = unpack(rec)
+                            if not isinstance(orjson.loads(text), dict):
+                                raise ValueError("its record is not a JSON object")
+                    except (ValueError, TypeError, OSError, EOFError, zlib.error) as e:
+                        damaged.append((s, t, f"not valid JSON: {e}"))
+                        continue
+                    if damaged:
+                        continue
+                    for row in rows:
+                        w.writerow([format_cell(row.get(c)) for c in cols])
+                        out.failures += bool(row.get("error"))
+                        if observe is not None:
+                            observe(row)
+                    out.rows += len(rows)
+                    if out.row_list is not None:
+                        out.row_list.extend(rows)
+                    if not rec:  # a trial whose scenario could not be built has a failure row and no record
+                        continue
+                    out.records += 1
                     if out.texts is not None:
-                        out.texts.append(text)
-                if rec_file is not None:
-                    # the stored text is the record's JSON as committed: written as it is, not encoded again
-                    rec_file.write((text + "\n").encode() if records == "jsonl" else
-                                   rec if isinstance(rec, bytes) else pack(rec))
+                        out.texts.append(text)  # type: ignore[arg-type]
+                    if rec_file is not None:
+                        # the stored text is the record's JSON as committed: written as it is, not encoded again
+                        rec_file.write((f"{text}\n").encode() if records == "jsonl" else
+                                       rec if isinstance(rec, bytes) else pack(rec))
+                if damaged:
+                    raise _Damaged
+        except _Damaged:
+            self._remove_damaged(damaged)
+        except sqlite3.DatabaseError as e:
+            raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
         out.files = [self.dir / "results.csv"] + ([self.dir / name] if name else [])
         for form, other in RECORD_FILES.items():
             if form != records:
                 with contextlib.suppress(FileNotFoundError):
                     (self.dir / other).unlink()
-        with self.db:  # what the export holds, for readers of a directory whose records are only here
+        with self._writing("note what the export holds"):  # for readers of records kept only here
             self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
                                 [("export_points", "" if points is None else str(points)),
                                  ("export_trials", "" if trials is None else str(trials)),
@@ -265,11 +465,43 @@ def _columns(rows_texts: Iterable[str]) -> list[str]:
     extra: dict[str, None] = {}
     known = set(COLUMNS)
     for text in rows_texts:
-        for r in json.loads(text):
+        try:
+            rows = json.loads(text)
+        except (ValueError, TypeError):  # a damaged trial: the export names it
+            continue
+        for r in rows if isinstance(rows, list) else ():
             for k in r:
                 if k not in known and k not in extra:
                     extra[k] = None
     return COLUMNS + list(extra)
+
+
+class _Damaged(Exception):
+    """Stops an export (its files are not written) once every trial was read: some are damaged."""
+
+
+class DamagedTrials(ResultsError):
+    """Stored trials that do not read back (``removed``: their (sweep index, trial)); they were removed
+    from the store, so that a run computes them again, and nothing was exported."""
+
+    def __init__(self, message: str, removed: list[tuple[int, int]]):
+        super().__init__(message)
+        self.removed = removed
+
+
+def _store_problem(path: Path, e: sqlite3.Error, what: str = "open") -> str:
+    """One line for a database error of the store."""
+    text = str(e)
+    if "malformed" in text or "not a database" in text:
+        return (f"{path}: is damaged ({text}); the finished tables beside it are untouched: move the folder "
+                "aside and run into a new one")
+    if "readonly" in text or "read-only" in text:
+        return f"{path}: cannot {what}: the folder is read-only ({text})"
+    if "full" in text:
+        return f"{path}: cannot {what}: the disk is full ({text})"
+    if "unable to open" in text:
+        return f"{path}: cannot {what}: the file cannot be opened ({text}; is the folder writable?)"
+    return f"{path}: cannot {what} ({text})"
 
 
 def stored_trials(directory: str | os.PathLike[str]) -> int:
@@ -398,18 +630,38 @@ def _arrow_type(pa: Any, column: str, kinds: set[type]) -> Any:
 
 
 def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read results.csv back with numbers as floats (``inf`` included) and empty cells as None."""
+    """Read results.csv back with numbers as floats (``inf`` included) and empty cells as None.
+
+    A file that is not such a table (not UTF-8, a header without the columns of :data:`COLUMNS`, a row of
+    another number of cells than the header, a cell of a number column that is not one: a damaged or
+    truncated file) is a :class:`ResultsError` naming the line."""
     out = []
-    with open(path, newline="") as f:
-        for r in csv.DictReader(f):
-            row: dict[str, Any] = dict(r)
-            for k in ("trial",):
-                row[k] = int(row[k])
-            for k in ("initial_position", "value", "bound", "cycle_time"):
-                row[k] = None if row.get(k, "") == "" else float(row[k])
-            if "error" in row and row["error"] == "":
-                row["error"] = None
-            out.append(row)
+    p = Path(path)
+    try:
+        with open(p, newline="", encoding="utf-8") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            lacking = [c for c in COLUMNS if c not in (header or [])]
+            if header is None or lacking:
+                raise ResultsError(f"{p}: is not a results table (its header lacks {', '.join(lacking)}); a "
+                                   "damaged file? `sensorsched run` with the same spec and --out writes it again")
+            for cells in reader:
+                n = reader.line_num
+                if len(cells) != len(header):
+                    raise ResultsError(f"{p}:{n}: has {len(cells)} cells for the header's {len(header)} (a damaged "
+                                       "or truncated file?)")
+                row: dict[str, Any] = dict(zip(header, cells, strict=True))
+                try:
+                    row["trial"] = int(row["trial"])
+                    for k in ("initial_position", "value", "bound", "cycle_time"):
+                        row[k] = None if row.get(k, "") == "" else float(row[k])
+                except ValueError as e:
+                    raise ResultsError(f"{p}:{n}: {e} (a damaged file?)") from None
+                if "error" in row and row["error"] == "":
+                    row["error"] = None
+                out.append(row)
+    except UnicodeDecodeError as e:
+        raise ResultsError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start}): a damaged file?") from None
     for col in (c for c in (out[0] if out else {}) if c not in COLUMNS and c not in _TEXT_COLUMNS):
         cells = [r[col] for r in out]
         if all(c in ("", "true", "false") for c in cells):

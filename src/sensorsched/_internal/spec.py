@@ -13,16 +13,17 @@ import hashlib
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FsPath
 from typing import Any, Literal
 
 import pydantic
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from ..errors import ParameterError, SpecError
+from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, max_workers
+from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_yaml
+from .numbers import check_spec_numbers
 
 __all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
            "parse_value", "sweep_overrides", "first_error", "blame", "override_path"]
@@ -273,6 +274,23 @@ class Spec(_Model):
     #: the ``--set`` overrides applied, by the spec path they set: errors in those values blame ``--set``
     _overrides: dict[str, str] = PrivateAttr(default_factory=dict)
 
+    @field_validator("dask_address")
+    @classmethod
+    def _dask_address(cls, v: str | None) -> str | None:
+        if v is None:
+            return v
+        scheme, sep, rest = v.partition("://")
+        if not sep:
+            scheme, rest = "tcp", v
+        if scheme not in _DASK_SCHEMES:
+            raise ValueError(f"unknown scheme {scheme!r} in {v!r}: a dask scheduler's address is SCHEME://HOST:PORT "
+                             f"with scheme {', '.join(_DASK_SCHEMES)} (e.g. tcp://10.0.0.5:8786)")
+        host, colon, port = rest.rpartition(":")
+        if scheme != "inproc" and (not colon or not host or not port.isdigit() or not 0 < int(port) < 65536):
+            raise ValueError(f"{v!r} has no port: a dask scheduler's address is SCHEME://HOST:PORT (e.g. "
+                             "tcp://10.0.0.5:8786)")
+        return v
+
     @field_validator("sweep")
     @classmethod
     def _sweep_values(cls, v: dict[str, list[Any]]) -> dict[str, list[Any]]:
@@ -333,6 +351,9 @@ class Spec(_Model):
         text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+
+#: the schemes of dask's comm layer a scheduler's address may use
+_DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 
 #: top-level keys that say how a run is carried out, not what its trials compute
 _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
@@ -497,39 +518,85 @@ def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>") -> Spec:
     """
     if not isinstance(raw, Mapping):
         raise SpecError("a spec must be a mapping at the top level", source=source)
+    bad = check_spec_numbers(raw, Spec)
+    if bad is not None:
+        raise SpecError(bad[1], source=source, field=bad[0] or None)
     try:
         spec = Spec.model_validate(dict(raw))
     except pydantic.ValidationError as e:
         loc, msg = first_error(e)
         raise SpecError(msg, source=source, field=loc or None) from None
     spec._source = source
-    for key in spec.sweep:
-        try:
-            _parse_key(key)
-        except ValueError as e:
-            raise SpecError(str(e), source=source, field=f"sweep.{key}") from None
+    _check_sweep(spec, source)
+    _check_sizes(spec, source)
     return spec
 
 
+#: top-level keys that belong to the whole run, not to one sweep point: a sweep over them cannot work
+_WHOLE_RUN = ("name", "description", "notes", "trials", "sweep", "extends", "executor", "workers", "dask_address",
+              "on_error")
+
+
+def _check_sweep(spec: Spec, source: str) -> None:
+    """Every sweep key names a per-point setting, and no two keys set the same value (one inside the other)."""
+    paths: dict[str, str] = {}
+    for key in spec.sweep:
+        try:
+            parts = _parse_key(key)
+        except ValueError as e:
+            raise SpecError(str(e), source=source, field=f"sweep.{key}") from None
+        if parts and parts[0] in _WHOLE_RUN:
+            raise SpecError(f"{parts[0]} applies to the whole run, not to one sweep point; it cannot be swept "
+                            f"(set it outside the sweep, or run once per value)", source=source, field=f"sweep.{key}")
+        path = _fmt_path(parts)
+        for other_key, other in paths.items():
+            if path == other:
+                raise SpecError(f"{key!r} and {other_key!r} both set {path}; sweep it once", source=source,
+                                field=f"sweep.{key}")
+            inner, outer = (path, other) if len(path) > len(other) else (other, path)
+            if inner.startswith((outer + ".", outer + "[")):
+                raise SpecError(f"{key!r} and {other_key!r} overlap: {outer} holds {inner}; sweep one of them",
+                                source=source, field=f"sweep.{key}")
+        paths[key] = path
+
+
+def _check_sizes(spec: Spec, source: str) -> None:
+    """The sweep grid, the run's trials and its worker processes within the stated limits (:mod:`.limits`)."""
+    points = 1
+    for values in spec.sweep.values():
+        points *= len(values)
+    if points > MAX_SWEEP_POINTS:
+        sizes = " x ".join(str(len(v)) for v in spec.sweep.values())
+        raise SpecError(f"the grid has {points:,} sweep points ({sizes} values), above the limit of "
+                        f"{MAX_SWEEP_POINTS:,}; sweep fewer values", source=source, field="sweep")
+    if points * spec.trials > MAX_TRIALS:
+        raise SpecError(f"{points:,} sweep point(s) x {spec.trials:,} trials is {points * spec.trials:,} trials, above "
+                        f"the limit of {MAX_TRIALS:,} per run (each is a task, a row of store.sqlite and a record "
+                        "of trials.jsonl); run fewer trials or split the sweep over several runs", source=source,
+                        field="trials")
+    if spec.workers is not None and spec.workers > max_workers():
+        raise SpecError(f"{spec.workers:,} worker processes is above the limit of {max_workers()} on this machine "
+                        "(4 per core, at least 32)", source=source, field="workers")
+
+
 def read_raw(path: str | FsPath) -> dict[str, Any]:
-    """Read a YAML (safe loader) or TOML spec file into a mapping; one-line errors."""
+    """Read a YAML (safe loader) or TOML spec file into a mapping; one-line errors
+    (:mod:`sensorsched._internal.loader` states the limits)."""
     p = FsPath(path)
     try:
-        text = p.read_text()
+        size = p.stat().st_size
+        if size > MAX_BYTES:
+            raise SpecError(f"is {size:,} bytes, above the limit of {MAX_BYTES:,} for a spec file", source=str(p))
+        data = p.read_bytes()
+    except IsADirectoryError:
+        raise SpecError("is a folder, not a spec file", source=str(p)) from None
     except OSError as e:
         raise SpecError(f"cannot read: {e.strerror}", source=str(p)) from None
-    return _parse_text(text, str(p), toml=p.suffix == ".toml")
+    return _parse_text(decode(data, str(p)), str(p), toml=p.suffix == ".toml")
 
 
 def _parse_text(text: str, source: str, *, toml: bool) -> dict[str, Any]:
-    try:
-        data = tomllib.loads(text) if toml else yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpecError(f"not valid YAML{where}: {getattr(e, 'problem', e)}", source=source) from None
-    except tomllib.TOMLDecodeError as e:
-        raise SpecError(f"not valid TOML: {e}", source=source) from None
+    data = load_toml(text, source) if toml else load_yaml(text, source)
     if not isinstance(data, dict):
         raise SpecError("a spec must be a mapping at the top level", source=source)
     return data
@@ -614,10 +681,14 @@ def _is_file_type(hint: Any) -> bool:
 
 
 def parse_value(text: str) -> Any:
-    """A ``--set`` value: YAML scalar or flow collection (``30``, ``[1, 2]``, ``{type: disk}``)."""
+    """A ``--set`` value: YAML scalar or flow collection (``30``, ``[1, 2]``, ``{type: disk}``), read by the
+    safe loader; text that is not YAML is taken as a string, but a value beyond the loader's limits (an
+    alias bomb, a key given twice) is an error."""
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
+        return load_yaml(text, "--set")
+    except LimitError:
+        raise
+    except SpecError:
         return text
 
 
@@ -633,6 +704,7 @@ def load_spec(
     text). Errors name the file (``<string>``, ``<dict>``) or ``--set`` and the field.
     """
     if isinstance(source, Mapping):
+        check_depth(source, "<dict>")
         raw, name = copy.deepcopy(dict(source)), "<dict>"
     elif isinstance(source, str) and ("\n" in source or ": " in source) and not FsPath(source).exists():
         raw, name = _parse_text(source, "<string>", toml=False), "<string>"
@@ -648,7 +720,12 @@ def load_spec(
         if key.strip() == "extends":
             raise SpecError("extends is read before any --set applies: write it in the spec file",
                             source=f"--set {item.strip()}")
-        apply_override(raw, key.strip(), parse_value(value), source=f"--set {item.strip()}")
+        try:
+            parsed = parse_value(value)
+        except SpecError as e:
+            text = item.strip()
+            raise SpecError(e.message, source=f"--set {text if len(text) <= 60 else text[:57] + '...'}") from None
+        apply_override(raw, key.strip(), parsed, source=f"--set {item.strip()}")
         applied[override_path(key.strip())] = item.strip()
         if key.strip().startswith("sweep.") or key.strip() == "sweep":
             applied.setdefault("sweep", item.strip())
@@ -658,6 +735,8 @@ def load_spec(
     try:
         spec = parse_spec(raw, source=name)
     except SpecError as e:
+        if trials is not None and e.field == "trials":  # the option is the field
+            raise SpecError(e.message, source="--trials") from None
         who = blame(applied, e.field)
         if who is None:
             raise

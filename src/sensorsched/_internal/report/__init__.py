@@ -19,7 +19,7 @@ from typing import Any
 
 from ...errors import ResultsError
 from ...record import TrialRecord, read_records
-from ..results import read_results_csv, rows_to_csv, write_atomic
+from ..results import clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
 from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
 from .tables import (
@@ -82,13 +82,7 @@ def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRec
 
 
 def _resolved(d: Path) -> dict[str, Any]:
-    f = d / "spec.resolved.yaml"
-    if not f.exists():
-        return {}
-    import yaml
-
-    doc = yaml.safe_load(f.read_text())
-    return doc if isinstance(doc, dict) else {}
+    return read_resolved(d)
 
 
 def sweep_values(spec_json: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
@@ -114,7 +108,11 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     spec_json = doc.get("spec")
     refs = normalise(rows, records, references(rows, normalise_by))
     out = d / "report"
-    out.mkdir(exist_ok=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as e:
+        raise ResultsError(f"{out}: cannot create the report folder ({e.strerror or e})") from None
+    clean_temporaries(out)
     summary = summarise(rows)
     norm = normalised_table(rows, refs)
     rob = robustness(rows)
@@ -131,6 +129,9 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
         n = sum(1 for r in rows if r.get("error"))
         notes.append(f"{n} schedule(s) could not be planned or evaluated: see the failures table and the "
                      "error column of results.csv")
+    from ..trial import bound_notes
+
+    notes += bound_notes(rows)  # claims below the schedule's own steady state (bound_exceeded rows)
     figs: list[Path] = []
     if figures:
         figs += boxplots(rows, refs, out)
@@ -172,7 +173,7 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
             f"{(prov.get('versions') or {}).get('sensorsched')}"]
     html_tables = [
         ("summary", "Values", "Median, quartiles, mean, min and max of the finite values per group; unbounded "
-         "(infinite) values are counted apart.", summary, vcols),
+         "(+inf) values are counted apart; a log-det of -inf (a point known exactly) is a value.", summary, vcols),
         ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, ncols),
         ("faults", "Under faults", FAULTS_NOTE, faulty, FAULT_COLUMNS),
         ("robustness", "Range across initial positions", "Per trial, the range of the normalised value across "
