@@ -393,10 +393,18 @@ def case_scale(trials: int, records: str = "gz") -> dict[str, Any]:
             "load_before": load0, "load_after": os.getloadavg()[0]}
 
 
+def _cli_env() -> dict[str, str]:
+    """The environment of a command a user types: the built-in plugins, and Python's bytecode cache on (a
+    sandbox's PYTHONDONTWRITEBYTECODE would make every cold start compile every module again)."""
+    env = dict(os.environ, SENSORSCHED_PLUGINS=PLUGINS)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def case_cli_paper() -> dict[str, Any]:
     """The six specs of specs/paper through six ``sensorsched run`` commands one after the other, each a
     new process (cold), as a user types them; the time is the wall time of the six."""
-    env = dict(os.environ, SENSORSCHED_PLUGINS=PLUGINS)
+    env = _cli_env()
     per: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="bench-cli-") as d:
         t0 = time.perf_counter()
@@ -411,7 +419,7 @@ def case_cli_paper() -> dict[str, Any]:
 
 def case_cli_start(command: str) -> dict[str, Any]:
     """One cold ``sensorsched`` command (a new process): ``validate`` or ``plugins``."""
-    env = dict(os.environ, SENSORSCHED_PLUGINS=PLUGINS)
+    env = _cli_env()
     args = {"validate": ["validate", str(ROOT / "specs/examples/nominal.yaml")], "plugins": ["plugins"]}[command]
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "sensorsched", *args], check=True, env=env, stdout=subprocess.DEVNULL)

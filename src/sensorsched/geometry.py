@@ -1,7 +1,8 @@
 """Sensing intervals {theta | q in B(theta)} of points along a path, from the footprint's geometry.
 
 The search samples the path on a uniform grid no coarser than the path's and the footprint's
-resolutions, keeps the grid positions within reach of each point (a k-d tree query), and refines every
+resolutions, keeps the grid positions within reach of each point (a query of square cells as wide as the
+reach, so the command line starts without scipy), and refines every
 change of inside/outside by bisection to well below 1e-9 m. An interval shorter than the grid step that
 falls entirely between two grid positions can be missed; the step is at most 1/8 of the footprint's
 smallest feature, so this only happens at a footprint's extreme corner.
@@ -20,8 +21,53 @@ MAX_GRID = 5e6  # samples of the path grid; beyond this the search is refused, n
 _BISECTIONS = 60  # halves a grid step of up to ~1e5 m to below 1e-12 m
 
 
+class _Cells:
+    """Planar points bucketed in square cells of side ``size`` (m): every point within ``size`` of a query
+    lies in the query's cell or one of its eight neighbours.
+
+    ``xy``: shape (G, 2), m. Cells are keyed by their integer coordinates in one sorted int64 array, so
+    memory grows with the points, not with the area they span (a long route, a small footprint).
+    """
+
+    def __init__(self, xy: np.ndarray, size: float) -> None:
+        self.xy, self.size = xy, float(size)
+        cell = np.floor(xy / self.size).astype(np.int64)
+        self.lo = cell.min(axis=0)
+        self.span = cell.max(axis=0) - self.lo + 1
+        key = self._key(cell - self.lo)
+        self.order = np.argsort(key, kind="stable")
+        self.keys, self.starts, counts = np.unique(key[self.order], return_index=True, return_counts=True)
+        self.ends = self.starts + counts
+
+    def _key(self, c: np.ndarray) -> np.ndarray:
+        return c[..., 0] * self.span[1] + c[..., 1]
+
+    def within(self, q: np.ndarray, r: float) -> list[np.ndarray]:
+        """For each query point of ``q`` (shape (N, 2), m), the sorted indices of the points at most
+        ``r`` <= ``size`` away."""
+        if not r <= self.size:
+            raise ValueError(f"query radius {r} exceeds the cell size {self.size}")
+        around = np.array([(dx, dy) for dx in (-1, 0, 1) for dy in (-1, 0, 1)], dtype=np.int64)
+        c = np.floor(q / self.size).astype(np.int64)[:, None, :] + around[None, :, :] - self.lo  # (N, 9, 2)
+        valid = np.all((c >= 0) & (c < self.span), axis=2)
+        key = self._key(np.where(valid[..., None], c, 0))
+        at = np.minimum(np.searchsorted(self.keys, key), self.keys.size - 1)
+        hit = valid & (self.keys[at] == key)
+        out = []
+        for i in range(q.shape[0]):
+            cells = at[i][hit[i]]
+            if not cells.size:
+                out.append(np.zeros(0, dtype=np.int64))
+                continue
+            idx = self.order[np.concatenate([np.arange(a, b) for a, b in zip(self.starts[cells], self.ends[cells], strict=True)])]
+            d = self.xy[idx] - q[i]
+            out.append(np.sort(idx[np.einsum("ij,ij->i", d, d) <= r * r]))
+        return out
+
+
 class PathGrid:
-    """A path sampled at a uniform arc step, with a k-d tree of the samples; reused across point sets."""
+    """A path sampled at a uniform arc step, with its samples bucketed by position; reused across point
+    sets."""
 
     def __init__(self, path: Path, footprint: Footprint):
         self.path, self.footprint = path, footprint
@@ -37,9 +83,7 @@ class PathGrid:
         self.theta = np.arange(self.G) * self.h
         self.xy = path.position(self.theta)
         self.heading = path.heading(self.theta)
-        from scipy.spatial import cKDTree  # here, not at import: `sensorsched validate` needs no scipy
-
-        self.tree = cKDTree(self.xy)
+        self._cells: _Cells | None = None  # built at the first query: its cells are as wide as the reach
 
     @property
     def homogeneous(self) -> bool:
@@ -81,13 +125,16 @@ class PathGrid:
         """Sensing intervals of each point of ``xy`` (shape (N, 2), m); a tuple per point, sorted."""
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         L, G, h = float(self.path.length), self.G, self.h
-        near = self.tree.query_ball_point(xy, self.footprint.reach + 1.5 * h)
+        r = self.footprint.reach + 1.5 * h
+        if self._cells is None:
+            self._cells = _Cells(self.xy, r)
+        near = self._cells.within(xy, r)
         # Per point: candidate grid indices, inside flags, and transitions g -> g + 1.
         lo_t, q_of, rising, owner, always = [], [], [], [], []
         for i, cand in enumerate(near):
-            if not cand:
+            if not cand.size:
                 continue
-            g = np.asarray(sorted(cand), dtype=np.int64)
+            g = cand
             inside_g = self.footprint.contains(xy[i] - self.xy[g], self.heading[g])
             if not inside_g.any():
                 continue

@@ -195,10 +195,12 @@ class _Model(BaseModel):
 
 def _inverse_speeds(v: list[float]) -> list[float]:
     """``alpha`` as a record holds it: positive finite inverse speeds (s/m)."""
-    for j, a in enumerate(v):
-        if not (math.isfinite(a) and a > 0):
-            raise ValueError(f"inverse speed {j} is {a!r}: every inverse speed must be a positive finite number "
-                             "of s/m")
+    a = np.asarray(v, dtype=float)
+    bad = ~(np.isfinite(a) & (a > 0))
+    if bad.any():
+        j = int(np.argmax(bad))
+        raise ValueError(f"inverse speed {j} is {v[j]!r}: every inverse speed must be a positive finite number "
+                         "of s/m")
     return v
 
 

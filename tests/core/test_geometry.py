@@ -129,3 +129,27 @@ def test_segment_overlaps_equal_a_dense_intersection_of_every_segment_and_interv
                     dense[i] += np.clip(np.minimum(b, hi) - np.maximum(a, lo), 0.0, None)
         assert np.allclose(m.toarray(), dense, rtol=1e-12, atol=1e-9 * L)
         assert np.all(m.data > 0)
+
+
+def test_cells_find_exactly_the_points_within_reach():
+    """The cell query behind the interval search returns, for every query, exactly the points a brute-force
+    distance computation finds within r: clustered, spread and far-away queries, cells far apart."""
+    from sensorsched.geometry import _Cells
+
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        G = int(rng.integers(1, 800))
+        scale = 10 ** rng.uniform(-2, 5)
+        xy = rng.normal(size=(G, 2)) * scale + rng.normal(size=2) * scale * 10
+        r = scale * 10 ** rng.uniform(-2, 0.5)
+        q = np.concatenate([xy[rng.integers(0, G, size=15)] + rng.normal(size=(15, 2)) * r,
+                            rng.normal(size=(15, 2)) * scale * 20])
+        got = _Cells(xy, r).within(q, r)
+        d2 = ((q[:, None, :] - xy[None, :, :]) ** 2).sum(axis=2)
+        for i in range(q.shape[0]):
+            want = np.flatnonzero(d2[i] <= r * r)
+            # a point at distance r up to rounding may fall either side: only those may differ
+            diff = np.setxor1d(got[i], want)
+            assert np.allclose(np.sqrt(d2[i][diff]), r, rtol=1e-12), (i, diff)
+    with pytest.raises(ValueError, match="exceeds the cell size"):
+        _Cells(xy, 1.0).within(q, 2.0)

@@ -194,7 +194,7 @@ class Results:
         from .report import normalise, summary_text
 
         rows = [dict(r) for r in self.rows]
-        return summary_text(rows, normalise(rows, self.records, None))
+        return summary_text(rows, normalise(rows, lambda: self.records, None))
 
     def report(self, *, normalise_by: str | None = None) -> Path:
         """Write the report into ``DIRECTORY/report`` and return the path of its ``index.html``."""

@@ -21,7 +21,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -171,17 +171,19 @@ def reference_label(records: Sequence[TrialRecord], prefer: str | None = None) -
     return next((label for label in labels if label in bounded), None)
 
 
-def normalise(rows: list[dict[str, Any]], records: Sequence[TrialRecord],
+def normalise(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]],
               reference: str | Mapping[str, Reference] | None) -> dict[str, Reference]:
     """Add ``normalised`` to every row whose objective has a reference, in place; returns the references.
 
+    ``records``: the trial records, or a function returning them (called only when a logarithmic
+    objective needs each trial's number of points: parsing every record is most of a summary's cost).
     ``reference``: the references by objective (:func:`references`), or a scheduler label (its bound or
     values normalise every objective), or None for the default references.
     """
     refs = dict(reference) if isinstance(reference, Mapping) else references(rows, reference)
     if not refs:
         return refs
-    n_points = {(r.sweep, r.trial): len(r.points) for r in records}
+    n_points: dict[tuple[str, int], int] | None = None
     plans: dict[str, list[str]] = defaultdict(list)  # planning objectives of each label, in order
     bound: dict[tuple, float] = {}
     value: dict[tuple, float] = {}
@@ -217,6 +219,8 @@ def normalise(rows: list[dict[str, Any]], records: Sequence[TrialRecord],
         if not math.isfinite(v):
             row["normalised"] = math.inf
         elif ref.logarithmic:
+            if n_points is None:
+                n_points = {(r.sweep, r.trial): len(r.points) for r in (records() if callable(records) else records)}
             n = n_points.get((row["sweep"], row["trial"]))
             if n:
                 row["normalised"] = 100.0 * math.expm1((v - base) / n)
