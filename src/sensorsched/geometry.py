@@ -59,7 +59,8 @@ class _Cells:
             if not cells.size:
                 out.append(np.zeros(0, dtype=np.int64))
                 continue
-            idx = self.order[np.concatenate([np.arange(a, b) for a, b in zip(self.starts[cells], self.ends[cells], strict=True)])]
+            runs = zip(self.starts[cells], self.ends[cells], strict=True)
+            idx = self.order[np.concatenate([np.arange(a, b) for a, b in runs])]
             d = self.xy[idx] - q[i]
             out.append(np.sort(idx[np.einsum("ij,ij->i", d, d) <= r * r]))
         return out
