@@ -1,7 +1,5 @@
 """``python -m sensorsched``: the command line."""
 
-import sys
+from ._internal.cli import entry
 
-from ._internal.cli import main
-
-sys.exit(main())
+entry()

@@ -118,3 +118,25 @@ def test_a_bug_is_one_line_and_minus_v_shows_its_traceback(monkeypatch, capsys):
                                 "the traceback, and please report it)"]
     with pytest.raises(RuntimeError):
         main(["plugins", "-v"])
+
+
+def test_a_reader_that_leaves_early_gets_no_error_and_the_output_is_complete(tmp_path):
+    """The command exits through ``entry`` (exit handlers, flushed streams, then os._exit): the whole
+    output reaches a reader that reads it all, and one that leaves after a line (``| head -1``) makes the
+    command exit 141 (as SIGPIPE would) without an error line."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, SENSORSCHED_PLUGINS="builtin")
+    full = subprocess.run([sys.executable, "-m", "sensorsched", "plugins"], capture_output=True, text=True,
+                          env=env, check=True)
+    lines = full.stdout.splitlines()
+    assert len(lines) > 20 and full.stdout.endswith("\n") and not full.stderr
+    # a pipe whose reader closes at once: every write after the first buffer fails
+    r, w = os.pipe()
+    os.close(r)
+    p = subprocess.run([sys.executable, "-m", "sensorsched", "plugins"], stdout=w, stderr=subprocess.PIPE,
+                       text=True, env=env)
+    os.close(w)
+    assert p.returncode == 141 and p.stderr == "", (p.returncode, p.stderr)

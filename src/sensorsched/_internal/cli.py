@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import sys
@@ -13,7 +14,7 @@ from pathlib import Path
 from ..errors import SensorschedError
 from .interrupt import Interrupted, signal_name, stop_on_signals
 
-__all__ = ["main"]
+__all__ = ["main", "entry"]
 
 
 def _version() -> str:
@@ -294,6 +295,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted: finished trials are stored; run the same command again to resume", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of the output left (`sensorsched plugins | head -1`): say nothing more
+        import os
+
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # as a command killed by SIGPIPE
     except Exception as e:  # a bug, not bad input: one line, the traceback with -v
         if args.verbosity > 0:
             raise
@@ -303,5 +310,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
 
 
+def entry() -> None:
+    """The ``sensorsched`` console script and ``python -m sensorsched``: :func:`main`, then a fast exit.
+
+    The exit handlers run (pool workers are reaped, logs flushed) and the standard streams are flushed;
+    then ``os._exit`` skips the interpreter's teardown of every loaded module, about 60 ms with numpy,
+    scipy and the plugins loaded (a fifth of a cold ``sensorsched validate``). Every file the commands
+    write is closed by then (they write through ``with`` blocks and atomic renames).
+    """
+    import atexit
+    import os
+
+    rc = main()
+    try:
+        atexit._run_exitfuncs()
+    except KeyboardInterrupt:  # a second Ctrl-C while the workers are reaped
+        rc = 130
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe (`sensorsched plugins | head -1`): nothing more to say
+            pass
+    os._exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
