@@ -123,7 +123,7 @@ def case_paper(executor: str, repeats: int, start_method: str | None = None) -> 
             per[name] = time.perf_counter() - t
             trials += len(res.record_texts)
         total = time.perf_counter() - t0
-    from sensorsched import experiment
+    from sensorsched._internal import experiment
 
     method = experiment.pool_start_method() if experiment._POOL else "none (serial)"
     return {"seconds": total, "per_spec": per, "trials": trials, "start_method": method}
@@ -417,6 +417,73 @@ def case_cli_paper() -> dict[str, Any]:
     return {"seconds": total, "per_spec": per}
 
 
+def case_cli_one_process() -> dict[str, Any]:
+    """The six specs of specs/paper through the Python API in one new process, as ``cli-paper`` runs them
+    (same environment, same order, default executor): what the six commands would cost without their six
+    starts. The time is the wall time of the child process, its start and exit included."""
+    code = ("import sys, time, json; t0 = time.perf_counter(); import sensorsched; per = {}\n"
+            "for name, path, out in json.loads(sys.argv[1]):\n"
+            "    t = time.perf_counter(); sensorsched.run(sensorsched.load_spec(path), out=out, progress=False)\n"
+            "    per[name] = time.perf_counter() - t\n"
+            "print(json.dumps({'per_spec': per}))")
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as d:
+        todo = [(n, str(ROOT / f"specs/paper/{n}.yaml"), str(Path(d) / n)) for n in PAPER]
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-c", code, json.dumps(todo)], check=True, env=_cli_env(),
+                           capture_output=True, text=True)
+        total = time.perf_counter() - t0
+    return {"seconds": total, "per_spec": json.loads(p.stdout.strip().splitlines()[-1])["per_spec"]}
+
+
+def case_cli_first_trial() -> dict[str, Any]:
+    """One cold ``sensorsched run specs/examples/nominal.yaml -v``: the time from the command's start to
+    its ``running:`` line (spec loaded and resolved, results directory made, the first trials handed
+    out), and to its end."""
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as d:
+        t0 = time.perf_counter()
+        p = subprocess.Popen([sys.executable, "-m", "sensorsched", "run", str(ROOT / "specs/examples/nominal.yaml"),
+                              "--out", str(Path(d) / "out"), "-v", "--no-progress"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.PIPE, text=True, env=_cli_env())
+        first = None
+        assert p.stderr is not None
+        for line in p.stderr:
+            if first is None and line.startswith("running:"):
+                first = time.perf_counter() - t0
+        p.wait()
+        total = time.perf_counter() - t0
+    if p.returncode != 0 or first is None:
+        raise RuntimeError(f"sensorsched run exited {p.returncode}" + ("" if first else " without a 'running:' line"))
+    return {"seconds": first, "total_s": total}
+
+
+def import_profile(args: list[str]) -> dict[str, float]:
+    """Self import time (ms) by top-level package of one cold ``python -X importtime -m sensorsched ARGS``
+    (the main process only: the command must run serially), plus ``total``: what the command imports."""
+    with tempfile.TemporaryDirectory(prefix="bench-cli-") as d:
+        args = [a.replace("{tmp}", d) for a in args]
+        p = subprocess.run([sys.executable, "-X", "importtime", "-m", "sensorsched", *args], env=_cli_env(),
+                           capture_output=True, text=True, check=True)
+    by: dict[str, float] = {}
+    for line in p.stderr.splitlines():
+        parts = line.split("|")
+        if not line.startswith("import time:") or len(parts) != 3 or not parts[0].split(":")[1].strip().isdigit():
+            continue
+        name = parts[2].strip()
+        top = name.split(".")[0]
+        if top == "sensorsched":
+            top = "sensorsched._internal" if name.startswith("sensorsched._internal") else "sensorsched (public)"
+        elif top.startswith("sensorsched_"):
+            top = "plugins (sensorsched_*)"
+        by[top] = by.get(top, 0.0) + int(parts[0].split(":")[1]) / 1e3
+    by["total"] = sum(by.values())
+    return by
+
+
+def _profile_case(args: list[str]) -> dict[str, Any]:
+    by = import_profile(args)
+    return {"seconds": by["total"] / 1e3, "by_package": by}
+
+
 def case_cli_start(command: str) -> dict[str, Any]:
     """One cold ``sensorsched`` command (a new process): ``validate`` or ``plugins``."""
     env = _cli_env()
@@ -478,6 +545,15 @@ def _cases() -> dict[str, Case]:
                                  on_request=k == 6, timeout=6 * 3600.0 if k == 6 else None)
     c["cli-paper"] = Case("all of specs/paper through six `sensorsched run` commands, cold, one after the other",
                           lambda r, ref: case_cli_paper(), 5, 4.0, cold=True, section="cli")
+    c["cli-paper-one-process"] = Case("the same six specs through the Python API in one new process (what the six "
+                                      "commands cost without their starts)", lambda r, ref: case_cli_one_process(),
+                                      3, cold=True, section="cli")
+    for name, args in (("validate", ["validate", str(ROOT / "specs/examples/nominal.yaml")]),
+                       ("run", ["run", str(ROOT / "specs/paper/table1.yaml"), "--out", "{tmp}/out", "-q"])):
+        c[f"import-{name}"] = Case(f"import profile of a cold `sensorsched {name}`",
+                                   (lambda r, ref, args=args: _profile_case(args)), 1, cold=True, section="cli")
+    c["cli-first-trial"] = Case("`sensorsched run specs/examples/nominal.yaml -v`, cold: until its `running:` line",
+                                lambda r, ref: case_cli_first_trial(), 5, 0.5, cold=True, section="cli")
     for cmd in ("validate", "plugins"):
         c[f"cli-{cmd}"] = Case(f"`sensorsched {cmd}`" + (" specs/examples/nominal.yaml" if cmd == "validate" else "")
                                + ", one cold command", (lambda r, ref, cmd=cmd: case_cli_start(cmd)), 7, 0.3,
@@ -830,12 +906,15 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
     else:
         L.append("| parent peak RSS at 10^6 below 500 MiB | - | not measured |")
     L += ["", "## Command line", "",
-          "`python benchmarks/run.py --only cli-paper cli-validate cli-plugins`: each repeat a new process "
-          "started by the harness, as a user runs the command (cold: nothing imported; the file system's "
-          "cache is warm). `cli-paper` is the six `specs/paper` specs through six `sensorsched run SPEC "
-          "--out <new directory> -q` commands one after the other; the time is the wall time of the six.", "",
+          "`python benchmarks/run.py --only cli-paper cli-paper-one-process cli-first-trial cli-validate "
+          "cli-plugins import-validate import-run`: each repeat a new process started by the harness, as a user "
+          "runs the command (cold: nothing imported; the file system's cache and Python's bytecode cache are "
+          "warm). `cli-paper` is the six `specs/paper` specs through six `sensorsched run SPEC --out <new "
+          "directory> -q` commands one after the other; the time is the wall time of the six. "
+          "`cli-first-trial` is the time until a small run says `running:` (the spec loaded and resolved, its "
+          "directory made, the first trials handed out).", "",
           "| case | what | median (s) | fastest (s) | repeats | goal | times |", "|---|---|---|---|---|---|---|"]
-    for name in ("cli-paper", "cli-validate", "cli-plugins"):
+    for name in ("cli-paper", "cli-paper-one-process", "cli-first-trial", "cli-validate", "cli-plugins"):
         r = kept.get(name)
         case = CASES[name]
         if r is None or "error" in r:
@@ -844,7 +923,43 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
         goal = f"< {case.goal:g} s: **{'met' if r['seconds'] < (case.goal or 0) else 'not met'}**" if case.goal else ""
         L.append(f"| {name} | {case.what} | {r['seconds']:.3f} | {r.get('fastest', r['seconds']):.3f} | "
                  f"{len(r.get('times', [1]))} | {goal} | {', '.join(f'{t:.3f}' for t in r.get('times', []))} |")
+    L += _cli_why(kept)
     return "\n".join(L) + "\n"
+
+
+def _cli_why(kept: dict[str, dict[str, Any]]) -> list[str]:
+    """Where the six commands' time goes: each spec as a command against the same spec in one process, and
+    what a cold command imports (the profile behind a goal not met)."""
+    cli, one = kept.get("cli-paper"), kept.get("cli-paper-one-process")
+    L: list[str] = []
+    if cli and one and "per_spec" in cli and "per_spec" in one:
+        L += ["", "Per spec (median of the repeats): the command against the same run in one process; the "
+              "difference is what each command pays to start (interpreter, imports, plugins, worker processes) "
+              "and to exit.", "", "| spec | command (s) | in one process (s) | start and exit (s) |",
+              "|---|---|---|---|"]
+        extra = []
+        for s in PAPER:
+            a, b = cli["per_spec"][s], one["per_spec"][s]
+            extra.append(a - b)
+            L.append(f"| {s} | {a:.3f} | {b:.3f} | {a - b:.3f} |")
+        L += ["", f"The six runs compute for {sum(one['per_spec'].values()):.2f} s in one process; the six commands "
+              f"add {sum(extra):.2f} s of starts ({statistics.median(extra):.2f} s median each), so "
+              f"`cli-paper` is {sum(one['per_spec'].values()) + sum(extra):.2f} s of the {cli['seconds']:.2f} s "
+              "measured. Under 4 s needs both less compute and cheaper starts: a start cannot fall below what a "
+              "cold command imports (below)."]
+    for name, what in (("import-validate", "`sensorsched validate specs/examples/nominal.yaml`"),
+                       ("import-run", "`sensorsched run specs/paper/table1.yaml` (serial: 1 trial)")):
+        prof = kept.get(name)
+        if not prof or "by_package" not in prof:
+            continue
+        by = prof["by_package"]
+        top = sorted(((k, v) for k, v in by.items() if k != "total"), key=lambda kv: -kv[1])
+        shown = top[:8]
+        rest = sum(v for _, v in top[8:])
+        L += ["", f"Import profile of {what}: self time by package, `python -X importtime` (which slows imports "
+              f"somewhat), one cold run, {by['total']:.0f} ms in all: "
+              + ", ".join(f"{k} {v:.0f}" for k, v in shown) + f", everything else {rest:.0f} ms."]
+    return L
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ _TINY = np.finfo(float).tiny
 #: entries of Sigma e_i outside [_LOW, _HIGH] take the gain-first matrix update
 _LOW, _HIGH = 1e-150, 1e150
 
-__all__ = ["update_diagonal", "update_matrix", "riccati_update"]
+__all__ = ["update_diagonal", "update_diagonal_quiet", "update_matrix", "riccati_update"]
 
 
 def update_diagonal(var: np.ndarray, V: np.ndarray, observed: np.ndarray | bool) -> np.ndarray:
@@ -32,9 +32,16 @@ def update_diagonal(var: np.ndarray, V: np.ndarray, observed: np.ndarray | bool)
     ``var``, ``V`` and ``observed`` broadcast to a common shape B + (N,). Returns a new array.
     """
     with np.errstate(over="ignore", under="ignore", invalid="ignore"):
-        post = var * V / (var + V)
-        if not (np.isfinite(post).all() and (post >= _TINY).all()):
-            post = _stable(np.asarray(var, dtype=float), np.asarray(V, dtype=float), post)
+        return update_diagonal_quiet(var, V, observed)
+
+
+def update_diagonal_quiet(var: np.ndarray, V: np.ndarray, observed: np.ndarray | bool) -> np.ndarray:
+    """:func:`update_diagonal` for a caller that holds ``np.errstate(over, under, invalid="ignore")``
+    around many steps (a simulation loop): entering it once per sample costs more than the update."""
+    post = np.asarray(var * V / (var + V))
+    # min and max are NaN when any entry is: one test for non-finite and subnormal entries
+    if not (post.min(initial=np.inf) >= _TINY and post.max(initial=0.0) < np.inf):
+        post = _stable(np.asarray(var, dtype=float), np.asarray(V, dtype=float), post)
     return np.where(observed, post, var)
 
 

@@ -8,6 +8,7 @@ VCS install (``direct_url.json``).
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
 import platform
 import subprocess
@@ -51,9 +52,15 @@ def _plugins() -> dict[str, str]:
     from importlib.metadata import entry_points
 
     out = {}
+    versions: dict[str, str] = {}  # a distribution's metadata is parsed anew at every .version
     for ep in sorted(entry_points(group="sensorsched"), key=lambda e: e.name):
         dist = ep.dist
-        out[ep.name] = f"{dist.name} {dist.version}" if dist is not None else "unknown"
+        if dist is None:
+            out[ep.name] = "unknown"
+            continue
+        if dist.name not in versions:
+            versions[dist.name] = dist.version
+        out[ep.name] = f"{dist.name} {versions[dist.name]}"
     return out
 
 
@@ -72,20 +79,31 @@ def _git_here() -> str | None:
     return out.stdout.strip() + ("+dirty" if dirty else "")
 
 
-def provenance() -> dict[str, Any]:
+@functools.cache
+def _installed() -> dict[str, Any]:
+    """What cannot change while this process lives (its packages and plugins are imported): read once per
+    process, not once per run (about 50 ms of metadata parsing)."""
     versions: dict[str, str | None] = {}
     for p in _PACKAGES:
         try:
             versions[p] = metadata.version(p)
         except metadata.PackageNotFoundError:
             versions[p] = None
+    return {"versions": versions, "lp_solvers": _lp_solvers(), "plugins": _plugins(),
+            "python": platform.python_version(), "platform": platform.platform()}
+
+
+def provenance() -> dict[str, Any]:
+    """The provenance of a run starting now: package versions, LP solvers, git commit (asked for each
+    run: a notebook's session may outlive a commit), plugins, platform and the time."""
+    fixed = _installed()
     return {
-        "versions": versions,
-        "lp_solvers": _lp_solvers(),
+        "versions": dict(fixed["versions"]),
+        "lp_solvers": list(fixed["lp_solvers"]),
         "git_commit": _git_commit(),
-        "plugins": _plugins(),
-        "python": platform.python_version(),
-        "platform": platform.platform(),
+        "plugins": dict(fixed["plugins"]),
+        "python": fixed["python"],
+        "platform": fixed["platform"],
         "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     }
 

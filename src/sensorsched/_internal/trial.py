@@ -136,7 +136,8 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
         if a.size != entry.scheduler.segments:
             raise _fail(entry, f"{who}returned {a.size} inverse speeds for {entry.scheduler.segments} segments")
         lo, hi = 1.0 / vehicle.v_max, 1.0 / vehicle.v_min
-        if not np.all(np.isfinite(a)) or np.any(a < lo * (1 - 1e-9)) or np.any(a > hi * (1 + 1e-9)):
+        # min and max are NaN when any entry is, and then neither comparison holds
+        if not (a.min() >= lo * (1 - 1e-9) and a.max() <= hi * (1 + 1e-9)):
             j = int(np.flatnonzero(~np.isfinite(a) | (a < lo * (1 - 1e-9)) | (a > hi * (1 + 1e-9)))[0])
             raise _fail(entry, f"{who}returned the inverse speed {float(a[j])!r} s/m on segment {j}, outside "
                                f"[1/v_max, 1/v_min] = [{lo:.6g}, {hi:.6g}] s/m (tolerance 1e-9 relative)")
@@ -177,7 +178,7 @@ def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Proble
             return f"its point bounds are {type(schedule.point_bounds).__name__}, not numbers"
         if pb.shape != (n,):
             return f"returned point bounds of shape {pb.shape} for {n} points (one per point)"
-        if np.any(np.isnan(pb)) or np.any(pb < 0):
+        if pb.size and not pb.min() >= 0:  # NaN fails it too
             i = int(np.flatnonzero(np.isnan(pb) | (pb < 0))[0])
             return f"its bound on point {i}'s variance is {float(pb[i])!r}: a variance bound must be >= 0 or +inf"
     if schedule.dwell is not None:
@@ -185,7 +186,7 @@ def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Proble
             d = np.asarray(schedule.dwell, dtype=float)
         except (TypeError, ValueError):
             return f"its dwell counts are {type(schedule.dwell).__name__}, not numbers"
-        if d.ndim != 1 or not np.all(np.isfinite(d)) or np.any(d < 0) or np.any(d != np.round(d)):
+        if d.ndim != 1 or (d.size and not (d.min() >= 0 and d.max() < math.inf and (d == np.round(d)).all())):
             return "its dwell counts are not a list of whole numbers >= 0"
     where = _not_json(schedule.diagnostics, "diagnostics")
     if where is not None:

@@ -22,7 +22,7 @@ from ..discretise import exprel
 from ..discretise import step as discrete_step
 from ..interfaces import Objective
 from ..intervals import observation_mask
-from ..kalman import update_diagonal, update_matrix
+from ..kalman import update_diagonal_quiet, update_matrix
 from ..problem import Problem
 from ..schedule import Schedule
 from ..trajectory import Motion
@@ -163,42 +163,45 @@ def run_kernel(
         obs_k = np.ascontiguousarray(np.transpose(observed, (1, 2, 0)))  # (K, N, B)
         simpson = _Simpson(Wt, objectives, False, B, flow)
         point_peak = np.zeros((N, B))
-    for k in range(K):
-        if k:
-            if flow is not None:
-                if full:
-                    cov = flow.advance(cov, dt)
+    # one errstate around the loop (not one per update): near the float limits the updates take their
+    # stable forms (sensorsched.kalman), and the warnings of the direct forms are not news
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        for k in range(K):
+            if k:
+                if flow is not None:
+                    if full:
+                        cov = flow.advance(cov, dt)
+                    else:
+                        var = flow.advance(var, dt)
+                elif full:
+                    cov += step
                 else:
-                    var = flow.advance(var, dt)
-            elif full:
-                cov += step
-            else:
-                var += step
-        if k >= k0 or series:
-            vals = objective_values()
-            if k >= k0:
-                np.maximum(peak, vals, out=peak)
-                total += vals
-                np.maximum(point_peak, np.diagonal(cov, axis1=-2, axis2=-1) if full else var, out=point_peak)
-            if ser is not None:
-                ser[:, k] = vals
-        if repeats == 1:
-            if full:
-                update_matrix(cov, V, obs_k[k])
-            else:
-                var = update_diagonal(var, Vt, obs_k[k])
-        else:  # a point seen by several vehicles at one instant: one update per observation
-            for r in range(repeats):
+                    var += step
+            if k >= k0 or series:
+                vals = objective_values()
+                if k >= k0:
+                    np.maximum(peak, vals, out=peak)
+                    total += vals
+                    np.maximum(point_peak, np.diagonal(cov, axis1=-2, axis2=-1) if full else var, out=point_peak)
+                if ser is not None:
+                    ser[:, k] = vals
+            if repeats == 1:
                 if full:
-                    update_matrix(cov, V, obs_k[k] > r)
+                    update_matrix(cov, V, obs_k[k])
                 else:
-                    var = update_diagonal(var, Vt, obs_k[k] > r)
-        if ser_post is not None:
-            ser_post[:, k] = objective_values()
-        # [t_k, t_k+1] cut to the span; there the covariance is Sigma+_k + s W
-        lo, hi = max(k * dt, t_a), min((k + 1) * dt, t_b)
-        if hi - lo > 1e-12 * dt:
-            simpson.add(cov if full else var, lo - k * dt, hi - k * dt)
+                    var = update_diagonal_quiet(var, Vt, obs_k[k])
+            else:  # a point seen by several vehicles at one instant: one update per observation
+                for r in range(repeats):
+                    if full:
+                        update_matrix(cov, V, obs_k[k] > r)
+                    else:
+                        var = update_diagonal_quiet(var, Vt, obs_k[k] > r)
+            if ser_post is not None:
+                ser_post[:, k] = objective_values()
+            # [t_k, t_k+1] cut to the span; there the covariance is Sigma+_k + s W
+            lo, hi = max(k * dt, t_a), min((k + 1) * dt, t_b)
+            if hi - lo > 1e-12 * dt:
+                simpson.add(cov if full else var, lo - k * dt, hi - k * dt)
     point_peaks = point_peak if full else point_peak.T
     w_diag = np.diagonal(W, axis1=-2, axis2=-1) if full else W
     lost = w_diag > 0 if flow is None else (w_diag > 0) & (flow.own >= 0)  # points that never forget
