@@ -942,11 +942,15 @@ def _cli_why(kept: dict[str, dict[str, Any]]) -> list[str]:
             a, b = cli["per_spec"][s], one["per_spec"][s]
             extra.append(a - b)
             L.append(f"| {s} | {a:.3f} | {b:.3f} | {a - b:.3f} |")
-        L += ["", f"The six runs compute for {sum(one['per_spec'].values()):.2f} s in one process; the six commands "
-              f"add {sum(extra):.2f} s of starts ({statistics.median(extra):.2f} s median each), so "
-              f"`cli-paper` is {sum(one['per_spec'].values()) + sum(extra):.2f} s of the {cli['seconds']:.2f} s "
-              "measured. Under 4 s needs both less compute and cheaper starts: a start cannot fall below what a "
-              "cold command imports (below)."]
+        compute = sum(one["per_spec"].values())
+        room = (4.0 - compute) / len(PAPER)
+        v = kept.get("cli-validate", {}).get("seconds")
+        L += ["", f"The six runs take {compute:.2f} s in one process (its first run pays the lazy imports and the "
+              f"worker start, so fig4c-points shows little start); as six commands they add {sum(extra):.2f} s of "
+              f"starts and exits ({statistics.median(extra):.2f} s median each). Under 4 s with this compute, "
+              f"each command could spend {room:.2f} s starting and exiting"
+              + (f", less than a cold `sensorsched validate` takes ({v:.3f} s)" if v is not None and v > room else "")
+              + ": the goal needs less compute too, not only a faster start. What a cold command imports:"]
     for name, what in (("import-validate", "`sensorsched validate specs/examples/nominal.yaml`"),
                        ("import-run", "`sensorsched run specs/paper/table1.yaml` (serial: 1 trial)")):
         prof = kept.get(name)
