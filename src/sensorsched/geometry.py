@@ -1,11 +1,11 @@
 """Sensing intervals {theta | q in B(theta)} of points along a path, from the footprint's geometry.
 
 The search samples the path on a uniform grid no coarser than the path's and the footprint's
-resolutions, keeps the grid positions within reach of each point (a query of square cells as wide as the
-reach, so the command line starts without scipy), and refines every
-change of inside/outside by bisection to well below 1e-9 m. An interval shorter than the grid step that
-falls entirely between two grid positions can be missed; the step is at most 1/8 of the footprint's
-smallest feature, so this only happens at a footprint's extreme corner.
+resolutions, keeps the grid positions within reach of each point (a query of square cells as wide as
+the reach, so the command line starts without scipy), and refines every change of inside/outside by
+bisection to well below 1e-9 m. An interval shorter than the grid step that falls entirely between two
+grid positions can be missed; the step is at most 1/8 of the footprint's smallest feature, so this only
+happens at a footprint's extreme corner.
 """
 
 from __future__ import annotations
@@ -67,8 +67,7 @@ class _Cells:
 
 
 class PathGrid:
-    """A path sampled at a uniform arc step, with its samples bucketed by position; reused across point
-    sets."""
+    """A path sampled at a uniform arc step, its samples bucketed by position; reused across point sets."""
 
     def __init__(self, path: Path, footprint: Footprint):
         self.path, self.footprint = path, footprint

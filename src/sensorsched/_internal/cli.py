@@ -298,8 +298,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # the reader of the output left (`sensorsched plugins | head -1`): say nothing more
         import os
 
-        with contextlib.suppress(OSError):
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        with contextlib.suppress(OSError):  # later flushes (at exit) then write nowhere instead of failing
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, sys.stdout.fileno())
+            os.close(null)
         return 141  # as a command killed by SIGPIPE
     except Exception as e:  # a bug, not bad input: one line, the traceback with -v
         if args.verbosity > 0:
