@@ -41,6 +41,7 @@ def test_the_spec_reference_is_current_and_names_every_key():
     assert "| `vehicle.v_max`" not in text and "| `scenario.vehicle.v_max` | float | `30.0` | m/s |" in text
 
 
+@pytest.mark.slow
 def test_the_tutorial_notebook_runs(tmp_path):
     jupytext = pytest.importorskip("jupytext")
     nbclient = pytest.importorskip("nbclient")

@@ -23,6 +23,7 @@ def test_both_readings_have_the_same_experiments():
                      "robustness.yaml", "table1.yaml"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec", SPECS, ids=[f"{p.parent.name}/{p.stem}" for p in SPECS])
 def test_paper_spec_runs_reduced(tmp_path, spec):
     out = tmp_path / "out"

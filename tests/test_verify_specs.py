@@ -22,6 +22,7 @@ MUST_SIMULATE = {"team", "two-loops", "ornstein-uhlenbeck", "gaussian-field", "a
 REDUCE = {"faults": ["--set", "evaluation.repeats=2"]}
 
 
+@pytest.mark.slow  # every example spec end to end: the slow set (tox -e slow)
 @pytest.mark.parametrize("spec", OTHERS, ids=[p.stem for p in OTHERS])
 def test_verify_passes_on_every_example_spec(tmp_path, capsys, spec):
     out = tmp_path / "out"

@@ -245,6 +245,7 @@ def test_least_dwell_is_the_bisection(gap):
             assert np.array_equal(end_module.least_dwell(readable, idx, lo, hi, c, level), ref)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gap", ["corrected", "published-2019"])
 def test_end_condition_is_the_original_algorithm(gap):
     """The spectral-radius end test gives the answer of the original implementation, also when the level
