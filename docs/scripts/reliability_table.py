@@ -139,6 +139,21 @@ RAW_CASES = [
      + "sweep: {seed: *g}\n"),
     ("YAML that is not UTF-8 (Latin-1)", "name: caf\xe9\n".encode("latin-1")),
     ("TOML that is not UTF-8 (Latin-1)", ("bad.toml", "name = 'caf\xe9'\n".encode("latin-1"))),
+    # numbers written so that YAML 1.1 reads them as text, which pydantic would turn into numbers
+    ("a_max: 1e300 (no decimal point: text in YAML 1.1)",
+     yaml.safe_dump({**BASE, "scenario": {**BASE["scenario"], "vehicle": {**BASE["scenario"]["vehicle"],
+                                                                          "a_max": 12345.5}}}).replace("12345.5",
+                                                                                                       "1e300")),
+    ("v_max: '1e300' (a number as quoted text)",
+     yaml.safe_dump({**BASE, "scenario": {**BASE["scenario"], "vehicle": {**BASE["scenario"]["vehicle"],
+                                                                          "v_max": 12345.5}}}).replace("12345.5",
+                                                                                                       "'1e300'")),
+]
+# environment variables that choose plugins: (name, variable, value)
+ENV_CASES = [
+    ("SENSORSCHED_PLUGINS naming an entry point that does not exist", "SENSORSCHED_PLUGINS", "builtin,circle"),
+    ("SENSORSCHED_DISABLE_PLUGINS naming an entry point that does not exist", "SENSORSCHED_DISABLE_PLUGINS",
+     "knockdwn"),
 ]
 ARG_CASES = [
     ("--set without '='", ["run", "SPEC", "--set", "vehicle.v_max"]),
@@ -167,6 +182,9 @@ ARG_CASES = [
     ("verify a record with a negative inverse speed", ["verify", "negative"]),
     ("export --spacing 1e-9", ["export", "out", "--spacing", "1e-9"]),
     ("export --out a file", ["export", "out", "--out", "afile"]),
+    ("export --altitude 1e300", ["export", "out", "--altitude", "1e300"]),
+    ("export --tolerance nan", ["export", "out", "--tolerance", "nan"]),
+    ("verify --rtol 1e300 (accepts anything)", ["verify", "out", "--rtol", "1e300"]),
     ("report of a truncated results.csv", ["report", "truncated"]),
     ("export with a spec.resolved.yaml that is not UTF-8", ["export", "latin1"]),
 ]
@@ -183,6 +201,23 @@ def _cli(args: list[str]) -> tuple[int, str]:
             code = int(e.code or 0)
     lines = [ln for ln in err.getvalue().strip().splitlines() if ln.strip()]
     return code, lines[-1] if lines else ""
+
+
+def _with_env(var: str, value: str, args: list[str]) -> tuple[int, str]:
+    """``_cli(args)`` with the environment variable set and the plugins loaded anew under it."""
+    from sensorsched._internal.registry import reset_registry
+
+    before = os.environ.get(var)
+    os.environ[var] = value
+    reset_registry()
+    try:
+        return _cli(args)
+    finally:
+        if before is None:
+            del os.environ[var]
+        else:
+            os.environ[var] = before
+        reset_registry()
 
 
 def _damaged_folders() -> None:
@@ -227,6 +262,8 @@ def collect() -> list[tuple[str, int, str]]:
                 file, content = text if isinstance(text, tuple) else ("bad.yaml", text)
                 Path(file).write_bytes(content if isinstance(content, bytes) else content.encode())
                 out.append((name, *_cli(["validate", file])))
+            for name, var, value in ENV_CASES:
+                out.append((name, *_with_env(var, value, ["validate", "SPEC"])))
             for name, args in ARG_CASES:
                 extra = ["--executor", "serial", "--no-progress", "--out", "o-args"] if args[0] == "run" and \
                     "--out" not in args else (["--executor", "serial", "--no-progress"] if args[0] == "run" else [])

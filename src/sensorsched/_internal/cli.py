@@ -225,12 +225,18 @@ def _cmd_report(a: argparse.Namespace) -> int:
     return 0
 
 
+def _check_quantity(flag: str, value: float | None, unit: str, low: float, high: float) -> None:
+    """Refuse a command-line number outside (low, high] (NaN and infinities included) in one line."""
+    if value is not None and not (math.isfinite(value) and low < value <= high):
+        raise SensorschedError(f"{flag}: must be a number in ({low:g}, {high:g}]{unit}, got {value!r}")
+
+
 def _cmd_verify(a: argparse.Namespace) -> int:
     from .report import check_run_directory
     from .verify import verify_directory
 
-    if not (math.isfinite(a.rtol) and a.rtol >= 0):
-        raise SensorschedError(f"--rtol: must be a finite number >= 0, got {a.rtol!r}")
+    if not (math.isfinite(a.rtol) and 0 <= a.rtol < 1):  # a relative tolerance of 1 or more accepts anything
+        raise SensorschedError(f"--rtol: must be a finite number >= 0 and below 1, got {a.rtol!r}")
     checked, bad = verify_directory(check_run_directory(a.directory), rtol=a.rtol)
     for m in bad[:50]:
         print(m)
@@ -243,6 +249,10 @@ def _cmd_verify(a: argparse.Namespace) -> int:
 def _cmd_export(a: argparse.Namespace) -> int:
     from .export import export_results
 
+    # a multirotor's mission stays below 10 km; a tolerance beyond that would let the mission leave the path
+    _check_quantity("--altitude", a.altitude, " m above home", 0.0, 1e4)
+    _check_quantity("--tolerance", a.tolerance, " m", 0.0, 1e4)
+    _check_quantity("--spacing", a.spacing, " m", 0.0, 1e100)  # numbers.MAX_MAGNITUDE, not imported at start-up
     done = export_results(a.results_dir, out=a.out, spacing=a.spacing, altitude=a.altitude, tolerance=a.tolerance)
     print(f"exported {len(done)} schedule(s) to {a.out or f'{a.results_dir}/export'} (listed in index.csv there)")
     for note in dict.fromkeys(e.note for e in done if e.note):

@@ -7,7 +7,8 @@ and never recurses past Python's stack:
 - bytes are decoded as UTF-8, or as UTF-16 or UTF-32 when a byte-order mark says so; anything else is
   refused naming the first byte that is not UTF-8;
 - a file larger than :data:`MAX_BYTES` is refused before it is read;
-- YAML: the safe loader's types only (no tags that construct objects); a key given twice in one mapping
+- YAML: the safe loader's types only (no tags that construct objects), and an exponent without a decimal
+  point (``1e300``) is a number as in YAML 1.2; a key given twice in one mapping
   is an error naming both lines; nesting deeper than :data:`MAX_DEPTH` and documents that expand
   (through aliases) to more than :data:`MAX_NODES` values are refused before anything is built;
 - TOML: nesting deeper than :data:`MAX_DEPTH` is refused (TOML refuses duplicate keys itself).
@@ -16,6 +17,7 @@ and never recurses past Python's stack:
 from __future__ import annotations
 
 import codecs
+import re
 import tomllib
 from collections.abc import Iterator
 from typing import Any
@@ -103,6 +105,13 @@ class _Loader(yaml.SafeLoader):
                                    "give each key once", key_node.start_mark)
                 first[key] = key_node.start_mark
         return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.1 (PyYAML) reads 1e300 or 2E-3 (an exponent without a decimal point) as a string, which pydantic
+# would then turn into a float behind the number layer's back; YAML 1.2 and every other reader take them as
+# numbers, and so does this loader
+_EXPONENT = re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789"))
 
 
 def _children(node: Any) -> Iterator[Any]:

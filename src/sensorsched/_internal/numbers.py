@@ -6,6 +6,8 @@ with one line naming the field:
 
 - a boolean where the type takes no boolean (``points.count: true`` is not 1);
 - NaN anywhere;
+- text where a number is expected that reads as a number (``"1e300"``, ``"nan"``): checked as that number,
+  since pydantic would convert it;
 - an infinity, unless the field says infinity is meaningful: a component lists such parameters in its
   class attribute :attr:`~sensorsched.interfaces.Component.infinite` (``tau: .inf`` is the random walk,
   ``correlation_length: .inf`` a fully correlated W); no field of the spec's own sections takes one;
@@ -100,6 +102,13 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
         whole = not any(isinstance(m, type) and issubclass(m, (float, complex)) for m in members)
         return path, (f"expected a {'whole ' if whole else ''}number, got {_describe(bool(value))} "
                       "(a boolean is not a number)")
+    if isinstance(value, str) and _takes_number(members) and str not in members:
+        try:  # text that pydantic would read as a number ("1e300", "nan") is checked as that number
+            as_number = float(value.strip().replace("_", ""))
+        except ValueError:
+            return None  # not a number at all: pydantic says what it expects
+        got = _number(as_number, infinite, path)
+        return None if got is None else (got[0], f"{got[1]} (given as the text {value!r})")
     if isinstance(value, (float, np.floating, int, np.integer)):
         return _number(float(value) if isinstance(value, (float, np.floating)) else int(value), infinite, path)
     if isinstance(value, Mapping):

@@ -141,7 +141,14 @@ class Registry:
         """
         only = _names(os.environ.get("SENSORSCHED_PLUGINS"))
         skip = _names(os.environ.get(DISABLE_ENV))
-        for ep in sorted(entry_points(group=GROUP), key=lambda e: e.name):
+        found = sorted(entry_points(group=GROUP), key=lambda e: e.name)
+        for var, names in (("SENSORSCHED_PLUGINS", only), (DISABLE_ENV, skip)):
+            missing = sorted((names or set()) - {ep.name for ep in found} - {"builtin"})
+            if missing:  # a misspelt name would otherwise load nothing and every lookup would say "none"
+                raise PluginError(f"{var} names {', '.join(map(repr, missing))}, which no installed package declares "
+                                  f"as a sensorsched entry point (installed: {', '.join(ep.name for ep in found)}; "
+                                  "builtin stands for all of sensorsched's own)")
+        for ep in found:
             dist = ep.dist.name if ep.dist is not None else ep.value
             admitted = only is None or ep.name in only or ("builtin" in only and dist == "sensorsched")
             if not admitted or (skip and ep.name in skip):
