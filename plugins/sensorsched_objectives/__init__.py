@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -44,6 +46,7 @@ class LogDet(Objective):
 
     name: ClassVar[str] = "log-det"
     logarithmic: ClassVar[bool] = True
+    lowest: ClassVar[float] = -math.inf
 
     def of_matrix(self, cov: np.ndarray) -> np.ndarray:
         sign, logabs = np.linalg.slogdet(cov)

@@ -187,6 +187,9 @@ class Objective(Component, ABC):
     #: value v with a reference r by the change of the geometric-mean variance, exp((v - r) / N) - 1,
     #: rather than by (v - r) / r, which has no meaning for a logarithm.
     logarithmic: ClassVar[bool] = False
+    #: The least value the objective takes on a covariance: 0 for the spectral radius and the trace, -inf
+    #: for log-det (a covariance with variances below 1 has a negative log-det). A bound below it is no bound.
+    lowest: ClassVar[float] = 0.0
 
     @abstractmethod
     def of_matrix(self, cov: np.ndarray) -> np.ndarray:

@@ -289,7 +289,7 @@ def test_verify_names_the_line_of_a_record_that_is_not_one(bounded, damage, expe
 
 def test_verify_refuses_a_tolerance_that_is_not_a_number(bounded):
     code, err = _cli("verify", str(bounded), "--rtol", "nan")
-    assert (code, err) == (2, ["error: --rtol: must be a finite number >= 0, got nan"])
+    assert (code, err) == (2, ["error: --rtol: must be a finite number >= 0 and below 1, got nan"])
 
 
 # --- export -------------------------------------------------------------------------------------------------

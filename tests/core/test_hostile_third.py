@@ -71,3 +71,60 @@ def test_a_plugin_selection_of_real_names_loads_them(monkeypatch):
     reg = registry.Registry()
     reg.load_entry_points()
     assert "circle" in reg.names("path") and reg.names("scheduler") == []
+
+
+def test_a_negative_log_det_bound_is_a_bound_whichever_objective_was_planned_for(tmp_path):
+    """W = 1e-16: knockdown's log-det bound is about -66; it was refused ("a bound must be a number >= 0")
+    when the plan was for the spectral radius, so a valid scenario failed to plan."""
+    import csv
+
+    from sensorsched._internal.experiment import run
+    from sensorsched._internal.spec import parse_spec
+
+    raw = {"name": "tiny-w", "trials": 1, "seed": 5, "executor": "serial",
+           "scenario": {"path": {"type": "circle", "perimeter": 200.0}, "footprint": {"type": "disk", "radius": 10.0},
+                        "points": {"count": 3}, "process": {"type": "wiener", "variance": 1e-16},
+                        "vehicle": {"v_min": 0.1, "v_max": 10.0}},
+           "schedulers": [{"type": "knockdown", "segments": 40}], "objectives": ["spectral-radius"],
+           "evaluation": {"method": "exact", "objectives": ["log-det"]}}
+    run(parse_spec(raw), out=tmp_path / "o", progress=False)
+    rows = list(csv.DictReader(open(tmp_path / "o" / "results.csv")))
+    assert rows and all(not r.get("error") for r in rows)
+    assert all(float(r["bound"]) < -40 and float(r["value"]) <= float(r["bound"]) * (1 - 1e-9) for r in rows)
+
+
+def _one_scheduler_registry(cls):
+    reg = registry.Registry()
+    reg.load_entry_points()
+    reg._add("scheduler", cls, "odd-package", ())
+    return reg
+
+
+def test_diagnostics_that_are_not_a_mapping_are_a_failure_row_naming_the_plugin(tmp_path):
+    from dataclasses import dataclass
+    from typing import ClassVar
+
+    from sensorsched import Schedule, Scheduler
+    from sensorsched._internal.experiment import run
+    from sensorsched._internal.resolve import resolve
+    from sensorsched._internal.spec import parse_spec
+
+    @dataclass(frozen=True, kw_only=True)
+    class Listy(Scheduler):
+        name: ClassVar[str] = "listy"
+
+        def plan(self, problem, objective):
+            return Schedule.from_alpha([1.0 / problem.v_max] * self.segments, problem.length,
+                                       diagnostics=["a", "list"])
+
+    raw = {"name": "listy", "trials": 1, "seed": 5, "executor": "serial",
+           "scenario": {"path": {"type": "circle", "perimeter": 200.0}, "footprint": {"type": "disk", "radius": 10.0},
+                        "points": {"count": 3}, "vehicle": {"v_min": 0.1, "v_max": 10.0}},
+           "schedulers": [{"type": "listy", "segments": 20}, {"type": "constant", "segments": 20}],
+           "evaluation": {"duration": 100.0, "window": 50.0, "initial_positions": [0.0]}}
+    res = run(resolve(parse_spec(raw), _one_scheduler_registry(Listy)), out=tmp_path / "o", progress=False)
+    failures = [r for r in res.rows if r.get("error")]
+    assert len(failures) == 1 and failures[0]["scheduler"] == "listy", res.rows
+    assert "plugin 'listy' (package odd-package) failed in plan" in failures[0]["error"]
+    assert "its diagnostics are list, not a mapping of names to JSON data" in failures[0]["error"]
+    assert any(r["scheduler"] == "constant" and r["value"] is not None for r in res.rows)

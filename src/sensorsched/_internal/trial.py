@@ -161,12 +161,27 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
     return schedule
 
 
+def _lowest(objective: str, entry: PlannedScheduler) -> float:
+    """The least value of the objective named ``objective`` (its class attribute ``lowest``; -inf for a
+    logarithmic one), asked of the planning objectives or else of the registry; 0 for a name none has."""
+    found: Any = next((o for o in entry.objectives if o.name == objective), None)
+    if found is None:
+        from .registry import get_registry
+
+        try:
+            found = get_registry().get("objective", objective)
+        except SensorschedError:
+            return 0.0
+    # an objective of an older plugin that says it is logarithmic but not its least value: any number
+    return -math.inf if getattr(found, "logarithmic", False) else float(getattr(found, "lowest", 0.0))
+
+
 def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem) -> str | None:
     """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None."""
-    logarithmic = {o.name for o in entry.objectives if getattr(o, "logarithmic", False)}
     for attr in ("bounds", "bounds_planned"):
         for name, b in getattr(schedule, attr).items():
-            if math.isnan(b) or b == -math.inf or (b < 0 and name not in logarithmic):
+            lowest = _lowest(name, entry)
+            if math.isnan(b) or b < lowest or (b == -math.inf and lowest > -math.inf):
                 what = "its bound" if attr == "bounds" else "its planned bound"
                 return (f"{what} on {name} is {b!r}: a bound must be a number >= 0 (any number for a logarithmic "
                         "objective) or +inf")
@@ -188,6 +203,8 @@ def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Proble
             return f"its dwell counts are {type(schedule.dwell).__name__}, not numbers"
         if d.ndim != 1 or (d.size and not (d.min() >= 0 and d.max() < math.inf and (d == np.round(d)).all())):
             return "its dwell counts are not a list of whole numbers >= 0"
+    if not isinstance(schedule.diagnostics, Mapping):
+        return f"its diagnostics are {type(schedule.diagnostics).__name__}, not a mapping of names to JSON data"
     where = _not_json(schedule.diagnostics, "diagnostics")
     if where is not None:
         return where
