@@ -84,6 +84,9 @@ class FirstOrder(Scheduler):
             raise ParameterError("method", "the published form has no closed form; use auto or pulp")
 
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
+        if problem.N == 0:  # nothing accumulates anywhere: the LP's optimum is v_max everywhere
+            return Schedule.from_alpha(np.full(self.segments, 1.0 / problem.v_max), problem.length,
+                                       diagnostics={"points": 0})
         model = accumulation_model(problem, self.segments, self.noise)
         if self.margin:
             extra = np.where(model.kappa > 0, self.margin / problem.rate, 0.0)

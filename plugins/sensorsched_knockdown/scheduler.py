@@ -107,7 +107,9 @@ class Knockdown(Scheduler):
 
     # --- pieces, public so that tests and studies can reuse them ---------------------------------------
     def check(self, problem: Problem) -> None:
-        """Refuse problems outside the method: a point with no or several sensing intervals."""
+        """Refuse problems outside the method: no point at all, a point with no or several sensing intervals."""
+        if problem.N == 0:
+            raise PlanningError("knockdown: no point is seen from the path (nothing to dwell on)")
         for i, p in enumerate(problem.points):
             if len(p.intervals) == 0:
                 raise PlanningError(f"knockdown: point {i} is never inside the footprint")

@@ -76,6 +76,8 @@ class SimulatedBound(AtVMax):
     factor: float = 1.05
 
     def plan(self, problem, objective):
+        if not problem.N:
+            raise PlanningError("simulated-bound: no point is seen from the path")
         s = super().plan(problem, objective)
         T = s.cycle_time
         res = simulate(problem, s.profile, initial_positions=np.linspace(0, problem.length, 40, endpoint=False),
@@ -215,6 +217,18 @@ class Nameless(AtVMax):
     name: ClassVar[str] = ""
 
 
+@dataclass(frozen=True, kw_only=True)
+class Blind(AtVMax):
+    """Takes the largest region length without asking whether there is any: a team vehicle whose path
+    sees no point ends in numpy's "zero-size array to reduction operation maximum"."""
+
+    name: ClassVar[str] = "blind"
+
+    def plan(self, problem, objective):
+        slowest = float(np.max(problem.region_lengths))
+        return Schedule.from_alpha(self.alpha(problem), problem.length, diagnostics={"longest": slowest})
+
+
 BROKEN_SCHEDULERS = [
     (Refuser(), {"scheduler:plans-something"}),
     (TooFast(), {"scheduler:alpha-within-limits"}),
@@ -232,6 +246,7 @@ BROKEN_SCHEDULERS = [
     (HalfDwell(), {"scheduler:dwell-whole"}),
     (OpaqueDiagnostics(), {"scheduler:diagnostics-json"}),
     (Nameless(), {"scheduler:is-component"}),
+    (Blind(), {"scheduler:sees-no-point"}),
 ]
 
 
@@ -772,7 +787,7 @@ def test_checks_share_one_plan_per_problem_and_objective():
         name: ClassVar[str] = "counting"
 
         def plan(self, problem, objective):
-            calls.append(objective.name)
+            calls.append(problem.N)
             return super().plan(problem, objective)
 
     objectives = [Mean()]
@@ -781,9 +796,10 @@ def test_checks_share_one_plan_per_problem_and_objective():
     for c in checks:
         if c.id != "scheduler:deterministic":
             c()
-    assert len(calls) == 2  # two default problems, one objective: planned once for every check
+    # two default problems, one objective: planned once for every check; and once on a path with no point
+    assert len([n for n in calls if n]) == 2 and calls.count(0) == 1
     dict(checks)["scheduler:deterministic"]()
-    assert len(calls) == 2 + 2 * 2
+    assert len([n for n in calls if n]) == 2 + 2 * 2
 
 
 def test_check_component_raises_naming_every_failing_id():
@@ -853,7 +869,8 @@ def test_the_scheduler_checks_use_the_problems_and_objectives_given():
 
     check_scheduler(Recording(), [tiny_problem(positions=(20.0, 120.0, 220.0), W=(0.5, 0.2, 0.1))],
                     objectives=[Mean(), Precision()])
-    assert set(seen) == {(3, "mean"), (3, "precision")}
+    # the given problems and objectives; and the first of each with its points removed (sees-no-point)
+    assert set(seen) == {(3, "mean"), (3, "precision"), (0, "mean")}
 
 
 # --- nothing needs a registered plugin --------------------------------------------------------------

@@ -128,3 +128,24 @@ def test_diagnostics_that_are_not_a_mapping_are_a_failure_row_naming_the_plugin(
     assert "plugin 'listy' (package odd-package) failed in plan" in failures[0]["error"]
     assert "its diagnostics are list, not a mapping of names to JSON data" in failures[0]["error"]
     assert any(r["scheduler"] == "constant" and r["value"] is not None for r in res.rows)
+
+
+def test_a_team_vehicle_that_sees_no_point_is_refused_with_the_reason(tmp_path):
+    """A second vehicle on a square far from every point: knockdown and periodic-riccati ended in
+    "ValueError: zero-size array to reduction operation maximum which has no identity"."""
+    from sensorsched._internal.experiment import run
+    from sensorsched._internal.spec import parse_spec
+
+    far = {"type": "polygon", "waypoints": [[1000.0, 0.0], [1100.0, 0.0], [1100.0, 100.0], [1000.0, 100.0]]}
+    raw = {"name": "blind", "trials": 1, "seed": 5, "executor": "serial",
+           "scenario": {"path": {"type": "circle", "perimeter": 500.0},
+                        "footprint": {"type": "camera-rectangle", "along": 30.0, "across": 17.32},
+                        "vehicles": [{}, {"path": far}], "points": {"count": 3}},
+           "schedulers": [{"type": "knockdown", "segments": 40}, {"type": "periodic-riccati", "segments": 40},
+                          {"type": "constant", "segments": 40}],
+           "evaluation": {"method": "exact"}}
+    res = run(parse_spec(raw), out=tmp_path / "o", progress=False)
+    failures = {r["scheduler"]: r["error"] for r in res.rows if r.get("error")}
+    assert set(failures) == {"knockdown", "periodic-riccati"}, failures
+    assert all("vehicle 1" in e and "no point is seen from the path" in e for e in failures.values()), failures
+    assert any(r["scheduler"] == "constant" and r["value"] is not None for r in res.rows)

@@ -103,7 +103,8 @@ def test_limit_never_shortens_the_time_over_any_stretch(seed, a_max):
     prof = _random_profile(rng, J=24)
     traj = limit(prof, a_max)
     a, b = np.sort(rng.uniform(0, prof.length, 2))
-    assert traj.time_at(b) - traj.time_at(a) >= (prof.time_at(b) - prof.time_at(a)) * (1 - 1e-12)
+    # times from theta = 0 are rounded to about 1e-15 T, so a short stretch is compared to that
+    assert traj.time_at(b) - traj.time_at(a) >= prof.time_at(b) - prof.time_at(a) - 1e-12 * prof.cycle_time
 
 
 def test_cap_speed_keeps_the_limits_and_only_slows(rng):

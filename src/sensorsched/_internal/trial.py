@@ -271,6 +271,14 @@ def _plan_raw(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Sche
         raise PluginFailure.of(entry.plugin, entry.package, "plan", reason_of(e)) from e
 
 
+def _plan_vehicle(entry: PlannedScheduler, obj: Objective, sub: Problem, vehicle: int) -> Schedule:
+    """One vehicle's own plan of a team flown independently; a refusal names the vehicle."""
+    try:
+        return _plan_raw(entry, obj, sub)
+    except errors.PlanningError as e:
+        raise errors.PlanningError(f"vehicle {vehicle}: {e}") from None
+
+
 def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
     """One checked schedule. A team of vehicles goes to a scheduler that declares ``teams = True`` as it
     is; any other scheduler plans for one vehicle and the team flies that plan (:mod:`sensorsched.team`):
@@ -281,7 +289,8 @@ def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Sche
         schedule = spread(_plan_raw(entry, obj, problem.for_vehicle(0)[0]), problem.team_size)
     else:
         subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
-        schedule = independent(problem, [_plan_raw(entry, obj, sub) for sub, _ in subs], [idx for _, idx in subs])
+        schedule = independent(problem, [_plan_vehicle(entry, obj, sub, v) for v, (sub, _) in enumerate(subs)],
+                               [idx for _, idx in subs])
     return _check_schedule(schedule, entry, problem)
 
 

@@ -424,3 +424,27 @@ def check_scheduler_does_not_mutate_input(scheduler: Scheduler, ctx: SchedulerCo
     for p in ctx.plans:
         if p.changed:
             fail(f"{p.where()}: plan changed {', '.join(p.changed)}")
+
+
+def _blind(problem: Problem) -> Problem:
+    """``problem`` with no point at all: what a scheduler is asked for a team vehicle whose path sees none."""
+    return problem.replace(points=(), W=np.zeros(0), A=None)
+
+
+@register("scheduler:sees-no-point")
+def check_scheduler_sees_no_point(scheduler: Scheduler, ctx: SchedulerContext) -> None:
+    """On a path from which no point is seen (a team vehicle far from every point), ``plan`` returns a
+    Schedule or refuses with a one-line PlanningError; any other exception fails."""
+    problem = _blind(ctx.problems[0])
+    objective = ctx.objectives[0]
+    try:
+        result = scheduler.plan(problem, objective)
+    except PlanningError as e:
+        if not str(e).strip() or "\n" in str(e).strip():
+            fail(f"on a path that sees no point: refused with a message that is not one line: {str(e)!r}")
+        return
+    except Exception as e:
+        fail(f"on a path that sees no point: plan raised {type(e).__name__}: {e} (refuse with "
+             "sensorsched.PlanningError naming the reason instead)")
+    if not isinstance(result, Schedule):
+        fail(f"on a path that sees no point: plan returned {type(result).__name__}, not a sensorsched.Schedule")
