@@ -149,3 +149,20 @@ def test_a_team_vehicle_that_sees_no_point_is_refused_with_the_reason(tmp_path):
     assert set(failures) == {"knockdown", "periodic-riccati"}, failures
     assert all("vehicle 1" in e and "no point is seen from the path" in e for e in failures.values()), failures
     assert any(r["scheduler"] == "constant" and r["value"] is not None for r in res.rows)
+
+
+def test_a_fault_panel_counts_the_runs_its_mean_leaves_out():
+    from sensorsched._internal.report.faults import unbounded_note
+    from sensorsched._internal.report.tables import fault_table
+
+    base = {"sweep": "base", "trial": 0, "scheduler": "constant", "plan_objective": "spectral-radius",
+            "evaluator": "simulate", "objective": "spectral-radius", "bound": None}
+    rows = [{**base, "fault": "dropout p=0.9", "repeat": r, "value": v}
+            for r, v in enumerate([float("inf"), 3.0, float("inf"), 5.0])]
+    (row,) = fault_table(rows)
+    assert row["runs"] == 4 and row["unbounded"] == 2 and row["mean"] == 4.0
+    note = unbounded_note([("constant", "0.9", row), ("knockdown", "0.9", {**row, "unbounded": 0})])
+    assert note == "unbounded runs, left out:\nconstant, 0.9: 2 of 4"
+    many = unbounded_note([(f"s{k}", "outage\n400-600 s", row) for k in range(6)])
+    assert many.count("\n") == 5 and "s0, outage 400-600 s: 2 of 4" in many and many.endswith("... and 2 more "
+                                                                                                 "(faults.csv)")

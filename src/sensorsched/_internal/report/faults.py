@@ -64,11 +64,23 @@ def _positions(labels: Sequence[str], axes: Mapping[str, FaultAxis]) -> tuple[li
     return [float(i) for i in range(len(labels))], [lab.replace(" ", "\n", 1) for lab in labels], "fault model"
 
 
+def unbounded_note(cells: Sequence[tuple[str, str, Mapping[str, Any]]], most: int = 4) -> str | None:
+    """The text a panel carries about its unbounded runs (left out of its mean and percentile): one line
+    per (schedule, fault label, fault-table row) that has any, at most ``most`` of them; None when none has."""
+    gone = [f"{name}, {' '.join(label.split())}: {t['unbounded']} of {t['runs']}" for name, label, t in cells
+            if t.get("unbounded")]
+    if not gone:
+        return None
+    more = f"\n... and {len(gone) - most} more (faults.csv)" if len(gone) > most else ""
+    return "unbounded runs, left out:\n" + "\n".join(gone[:most]) + more
+
+
 def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAxis], out: Path) -> list[Path]:
     """Per objective and sweep point: one panel per kind of fault, each schedule's mean (solid) and 95th
     percentile (dashed) against the fault level (the fault-free runs at level 0); below, the share of runs
     above the bound for the schedules that have one. Kinds whose models have no common numeric level are
-    drawn against their labels."""
+    drawn against their labels. Unbounded runs (left out of the mean and the percentile) are counted in
+    the panel, per schedule and fault model."""
     plt = _plt()
     paths: list[Path] = []
     sweeps = list(dict.fromkeys(t["sweep"] for t in table))
@@ -112,6 +124,12 @@ def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAx
                             share = np.array([100 * t["above_bound"] if t and t["above_bound"] is not None
                                               else math.nan for t in ts], dtype=float)
                             ax[1, j].plot(xn, share, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean)
+                    # runs that left a point unobserved are out of the mean and the percentile: say how many
+                    note = unbounded_note([(names[s], ticks[i], t) for s in series for i in order
+                                           if (t := cell.get((*s, labels[i])))])
+                    if note:
+                        ax[0, j].text(0.02, 0.98, note, transform=ax[0, j].transAxes, ha="left", va="top",
+                                      fontsize=5, color="0.25")
                     for r in range(nrows):
                         a = ax[r, j]
                         a.set_xticks(x, [ticks[i] for i in order])
