@@ -203,16 +203,85 @@ class Trajectory:
         return None
 
 
+# --- the limiter ------------------------------------------------------------------------------------------
+def _check_a_max(a_max: float) -> None:
+    if not (np.isfinite(a_max) and a_max > 0):
+        raise ValueError(f"a_max must be a positive finite acceleration in m/s^2, got {a_max}")
+
+
+def _running_argmin(key: np.ndarray) -> np.ndarray:
+    """The index of the running minimum of ``key`` at every position (the last index that attains it)."""
+    run = np.minimum.accumulate(key)
+    return np.maximum.accumulate(np.where(key == run, np.arange(key.size), 0))
+
+
+def _boundary_v2(x: np.ndarray, c2: np.ndarray, two_a: float, L: float, seg: float | None) -> np.ndarray:
+    """v^2 at every stretch start x_k, the min over stretches m of c2_m + 2 a dist(x_k, stretch m); (M,).
+
+    The distance either way round the loop is the smaller of the two one-way distances, so the minimum
+    is that of two one-way passes. Going forward, boundary k sees stretch m at x_k - x_{m+1} (mod L):
+    c2_m - 2 a x_{m+1} + 2 a x_k, a running minimum of c2_m - 2 a x_{m+1} over the stretches tiled over
+    two laps (a stretch seen from more than a lap away is also seen from less, and that is smaller).
+    Backward likewise with a running minimum from the right. Only the winner comes from the running
+    minimum (computed in extended precision: c2 - 2 a x cancels); its value is then recomputed from its
+    distance, so that v^2 keeps its relative precision where it is small. With ``seg`` (equal segments)
+    the distance is a whole number of segments times ``seg``, as the J x J minimum gave it.
+    """
+    M = c2.size
+    k = np.arange(M)
+    xl = x.astype(np.longdouble)
+    c2t = np.concatenate([c2, c2]).astype(np.longdouble)
+    ta = np.longdouble(two_a)
+    with np.errstate(invalid="ignore"):
+        ends = np.concatenate([xl[1:], xl[1:] + L])
+        behind = _running_argmin(c2t - ta * ends)[M - 1 + k] % M  # stretch m ending at or before x_k
+        starts = np.concatenate([xl[:-1], xl[:-1] + L])
+        rev = _running_argmin((c2t + ta * starts)[::-1])
+        ahead = (2 * M - 1 - rev[2 * M - 1 - k]) % M  # stretch m starting at or after x_k
+    if seg is not None:
+        d_behind = np.mod(k - behind - 1, M) * seg
+        d_ahead = np.mod(ahead - k, M) * seg
+    else:
+        d_behind = x[k] - x[behind + 1]
+        d_behind = np.where(d_behind < 0, d_behind + L, d_behind)
+        d_ahead = x[ahead] - x[k]
+        d_ahead = np.where(d_ahead < 0, d_ahead + L, d_ahead)
+    return np.minimum(c2[behind] + two_a * d_behind, c2[ahead] + two_a * d_ahead)
+
+
+def _limit(x0: np.ndarray, D: np.ndarray, c2: np.ndarray, b2: np.ndarray, two_a: float, L: float,
+           tol: np.ndarray) -> Trajectory:
+    """The knots of the envelope from the stretch starts ``x0``, lengths ``D``, caps ``c2`` (v^2) and the
+    boundary values ``b2`` (v^2 at each start; the cycle closes): inside stretch m, v^2 is
+    min(c2_m, b2_m + 2 a s, b2_{m+1} + 2 a (D_m - s)), at most a ramp up, a hold and a ramp down (or two
+    ramps that meet below the cap), so three knots per stretch and the closing knot at L."""
+    s2, e2 = b2, np.roll(b2, -1)
+    with np.errstate(invalid="ignore"):
+        x_m = 0.5 * (D + (e2 - s2) / two_a)  # where the ramps from the two ends meet
+        peak = s2 + two_a * x_m
+        capped = peak > c2  # the cap is reached: ramp up to it, hold, ramp down
+        x1 = (c2 - s2) / two_a
+        x2 = D - (c2 - e2) / two_a
+        first = np.where(capped, x1 > tol, (tol < x_m) & (x_m < D - tol))
+        second = capped & (x2 < D - tol) & (x2 > x1 + tol)
+        th = np.stack([x0, x0 + np.where(capped, x1, x_m), x0 + x2], axis=1)
+    v2 = np.stack([s2, np.where(capped, c2, peak), c2], axis=1)
+    live = np.stack([np.ones(x0.size, dtype=bool), first, second], axis=1)
+    theta = np.append(th[live], L)
+    v = np.sqrt(np.append(v2[live], s2[0]))
+    tol_k = np.broadcast_to(tol[:, None], live.shape)[live]
+    keep = np.ones(theta.size, dtype=bool)
+    keep[1:-1] = np.diff(theta)[:-1] > tol_k[1:]  # drop knots a rounding apart
+    return Trajectory(theta[keep], v[keep], L)
+
+
 def limit(profile: VelocityProfile, a_max: float) -> Trajectory:
     """The fastest trajectory that never exceeds ``profile``'s speed and accelerates or brakes at most
     ``a_max`` m/s^2 around the closed loop.
 
-    With c_j the planned speed of segment j and dist the distance along the loop (either way), the
-    speed is v(theta) = min_j sqrt(c_j^2 + 2 a_max dist(theta, segment j)): the largest speed from which
-    the vehicle can brake into (or accelerate out of) every slower segment in time. At the segment
-    boundaries v^2 is the minimum over all segments (all pairs at once: J^2 numbers); inside segment j
-    it is min(c_j^2, v^2(start) + 2 a s, v^2(end) + 2 a (D - s)), a cap and two ramps, so each segment
-    gives at most four knots. The result never falls below the slowest planned speed.
+    :func:`limit_caps` with the plan's J segments as the stretches and their planned speeds as the
+    caps: v(theta) = min_j sqrt(c_j^2 + 2 a_max dist(theta, segment j)). The result never falls below
+    the slowest planned speed.
 
     Parameters
     ----------
@@ -221,46 +290,177 @@ def limit(profile: VelocityProfile, a_max: float) -> Trajectory:
     a_max : float
         Largest change of speed per second along the path (m/s^2), > 0.
     """
-    if not (np.isfinite(a_max) and a_max > 0):
-        raise ValueError(f"a_max must be a positive finite acceleration in m/s^2, got {a_max}")
+    _check_a_max(a_max)
     c2 = (1.0 / profile.alpha) ** 2  # planned speed squared per segment
     J, seg, L = profile.segments, profile.segment_length, profile.length
-    k = np.arange(J)
-    # segments between boundary k and segment j, the shorter way round: 0 when the boundary touches j
-    fwd = np.mod(k[:, None] - k[None, :] - 1, J)  # boundary k after segment j's end
-    bwd = np.mod(k[None, :] - k[:, None], J)  # boundary k before segment j's start
-    gap = np.minimum(fwd, bwd) * seg
-    b2 = np.min(c2[None, :] + 2.0 * a_max * gap, axis=1)  # v^2 at boundary k (theta = k seg)
-    start, end = b2, np.roll(b2, -1)  # v^2 at each segment's start and end
-    th_list, v2_list = [], []
-    for j in range(J):
-        a0 = j * seg
-        cap, s2, e2 = c2[j], start[j], end[j]
-        # ramps: s2 + 2 a x (from the start), e2 + 2 a (seg - x) (towards the end); they meet at x_m
-        x_m = 0.5 * (seg + (e2 - s2) / (2.0 * a_max))
-        peak = s2 + 2.0 * a_max * x_m
-        th_list.append(a0)
-        v2_list.append(s2)
-        tol = KNOT_TOL * seg
-        if peak > cap:  # the cap is reached: ramp up to it, hold, ramp down
-            x1 = (cap - s2) / (2.0 * a_max)
-            x2 = seg - (cap - e2) / (2.0 * a_max)
-            if x1 > tol:
-                th_list.append(a0 + x1)
-                v2_list.append(cap)
-            if x2 < seg - tol and x2 > x1 + tol:
-                th_list.append(a0 + x2)
-                v2_list.append(cap)
-        elif tol < x_m < seg - tol:  # the ramps meet below the cap
-            th_list.append(a0 + x_m)
-            v2_list.append(peak)
-    th_list.append(L)
-    v2_list.append(start[0])
-    theta = np.array(th_list)
-    v = np.sqrt(np.array(v2_list))
-    keep = np.concatenate([[True], np.diff(theta) > KNOT_TOL * seg])  # drop knots a rounding apart
-    keep[-1] = True
-    return Trajectory(theta[keep], v[keep], L)
+    x0 = np.arange(J) * seg
+    two_a = 2.0 * a_max
+    b2 = _boundary_v2(np.append(x0, L), c2, two_a, L, seg)
+    return _limit(x0, np.full(J, seg), c2, b2, two_a, L, np.full(J, KNOT_TOL * seg))
+
+
+def plan_caps(profile: VelocityProfile) -> tuple[np.ndarray, np.ndarray]:
+    """A plan as a piecewise-constant speed cap: breakpoints (J + 1,) in m and caps (J,) in m/s."""
+    b = np.arange(profile.segments + 1) * profile.segment_length
+    b[-1] = profile.length
+    return b, 1.0 / profile.alpha
+
+
+def min_caps(*caps: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The pointwise minimum of piecewise-constant speed caps over the same [0, L]: each a pair
+    (breakpoints (M_i + 1,) in m from 0 to L, caps (M_i,) in m/s; ``inf`` for no cap), the result on the
+    union of the breakpoints. E.g. a plan (:func:`plan_caps`) and a turn limit sqrt(a_lat / kappa) per
+    stretch of the path's curvature."""
+    if not caps:
+        raise ValueError("min_caps needs at least one cap")
+    b = np.unique(np.concatenate([np.asarray(bk, dtype=float) for bk, _ in caps]))
+    mid = 0.5 * (b[:-1] + b[1:])
+    out = np.full(mid.size, np.inf)
+    for bk, ck in caps:  # one pass per kind of cap, each vectorised over its stretches
+        ck = np.asarray(ck, dtype=float)
+        j = np.clip(np.searchsorted(np.asarray(bk, dtype=float), mid, side="right") - 1, 0, ck.size - 1)
+        out = np.minimum(out, ck[j])
+    return b, out
+
+
+def limit_caps(breaks: np.ndarray | Sequence[float], caps: np.ndarray | Sequence[float], a_max: float,
+               length: float) -> Trajectory:
+    """The time-optimal trajectory below a piecewise-constant speed cap within ``a_max`` around the loop.
+
+    With stretches m = [x_m, x_{m+1}) and caps C_m, the fastest speed that stays below every cap and
+    changes by at most ``a_max`` m/s^2 is v^2(theta) = min_m (C_m^2 + 2 a_max dist(theta, stretch m)),
+    dist the distance along the closed loop either way: the largest speed from which the vehicle can
+    brake into (or accelerate out of) every slower stretch in time (a speed above it would break a cap
+    or the limit; every speed at or below it is reachable, so no trajectory within both is faster at any
+    point, and none takes less time over any stretch). This is a min-plus convolution of the caps with
+    a linear kernel; on a loop it is two running minima over the stretches tiled over two laps, O(M).
+    Caps combine by their pointwise minimum (:func:`min_caps`): a plan, a speed limit, a turn limit.
+
+    Parameters
+    ----------
+    breaks : array_like, shape (M + 1,)
+        Stretch boundaries in m, from 0 to ``length``, non-decreasing (stretches of length 0 are dropped).
+    caps : array_like, shape (M,)
+        Largest speed on each stretch, m/s, > 0; ``inf`` for no cap (at least one cap finite).
+    a_max : float
+        Largest change of speed per second along the path (m/s^2), > 0.
+    length : float
+        L, the path length in m.
+    """
+    _check_a_max(a_max)
+    x = np.asarray(breaks, dtype=float)
+    c = np.asarray(caps, dtype=float)
+    L = float(length)
+    if x.ndim != 1 or c.shape != (x.size - 1,) or c.size == 0:
+        raise ValueError("limit_caps needs M + 1 breakpoints and M caps")
+    if abs(x[0]) > KNOT_TOL * L or abs(x[-1] - L) > KNOT_TOL * L or np.any(np.diff(x) < 0):
+        raise ValueError(f"breakpoints must rise from 0 to the path length {L} m")
+    if np.any(np.isnan(c)) or np.any(c <= 0) or not np.any(np.isfinite(c)):
+        raise ValueError("caps must be positive speeds in m/s (inf for none), at least one finite")
+    x = x.copy()
+    x[0], x[-1] = 0.0, L
+    live = np.diff(x) > 0
+    x = np.append(x[:-1][live], L)
+    c2 = c[live] ** 2
+    D = np.diff(x)
+    two_a = 2.0 * a_max
+    b2 = _boundary_v2(x, c2, two_a, L, None)
+    return _limit(x[:-1], D, c2, b2, two_a, L, KNOT_TOL * D)
+
+
+# --- speed caps on stretches ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Pieces:
+    """A trajectory cut where g = c^2 + h bends (h = 2 a_max dist to the nearest capped stretch): on each
+    piece [p, q] both v^2 of the trajectory (f) and h are linear. Without an acceleration limit h is 0
+    on a piece inside a capped stretch and inf elsewhere. Arrays of shape (P,), in cap_speed's order."""
+
+    p: np.ndarray
+    q: np.ndarray
+    fp: np.ndarray
+    fq: np.ndarray
+    hp: np.ndarray
+    hq: np.ndarray
+
+
+def _stretch_arrays(free: Sequence[tuple[float, float]]) -> tuple[np.ndarray, np.ndarray]:
+    f = np.asarray(free, dtype=float).reshape(-1, 2)
+    f = f[f[:, 1] > f[:, 0]]
+    f = f[np.argsort(f[:, 0], kind="stable")]
+    return f[:, 0].copy(), f[:, 1].copy()
+
+
+def _dist(x: np.ndarray, starts: np.ndarray, ends: np.ndarray, L: float) -> np.ndarray:
+    """Distance along the loop (either way) from x to the nearest stretch [start, end] (sorted, disjoint), m;
+    the same numbers as min over stretches of mod(start - x, L) and mod(x - end, L)."""
+    n = starts.size
+    j = np.searchsorted(starts, x, side="right") - 1
+    inside = (j >= 0) & (x <= ends[np.maximum(j, 0)])
+    i = np.searchsorted(starts, x, side="left")
+    ahead = np.where(i < n, starts[np.minimum(i, n - 1)] - x, np.inf)
+    ahead = np.minimum(ahead, np.where(starts[0] < x, (starts[0] - x) + L, np.inf))
+    e = np.searchsorted(ends, x, side="right") - 1
+    behind = np.where(e >= 0, x - ends[np.maximum(e, 0)], np.inf)
+    behind = np.minimum(behind, np.where(ends[-1] > x, (x - ends[-1]) + L, np.inf))
+    return np.where(inside, 0.0, np.minimum(ahead, behind))
+
+
+def _pieces(traj: Trajectory, starts: np.ndarray, ends: np.ndarray, a_max: float | None) -> _Pieces:
+    """Every live knot interval of ``traj`` cut at the bends of g inside it (the stretch ends and, with a
+    limit, the midpoints of the gaps between stretches, where the nearest stretch changes sides)."""
+    L = traj.length
+    bends = [starts, ends]
+    if a_max is not None:
+        nxt = np.roll(starts, -1) + np.where(np.arange(starts.size) == starts.size - 1, L, 0.0)
+        bends.append(np.mod(0.5 * (ends + nxt), L))
+    b = np.unique(np.clip(np.concatenate(bends), 0.0, L))
+    live = traj._live
+    P, Q = traj.theta[live], traj.theta[live + 1]
+    j = np.searchsorted(P, b, side="right") - 1
+    ok = j >= 0
+    ok[ok] = (b[ok] > P[j[ok]]) & (b[ok] < Q[j[ok]])
+    which = np.concatenate([np.arange(P.size), j[ok]])
+    left = np.concatenate([P, b[ok]])
+    order = np.lexsort((left, which))
+    which, p = which[order], left[order]
+    last = np.append(which[1:] != which[:-1], True)
+    q = np.where(last, Q[which], np.append(p[1:], 0.0))
+    k = live[which]
+    p0, p1 = traj.theta[k], traj.theta[k + 1]
+    va2, vb2 = traj.v[k] ** 2, traj.v[k + 1] ** 2
+    # v^2 at the cuts, the knots' own at the knots (so that it stays continuous where it was)
+    fp = np.where(p == p0, va2, va2 + (vb2 - va2) * (p - p0) / (p1 - p0))
+    fq = np.where(q == p1, vb2, va2 + (vb2 - va2) * (q - p0) / (p1 - p0))
+    if a_max is None:
+        mid = 0.5 * (p + q)
+        m = np.searchsorted(starts, mid, side="right") - 1
+        in_free = (m >= 0) & (mid < ends[np.maximum(m, 0)])
+        hp = hq = np.where(in_free, 0.0, np.inf)
+    else:
+        hp = 2.0 * a_max * _dist(p, starts, ends, L)
+        hq = 2.0 * a_max * _dist(q, starts, ends, L)
+    return _Pieces(p, q, fp, fq, hp, hq)
+
+
+def _capped(traj: Trajectory, pc: _Pieces, c2: float) -> Trajectory:
+    """The knots of min(f, c2 + h) on the pieces: each piece's ends and, where the two cross inside it,
+    the crossing."""
+    g0, g1 = c2 + pc.hp, c2 + pc.hq
+    f0, f1 = pc.fp, pc.fq
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cross = np.isfinite(g0) & ((f0 - g0) * (f1 - g1) < 0)
+        df, dg = f1 - f0, g1 - g0
+        x = (g0 - f0) / (df - dg)
+        tx = pc.p + x * (pc.q - pc.p)
+        vx = f0 + x * df
+    th = np.stack([pc.p, tx, pc.q], axis=1)
+    v2 = np.stack([np.minimum(f0, g0), vx, np.minimum(f1, g1)], axis=1)
+    live = np.ones(th.shape, dtype=bool)
+    live[:, 1] = cross
+    th, v = th[live], np.sqrt(v2[live])
+    keep = np.ones(th.size, dtype=bool)
+    keep[1:] = (th[1:] != th[:-1]) | (v[1:] != v[:-1])  # drop repeats of the same knot
+    return Trajectory(th[keep], v[keep], traj.length)
 
 
 def cap_speed(traj: Trajectory, free: Sequence[tuple[float, float]], cap: float, a_max: float | None) -> Trajectory:
@@ -269,85 +469,36 @@ def cap_speed(traj: Trajectory, free: Sequence[tuple[float, float]], cap: float,
 
     v'^2 = min(v^2, g) with g = cap^2 + 2 a_max dist(theta, free) (g = cap^2 on ``free`` and no limit
     elsewhere when ``a_max`` is None). Both are piecewise linear in theta, so the result is again a
-    trajectory, exact: every knot interval of ``traj`` is cut where g bends, and where the two cross.
+    trajectory, exact: every knot interval of ``traj`` is cut where g bends, and where the two cross. All
+    cuts at once: O((K + S) log(K + S)) for K knots and S stretches.
     """
-    L = traj.length
-    free = [(float(a), float(b)) for a, b in free if b > a]
-    if not free:
+    starts, ends = _stretch_arrays(free)
+    if not starts.size:
         return traj
-    starts = np.array([a for a, _ in free])
-    ends = np.array([b for _, b in free])
-    # where g bends: the stretch ends and, with a limit, the midpoints of the gaps between stretches
-    bends = [*starts, *ends]
-    if a_max is not None:
-        nxt = np.roll(starts, -1) + np.where(np.arange(starts.size) == starts.size - 1, L, 0.0)
-        mids = np.mod(0.5 * (ends + nxt), L)
-        bends += list(mids)
-    bends_arr = np.unique(np.clip(np.array(bends), 0.0, L))
-
-    def dist(x: np.ndarray) -> np.ndarray:
-        """Distance along the loop (either way) from x to the nearest free stretch, m."""
-        inside = np.zeros(x.shape, dtype=bool)
-        for a, b in free:
-            inside |= (x >= a) & (x <= b)
-        d_fwd = np.min(np.mod(starts[None, :] - x[:, None], L), axis=1)  # ahead to a stretch's start
-        d_bwd = np.min(np.mod(x[:, None] - ends[None, :], L), axis=1)  # back to a stretch's end
-        return np.where(inside, 0.0, np.minimum(d_fwd, d_bwd))
-
-    def in_free(x: float) -> bool:
-        return any(a <= x < b for a, b in free)
-
-    c2 = cap * cap
-    out_t: list[float] = []
-    out_v2: list[float] = []
-    for k in traj._live:
-        p0, p1 = float(traj.theta[k]), float(traj.theta[k + 1])
-        va2, vb2 = float(traj.v[k]) ** 2, float(traj.v[k + 1]) ** 2
-        cuts = np.concatenate([[p0], bends_arr[(bends_arr > p0) & (bends_arr < p1)], [p1]])
-        for p, q in zip(cuts[:-1], cuts[1:], strict=True):
-            f = [va2 + (vb2 - va2) * (x - p0) / (p1 - p0) for x in (p, q)]
-            if a_max is None:
-                g = [c2, c2] if in_free(0.5 * (p + q)) else [np.inf, np.inf]
-            else:
-                dd = dist(np.array([p, q]))
-                g = [c2 + 2.0 * a_max * dd[0], c2 + 2.0 * a_max * dd[1]]
-            out_t.append(p)
-            out_v2.append(min(f[0], g[0]))
-            df, dg = f[1] - f[0], g[1] - g[0]
-            if np.isfinite(g[0]) and (f[0] - g[0]) * (f[1] - g[1]) < 0:  # they cross inside
-                x = (g[0] - f[0]) / (df - dg)
-                out_t.append(p + x * (q - p))
-                out_v2.append(f[0] + x * df)
-            out_t.append(q)
-            out_v2.append(min(f[1], g[1]))
-    th = np.array(out_t)
-    v = np.sqrt(np.array(out_v2))
-    keep = np.ones(th.size, dtype=bool)
-    keep[1:] = (th[1:] != th[:-1]) | (v[1:] != v[:-1])  # drop repeats of the same knot
-    return Trajectory(th[keep], v[keep], L)
+    return _capped(traj, _pieces(traj, starts, ends, a_max), cap * cap)
 
 
 def free_stretches(intervals: Sequence[Sequence[tuple[float, float]]], L: float) -> list[tuple[float, float]]:
     """The stretches of [0, L] outside every sensing region, sorted: the complement of the union of the
     pieces ``intervals`` (per point, [start, end) pairs already split at L)."""
-    ps = sorted((a, b) for ivs in intervals for a, b in ivs if b > a)
-    out, at = [], 0.0
-    for a, b in ps:
-        if a > at:
-            out.append((at, a))
-        at = max(at, b)
-    if at < L:
-        out.append((at, L))
+    ps = np.array([(a, b) for ivs in intervals for a, b in ivs], dtype=float).reshape(-1, 2)
+    ps = ps[ps[:, 1] > ps[:, 0]]
+    ps = ps[np.lexsort((ps[:, 1], ps[:, 0]))]
+    at = np.maximum(0.0, np.maximum.accumulate(np.concatenate([[0.0], ps[:, 1]])))  # covered up to, before each
+    gap = ps[:, 0] > at[:-1]
+    out = list(zip(at[:-1][gap].tolist(), ps[gap, 0].tolist(), strict=True))
+    if at[-1] < L:
+        out.append((float(at[-1]), float(L)))
     return out
 
 
+# --- padding ------------------------------------------------------------------------------------------------
 def pad_trajectory(traj: Trajectory, rate: float, free: Sequence[tuple[float, float]], v_min: float,
                    a_max: float | None) -> tuple[Trajectory, bool]:
     """Slow ``traj`` to the next whole number of sampling periods per cycle on the stretches ``free``
     (outside every sensing region), within its limits: a speed cap c on those stretches
-    (:func:`cap_speed`), found by bisection between v_min and the fastest speed so that T rate is whole to
-    the tolerance of :func:`sensorsched.ceil_samples`. The cycle time falls continuously as c rises, and
-    no stretch is crossed faster than before. Returns the trajectory and whether it was padded.
+    (:func:`cap_speed`) with T(c) rate whole (:func:`slow_to`). The cycle time falls continuously as c
+    rises, and no stretch is crossed faster than before. Returns the trajectory and whether it was padded.
 
     Raises
     ------
@@ -360,11 +511,113 @@ def pad_trajectory(traj: Trajectory, rate: float, free: Sequence[tuple[float, fl
     return slow_to(traj, float(ceil_samples(T, rate)) / rate, free, v_min, a_max, rate), True
 
 
+def _times(u: np.ndarray, pc: _Pieces, slope: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    """Time (s) over each piece of min(f, u + h) for caps u = c^2 (broadcast against the pieces), and
+    with ``slope`` its derivative in u (s / (m/s)^2).
+
+    On a piece of length D where the two cross at the fraction x (x = 1 where they do not), with v^2 = m_p
+    at p, w at the crossing and m_q at q, the time is 2 D (x / (sqrt m_p + sqrt w) + (1 - x) /
+    (sqrt w + sqrt m_q)); x and w are linear in u on a piece of fixed structure."""
+    gp, gq = u + pc.hp, u + pc.hq
+    f0, f1 = pc.fp, pc.fq
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cross = np.isfinite(gp) & ((f0 - gp) * (f1 - gq) < 0)
+        df, den = f1 - f0, (f1 - f0) - (pc.hq - pc.hp)
+        x = np.where(cross, (gp - f0) / den, 1.0)
+        mp, mq = np.minimum(f0, gp), np.minimum(f1, gq)
+        w = np.where(cross, f0 + x * df, mq)
+        A, B, C = np.sqrt(mp), np.sqrt(w), np.sqrt(mq)
+        D2 = 2.0 * (pc.q - pc.p)
+        tau = D2 * (x / (A + B) + np.where(cross, (1.0 - x) / (B + C), 0.0))
+        if not slope:
+            return tau, None
+        dp, dq = (gp < f0).astype(float), (gq < f1).astype(float)
+        dx = np.where(cross, 1.0 / den, 0.0)
+        dw = np.where(cross, df * dx, dq)
+        dA, dB, dC = dp / (2.0 * A), dw / (2.0 * B), dq / (2.0 * C)
+        dtau = D2 * (dx / (A + B) - x * (dA + dB) / (A + B) ** 2
+                     - np.where(cross, dx / (B + C) + (1.0 - x) * (dB + dC) / (B + C) ** 2, 0.0))
+    return tau, dtau
+
+
+def _subset(pc: _Pieces, m: np.ndarray) -> _Pieces:
+    return _Pieces(pc.p[m], pc.q[m], pc.fp[m], pc.fq[m], pc.hp[m], pc.hq[m])
+
+
+def _cap_for(pc: _Pieces, target: float, lo: float, hi: float) -> float:
+    """The cap u = c^2 in [lo, hi] with T(u) = target, T decreasing, T(lo) >= target > T(hi).
+
+    T(u) is smooth between the caps where a piece's structure changes (u + h = f at one of its ends:
+    u = f_p - h_p or f_q - h_q). A k-ary search over those breakpoints (T at up to 64 of them at once)
+    finds the one piece that brackets the target; on it T is a sum of terms 2 D / (sqrt(a u + b) +
+    sqrt(c u + d)). Where no piece crosses and every capped piece is flat (T = A + S / sqrt(u), e.g.
+    a profile's knots without a limit) u = (S / (target - A))^2 in closed form; otherwise a safeguarded
+    Newton iteration on that piece (the analytic derivative, a bisection step whenever Newton would leave
+    the bracket), to a few ulp of the target."""
+    # pieces that the cap reaches at some u in (lo, hi]; the others keep their time
+    reach = np.maximum(pc.fp - pc.hp, pc.fq - pc.hq) > lo
+    fixed = float(np.sum(_times(np.asarray(hi), _subset(pc, ~reach))[0]))
+    pc = _subset(pc, reach)
+    bp = np.concatenate([pc.fp - pc.hp, pc.fq - pc.hq])
+    bp = np.unique(bp[(bp > lo) & (bp < hi)])
+    grid = np.concatenate([[lo], bp, [hi]])
+    i0, i1 = 0, grid.size - 1
+    t0 = fixed + float(np.sum(_times(np.asarray(lo), pc)[0]))
+    t1 = fixed + float(np.sum(_times(np.asarray(hi), pc)[0]))
+    width = max(2, min(64, int(4e6 // max(pc.p.size, 1))))
+    while i1 - i0 > 1:  # T(grid[i0]) >= target > T(grid[i1])
+        idx = np.unique(np.linspace(i0, i1, min(width, i1 - i0 + 1)).round().astype(np.int64))[1:-1]
+        tv = fixed + np.sum(_times(grid[idx][:, None], pc)[0], axis=1)
+        above = np.flatnonzero(tv >= target)
+        j = int(above[-1]) if above.size else -1
+        if j >= 0:
+            i0, t0 = int(idx[j]), float(tv[j])
+        if j + 1 < idx.size:
+            i1, t1 = int(idx[j + 1]), float(tv[j + 1])
+    ulo, uhi = float(grid[i0]), float(grid[i1])
+    if t0 == target:
+        return ulo
+    # the structure on the piece, from its middle
+    um = 0.5 * (ulo + uhi)
+    gp, gq = um + pc.hp, um + pc.hq
+    cross = np.isfinite(gp) & ((pc.fp - gp) * (pc.fq - gq) < 0)
+    capped = (gp < pc.fp) & (gq < pc.fq)
+    free_only = ~cross & ~capped
+    if not cross.any() and np.all(pc.hp[capped] == 0) and np.all(pc.hq[capped] == 0):
+        A = fixed + float(np.sum(_times(np.asarray(um), _subset(pc, free_only))[0]))
+        S = float(np.sum(pc.q[capped] - pc.p[capped]))
+        if S > 0 and target > A:
+            u = (S / (target - A)) ** 2
+            if ulo <= u <= uhi:
+                return u
+    act = ~free_only
+    A = fixed + float(np.sum(_times(np.asarray(um), _subset(pc, free_only))[0]))
+    pa = _subset(pc, act)
+    u = ulo + (uhi - ulo) * (t0 - target) / (t0 - t1)  # a secant step to start
+    for _ in range(100):
+        tau, dtau = _times(np.asarray(u), pa, slope=True)
+        r = A + float(np.sum(tau)) - target
+        if r > 0:
+            ulo = u
+        else:
+            uhi = u
+        if abs(r) <= 4e-16 * target or uhi - ulo <= 4e-16 * uhi:
+            break
+        assert dtau is not None
+        d = float(np.sum(dtau))
+        step = u - r / d if d < 0 else 0.5 * (ulo + uhi)
+        u = step if ulo < step < uhi else 0.5 * (ulo + uhi)
+    return u
+
+
 def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v_min: float,
             a_max: float | None, rate: float | None = None) -> Trajectory:
-    """``traj`` slowed to the cycle time ``target`` (s) by a speed cap on the stretches ``free``
-    (:func:`cap_speed`, the cap found by bisection): to 1e-12 relative, or with ``rate`` until T rate is
-    whole to the tolerance of :func:`sensorsched.ceil_samples`.
+    """``traj`` slowed to the cycle time ``target`` (s) by a speed cap c on the stretches ``free``
+    (:func:`cap_speed`): the c in [v_min, max v] that solves T(c) = target, found on the piece of T that
+    brackets it (closed form where T = A + S / c there, else a safeguarded Newton iteration on that
+    smooth piece: see ``_cap_for``), so T equals the target to a few ulp; with ``rate``, T rate is
+    whole to the tolerance of :func:`sensorsched.ceil_samples` (checked), else T is within 1e-12
+    (relative) of the target. No stretch is crossed faster than before.
 
     Raises
     ------
@@ -374,20 +627,18 @@ def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]]
     T = traj.cycle_time
     if target <= T:
         return traj
-    slowest = cap_speed(traj, free, v_min, a_max)
-    if slowest.cycle_time < target * (1 - 1e-12):
+    starts, ends = _stretch_arrays(free)
+    lo, hi = v_min * v_min, float(np.max(traj.v)) ** 2
+    pc = _pieces(traj, starts, ends, a_max) if starts.size else None
+    slowest = float(np.sum(_times(np.asarray(lo), pc)[0])) if pc is not None else T
+    if slowest < target * (1 - 1e-12):
         raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the stretches outside every "
                          "region at v_min do not hold the extra time")
-    lo, hi = v_min, float(np.max(traj.v))
-    for _ in range(200):
-        c = 0.5 * (lo + hi)
-        cand = cap_speed(traj, free, c, a_max)
-        done = (is_whole(cand.cycle_time, rate) if rate is not None
-                else abs(cand.cycle_time - target) <= 1e-12 * target)
-        if done and cand.cycle_time > T:
-            return cand
-        if cand.cycle_time > target:
-            lo = c
-        else:
-            hi = c
-    raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s by bisection")
+    assert pc is not None
+    u = lo if slowest <= target or hi <= lo else _cap_for(pc, target, lo, hi)
+    out = _capped(traj, pc, u)
+    got = out.cycle_time
+    done = is_whole(got, rate) if rate is not None else abs(got - target) <= 1e-12 * target
+    if not (done and got > T):
+        raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the cap found gives {got:.12g} s")
+    return out
