@@ -15,7 +15,31 @@ tau (v_a + v(tau)) / 2 with v(tau) = v_a + a tau.
 :func:`limit` is the core step that turns any piecewise-constant plan into the fastest trajectory that
 never exceeds the planned speed anywhere and changes speed by at most ``a_max`` m/s^2 around the closed
 loop. It only ever slows the vehicle, so no stretch of the path (no sensing region) is crossed faster
-than planned.
+than planned. It is :func:`limit_caps` on the plan's segments: one time-optimal limiter below any
+piecewise-constant speed cap (a plan, a speed limit, a turn limit sqrt(a_lat / kappa) per stretch of
+the path's curvature, merged by :func:`min_caps`). :func:`cap_speed` caps a trajectory on some stretches,
+and :func:`slow_to` / :func:`pad_trajectory` find the cap that gives a cycle time. Everything works on
+arrays of knots and stretches, without a Python loop over either: the limiter is two running minima
+(O(M) for M stretches), a cap is a sort of the cut points, and the cap for a cycle time is solved on the
+one smooth piece of T(c) that brackets it.
+
+A jerk limit (the design; not implemented). The limiter is v(theta) = min_m K(C_m, dist(theta, m)),
+K(C, d) the largest speed from which cap C can still be reached over the distance d. At ``a_max``
+K^2 = C^2 + 2 a_max d is linear in d, which makes the minimum two running minima of one number per
+stretch, and the knots plateaus at caps joined by ramps at +-a_max (at most three knots per stretch). A
+jerk limit j_max does not fit the min-plus form itself: the minimum of two jerk-limited laws has a
+corner in the acceleration where they cross. It sits in the same limiter as a second pass over the same
+arrays: the a_max envelope splits into plateaus (where a cap binds; the valleys are among them) and the
+transfers between consecutive plateaus (a ramp up, a ramp down, or both meeting at a peak). With j_max
+each transfer is recomputed in closed form as the S-curve transfer between its two plateau speeds
+(acceleration trapezoidal, or triangular when the speed change is below a_max^2 / j_max; the distance
+it needs is (v_1 + v_2) / 2 (dv / a_max + a_max / j_max), or (v_1 + v_2) sqrt(dv / j_max)), one row
+per transfer, all rows at once. A transfer that no longer fits between its plateaus shortens the faster
+plateau; where a plateau is used up, its two transfers merge into one with a lower peak (closed form in
+the triangular case, else a safeguarded Newton per row, as :func:`slow_to` does), and the pass repeats
+until no plateau is used up (each repetition removes at least one plateau; every slower plateau keeps
+its speed, so no stretch is flown faster than at a_max alone). The knots then need a third law between
+them (cubic in time), which :class:`Trajectory` and the record would carry.
 """
 
 from __future__ import annotations
@@ -28,8 +52,8 @@ import numpy as np
 
 from .profile import VelocityProfile, ceil_samples, is_whole
 
-__all__ = ["Motion", "Trajectory", "limit", "cap_speed", "free_stretches", "pad_trajectory", "slow_to",
-           "KNOT_TOL"]
+__all__ = ["Motion", "Trajectory", "limit", "limit_caps", "min_caps", "plan_caps", "cap_speed", "capped_cycle_time",
+           "free_stretches", "pad_trajectory", "pad_cap", "slow_to", "KNOT_TOL"]
 
 #: Relative tolerance (of L, or of v^2) within which knots are checked: theta ends at L, v^2 linear.
 KNOT_TOL = 1e-9
@@ -610,6 +634,49 @@ def _cap_for(pc: _Pieces, target: float, lo: float, hi: float) -> float:
     return u
 
 
+def capped_cycle_time(traj: Trajectory, free: Sequence[tuple[float, float]], cap: np.ndarray | float,
+                      a_max: float | None) -> np.ndarray:
+    """T(c): the cycle time (s) of ``cap_speed(traj, free, c, a_max)`` for each cap c (m/s, any shape),
+    in closed form on the pieces of ``traj`` without building the knots; the shape of ``cap``."""
+    c = np.asarray(cap, dtype=float)
+    starts, ends = _stretch_arrays(free)
+    if not starts.size:
+        return np.full(c.shape, traj.cycle_time)
+    pc = _pieces(traj, starts, ends, a_max)
+    u = (c * c).reshape(-1, 1)
+    return np.sum(_times(u, pc)[0], axis=1).reshape(c.shape)
+
+
+def _pad(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v_min: float,
+         a_max: float | None) -> tuple[float, _Pieces]:
+    """The cap u = c^2 with T = ``target`` (> T now) and the pieces it applies to."""
+    T = traj.cycle_time
+    starts, ends = _stretch_arrays(free)
+    lo, hi = v_min * v_min, float(np.max(traj.v)) ** 2
+    pc = _pieces(traj, starts, ends, a_max) if starts.size else None
+    slowest = float(np.sum(_times(np.asarray(lo), pc)[0])) if pc is not None else T
+    if slowest < target * (1 - 1e-12):
+        raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the stretches outside every "
+                         "region at v_min do not hold the extra time")
+    assert pc is not None
+    return (lo if slowest <= target or hi <= lo else _cap_for(pc, target, lo, hi)), pc
+
+
+def pad_cap(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v_min: float,
+            a_max: float | None) -> float:
+    """The speed cap c (m/s, in [v_min, max v]) on the stretches ``free`` with T(c) = ``target`` s
+    (:func:`capped_cycle_time`), solved as :func:`slow_to` does; ``target`` above the cycle time.
+
+    Raises
+    ------
+    ValueError
+        When the free stretches at v_min cannot absorb the extra time.
+    """
+    if target <= traj.cycle_time:
+        raise ValueError(f"the target {target:.9g} s is not above the cycle time {traj.cycle_time:.9g} s")
+    return float(np.sqrt(_pad(traj, target, free, v_min, a_max)[0]))
+
+
 def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v_min: float,
             a_max: float | None, rate: float | None = None) -> Trajectory:
     """``traj`` slowed to the cycle time ``target`` (s) by a speed cap c on the stretches ``free``
@@ -627,15 +694,7 @@ def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]]
     T = traj.cycle_time
     if target <= T:
         return traj
-    starts, ends = _stretch_arrays(free)
-    lo, hi = v_min * v_min, float(np.max(traj.v)) ** 2
-    pc = _pieces(traj, starts, ends, a_max) if starts.size else None
-    slowest = float(np.sum(_times(np.asarray(lo), pc)[0])) if pc is not None else T
-    if slowest < target * (1 - 1e-12):
-        raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the stretches outside every "
-                         "region at v_min do not hold the extra time")
-    assert pc is not None
-    u = lo if slowest <= target or hi <= lo else _cap_for(pc, target, lo, hi)
+    u, pc = _pad(traj, target, free, v_min, a_max)
     out = _capped(traj, pc, u)
     got = out.cycle_time
     done = is_whole(got, rate) if rate is not None else abs(got - target) <= 1e-12 * target
