@@ -558,6 +558,21 @@ def _cases() -> dict[str, Case]:
         c[f"cli-{cmd}"] = Case(f"`sensorsched {cmd}`" + (" specs/examples/nominal.yaml" if cmd == "validate" else "")
                                + ", one cold command", (lambda r, ref, cmd=cmd: case_cli_start(cmd)), 7, 0.3,
                                cold=True, section="cli")
+    import trajectory_cases as tc
+
+    c["trajectory-pad"] = Case("pad every trajectory the acceleration spec pads (all 100 trial-points), new against "
+                               "the 9e46ddd reference", lambda r, ref: tc.case_pad(r), 3, section="trajectory")
+    c["trajectory-vs-toppra"] = Case("the limiter against toppra's time-optimal parameterisation on the same plans "
+                                     "and limits", lambda r, ref: tc.case_toppra(r), 3, section="trajectory")
+    c["acceleration-cost"] = Case("`sensorsched run specs/examples/acceleration.yaml` against the same 100 "
+                                  "trial-points with a_max: null", lambda r, ref: tc.case_cost(r), 2,
+                                  section="trajectory", on_request=True)
+    c["acceleration-growth"] = Case("one trial (constant, knockdown; simulate, exact) on circles of N = 10, 40, "
+                                    "160 points with a_max = 2 and without; the profile at N = 40, 160",
+                                    lambda r, ref: tc.case_growth(r), 3, section="trajectory", on_request=True)
+    c["trajectory-results"] = Case("acceleration.yaml and geo-route.yaml with the reference's trajectory code "
+                                   "against the new: results.csv row by row", lambda r, ref: tc.case_results(r), 1,
+                                   section="trajectory", on_request=True, timeout=7200.0)
     return c
 
 
@@ -924,6 +939,7 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
         L.append(f"| {name} | {case.what} | {r['seconds']:.3f} | {r.get('fastest', r['seconds']):.3f} | "
                  f"{len(r.get('times', [1]))} | {goal} | {', '.join(f'{t:.3f}' for t in r.get('times', []))} |")
     L += _cli_why(kept)
+    L += _trajectory_section(kept)
     return "\n".join(L) + "\n"
 
 
@@ -965,6 +981,106 @@ def _cli_why(kept: dict[str, dict[str, Any]]) -> list[str]:
               + ", ".join(f"{k} {v:.0f}" for k, v in shown) + f", everything else {rest:.0f} ms."]
     return L
 
+
+def _measured(r: dict[str, Any]) -> str:
+    return f"{r.get('measured', '')} at `{r.get('commit', '')}`"
+
+
+def _trajectory_section(kept: dict[str, dict[str, Any]]) -> list[str]:
+    """The trajectory section of results.md: the closed-form trajectory arithmetic against the 9e46ddd loops
+    (benchmarks/trajectory_reference.py) and toppra, and what acceleration limits cost a whole run."""
+    L = ["", "## Trajectories", "",
+         "`python benchmarks/run.py --only trajectory-pad trajectory-vs-toppra` (and, on request, `--only "
+         "acceleration-cost`, `--only acceleration-growth`, `--only trajectory-results`; "
+         "benchmarks/trajectory_cases.py). Inputs are the calls the framework makes: the spec runs serially "
+         "in the case's process with every call of `limit`, `slow_to` and `pad_trajectory` recorded. The "
+         "reference is the code of 9e46ddd (`benchmarks/trajectory_reference.py`: the J x J limiter, the "
+         "per-knot `cap_speed`, the bisection in `slow_to`); toppra is `toppra.algorithm.TOPPRA` (seidel "
+         "solver) on the loop unrolled three laps (the middle lap is the loop's), the 1-D path theta(s) = s, "
+         "the plan's speeds as a varying velocity limit and a_max as the acceleration limit, gridpoints at the "
+         "segment ends.", "",
+         "| case | what | new (s) | reference (s) | reference / new | goal | notes | measured |",
+         "|---|---|---|---|---|---|---|---|"]
+
+    def row(name: str, goal: str, notes: list[str], new: float | None = None, other: float | None = None) -> None:
+        r = kept.get(name)
+        what = CASES[name].what
+        if r is None or "error" in r:
+            L.append(f"| {name} | {what} | {'not measured yet' if r is None else 'error: ' + r['error']} "
+                     "| | | | | |")
+            return
+        a = r["seconds"] if new is None else new
+        b = r.get("reference_seconds") if other is None else other
+        L.append(f"| {name} | {what} | {_fmt(a)} | {_fmt(b, 2)} | {f'{b / a:.1f}' if b else '-'} | {goal} "
+                 f"| {'; '.join(notes)} | {_measured(r)} |")
+
+    r = kept.get("trajectory-pad", {})
+    if "seconds" in r:
+        ratio = r["reference_seconds"] / r["seconds"]
+        row("trajectory-pad", f">= 100x: **{'met' if ratio >= 100 else 'not met'}**",
+            [f"{r['pads']} pads (reference on {r['pads_reference']}, scaled per pad)",
+             f"{r['per_pad_ms']:.3f} ms per pad against {r['reference_per_pad_ms']:.0f} ms",
+             f"knots per trajectory median {r['knots_median']:.0f}, max {r['knots_max']}",
+             f"T rate whole to {r['worst_residual_new']:.2g} (reference {r['worst_residual_reference']:.2g})",
+             f"padded T new against reference {r['worst_cycle_time_difference']:.2g} (the bisection's stop)",
+             f"new pad against the reference's cap_speed at the new cap {r['worst_root_difference']:.2g}",
+             f"limit: {r['limit_calls']} calls {r['limit_seconds']:.3f} s against "
+             f"{r['limit_reference_seconds']:.2f} s, difference {r['limit_worst_difference']:.2g}"])
+    else:
+        row("trajectory-pad", ">= 100x", [])
+    r = kept.get("trajectory-vs-toppra", {})
+    if "seconds" in r:
+        ratio = r["reference_seconds"] / r["seconds"]
+        row("trajectory-vs-toppra", f"faster than toppra: **{'met' if ratio > 1 else 'not met'}**",
+            [f"{r['plans']} plans, {r['gridpoints']} gridpoints compared",
+             f"worst relative difference {r['worst_relative_difference']:.2g} (asserted <= 1e-06)",
+             f"{r['per_plan_ms']:.3f} ms per plan against {r['toppra_per_plan_ms']:.1f} ms "
+             f"(toppra solve alone {r['toppra_solve_seconds']:.2f} s, building {r['toppra_build_seconds']:.2f} s)"])
+    else:
+        row("trajectory-vs-toppra", "faster than toppra", [])
+    r = kept.get("acceleration-cost", {})
+    if "seconds" in r:
+        L.append(f"| acceleration-cost | {CASES['acceleration-cost'].what} | {_fmt(r['seconds'])} "
+                 f"| {_fmt(r['unlimited_seconds'])} (a_max: null) | {r['ratio']:.2f} (limited / unlimited) "
+                 f"| <= 2x: **{'met' if r['ratio'] <= 2 else 'not met'}** "
+                 f"| times {', '.join(f'{t:.1f}' for t in r['times'])}; unlimited "
+                 f"{', '.join(f'{t:.1f}' for t in r['unlimited_times'])}; 1-min load "
+                 f"{', '.join(f'{x:.1f}' for x in r['load'])} | {_measured(r)} |")
+    else:
+        row("acceleration-cost", "<= 2x", [])
+    g = kept.get("acceleration-growth")
+    if g and "warm" in g:
+        L += ["", "Growth (`--only acceleration-growth`): one trial of constant speed and knockdown (200 segments, "
+              "simulate and exact, serial, the acceleration spec's evaluation) on circles with N points and "
+              "61 N + 7 m of path. Warm: in one process after a warm-up, median of the repeats; cold: one "
+              f"`sensorsched run` command, start-up included. {_measured(g)}.", "",
+              "| N | warm, a_max = 2 (s) | warm, unlimited (s) | ratio | cold, a_max = 2 (s) | cold, unlimited (s) |",
+              "|---|---|---|---|---|---|"]
+        for n in (10, 40, 160):
+            a, b = g["warm"][f"N{n}-a2"], g["warm"][f"N{n}-null"]
+            L.append(f"| {n} | {a:.3f} | {b:.3f} | {a / b:.2f} | {g['cold'][f'N{n}-a2']:.2f} "
+                     f"| {g['cold'][f'N{n}-null']:.2f} |")
+        L += ["", f"Fitted exponent of the warm trial time from N = 40 to 160: {g['exponent_a2']:.2f} with a_max = 2, "
+              f"{g['exponent_null']:.2f} without."]
+        for n, p in g["profile"].items():
+            ar = p["areas"]
+            tot = p["total_s"]
+            L += ["", f"Profile at {n}, a_max = 2 (cProfile, own time, {tot:.2f} s in all): trajectory.py "
+                  f"{ar['trajectory.py']:.3f} s, knockdown's acceleration kernel {ar['knockdown accel/']:.3f} s, "
+                  f"lp.py {ar['lp.py']:.3f} s, everything else {ar['other']:.3f} s. Most own time: "
+                  + "; ".join(f"`{t['function']}` {t['own_s']:.3f} s" for t in p["top"][:8]) + "."]
+    r = kept.get("trajectory-results")
+    if r and "per_spec" in r:
+        L += ["", "Whole specs (`--only trajectory-results`): each spec run serially twice in one process, once "
+              "with the reference's trajectory functions in place of the new ones; results.csv compared row by "
+              f"row. {_measured(r)}.", "",
+              "| spec | rows | rows identical | run with the reference (s) | run with the new code (s) "
+              "| worst relative difference by column (where) |", "|---|---|---|---|---|---|"]
+        for name, p in r["per_spec"].items():
+            worst = "; ".join(f"{k} {v:.2g} ({p['where'][k]})" for k, v in sorted(p["worst"].items())) or "none"
+            L.append(f"| {name} | {p['rows']} | {p['rows_identical']} | {p['reference_run_s']:.1f} "
+                     f"| {p['new_run_s']:.1f} | {worst} |")
+    return L
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1:]))

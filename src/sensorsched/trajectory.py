@@ -568,11 +568,11 @@ def _subset(pc: _Pieces, m: np.ndarray) -> _Pieces:
     return _Pieces(pc.p[m], pc.q[m], pc.fp[m], pc.fq[m], pc.hp[m], pc.hq[m])
 
 
-def _cap_for(pc: _Pieces, target: float, lo: float, hi: float) -> float:
-    """The cap u = c^2 in [lo, hi] with T(u) = target, T decreasing, T(lo) >= target > T(hi).
+def _cap_for(pc: _Pieces, target: float, lo: float, hi: float, t0: float, t1: float) -> float:
+    """The cap u = c^2 in [lo, hi] with T(u) = target, T decreasing, T(lo) = t0 >= target > T(hi) = t1.
 
     T(u) is smooth between the caps where a piece's structure changes (u + h = f at one of its ends:
-    u = f_p - h_p or f_q - h_q). A k-ary search over those breakpoints (T at up to 64 of them at once)
+    u = f_p - h_p or f_q - h_q). A k-ary search over those breakpoints (T at 16 of them at once)
     finds the one piece that brackets the target; on it T is a sum of terms 2 D / (sqrt(a u + b) +
     sqrt(c u + d)). Where no piece crosses and every capped piece is flat (T = A + S / sqrt(u), e.g.
     a profile's knots without a limit) u = (S / (target - A))^2 in closed form; otherwise a safeguarded
@@ -586,9 +586,7 @@ def _cap_for(pc: _Pieces, target: float, lo: float, hi: float) -> float:
     bp = np.unique(bp[(bp > lo) & (bp < hi)])
     grid = np.concatenate([[lo], bp, [hi]])
     i0, i1 = 0, grid.size - 1
-    t0 = fixed + float(np.sum(_times(np.asarray(lo), pc)[0]))
-    t1 = fixed + float(np.sum(_times(np.asarray(hi), pc)[0]))
-    width = max(2, min(64, int(4e6 // max(pc.p.size, 1))))
+    width = 16  # a few rounds of a few evaluations: the numpy calls' overhead and the work balance here
     while i1 - i0 > 1:  # T(grid[i0]) >= target > T(grid[i1])
         idx = np.unique(np.linspace(i0, i1, min(width, i1 - i0 + 1)).round().astype(np.int64))[1:-1]
         tv = fixed + np.sum(_times(grid[idx][:, None], pc)[0], axis=1)
@@ -659,7 +657,7 @@ def _pad(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v
         raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the stretches outside every "
                          "region at v_min do not hold the extra time")
     assert pc is not None
-    return (lo if slowest <= target or hi <= lo else _cap_for(pc, target, lo, hi)), pc
+    return (lo if slowest <= target or hi <= lo else _cap_for(pc, target, lo, hi, slowest, T)), pc
 
 
 def pad_cap(traj: Trajectory, target: float, free: Sequence[tuple[float, float]], v_min: float,
@@ -698,6 +696,6 @@ def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]]
     out = _capped(traj, pc, u)
     got = out.cycle_time
     done = is_whole(got, rate) if rate is not None else abs(got - target) <= 1e-12 * target
-    if not (done and got > T):
+    if not done:  # (T(c) = target to a few ulp: never seen; the check keeps the contract)
         raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the cap found gives {got:.12g} s")
     return out
