@@ -226,8 +226,8 @@ def greedy_knockdown(
         Hard limit on the number of steps.
     accelerate : bool
         True (default): the accelerator (:mod:`.accel`); False: the readable pieces. Same result. The
-        accelerator covers the paper's model (Eq. 18, the random walk); with another cycle model (braking,
-        a team's pass period) or a ``drift`` the readable pieces run.
+        accelerator covers the random walk with Eq. 18 and with its braking form (an acceleration limit);
+        with another cycle model (a team's pass period, a margin) or a ``drift`` the readable pieces run.
     drift : (N,) or None
         The points' own drift per second (a diagonal A; None: the random walk), for the peaks.
     """
@@ -249,11 +249,12 @@ def greedy_knockdown(
         lam = peak_from_samples(W, V, d, ceil_samples(T, cycle.rate), cycle.rate, g, drift=drift)
         return GreedyResult(d, lam, 0.0, T, 0, np.zeros(1), "trivial")
     objective = reduce if reduce is not None else _largest
-    if accelerate and drift is None and cycle.eq18:
+    if accelerate and drift is None:
         from . import accel  # (the accelerator builds on this module)
 
-        return accel.greedy(W, V, cycle, cap, act, rule=rule, objective=objective, default=reduce is None,
-                            gap=g, max_depth=max_depth, end=end, max_steps=max_steps)
+        if accel.covers(cycle):
+                return accel.greedy(W, V, cycle, cap, act, rule=rule, objective=objective, default=reduce is None,
+                                gap=g, max_depth=max_depth, end=end, max_steps=max_steps)
     peaks = Peaks(W, V, cycle.rate, g, drift)
     if rule == "max":
         def cannot_beat(d: np.ndarray, best: float) -> bool:

@@ -13,14 +13,19 @@ counts, which the tests check on every paper scenario and on random ones:
     :func:`~.few.greedy_few`, the whole path in Python floats for up to
     :data:`~.few.SCALAR_POINTS` points with the ``max`` rule (the paper's N <= 8).
 
-:func:`greedy` picks among them; :func:`..greedy.greedy_knockdown` calls it unless ``accelerate=False``.
+:func:`greedy` picks among them; :func:`..greedy.greedy_knockdown` calls it unless ``accelerate=False``,
+for the cycle models it :func:`covers`: the paper's Eq. 18, and Eq. 18 with the braking of every dwell
+(:class:`..cycle.BrakingCycle`, a vehicle with an acceleration limit). The table does not depend on the
+cycle model, and the end test's proofs need only what both models give: a cycle time that grows with every
+dwell count, and each point's term at least d_i / rate. The Python-float path inlines Eq. 18 and stays
+with it; with braking the readable loop runs on the table and the accelerated end test.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..cycle import CycleModel
+from ..cycle import BrakingCycle, CycleModel
 from ..end import cannot_beat_budget, end_condition
 from ..gap import Gap
 from ..greedy import GreedyResult, Reduce, Rule, knockdown, make_rule
@@ -28,7 +33,12 @@ from . import few
 from .end import cannot_beat_max
 from .table import PeakTable
 
-__all__ = ["greedy", "PeakTable"]
+__all__ = ["greedy", "covers", "PeakTable"]
+
+
+def covers(cycle: CycleModel) -> bool:
+    """Whether the accelerator gives the readable path's result for this cycle model (module docstring)."""
+    return type(cycle) in (CycleModel, BrakingCycle)
 
 
 def greedy(W: np.ndarray, V: np.ndarray, cycle: CycleModel, capacity: np.ndarray, active: np.ndarray, *,
@@ -40,7 +50,8 @@ def greedy(W: np.ndarray, V: np.ndarray, cycle: CycleModel, capacity: np.ndarray
     path may take the ``max`` rule. Other arguments as there, already checked.
     """
     table = PeakTable(W, V, cycle.rate, gap, capacity)
-    if rule == "max" and default and W.size <= few.SCALAR_POINTS and gap.safe_end and W.min() >= 0:
+    if (rule == "max" and default and cycle.eq18 and W.size <= few.SCALAR_POINTS and gap.safe_end
+            and W.min() >= 0):
         return few.greedy_few(table, cycle, capacity, active, gap, end, max_depth, max_steps)
     if rule == "max":
         def cannot_beat(d: np.ndarray, best: float) -> bool:

@@ -110,13 +110,14 @@ def hopeless(table: PeakTable, d: np.ndarray, cap: np.ndarray, act: np.ndarray, 
     With d'_i observations and the growth e = (after - step) W_i after its series, lambda_i is at least
     p+_i + e (the limit d -> infinity of the closed form: the series keeps it at the fixed point p+ of
     G(step) U, then it grows for the gap). The gap is at least the rest of the cycle, rest_i (every other
-    term of Eq. 18 at the current dwell, :meth:`Gap.least_excess`; ceil_samples' 1e-9 tolerance is
-    allowed for), so when
+    term of the cycle model at the current dwell, :meth:`Gap.least_excess`; a term that is at least
+    d_i / rate, and terms that only grow with the dwell counts, as Eq. 18 and its braking form have;
+    ceil_samples' 1e-9 tolerance is allowed for), so when
     p+_i + rest_i W_i >= best (1 + tol_i) for some i, every table value the exact test would compare
     is >= best too, and it would find no witness either.
     """
     rate = cycle.rate
-    own = np.maximum(cycle.crossing, d / rate)
+    own = cycle.own(d)  # Eq. 18: max(|F_i| / v_max, d_i / rate); with braking, plus the ramps
     rest = table.gap.least_excess(float(cycle(d)) - own[act], d[act], rate)  # s, at most after - step
     if rest is None:
         return False
