@@ -445,10 +445,9 @@ def _pieces(traj: Trajectory, starts: np.ndarray, ends: np.ndarray, a_max: float
     ok[ok] = (b[ok] > P[j[ok]]) & (b[ok] < Q[j[ok]])
     which = np.concatenate([np.arange(P.size), j[ok]])
     left = np.concatenate([P, b[ok]])
-    order = np.lexsort((left, which))
+    order = np.argsort(left, kind="stable")  # the live intervals tile [0, L] in order: by value is by interval
     which, p = which[order], left[order]
-    last = np.append(which[1:] != which[:-1], True)
-    q = np.where(last, Q[which], np.append(p[1:], 0.0))
+    q = np.append(p[1:], L)  # the next cut; at an interval's end that is its end knot (the same theta)
     k = live[which]
     p0, p1 = traj.theta[k], traj.theta[k + 1]
     va2, vb2 = traj.v[k] ** 2, traj.v[k + 1] ** 2
@@ -580,8 +579,9 @@ def _cap_for(pc: _Pieces, target: float, lo: float, hi: float, t0: float, t1: fl
     the bracket), to a few ulp of the target."""
     # pieces that the cap reaches at some u in (lo, hi]; the others keep their time
     reach = np.maximum(pc.fp - pc.hp, pc.fq - pc.hq) > lo
-    fixed = float(np.sum(_times(np.asarray(hi), _subset(pc, ~reach))[0]))
-    pc = _subset(pc, reach)
+    own = 2.0 * (pc.q - pc.p) / (np.sqrt(pc.fp) + np.sqrt(pc.fq))  # each piece's time at its own speed
+    fixed = float(np.sum(own[~reach]))
+    pc, own = _subset(pc, reach), own[reach]
     bp = np.concatenate([pc.fp - pc.hp, pc.fq - pc.hq])
     bp = np.unique(bp[(bp > lo) & (bp < hi)])
     grid = np.concatenate([[lo], bp, [hi]])
@@ -604,17 +604,15 @@ def _cap_for(pc: _Pieces, target: float, lo: float, hi: float, t0: float, t1: fl
     gp, gq = um + pc.hp, um + pc.hq
     cross = np.isfinite(gp) & ((pc.fp - gp) * (pc.fq - gq) < 0)
     capped = (gp < pc.fp) & (gq < pc.fq)
-    free_only = ~cross & ~capped
+    uncapped = ~cross & ~capped
+    A = fixed + float(np.sum(own[uncapped]))
     if not cross.any() and np.all(pc.hp[capped] == 0) and np.all(pc.hq[capped] == 0):
-        A = fixed + float(np.sum(_times(np.asarray(um), _subset(pc, free_only))[0]))
         S = float(np.sum(pc.q[capped] - pc.p[capped]))
         if S > 0 and target > A:
             u = (S / (target - A)) ** 2
             if ulo <= u <= uhi:
                 return u
-    act = ~free_only
-    A = fixed + float(np.sum(_times(np.asarray(um), _subset(pc, free_only))[0]))
-    pa = _subset(pc, act)
+    pa = _subset(pc, ~uncapped)
     u = ulo + (uhi - ulo) * (t0 - target) / (t0 - t1)  # a secant step to start
     for _ in range(100):
         tau, dtau = _times(np.asarray(u), pa, slope=True)
