@@ -569,7 +569,7 @@ def _cases() -> dict[str, Case]:
                                   section="trajectory", on_request=True)
     c["acceleration-growth"] = Case("one trial (constant, knockdown; simulate, exact) on circles of N = 10, 40, "
                                     "160 points with a_max = 2 and without; the profile at N = 40, 160",
-                                    lambda r, ref: tc.case_growth(r), 3, section="trajectory", on_request=True)
+                                    lambda r, ref: tc.case_growth(r), 5, section="trajectory", on_request=True)
     c["trajectory-results"] = Case("acceleration.yaml and geo-route.yaml with the reference's trajectory code "
                                    "against the new: results.csv row by row", lambda r, ref: tc.case_results(r), 1,
                                    section="trajectory", on_request=True, timeout=7200.0)
