@@ -28,7 +28,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 #: record keys a later schema adds (top level, per point, per schedule): allowed to appear
 ADDED = {
-    "record": {"schema", "a_max", "A", "path_lengths", "runs", "failures"},
+    "record": {"schema", "a_max", "a_lat", "j_max", "A", "path_lengths", "runs", "failures"},
+    "limits": {"a_lat", "j_max"},
     "point": {"intervals_by_vehicle"},
     "schedule": {"bounds", "trajectory", "vehicles", "bound_planned"},
 }
@@ -55,7 +56,7 @@ def _close(a: Any, b: Any, where: str, out: list[str], level: str = "record") ->
                 out.append(f"{where}.{k}: new key not listed as an addition")
         for k in a:
             if k in b:
-                sub = {"points": "point", "schedules": "schedule"}.get(k, "")
+                sub = {"points": "point", "schedules": "schedule", "vehicle_limits": "limits"}.get(k, "")
                 _close(a[k], b[k], f"{where}.{k}", out, sub)
         return
     if isinstance(a, list) and isinstance(b, list):

@@ -42,3 +42,10 @@ class Circle(Path):
     @property
     def resolution(self) -> float:
         return min(self.length / 2048.0, self.radius / 16.0)
+
+    def curvature(self, theta: np.ndarray) -> np.ndarray:
+        """1 / radius everywhere (1/m)."""
+        return np.full(np.shape(theta), 1.0 / self.radius)
+
+    def max_curvature_over(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        return np.full(np.asarray(start).reshape(-1).shape, 1.0 / self.radius)

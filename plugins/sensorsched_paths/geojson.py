@@ -26,7 +26,7 @@ import numpy as np
 from sensorsched import ParameterError, Path, PointOfInterest
 from sensorsched.geo import GeoOrigin
 
-from .polyline import ClosedPolyline
+from .polyline import ClosedPolyline, FilletedPolyline, TurnsOfPolyline, fillet
 
 __all__ = ["GeoJsonRoute"]
 
@@ -45,7 +45,7 @@ class _Parsed:
 
 
 @dataclass(frozen=True, kw_only=True)
-class GeoJsonRoute(Path):
+class GeoJsonRoute(TurnsOfPolyline, Path):
     """Closed route from the GeoJSON ``file`` (WGS 84), projected to metres about ``origin``.
 
     ``file``: the GeoJSON file; in a spec a relative name is taken from the spec file's directory.
@@ -54,6 +54,10 @@ class GeoJsonRoute(Path):
     origin ``{lat, lon}``; in a spec it is ``scenario.path.origin``; default the route's first vertex.
     ``reverse``: fly the route the other way round (theta = 0 stays at the first vertex).
     ``noise_property``: the Point feature property that holds a point's own observation noise V.
+    ``turn_radius`` (m): the turn model of the route's corners, as for ``polygon``: absent or null, a
+    stop-and-turn at each vertex (the route's geometry as drawn); a radius rounds every corner by a
+    circular fillet of it, and the path is then the rounded route (theta = 0 in the middle of the first
+    vertex's arc).
     """
 
     name: ClassVar[str] = "geojson"
@@ -62,12 +66,15 @@ class GeoJsonRoute(Path):
     origin: GeoOrigin | None = None
     reverse: bool = False
     noise_property: str = "V"
+    turn_radius: float | None = None
 
     def __post_init__(self) -> None:
         if not self.file:
             raise ParameterError("file", "needs a GeoJSON file with a LineString or Polygon route")
         if self._line.edge_lengths.min() <= 0:  # pragma: no cover - repeats are dropped when parsing
             raise ParameterError("file", "the route has an edge of zero length")
+        if self.turn_radius is not None:
+            self._fillet  # noqa: B018 - built now, so that a radius that does not fit is refused here
 
     # --- reading the file ---------------------------------------------------------------------------
     @cached_property
@@ -159,17 +166,29 @@ class GeoJsonRoute(Path):
     # --- the Path interface -------------------------------------------------------------------------
     @property
     def length(self) -> float:
+        if self.turn_radius is not None:
+            return self._fillet.length
         return self._line.length
 
     def position(self, theta: np.ndarray) -> np.ndarray:
+        if self.turn_radius is not None:
+            return self._fillet.position(theta)
         return self._line.position(theta)
 
     def heading(self, theta: np.ndarray) -> np.ndarray:
+        if self.turn_radius is not None:
+            return self._fillet.heading(theta)
         return self._line.heading(theta)
 
     @property
     def resolution(self) -> float:
+        if self.turn_radius is not None:
+            return self._fillet.resolution
         return min(self.length / 2048.0, float(self._line.edge_lengths.min()) / 4.0)
+
+    @cached_property
+    def _fillet(self) -> FilletedPolyline:
+        return fillet(self._line.vertices, self.turn_radius)
 
 
 # --- GeoJSON helpers ---------------------------------------------------------------------------------------

@@ -18,7 +18,7 @@ import numpy as np
 
 from sensorsched import ParameterError, Path
 
-from .polyline import ClosedPolyline
+from .polyline import ClosedPolyline, FilletedPolyline, TurnsOfPolyline, fillet
 
 if TYPE_CHECKING:  # networkx is imported on first use: it costs 0.1 s at start-up
     import networkx as nx
@@ -29,7 +29,7 @@ NodeId = str | int
 
 
 @dataclass(frozen=True, kw_only=True)
-class GraphTour(Path):
+class GraphTour(TurnsOfPolyline, Path):
     """Closed walk on a graph: ``nodes`` {id: [x, y] m}, ``edges`` [[a, b], ...] or [[a, b, weight], ...].
 
     An edge without a weight weighs its Euclidean length (m); a given weight (> 0, e.g. a travel cost)
@@ -37,7 +37,10 @@ class GraphTour(Path):
     ``visit`` lists the nodes the tour must pass (default: every node); ``start`` is where theta = 0
     (default: the first of ``visit``). ``method`` is the TSP approximation (``christofides`` or
     ``greedy``, both deterministic); ``reverse`` flies the tour the other way round. Node ids are
-    compared as text, so ``1`` and ``"1"`` name the same node.
+    compared as text, so ``1`` and ``"1"`` name the same node. ``turn_radius`` (m): the turn model of
+    the tour's corners, as for ``polygon``: absent or null, a stop-and-turn at each node; a radius rounds
+    every corner by a circular fillet of it (a tour that turns back at a node, 180 degrees, has no fillet
+    there and is refused).
     """
 
     name: ClassVar[str] = "graph-tour"
@@ -47,6 +50,7 @@ class GraphTour(Path):
     start: NodeId | None = None
     method: Literal["christofides", "greedy"] = "christofides"
     reverse: bool = False
+    turn_radius: float | None = None
 
     def __post_init__(self) -> None:
         if len(self.nodes) < 2:
@@ -86,10 +90,12 @@ class GraphTour(Path):
                 raise ParameterError("edges", f"node {v!r} cannot be reached from node {visit[0]!r}")
         if self._vertices.shape[0] < 2:
             raise ParameterError("nodes", "the tour's nodes all share one position")
+        if self.turn_radius is not None:
+            self._fillet  # noqa: B018 - built now, so that a radius that does not fit is refused here
 
     def __hash__(self) -> int:  # the node mapping is a dict; hash its canonical text
         return hash((self.name, repr(sorted((str(k), tuple(v)) for k, v in self.nodes.items())),
-                     repr(self.edges), self.visit, self.start, self.method, self.reverse))
+                     repr(self.edges), self.visit, self.start, self.method, self.reverse, self.turn_radius))
 
     # --- the graph and the tour -------------------------------------------------------------------
     @cached_property
@@ -161,14 +167,26 @@ class GraphTour(Path):
     # --- the Path interface -----------------------------------------------------------------------
     @property
     def length(self) -> float:
+        if self.turn_radius is not None:
+            return self._fillet.length
         return self._line.length
 
     def position(self, theta: np.ndarray) -> np.ndarray:
+        if self.turn_radius is not None:
+            return self._fillet.position(theta)
         return self._line.position(theta)
 
     def heading(self, theta: np.ndarray) -> np.ndarray:
+        if self.turn_radius is not None:
+            return self._fillet.heading(theta)
         return self._line.heading(theta)
 
     @property
     def resolution(self) -> float:
+        if self.turn_radius is not None:
+            return self._fillet.resolution
         return min(self.length / 2048.0, float(self._line.edge_lengths.min()) / 4.0)
+
+    @cached_property
+    def _fillet(self) -> FilletedPolyline:
+        return fillet(self._line.vertices, self.turn_radius)

@@ -133,13 +133,25 @@ class Spline(Path):
         """Arc length (m) at which the curve passes each waypoint, shape (n,); the first is 0."""
         return self._table[1][: -1 : _SUB].copy()
 
+    def curvature(self, theta: np.ndarray) -> np.ndarray:
+        """|x'y'' - y'x''| / |r'|^3 (1/m) of the spline at the parameter u(theta), from its derivatives."""
+        u = self._u_of(theta)
+        return self._curvature_u(u)
+
+    def _curvature_u(self, u: np.ndarray) -> np.ndarray:
+        d1, d2 = self._derivative(u), self._second(u)
+        cross = np.abs(d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0])
+        return cross / np.linalg.norm(d1, axis=-1) ** 3  # type: ignore[no-any-return]
+
+    @cached_property
+    def _second(self) -> CubicSpline:
+        return self._spline.derivative(2)
+
     @cached_property
     def max_curvature(self) -> float:
         """Largest curvature |x'y'' - y'x''| / |r'|^3 of the curve (1/m), from a dense sample."""
         u = np.linspace(0.0, self._U, 256 * self._w.shape[0], endpoint=False)
-        d1, d2 = self._derivative(u), self._spline.derivative(2)(u)
-        cross = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-        return float(np.max(cross / np.linalg.norm(d1, axis=1) ** 3))
+        return float(np.max(self._curvature_u(u)))
 
     @property
     def resolution(self) -> float:

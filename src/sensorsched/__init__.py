@@ -24,6 +24,7 @@ from .geo import GeoOrigin
 from .hookspecs import hookimpl
 from .interfaces import (
     Component,
+    Corner,
     Evaluator,
     FaultModel,
     Footprint,
@@ -52,7 +53,7 @@ __all__ = [
     "Component", "Footprint", "Objective", "Path", "ProcessModel", "Scheduler", "Evaluator", "Case", "Evaluation",
     "Value", "FaultModel", "Realisation", "Policy", "Controller",
     "Point", "PointSet", "Problem", "Vehicle", "Scenario", "Schedule", "SensingInterval", "VelocityProfile",
-    "Trajectory", "VehiclePlan", "GeoOrigin", "PointOfInterest",
+    "Trajectory", "VehiclePlan", "GeoOrigin", "PointOfInterest", "Corner",
     "ceil_samples",
     "hookimpl", "load_spec", "run", "run_file", "Results", "load_results", "get_registry", "resolve", "Experiment",
     "component", "objective", "simulate", "steady_state", "__version__",

@@ -1,4 +1,5 @@
-"""Sensing intervals {theta | q in B(theta)} of points along a path, from the footprint's geometry.
+"""Sensing intervals {theta | q in B(theta)} of points along a path, from the footprint's geometry, and
+the speed caps a lateral-acceleration limit puts on a vehicle flying the path (:func:`speed_caps`).
 
 The search samples the path on a uniform grid no coarser than the path's and the footprint's
 resolutions, keeps the grid positions within reach of each point (a query of square cells as wide as
@@ -10,12 +11,14 @@ happens at a footprint's extreme corner.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .interfaces import Footprint, Path
 from .intervals import SensingInterval
 
-__all__ = ["sensing_intervals", "PathGrid"]
+__all__ = ["sensing_intervals", "PathGrid", "SpeedCaps", "speed_caps"]
 
 MAX_GRID = 5e6  # samples of the path grid; beyond this the search is refused, not attempted
 _BISECTIONS = 60  # halves a grid step of up to ~1e5 m to below 1e-12 m
@@ -186,3 +189,64 @@ class PathGrid:
 def sensing_intervals(path: Path, footprint: Footprint, xy: np.ndarray) -> list[tuple[SensingInterval, ...]]:
     """Sensing intervals of the points ``xy`` (shape (N, 2), m) for a footprint carried along ``path``."""
     return PathGrid(path, footprint).intervals(xy)
+
+
+class SpeedCaps(NamedTuple):
+    """A piecewise-constant speed cap along one lap of a path: on stretch m, from ``breaks[m]`` to
+    ``breaks[m + 1]`` (m), the speed may not exceed ``caps[m]`` (m/s; inf: no cap). ``breaks`` (M + 1,)
+    rises from 0 to L, never decreasing; a stretch of zero length (two equal breaks) caps the speed at one
+    arc position only: a corner."""
+
+    breaks: np.ndarray
+    caps: np.ndarray
+
+
+def speed_caps(path: Path, a_lat: float, *, corner_speed: float, step: float | None = None) -> SpeedCaps:
+    """The speed caps sqrt(a_lat / kappa) of a lateral-acceleration limit along ``path``, safe on every
+    stretch: the cap of a stretch is the least over it (kappa the path's largest curvature there,
+    :meth:`~sensorsched.interfaces.Path.max_curvature_over`).
+
+    Parameters
+    ----------
+    path : Path
+        The path; it must give its curvature (:meth:`~sensorsched.interfaces.Path.curvature`).
+    a_lat : float
+        The largest lateral (centripetal) acceleration v^2 kappa the vehicle may have, m/s^2, > 0.
+    corner_speed : float
+        The speed cap (m/s) at each of the path's corners (:meth:`~sensorsched.interfaces.Path.corners`),
+        where the heading jumps: the stop of the stop-and-turn model. A flown speed stays positive, so a
+        vehicle limited to ``v_min`` < v passes there at its ``v_min``; give that.
+    step : float, optional
+        The longest stretch (m); default 4 times the path's resolution. The path's curvature breaks and
+        corners are always stretch ends; neighbouring stretches of equal caps are merged (a circle has one).
+
+    Returns
+    -------
+    SpeedCaps
+        ``breaks`` (M + 1,) m and ``caps`` (M,) m/s.
+    """
+    if not (np.isfinite(a_lat) and a_lat > 0):
+        raise ValueError(f"a_lat must be a positive acceleration in m/s^2, got {a_lat!r}")
+    if not (np.isfinite(corner_speed) and corner_speed >= 0):
+        raise ValueError(f"corner_speed must be a speed >= 0 in m/s, got {corner_speed!r}")
+    L = float(path.length)
+    h = float(step) if step is not None else 4.0 * float(path.resolution)
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"step must be a positive length in m, got {step!r}")
+    corners = np.array([c.theta for c in path.corners()], dtype=float)
+    ends = np.unique(np.concatenate([[0.0, L], np.asarray(path.curvature_breaks(), dtype=float), corners]))
+    ends = ends[(ends >= 0) & (ends <= L)]
+    pieces = [np.linspace(a, b, max(int(np.ceil((b - a) / h)), 1) + 1)[:-1] for a, b in zip(ends[:-1], ends[1:],
+                                                                                             strict=True)]
+    lo = np.concatenate(pieces)
+    hi = np.append(lo[1:], L)
+    kappa = np.asarray(path.max_curvature_over(lo, hi), dtype=float)
+    with np.errstate(divide="ignore"):
+        cap = np.where(kappa > 0, np.sqrt(a_lat / np.where(kappa > 0, kappa, 1.0)), np.inf)
+    keep = np.concatenate([[True], cap[1:] != cap[:-1]]) | np.isin(lo, corners)  # merge equal neighbours
+    breaks, caps = np.append(lo[keep], L), cap[keep]
+    if corners.size:  # a zero-length stretch at each corner, just before the stretch it starts
+        at = np.searchsorted(breaks, corners)
+        breaks = np.insert(breaks, at, corners)
+        caps = np.insert(caps, at, corner_speed)
+    return SpeedCaps(breaks, caps)

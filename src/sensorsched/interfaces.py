@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from .problem import PointSet, Problem
     from .schedule import Schedule
 
-__all__ = ["Component", "Path", "PointOfInterest", "Footprint", "ProcessModel", "Objective", "Scheduler",
+__all__ = ["Component", "Path", "PointOfInterest", "Corner", "Footprint", "ProcessModel", "Objective", "Scheduler",
            "Evaluator", "FaultModel"]
 
 
@@ -55,12 +55,34 @@ class PointOfInterest:
     name: str | None = None
 
 
+@dataclass(frozen=True)
+class Corner:
+    """A corner of a path: where its heading jumps. ``theta`` is the arc position of the vertex (m, in
+    [0, L)); ``turn`` the unsigned change of heading there (radians, in (0, pi]).
+
+    The turn model of a corner is the stop-and-turn: the vehicle reaches the vertex on the incoming
+    edge, turns on the spot (the heading, and a heading-relative footprint with it, jumps at ``theta``)
+    and leaves along the outgoing edge; its lateral acceleration is unbounded unless it passes the
+    vertex at rest, so a lateral-acceleration limit caps the speed at the vertex at the slowest speed
+    the vehicle flies (:func:`sensorsched.geometry.speed_caps`). A path that rounds its corners (a
+    fillet of a given radius) has no corners but curvature instead.
+    """
+
+    theta: float
+    turn: float
+
+
 @dataclass(frozen=True, kw_only=True)
 class Path(Component, ABC):
     """A closed curve in the plane parameterised by arc length ``theta`` in [0, length).
 
     The vehicle travels in the direction of increasing ``theta``; ``position(length)`` equals
     ``position(0)``.
+
+    How sharply the path turns is given by :meth:`curvature` (1/m, unsigned) on its smooth parts and by
+    :meth:`corners` where its heading jumps; :meth:`max_curvature_over` bounds the curvature over
+    stretches of arc. :func:`sensorsched.geometry.speed_caps` turns these into the piecewise-constant
+    speed caps sqrt(a_lat / kappa) that a lateral-acceleration limit ``a_lat`` puts on a vehicle.
     """
 
     kind: ClassVar[str] = "path"
@@ -108,6 +130,68 @@ class Path(Component, ABC):
         A spec takes them with ``scenario.points: {from_path: true}``. Default: none.
         """
         return ()
+
+    # --- how sharply the path turns -------------------------------------------------------------------
+    def curvature(self, theta: np.ndarray) -> np.ndarray:
+        """Unsigned curvature |d heading / d theta| (1/m) at arc length ``theta`` (any shape S, taken
+        modulo L); returns shape S. 0 on straight stretches; at a corner (:meth:`corners`) the value is
+        that of the stretch the corner starts (the corner itself is a jump of heading, not curvature).
+
+        A path that can turn implements it (every built-in path does); the default raises
+        NotImplementedError, and a lateral-acceleration limit is then refused for the path.
+        """
+        raise NotImplementedError(f"path {self.name!r} does not give its curvature")
+
+    def corners(self) -> tuple[Corner, ...]:
+        """The corners of the path (where its heading jumps), in increasing ``theta``; each is flown as a
+        stop-and-turn (:class:`Corner`). Default: none (a smooth path)."""
+        return ()
+
+    def curvature_breaks(self) -> np.ndarray:
+        """Arc positions (m, sorted, in [0, L)) where the curvature may jump, e.g. where a straight edge
+        meets a circular fillet; :meth:`max_curvature_over` treats the curvature as smooth between them.
+        Default: none."""
+        return np.zeros(0)
+
+    def max_curvature_over(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """The largest curvature (1/m) over each stretch [start_k, end_k] of arc (m, shapes (M,), start <=
+        end <= start + L, taken modulo L), corners excluded; returns shape (M,).
+
+        Default: :meth:`curvature` sampled at a quarter of :attr:`resolution` and at the stretch's ends and
+        :meth:`curvature_breaks` inside it, each sampled maximum refined by golden-section search over its
+        two neighbouring steps (so a smooth maximum between samples is found to ~1e-9 of the step). A
+        path whose curvature is piecewise constant overrides this with the exact value.
+        """
+        start = np.asarray(start, dtype=float).reshape(-1)
+        end = np.asarray(end, dtype=float).reshape(-1)
+        L = float(self.length)
+        a = np.mod(start, L)
+        b = a + np.clip(end - start, 0.0, L)  # the stretches on the unwrapped arc [0, 2 L]
+        h = float(self.resolution) / 4.0
+        breaks = np.asarray(self.curvature_breaks(), dtype=float).reshape(-1)
+        grid = np.unique(np.concatenate([np.linspace(0.0, 2.0 * L, int(np.ceil(2.0 * L / h)) + 1), a, b,
+                                         breaks, breaks + L]))
+        k = np.asarray(self.curvature(grid), dtype=float)
+        ia, ib = np.searchsorted(grid, a), np.searchsorted(grid, b)
+        j = np.array([i + int(np.argmax(k[i:e + 1])) for i, e in zip(ia, ib, strict=True)], dtype=np.int64)
+        lo, hi = grid[np.maximum(j - 1, ia)], grid[np.minimum(j + 1, ib)]
+        return np.maximum(k[j], _golden_max(self.curvature, lo, hi))
+
+def _golden_max(f: Any, lo: np.ndarray, hi: np.ndarray, steps: int = 60) -> np.ndarray:
+    """The largest values of ``f`` (a function of arrays) found by golden-section search on each bracket
+    [lo_k, hi_k] at once, shapes (M,); exact for a function unimodal on its bracket."""
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = lo.astype(float), hi.astype(float)
+    c, d = b - g * (b - a), a + g * (b - a)
+    fc, fd = np.asarray(f(c), dtype=float), np.asarray(f(d), dtype=float)
+    for _ in range(steps):
+        left = fc >= fd  # the maximum lies in [a, d]: d <- c, c new; else in [c, b]: c <- d, d new
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        new = np.where(left, b - g * (b - a), a + g * (b - a))
+        fn = np.asarray(f(new), dtype=float)
+        c, d, fc, fd = (np.where(left, new, d), np.where(left, c, new), np.where(left, fn, fd),
+                        np.where(left, fc, fn))
+    return np.maximum(fc, fd)
 
 
 @dataclass(frozen=True, kw_only=True)

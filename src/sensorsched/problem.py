@@ -66,14 +66,18 @@ class PointSet:
 
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
-    """One vehicle: the ``length`` of its closed path (m), its speed limits ``v_min`` < ``v_max`` (m/s) and
+    """One vehicle: the ``length`` of its closed path (m), its speed limits ``v_min`` < ``v_max`` (m/s),
     ``a_max``, the largest change of speed per second along the path (m/s^2, braking and accelerating
-    alike; None: unlimited, the speed may jump)."""
+    alike; None: unlimited, the speed may jump), ``a_lat``, the largest lateral acceleration v^2 kappa on
+    the path's curvature kappa (m/s^2; None: unlimited, turns do not cap the speed) and ``j_max``, the
+    largest change of acceleration per second (m/s^3; None: unlimited, the acceleration may jump)."""
 
     length: float
     v_min: float
     v_max: float
     a_max: float | None = None
+    a_lat: float | None = None
+    j_max: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,10 +130,13 @@ class Problem:
     @classmethod
     def of(cls, points: Sequence[Point], W: np.ndarray | Sequence[float], *, rate: float, length: float,
            v_min: float, v_max: float, a_max: float | None = None,
-           A: np.ndarray | Sequence[float] | None = None) -> Problem:
+           A: np.ndarray | Sequence[float] | None = None, a_lat: float | None = None,
+           j_max: float | None = None) -> Problem:
         """A problem with one vehicle on a path of ``length`` m."""
         vehicle = Vehicle(length=float(length), v_min=float(v_min), v_max=float(v_max),
-                          a_max=None if a_max is None else float(a_max))
+                          a_max=None if a_max is None else float(a_max),
+                          a_lat=None if a_lat is None else float(a_lat),
+                          j_max=None if j_max is None else float(j_max))
         return cls(tuple(points), np.asarray(W, dtype=float), float(rate), (vehicle,),
                    None if A is None else np.asarray(A, dtype=float))
 
@@ -172,6 +179,16 @@ class Problem:
     def a_max(self) -> float | None:
         """The first vehicle's acceleration limit (m/s^2), None when unlimited."""
         return self.vehicles[0].a_max
+
+    @property
+    def a_lat(self) -> float | None:
+        """The first vehicle's lateral-acceleration limit (m/s^2), None when unlimited."""
+        return self.vehicles[0].a_lat
+
+    @property
+    def j_max(self) -> float | None:
+        """The first vehicle's jerk limit (m/s^3), None when unlimited."""
+        return self.vehicles[0].j_max
 
     @property
     def V(self) -> np.ndarray:

@@ -10,7 +10,9 @@ Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number 
 ``bound`` and ``point_peaks`` that means "none" or "infinite"); later schema versions add keys and never
 rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema``, each
 schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2, null when unlimited),
-the process's drift ``A`` (N numbers or an N x N matrix per second; absent for the random walk, A = 0),
+the vehicle's ``a_lat`` (m/s^2) and ``j_max`` (m/s^3) beside it (null when unlimited; per vehicle in
+``vehicle_limits`` as ``a_max`` is), the process's drift ``A`` (N numbers or an N x N matrix per second;
+absent for the random walk, A = 0),
 ``path_lengths`` and each point's ``intervals_by_vehicle`` (one entry per vehicle of a team, the first
 equal to ``path_length`` and ``intervals``), each schedule's ``vehicles`` (per vehicle its ``alpha``,
 ``start`` (m, relative to the run's initial position) and ``trajectory`` where it has one) and, for a
@@ -125,9 +127,12 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
             for p in problem.points
         ],
         "path_lengths": [v.length for v in problem.vehicles],
-        **({} if problem.team_size == 1 else {"vehicle_limits": [{"v_min": v.v_min, "v_max": v.v_max, "a_max": v.a_max}
+        **({} if problem.team_size == 1 else {"vehicle_limits": [{"v_min": v.v_min, "v_max": v.v_max, "a_max": v.a_max,
+                                                                "a_lat": v.a_lat, "j_max": v.j_max}
                                                                for v in problem.vehicles]}),
         "a_max": problem.a_max,
+        "a_lat": problem.a_lat,
+        "j_max": problem.j_max,
         **({} if problem.A is None else {"A": problem.A.tolist()}),
         "schedules": [
             {
@@ -231,11 +236,14 @@ class VehicleRecord(_Model):
 
 
 class LimitsRecord(_Model):
-    """One vehicle's speed limits (m/s) and acceleration limit (m/s^2, null when unlimited)."""
+    """One vehicle's speed limits (m/s), acceleration limit ``a_max`` and lateral-acceleration limit
+    ``a_lat`` (m/s^2) and jerk limit ``j_max`` (m/s^3), each null when unlimited."""
 
     v_min: float = Field(gt=0)
     v_max: float = Field(gt=0)
     a_max: float | None = None
+    a_lat: float | None = None
+    j_max: float | None = None
 
 
 class ScheduleRecord(_Model):
@@ -345,6 +353,8 @@ class TrialRecord(_Model):
     points: list[PointRecord]
     schedules: list[ScheduleRecord]
     a_max: float | None = None
+    a_lat: float | None = None
+    j_max: float | None = None
     A: list[float] | list[list[float]] | None = None
     path_lengths: list[float] | None = None
     vehicle_limits: list[LimitsRecord] | None = None
@@ -372,11 +382,13 @@ class TrialRecord(_Model):
         A = None if self.A is None else np.array(self.A, dtype=float)
         if not team:
             return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
-                              v_min=self.v_min, v_max=self.v_max, a_max=self.a_max, A=A)
+                              v_min=self.v_min, v_max=self.v_max, a_max=self.a_max, A=A, a_lat=self.a_lat,
+                              j_max=self.j_max)
         assert self.path_lengths is not None
-        limits = self.vehicle_limits or [LimitsRecord(v_min=self.v_min, v_max=self.v_max, a_max=self.a_max)] \
-            * self.team_size
-        vehicles = tuple(Vehicle(length=float(L), v_min=lim.v_min, v_max=lim.v_max, a_max=lim.a_max)
+        limits = self.vehicle_limits or [LimitsRecord(v_min=self.v_min, v_max=self.v_max, a_max=self.a_max,
+                                                      a_lat=self.a_lat, j_max=self.j_max)] * self.team_size
+        vehicles = tuple(Vehicle(length=float(L), v_min=lim.v_min, v_max=lim.v_max, a_max=lim.a_max,
+                                 a_lat=lim.a_lat, j_max=lim.j_max)
                          for L, lim in zip(self.path_lengths, limits, strict=True))
         return Problem(pts, np.array(self.W, dtype=float), float(self.rate), vehicles, A)
 

@@ -20,7 +20,18 @@ import numpy as np
 import pytest
 
 from plugin_venv import PluginVenv
-from sensorsched import Footprint, Objective, Path, PlanningError, PointSet, Problem, ProcessModel, Schedule, Scheduler
+from sensorsched import (
+    Corner,
+    Footprint,
+    Objective,
+    Path,
+    PlanningError,
+    PointSet,
+    Problem,
+    ProcessModel,
+    Schedule,
+    Scheduler,
+)
 from sensorsched.evaluate.simulate import simulate
 from sensorsched.testing import (
     Check,
@@ -356,7 +367,71 @@ class NoResolution(Ring):
         return 0.0
 
 
+@dataclass(frozen=True, kw_only=True)
+class CurvedRing(Ring):
+    """Correct: the ring with its curvature, 1 / radius."""
+
+    name: ClassVar[str] = "curved-ring"
+
+    def curvature(self, theta):
+        return np.full(np.shape(theta), 1.0 / self.radius)
+
+
+@dataclass(frozen=True, kw_only=True)
+class TooCurved(CurvedRing):
+    """Claims twice the ring's curvature (the diameter taken for the radius)."""
+
+    name: ClassVar[str] = "too-curved"
+
+    def curvature(self, theta):
+        return 2.0 * super().curvature(theta)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Square(Path):
+    """Correct: a square of side ``side`` m, counter-clockwise from (0, 0), its corners stop-and-turns."""
+
+    name: ClassVar[str] = "square"
+    side: float = 50.0
+
+    @property
+    def length(self) -> float:
+        return 4 * self.side
+
+    def _edge(self, theta):
+        th = np.mod(np.asarray(theta, dtype=float), self.length)
+        k = np.minimum((th // self.side).astype(int), 3)
+        return k, th - k * self.side
+
+    def position(self, theta):
+        k, s = self._edge(theta)
+        corner = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]) * self.side
+        d = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+        return corner[k] + s[..., None] * d[k]
+
+    def heading(self, theta):
+        return self._edge(theta)[0] * (np.pi / 2)
+
+    def curvature(self, theta):
+        return np.zeros(np.shape(theta))
+
+    def corners(self):
+        return tuple(Corner(k * self.side, np.pi / 2) for k in range(4))
+
+
+@dataclass(frozen=True, kw_only=True)
+class MisturnedSquare(Square):
+    """Says its corners turn by 45 degrees."""
+
+    name: ClassVar[str] = "misturned-square"
+
+    def corners(self):
+        return tuple(Corner(c.theta, np.pi / 4) for c in super().corners())
+
+
 BROKEN_PATHS = [
+    (TooCurved(), {"path:curvature"}),
+    (MisturnedSquare(), {"path:curvature"}),
     (Uneven(), {"path:arc-length"}),
     (HalfCircle(), {"path:closed"}),
     (Clipped(), {"path:periodic"}),
@@ -647,8 +722,8 @@ def nameless(cls):
 BROKEN_NAMES = [(nameless(c)(), {f"{k}:is-component"}) for c, k in (
     (AtVMax, "scheduler"), (Ring, "path"), (Round, "footprint"), (Mean, "objective"), (Drawn, "process"))]
 
-GOOD = [AtVMax(), SimulatedBound(), Ring(), Ring(perimeter=47.0), Round(), Round(radius=4.0), Mean(),
-        HonestPrecision(), Drawn(), Correlated()]
+GOOD = [AtVMax(), SimulatedBound(), Ring(), Ring(perimeter=47.0), CurvedRing(), Square(), Round(), Round(radius=4.0),
+        Mean(), HonestPrecision(), Drawn(), Correlated()]
 BROKEN = (BROKEN_SCHEDULERS + BROKEN_PATHS + BROKEN_FOOTPRINTS + BROKEN_OBJECTIVES + BROKEN_PROCESSES
           + BROKEN_NAMES)
 

@@ -12,6 +12,9 @@ with one line naming the field:
 - a finite number of magnitude above :data:`MAX_MAGNITUDE`: squares and products of such numbers
   overflow, and no quantity of a spec (a length, a speed, a variance, a time) is anywhere near it.
 
+Text where a number is expected is read as the number pydantic would make of it and checked the same way
+(YAML 1.1 reads ``1e101``, without a dot, as text).
+
 Values of types the layer does not know (``Any``, plain ``dict``) are left to the field's own checks.
 """
 
@@ -102,6 +105,13 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
                       "(a boolean is not a number)")
     if isinstance(value, (float, np.floating, int, np.integer)):
         return _number(float(value) if isinstance(value, (float, np.floating)) else int(value), infinite, path)
+    if isinstance(value, str) and _takes_number(members) and str not in members:
+        # YAML 1.1 reads 1e101 (no dot, no exponent sign) as text, which pydantic then turns into a number
+        try:
+            x = float(value.strip().replace("_", ""))
+        except ValueError:
+            return None  # not a number: the field's own type check says what it expects
+        return _number(x, infinite, path)
     if isinstance(value, Mapping):
         records = [m for m in members if _is_record_type(m)]
         for m in records:

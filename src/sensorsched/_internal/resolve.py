@@ -128,6 +128,8 @@ class FleetVehicle:
     v_min: float
     v_max: float
     a_max: float | None
+    a_lat: float | None = None
+    j_max: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -238,10 +240,22 @@ def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry) -> 
         v_min = sc.vehicle.v_min if e.v_min is None else e.v_min
         v_max = sc.vehicle.v_max if e.v_max is None else e.v_max
         a_max = sc.vehicle.a_max if e.a_max is None else e.a_max
+        a_lat = sc.vehicle.a_lat if e.a_lat is None else e.a_lat
+        j_max = sc.vehicle.j_max if e.j_max is None else e.j_max
         if not v_min < v_max:
             raise SpecError(f"v_min ({v_min}) must be below v_max ({v_max})", field=where)
-        out.append(FleetVehicle(p, f, v_min, v_max, a_max))  # type: ignore[arg-type]
+        _not_yet_flown(sc, e, where)
+        out.append(FleetVehicle(p, f, v_min, v_max, a_max, a_lat, j_max))  # type: ignore[arg-type]
     return tuple(out)
+
+
+def _not_yet_flown(sc: Any, entry: Any, where: str) -> None:
+    """Refuse the turn and jerk limits until the speed limiter flies them (never silently ignored)."""
+    for key, what in (("a_lat", "a lateral-acceleration limit"), ("j_max", "a jerk limit")):
+        own = getattr(entry, key) is not None
+        if own or getattr(sc.vehicle, key) is not None:
+            raise SpecError(f"{what} is not yet flown: no trajectory keeps to it yet (issue 25); remove it",
+                            field=f"{where}.{key}" if own and sc.vehicles is not None else f"scenario.vehicle.{key}")
 
 
 #: component parameters that name a file; a relative name in a spec is taken from the spec file's directory
@@ -611,8 +625,9 @@ def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
         for i in range(n)
     )
     fleet = point.fleet or (FleetVehicle(point.path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max,
-                                         sc.vehicle.a_max),)
-    vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max)
+                                         sc.vehicle.a_max, sc.vehicle.a_lat, sc.vehicle.j_max),)
+    vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max,
+                             a_lat=fv.a_lat, j_max=fv.j_max)
                      for fv in fleet)
     problem = Problem(points, np.asarray(W, dtype=float), float(sc.sensor.rate), vehicles, A)
     return Scenario(point.path, point.footprint, problem)

@@ -41,6 +41,7 @@ UNITS: dict[str, str] = {
     "points.explicit[].V": "state units^2",
     "sensor.rate": "Hz", "sensor.V": "state units^2",
     "vehicle.v_min": "m/s", "vehicle.v_max": "m/s",
+    "vehicle.a_max": "m/s^2", "vehicle.a_lat": "m/s^2", "vehicle.j_max": "m/s^3",
     "evaluation.duration": "s", "evaluation.window": "s", "evaluation.initial_positions": "m",
     "evaluation.initial_covariance": "state units^2",
 }
@@ -74,6 +75,9 @@ DOCS: dict[str, str] = {
     "sensor.rate": "sampling rate (samples at t_k = k / rate)",
     "sensor.V": "observation noise variance: one for all points, or one per point",
     "vehicle.v_min": "least speed (> 0)", "vehicle.v_max": "greatest speed (> v_min)",
+    "vehicle.a_max": "largest change of speed per second along the path (absent: unlimited)",
+    "vehicle.a_lat": "largest lateral acceleration v^2 kappa in turns (absent: unlimited; not yet flown)",
+    "vehicle.j_max": "largest change of acceleration per second (absent: unlimited; not yet flown)",
     "evaluation.method": "simulate, exact, or a list of both",
     "evaluation.duration": "length of each simulated run",
     "evaluation.window": "steady-state window at the end of the run: the maximum over its pre-update instants",
@@ -96,7 +100,7 @@ def unit_of(key: str) -> str:
     last = k.rsplit(".", 1)[-1]
     if last.endswith("_deg"):
         return "deg"
-    if last in {"perimeter", "radius", "range", "along", "across", "altitude", "straight", "width",
+    if last in {"perimeter", "radius", "turn_radius", "range", "along", "across", "altitude", "straight", "width",
                 "correlation_length", "length"}:
         return "m"
     if last in {"speed", "v_min", "v_max"}:
@@ -159,11 +163,15 @@ class SensorSpec(_Model):
 
 class VehicleSpec(_Model):
     """Speed limits in m/s: 0 < v_min < v_max; ``a_max`` (m/s^2, the largest change of speed per second
-    along the path, braking and accelerating alike), absent or null for unlimited."""
+    along the path, braking and accelerating alike), ``a_lat`` (m/s^2, the largest lateral acceleration
+    v^2 kappa on the path's curvature kappa) and ``j_max`` (m/s^3, the largest change of acceleration per
+    second), each absent or null for unlimited."""
 
     v_min: float = Field(default=0.1, gt=0, allow_inf_nan=False)
     v_max: float = Field(default=30.0, gt=0, allow_inf_nan=False)
     a_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    a_lat: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    j_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _ordered(self) -> VehicleSpec:
@@ -183,6 +191,8 @@ class TeamVehicleSpec(_Model):
     v_min: float | None = Field(default=None, gt=0, allow_inf_nan=False)
     v_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
     a_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    a_lat: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    j_max: float | None = Field(default=None, gt=0, allow_inf_nan=False)
 
 
 class TeamSpec(_Model):
@@ -333,6 +343,10 @@ class Spec(_Model):
                 node = node.get(k) if isinstance(node, dict) else None  # type: ignore[assignment]
             if isinstance(node, dict) and last in node and node[last] == default:
                 del node[last]
+        for entry in (doc.get("scenario") or {}).get("vehicles") or []:  # a team's vehicles, one by one
+            for key, default in LATER_VEHICLE_KEYS.items():
+                if isinstance(entry, dict) and key in entry and entry[key] == default:
+                    del entry[key]
         return doc
 
     def digest(self) -> str:
@@ -361,9 +375,13 @@ _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
 
 #: spec keys added after the first wave, with their defaults (left out of the digest while at them)
 LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.vehicles": None, "scenario.team": None,
+                             "scenario.vehicle.a_lat": None, "scenario.vehicle.j_max": None,
                              "on_error": "record",
                              "scenario.points.from_path": False, "evaluation.faults": [],
                              "evaluation.repeats": 1}
+
+#: keys of a team's vehicle entry added after the team itself, left out of the digest while at their defaults
+LATER_VEHICLE_KEYS: dict[str, Any] = {"a_lat": None, "j_max": None}
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
                             TeamVehicleSpec, TeamSpec, Spec) for f in m.model_fields} | {"extends"}

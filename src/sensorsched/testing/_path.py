@@ -12,7 +12,7 @@ from ._common import TOL, is_component
 from ._core import fail, register, register_context, tol
 from ._fixtures import seeded_rng
 
-__all__ = ["PathContext", "CLOSE_TOL", "SPEED_TOL", "LENGTH_TOL", "HEADING_TOL"]
+__all__ = ["PathContext", "CLOSE_TOL", "SPEED_TOL", "LENGTH_TOL", "HEADING_TOL", "CURVATURE_TOL"]
 
 #: position(L) and position(theta + L) must equal position(0) and position(theta) to this times max(1, L) m.
 CLOSE_TOL = 1e-9
@@ -218,3 +218,64 @@ def check_path_heading_direction(path: Path, ctx: PathContext) -> None:
         k = int(np.nanargmax(err))
         fail(f"heading is {err[k]:.3g} rad off the direction of motion at theta = {th[k]:.6g} m "
              f"(heading {h[k]:.6g} rad, motion {motion[k]:.6g} rad; tolerance {tol(HEADING_TOL)} rad)")
+
+
+#: curvature(theta) must match the curvature of the circle through three nearby positions to this fraction
+CURVATURE_TOL = 1e-3
+
+
+def _circle_curvature(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Curvature 4 area / (|ab| |bc| |ca|) of the circle through three points (shape S + (2,)); shape S."""
+    ab, bc, ca = b - a, c - b, a - c
+    cross = np.abs(ab[..., 0] * (-ca[..., 1]) - ab[..., 1] * (-ca[..., 0]))
+    return 2.0 * cross / (np.linalg.norm(ab, axis=-1) * np.linalg.norm(bc, axis=-1) * np.linalg.norm(ca, axis=-1))
+
+
+@register("path:curvature")
+def check_path_curvature(path: Path, ctx: PathContext) -> None:
+    """Only when the path gives its curvature: at 256 random arc lengths away from its curvature breaks
+    and corners, curvature(theta) matches the curvature of the circle through position(theta - d),
+    position(theta) and position(theta + d), d = 1e-2 min(resolution, L / 2048) (to 1e-3 relative, plus
+    what rounding the positions allows, 64 eps max |position| / d^2); each corner's turn is the
+    jump of heading across it; max_curvature_over([0, L]) is at least every sampled curvature."""
+    L = ctx.length
+    try:
+        path.curvature(np.zeros(1))
+    except NotImplementedError:
+        return
+    try:
+        res = float(path.resolution)
+    except Exception:
+        res = L / 2048.0
+    d = 1e-2 * min(res if math.isfinite(res) and res > 0 else L / 2048.0, L / 2048.0)
+    corners = path.corners()
+    avoid = np.concatenate([np.asarray(path.curvature_breaks(), dtype=float).reshape(-1),
+                            np.array([c.theta for c in corners], dtype=float), [0.0, L]])
+    th = seeded_rng(17).uniform(0, L, 512)
+    gap = np.abs(th[:, None] - avoid[None, :])
+    th = th[np.all(np.minimum(gap, L - gap) > 4 * d, axis=1)][:256]
+    k = np.asarray(path.curvature(th), dtype=float)
+    if k.shape != th.shape or not np.all(np.isfinite(k) & (k >= 0)):
+        fail(f"curvature(theta) must be finite, >= 0 and of theta's shape; got shape {k.shape}, "
+             f"min {np.nanmin(k) if k.size else 'none'}")
+    p = np.asarray(path.position(np.stack([th - d, th, th + d])), dtype=float)
+    num = _circle_curvature(p[0], p[1], p[2])
+    err = np.abs(k - num)
+    # rounding: the positions' last bits move the middle one off the chord by ~eps |p|, a curvature of eps |p| / d^2
+    noise = 64 * np.finfo(float).eps * float(np.max(np.abs(p[np.isfinite(p)]), initial=1.0)) / d ** 2
+    allowed = CURVATURE_TOL * np.maximum(k, num) + noise
+    if np.any(err > allowed):
+        i = int(np.argmax(err - allowed))
+        fail(f"curvature({th[i]:.6g} m) is {k[i]:.6g} 1/m, but the circle through the positions {d:.3g} m either "
+             f"side has curvature {num[i]:.6g} 1/m (tolerance {tol(CURVATURE_TOL)} relative)")
+    for c in corners:
+        h = np.asarray(path.heading(np.array([c.theta - d, c.theta + d])), dtype=float)
+        jump = abs(float(np.angle(np.exp(1j * (h[1] - h[0])))))
+        slack = HEADING_TOL + float(k.max(initial=0.0)) * 2 * d  # the curvature either side turns it too
+        if not (0 < c.turn <= math.pi + 1e-12 and abs(jump - c.turn) <= slack):
+            fail(f"the corner at theta = {c.theta:.6g} m turns by {c.turn:.6g} rad, but the heading jumps by "
+                 f"{jump:.6g} rad across it (tolerance {tol(HEADING_TOL)} rad)")
+    top = float(np.asarray(path.max_curvature_over(np.array([0.0]), np.array([L])), dtype=float)[0])
+    if not top >= float(k.max(initial=0.0)) * (1 - 1e-9):
+        fail(f"max_curvature_over([0, L]) is {top:.6g} 1/m, below the curvature {float(k.max()):.6g} 1/m found "
+             "at a sampled arc length")
