@@ -80,6 +80,9 @@ def _parser() -> argparse.ArgumentParser:
     ex.add_argument("--altitude", type=float, default=15.0, help="mission altitude above home in m (default 15)")
     ex.add_argument("--tolerance", type=float, default=0.5, help="largest distance in m of the mission from the path "
                     "and from the schedule (default 0.5)")
+    ex.add_argument("--start-time", help="a team's start, ISO 8601 (e.g. 2025-06-01T09:30:00Z; no zone: UTC): each "
+                    "vehicle's mission holds at its first waypoint until this time plus its delay (default: a "
+                    "delay counted from its arrival there)")
     ex.add_argument("--parquet", action="store_true", help="also write RESULTS_DIR/results.parquet (needs pyarrow)")
     sc = sub.add_parser("schema", help="print the JSON Schema of trials.jsonl records or of spec files",
                         parents=[common])
@@ -241,9 +244,19 @@ def _cmd_verify(a: argparse.Namespace) -> int:
 
 
 def _cmd_export(a: argparse.Namespace) -> int:
+    import datetime as dt
+
     from .export import export_results
 
-    done = export_results(a.results_dir, out=a.out, spacing=a.spacing, altitude=a.altitude, tolerance=a.tolerance)
+    start = None
+    if a.start_time is not None:
+        try:
+            start = dt.datetime.fromisoformat(a.start_time)
+        except ValueError:
+            raise SensorschedError(f"--start-time: {a.start_time!r} is not an ISO 8601 date and time "
+                                   "(e.g. 2025-06-01T09:30:00Z)") from None
+    done = export_results(a.results_dir, out=a.out, spacing=a.spacing, altitude=a.altitude, tolerance=a.tolerance,
+                          start_time=start)
     print(f"exported {len(done)} schedule(s) to {a.out or f'{a.results_dir}/export'} (listed in index.csv there)")
     for note in dict.fromkeys(e.note for e in done if e.note):
         print(f"note: {note} ({sum(e.note == note for e in done)} schedule(s))")

@@ -25,10 +25,18 @@ version 2 of SimpleItems): MAV_CMD_NAV_WAYPOINT (16) at each waypoint, in MAV_FR
 (3) at a fixed altitude above home, and MAV_CMD_DO_CHANGE_SPEED (178, ground speed) after a waypoint
 wherever the commanded speed changes, so it applies to the leg that follows. :func:`route_geojson` writes
 the path, the points and the commanded speeds as a GeoJSON FeatureCollection.
+
+A vehicle of a team gets its start in its plan: MAV_CMD_NAV_DELAY (93) right after the first waypoint
+(theta = 0 of its path) holds it there until it is due to leave, so that the team flies the schedule's
+spacing. The delay is either relative (param1 = ``delay`` s, counted from the vehicle's arrival at its
+first waypoint: start the vehicles' missions together while they hover at their first waypoints) or,
+with a team start time, absolute (param1 = -1 and params 2-4 the UTC hour, minute and second at which to
+leave: the start time plus ``delay``, whenever the vehicle arrived).
 """
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -43,7 +51,7 @@ from ..profile import VelocityProfile
 from ..trajectory import Motion, Trajectory
 
 __all__ = ["MissionLegs", "mission_legs", "qgc_plan", "route_geojson", "DEFAULT_ALTITUDE", "DEFAULT_TOLERANCE",
-           "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED"]
+           "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_NAV_DELAY"]
 
 #: default flight altitude above home (m): the paper's camera altitude
 DEFAULT_ALTITUDE = 15.0
@@ -52,6 +60,7 @@ DEFAULT_TOLERANCE = 0.5
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_NAV_DELAY = 93
 MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
 MAV_AUTOPILOT_PX4 = 12
@@ -251,15 +260,37 @@ def _speed(seq: int, speed: float) -> dict[str, Any]:
             "params": [SPEED_TYPE_GROUND, speed, -1, 0, 0, 0, 0], "type": "SimpleItem"}
 
 
-def qgc_plan(legs: MissionLegs, origin: GeoOrigin, *, altitude: float = DEFAULT_ALTITUDE) -> dict[str, Any]:
+def _delay(seq: int, delay: float, start_time: dt.datetime | None) -> dict[str, Any]:
+    if start_time is None:  # relative: delay s after reaching the item; time of day ignored (-1)
+        params: list[float] = [delay, -1, -1, -1, 0, 0, 0]
+    else:  # absolute: leave at the UTC time of day start_time + delay
+        at = start_time.astimezone(dt.UTC) + dt.timedelta(seconds=delay)
+        params = [-1, at.hour, at.minute, at.second + at.microsecond / 1e6, 0, 0, 0]
+    return {"autoContinue": True, "command": MAV_CMD_NAV_DELAY, "doJumpId": seq, "frame": MAV_FRAME_MISSION,
+            "params": params, "type": "SimpleItem"}
+
+
+def qgc_plan(legs: MissionLegs, origin: GeoOrigin, *, altitude: float = DEFAULT_ALTITUDE,
+             delay: float | None = None, start_time: dt.datetime | None = None) -> dict[str, Any]:
     """The QGroundControl plan (a JSON mapping) of ``legs`` placed on the Earth by ``origin``, at
-    ``altitude`` m above home; home is planned at the origin."""
+    ``altitude`` m above home; home is planned at the origin.
+
+    ``delay`` (s, >= 0): a vehicle of a team waits at its first waypoint, a MAV_CMD_NAV_DELAY item after
+    it (see the module docstring): relative without ``start_time``, else until ``start_time`` (an aware
+    datetime; a naive one is taken as UTC) plus ``delay``. None (a single vehicle): no delay item.
+    """
     if not (math.isfinite(altitude) and altitude > 0):
         raise SensorschedError(f"export: altitude must be a positive height in m above home, got {altitude}")
+    if delay is not None and not (math.isfinite(delay) and delay >= 0):
+        raise SensorschedError(f"export: a start delay must be a time >= 0 in s, got {delay}")
+    if start_time is not None and start_time.tzinfo is None:
+        start_time = start_time.replace(tzinfo=dt.UTC)
     lat, lon = origin.to_wgs84(legs.xy)
     items: list[dict[str, Any]] = []
     for k in range(legs.theta.size):
         items.append(_waypoint(len(items) + 1, float(lat[k]), float(lon[k]), altitude))
+        if k == 0 and delay is not None:
+            items.append(_delay(len(items) + 1, float(delay), start_time))
         if k < legs.speed.size and legs.command[k]:
             items.append(_speed(len(items) + 1, float(legs.speed[k])))
     first = float(legs.speed[0])
