@@ -3,10 +3,13 @@
 - :func:`boxplots`: per objective, box plots per sweep point and schedule (normalised where the objective
   has a reference, raw values otherwise), one panel per evaluator (the paper's Fig. 4(c));
 - :func:`sweep_figures`: per numeric sweep key and objective, the median value against the key with the
-  interquartile band, one line per schedule;
+  interquartile band, one line per schedule, each set a little apart sideways so that equal values stay
+  visible; axes are named by :func:`axis_label` (name and unit, not the raw key);
 - :func:`timeseries`: the objectives against time over a chosen window (the paper's Fig. 4(b));
 - :func:`scenario_drawings`: the path coloured by speed, the sensing regions, the points with their W,
-  the footprint at the start, a scale bar and a legend, one panel per schedule (the paper's Fig. 4(a)).
+  the footprint at the start, a scale bar and a legend, one panel per schedule (the paper's Fig. 4(a));
+  for a team every vehicle's path, regions and start; on the Earth, metres east and north of the named
+  origin.
 
 Figures draw only through the public :class:`~sensorsched.interfaces.Path` and ``Footprint``
 interfaces; points and sensing intervals come from the trial records.
@@ -27,7 +30,8 @@ from ...record import TrialRecord
 from ..spec import unit_of
 from .tables import Reference, series_name
 
-__all__ = ["boxplots", "sweep_figures", "timeseries", "scenario_drawings", "DPI", "FORMATS", "slug"]
+__all__ = ["boxplots", "sweep_figures", "timeseries", "scenario_drawings", "DPI", "FORMATS", "slug", "axis_label",
+           "KEY_NAMES"]
 
 DPI = 300
 FORMATS = ("png", "svg", "pdf")
@@ -88,14 +92,37 @@ def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]]
     return series, names
 
 
+#: what a sweep key is called on an axis (its unit follows from :func:`~..spec.unit_of`)
+KEY_NAMES = {
+    "team.count": "vehicles in the team", "points.count": "number of points", "trials": "trials",
+    "vehicle.v_min": "least speed v_min", "vehicle.v_max": "top speed v_max",
+    "vehicle.a_max": "acceleration limit a_max", "vehicle.a_lat": "lateral-acceleration limit a_lat",
+    "vehicle.j_max": "jerk limit j_max", "sensor.rate": "sampling rate", "sensor.V": "observation noise V",
+    "evaluation.duration": "run length", "evaluation.window": "steady-state window",
+    "path.perimeter": "path length", "path.turn_radius": "turn radius", "footprint.along": "footprint length",
+    "footprint.across": "footprint width", "footprint.radius": "footprint radius",
+    "footprint.altitude": "altitude", "process.correlation_length": "correlation length",
+    "process.tau": "reversion time tau",
+}
+
+
+def axis_label(key: str) -> str:
+    """A sweep key as an axis label: its name and unit (``team.count`` -> ``vehicles in the team``,
+    ``vehicle.v_max`` -> ``top speed v_max (m/s)``); a key without a known name reads as its last part,
+    e.g. ``schedulers[1].segments`` -> ``segments``."""
+    k = key[len("scenario."):] if key.startswith("scenario.") else key
+    name = KEY_NAMES.get(re.sub(r"\[\d+\]", "", k)) or k.rsplit(".", 1)[-1].replace("_", " ")
+    unit = unit_of(key)
+    return f"{name} ({unit})" if unit else name
+
+
 def _sweep_axis_label(sweeps: Sequence[str]) -> tuple[str, list[str]]:
-    """The x label and tick labels of categorical sweep points: ``key (unit)`` and the values when the
-    sweep has one key; the labels themselves otherwise."""
+    """The x label and tick labels of categorical sweep points: the key's name and unit and the values when
+    the sweep has one key; the labels themselves otherwise."""
     keys = {s.split("=", 1)[0] for s in sweeps if "=" in s}
     if len(keys) == 1 and all("," not in s for s in sweeps):
         key = keys.pop()
-        unit = unit_of(key)
-        return (f"{key} ({unit})" if unit else key), [s.split("=", 1)[1] for s in sweeps]
+        return axis_label(key), [s.split("=", 1)[1] for s in sweeps]
     return "sweep point", [s.replace(",", "\n") for s in sweeps]
 
 
@@ -146,6 +173,11 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
                     for patch, c in zip(bp["boxes"], cols, strict=True):
                         patch.set_facecolor(c)
                         patch.set_alpha(0.55)
+                    # the median as a marker of the schedule's colour too: a box of equal values (every
+                    # trial at its bound, 0 %) has no height and would show as a black line only
+                    for x, b, c in zip(pos, box, cols, strict=True):
+                        ax.plot(x, float(np.median(b)), marker="D", ms=3.2, color=c, mec="black", mew=0.5,
+                                ls="none", zorder=4)
                 for x, n, low in unbounded:  # unbounded results are counted, never drawn or averaged
                     parts = (f"{n - low} inf" if n > low else "", f"{low} -inf" if low else "")
                     text = ", ".join(t for t in parts if t)
@@ -160,9 +192,13 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
                 ax.set_ylabel(objective_label(o, ref))
                 ax.set_title(f"evaluator: {ev}")
                 ax.grid(axis="y", alpha=0.3, lw=0.5)
-            handles = [plt.Rectangle((0, 0), 1, 1, fc=c, alpha=0.55) for c in colors]
+            from matplotlib.legend_handler import HandlerTuple
+
+            handles = [(plt.Rectangle((0, 0), 1, 1, fc=c, alpha=0.55),
+                        plt.Line2D([], [], marker="D", ms=3.2, color=c, mec="black", mew=0.5, ls="none"))
+                       for c in colors]
             fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
-                       frameon=False, title="schedule")
+                       frameon=False, title="schedule (box,\nmedian)", handler_map={tuple: HandlerTuple(ndivide=1)})
             fig.tight_layout()
             paths += _save(fig, out, f"boxplot-{slug(o)}")
     return paths
@@ -218,6 +254,14 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
             float(r[value_key]))
     xs = sorted({float(s[key]) for s in sweep_values.values()})
     logx = xs[0] > 0 and xs[-1] / xs[0] >= 10  # a decade or more: a log axis spaces the values evenly
+
+    def dodge(x: np.ndarray, n: int) -> np.ndarray:
+        """Schedule n's points moved sideways by its share of 1.5 % of the axis per schedule, so that
+        schedules of equal values (knockdown and coordinated often are) stay side by side, not hidden."""
+        d = (n - (len(series) - 1) / 2) * 0.015
+        if logx:
+            return x * (xs[-1] / xs[0]) ** d  # type: ignore[no-any-return]
+        return x + d * (xs[-1] - xs[0])
     # markers and dashes too: schedules that coincide (first-order is often constant speed) stay visible
     marks = [("o", "-"), ("s", (0, (4, 2))), ("^", (0, (1, 1.5))), ("D", (0, (6, 2, 1, 2))), ("v", "-"),
              ("P", (0, (4, 2)))]
@@ -239,15 +283,15 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
                     if not pts:
                         continue
                     p = np.array(pts)
-                    ax.fill_between(p[:, 0], p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
-                    ax.plot(p[:, 0], p[:, 2], color=c, marker=marker, ms=3.5, lw=1.2, ls=ls, label=names[s],
+                    xd = dodge(p[:, 0], n)
+                    ax.fill_between(xd, p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
+                    ax.plot(xd, p[:, 2], color=c, marker=marker, ms=3.5, lw=1.2, ls=ls, label=names[s],
                             markerfacecolor="none" if n % 2 else c)
                 if logx:
                     ax.set_xscale("log")
                 ax.set_xticks(xs, [f"{x:g}" for x in xs])
                 ax.minorticks_off()
-                unit = unit_of(key)
-                ax.set_xlabel(f"{key} ({unit})" if unit else key)
+                ax.set_xlabel(axis_label(key))
                 ax.set_ylabel(objective_label(o, ref))
                 if ref is not None:
                     ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
@@ -259,7 +303,7 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
         handles = [plt.Line2D([], [], color=c, marker=marks[n % len(marks)][0], ls=marks[n % len(marks)][1], ms=3.5,
                               lw=1.2, markerfacecolor="none" if n % 2 else c) for n, c in enumerate(colors)]
         fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
-                   frameon=False, title="schedule (median,\ninterquartile band)")
+                   frameon=False, title="schedule (median,\ninterquartile band;\nset apart sideways)")
         fig.tight_layout()
         suffix = "-normalised" if ref is not None else ""
         paths += _save(fig, out, f"sweep-{slug(key)}-{slug(o)}{suffix}")
@@ -356,29 +400,83 @@ def simplify(xy: np.ndarray, tol: float) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+def _origin_text(origin: Any) -> str:
+    lat, lon = float(origin.lat), float(origin.lon)
+    deg = "\N{DEGREE SIGN}"
+    return f"{abs(lat):.5f}{deg} {'N' if lat >= 0 else 'S'}, {abs(lon):.5f}{deg} {'E' if lon >= 0 else 'W'}"
+
+
+def _footprint_outline(footprint: Any, pose: np.ndarray, heading: float, tol: float) -> list[np.ndarray]:
+    """The footprint's outline about ``pose`` at ``heading``, found on a grid (a list of closed polylines)."""
+    import contourpy
+
+    r = float(footprint.reach)
+    g = np.linspace(-1.05 * r, 1.05 * r, 161)
+    gx, gy = np.meshgrid(g, g)
+    inside = np.asarray(footprint.contains(np.stack([gx, gy], -1), np.full(gx.shape, heading)), dtype=float)
+    lines: Any = contourpy.contour_generator(gx, gy, inside).lines(0.5)
+    return [np.asarray(c, dtype=float)[simplify(np.asarray(c, dtype=float), tol)] + pose for c in lines]
+
+
 def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: str,
-                  max_columns: int = 3) -> list[Path]:
-    """One trial's scenario, a panel per schedule (see the module docstring)."""
+                  max_columns: int = 3, *, fleet: Sequence[tuple[Any, Any]] | None = None,
+                  origin: Any = None) -> list[Path]:
+    """One trial's scenario, a panel per schedule (see the module docstring).
+
+    ``fleet``: every vehicle's (path, footprint) for a team (default: the one ``path`` and ``footprint``):
+    each vehicle's path is drawn coloured by its own speed, with its sensing regions, and the vehicle with
+    its footprint where the schedule starts it. ``origin``: where the plane lies on the Earth (a
+    :class:`~sensorsched.geo.GeoOrigin`): the axes are then metres east and north of it, named.
+    """
     from matplotlib.collections import LineCollection
     from matplotlib.colors import LogNorm, Normalize
     from matplotlib.lines import Line2D
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     plt = _plt()
-    L = float(rec.path_length)
     scheds = rec.schedules
     if not scheds:
         return []
+    vehicles = list(fleet) if fleet else [(path, footprint)]
+    lengths = [float(x) for x in (rec.path_lengths or [rec.path_length])]
+    if len(lengths) != len(vehicles):
+        vehicles, lengths = vehicles[:1], lengths[:1]
+    K = len(vehicles)
     n = len(scheds)
     ncols = min(n, max_columns)
     nrows = math.ceil(n / ncols)
-    step = min(float(getattr(path, "resolution", L / 2048)), L / 400)
-    th = np.linspace(0.0, L, int(math.ceil(L / step)) + 1)
-    xy = np.asarray(path.position(th), dtype=float)
-    extent = float(np.ptp(xy, axis=0).max()) or 1.0
-    speeds = [1.0 / np.asarray(s.alpha, dtype=float) for s in scheds]
-    lo = min(float(v.min()) for v in speeds)
-    hi = max(float(v.max()) for v in speeds)
+    # vehicles that share a path: the second and later are drawn beside it, to its right, one lane each
+    lane = [sum(vehicles[u][0] is vehicles[v][0] for u in range(v)) for v in range(K)]
+    samples = []  # per vehicle: arc positions and positions of the path's samples
+    for (pth, _), L in zip(vehicles, lengths, strict=True):
+        step = min(float(getattr(pth, "resolution", L / 2048)), L / 400)
+        th = np.linspace(0.0, L, int(math.ceil(L / step)) + 1)
+        samples.append((th, np.asarray(pth.position(th), dtype=float)))
+    pxy = np.array([p.xy if p.xy is not None else (math.nan, math.nan) for p in rec.points], dtype=float)
+    every = np.vstack([xy for _, xy in samples] + ([pxy[np.all(np.isfinite(pxy), axis=1)]] if len(pxy) else []))
+    extent = float(np.ptp(every, axis=0).max()) or 1.0
+
+    def beside(v: int, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Positions ``q`` at arcs ``theta`` of vehicle v's path moved into the vehicle's lane."""
+        if not lane[v]:
+            return q
+        hd = np.asarray(vehicles[v][0].heading(np.mod(theta, lengths[v])), dtype=float)
+        d = 0.03 * extent * lane[v]
+        return np.column_stack([q[:, 0] + d * np.sin(hd), q[:, 1] - d * np.cos(hd)])
+
+    def alphas(s: Any) -> list[np.ndarray]:
+        if s.vehicles is not None and len(s.vehicles) == K:
+            return [np.asarray(v.alpha, dtype=float) for v in s.vehicles]
+        return [np.asarray(s.alpha, dtype=float)] * K
+
+    def starts(s: Any) -> list[float]:
+        if s.vehicles is not None and len(s.vehicles) == K:
+            return [float(v.start) for v in s.vehicles]
+        return [0.0] * K
+
+    speeds = [[1.0 / a for a in alphas(s)] for s in scheds]
+    lo = min(float(v.min()) for vs in speeds for v in vs)
+    hi = max(float(v.max()) for vs in speeds for v in vs)
     norm = LogNorm(vmin=lo, vmax=hi) if hi > lo * 1.0001 else Normalize(vmin=lo * 0.9, vmax=hi * 1.1)
     W = np.asarray(rec.W, dtype=float)
     w_diag = W if W.ndim == 1 else np.diag(W)
@@ -395,64 +493,78 @@ def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: 
         for ax in axes.flat[n:]:
             ax.set_visible(False)
         tol = extent / 1500  # well under a pixel of a panel at 300 dpi: what simplification drops never shows
-        kept = np.zeros(th.size, dtype=bool)
-        kept[simplify(xy, tol)] = True
+        kept = []
+        for th, xy in samples:
+            mask = np.zeros(th.size, dtype=bool)
+            mask[simplify(xy, tol)] = True
+            kept.append(mask)
         off = 0.035 * extent  # sensing regions drawn just left of the path
         region_lines = []
-        for p in rec.points:
-            for a, b in p.intervals:
-                seg = np.linspace(a, b if b > a else b + L, 60)
-                q = np.asarray(path.position(np.mod(seg, L)), dtype=float)
-                hd = np.asarray(path.heading(np.mod(seg, L)), dtype=float)
-                line = np.column_stack([q[:, 0] - off * np.sin(hd), q[:, 1] + off * np.cos(hd)])
-                region_lines.append(line[simplify(line, tol)])
-        # the footprint at the vehicle's start, theta = 0: its outline, found once on a grid
-        import contourpy
+        for v, ((pth, _), L) in enumerate(zip(vehicles, lengths, strict=True)):
+            if lane[v]:
+                continue  # the same path and regions as an earlier vehicle's
+            for p in rec.points:
+                ivs = p.intervals if v == 0 or p.intervals_by_vehicle is None else p.intervals_by_vehicle[v]
+                for a, b in ivs:
+                    seg = np.linspace(a, b if b > a else b + L, 60)
+                    q = np.asarray(pth.position(np.mod(seg, L)), dtype=float)
+                    hd = np.asarray(pth.heading(np.mod(seg, L)), dtype=float)
+                    line = np.column_stack([q[:, 0] - off * np.sin(hd), q[:, 1] + off * np.cos(hd)])
+                    region_lines.append(line[simplify(line, tol)])
+        outlines: dict[tuple[int, float], tuple[np.ndarray, list[np.ndarray]]] = {}
 
-        pose = np.asarray(path.position(np.array(0.0)), dtype=float)
-        h0 = float(path.heading(np.array(0.0)))
-        r = float(footprint.reach)
-        g = np.linspace(-1.05 * r, 1.05 * r, 161)
-        gx, gy = np.meshgrid(g, g)
-        inside = np.asarray(footprint.contains(np.stack([gx, gy], -1), np.full(gx.shape, h0)), dtype=float)
-        lines: Any = contourpy.contour_generator(gx, gy, inside).lines(0.5)
-        outline = [np.asarray(c, dtype=float)[simplify(np.asarray(c, dtype=float), tol)] + pose for c in lines]
+        def at_start(v: int, start: float) -> tuple[np.ndarray, list[np.ndarray]]:
+            """The vehicle's position at arc ``start`` and its footprint's outline there (cached)."""
+            if (v, start) not in outlines:
+                pth, fp = vehicles[v]
+                theta = np.array(float(np.mod(start, lengths[v])))
+                pose = np.asarray(pth.position(theta), dtype=float)
+                outlines[(v, start)] = (pose, _footprint_outline(fp, pose, float(pth.heading(theta)), tol))
+            return outlines[(v, start)]
+
         for k, (ax, s) in enumerate(zip(axes.flat, scheds, strict=False)):
-            J = len(s.alpha)
             pieces, colours = [], []
-            for j0, j1 in _runs(np.asarray(s.alpha, dtype=float)):
-                keep = (th > j0 * L / J) & (th < j1 * L / J) & kept
-                ends = np.asarray(path.position(np.array([j0 * L / J, j1 * L / J])), dtype=float)
-                piece = np.vstack([ends[:1], xy[keep], ends[1:]])
-                pieces.append(piece)
-                colours.append(cmap(norm(speeds[k][j0])))
+            for v, (alpha, ((pth, _), L)) in enumerate(zip(alphas(s), zip(vehicles, lengths, strict=True),
+                                                           strict=True)):
+                th, xy = samples[v]
+                J = alpha.size
+                for j0, j1 in _runs(alpha):
+                    keep = (th > j0 * L / J) & (th < j1 * L / J) & kept[v]
+                    arc = np.concatenate([[j0 * L / J], th[keep], [j1 * L / J]])
+                    ends = np.asarray(pth.position(arc[[0, -1]]), dtype=float)
+                    pieces.append(beside(v, arc, np.vstack([ends[:1], xy[keep], ends[1:]])))
+                    colours.append(cmap(norm(1.0 / alpha[j0])))
             ax.add_collection(LineCollection(pieces, colors=colours, linewidths=1.6, capstyle="butt",
                                              zorder=2))
             ax.add_collection(LineCollection(region_lines, colors="tab:orange", linewidths=2.6, capstyle="butt",
                                              zorder=1))
-            pxy = np.array([p.xy if p.xy is not None else (math.nan, math.nan) for p in rec.points], dtype=float)
             ax.plot(pxy[:, 0], pxy[:, 1], "^", color="black", ms=3.5, zorder=3, ls="none")
             for i, (x, y) in enumerate(pxy):
                 if np.isfinite(x):
                     ax.annotate(f"{w_diag[i]:.2g}", (x, y), textcoords="offset points", xytext=(2.5, 2.5),
                                 fontsize=5.5, color="0.15")
-            ax.add_collection(LineCollection(outline, colors="red", linewidths=0.8, zorder=4))
-            ax.plot(*pose, "o", color="red", ms=2.5, zorder=5)
+            for v, start in enumerate(starts(s)):
+                pose, outline = at_start(v, start)
+                ax.add_collection(LineCollection(outline, colors="red", linewidths=0.8, zorder=4))
+                ax.plot(*pose, "o", color="red", ms=2.5, zorder=5)
+                if K > 1:
+                    ax.annotate(f"v{v}", pose, textcoords="offset points", xytext=(-3, -7), fontsize=5.5,
+                                color="red", ha="right")
             ax.set_aspect("equal")
             ax.autoscale_view()
             ax.set_title(f"{series_name(s.scheduler, s.plan_objective, len(plans[s.scheduler]) > 1)}\n"
                          f"cycle T = {s.cycle_time:.1f} s")
             bar = _nice(extent / 5)
-            ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} m", "center", pad=0.3, frameon=False,
+            ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} m", "lower left", pad=0.3, frameon=False,
                                           size_vertical=extent / 200, fontproperties={"size": 6}))
             if k // ncols == nrows - 1 or k + ncols >= n:
-                ax.set_xlabel("x (m)")
+                ax.set_xlabel("x (m)" if origin is None else "east (m)")
                 ax.tick_params(labelbottom=True)
             if k % ncols == 0:
-                ax.set_ylabel("y (m)")
+                ax.set_ylabel("y (m)" if origin is None else "north (m)")
         pad = 0.12 * extent
-        x0, y0 = np.nanmin(xy, axis=0) - pad
-        x1, y1 = np.nanmax(xy, axis=0) + pad
+        x0, y0 = np.nanmin(every, axis=0) - pad
+        x1, y1 = np.nanmax(every, axis=0) + pad
         axes[0, 0].set_xlim(x0, x1)
         axes[0, 0].set_ylim(y0, y1)
         sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
@@ -465,9 +577,16 @@ def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: 
                    Line2D([], [], color="black", marker="^", ms=3.5, ls="none"),
                    Line2D([], [], color="red", lw=0.8), Line2D([], [], color="red", marker="o", ms=2.5, ls="none")]
         labels = ["vehicle path (colour: speed)", "sensing region", "point, labelled with its $W_i$ (per s)",
-                  "footprint at the start", "vehicle at theta = 0"]
-        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False,
-                   title=f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on a {L:.4g} m path")
+                  "footprint at the start", "vehicle at theta = 0" if K == 1 else "vehicle v at its start (t = 0)"]
+        own = [L for v, L in enumerate(lengths) if not lane[v]]
+        on = (f"a {lengths[0]:.4g} m path" if K == 1 else f"the {own[0]:.4g} m path of {K} vehicles" if len(own) == 1
+              else f"the paths of {K} vehicles ({', '.join(f'{L:.4g}' for L in own)} m)")
+        if K > len(own):
+            on += "; a vehicle sharing a path drawn beside it"
+        title = f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on {on}"
+        if origin is not None:
+            title += f"\nmetres east and north of (0, 0) = {_origin_text(origin)} (WGS 84)"
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False, title=title)
         return _save(fig, out, stem)
 
 
@@ -493,5 +612,6 @@ def scenario_drawings(records: Sequence[TrialRecord], spec_json: dict[str, Any] 
             break
         p = points[label]
         stem = "scenario" if k == 0 else f"scenario-{slug(label)}"  # scenario.png: the first sweep point
-        paths += draw_scenario(rec, p.path, p.footprint, out, stem)
+        fleet = [(fv.path, fv.footprint) for fv in p.fleet] if len(p.fleet) > 1 else None
+        paths += draw_scenario(rec, p.path, p.footprint, out, stem, fleet=fleet, origin=p.origin)
     return paths, []
