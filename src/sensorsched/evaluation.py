@@ -4,12 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .problem import Problem
 from .schedule import Schedule
+
+if TYPE_CHECKING:
+    from .interfaces import Path
 
 __all__ = ["Case", "Value", "Evaluation"]
 
@@ -19,13 +22,17 @@ class Case:
     """One schedule to evaluate on its problem, from the initial covariance ``P0`` ((N,) or (N, N)).
 
     ``seed`` is (the spec's seed, the trial), from which fault draws are seeded
-    (:func:`sensorsched.faults.fault_rng`); None outside an experiment (then (0, 0)).
+    (:func:`sensorsched.faults.fault_rng`); None outside an experiment (then (0, 0)). ``paths`` are the
+    vehicles' paths (one :class:`~sensorsched.interfaces.Path` per vehicle), for an evaluator that needs
+    the geometry and not only the problem's numbers (a flight simulator); None where the caller has only
+    the problem (a case rebuilt from a trial record).
     """
 
     problem: Problem
     schedule: Schedule
     P0: np.ndarray
     seed: tuple[int, int] | None = None
+    paths: tuple[Path, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -461,7 +461,8 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
         except Exception as e:  # the scenario cannot be built: one failure, no record
             f = _caught(e, "scenario")
             out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
-    cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial)) for p in ready for plan in p.plans]
+    paths = tuple(fv.path for fv in point.fleet) if point.fleet else (point.path,)  # for evaluators that fly them
+    cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial), paths) for p in ready for plan in p.plans]
     who = [(p.trial, plan) for p in ready for plan in p.plans]
     per_evaluator: list[list[Evaluation | Failure]] = []
     for evaluator in point.evaluators:
