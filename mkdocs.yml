@@ -21,6 +21,7 @@ nav:
       - Teams: teams.md
       - Process models: process-models.md
       - Faults and feedback: faults.md
+      - A flight in a multirotor simulator: flight.md
   - Reliability: reliability.md
   - Architecture (contributors): architecture.md
 exclude_docs: |
