@@ -47,11 +47,12 @@ from sensorsched import (
     get_registry,
 )
 from sensorsched.evaluate import steady_state
+from sensorsched.flying import fly
 from sensorsched.intervals import pieces
 from sensorsched.lp import min_time_profile, region_capacity, region_times
 from sensorsched.profile import pad_to
 from sensorsched.team import independent, spread
-from sensorsched.trajectory import Motion, Trajectory, free_stretches, limit, slow_to
+from sensorsched.trajectory import Motion, Trajectory, free_stretches, slow_to
 
 __all__ = ["Coordinated"]
 
@@ -195,7 +196,7 @@ class _Search:
         except PlanningError:
             return None
         plan = VelocityProfile(alpha, sub.length)
-        return plan, (plan if sub.a_max is None else limit(plan, sub.a_max))
+        return plan, fly(plan, sub.vehicle)
 
     def schedule(self, cand: Candidate) -> Schedule | None:
         return self._score(cand)[1]

@@ -15,9 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorsched import Problem
+from sensorsched.flying import turn_envelope
+from sensorsched.intervals import pieces
 from sensorsched.profile import WHOLE_TOL
+from sensorsched.trajectory import Trajectory, capped_times
 
-__all__ = ["CycleModel", "BrakingCycle", "PassCycle", "MarginCycle", "union_length", "cycle_time", "samples_per_cycle"]
+__all__ = ["CycleModel", "BrakingCycle", "TurnCycle", "PassCycle", "MarginCycle", "union_length", "cycle_time",
+           "samples_per_cycle", "ramp_loss"]
 
 
 def union_length(problem: Problem) -> float:
@@ -125,6 +129,111 @@ class BrakingCycle(CycleModel):
         moved = np.repeat(np.asarray(dwell)[None, :], movers.size, axis=0)
         moved[np.arange(movers.size), movers] += 1
         return np.asarray(self(moved), dtype=float)
+
+
+def ramp_loss(w: np.ndarray, u: np.ndarray, a_max: float | None, j_max: float | None) -> np.ndarray:
+    """Time (s) lost by changing speed from ``w`` to ``u`` < ``w`` (m/s, broadcast) on a stretch that would
+    otherwise be flown at ``w``: the change takes t s over (w + u) t / 2 m, which ``w`` covers in
+    (w + u) t / (2 w) s, so the loss is t (w - u) / (2 w); t = (w - u) / a_max at a_max alone, and under a
+    jerk limit the S-curve's (w - u) / a_max + a_max / j_max (or 2 sqrt((w - u) / j_max) when the change is
+    below a_max^2 / j_max). 0 without an acceleration limit (the speed jumps) or when u >= w."""
+    dv = np.maximum(np.asarray(w, dtype=float) - u, 0.0)
+    if a_max is None:
+        return np.zeros(np.shape(dv))
+    if j_max is None:
+        t = dv / a_max
+    else:
+        t = np.where(dv >= a_max * a_max / j_max, dv / a_max + a_max / j_max, 2.0 * np.sqrt(dv / j_max))
+    return t * dv / (2.0 * np.asarray(w, dtype=float))
+
+
+@dataclass(frozen=True)
+class TurnCycle(CycleModel):
+    """Eq. 18 on the speed the vehicle's turns leave it, with the braking into and out of every dwell.
+
+    Without a plan the vehicle flies its path at w(theta), the fastest below v_max and its turn caps within
+    ``a_max`` (:func:`sensorsched.flying.turn_envelope`; it brakes to v_min at every corner). A dwell of d_i
+    samples is planned (the robust LP) at u_i = |F_i| rate / d_i across region i, and flown at min(w, u_i)
+    there; the vehicle brakes from w at the region's entry to u_i before it and accelerates back after it
+    (:func:`ramp_loss`, with the S-curve's longer change under ``j_max``). Point i's term is the time over
+    F_i at min(w, u_i) (at least |F_i| / u_i = d_i / rate) plus the two ramps; the rest of the cycle is w's
+    time outside every region. It grows with every dwell count, and each term is at least d_i / rate. A
+    model (ramps of close regions may overlap): the bound is recomputed from the flown trajectory. With
+    w = v_max everywhere (no turn caps, no jerk limit) it is :class:`BrakingCycle`'s model.
+    """
+
+    a_max: float | None = None
+    j_max: float | None = None
+    envelope: Trajectory | None = None
+    starts: np.ndarray = field(default_factory=lambda: np.zeros(0))  # region pieces (P,), sorted by point
+    ends: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    first: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # each point's first piece (N,)
+    count: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # and its number of pieces
+    w_in: np.ndarray = field(default_factory=lambda: np.zeros(0))  # w at each region's entry and exit (N,)
+    w_out: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    free_time: float = 0.0
+
+    @classmethod
+    def turns(cls, problem: Problem) -> TurnCycle:
+        """The model of ``problem``'s (first) vehicle: its turn caps, ``a_max`` and ``j_max``."""
+        base = CycleModel.of(problem)
+        vehicle = problem.vehicle
+        env = turn_envelope(vehicle)
+        a, b, who = pieces(problem.intervals, problem.length)
+        order = np.argsort(who, kind="stable")
+        a, b, who = a[order], b[order], who[order]
+        n = problem.N
+        count = np.bincount(who, minlength=n)
+        first = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int64)
+        L = problem.length
+        enter = np.array([p.intervals[0].start for p in problem.points], dtype=float)
+        leave = np.array([p.intervals[0].end for p in problem.points], dtype=float)
+        w_in = np.asarray(env.point_speeds(np.mod(enter, L)), dtype=float)
+        w_out = np.asarray(env.point_speeds(np.mod(leave, L)), dtype=float)
+        inside = capped_times(env, a, b, np.full(a.size, np.inf))
+        free_time = max(env.cycle_time - float(np.sum(inside)), 0.0)
+        return cls(base.region_lengths, base.free_length, base.rate, base.v_max, vehicle.a_max, vehicle.j_max, env,
+                   a, b, first, count.astype(np.int64), w_in, w_out, free_time)
+
+    def _speeds(self, idx: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """The planned speed u (m/s) across the region of each point ``idx`` at ``d`` samples."""
+        F = self.region_lengths[idx]
+        dwelling = d / self.rate > F / self.v_max
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(dwelling, F * self.rate / np.maximum(d, 1.0), self.v_max)
+
+    def _own(self, idx: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Each (point, dwell count) pair's term (s); flat arrays of one shape."""
+        assert self.envelope is not None
+        u = self._speeds(idx, d)
+        n = self.count[idx]
+        pair = np.repeat(np.arange(idx.size), n)
+        piece = np.repeat(self.first[idx], n) + (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))
+        tau = capped_times(self.envelope, self.starts[piece], self.ends[piece], u[pair])
+        region = np.zeros(idx.size)
+        np.add.at(region, pair, tau)
+        ramps = (ramp_loss(self.w_in[idx], u, self.a_max, self.j_max)
+                 + ramp_loss(self.w_out[idx], u, self.a_max, self.j_max))
+        return np.maximum(region, d / self.rate) + ramps
+
+    @property
+    def crossing(self) -> np.ndarray:
+        """Each region's time (s) at w, no dwell; (N,)."""
+        n = self.region_lengths.size
+        return self._own(np.arange(n), np.zeros(n))
+
+    def own(self, dwell: np.ndarray) -> np.ndarray:
+        d = np.asarray(dwell, dtype=float)
+        idx = np.broadcast_to(np.arange(d.shape[-1]), d.shape)
+        return self._own(idx.ravel(), d.ravel()).reshape(d.shape)
+
+    def __call__(self, dwell: np.ndarray) -> np.ndarray:
+        return self.free_time + np.sum(self.own(dwell), axis=-1)
+
+    def moved_times(self, dwell: np.ndarray, movers: np.ndarray, cycle_time: float) -> np.ndarray:
+        own = np.repeat(self.own(dwell)[None, :], movers.size, axis=0)
+        own[np.arange(movers.size), movers] = self._own(movers, np.asarray(dwell, dtype=float)[movers] + 1.0)
+        return np.asarray(self.free_time + np.sum(own, axis=-1), dtype=float)
 
 
 @dataclass(frozen=True)

@@ -8,14 +8,15 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
+from sensorsched.flying import flies_as_planned, fly
 from sensorsched.intervals import pieces
 from sensorsched.lp import min_time_profile, region_capacity
 from sensorsched.profile import pad_to
 from sensorsched.team import independent, spread
-from sensorsched.trajectory import Trajectory, free_stretches, limit, slow_to
+from sensorsched.trajectory import Trajectory, free_stretches, slow_to
 
 from .bound import PeakOracle, Peaks
-from .cycle import BrakingCycle, CycleModel, MarginCycle, PassCycle, samples_per_cycle
+from .cycle import BrakingCycle, CycleModel, MarginCycle, PassCycle, TurnCycle, samples_per_cycle
 from .gap import gap_convention
 from .greedy import GreedyResult, Rule, greedy_knockdown, v_min_capacity
 
@@ -58,10 +59,12 @@ class Knockdown(Scheduler):
         :mod:`sensorsched_knockdown.bound`), much slower. Both give the same schedule, bit for bit.
     plan_limits : bool
         With an acceleration limit (``vehicle.a_max``): True (default) plans with the braking into and out
-        of every dwell in the greedy's cycle time (:class:`~sensorsched_knockdown.cycle.BrakingCycle`);
-        False plans as without the limit. Either way the plan is flown as the fastest trajectory within
-        the limit, and the bound is recomputed for its longer cycle (``bound``; the plan's own is
-        ``bound_planned``).
+        of every dwell in the greedy's cycle time (:class:`~sensorsched_knockdown.cycle.BrakingCycle`),
+        and with turn caps (``vehicle.a_lat``) or a jerk limit (``vehicle.j_max``) with the speed the turns
+        leave and the S-curves' longer speed changes too (:class:`~sensorsched_knockdown.cycle.TurnCycle`);
+        False plans as without the limits. Either way the plan is flown as the fastest trajectory within
+        the limits (:func:`sensorsched.flying.fly`), and the bound is recomputed for its longer cycle
+        (``bound``; the plan's own is ``bound_planned``).
     margin : int
         m >= 0 extra samples per pass: every point dwells d_i + m samples and the bound counts d_i, so it
         holds whenever at most m samples of each pass are lost (:class:`~sensorsched_knockdown.cycle.
@@ -142,11 +145,17 @@ class Knockdown(Scheduler):
         return problem.A_diag
 
     def cycle_model(self, problem: Problem, vehicles: int = 1) -> CycleModel:
-        """The greedy's cycle time: Eq. 18, with the braking of every dwell under an acceleration limit
-        (``plan_limits``), and for a team of identical vehicles the time between passes."""
-        a_max = problem.a_max
-        base = (BrakingCycle.braking(problem, a_max) if a_max is not None and self.plan_limits
-                else CycleModel.of(problem))
+        """The greedy's cycle time: Eq. 18, with the braking of every dwell under an acceleration limit and
+        the turn caps and jerk limit of the vehicle (``plan_limits``: :class:`~.cycle.BrakingCycle`,
+        :class:`~.cycle.TurnCycle`), and for a team of identical vehicles the time between passes."""
+        a_max, vehicle = problem.a_max, problem.vehicle
+        base: CycleModel
+        if self.plan_limits and (vehicle.speed_caps or vehicle.j_max is not None):
+            base = TurnCycle.turns(problem)
+        elif a_max is not None and self.plan_limits:
+            base = BrakingCycle.braking(problem, a_max)
+        else:
+            base = CycleModel.of(problem)
         model = base if vehicles == 1 else PassCycle.of_team(base, vehicles)
         return model if self.margin == 0 else MarginCycle.of_margin(model, self.margin)
 
@@ -205,14 +214,14 @@ class Knockdown(Scheduler):
         flown_dwell = g.dwell + self.margin
         alpha, info = min_time_profile(problem, flown_dwell / problem.rate, self.segments, self.lp, self.solver)
         sched = Schedule.from_alpha(alpha, problem.length)
-        if problem.a_max is None and vehicles == 1 and self.margin == 0:
+        if flies_as_planned(problem.vehicle) and vehicles == 1 and self.margin == 0:
             return self._schedule(problem, objective, g, sched, info)
         profile = sched.profile
-        flown: Any = profile if problem.a_max is None else limit(profile, problem.a_max)
+        flown: Any = fly(profile, problem.vehicle)
         if vehicles > 1:  # whole sampling periods between passes, where the bound is tight
             passes = float(np.ceil(flown.cycle_time * problem.rate / vehicles * (1 - 1e-12)))
             flown = _pad(problem, flown, vehicles * passes / problem.rate, self.segments)
-            if problem.a_max is None:
+            if not isinstance(flown, Trajectory):
                 profile = flown
         T = flown.cycle_time
         lost = self.margin / problem.rate  # the margin's bound: m sample counts more (MarginCycle)
@@ -238,9 +247,9 @@ class Knockdown(Scheduler):
             diagnostics["dwell_counted"] = g.dwell.tolist()
         if not diag:
             diagnostics["note"] = "full W: the plan uses diag(W); point_bounds bound diagonal entries only"
-        one = Schedule(profile=profile, trajectory=flown if problem.a_max is not None else None,
-                       dwell=flown_dwell.copy(), bounds=bounds, point_bounds=peaks, diagnostics=diagnostics,
-                       bounds_planned=_bounds_of(planned) if diag and problem.a_max is not None else {})
+        traj = flown if isinstance(flown, Trajectory) else None
+        one = Schedule(profile=profile, trajectory=traj, dwell=flown_dwell.copy(), bounds=bounds, point_bounds=peaks,
+                       diagnostics=diagnostics, bounds_planned=_bounds_of(planned) if diag and traj is not None else {})
         return one if vehicles == 1 else spread(one, vehicles)
 
     def _schedule(self, problem: Problem, objective: Objective, g: GreedyResult, sched: Schedule,

@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorsched import EvaluationError, Objective, PlanningError, Problem, VelocityProfile
-from sensorsched.trajectory import Motion, limit
+from sensorsched.flying import fly
+from sensorsched.trajectory import Motion
 
 __all__ = ["Candidate", "SearchResult", "DwellScorer", "local_search", "diagonal_peaks", "MovePredictor"]
 
@@ -89,7 +90,7 @@ class DwellScorer:
         try:
             alpha, info = min_time_profile(problem, dwell / problem.rate, self.segments, self.lp, self.solver)  # type: ignore[arg-type]
             plan = VelocityProfile(alpha, problem.length)
-            flown: Motion = plan if problem.a_max is None else limit(plan, problem.a_max)
+            flown: Motion = fly(plan, problem.vehicle)
             prof, padded = pad_profile(problem, flown)
             res = steady_state(problem, prof, [self.objective])
         except (PlanningError, EvaluationError):

@@ -70,7 +70,15 @@ class Vehicle:
     ``a_max``, the largest change of speed per second along the path (m/s^2, braking and accelerating
     alike; None: unlimited, the speed may jump), ``a_lat``, the largest lateral acceleration v^2 kappa on
     the path's curvature kappa (m/s^2; None: unlimited, turns do not cap the speed) and ``j_max``, the
-    largest change of acceleration per second (m/s^3; None: unlimited, the acceleration may jump)."""
+    largest change of acceleration per second (m/s^3; None: unlimited, the acceleration may jump).
+
+    ``speed_caps`` are the speed caps the lateral-acceleration limit puts on the vehicle's path, as data:
+    ``((start, end, cap), ...)`` in m, m and m/s, sorted, each the stretch [start, end] of arc where the
+    speed may not exceed ``cap`` (sqrt(a_lat / kappa), kappa the path's largest curvature there; a stretch
+    of length 0 is a corner, flown as a stop-and-turn at ``v_min``); the speed is not capped elsewhere. Only
+    caps below ``v_max`` are listed, so () when the limit never binds, or without ``a_lat``
+    (:func:`sensorsched.geometry.speed_caps` makes them; :func:`sensorsched.flying.fly` flies a plan below
+    them)."""
 
     length: float
     v_min: float
@@ -78,6 +86,7 @@ class Vehicle:
     a_max: float | None = None
     a_lat: float | None = None
     j_max: float | None = None
+    speed_caps: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,12 +140,13 @@ class Problem:
     def of(cls, points: Sequence[Point], W: np.ndarray | Sequence[float], *, rate: float, length: float,
            v_min: float, v_max: float, a_max: float | None = None,
            A: np.ndarray | Sequence[float] | None = None, a_lat: float | None = None,
-           j_max: float | None = None) -> Problem:
-        """A problem with one vehicle on a path of ``length`` m."""
+           j_max: float | None = None, speed_caps: Sequence[Sequence[float]] = ()) -> Problem:
+        """A problem with one vehicle on a path of ``length`` m (``speed_caps`` as :class:`Vehicle`'s)."""
         vehicle = Vehicle(length=float(length), v_min=float(v_min), v_max=float(v_max),
                           a_max=None if a_max is None else float(a_max),
                           a_lat=None if a_lat is None else float(a_lat),
-                          j_max=None if j_max is None else float(j_max))
+                          j_max=None if j_max is None else float(j_max),
+                          speed_caps=tuple((float(a), float(b), float(c)) for a, b, c in speed_caps))
         return cls(tuple(points), np.asarray(W, dtype=float), float(rate), (vehicle,),
                    None if A is None else np.asarray(A, dtype=float))
 

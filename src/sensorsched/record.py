@@ -11,7 +11,9 @@ Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number 
 rename or drop one. Schema 1 (the first wave) had no ``schema`` key; schema 2 adds ``schema``, each
 schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2, null when unlimited),
 the vehicle's ``a_lat`` (m/s^2) and ``j_max`` (m/s^3) beside it (null when unlimited; per vehicle in
-``vehicle_limits`` as ``a_max`` is), the process's drift ``A`` (N numbers or an N x N matrix per second;
+``vehicle_limits`` as ``a_max`` is) and, under ``a_lat`` only, its turn caps ``speed_caps`` [[start, end,
+cap], ...] (m, m, m/s: the stretches where the speed may not exceed cap, a corner as start = end; per
+vehicle in ``vehicle_limits`` likewise), the process's drift ``A`` (N numbers or an N x N matrix per second;
 absent for the random walk, A = 0),
 ``path_lengths`` and each point's ``intervals_by_vehicle`` (one entry per vehicle of a team, the first
 equal to ``path_length`` and ``intervals``), each schedule's ``vehicles`` (per vehicle its ``alpha``,
@@ -128,11 +130,12 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
         ],
         "path_lengths": [v.length for v in problem.vehicles],
         **({} if problem.team_size == 1 else {"vehicle_limits": [{"v_min": v.v_min, "v_max": v.v_max, "a_max": v.a_max,
-                                                                "a_lat": v.a_lat, "j_max": v.j_max}
+                                                                "a_lat": v.a_lat, "j_max": v.j_max, **_caps(v)}
                                                                for v in problem.vehicles]}),
         "a_max": problem.a_max,
         "a_lat": problem.a_lat,
         "j_max": problem.j_max,
+        **_caps(problem.vehicle),
         **({} if problem.A is None else {"A": problem.A.tolist()}),
         "schedules": [
             {
@@ -157,6 +160,14 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
         ],
         "schema": SCHEMA_VERSION,
     }
+
+
+def _caps(vehicle: Vehicle) -> dict[str, Any]:
+    """A vehicle's turn caps as the record keeps them: ``speed_caps`` [[start, end, cap], ...] (m, m, m/s), only
+    under a lateral-acceleration limit (so a record without one has the same bytes as before)."""
+    if vehicle.a_lat is None:
+        return {}
+    return {"speed_caps": [list(c) for c in vehicle.speed_caps]}
 
 
 def _flown(schedule: Schedule) -> dict[str, Any]:
@@ -235,15 +246,44 @@ class VehicleRecord(_Model):
         return VehiclePlan(VelocityProfile(np.asarray(self.alpha, dtype=float), length), self.start, traj)
 
 
+#: the turn caps of a vehicle: [[start, end, cap], ...], m, m, m/s
+SpeedCapsField = list[tuple[float, float, float]] | None
+
+
+def _speed_caps(v: list[tuple[float, float, float]] | None) -> list[tuple[float, float, float]] | None:
+    """``speed_caps`` as a record holds them: sorted stretches 0 <= start <= end, caps > 0."""
+    if v is None:
+        return v
+    prev = 0.0
+    for k, (a, b, c) in enumerate(v):
+        if not (math.isfinite(a) and math.isfinite(b) and prev <= a <= b):
+            raise ValueError(f"stretch {k} [{a!r}, {b!r}] is not a sorted stretch of arc (start <= end, after the "
+                             "one before)")
+        if not (math.isfinite(c) and c > 0):
+            raise ValueError(f"stretch {k} has the cap {c!r}: a cap is a positive speed in m/s")
+        prev = b
+    return v
+
+
+_SPEED_CAPS_DOC = ("Turn caps of the vehicle (present only under a lateral-acceleration limit): [[start, end, cap], "
+                   "...] in m, m, m/s, sorted; on [start, end] the speed may not exceed cap = sqrt(a_lat / kappa) "
+                   "(kappa the largest curvature there); a stretch with start = end is a corner, flown as a "
+                   "stop-and-turn at v_min; no cap elsewhere. Only caps below v_max are listed.")
+
+
 class LimitsRecord(_Model):
     """One vehicle's speed limits (m/s), acceleration limit ``a_max`` and lateral-acceleration limit
-    ``a_lat`` (m/s^2) and jerk limit ``j_max`` (m/s^3), each null when unlimited."""
+    ``a_lat`` (m/s^2) and jerk limit ``j_max`` (m/s^3), each null when unlimited, and its turn caps
+    ``speed_caps`` (present only under ``a_lat``)."""
 
     v_min: float = Field(gt=0)
     v_max: float = Field(gt=0)
     a_max: float | None = None
     a_lat: float | None = None
     j_max: float | None = None
+    speed_caps: SpeedCapsField = Field(default=None, description=_SPEED_CAPS_DOC)
+
+    _caps = field_validator("speed_caps")(_speed_caps)
 
 
 class ScheduleRecord(_Model):
@@ -355,6 +395,7 @@ class TrialRecord(_Model):
     a_max: float | None = None
     a_lat: float | None = None
     j_max: float | None = None
+    speed_caps: SpeedCapsField = Field(default=None, description=_SPEED_CAPS_DOC)
     A: list[float] | list[list[float]] | None = None
     path_lengths: list[float] | None = None
     vehicle_limits: list[LimitsRecord] | None = None
@@ -362,6 +403,8 @@ class TrialRecord(_Model):
     runs: list[RunRecord] = Field(default_factory=list)
     failures: list[FailureRecord] = Field(default_factory=list)
     schema_version: int = Field(default=1, alias="schema")
+
+    _caps = field_validator("speed_caps")(_speed_caps)
 
     @property
     def team_size(self) -> int:
@@ -383,12 +426,14 @@ class TrialRecord(_Model):
         if not team:
             return Problem.of(pts, np.array(self.W, dtype=float), rate=self.rate, length=self.path_length,
                               v_min=self.v_min, v_max=self.v_max, a_max=self.a_max, A=A, a_lat=self.a_lat,
-                              j_max=self.j_max)
+                              j_max=self.j_max, speed_caps=self.speed_caps or ())
         assert self.path_lengths is not None
         limits = self.vehicle_limits or [LimitsRecord(v_min=self.v_min, v_max=self.v_max, a_max=self.a_max,
-                                                      a_lat=self.a_lat, j_max=self.j_max)] * self.team_size
+                                                      a_lat=self.a_lat, j_max=self.j_max,
+                                                      speed_caps=self.speed_caps)] * self.team_size
         vehicles = tuple(Vehicle(length=float(L), v_min=lim.v_min, v_max=lim.v_max, a_max=lim.a_max,
-                                 a_lat=lim.a_lat, j_max=lim.j_max)
+                                 a_lat=lim.a_lat, j_max=lim.j_max,
+                                 speed_caps=tuple(tuple(float(x) for x in c) for c in lim.speed_caps or ()))  # type: ignore[misc]
                          for L, lim in zip(self.path_lengths, limits, strict=True))
         return Problem(pts, np.array(self.W, dtype=float), float(self.rate), vehicles, A)
 

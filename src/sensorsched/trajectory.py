@@ -52,8 +52,9 @@ import numpy as np
 
 from .profile import VelocityProfile, ceil_samples, is_whole
 
-__all__ = ["Motion", "Trajectory", "limit", "limit_caps", "min_caps", "plan_caps", "cap_speed", "capped_cycle_time",
-           "free_stretches", "pad_trajectory", "pad_cap", "slow_to", "KNOT_TOL"]
+__all__ = ["Motion", "Trajectory", "limit", "limit_caps", "hold_caps", "caps_broken", "min_caps", "plan_caps",
+           "cap_speed", "capped_cycle_time", "capped_times", "free_stretches", "pad_trajectory", "pad_cap", "slow_to",
+           "KNOT_TOL"]
 
 #: Relative tolerance (of L, or of v^2) within which knots are checked: theta ends at L, v^2 linear.
 KNOT_TOL = 1e-9
@@ -210,21 +211,100 @@ class Trajectory:
         d = float(self.time_at(end) - self.time_at(start))
         return d + self.cycle_time if d < 0 else d
 
-    def within(self, v_min: float, v_max: float, a_max: float | None, *, rtol: float = 1e-9) -> str | None:
+    def _v2_in(self, k: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """v^2 at ``x`` by the law of live knot interval ``k`` (x within it)."""
+        d = self.theta[k + 1] - self.theta[k]
+        va2, vb2 = self.v[k] ** 2, self.v[k + 1] ** 2
+        return np.maximum(va2 + (vb2 - va2) * ((x - self.theta[k]) / d), 0.0)
+
+    def peak_speeds(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """The largest speed (m/s) flown over each stretch [start, end] of positive length (m, in [0, L],
+        shapes (M,)): at its ends (just inside) and at every knot between; (M,)."""
+        a, b = np.asarray(starts, dtype=float).reshape(-1), np.asarray(ends, dtype=float).reshape(-1)
+        live_start = self.theta[self._live]
+        ka = self._live[np.clip(np.searchsorted(live_start, a, side="right") - 1, 0, self._live.size - 1)]
+        kb = self._live[np.clip(np.searchsorted(live_start, b, side="left") - 1, 0, self._live.size - 1)]
+        top = np.sqrt(np.maximum(self._v2_in(ka, a), self._v2_in(kb, b)))
+        i0 = np.searchsorted(self.theta, a, side="right")
+        i1 = np.searchsorted(self.theta, b, side="left")
+        inner = i1 > i0
+        if inner.any():
+            top[inner] = np.maximum(top[inner], _range_max(self.v, i0[inner], i1[inner]))
+        return top
+
+    def point_speeds(self, theta: np.ndarray) -> np.ndarray:
+        """The least speed (m/s) flown at each arc position ``theta`` (m, in [0, L], shape (M,)): the least of
+        the knots there (a jump passes through every speed between), else the speed there; (M,)."""
+        x = np.asarray(theta, dtype=float).reshape(-1)
+        out = np.asarray(self.speed_at(np.minimum(x, self.length * (1 - 1e-16))), dtype=float)
+        i0 = np.searchsorted(self.theta, x, side="left")
+        i1 = np.searchsorted(self.theta, x, side="right")
+        at = i1 > i0
+        if at.any():
+            out[at] = -_range_max(-self.v, i0[at], i1[at])
+        return out
+
+    def within(self, v_min: float, v_max: float, a_max: float | None, *, rtol: float = 1e-9,
+               caps: tuple[np.ndarray, np.ndarray] | None = None, j_max: float | None = None) -> str | None:
         """Why the knots break the limits (speed outside [v_min, v_max], acceleration above ``a_max``, a
-        speed jump under an acceleration limit), or None when they keep them (to ``rtol`` relative)."""
+        speed jump under an acceleration limit, a speed above ``caps`` (breaks, caps as :func:`limit_caps`:
+        the turn caps), a change of acceleration under ``j_max``), or None when they keep them (to ``rtol``
+        relative)."""
         if np.any(self.v < v_min * (1 - rtol)) or np.any(self.v > v_max * (1 + rtol)):
             k = int(np.argmax((self.v < v_min * (1 - rtol)) | (self.v > v_max * (1 + rtol))))
             return f"knot {k} has speed {self.v[k]!r} m/s outside [{v_min}, {v_max}]"
-        if a_max is not None:
+        if a_max is not None or j_max is not None:
             j = self.jumps(rtol)
             if j.size:
                 return f"knots {j[0]} and {j[0] + 1} jump from {self.v[j[0]]!r} to {self.v[j[0] + 1]!r} m/s"
+        if a_max is not None:
             acc = np.abs(self.accelerations())
             if acc.size and acc.max() > a_max * (1 + rtol):
                 k = int(np.argmax(acc))
                 return f"knots {k} and {k + 1} need {acc[k]:.9g} m/s^2, above a_max = {a_max} m/s^2"
+        if j_max is not None:
+            acc = self.accelerations()[self._live]
+            tol = rtol * max(float(np.max(np.abs(acc), initial=0.0)), 1e-300)
+            turn = np.flatnonzero(np.abs(np.diff(np.append(acc, acc[:1]))) > tol)
+            if turn.size:
+                k = int(self._live[(turn[0] + 1) % self._live.size])
+                return (f"the acceleration jumps at knot {k} (theta = {self.theta[k]:.9g} m): knots with constant "
+                        f"acceleration between them cannot keep j_max = {j_max} m/s^3")
+        if caps is not None:
+            return caps_broken(self, caps[0], caps[1], rtol=rtol)
         return None
+
+
+def _range_max(v: np.ndarray, i0: np.ndarray, i1: np.ndarray) -> np.ndarray:
+    """max(v[i0_m:i1_m]) for each non-empty range (i0 < i1), vectorised; (M,)."""
+    n = i1 - i0
+    idx = np.repeat(i0, n) + (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))
+    return np.maximum.reduceat(v[idx], np.cumsum(n) - n)
+
+
+def caps_broken(traj: Trajectory, breaks: np.ndarray, caps: np.ndarray, *, rtol: float = 1e-9) -> str | None:
+    """Where ``traj`` flies faster than a piecewise-constant speed cap (``breaks`` (M + 1,) m, ``caps`` (M,)
+    m/s, inf for none; a stretch of length 0 caps the speed at one position), or None when it keeps it to
+    ``rtol`` (relative)."""
+    x = np.asarray(breaks, dtype=float)
+    c = np.asarray(caps, dtype=float)
+    lo, hi = x[:-1], x[1:]
+    run = np.isfinite(c) & (hi > lo)
+    if run.any():
+        top = traj.peak_speeds(lo[run], hi[run])
+        bad = np.flatnonzero(top > c[run] * (1 + rtol))
+        if bad.size:
+            m = int(np.flatnonzero(run)[bad[0]])
+            return (f"speed {float(top[bad[0]]):.9g} m/s on [{lo[m]:.9g}, {hi[m]:.9g}] m, above its turn cap "
+                    f"{c[m]:.9g} m/s")
+    point = np.isfinite(c) & (hi == lo)
+    if point.any():
+        at = traj.point_speeds(lo[point])
+        bad = np.flatnonzero(at > c[point] * (1 + rtol))
+        if bad.size:
+            m = int(np.flatnonzero(point)[bad[0]])
+            return f"speed {float(at[bad[0]]):.9g} m/s at the corner {lo[m]:.9g} m, above its cap {c[m]:.9g} m/s"
+    return None
 
 
 # --- the limiter ------------------------------------------------------------------------------------------
@@ -334,17 +414,32 @@ def min_caps(*caps: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarr
     """The pointwise minimum of piecewise-constant speed caps over the same [0, L]: each a pair
     (breakpoints (M_i + 1,) in m from 0 to L, caps (M_i,) in m/s; ``inf`` for no cap), the result on the
     union of the breakpoints. E.g. a plan (:func:`plan_caps`) and a turn limit sqrt(a_lat / kappa) per
-    stretch of the path's curvature."""
+    stretch of the path's curvature. A stretch of length 0 (two equal breakpoints, e.g. a corner of
+    :func:`sensorsched.geometry.speed_caps`) caps the speed at that one position; it is kept, as a
+    stretch of length 0 of the result, with the least of the point caps given there."""
     if not caps:
         raise ValueError("min_caps needs at least one cap")
     b = np.unique(np.concatenate([np.asarray(bk, dtype=float) for bk, _ in caps]))
     mid = 0.5 * (b[:-1] + b[1:])
     out = np.full(mid.size, np.inf)
+    points, point_caps = [], []
     for bk, ck in caps:  # one pass per kind of cap, each vectorised over its stretches
-        ck = np.asarray(ck, dtype=float)
-        j = np.clip(np.searchsorted(np.asarray(bk, dtype=float), mid, side="right") - 1, 0, ck.size - 1)
+        bk, ck = np.asarray(bk, dtype=float), np.asarray(ck, dtype=float)
+        j = np.clip(np.searchsorted(bk, mid, side="right") - 1, 0, ck.size - 1)
         out = np.minimum(out, ck[j])
-    return b, out
+        zero = (np.diff(bk) == 0) & np.isfinite(ck)
+        points.append(bk[:-1][zero])
+        point_caps.append(ck[zero])
+    at = np.concatenate(points)
+    if not at.size:
+        return b, out
+    pc = np.concatenate(point_caps)
+    order = np.lexsort((pc, at))
+    at, pc = at[order], pc[order]
+    first = np.concatenate([[True], at[1:] != at[:-1]])  # the least cap at each position
+    at, pc = at[first], pc[first]
+    where = np.searchsorted(b, at)  # each position is a breakpoint: a stretch of length 0 starts there
+    return np.insert(b, where, at), np.insert(out, where, pc)
 
 
 def limit_caps(breaks: np.ndarray | Sequence[float], caps: np.ndarray | Sequence[float], a_max: float,
@@ -363,7 +458,8 @@ def limit_caps(breaks: np.ndarray | Sequence[float], caps: np.ndarray | Sequence
     Parameters
     ----------
     breaks : array_like, shape (M + 1,)
-        Stretch boundaries in m, from 0 to ``length``, non-decreasing (stretches of length 0 are dropped).
+        Stretch boundaries in m, from 0 to ``length``, non-decreasing. A stretch of length 0 caps the speed
+        at that one position (a corner: the vehicle brakes into it and accelerates out of it).
     caps : array_like, shape (M,)
         Largest speed on each stretch, m/s, > 0; ``inf`` for no cap (at least one cap finite).
     a_max : float
@@ -383,13 +479,46 @@ def limit_caps(breaks: np.ndarray | Sequence[float], caps: np.ndarray | Sequence
         raise ValueError("caps must be positive speeds in m/s (inf for none), at least one finite")
     x = x.copy()
     x[0], x[-1] = 0.0, L
-    live = np.diff(x) > 0
+    live = (np.diff(x) > 0) | np.isfinite(c)  # a stretch of length 0 without a cap caps nothing
     x = np.append(x[:-1][live], L)
     c2 = c[live] ** 2
     D = np.diff(x)
     two_a = 2.0 * a_max
     b2 = _boundary_v2(x, c2, two_a, L, None)
     return _limit(x[:-1], D, c2, b2, two_a, L, KNOT_TOL * D)
+
+
+def hold_caps(breaks: np.ndarray | Sequence[float], caps: np.ndarray | Sequence[float],
+              length: float) -> Trajectory:
+    """The fastest motion below a piecewise-constant speed cap without an acceleration limit: the cap
+    itself, as knots with a speed jump at every change (a stretch of length 0 is a jump down to its cap
+    and back at one position, which takes no time). ``breaks`` and ``caps`` as :func:`limit_caps`; every
+    cap finite on the stretches of positive length."""
+    x = np.asarray(breaks, dtype=float)
+    c = np.asarray(caps, dtype=float)
+    L = float(length)
+    if x.ndim != 1 or c.shape != (x.size - 1,) or c.size == 0:
+        raise ValueError("hold_caps needs M + 1 breakpoints and M caps")
+    if abs(x[0]) > KNOT_TOL * L or abs(x[-1] - L) > KNOT_TOL * L or np.any(np.diff(x) < 0):
+        raise ValueError(f"breakpoints must rise from 0 to the path length {L} m")
+    D = np.diff(x)
+    live = np.isfinite(c) | (D > 0)
+    if np.any(np.isnan(c)) or np.any(c <= 0) or not np.all(np.isfinite(c[D > 0])):
+        raise ValueError("caps must be positive finite speeds in m/s on every stretch of positive length")
+    x = x.copy()
+    x[0], x[-1] = 0.0, L
+    a, b, v = x[:-1][live], x[1:][live], c[live]
+    theta = np.stack([a, b], axis=1).ravel()
+    speed = np.repeat(v, 2)
+    keep = np.ones(theta.size, dtype=bool)  # drop repeats of the same knot
+    keep[1:] = (theta[1:] != theta[:-1]) | (speed[1:] != speed[:-1])
+    theta, speed = theta[keep], speed[keep]
+    keep = np.ones(theta.size, dtype=bool)  # and the knots inside a run of one speed
+    keep[1:-1] = (speed[1:-1] != speed[:-2]) | (speed[1:-1] != speed[2:])
+    theta, speed = theta[keep], speed[keep]
+    if speed[-1] != speed[0]:  # the cycle closes with a jump back to the first speed
+        theta, speed = np.append(theta, L), np.append(speed, speed[0])
+    return Trajectory(theta, speed, L)
 
 
 # --- speed caps on stretches ------------------------------------------------------------------------------
@@ -628,6 +757,41 @@ def _cap_for(pc: _Pieces, target: float, lo: float, hi: float, t0: float, t1: fl
         step = u - r / d if d < 0 else 0.5 * (ulo + uhi)
         u = step if ulo < step < uhi else 0.5 * (ulo + uhi)
     return u
+
+
+def capped_times(traj: Trajectory, starts: np.ndarray, ends: np.ndarray, caps: np.ndarray) -> np.ndarray:
+    """Time (s) over each stretch [start_m, end_m] (m, within [0, L], shapes (M,), any order, may overlap)
+    flown at min(``traj``, cap_m): the trajectory with its speed cut to cap_m on that stretch alone (no
+    braking into it), for caps (m/s, inf for none) of shape B + (M,); returns B + (M,). In closed form on
+    the trajectory's pieces inside each stretch."""
+    a = np.asarray(starts, dtype=float).reshape(-1)
+    b = np.asarray(ends, dtype=float).reshape(-1)
+    c = np.asarray(caps, dtype=float)
+    M = a.size
+    # the cut points of each stretch: its ends and the knots strictly inside it, stretch by stretch
+    i0 = np.searchsorted(traj.theta, a, side="right")
+    i1 = np.maximum(np.searchsorted(traj.theta, b, side="left"), i0)
+    n = i1 - i0
+    m_of = np.repeat(np.arange(M), n)
+    inner = traj.theta[np.repeat(i0, n) + (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))]
+    cut = np.concatenate([a, inner, b])
+    who = np.concatenate([np.arange(M), m_of, np.arange(M)])
+    end = np.concatenate([np.zeros(M), np.ones(m_of.size), np.full(M, 2.0)])
+    order = np.lexsort((end, cut, who))  # by stretch, then position
+    cut, who = cut[order], who[order]
+    p, q, owner = cut[:-1], cut[1:], who[:-1]
+    keep = (who[1:] == who[:-1]) & (q > p)
+    p, q, owner = p[keep], q[keep], owner[keep]
+    live_start = traj.theta[traj._live]
+    k = traj._live[np.clip(np.searchsorted(live_start, 0.5 * (p + q), side="right") - 1, 0, traj._live.size - 1)]
+    pc = _Pieces(p, q, traj._v2_in(k, p), traj._v2_in(k, q), np.zeros(p.size), np.zeros(p.size))
+    tau = _times(c[..., owner] ** 2, pc)[0]
+    out = np.zeros(c.shape[:-1] + (M,))
+    first = np.searchsorted(owner, np.arange(M), side="left")
+    some = np.bincount(owner, minlength=M) > 0
+    if some.any():
+        out[..., some] = np.add.reduceat(tau, first[some], axis=-1)
+    return out
 
 
 def capped_cycle_time(traj: Trajectory, free: Sequence[tuple[float, float]], cap: np.ndarray | float,

@@ -107,8 +107,8 @@ def test_limit_caps_is_the_time_optimal_envelope_below_any_caps(seed, a_max):
     traj = limit_caps(breaks, caps, a_max, L)
     assert traj.within(float(np.min(caps)), np.inf, a_max, rtol=1e-9) is None
     x = np.unique(np.concatenate([traj.theta, rng.uniform(0, L, 400)]))[:-1]
-    live = np.diff(breaks) > 0
-    want = _envelope(x, np.append(breaks[:-1][live], L), caps[live], a_max, L)
+    # a stretch of length 0 caps the speed at its one position (a corner), every other at every position
+    want = _envelope(x, breaks, caps, a_max, L)
     assert np.allclose(traj.speed_at(x) ** 2, want, rtol=1e-10, atol=0)
 
 
@@ -116,7 +116,9 @@ def test_limit_caps_is_the_time_optimal_envelope_below_any_caps(seed, a_max):
 @given(st.integers(0, 2**31 - 1), st.floats(0.05, 20.0))
 def test_limit_caps_of_a_plan_is_limit(seed, a_max):
     prof, _ = _profile(seed)
-    assert _difference(limit_caps(*plan_caps(prof), a_max, prof.length), limit(prof, a_max)) <= TIGHT
+    # limit measures distances in whole segments, limit_caps from the breakpoints: a few ulp apart (seed
+    # 1048575 at a_max = 7: 1.1e-12)
+    assert _difference(limit_caps(*plan_caps(prof), a_max, prof.length), limit(prof, a_max)) <= 4 * TIGHT
 
 
 def test_min_caps_is_the_pointwise_minimum(rng):
@@ -246,9 +248,9 @@ def test_slow_to_errors_as_the_reference():
 
 
 # --- every call of the example specs that fly trajectories -------------------------------------------------
-CALLERS = {"sensorsched._internal.trial": ["limit"], "sensorsched_knockdown.scheduler": ["limit", "slow_to"],
-           "sensorsched_coordinated.scheduler": ["limit", "slow_to"], "sensorsched_periodic.search": ["limit"],
-           "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
+# every scheduler and the core fly a plan through sensorsched.flying.fly, which calls limit
+CALLERS = {"sensorsched.flying": ["limit"], "sensorsched_knockdown.scheduler": ["slow_to"],
+           "sensorsched_coordinated.scheduler": ["slow_to"], "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
 
 
 def _spec_calls(monkeypatch, tmp_path, name: str, trials: int) -> dict[str, list]:

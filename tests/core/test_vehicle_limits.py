@@ -67,7 +67,7 @@ def test_absent_limits_keep_the_digests():
 
 
 @pytest.mark.parametrize("where", ["vehicle", "vehicles"])
-@pytest.mark.parametrize("key, what", [("a_lat", "lateral-acceleration"), ("j_max", "jerk")])
+@pytest.mark.parametrize("key, what", [("j_max", "jerk")])
 def test_a_limit_that_is_not_yet_flown_is_refused_in_one_line(where, key, what):
     raw = _spec(**{key: 2.0}) if where == "vehicle" else json.loads(json.dumps(BASE))
     if where == "vehicles":

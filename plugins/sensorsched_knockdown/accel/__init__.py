@@ -14,10 +14,11 @@ counts, which the tests check on every paper scenario and on random ones:
     :data:`~.few.SCALAR_POINTS` points with the ``max`` rule (the paper's N <= 8).
 
 :func:`greedy` picks among them; :func:`..greedy.greedy_knockdown` calls it unless ``accelerate=False``,
-for the cycle models it :func:`covers`: the paper's Eq. 18, and Eq. 18 with the braking of every dwell
-(:class:`..cycle.BrakingCycle`, a vehicle with an acceleration limit). The table does not depend on the
-cycle model, and the end test's proofs need only what both models give: a cycle time that grows with every
-dwell count, and each point's term at least d_i / rate. The Python-float path inlines Eq. 18 and stays
+for the cycle models it :func:`covers`: the paper's Eq. 18, Eq. 18 with the braking of every dwell
+(:class:`..cycle.BrakingCycle`, a vehicle with an acceleration limit) and with the vehicle's turns and jerk
+limit too (:class:`..cycle.TurnCycle`). The table does not depend on the cycle model, and the end test's
+proofs need only what these models give: a cycle time that is the rest's time plus one term per point, grows
+with every dwell count, and each point's term at least d_i / rate. The Python-float path inlines Eq. 18 and stays
 with it; with braking the readable loop runs on the table and the accelerated end test.
 """
 
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cycle import BrakingCycle, CycleModel
+from ..cycle import BrakingCycle, CycleModel, TurnCycle
 from ..end import cannot_beat_budget, end_condition
 from ..gap import Gap
 from ..greedy import GreedyResult, Reduce, Rule, knockdown, make_rule
@@ -38,7 +39,7 @@ __all__ = ["greedy", "covers", "PeakTable"]
 
 def covers(cycle: CycleModel) -> bool:
     """Whether the accelerator gives the readable path's result for this cycle model (module docstring)."""
-    return type(cycle) in (CycleModel, BrakingCycle)
+    return type(cycle) in (CycleModel, BrakingCycle, TurnCycle)
 
 
 def greedy(W: np.ndarray, V: np.ndarray, cycle: CycleModel, capacity: np.ndarray, active: np.ndarray, *,

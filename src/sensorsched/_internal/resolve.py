@@ -130,6 +130,8 @@ class FleetVehicle:
     a_max: float | None
     a_lat: float | None = None
     j_max: float | None = None
+    #: the turn caps a_lat puts on the path, ((start, end, cap), ...) (:attr:`sensorsched.problem.Vehicle.speed_caps`)
+    speed_caps: tuple[tuple[float, float, float], ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -245,13 +247,44 @@ def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry) -> 
         if not v_min < v_max:
             raise SpecError(f"v_min ({v_min}) must be below v_max ({v_max})", field=where)
         _not_yet_flown(sc, e, where)
-        out.append(FleetVehicle(p, f, v_min, v_max, a_max, a_lat, j_max))  # type: ignore[arg-type]
+        own = e.a_lat is not None and sc.vehicles is not None
+        caps = () if a_lat is None else _turn_caps(p, a_lat, v_min, v_max,  # type: ignore[arg-type]
+                                                   field=f"{where}.a_lat" if own else "scenario.vehicle.a_lat")
+        out.append(FleetVehicle(p, f, v_min, v_max, a_max, a_lat, j_max, caps))  # type: ignore[arg-type]
     return tuple(out)
 
 
+def _turn_caps(path: Path, a_lat: float, v_min: float, v_max: float, *,
+               field: str) -> tuple[tuple[float, float, float], ...]:
+    """The speed caps ``a_lat`` puts on ``path`` (:func:`sensorsched.geometry.speed_caps`, corners at
+    ``v_min``), those below ``v_max`` as ((start, end, cap), ...); a cap below ``v_min`` (a turn the vehicle
+    cannot fly) or a path that does not give its curvature is refused, naming ``field``."""
+    from ..geometry import speed_caps
+
+    try:
+        breaks, caps = speed_caps(path, a_lat, corner_speed=v_min)
+    except NotImplementedError:
+        raise SpecError(f"the {path.name} path does not give its curvature, which a lateral-acceleration limit needs",
+                        field=field) from None
+    except Exception as e:  # the path plugin's own failure: one line naming the field
+        text = str(e).strip().splitlines()
+        raise SpecError(f"the {path.name} path's curvature raised {type(e).__name__}: "
+                        f"{text[0] if text else 'no message'}", field=field) from None
+    lo, hi = breaks[:-1], breaks[1:]
+    slow = np.flatnonzero((caps < v_min * (1 - 1e-12)) & (hi > lo))
+    if slow.size:
+        m = int(slow[0])
+        kappa = a_lat / caps[m] ** 2
+        raise SpecError(f"a_lat = {a_lat:g} m/s^2 caps the speed at {caps[m]:.6g} m/s on the turn over "
+                        f"[{lo[m]:.6g}, {hi[m]:.6g}] m of the path (curvature {kappa:.6g} 1/m), below v_min = "
+                        f"{v_min:g} m/s: the vehicle cannot fly it", field=field)
+    keep = caps < v_max
+    return tuple((float(a), float(b), float(c)) for a, b, c in zip(lo[keep], hi[keep], caps[keep], strict=True))
+
+
 def _not_yet_flown(sc: Any, entry: Any, where: str) -> None:
-    """Refuse the turn and jerk limits until the speed limiter flies them (never silently ignored)."""
-    for key, what in (("a_lat", "a lateral-acceleration limit"), ("j_max", "a jerk limit")):
+    """Refuse the jerk limit until the speed limiter flies it (never silently ignored)."""
+    for key, what in (("j_max", "a jerk limit"),):
         own = getattr(entry, key) is not None
         if own or getattr(sc.vehicle, key) is not None:
             raise SpecError(f"{what} is not yet flown: no trajectory keeps to it yet (issue 25); remove it",
@@ -627,7 +660,7 @@ def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
     fleet = point.fleet or (FleetVehicle(point.path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max,
                                          sc.vehicle.a_max, sc.vehicle.a_lat, sc.vehicle.j_max),)
     vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max,
-                             a_lat=fv.a_lat, j_max=fv.j_max)
+                             a_lat=fv.a_lat, j_max=fv.j_max, speed_caps=fv.speed_caps)
                      for fv in fleet)
     problem = Problem(points, np.asarray(W, dtype=float), float(sc.sensor.rate), vehicles, A)
     return Scenario(point.path, point.footprint, problem)

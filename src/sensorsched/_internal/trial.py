@@ -28,12 +28,13 @@ import numpy as np
 from .. import errors
 from ..errors import PluginFailure, SensorschedError
 from ..evaluation import Case, Evaluation, Value
+from ..flying import flies_as_planned, flown_limits_broken, fly
 from ..interfaces import Evaluator, Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, pack, trial_record
 from ..schedule import Schedule, VehiclePlan
 from ..team import independent, spread
-from ..trajectory import limit
+from ..trajectory import Trajectory
 from .boundary import BOUND_RTOL, bound_broken, reason_of
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
@@ -120,9 +121,9 @@ def _fail(entry: PlannedScheduler, reason: str) -> PluginFailure:
 
 def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem) -> Schedule:
     """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
-    within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (an
-    acceleration limit) the plans flown through :func:`sensorsched.trajectory.limit`; bounds that are
-    numbers >= 0 (any number for a logarithmic objective) or +inf, one point bound per point; dwell counts
+    within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (a
+    vehicle limit: a_max, turn caps, j_max) the plans flown through :func:`sensorsched.flying.fly`; bounds
+    that are numbers >= 0 (any number for a logarithmic objective) or +inf, one point bound per point; dwell counts
     whole and >= 0; diagnostics JSON data. A violation is a :class:`PluginFailure` naming the plugin."""
     if not isinstance(schedule, Schedule):
         raise _fail(entry, f"returned {type(schedule).__name__}, not a Schedule")
@@ -149,10 +150,10 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
         if plan.trajectory is not None:
             if abs(plan.trajectory.length - vehicle.length) > 1e-9 * vehicle.length:
                 raise _fail(entry, f"{who}returned a trajectory for a path of another length")
-            why = plan.trajectory.within(vehicle.v_min, vehicle.v_max, vehicle.a_max)
+            why = flown_limits_broken(plan.trajectory, vehicle)
             if why is not None:
                 raise _fail(entry, f"{who}returned a trajectory outside the vehicle's limits: {why}")
-        limited.append(plan.trajectory is None and vehicle.a_max is not None)
+        limited.append(plan.trajectory is None and not flies_as_planned(vehicle))
     why = _claims_problem(schedule, entry, problem)
     if why is not None:
         raise _fail(entry, why)
@@ -238,14 +239,16 @@ def _not_json(x: Any, where: str, depth: int = 0) -> str | None:
 
 
 def flown_within_limits(schedule: Schedule, problem: Problem) -> Schedule:
-    """A plan made without the acceleration limit, flown as the fastest trajectory within it by every
-    vehicle that has one (:func:`sensorsched.trajectory.limit`). Its bounds were for the plan: they become
+    """A plan made without the vehicle's limits, flown as the fastest trajectory within them by every
+    vehicle that has any (:func:`sensorsched.flying.fly`). Its bounds were for the plan: they become
     ``bounds_planned`` and the flown schedule guarantees nothing."""
     plans = []
     for plan, vehicle in zip(schedule.plans(), problem.vehicles, strict=True):
         traj = plan.trajectory
-        if traj is None and vehicle.a_max is not None:
-            traj = limit(plan.profile, vehicle.a_max)
+        if traj is None and not flies_as_planned(vehicle):
+            flown = fly(plan.profile, vehicle)
+            assert isinstance(flown, Trajectory)
+            traj = flown
         plans.append(VehiclePlan(plan.profile, plan.start, traj))
     common = {"dwell": schedule.dwell, "bounds": {}, "point_bounds": None, "diagnostics": schedule.diagnostics,
               "bounds_planned": schedule.bounds}

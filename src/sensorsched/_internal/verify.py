@@ -20,6 +20,7 @@ import numpy as np
 from ..errors import PluginError, ResultsError
 from ..evaluate import sample_instants, simulate_runs
 from ..evaluation import Case
+from ..flying import flown_limits_broken
 from ..interfaces import Objective
 from ..record import TrialRecord, parse_record, record_texts
 from ..trajectory import Trajectory
@@ -73,6 +74,7 @@ class RecordIssue:
 def _check_flown(rec: TrialRecord, line: int) -> list[RecordIssue]:
     """Every recorded trajectory within the record's vehicle limits and of the recorded cycle time."""
     out = []
+    vehicle = rec.problem().vehicle if any(s.trajectory is not None for s in rec.schedules) else None
     for s in rec.schedules:
         if s.trajectory is None:
             continue
@@ -82,7 +84,8 @@ def _check_flown(rec: TrialRecord, line: int) -> list[RecordIssue]:
         except ValueError as e:
             out.append(RecordIssue(line, f"{who}: trajectory: {e}"))
             continue
-        why = traj.within(rec.v_min, rec.v_max, rec.a_max)
+        assert vehicle is not None
+        why = flown_limits_broken(traj, vehicle)
         if why is not None:
             out.append(RecordIssue(line, f"{who}: trajectory outside the vehicle's limits: {why}"))
         if not _same(traj.cycle_time, s.cycle_time, 1e-9):

@@ -1,0 +1,119 @@
+"""What a vehicle flies for a plan: the one function every scheduler and the core fly a plan with.
+
+A plan is a piecewise-constant speed (a :class:`~sensorsched.profile.VelocityProfile`, at most
+``v_max``). A vehicle flies it as the time-optimal motion below the plan, the speed caps of its turns
+(``a_lat``: :attr:`~sensorsched.problem.Vehicle.speed_caps`) and within its acceleration limit ``a_max``
+(one limiter, :func:`sensorsched.trajectory.limit_caps`); without ``a_max`` the speed may jump, and the
+caps still hold (:func:`sensorsched.trajectory.hold_caps`). The motion only ever slows the vehicle
+below the plan, so no stretch of the path (no sensing region) is crossed faster than planned. A vehicle
+without any of these limits flies the plan itself.
+
+:func:`fly` is that function; :func:`flies_as_planned` says when it returns the plan unchanged;
+:func:`vehicle_caps` gives a vehicle's turn caps as arrays; :func:`turn_envelope` the fastest it can fly
+its path at all; :func:`flown_limits_broken` checks any motion against all of a vehicle's limits.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+
+import numpy as np
+
+from .problem import Vehicle
+from .profile import VelocityProfile
+from .trajectory import Motion, Trajectory, hold_caps, limit, limit_caps, min_caps, plan_caps
+
+__all__ = ["fly", "flies_as_planned", "vehicle_caps", "caps_arrays", "turn_envelope", "flown_limits_broken"]
+
+
+@functools.lru_cache(maxsize=256)
+def _caps(stretches: tuple[tuple[float, float, float], ...], length: float) -> tuple[np.ndarray, np.ndarray]:
+    b, c = [0.0], []
+    for start, end, cap in stretches:
+        if not (b[-1] <= start <= end <= length) or not cap > 0:
+            raise ValueError(f"speed caps must be sorted stretches [start, end] within [0, {length}] m with caps > 0, "
+                             f"got ({start}, {end}, {cap}) after {b[-1]} m")
+        if start > b[-1]:
+            b.append(start)
+            c.append(np.inf)
+        b.append(end)
+        c.append(cap)
+    if b[-1] < length:
+        b.append(length)
+        c.append(np.inf)
+    breaks, caps = np.array(b, dtype=float), np.array(c, dtype=float)
+    breaks[-1] = length
+    for a in (breaks, caps):
+        a.setflags(write=False)
+    return breaks, caps
+
+
+def caps_arrays(stretches: Sequence[Sequence[float]], length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Speed caps ``((start, end, cap), ...)`` (m, m, m/s; sorted, disjoint but for shared ends; the form of
+    :attr:`~sensorsched.problem.Vehicle.speed_caps`) as breakpoints (M + 1,) from 0 to ``length`` and caps
+    (M,) with ``inf`` where there is none, the form of :func:`~sensorsched.trajectory.limit_caps`."""
+    key = tuple((float(a), float(b), float(c)) for a, b, c in stretches)
+    return _caps(key, float(length))
+
+
+def vehicle_caps(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | None:
+    """The vehicle's turn caps as (breakpoints, caps) arrays (:func:`caps_arrays`), None when it has none."""
+    if not vehicle.speed_caps:
+        return None
+    return caps_arrays(vehicle.speed_caps, vehicle.length)
+
+
+def flies_as_planned(vehicle: Vehicle) -> bool:
+    """True when the vehicle flies a plan as it is: no acceleration limit, no turn caps, no jerk limit."""
+    return vehicle.a_max is None and not vehicle.speed_caps and vehicle.j_max is None
+
+
+def fly(plan: VelocityProfile, vehicle: Vehicle) -> VelocityProfile | Trajectory:
+    """What ``vehicle`` flies for ``plan``: the plan itself (:func:`flies_as_planned`), else the fastest
+    motion below the plan and the vehicle's turn caps within its limits (module docstring).
+
+    Parameters
+    ----------
+    plan : VelocityProfile
+        J inverse speeds (s/m) on the vehicle's path, each at least 1 / v_max.
+    vehicle : Vehicle
+        Its limits: ``a_max`` (m/s^2), ``speed_caps`` (from ``a_lat``) and ``j_max`` (m/s^3).
+
+    Returns
+    -------
+    VelocityProfile or Trajectory
+        ``plan`` itself, or a :class:`~sensorsched.trajectory.Trajectory` (knots) below it.
+    """
+    if flies_as_planned(vehicle):
+        return plan
+    caps = vehicle_caps(vehicle)
+    if caps is None and vehicle.j_max is None:
+        assert vehicle.a_max is not None
+        return limit(plan, vehicle.a_max)  # the plan's own limiter: the same numbers as before turn caps
+    b, c = plan_caps(plan) if caps is None else min_caps(plan_caps(plan), caps)
+    if vehicle.a_max is None:
+        return hold_caps(b, c, plan.length)
+    return limit_caps(b, c, vehicle.a_max, plan.length)
+
+
+def turn_envelope(vehicle: Vehicle) -> Trajectory:
+    """The fastest the vehicle can fly its path at all: below ``v_max`` and its turn caps, within ``a_max``
+    (speed jumps without it), as knots; a plan only slows it further. (A jerk limit slows it more near
+    every speed change: :func:`fly` flies that.)"""
+    L = vehicle.length
+    caps = vehicle_caps(vehicle)
+    b, c = (np.array([0.0, L]), np.array([vehicle.v_max])) if caps is None else min_caps(
+        (np.array([0.0, L]), np.array([vehicle.v_max])), caps)
+    if vehicle.a_max is None:
+        return hold_caps(b, c, L)
+    return limit_caps(b, c, vehicle.a_max, L)
+
+
+def flown_limits_broken(motion: Motion, vehicle: Vehicle, *, rtol: float = 1e-9) -> str | None:
+    """Why ``motion`` (a trajectory a scheduler returned, or one read from a record) breaks the vehicle's
+    limits: speed within [v_min, v_max], acceleration, jerk and the turn caps; None when it keeps them."""
+    if not isinstance(motion, Trajectory):
+        return None
+    return motion.within(vehicle.v_min, vehicle.v_max, vehicle.a_max, rtol=rtol, caps=vehicle_caps(vehicle),
+                         j_max=vehicle.j_max)
