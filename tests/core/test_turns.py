@@ -18,7 +18,7 @@ from sensorsched.flying import caps_arrays, flies_as_planned, flown_limits_broke
 from sensorsched.problem import Vehicle
 from sensorsched.profile import VelocityProfile
 from sensorsched.record import encode, parse_record
-from sensorsched.trajectory import Trajectory, hold_caps, limit_caps, min_caps
+from sensorsched.trajectory import Trajectory, hold_caps, min_caps
 
 BASE = {
     "name": "turns", "seed": 3, "trials": 1,
