@@ -89,6 +89,10 @@ def warp(motion: Motion, start: float, factor: np.ndarray, rate: float) -> Traje
     run trajectory over K sampling periods (see the module docstring).
     """
     cmd = as_trajectory(motion)
+    if cmd.law == "jerk":  # an S-curve: the same law with time scaled
+        from .scurve import warp_scurve
+
+        return warp_scurve(cmd, start, factor, rate)  # type: ignore[arg-type]
     f = np.asarray(factor, dtype=float)
     if f.ndim != 1 or not f.size or not np.all(np.isfinite(f)) or np.any(f <= 0):
         raise ValueError("speed factors must be positive and finite")

@@ -4,9 +4,10 @@ A plan is a piecewise-constant speed (a :class:`~sensorsched.profile.VelocityPro
 ``v_max``). A vehicle flies it as the time-optimal motion below the plan, the speed caps of its turns
 (``a_lat``: :attr:`~sensorsched.problem.Vehicle.speed_caps`) and within its acceleration limit ``a_max``
 (one limiter, :func:`sensorsched.trajectory.limit_caps`); without ``a_max`` the speed may jump, and the
-caps still hold (:func:`sensorsched.trajectory.hold_caps`). The motion only ever slows the vehicle
-below the plan, so no stretch of the path (no sensing region) is crossed faster than planned. A vehicle
-without any of these limits flies the plan itself.
+caps still hold (:func:`sensorsched.trajectory.hold_caps`); with a jerk limit ``j_max`` every speed change
+of that trajectory becomes an S-curve (:func:`sensorsched.scurve.jerk_limit`), never faster anywhere. The
+motion only ever slows the vehicle below the plan, so no stretch of the path (no sensing region) is
+crossed faster than planned. A vehicle without any of these limits flies the plan itself.
 
 :func:`fly` is that function; :func:`flies_as_planned` says when it returns the plan unchanged;
 :func:`vehicle_caps` gives a vehicle's turn caps as arrays; :func:`turn_envelope` the fastest it can fly
@@ -83,7 +84,8 @@ def fly(plan: VelocityProfile, vehicle: Vehicle) -> VelocityProfile | Trajectory
     Returns
     -------
     VelocityProfile or Trajectory
-        ``plan`` itself, or a :class:`~sensorsched.trajectory.Trajectory` (knots) below it.
+        ``plan`` itself, or a :class:`~sensorsched.trajectory.Trajectory` (knots) below it: an
+        :class:`~sensorsched.scurve.SCurve` under ``j_max``.
     """
     if flies_as_planned(vehicle):
         return plan
@@ -92,6 +94,12 @@ def fly(plan: VelocityProfile, vehicle: Vehicle) -> VelocityProfile | Trajectory
         assert vehicle.a_max is not None
         return limit(plan, vehicle.a_max)  # the plan's own limiter: the same numbers as before turn caps
     b, c = plan_caps(plan) if caps is None else min_caps(plan_caps(plan), caps)
+    if vehicle.j_max is not None:
+        if vehicle.a_max is None:
+            raise ValueError("a jerk limit needs an acceleration limit (vehicle.a_max)")
+        from .scurve import jerk_limit
+
+        return jerk_limit(b, c, vehicle.a_max, vehicle.j_max, plan.length)
     if vehicle.a_max is None:
         return hold_caps(b, c, plan.length)
     return limit_caps(b, c, vehicle.a_max, plan.length)

@@ -19,7 +19,9 @@ absent for the random walk, A = 0),
 equal to ``path_length`` and ``intervals``), each schedule's ``vehicles`` (per vehicle its ``alpha``,
 ``start`` (m, relative to the run's initial position) and ``trajectory`` where it has one) and, for a
 schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2 linear in
-theta between knots) and ``bound_planned`` (the plan's bound without the limits); such a schedule's
+theta between knots; under a jerk limit ``scurve`` instead: {knots [[t, theta, v, a, jerk], ...] with the
+jerk constant between them, and the caps, a_max and j_max the limiter made them below},
+:class:`SCurveRecord`) and ``bound_planned`` (the plan's bound without the limits); such a schedule's
 ``cycle_time`` and ``bound`` are those of the trajectory. ``failures`` (present only when a schedule of
 the trial could not be planned or evaluated) lists each failure as {scheduler, plan_objective, stage,
 kind, message} (and ``evaluator`` for the evaluate stage); each has a row with an ``error`` in
@@ -50,11 +52,12 @@ from .intervals import SensingInterval
 from .problem import Point, Problem, Vehicle
 from .profile import VelocityProfile
 from .schedule import Schedule, VehiclePlan
+from .scurve import SCurve
 from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
-           "PointRecord", "FailureRecord", "RunRecord", "read_records", "record_texts", "records_source",
-           "parse_record", "json_schema", "jsonable", "pack", "unpack", "RECORD_FILES"]
+           "PointRecord", "FailureRecord", "RunRecord", "SCurveRecord", "read_records", "record_texts",
+           "records_source", "parse_record", "json_schema", "jsonable", "pack", "unpack", "RECORD_FILES"]
 
 SCHEMA_VERSION = 2
 #: the files a results directory keeps its records in, by the export's ``records`` form (``store``: none,
@@ -151,8 +154,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
                 "diagnostics": jsonable(dict(e.schedule.diagnostics)),
                 **({"point_peaks": jsonable(e.point_peaks)} if e.point_peaks is not None else {}),
                 **_flown(e.schedule),
-                "vehicles": [{"alpha": plan.profile.alpha.tolist(), "start": plan.start,
-                              **({} if plan.trajectory is None else {"trajectory": plan.trajectory.knots()})}
+                "vehicles": [{"alpha": plan.profile.alpha.tolist(), "start": plan.start, **_knots(plan.trajectory)}
                              for plan in e.schedule.plans()],
                 **({} if e.schedule.policy is None else {"policy": jsonable(dict(e.schedule.policy.describe()))}),
             }
@@ -170,11 +172,21 @@ def _caps(vehicle: Vehicle) -> dict[str, Any]:
     return {"speed_caps": [list(c) for c in vehicle.speed_caps]}
 
 
+def _knots(traj: Trajectory | None) -> dict[str, Any]:
+    """A flown trajectory as the record keeps it: ``trajectory`` (knots [[theta, v], ...], v^2 linear in
+    theta between them) or, under a jerk limit, ``scurve`` (:class:`SCurveRecord`); nothing for none."""
+    if traj is None:
+        return {}
+    if isinstance(traj, SCurve):
+        return {"scurve": traj.describe()}
+    return {"trajectory": traj.knots()}
+
+
 def _flown(schedule: Schedule) -> dict[str, Any]:
     """The keys of a schedule that flies a trajectory: its knots and the bound of the plan."""
     if schedule.trajectory is None:
         return {}
-    return {"trajectory": schedule.trajectory.knots(), "bound_planned": _num(schedule.bound_planned)}
+    return {**_knots(schedule.trajectory), "bound_planned": _num(schedule.bound_planned)}
 
 
 def _plain(x: Any) -> Any:
@@ -231,18 +243,41 @@ class PointRecord(_Model):
     intervals_by_vehicle: list[list[tuple[float, float]]] | None = None
 
 
+class SCurveRecord(_Model):
+    """The trajectory flown under a jerk limit (a schedule's ``scurve``, instead of ``trajectory``).
+
+    ``knots`` [[t, theta, v, a, jerk], ...] (s, m, m/s, m/s^2, m/s^3) over one cycle, from (0, 0, v0, a0) to
+    (T, L, v0, a0): on [t_k, t_{k+1}) the jerk is jerk_k and theta(t) = theta_k + v_k tau + a_k tau^2 / 2 +
+    jerk_k tau^3 / 6 with tau = t - t_k, each knot continuing the motion of the one before. ``caps``
+    [[start, end, cap], ...] (m, m, m/s), ``a_max`` and ``j_max``: what the limiter made it below (the plan,
+    v_max and the turn caps), absent for an S-curve padded after it (:mod:`sensorsched.scurve`)."""
+
+    knots: list[tuple[float, float, float, float, float]] = Field(min_length=2)
+    caps: list[tuple[float, float, float]] | None = None
+    a_max: float | None = None
+    j_max: float | None = None
+
+
+def _flown_of(trajectory: list[tuple[float, float]] | None, scurve: SCurveRecord | None,
+              length: float) -> Trajectory | None:
+    if scurve is not None:
+        return SCurve.from_record(scurve.model_dump(), length)
+    return None if trajectory is None else Trajectory.from_knots(trajectory, length)
+
+
 class VehicleRecord(_Model):
     """One vehicle of a team's schedule: its ``alpha`` (s/m), ``start`` (m) and, where it differs from the
-    plan, its ``trajectory`` knots."""
+    plan, its ``trajectory`` knots (``scurve`` under a jerk limit)."""
 
     alpha: list[float] = Field(min_length=1)
     start: float = 0.0
     trajectory: list[tuple[float, float]] | None = None
+    scurve: SCurveRecord | None = None
 
     _alpha = field_validator("alpha")(_inverse_speeds)
 
     def plan(self, length: float) -> VehiclePlan:
-        traj = None if self.trajectory is None else Trajectory.from_knots(self.trajectory, length)
+        traj = _flown_of(self.trajectory, self.scurve, length)
         return VehiclePlan(VelocityProfile(np.asarray(self.alpha, dtype=float), length), self.start, traj)
 
 
@@ -301,6 +336,7 @@ class ScheduleRecord(_Model):
     diagnostics: dict[str, Any] = Field(default_factory=dict)
     point_peaks: list[float | None] | None = None
     trajectory: list[tuple[float, float]] | None = None
+    scurve: SCurveRecord | None = None
     bound_planned: float | None = None
     vehicles: list[VehicleRecord] | None = None
     policy: dict[str, Any] | None = None
@@ -312,15 +348,18 @@ class ScheduleRecord(_Model):
         return VelocityProfile(np.asarray(self.alpha, dtype=float), length)
 
     def flown(self, length: float) -> Motion:
-        """What the vehicle flies: the recorded trajectory (knots), else the planned profile."""
-        if self.trajectory is None:
-            return self.profile(length)
-        return Trajectory.from_knots(self.trajectory, length)
+        """What the vehicle flies: the recorded trajectory (knots, or an S-curve), else the planned profile."""
+        traj = _flown_of(self.trajectory, self.scurve, length)
+        return self.profile(length) if traj is None else traj
+
+    def flown_trajectory(self, length: float) -> Trajectory | None:
+        """The recorded trajectory (knots, or an S-curve), None when the plan is flown as planned."""
+        return _flown_of(self.trajectory, self.scurve, length)
 
     def schedule(self, length: float, lengths: Sequence[float] | None = None) -> Schedule:
         """The schedule as evaluators take it (the plan and, where recorded, the flown trajectory); a team's
         with one plan per vehicle on paths of ``lengths`` m."""
-        traj = None if self.trajectory is None else Trajectory.from_knots(self.trajectory, length)
+        traj = _flown_of(self.trajectory, self.scurve, length)
         if self.vehicles is None or len(self.vehicles) == 1:
             return Schedule(profile=self.profile(length), trajectory=traj)
         assert lengths is not None
@@ -343,6 +382,11 @@ class RunRecord(_Model):
     repeat: int | None = None
     dropped: list[int] | list[list[int]] = Field(default_factory=list)
     trajectory: list[tuple[float, float]] | list[list[tuple[float, float]]] | None = None
+    scurve: (list[tuple[float, float, float, float, float]] | list[list[tuple[float, float, float, float, float]]]
+             | None) = Field(default=None, description="The realised run of an S-curve (instead of trajectory): "
+                             "knots [[t, distance, v, a, jerk], ...] in unwrapped arc length from the start, the "
+                             "S-curve law between them (a jump of v and a where the speed factor changes: two "
+                             "knots at one instant); one list per vehicle for a team.")
 
     def run(self, vehicles: int, samples: int) -> Any:
         """The :class:`~sensorsched.evaluate.faulty.Run` this record describes."""
@@ -354,8 +398,13 @@ class RunRecord(_Model):
             raise ValueError(f"dropped must hold one list of instants per vehicle ({vehicles})")
         if any(not isinstance(k, int) or k < 0 or k >= samples for d in dropped for k in d):
             raise ValueError(f"a dropped instant is outside the run's {samples} sample instants")
-        motion = None
-        if self.trajectory is not None:
+        motion: tuple[Trajectory, ...] | None = None
+        if self.scurve is not None:
+            runs: list[Any] = [self.scurve] if vehicles == 1 else list(self.scurve)
+            if len(runs) != vehicles:
+                raise ValueError(f"scurve must hold one list of knots per vehicle ({vehicles})")
+            motion = tuple(SCurve.from_knots(k, float(np.asarray(k, dtype=float)[-1, 1])) for k in runs)
+        elif self.trajectory is not None:
             knots: list[Any] = [self.trajectory] if vehicles == 1 else list(self.trajectory)
             if len(knots) != vehicles:
                 raise ValueError(f"trajectory must hold one list of knots per vehicle ({vehicles})")

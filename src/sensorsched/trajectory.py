@@ -46,7 +46,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
@@ -88,6 +88,9 @@ class Trajectory:
     v: np.ndarray
     length: float
     _t: np.ndarray = field(init=False, repr=False)  # time at every knot, (K,)
+    #: the law between knots: "v2" (v^2 linear in theta); an S-curve (:class:`sensorsched.scurve.SCurve`)
+    #: has "jerk" (constant jerk in time), and the caps, pads and slow-downs below re-limit it instead
+    law: ClassVar[str] = "v2"
     _live: np.ndarray = field(init=False, repr=False)  # knot intervals of positive length, indices k (k, k+1)
 
     def __post_init__(self) -> None:
@@ -624,6 +627,8 @@ def cap_speed(traj: Trajectory, free: Sequence[tuple[float, float]], cap: float,
     trajectory, exact: every knot interval of ``traj`` is cut where g bends, and where the two cross. All
     cuts at once: O((K + S) log(K + S)) for K knots and S stretches.
     """
+    if traj.law != "v2":  # an S-curve: the same limiter below its own caps and this one
+        return _jerk(traj).capped(free, cap)
     starts, ends = _stretch_arrays(free)
     if not starts.size:
         return traj
@@ -661,6 +666,11 @@ def pad_trajectory(traj: Trajectory, rate: float, free: Sequence[tuple[float, fl
     if is_whole(T, rate):
         return traj, False
     return slow_to(traj, float(ceil_samples(T, rate)) / rate, free, v_min, a_max, rate), True
+
+
+def _jerk(traj: Trajectory) -> Any:
+    """An S-curve as itself (its slowing methods: :meth:`sensorsched.scurve.SCurve.capped`, ``slowed_to``)."""
+    return traj
 
 
 def _times(u: np.ndarray, pc: _Pieces, slope: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
@@ -799,6 +809,9 @@ def capped_cycle_time(traj: Trajectory, free: Sequence[tuple[float, float]], cap
     """T(c): the cycle time (s) of ``cap_speed(traj, free, c, a_max)`` for each cap c (m/s, any shape),
     in closed form on the pieces of ``traj`` without building the knots; the shape of ``cap``."""
     c = np.asarray(cap, dtype=float)
+    if traj.law != "v2":
+        flat = [_jerk(traj).capped(free, float(x)).cycle_time for x in c.reshape(-1)]
+        return np.asarray(flat, dtype=float).reshape(c.shape)
     starts, ends = _stretch_arrays(free)
     if not starts.size:
         return np.full(c.shape, traj.cycle_time)
@@ -834,6 +847,8 @@ def pad_cap(traj: Trajectory, target: float, free: Sequence[tuple[float, float]]
     """
     if target <= traj.cycle_time:
         raise ValueError(f"the target {target:.9g} s is not above the cycle time {traj.cycle_time:.9g} s")
+    if traj.law != "v2":
+        return float(_jerk(traj).slow_cap(target, free, v_min))
     return float(np.sqrt(_pad(traj, target, free, v_min, a_max)[0]))
 
 
@@ -851,6 +866,8 @@ def slow_to(traj: Trajectory, target: float, free: Sequence[tuple[float, float]]
     ValueError
         When the free stretches at v_min cannot absorb the extra time.
     """
+    if traj.law != "v2":  # an S-curve: the cap found by a root search on the same limiter
+        return _jerk(traj).slowed_to(target, free, v_min, rate)  # type: ignore[no-any-return]
     T = traj.cycle_time
     if target <= T:
         return traj

@@ -1,6 +1,6 @@
 """The turn and jerk limits as vehicle data: ``vehicle.a_lat`` (m/s^2) and ``vehicle.j_max`` (m/s^3) through
 the spec's number layer, the Vehicle value object and trials.jsonl (top-level keys beside ``a_max``, per
-vehicle in ``vehicle_limits``), refused at run time until a trajectory keeps to them."""
+vehicle in ``vehicle_limits``); a jerk limit needs an acceleration limit."""
 
 from __future__ import annotations
 
@@ -67,17 +67,20 @@ def test_absent_limits_keep_the_digests():
 
 
 @pytest.mark.parametrize("where", ["vehicle", "vehicles"])
-@pytest.mark.parametrize("key, what", [("j_max", "jerk")])
-def test_a_limit_that_is_not_yet_flown_is_refused_in_one_line(where, key, what):
-    raw = _spec(**{key: 2.0}) if where == "vehicle" else json.loads(json.dumps(BASE))
+def test_a_jerk_limit_without_an_acceleration_limit_is_refused_in_one_line(where):
+    """Both limits are flown (no refusal since issue 25); a jerk limit alone is refused: it shapes the
+    speed changes that a_max allows."""
+    raw = _spec(j_max=2.0) if where == "vehicle" else json.loads(json.dumps(BASE))
     if where == "vehicles":
-        raw["scenario"]["vehicles"] = [{}, {key: 2.0}]
+        raw["scenario"]["vehicles"] = [{}, {"j_max": 2.0}]
         raw["scenario"]["overlap"] = "allow"
     with pytest.raises(SpecError) as e:
         resolve(parse_spec(raw))
     msg = str(e.value)
-    field = f"scenario.vehicle.{key}" if where == "vehicle" else f"scenario.vehicles[1].{key}"
-    assert field in msg and f"a {what} limit is not yet flown" in msg and "\n" not in msg, msg
+    field = "scenario.vehicle.j_max" if where == "vehicle" else "scenario.vehicles[1].j_max"
+    assert field in msg and "a jerk limit needs an acceleration limit" in msg and "\n" not in msg, msg
+    for vehicle in ({"a_lat": 2.0}, {"a_max": 1.0, "j_max": 2.0}, {"a_max": 1.0, "a_lat": 2.0, "j_max": 2.0}):
+        resolve(parse_spec(_spec(**vehicle)))  # flown
 
 
 def test_the_vehicle_and_the_problem_carry_the_limits():

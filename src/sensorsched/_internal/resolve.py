@@ -246,7 +246,7 @@ def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry) -> 
         j_max = sc.vehicle.j_max if e.j_max is None else e.j_max
         if not v_min < v_max:
             raise SpecError(f"v_min ({v_min}) must be below v_max ({v_max})", field=where)
-        _not_yet_flown(sc, e, where)
+        _jerk_needs_a_max(sc, e, where, a_max, j_max)
         own = e.a_lat is not None and sc.vehicles is not None
         caps = () if a_lat is None else _turn_caps(p, a_lat, v_min, v_max,  # type: ignore[arg-type]
                                                    field=f"{where}.a_lat" if own else "scenario.vehicle.a_lat")
@@ -282,13 +282,13 @@ def _turn_caps(path: Path, a_lat: float, v_min: float, v_max: float, *,
     return tuple((float(a), float(b), float(c)) for a, b, c in zip(lo[keep], hi[keep], caps[keep], strict=True))
 
 
-def _not_yet_flown(sc: Any, entry: Any, where: str) -> None:
-    """Refuse the jerk limit until the speed limiter flies it (never silently ignored)."""
-    for key, what in (("j_max", "a jerk limit"),):
-        own = getattr(entry, key) is not None
-        if own or getattr(sc.vehicle, key) is not None:
-            raise SpecError(f"{what} is not yet flown: no trajectory keeps to it yet (issue 25); remove it",
-                            field=f"{where}.{key}" if own and sc.vehicles is not None else f"scenario.vehicle.{key}")
+def _jerk_needs_a_max(sc: Any, entry: Any, where: str, a_max: float | None, j_max: float | None) -> None:
+    """A jerk limit shapes the speed changes an acceleration limit allows (S-curves): refuse it alone."""
+    if j_max is not None and a_max is None:
+        own = entry.j_max is not None and sc.vehicles is not None
+        raise SpecError("a jerk limit needs an acceleration limit: set vehicle.a_max too (the S-curves change the "
+                        "acceleration at j_max up to a_max)",
+                        field=f"{where}.j_max" if own else "scenario.vehicle.j_max")
 
 
 #: component parameters that name a file; a relative name in a spec is taken from the spec file's directory

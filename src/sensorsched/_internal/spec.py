@@ -76,8 +76,10 @@ DOCS: dict[str, str] = {
     "sensor.V": "observation noise variance: one for all points, or one per point",
     "vehicle.v_min": "least speed (> 0)", "vehicle.v_max": "greatest speed (> v_min)",
     "vehicle.a_max": "largest change of speed per second along the path (absent: unlimited)",
-    "vehicle.a_lat": "largest lateral acceleration v^2 kappa in turns (absent: unlimited; not yet flown)",
-    "vehicle.j_max": "largest change of acceleration per second (absent: unlimited; not yet flown)",
+    "vehicle.a_lat": "largest lateral acceleration v^2 kappa in turns: caps the speed at sqrt(a_lat / kappa), "
+                     "corners flown as stop-and-turns at v_min (absent: unlimited)",
+    "vehicle.j_max": "largest change of acceleration per second: every speed change an S-curve; needs a_max "
+                     "(absent: unlimited)",
     "evaluation.method": "simulate, exact, or a list of both",
     "evaluation.duration": "length of each simulated run",
     "evaluation.window": "steady-state window at the end of the run: the maximum over its pre-update instants",
@@ -164,8 +166,10 @@ class SensorSpec(_Model):
 class VehicleSpec(_Model):
     """Speed limits in m/s: 0 < v_min < v_max; ``a_max`` (m/s^2, the largest change of speed per second
     along the path, braking and accelerating alike), ``a_lat`` (m/s^2, the largest lateral acceleration
-    v^2 kappa on the path's curvature kappa) and ``j_max`` (m/s^3, the largest change of acceleration per
-    second), each absent or null for unlimited."""
+    v^2 kappa on the path's curvature kappa: the speed is capped at sqrt(a_lat / kappa), and a corner is
+    flown as a stop-and-turn at v_min) and ``j_max`` (m/s^3, the largest change of acceleration per second:
+    every speed change is an S-curve; it needs ``a_max``), each absent or null for unlimited. Every plan is
+    flown as the fastest trajectory within all of them (:func:`sensorsched.flying.fly`)."""
 
     v_min: float = Field(default=0.1, gt=0, allow_inf_nan=False)
     v_max: float = Field(default=30.0, gt=0, allow_inf_nan=False)

@@ -23,7 +23,6 @@ from ..evaluation import Case
 from ..flying import flown_limits_broken
 from ..interfaces import Objective
 from ..record import TrialRecord, parse_record, record_texts
-from ..trajectory import Trajectory
 from .boundary import bound_broken
 from .registry import get_registry
 from .results import read_results_csv
@@ -74,16 +73,16 @@ class RecordIssue:
 def _check_flown(rec: TrialRecord, line: int) -> list[RecordIssue]:
     """Every recorded trajectory within the record's vehicle limits and of the recorded cycle time."""
     out = []
-    vehicle = rec.problem().vehicle if any(s.trajectory is not None for s in rec.schedules) else None
-    for s in rec.schedules:
-        if s.trajectory is None:
-            continue
+    flown = [s for s in rec.schedules if s.trajectory is not None or s.scurve is not None]
+    vehicle = rec.problem().vehicle if flown else None
+    for s in flown:
         who = f"{s.scheduler!r} (planned for {s.plan_objective})"
         try:
-            traj = Trajectory.from_knots(s.trajectory, rec.path_length)
+            traj = s.flown_trajectory(rec.path_length)
         except ValueError as e:
-            out.append(RecordIssue(line, f"{who}: trajectory: {e}"))
+            out.append(RecordIssue(line, f"{who}: {'scurve' if s.scurve is not None else 'trajectory'}: {e}"))
             continue
+        assert traj is not None
         assert vehicle is not None
         why = flown_limits_broken(traj, vehicle)
         if why is not None:

@@ -24,6 +24,7 @@ from ..intervals import observation_mask
 from ..kalman import update_diagonal, update_matrix
 from ..problem import Problem
 from ..schedule import Schedule
+from ..scurve import as_scurve
 from ..trajectory import Trajectory
 from .simulate import SimulationResult, _Flow, _inputs, _kind, run_kernel, sample_instants, window_start
 
@@ -51,8 +52,9 @@ class Run:
         out: dict = {"fault": self.fault, "initial_position": float(self.initial_position), "repeat": self.repeat,
                      "dropped": dropped[0] if len(dropped) == 1 else dropped}
         if self.motion is not None:
-            knots = [m.knots() for m in self.motion]
-            out["trajectory"] = knots[0] if len(knots) == 1 else knots
+            jerk = any(m.law == "jerk" for m in self.motion)  # S-curve runs: the knots of their own law
+            knots = [(as_scurve(m) if jerk else m).knots() for m in self.motion]
+            out["scurve" if jerk else "trajectory"] = knots[0] if len(knots) == 1 else knots
         return out
 
 
