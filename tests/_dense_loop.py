@@ -1,7 +1,8 @@
 """An independent re-computation of time-domain rows from ``trials.jsonl`` alone.
 
-Nothing here imports ``sensorsched``: each vehicle is flown from its record (``alpha`` per segment, or the
-``trajectory`` knots under constant acceleration) from ``(theta0 + start) mod L``, every point is tested
+Nothing here imports ``sensorsched``: each vehicle is flown from its record (``alpha`` per segment, the
+``trajectory`` knots under constant acceleration, or the ``scurve`` knots under constant jerk) from
+``(theta0 + start) mod L``, every point is tested
 against its recorded intervals on that vehicle's path, and one textbook Kalman filter runs over the stacked
 observations of the whole team (a point seen by two vehicles at one instant gets two rows), with Phi and Q
 from Van Loan's block matrix for a drift. The value is the objective's maximum of the prior covariance
@@ -44,7 +45,36 @@ def _arc_at(L, s, tau, v, t):
     return np.mod(x, L) if np.isfinite(L) else x
 
 
-def _positions(L, theta_start, alpha, knots, times):
+def _scurve_at(knots, t):
+    """Arc (m, unwrapped from the knots' first) at times ``t`` (s, within the knots) of S-curve knots
+    [[t, theta, v, a, jerk], ...]: the cubic of the piece each time falls in."""
+    k = np.asarray(knots, dtype=float)
+    kt = k[:, 0]
+    j = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, kt.size - 2)
+    while np.any(live := (kt[j + 1] - kt[j] <= 0) & (j < kt.size - 2)):  # zero-length pieces: step over
+        j = np.where(live, j + 1, j)
+    u = np.minimum(t - kt[j], kt[j + 1] - kt[j])
+    return k[j, 1] + k[j, 2] * u + k[j, 3] * u**2 / 2 + k[j, 4] * u**3 / 6
+
+
+def _scurve_time_to(knots, x):
+    """The time an S-curve reaches arc ``x``, by bisection on its (increasing) position."""
+    k = np.asarray(knots, dtype=float)
+    lo, hi = 0.0, float(k[-1, 0])
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        lo, hi = (mid, hi) if float(_scurve_at(k, np.array([mid]))[0]) <= x else (lo, mid)
+    return lo
+
+
+def _positions(L, theta_start, alpha, knots, times, scurve=None):
+    if scurve is not None:
+        k = np.asarray(scurve["knots"], dtype=float)
+        T = float(k[-1, 0])
+        t = np.mod(times + _scurve_time_to(k, theta_start), T)
+        return np.mod(_scurve_at(k, t), L)
     s, tau, v = _arc_times(L, alpha, knots)
     # the time at which a vehicle starting at arc 0 reaches theta_start
     t0 = float(np.interp(theta_start, s, tau)) if v is None else _time_to(theta_start, s, tau, v)
@@ -82,6 +112,7 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
             "alpha": schedule["alpha"],
             "start": 0.0,
             **({"trajectory": schedule["trajectory"]} if "trajectory" in schedule else {}),
+            **({"scurve": schedule["scurve"]} if "scurve" in schedule else {}),
         }
     ]
     seen = np.zeros((times.size, n), dtype=int)
@@ -89,13 +120,16 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
     for v, plan in enumerate(plans):
         L = lengths[v]
         start = np.mod(theta0 + plan["start"], L)
-        if run is not None and run.get("trajectory") is not None:
+        if run is not None and run.get("scurve") is not None:  # an S-curve's realised run: its own law
+            knots = np.asarray(run["scurve"][v] if team else run["scurve"], dtype=float)
+            theta = np.mod(start + _scurve_at(knots, np.minimum(times, knots[-1, 0])), L)
+        elif run is not None and run.get("trajectory") is not None:
             knots = np.asarray(run["trajectory"][v] if team else run["trajectory"], dtype=float)
             D = knots[-1, 0]
             s_, tau, vv = _arc_times(D, None, knots)
             theta = np.mod(start + _arc_at(np.inf, s_, tau, vv, times), L)
         else:
-            theta = _positions(L, start, plan.get("alpha"), plan.get("trajectory"), times)
+            theta = _positions(L, start, plan.get("alpha"), plan.get("trajectory"), times, plan.get("scurve"))
         lost = np.zeros(times.size, dtype=bool)
         if run is not None:
             lost[np.asarray(run["dropped"][v] if team else run["dropped"], dtype=int)] = True

@@ -40,6 +40,9 @@ def signed_curvature(path: Path, theta: np.ndarray) -> np.ndarray:
 def speed_along(motion: Motion, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The planned speed (m/s) at ``theta`` and the acceleration along the path (m/s^2) there."""
     th = np.mod(np.asarray(theta, dtype=float), motion.length)
+    if isinstance(motion, Trajectory) and motion.law == "jerk":  # an S-curve: its acceleration varies
+        return (np.asarray(motion.speed_at(th), dtype=float),
+                np.asarray(motion.acceleration_at(th), dtype=float))  # type: ignore[attr-defined]
     if isinstance(motion, Trajectory):
         v = np.asarray(motion.speed_at(th), dtype=float)
         k = np.clip(np.searchsorted(motion.theta, th, side="right") - 1, 0, motion.theta.size - 2)

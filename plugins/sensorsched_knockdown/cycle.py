@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorsched import Problem
-from sensorsched.flying import turn_envelope
+from sensorsched.flying import fly, turn_envelope
 from sensorsched.intervals import pieces
-from sensorsched.profile import WHOLE_TOL
+from sensorsched.profile import WHOLE_TOL, VelocityProfile
 from sensorsched.trajectory import Trajectory, capped_times
 
 __all__ = ["CycleModel", "BrakingCycle", "TurnCycle", "PassCycle", "MarginCycle", "union_length", "cycle_time",
@@ -157,7 +157,9 @@ class TurnCycle(CycleModel):
     there; the vehicle brakes from w at the region's entry to u_i before it and accelerates back after it
     (:func:`ramp_loss`, with the S-curve's longer change under ``j_max``). Point i's term is the time over
     F_i at min(w, u_i) (at least |F_i| / u_i = d_i / rate) plus the two ramps; the rest of the cycle is w's
-    time outside every region. It grows with every dwell count, and each term is at least d_i / rate. A
+    time outside every region (under ``j_max``, that of the S-curve :func:`sensorsched.flying.fly` makes of
+    v_max, whose extra time over each region is added to its term, so that the model is that S-curve's
+    cycle time when no point dwells). It grows with every dwell count, and each term is at least d_i / rate. A
     model (ramps of close regions may overlap): the bound is recomputed from the flown trajectory. With
     w = v_max everywhere (no turn caps, no jerk limit) it is :class:`BrakingCycle`'s model.
     """
@@ -172,6 +174,7 @@ class TurnCycle(CycleModel):
     w_in: np.ndarray = field(default_factory=lambda: np.zeros(0))  # w at each region's entry and exit (N,)
     w_out: np.ndarray = field(default_factory=lambda: np.zeros(0))
     free_time: float = 0.0
+    jerk_extra: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the S-curve's extra time per region (N,)
 
     @classmethod
     def turns(cls, problem: Problem) -> TurnCycle:
@@ -192,8 +195,15 @@ class TurnCycle(CycleModel):
         w_out = np.asarray(env.point_speeds(np.mod(leave, L)), dtype=float)
         inside = capped_times(env, a, b, np.full(a.size, np.inf))
         free_time = max(env.cycle_time - float(np.sum(inside)), 0.0)
+        extra = np.zeros(n)
+        if vehicle.j_max is not None:  # the S-curves of the turns themselves take longer, in and out of regions
+            sc = fly(VelocityProfile(np.array([1.0 / vehicle.v_max]), L), vehicle)
+            t_a = np.asarray(sc.time_at(a), dtype=float)
+            t_b = np.where(b >= L, sc.cycle_time, np.asarray(sc.time_at(np.minimum(b, L * (1 - 1e-16))), dtype=float))
+            free_time = max(sc.cycle_time - float(np.sum(t_b - t_a)), 0.0)
+            extra = np.maximum(np.bincount(who, weights=(t_b - t_a) - inside, minlength=n), 0.0)
         return cls(base.region_lengths, base.free_length, base.rate, base.v_max, vehicle.a_max, vehicle.j_max, env,
-                   a, b, first, count.astype(np.int64), w_in, w_out, free_time)
+                   a, b, first, count.astype(np.int64), w_in, w_out, free_time, extra)
 
     def _speeds(self, idx: np.ndarray, d: np.ndarray) -> np.ndarray:
         """The planned speed u (m/s) across the region of each point ``idx`` at ``d`` samples."""
@@ -214,7 +224,8 @@ class TurnCycle(CycleModel):
         np.add.at(region, pair, tau)
         ramps = (ramp_loss(self.w_in[idx], u, self.a_max, self.j_max)
                  + ramp_loss(self.w_out[idx], u, self.a_max, self.j_max))
-        return np.maximum(region, d / self.rate) + ramps
+        extra = self.jerk_extra[idx] if self.jerk_extra.size else 0.0
+        return np.maximum(region, d / self.rate) + ramps + extra
 
     @property
     def crossing(self) -> np.ndarray:

@@ -227,6 +227,12 @@ class SCurve(Trajectory):
         tau = self._tau_of(k, th)
         return self.v[k] + tau * (self.acc[k] + 0.5 * tau * self.jerk[k])
 
+    def acceleration_at(self, theta: np.ndarray | float) -> np.ndarray:
+        """Acceleration along the path (m/s^2) at arc positions ``theta`` (taken modulo L)."""
+        th = np.mod(np.asarray(theta, dtype=float), self.length)
+        k = self._piece_of_theta(th)
+        return self.acc[k] + self.jerk[k] * self._tau_of(k, th)
+
     def time_at(self, theta: np.ndarray | float) -> np.ndarray:
         th = np.mod(np.asarray(theta, dtype=float), self.length)
         k = self._piece_of_theta(th)
@@ -824,10 +830,10 @@ def _rotate(t: np.ndarray, th: np.ndarray, v: np.ndarray, a: np.ndarray, jk: np.
 
 def _drop_instants(t: np.ndarray, th: np.ndarray, v: np.ndarray, a: np.ndarray,
                    jk: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Knots without pieces of no duration: of two knots at one instant with the same state (no jump) the
-    later is kept (its jerk is the one that follows), the first knot's time and place kept at 0."""
+    """Knots without pieces of no duration: of two knots at one instant (the same state to rounding) the later
+    is kept (its jerk is the one that follows), the first knot's time and place kept at 0."""
     keep = np.ones(t.size, dtype=bool)
-    keep[:-1] = (np.diff(t) > 0) | (np.diff(v) != 0) | (np.diff(a) != 0)  # a jump (a run's) stays
+    keep[:-1] = np.diff(t) > 0  # (a planned S-curve has no jumps: two knots at one instant differ by rounding)
     keep[-1] = True
     first = int(np.argmax(keep))
     out = [x[keep].copy() for x in (t, th, v, a, jk)]
@@ -909,16 +915,27 @@ def warp_scurve(cmd: SCurve, start: float, factor: np.ndarray, rate: float) -> S
     T, L = cmd.cycle_time, cmd.length
     t_start = float(cmd.time_at(start))
     cycles = int(np.floor((t_start + tau[-1]) / T)) + 1
-    kt = np.concatenate([cmd.times[:-1] + c * T for c in range(cycles + 1)]) - t_start
-    kt = kt[(kt > 0) & (kt < tau[-1])]
-    events = np.unique(np.concatenate([tau, kt]))  # commanded times where a piece starts
+    # events: where a commanded piece starts (its index known) and where the factor changes
+    live = cmd._live
+    kt = np.concatenate([cmd.times[live] + c * T for c in range(cycles + 1)]) - t_start
+    kk = np.tile(live, cycles + 1)
+    lk = np.repeat(np.arange(cycles + 1), live.size)
+    inside = (kt > 0) & (kt < tau[-1])
+    kt, kk, lk = kt[inside], kk[inside], lk[inside]
+    ct = t_start + tau
+    lap_f = np.floor(ct / T)
+    kf = cmd._piece_of_time(ct - lap_f * T)
+    events = np.concatenate([tau, kt])
+    piece = np.concatenate([kf, kk])
+    lap = np.concatenate([lap_f, lk.astype(float)])
+    order = np.argsort(events, kind="stable")
+    events, piece, lap = events[order], piece[order], lap[order]
+    keep = np.ones(events.size, dtype=bool)
+    keep[:-1] = np.diff(events) > 0  # of two events at one instant keep the later (a commanded knot's)
+    events, piece, lap = events[keep], piece[keep], lap[keep]
     per = np.clip(np.searchsorted(tau, events, side="right") - 1, 0, f.size - 1)  # the factor after each
-    # the commanded state at each event (its piece: the one it starts)
-    ct = t_start + events
-    lap = np.floor(ct / T)
-    local = ct - lap * T
-    k = cmd._piece_of_time(local)
-    s = local - cmd._t[k]
+    k = piece
+    s = np.clip(t_start + events - lap * T - cmd._t[k], 0.0, cmd._t[k + 1] - cmd._t[k])
     x = cmd.theta[k] + s * (cmd.v[k] + s * (0.5 * cmd.acc[k] + s * cmd.jerk[k] / 6.0)) + lap * L
     v = cmd.v[k] + s * (cmd.acc[k] + 0.5 * s * cmd.jerk[k])
     acc = cmd.acc[k] + s * cmd.jerk[k]

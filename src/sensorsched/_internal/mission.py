@@ -108,8 +108,14 @@ def as_trajectory(motion: Motion) -> Trajectory:
 def _stretches(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """Breaks b (m, 0 .. L) between stretches of constant acceleration with a continuous speed, and each
     stretch's acceleration (m/s^2): a new stretch starts wherever the speed jumps or the acceleration
-    changes."""
+    changes. An S-curve (:class:`~sensorsched.scurve.SCurve`) breaks at every knot, each piece with the
+    larger of its end accelerations (its acceleration is linear in time between them)."""
     th, v = traj.theta, traj.v
+    if traj.law == "jerk":
+        acc_k = np.asarray(traj.acc, dtype=float)  # type: ignore[attr-defined]
+        live = np.flatnonzero(np.diff(th) > 0)
+        top = np.maximum(np.abs(acc_k[live]), np.abs(acc_k[live + 1]))
+        return np.append(th[live], traj.length), top
     acc = traj.accelerations()
     live = np.flatnonzero(np.diff(th) > 0)
     breaks, accs = [0.0], [float(acc[live[0]])]

@@ -208,7 +208,12 @@ def verify_directory(directory: str | Path, *,
         names = sorted({r["objective"] for _, r in items})
         objectives = [reg.get("objective", o)() for o in names]
         problem = rec.problem()
-        case = Case(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]), rec.P0)
+        try:
+            case = Case(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]), rec.P0)
+        except ValueError:  # a trajectory the record cannot hold (reported by _check_flown)
+            bad += [Mismatch(n, (sw, tr, label, po, r["objective"], r["initial_position"]), r["value"], None)
+                    for n, r in items]
+            continue
         ev = _evaluator(method, rec).evaluate(case, objectives)
         found = {(names[v.objective], v.initial_position): v.value for v in ev.values}
         for n, r in items:
@@ -290,8 +295,11 @@ def _check_bounds(rows: list[dict[str, Any]], by_trial: dict[tuple, TrialRecord]
                 objective = reg.get("objective", obj)()
             except PluginError:
                 continue
-            broken = bound_broken(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]),
-                                  objective, bound, rec.P0, [float(r["value"]) for _, r in items])
+            try:
+                flown = sched.schedule(problem.length, [v.length for v in problem.vehicles])
+            except ValueError:  # a trajectory the record cannot hold (reported by _check_flown)
+                continue
+            broken = bound_broken(problem, flown, objective, bound, rec.P0, [float(r["value"]) for _, r in items])
         n0, r0 = items[0]
         if broken is not None and len(flagged) < len(items):
             n1 = next(n for n, r in items if n not in flagged)
@@ -371,7 +379,11 @@ def _verify_runs(runs: dict[tuple, list[tuple[int, dict[str, Any]]]], by_trial: 
             bad += [Mismatch(n, k, r["value"], None) for (n, r), k in zip(items, keys, strict=True)]
             continue
         problem = rec.problem()
-        schedule = sched.schedule(problem.length, [v.length for v in problem.vehicles])
+        try:
+            schedule = sched.schedule(problem.length, [v.length for v in problem.vehicles])
+        except ValueError:  # a trajectory the record cannot hold (reported by _check_flown)
+            bad += [Mismatch(n, k, r["value"], None) for (n, r), k in zip(items, keys, strict=True)]
+            continue
         times = sample_instants(rec.duration, problem.rate)
         try:
             run = run_rec.run(problem.team_size, times.size)
