@@ -112,7 +112,7 @@ def _stretches(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     larger of its end accelerations (its acceleration is linear in time between them)."""
     th, v = traj.theta, traj.v
     if traj.law == "jerk":
-        acc_k = np.asarray(traj.acc, dtype=float)  # type: ignore[attr-defined]
+        acc_k = np.asarray(traj.acc, dtype=float)  # type: ignore[attr-defined,type-var]
         live = np.flatnonzero(np.diff(th) > 0)
         top = np.maximum(np.abs(acc_k[live]), np.abs(acc_k[live + 1]))
         return np.append(th[live], traj.length), top
