@@ -32,9 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ACCEL = ROOT / "specs/examples/acceleration.yaml"
 GEO = ROOT / "specs/examples/geo-route.yaml"
 #: where the framework calls the trajectory functions (module: names it imported)
-CALLERS = {"sensorsched._internal.trial": ["limit"], "sensorsched_knockdown.scheduler": ["limit", "slow_to"],
-           "sensorsched_coordinated.scheduler": ["limit", "slow_to"], "sensorsched_periodic.search": ["limit"],
-           "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
+CALLERS = {"sensorsched.flying": ["limit"], "sensorsched_knockdown.scheduler": ["slow_to"],
+           "sensorsched_coordinated.scheduler": ["slow_to"], "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
 TIGHT = 1e-12
 
 

@@ -1,8 +1,9 @@
 """Run every spec in specs/ and compare the outputs with a reference set of run directories.
 
-usage: python docs/scripts/compare_runs.py OUT [--reference DIR] [--only NAME ...] [--no-run] [--no-verify]
+usage: python docs/scripts/compare_runs.py OUT [--reference DIR] [--only NAME ...] [--trials N] [--no-run]
+                                          [--no-verify]
 
-Each spec ``specs/<group>/<name>.yaml`` runs (full trials, the spec's own executor) into
+Each spec ``specs/<group>/<name>.yaml`` runs (full trials, or ``--trials N``; the spec's own executor) into
 ``OUT/<group>_<name>`` (``paper/published`` specs as ``paper_published_<name>``). With ``--reference``, the
 run directories of the same names there are the "before" side:
 
@@ -28,10 +29,10 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 #: record keys a later schema adds (top level, per point, per schedule): allowed to appear
 ADDED = {
-    "record": {"schema", "a_max", "a_lat", "j_max", "A", "path_lengths", "runs", "failures"},
-    "limits": {"a_lat", "j_max"},
+    "record": {"schema", "a_max", "a_lat", "j_max", "speed_caps", "A", "path_lengths", "runs", "failures"},
+    "limits": {"a_lat", "j_max", "speed_caps"},
     "point": {"intervals_by_vehicle"},
-    "schedule": {"bounds", "trajectory", "vehicles", "bound_planned"},
+    "schedule": {"bounds", "trajectory", "scurve", "vehicles", "bound_planned"},
 }
 RTOL = 1e-12
 
@@ -95,6 +96,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("--reference", type=Path)
     ap.add_argument("--only", nargs="*")
+    ap.add_argument("--trials", type=int, help="run this many trials of each spec (a quick comparison)")
     ap.add_argument("--no-run", action="store_true", help="compare existing directories only")
     ap.add_argument("--no-verify", action="store_true")
     a = ap.parse_args(argv)
@@ -105,8 +107,9 @@ def main(argv: list[str]) -> int:
             continue
         d = a.out / name
         if not a.no_run:
+            more = [] if a.trials is None else ["--trials", str(a.trials)]
             r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(spec), "--out", str(d),
-                                "--no-progress"],
+                                "--no-progress", *more],
                                capture_output=True, text=True)
             if r.returncode != 0:
                 print(f"{name}: run failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}")

@@ -262,8 +262,13 @@ class Trajectory:
                 return f"knots {j[0]} and {j[0] + 1} jump from {self.v[j[0]]!r} to {self.v[j[0] + 1]!r} m/s"
         if a_max is not None:
             acc = np.abs(self.accelerations())
-            if acc.size and acc.max() > a_max * (1 + rtol):
-                k = int(np.argmax(acc))
+            # a change of v^2 within rtol of the speeds is no change (knots a rounding apart, e.g. at a pad's end)
+            dv2 = np.abs(np.diff(self.v ** 2))
+            top2 = np.maximum(self.v[1:], self.v[:-1]) ** 2
+            allowed = 2.0 * a_max * np.diff(self.theta) * (1 + rtol) + 2.0 * rtol * top2
+            over = (acc > a_max * (1 + rtol)) & (dv2 > allowed)
+            if over.any():
+                k = int(np.argmax(np.where(over, acc, -1.0)))
                 return f"knots {k} and {k + 1} need {acc[k]:.9g} m/s^2, above a_max = {a_max} m/s^2"
         if j_max is not None:
             acc = self.accelerations()[self._live]
