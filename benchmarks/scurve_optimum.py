@@ -13,12 +13,15 @@ three lap times:
   the convex 1 / v_i lies below it, so every iterate is feasible) with a trust region;
 - ``s-curve``: :func:`sensorsched.scurve.jerk_limit`.
 
-``python benchmarks/scurve_optimum.py`` prints one row per case and the largest gaps; docs/turns.md quotes
-the figures of its last run (see the bottom of this docstring).
+``python benchmarks/scurve_optimum.py`` prints one row per case and the largest gap.
 
-Measured (this machine, h = 0.5 m): the S-curve lap is within 0.3 % of the numerical optimum on the
-single-speed-change cases and within 2.6 % on plans with many short segments; the numerical optimum itself
-is at most 1.1 % below the S-curve where the S-curve lowers a used-up staircase step (a = 0 at its end).
+Measured at the commit that added it (h = 0.5 m; the optimum changes by less than 1e-4 relative from
+h = 1 m to 0.25 m): lap times (s) a_max / optimum / S-curve, gap of the S-curve over the optimum --
+one speed change (20 to 5 m/s, a plateau used up) 78.730 / 79.269 / 80.262, 1.25 %; two corners at 0.5 m/s
+68.033 / 69.442 / 69.967, 0.76 %; random plans of 40 segments 1.59 % to 4.81 % (median 3.2 %). The gap is
+the zero acceleration the S-curve keeps at every plateau's end: the optimum leaves a slower cap already
+accelerating (it dips just below the cap before it, to have the acceleration built up at its end), and
+passes a used-up staircase step without levelling off.
 """
 
 from __future__ import annotations

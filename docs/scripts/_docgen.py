@@ -206,6 +206,10 @@ def _vehicle_cycle(v: Any, length: float) -> float:
     from sensorsched.profile import VelocityProfile
     from sensorsched.trajectory import Trajectory
 
+    if getattr(v, "scurve", None) is not None:
+        from sensorsched.scurve import SCurve
+
+        return float(SCurve.from_record(v.scurve.model_dump(), length).cycle_time)
     if v.trajectory:
         return float(Trajectory.from_knots(v.trajectory, length).cycle_time)
     return float(VelocityProfile(np.asarray(v.alpha, dtype=float), length).cycle_time)
@@ -386,9 +390,11 @@ Figure = Callable[[Path], None]
 
 def main(doc_string: str, page: str, sources: Sequence[Source],
          render: Callable[[dict[str, Run], dict[str, Any]], tuple[str, dict[str, Figure]]],
-         argv: Sequence[str]) -> int:
+         argv: Sequence[str], extra: Callable[[str, Path], Any] | None = None) -> int:
     """The whole command line of a page script: ``render(runs, meta)`` gives the page's text and its
-    figures (file name -> drawing function)."""
+    figures (file name -> drawing function). ``extra(source name, run directory)``, when given, adds to the
+    digest what a page needs beyond the entries (e.g. flown speeds from the trial records), as
+    ``meta["extra"][source name]``."""
     a = parser(doc_string, page).parse_args(argv)
     doc = Path(a.doc) if a.doc else ROOT / "docs" / f"{page}.md"
     data_file = Path(a.data) if a.data else DATA / f"{page}.json"
@@ -406,8 +412,11 @@ def main(doc_string: str, page: str, sources: Sequence[Source],
         runs_d = {src.name: run_spec(src, Path(a.out) / src.name, trials=a.trials, executor=a.executor,
                                      workers=a.workers) for src in sources}
         data = {"page": page, "command": command, "trials": a.trials, "runs": runs_d}
+        if extra is not None:
+            data["extra"] = {src.name: _round(extra(src.name, Path(a.out) / src.name)) for src in sources}
     runs = {k: Run.from_digest(k, v) for k, v in data["runs"].items()}
-    text, figs = render(runs, {"trials": data.get("trials"), "command": command, "page": page})
+    text, figs = render(runs, {"trials": data.get("trials"), "command": command, "page": page,
+                               "extra": data.get("extra", {})})
     text = reflow(text)
     rc = 0
     data_text = dump(data) + "\n"

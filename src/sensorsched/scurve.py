@@ -36,11 +36,13 @@ the S-curve stays at or below the a_max envelope everywhere: it never exceeds a 
 sensing region) is crossed faster than by the a_max trajectory, whose own crossing is never faster than
 the plan. The tests check all of this on random caps.
 
-How near time-optimal. For a single transfer between plateaus long enough for it, the S-curve (bang-bang
-jerk: the Pontryagin structure of the time-optimal jerk-limited change) is the fastest. Where plateaus are
-used up it is not exact: a staircase step is lowered with a = 0 at its end, where the optimum would pass
-it still accelerating. ``benchmarks/scurve_optimum.py`` measures the gap against a fine numerical optimum
-(an NLP on a grid) and against the a_max lower bound: see its docstring for the figures.
+How near time-optimal. Not exactly: every transfer starts and ends at zero acceleration on its plateaus
+(bang-bang jerk in between), where the time-optimal motion leaves a slower cap already accelerating (it
+dips just below the cap before the cap ends, to have its acceleration built up there) and passes a
+used-up staircase step without levelling off. ``benchmarks/scurve_optimum.py`` measures the gap against a
+fine numerical optimum of the discretised problem (sequential LP on a 0.5 m grid) and the a_max lap (a
+lower bound): 1.25 % on one speed change, 0.76 % between two corners, 1.6 % to 4.8 % on random plans of 40
+segments (measured when it was added; the benchmark's docstring has the table).
 """
 
 from __future__ import annotations

@@ -34,8 +34,19 @@ def circle_case():
     return sc, problem, schedule
 
 
-def test_the_reference_is_the_planned_motion_and_its_derivatives(circle_case):
-    sc, _, schedule = circle_case
+@pytest.fixture(scope="module")
+def circle_case_jerk(circle_case):
+    """The same scenario flown within a jerk limit too: an S-curve."""
+    sc, problem, _ = circle_case
+    problem = problem.replace(vehicles=(Vehicle(length=300.0, v_min=0.5, v_max=8.0, a_max=2.0, j_max=1.0),))
+    schedule = get_registry().get("scheduler", "knockdown")(segments=60).plan(problem, objective("spectral-radius"))
+    assert schedule.trajectory is not None and schedule.trajectory.law == "jerk"
+    return sc, problem, schedule
+
+
+@pytest.mark.parametrize("case", ["circle_case", "circle_case_jerk"])
+def test_the_reference_is_the_planned_motion_and_its_derivatives(request, case):
+    sc, _, schedule = request.getfixturevalue(case)
     traj = schedule.trajectory
     ref = Reference(sc.path, traj, 37.0, 15.0)
     t = np.linspace(0.5, 60.0, 2000)
