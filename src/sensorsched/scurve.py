@@ -215,8 +215,8 @@ class SCurve(Trajectory):
             hi = np.where(f > 0, tau, hi)
             d = v0 + tau * (a0 + 0.5 * tau * j0)
             step = tau - f / np.where(d > 0, d, 1.0)
-            bad = ~((step > lo) & (step < hi)) | (d <= 0)
-            new = np.where(bad, 0.5 * (lo + hi), step)
+            bad = ~((step >= lo) & (step <= hi)) | (d <= 0)
+            new = np.where(f == 0, tau, np.where(bad, 0.5 * (lo + hi), step))
             if np.all(np.abs(new - tau) <= 4e-16 * np.maximum(dur, 1e-300)):
                 tau = new
                 break

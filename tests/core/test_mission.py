@@ -245,13 +245,17 @@ def _distance_to_polyline(p, xy):
 
 
 @pytest.mark.parametrize("tolerance", [0.1, 0.5, 2.0])
-@pytest.mark.parametrize("flown", ["profile", "trajectory"])
+@pytest.mark.parametrize("flown", ["profile", "trajectory", "s-curve"])
 @pytest.mark.parametrize("name", ["circle", "spline", "polygon"])
 def test_legs_stay_within_tolerance_of_the_path_and_of_the_schedule(registry, name, flown, tolerance):
+    from sensorsched.scurve import jerk_limit
+    from sensorsched.trajectory import plan_caps
+
     path = _paths(registry)[name]
     rng = np.random.default_rng(3)
     profile = VelocityProfile(1.0 / rng.choice([2.0, 5.0, 12.0, 25.0], 40), path.length)
-    motion = profile if flown == "profile" else limit(profile, 2.0)
+    motion = {"profile": profile, "trajectory": limit(profile, 2.0),
+              "s-curve": jerk_limit(*plan_caps(profile), 2.0, 1.0, path.length)}[flown]
     legs = mission_legs(path, motion, tolerance=tolerance)
     T = motion.cycle_time
     assert legs.theta[0] == 0 and legs.theta[-1] == path.length and np.all(np.diff(legs.theta) > 0)

@@ -108,14 +108,22 @@ def as_trajectory(motion: Motion) -> Trajectory:
 def _stretches(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
     """Breaks b (m, 0 .. L) between stretches of constant acceleration with a continuous speed, and each
     stretch's acceleration (m/s^2): a new stretch starts wherever the speed jumps or the acceleration
-    changes. An S-curve (:class:`~sensorsched.scurve.SCurve`) breaks at every knot, each piece with the
-    larger of its end accelerations (its acceleration is linear in time between them)."""
+    changes. An S-curve (:class:`~sensorsched.scurve.SCurve`) is cut into its cruises (no acceleration, no
+    jerk: a = 0) and the runs of speed changes between them, each with the largest |a| of its knots (the
+    acceleration is linear in time between knots); a cruise shorter than a millionth of the path is part of
+    the change around it."""
     th, v = traj.theta, traj.v
     if traj.law == "jerk":
         acc_k = np.asarray(traj.acc, dtype=float)  # type: ignore[attr-defined,type-var]
+        jerk_k = np.asarray(traj.jerk, dtype=float)  # type: ignore[attr-defined,type-var]
         live = np.flatnonzero(np.diff(th) > 0)
+        cruise = (acc_k[live] == 0) & (jerk_k[live] == 0) & (np.diff(th)[live] > 1e-6 * traj.length)
         top = np.maximum(np.abs(acc_k[live]), np.abs(acc_k[live + 1]))
-        return np.append(th[live], traj.length), top
+        first = np.concatenate([[True], cruise[1:] != cruise[:-1]])  # where a run of one kind starts
+        starts = np.flatnonzero(first)
+        accs = np.array([0.0 if cruise[i] else float(np.max(top[i:j])) for i, j in
+                         zip(starts, np.append(starts[1:], live.size), strict=True)])
+        return np.append(th[live][starts], traj.length), accs
     acc = traj.accelerations()
     live = np.flatnonzero(np.diff(th) > 0)
     breaks, accs = [0.0], [float(acc[live[0]])]
