@@ -1,4 +1,5 @@
-"""The generated method pages (docs/acceleration.md, docs/teams.md, docs/process-models.md) are current.
+"""The generated method pages (docs/acceleration.md, docs/teams.md, docs/process-models.md, docs/turns.md) are
+current.
 
 Each page script renders its page from a committed digest of its runs (docs/scripts/data/PAGE.json), so
 the check is fast: the page must be exactly what the digest renders to, and trial 0 of a few sweep points,
@@ -18,7 +19,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "docs" / "scripts"
-PAGES = {"acceleration": "acceleration", "teams": "teams", "process_models": "process-models"}
+PAGES = {"acceleration": "acceleration", "teams": "teams", "process_models": "process-models", "turns": "turns"}
 
 
 @pytest.mark.parametrize("script", sorted(PAGES))

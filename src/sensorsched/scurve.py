@@ -423,6 +423,44 @@ class SCurve(Trajectory):
             lo, hi = (mid, hi) if total(mid) >= need else (lo, mid)
         return self._dipped(p, q, k, u, np.minimum(np.maximum(lo, floor), u), a_s, j_s)
 
+    def _capped_to(self, target: float, free: Sequence[tuple[float, float]], v_min: float,
+                   hi: float) -> tuple[SCurve | None, SCurve | None]:
+        """Bisection on a cap c in [v_min, hi] on ``free`` for T(c) = ``target``: (an S-curve within 1e-12 of
+        the target or None, the fastest candidate found below the target or None)."""
+        lo = v_min
+        if self.capped(free, lo).cycle_time < target * (1 - 1e-12):
+            return None, None
+        below = None
+        for _ in range(100):
+            mid = 0.5 * (lo + hi)
+            if mid in (lo, hi) or hi - lo <= 1e-13 * hi:
+                break
+            cand = self.capped(free, mid)
+            if abs(cand.cycle_time - target) <= 1e-12 * target:
+                return cand, cand
+            if cand.cycle_time > target:
+                lo = mid
+            else:
+                hi, below = mid, cand
+        return None, below
+
+    def _relimited_to(self, target: float, free: Sequence[tuple[float, float]], v_min: float) -> SCurve | None:
+        """The limiter re-run below the S-curve's caps and a cap c on ``free`` with T(c) = ``target``
+        (:meth:`slowed_to`); where T(c) jumps over the target (the limiter's choices change at some c), the
+        fastest S-curve below it is slowed further on one free stretch at a time by a cap of its own, and
+        else its cruises dipped."""
+        top = float(np.max(self.v))
+        found, below = self._capped_to(target, free, v_min, top)
+        if found is not None or below is None:
+            return found
+        stretches = sorted((tuple(f) for f in np.asarray(free, dtype=float).reshape(-1, 2) if f[1] > f[0]),
+                           key=lambda f: f[0] - f[1])  # the longest first
+        for f in stretches:
+            found, _ = below._capped_to(target, [f], v_min, float(np.max(below.v)))
+            if found is not None:
+                return found
+        return below._dip_to(target - below.cycle_time, free, v_min)
+
     def slowed_to(self, target: float, free: Sequence[tuple[float, float]], v_min: float,
                   rate: float | None = None) -> SCurve:
         """Slowed to the cycle time ``target`` (s) on the stretches ``free`` only (outside every region).
@@ -433,9 +471,9 @@ class SCurve(Trajectory):
         total extra time, which falls continuously as w rises. Nothing else changes, so no stretch is crossed
         faster than before, and it depends on the knots alone. When the cruises cannot hold the time (or there
         are none), the limiter is re-run below the S-curve's own caps and a cap c on ``free``
-        (:meth:`capped`, which makes cruises at c there), c found by bisection as the largest with T(c) below
-        the target, and the rest dipped; the re-run is below the a_max trajectory of caps at or below the
-        old ones, so it is never faster than the plan. With ``rate``, T rate is whole to
+        (:meth:`capped`), c found by bisection (and where T(c) jumps over the target, the fastest S-curve
+        below it capped on one free stretch at a time, then dipped: :meth:`_relimited_to`); a re-run is below
+        the a_max trajectory of caps at or below the old ones, so it is never faster than the plan. With ``rate``, T rate is whole to
         :func:`sensorsched.ceil_samples`' tolerance (checked).
 
         Raises
@@ -450,25 +488,7 @@ class SCurve(Trajectory):
             return self
         out = self._dip_to(target - T, free, v_min)
         if out is None and self.source is not None:
-            slowest = self.capped(free, v_min)
-            if slowest.cycle_time >= target * (1 - 1e-12):
-                lo, hi = v_min, float(np.max(self.v))  # T(lo) >= target > T(hi)
-                best = self
-                for _ in range(100):
-                    mid = 0.5 * (lo + hi)
-                    if mid in (lo, hi) or hi - lo <= 1e-13 * hi:
-                        break
-                    cand = self.capped(free, mid)
-                    if cand.cycle_time >= target:
-                        lo = mid
-                    else:
-                        hi, best = mid, cand
-                    if best is not self and target - best.cycle_time <= 1e-13 * target:
-                        break
-                out = best if best.cycle_time >= target * (1 - 1e-15) else best._dip_to(
-                    target - best.cycle_time, free, v_min)
-                if out is None and slowest.cycle_time <= target * (1 + 1e-12):
-                    out = slowest
+            out = self._relimited_to(target, free, v_min)
         if out is None:
             raise ValueError(f"cannot pad the cycle of {T:.9g} s to {target:.9g} s: the stretches outside every "
                              "region do not hold the extra time within the S-curve's limits")
