@@ -18,6 +18,7 @@ nav:
       - Baselines: baselines.md
       - Paper reproduction: paper-reproduction.md
       - Acceleration limits: acceleration.md
+      - Turns and jerk: turns.md
       - Teams: teams.md
       - Process models: process-models.md
       - Faults and feedback: faults.md

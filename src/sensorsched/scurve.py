@@ -473,8 +473,8 @@ class SCurve(Trajectory):
         are none), the limiter is re-run below the S-curve's own caps and a cap c on ``free``
         (:meth:`capped`), c found by bisection (and where T(c) jumps over the target, the fastest S-curve
         below it capped on one free stretch at a time, then dipped: :meth:`_relimited_to`); a re-run is below
-        the a_max trajectory of caps at or below the old ones, so it is never faster than the plan. With ``rate``, T rate is whole to
-        :func:`sensorsched.ceil_samples`' tolerance (checked).
+        the a_max trajectory of caps at or below the old ones, so it is never faster than the plan. With
+        ``rate``, T rate is whole to :func:`sensorsched.ceil_samples`' tolerance (checked).
 
         Raises
         ------

@@ -121,9 +121,9 @@ def _stretches(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
         top = np.maximum(np.abs(acc_k[live]), np.abs(acc_k[live + 1]))
         first = np.concatenate([[True], cruise[1:] != cruise[:-1]])  # where a run of one kind starts
         starts = np.flatnonzero(first)
-        accs = np.array([0.0 if cruise[i] else float(np.max(top[i:j])) for i, j in
-                         zip(starts, np.append(starts[1:], live.size), strict=True)])
-        return np.append(th[live][starts], traj.length), accs
+        ends = np.append(starts[1:], live.size)
+        run_acc = np.array([0.0 if cruise[i] else float(np.max(top[i:j])) for i, j in zip(starts, ends, strict=True)])
+        return np.append(th[live][starts], traj.length), run_acc
     acc = traj.accelerations()
     live = np.flatnonzero(np.diff(th) > 0)
     breaks, accs = [0.0], [float(acc[live[0]])]
