@@ -190,3 +190,33 @@ def test_a_run_under_turn_caps_records_them_and_verifies(tmp_path):
         (out / "trials.jsonl").read_text().splitlines()[1:]))
     _, bad = verify_directory(out)
     assert any("above its cap 0.1 m/s" in str(i) for i in bad), bad
+
+
+def test_a_team_flies_each_vehicle_below_its_own_turn_caps(tmp_path):
+    """Two vehicles on the same circle, the second with a_lat: the record keeps its caps in vehicle_limits,
+    its trajectory keeps them, and verify fails a hand-edit of it."""
+    import sensorsched
+    from sensorsched._internal.verify import verify_directory
+
+    raw = _spec(a_max=1.0)
+    raw["scenario"]["vehicles"] = [{}, {"a_lat": 2.0}]
+    raw["scenario"]["overlap"] = "allow"
+    raw["schedulers"] = [{"type": "knockdown", "segments": 50}]
+    raw["evaluation"] = {"method": ["simulate"], "duration": 600.0, "window": 200.0, "initial_positions": [0.0]}
+    out = tmp_path / "team"
+    sensorsched.run(parse_spec(raw), out=out, executor="serial", progress=False)
+    data = json.loads((out / "trials.jsonl").read_text().splitlines()[0])
+    limits = data["vehicle_limits"]
+    cap = float(np.sqrt(2 * 500 / 2 / np.pi))
+    assert "speed_caps" not in limits[0] and limits[1]["speed_caps"] == [[0.0, 500.0, pytest.approx(cap)]]
+    rec = parse_record(encode(data))
+    problem = rec.problem()
+    plan = rec.schedules[0].vehicles[1].plan(problem.vehicles[1].length)
+    assert flown_limits_broken(plan.trajectory, problem.vehicles[1]) is None
+    assert np.max(plan.trajectory.v) <= cap * (1 + 1e-12)
+    checked, bad = verify_directory(out)
+    assert checked and not bad, bad
+    data["schedules"][0]["vehicles"][1]["trajectory"][1][1] = 20.0  # above the cap of 12.6 m/s
+    (out / "trials.jsonl").write_text(encode(data) + "\n")
+    _, bad = verify_directory(out)
+    assert any("vehicle 1: trajectory outside the vehicle's limits" in str(b) for b in bad), bad

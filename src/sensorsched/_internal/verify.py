@@ -90,6 +90,23 @@ def _check_flown(rec: TrialRecord, line: int) -> list[RecordIssue]:
         if not _same(traj.cycle_time, s.cycle_time, 1e-9):
             out.append(RecordIssue(line, f"{who}: trajectory takes {traj.cycle_time!r} s, recorded cycle_time "
                                          f"{s.cycle_time!r} s"))
+    team = [s for s in rec.schedules if s.vehicles is not None and len(s.vehicles) > 1]
+    vehicles = rec.problem().vehicles if team else ()
+    for s in team:  # every other vehicle of a team within its own limits
+        assert s.vehicles is not None
+        for v, (vr, limits) in enumerate(zip(s.vehicles, vehicles, strict=False)):
+            if v == 0 or (vr.trajectory is None and vr.scurve is None):
+                continue
+            where = f"{s.scheduler!r} (planned for {s.plan_objective}) vehicle {v}"
+            try:
+                plan = vr.plan(limits.length)
+            except ValueError as e:
+                out.append(RecordIssue(line, f"{where}: trajectory: {e}"))
+                continue
+            assert plan.trajectory is not None
+            why = flown_limits_broken(plan.trajectory, limits)
+            if why is not None:
+                out.append(RecordIssue(line, f"{where}: trajectory outside the vehicle's limits: {why}"))
     return out
 
 
