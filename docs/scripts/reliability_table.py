@@ -126,6 +126,10 @@ CASES = [
         method="exact", faults=[{"type": "dropout", "p": 0.1}])),
     ("repeats: true", lambda r: r["evaluation"].update(repeats=True, faults=[{"type": "dropout"}])),
     ("repeats: 0", lambda r: r["evaluation"].update(repeats=0, faults=[{"type": "dropout"}])),
+    # files a spec reads: regular files of bounded size only
+    ("a route file that is a FIFO nobody writes", at(["scenario", "path"], {"type": "geojson", "file": "route.fifo"})),
+    ("a route file that is a link to /dev/zero", at(["scenario", "path"], {"type": "geojson", "file": "zero.geojson"})),
+    ("a route file that is a folder", at(["scenario", "path"], {"type": "geojson", "file": "foreign"})),
 ]
 RAW_CASES = [
     ("YAML syntax error", "name: x\nscenario: [unclosed\n"),
@@ -187,6 +191,8 @@ ARG_CASES = [
     ("verify --rtol 1e300 (accepts anything)", ["verify", "out", "--rtol", "1e300"]),
     ("report of a truncated results.csv", ["report", "truncated"]),
     ("export with a spec.resolved.yaml that is not UTF-8", ["export", "latin1"]),
+    ("run again after the route file changed (--trials 2)", ["run", "geo.yaml", "--out", "geo-out", "--trials", "2"]),
+    ("export after the route file changed", ["export", "geo-out"]),
 ]
 
 
@@ -237,6 +243,18 @@ def _damaged_folders() -> None:
     Path("truncated/results.csv").write_text(Path("out/results.csv").read_text()[:300])
     shutil.copytree("out", "latin1")
     Path("latin1/spec.resolved.yaml").write_bytes(b"name: caf\xe9\n")
+    os.mkfifo("route.fifo")
+    os.symlink("/dev/zero", "zero.geojson")
+    # a run on a route read from a file, which then changes
+    shutil.copy(ROOT / "specs/examples/data/field.geojson", "field.geojson")
+    geo = yaml.safe_load((ROOT / "specs/examples/geo-route.yaml").read_text())
+    geo.update(trials=1, schedulers=[{"type": "constant", "segments": 272}])
+    geo["scenario"]["path"]["file"] = "field.geojson"
+    geo["evaluation"].update(duration=300.0, window=100.0, initial_positions=[0.0])
+    Path("geo.yaml").write_text(yaml.safe_dump(geo))
+    _cli(["run", "geo.yaml", "--out", "geo-out", "--executor", "serial", "--no-progress"])
+    text = Path("field.geojson").read_text()
+    Path("field.geojson").write_text(text.replace("5.5317739", "5.5337739", 1))
 
 
 def collect() -> list[tuple[str, int, str]]:
@@ -270,7 +288,16 @@ def collect() -> list[tuple[str, int, str]]:
                 out.append((name, *_cli(args + extra)))
         finally:
             os.chdir(cwd)
+        # messages that name a file of the temporary folder name it relative to the folder the case ran in
+        here = {os.path.realpath(tmp) + os.sep, tmp + os.sep}
+        out = [(name, code, _relative(msg, here)) for name, code, msg in out]
     return out
+
+
+def _relative(msg: str, prefixes: set[str]) -> str:
+    for p in sorted(prefixes, key=len, reverse=True):
+        msg = msg.replace(p, "")
+    return msg
 
 
 def render(results: list[tuple[str, int, str]]) -> str:

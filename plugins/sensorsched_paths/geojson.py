@@ -25,6 +25,7 @@ import numpy as np
 
 from sensorsched import ParameterError, Path, PointOfInterest
 from sensorsched.geo import GeoOrigin
+from sensorsched.inputs import read_input
 
 from .polyline import ClosedPolyline, FilletedPolyline, TurnsOfPolyline, fillet
 
@@ -193,10 +194,11 @@ class GeoJsonRoute(TurnsOfPolyline, Path):
 
 # --- GeoJSON helpers ---------------------------------------------------------------------------------------
 def _read(path: FsPath) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise ParameterError("file", f"cannot read {str(path)!r}: {e.strerror or e}") from None
+    try:  # a regular file of bounded size only: a FIFO or /dev/zero is refused, not waited on or read forever
+        text = read_input(path).decode("utf-8")
+    except ValueError as e:  # UnicodeDecodeError is one
+        reason = f"{path.name} is not UTF-8 text ({e.reason})" if isinstance(e, UnicodeDecodeError) else str(e)
+        raise ParameterError("file", reason) from None
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as e:

@@ -4,7 +4,9 @@ nothing. Each case here also has a row in docs/reliability.md (tests/test_reliab
 from __future__ import annotations
 
 import io
+import re
 from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
 
 import pytest
 
@@ -166,3 +168,61 @@ def test_a_fault_panel_counts_the_runs_its_mean_leaves_out():
     many = unbounded_note([(f"s{k}", "outage\n400-600 s", row) for k in range(6)])
     assert many.count("\n") == 5 and "s0, outage 400-600 s: 2 of 4" in many and many.endswith("... and 2 more "
                                                                                                  "(faults.csv)")
+
+
+# --- files a spec reads ----------------------------------------------------------------------------------
+def test_only_regular_files_of_bounded_size_are_read(tmp_path):
+    import os
+
+    from sensorsched.inputs import read_input
+
+    good = tmp_path / "a.json"
+    good.write_bytes(b'{"type": "FeatureCollection"}')
+    assert read_input(good) == good.read_bytes()
+    os.mkfifo(tmp_path / "pipe")  # nobody writes it: opening it for reading would wait for ever
+    (tmp_path / "zero").symlink_to("/dev/zero")  # reading it would never end
+    (tmp_path / "folder").mkdir()
+    for name, what in (("pipe", "a FIFO (named pipe)"), ("zero", "a character device"), ("folder", "a folder")):
+        with pytest.raises(ValueError, match=rf"'{tmp_path / name}' is {re.escape(what)}, not a regular file"):
+            read_input(tmp_path / name)
+    with pytest.raises(ValueError, match=r"is 29 bytes, above the limit of 10 for a file a spec reads"):
+        read_input(good, limit=10)
+    with pytest.raises(ValueError, match=r"cannot read '.*nothere': No such file"):
+        read_input(tmp_path / "nothere")
+
+
+def test_a_resumed_run_refuses_a_route_file_that_changed_by_name(tmp_path):
+    import shutil
+
+    import yaml
+
+    from sensorsched._internal.experiment import run
+    from sensorsched._internal.spec import load_spec
+    from sensorsched.errors import ResultsError
+
+    root = Path(__file__).resolve().parents[2]
+    shutil.copy(root / "specs/examples/data/field.geojson", tmp_path / "field.geojson")
+    geo = yaml.safe_load((root / "specs/examples/geo-route.yaml").read_text())
+    geo.update(trials=1, executor="serial", schedulers=[{"type": "constant", "segments": 272}])
+    geo["scenario"]["path"]["file"] = "field.geojson"
+    geo["evaluation"].update(duration=300.0, window=100.0, initial_positions=[0.0])
+    spec_file = tmp_path / "geo.yaml"
+    spec_file.write_text(yaml.safe_dump(geo))
+    run(load_spec(spec_file), out=tmp_path / "o", progress=False)
+    recorded = yaml.safe_load((tmp_path / "o" / "spec.resolved.yaml").read_text())["inputs"]
+    assert list(recorded) == [str(tmp_path / "field.geojson")] and len(recorded[str(tmp_path / "field.geojson")]) == 64
+    run(load_spec(spec_file, trials=2), out=tmp_path / "o", progress=False)  # unchanged: it resumes
+    route = tmp_path / "field.geojson"
+    route.write_text(route.read_text().replace("5.5317739", "5.5337739", 1))
+    with pytest.raises(ResultsError, match=r"holds results of a different spec \('.*field.geojson' has changed since "
+                                           r"these results were computed\)"):
+        run(load_spec(spec_file, trials=4), out=tmp_path / "o", progress=False)
+    assert _cli_export(tmp_path / "o")[0] == 2
+
+
+def _cli_export(d: Path) -> tuple[int, str]:
+    err = io.StringIO()
+    with redirect_stderr(err), redirect_stdout(io.StringIO()):
+        code = main(["export", str(d)])
+    assert "has changed since the run read it" in err.getvalue(), err.getvalue()
+    return code, err.getvalue()

@@ -228,10 +228,10 @@ def _cmd_report(a: argparse.Namespace) -> int:
     return 0
 
 
-def _check_quantity(flag: str, value: float | None, unit: str, low: float, high: float) -> None:
-    """Refuse a command-line number outside (low, high] (NaN and infinities included) in one line."""
-    if value is not None and not (math.isfinite(value) and low < value <= high):
-        raise SensorschedError(f"{flag}: must be a number in ({low:g}, {high:g}]{unit}, got {value!r}")
+def _check_length(flag: str, value: float | None, unit: str, high: float) -> None:
+    """Refuse a command-line length outside (0, high] (NaN and infinities included) in one line."""
+    if value is not None and not (math.isfinite(value) and 0 < value <= high):
+        raise SensorschedError(f"{flag}: must be a positive length of at most {high:g} m{unit}, got {value!r}")
 
 
 def _cmd_verify(a: argparse.Namespace) -> int:
@@ -255,9 +255,9 @@ def _cmd_export(a: argparse.Namespace) -> int:
     from .export import export_results
 
     # a multirotor's mission stays below 10 km; a tolerance beyond that would let the mission leave the path
-    _check_quantity("--altitude", a.altitude, " m above home", 0.0, 1e4)
-    _check_quantity("--tolerance", a.tolerance, " m", 0.0, 1e4)
-    _check_quantity("--spacing", a.spacing, " m", 0.0, 1e100)  # numbers.MAX_MAGNITUDE, not imported at start-up
+    _check_length("--altitude", a.altitude, " above home", 1e4)
+    _check_length("--tolerance", a.tolerance, "", 1e4)
+    _check_length("--spacing", a.spacing, "", 1e100)  # numbers.MAX_MAGNITUDE, not imported at start-up
     start = None
     if a.start_time is not None:
         try:

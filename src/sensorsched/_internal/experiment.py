@@ -413,14 +413,15 @@ def _run(spec: Spec | Experiment, *, out: str | os.PathLike[str] | None, executo
     source = experiment.source
     spec_json = spec.model_dump(mode="json")
     digest = spec.store_digest()
+    inputs = spec.input_digests()
     n_workers = workers or spec.workers or os.cpu_count() or 1
     check_workers(n_workers, "workers")  # before anything is written
     out = Path(out) if out is not None else default_out(spec.name)
-    store = ResultStore(out, digest, spec.name)
+    store = ResultStore(out, digest, spec.name, inputs=inputs)
     try:
         from .provenance import write_resolved_spec
 
-        write_resolved_spec(Path(out), spec_json, digest)
+        write_resolved_spec(Path(out), spec_json, digest, inputs)
         return _execute(experiment, store, Path(out), executor=executor, workers=workers, progress=progress,
                         source=source, on_trial=on_trial, dask_address=dask_address, records=records,
                         parquet=parquet, lazy=lazy, registry=registry)

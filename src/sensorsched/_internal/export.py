@@ -69,7 +69,7 @@ from ..record import ScheduleRecord, TrialRecord, read_records
 from ..trajectory import Motion, Trajectory
 from .limits import MAX_EXPORT_ROWS
 from .mission import DEFAULT_ALTITUDE, DEFAULT_TOLERANCE, mission_legs, qgc_plan, route_geojson
-from .results import clean_temporaries, format_cell, read_resolved, write_atomic
+from .results import changed_inputs, clean_temporaries, format_cell, read_resolved, write_atomic
 
 if TYPE_CHECKING:
     from .resolve import SweepPoint
@@ -316,6 +316,10 @@ def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
     doc = read_resolved(results_dir)
     if not isinstance(doc.get("spec"), dict):
         raise ResultsError(f"{spec_file}: holds no resolved spec under 'spec'")
+    changed = changed_inputs(doc)
+    if changed:  # the route would be rebuilt from another file than the one flown
+        raise ResultsError(f"{results_dir}: {changed[0]}; the export rebuilds the path from it, so restore the file "
+                           "or run again")
     return doc["spec"], list(read_records(results_dir))
 
 

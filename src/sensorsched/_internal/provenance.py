@@ -117,8 +117,12 @@ def _lp_solvers() -> list[str]:
         return []
 
 
-def write_resolved_spec(directory: Path, spec_json: dict[str, Any], digest: str) -> None:
+def write_resolved_spec(directory: Path, spec_json: dict[str, Any], digest: str,
+                        inputs: dict[str, str] | None = None) -> None:
     """Write DIR/spec.resolved.yaml: the marker of a results folder (``kind``), the fully resolved spec, its
-    digest and the provenance."""
-    doc = {"kind": MARKER, "digest": digest, "spec": spec_json, "provenance": provenance()}
+    digest, the SHA-256 of every file it reads (``inputs``, when it reads any) and the provenance."""
+    doc: dict[str, Any] = {"kind": MARKER, "digest": digest, "spec": spec_json}
+    if inputs:
+        doc["inputs"] = dict(inputs)
+    doc["provenance"] = provenance()
     write_atomic(directory / "spec.resolved.yaml", yaml.safe_dump(doc, sort_keys=False))

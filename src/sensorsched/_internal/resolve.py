@@ -35,7 +35,7 @@ from .limits import MAX_CYCLE_SAMPLES, MAX_SEGMENTS, MAX_SIMULATION_BYTES, human
 from .numbers import check_component_numbers
 from .points import draw_positions
 from .registry import Registry, get_registry
-from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides
+from .spec import INPUT_PARAMETERS, Spec, apply_override, first_error, parse_spec, sweep_overrides
 
 __all__ = ["Experiment", "SweepPoint", "PlannedScheduler", "resolve", "build_component", "trial_generators",
            "initial_covariance"]
@@ -259,7 +259,7 @@ def _not_yet_flown(sc: Any, entry: Any, where: str) -> None:
 
 
 #: component parameters that name a file; a relative name in a spec is taken from the spec file's directory
-FILE_PARAMETERS = ("file",)
+FILE_PARAMETERS = INPUT_PARAMETERS
 
 
 def _spec_directory(source: str) -> FsPath:

@@ -210,7 +210,42 @@ def _empty_store(db: Path) -> bool:
         return False
 
 
-def check_out_directory(directory: Path, digest: str) -> None:
+def changed_inputs(doc: dict[str, Any]) -> list[str]:
+    """The files a run read (``inputs`` of its ``spec.resolved.yaml`` document ``doc``) whose content is no
+    longer what the run read, or that cannot be read any more: one line each."""
+    from ..inputs import input_digest
+
+    recorded = doc.get("inputs")
+    out: list[str] = []
+    for name, digest in (recorded.items() if isinstance(recorded, dict) else ()):
+        try:
+            now = input_digest(str(name))
+        except ValueError as e:
+            out.append(f"{e} (the run read it)")
+            continue
+        if now != digest:
+            out.append(f"{str(name)!r} has changed since the run read it (SHA-256 {str(digest)[:12]}..., now "
+                       f"{now[:12]}...)")
+    return out
+
+
+def _changed_inputs(directory: Path, inputs: dict[str, str] | None) -> str:
+    """``'FILE' has changed since ...`` for the files the spec reads whose content differs from what
+    ``DIR/spec.resolved.yaml`` records, else ''."""
+    try:
+        recorded = read_resolved(directory).get("inputs")
+    except ResultsError:
+        return ""
+    if not isinstance(recorded, dict) or not inputs:
+        return ""
+    changed = [f for f, d in inputs.items() if f in recorded and recorded[f] != d]
+    if not changed:
+        return ""
+    return ", ".join(repr(f) for f in changed) + (" has" if len(changed) == 1 else " have") + \
+        " changed since these results were computed"
+
+
+def check_out_directory(directory: Path, digest: str, inputs: dict[str, str] | None = None) -> None:
     """Refuse a folder ``sensorsched run`` must not write into: a file; a folder that is not empty and holds
     no results of this package (nothing there is ever replaced); a results folder of another spec, by its
     store or, when the store was deleted, by its ``spec.resolved.yaml``. An empty or new folder is fine."""
@@ -237,8 +272,10 @@ def check_out_directory(directory: Path, digest: str) -> None:
         raise ResultsError(f"{d}: is not empty and is not a sensorsched results folder (it holds {what}{shown}); "
                            "choose an empty or new --out folder")
     if not db.exists() and spec_digest is not None and spec_digest != digest:
-        raise ResultsError(f"{d}: holds results of a different spec (spec.resolved.yaml records digest {spec_digest}, "
-                           f"this spec {digest}; its store.sqlite is gone); choose another --out directory or "
+        changed = _changed_inputs(d, inputs)
+        why = changed or f"spec.resolved.yaml records digest {spec_digest}, this spec {digest}"
+        raise ResultsError(f"{d}: holds results of a different spec ({why}; its store.sqlite is gone); choose "
+                           "another --out directory or "
                            "delete it")
     strangers = [e for e in entries if e not in _OWN]
     if strangers and not ours_db:
@@ -252,9 +289,10 @@ class ResultStore:
     Opening it checks the folder first (:func:`check_out_directory`) and removes the temporaries of
     interrupted exports; the store records :data:`MARKER` and the spec's digest in its ``meta`` table."""
 
-    def __init__(self, directory: str | os.PathLike[str], digest: str, spec_name: str = ""):
+    def __init__(self, directory: str | os.PathLike[str], digest: str, spec_name: str = "",
+                 inputs: dict[str, str] | None = None):
         self.dir = Path(directory)
-        check_out_directory(self.dir, digest)
+        check_out_directory(self.dir, digest, inputs)
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -282,9 +320,11 @@ class ResultStore:
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES ('name', ?)", (spec_name,))
                 self.db.execute("INSERT OR REPLACE INTO meta VALUES ('kind', ?)", (MARKER,))
         elif row[0] != digest:
+            changed = _changed_inputs(self.dir, inputs)
             raise ResultsError(
-                f"{self.dir}: holds results of a different spec (digest {row[0]}, this spec {digest}); "
-                "choose another --out directory or delete it"
+                f"{self.dir}: holds results of a different spec "
+                + (f"({changed})" if changed else f"(digest {row[0]}, this spec {digest})")
+                + "; choose another --out directory or delete it"
             )
         self.digest = digest
 

@@ -349,17 +349,52 @@ class Spec(_Model):
                     del entry[key]
         return doc
 
+    def input_files(self) -> list[tuple[str, str]]:
+        """(field, file name) of every file the spec's components read (their ``file`` parameters), in
+        spec order; the names as the spec holds them (absolute once resolved)."""
+        found: list[tuple[str, str]] = []
+        sc = self.scenario
+        entries: list[tuple[str, Any]] = [(f"scenario.{k}", getattr(sc, k)) for k in ("path", "footprint", "process")]
+        for i, v in enumerate(sc.vehicles or []):
+            entries += [(f"scenario.vehicles[{i}].{k}", getattr(v, k)) for k in ("path", "footprint")]
+        entries += [(f"schedulers[{i}]", e) for i, e in enumerate(self.schedulers)]
+        for where, e in entries:
+            if isinstance(e, Mapping):
+                found += [(f"{where}.{k}", e[k]) for k in INPUT_PARAMETERS if isinstance(e.get(k), str) and e[k]]
+        return found
+
+    def input_digests(self) -> dict[str, str]:
+        """File name -> SHA-256 of its content (:func:`sensorsched.inputs.input_digest`) for every file the
+        spec reads; a file that cannot be read (its component says why when it is built) gets the reason."""
+        from ..inputs import input_digest
+
+        out: dict[str, str] = {}
+        for _, name in self.input_files():
+            if name not in out:
+                try:
+                    out[name] = input_digest(name)
+                except ValueError as e:
+                    out[name] = f"unreadable: {e}"
+        return out
+
+    def _digest_document(self) -> dict[str, Any]:
+        doc = self._document()
+        inputs = self.input_digests()
+        if inputs:  # the content of the files read counts, not only their names (a spec without keeps its digest)
+            doc["inputs"] = inputs
+        return doc
+
     def digest(self) -> str:
-        """A hash of the resolved spec; equal specs give equal digests (keys added by later versions
-        count only when they differ from their defaults)."""
-        text = json.dumps(self._document(), sort_keys=True, separators=(",", ":"))
+        """A hash of the resolved spec and of the content of the files it reads; equal specs give equal
+        digests (keys added by later versions count only when they differ from their defaults)."""
+        text = json.dumps(self._digest_document(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def store_digest(self) -> str:
         """A hash of what a trial's results depend on: the spec without ``trials`` (trial t does not depend
         on the trial count) and without how the run is carried out (executor, workers, on_error). A
         results directory of the same store digest is resumed, with more trials or fewer."""
-        doc = self._document()
+        doc = self._digest_document()
         for key in _RUN_ONLY:
             doc.pop(key, None)
         text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
@@ -368,6 +403,9 @@ class Spec(_Model):
 
 #: the schemes of dask's comm layer a scheduler's address may use
 _DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+#: component parameters that name a file the component reads (their content counts in the digests)
+INPUT_PARAMETERS = ("file",)
 
 #: top-level keys that say how a run is carried out, not what its trials compute
 _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")

@@ -19,7 +19,7 @@ from typing import Any
 
 from ...errors import ResultsError
 from ...record import TrialRecord, read_records
-from ..results import clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
+from ..results import changed_inputs, clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
 from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
 from .tables import (
@@ -138,8 +138,12 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
         figs += sweep_figures(rows, sweep_values(spec_json), out, refs)
         figs += fault_figures(faulty, fault_axes(spec_json), out)
         figs += timeseries(records, out, series_window)
-        drawn, why = scenario_drawings(records, spec_json, out)
-        figs += drawn
+        changed = changed_inputs(doc)
+        if changed:  # the drawing rebuilds the path from the file: it would show another route than was flown
+            why = [f"scenario drawing skipped: {changed[0]}"]
+        else:
+            drawn, why = scenario_drawings(records, spec_json, out)
+            figs += drawn
         notes += why
     ref_text = "; ".join(r.describe() for r in refs.values())
     md = [f"# Report of `{d}`", ""]
