@@ -126,6 +126,14 @@ CASES = [
         method="exact", faults=[{"type": "dropout", "p": 0.1}])),
     ("repeats: true", lambda r: r["evaluation"].update(repeats=True, faults=[{"type": "dropout"}])),
     ("repeats: 0", lambda r: r["evaluation"].update(repeats=0, faults=[{"type": "dropout"}])),
+    # work that cannot fit, refused before it starts
+    ("a team of 10^9 vehicles", at(["scenario", "team"], {"count": 1_000_000_000})),
+    ("outages at 10^6 per second of 1 ns each", at(["evaluation", "faults"],
+                                                   [{"type": "outage", "rate": 1e6, "mean": 1e-9}])),
+    ("a dense Gaussian field of 100,000 points", lambda r: r["scenario"].update(
+        path={"type": "circle", "perimeter": 5e6}, points={"count": 100_000, "sampler": "sequential"},
+        process={"type": "gaussian-field", "variance": 1.0, "time_constant": 120.0, "length_scale": 80.0,
+                 "nugget": 0.01})),
     # files a spec reads: regular files of bounded size only
     ("a route file that is a FIFO nobody writes", at(["scenario", "path"], {"type": "geojson", "file": "route.fifo"})),
     ("a route file that is a link to /dev/zero", at(["scenario", "path"], {"type": "geojson", "file": "zero.geojson"})),

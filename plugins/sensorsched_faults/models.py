@@ -94,15 +94,41 @@ class Outage(FaultModel):
             return Realisation(lost)
         end = float(t[-1])
         for v in range(vehicles):
-            clock = 0.0
-            while True:
-                clock += rng.exponential(1.0 / self.rate)
-                if clock > end:
-                    break
-                length = rng.exponential(self.mean)
-                lost[v, (t >= clock) & (t < clock + length)] = True
-                clock += length
+            starts, ends = self._outages(end, rng)
+            if not starts.size:
+                continue
+            j = np.searchsorted(starts, t, side="right") - 1  # the last outage started at or before t
+            lost[v] = (j >= 0) & (t < ends[np.maximum(j, 0)])
         return Realisation(lost)
+
+    def events(self, duration: float, vehicles: int) -> float:
+        """Outages expected in a run: rate x duration per vehicle (explicit intervals: their number)."""
+        if self.intervals is not None:
+            return float(len(self.intervals))
+        return float(self.rate) * float(duration) * vehicles
+
+    def _outages(self, end: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """One vehicle's outages [start, end) starting up to ``end`` s, sorted and disjoint. The draws are
+        those of alternating ``rng.exponential(1 / rate)`` (gap) and ``rng.exponential(mean)`` (length)
+        calls until a gap passes ``end``, drawn in batches, and ``rng`` is left exactly where those calls
+        would leave it (the next vehicle's outages and every later draw are the same)."""
+        scale = (1.0 / self.rate, self.mean)
+        n = 2 * max(16, int(1.2 * self.rate * end) + 8)  # most runs need one batch
+        state = rng.bit_generator.state
+        while True:
+            z = rng.standard_exponential(n) * np.where(np.arange(n) % 2 == 0, scale[0], scale[1])
+            # clock after each draw: gap, gap + length, gap + length + gap, ... (the loop's additions)
+            clock = np.cumsum(z)
+            past = np.flatnonzero(clock[0::2] > end)  # the first gap that passes the end stops the loop
+            if past.size:
+                k = int(past[0])  # outages 0 .. k-1 happen
+                break
+            n *= 2
+            rng.bit_generator.state = state
+        rng.bit_generator.state = state
+        rng.standard_exponential(2 * k + 1)  # consume what the calls would have
+        starts = clock[0 : 2 * k : 2]
+        return starts, starts + z[1 : 2 * k : 2]
 
 
 @dataclass(frozen=True, kw_only=True)

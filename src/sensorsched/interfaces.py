@@ -407,6 +407,12 @@ class FaultModel(Component, ABC):
         plots against; 0 = no fault); NaN when the model has no single such number."""
         return math.nan
 
+    def events(self, duration: float, vehicles: int) -> float:
+        """About how many random events (outages, gust draws, ...) one run of ``duration`` s with
+        ``vehicles`` vehicles draws beyond one number per sample instant: the run's budget refuses a model
+        whose realisations could not be held (default 0: nothing beyond the samples)."""
+        return 0.0
+
     @abstractmethod
     def realise(self, times: np.ndarray, vehicles: int, rng: np.random.Generator) -> Realisation:
         """Draw what happens in one run with sample instants ``times`` (K,) s, for ``vehicles`` vehicles.

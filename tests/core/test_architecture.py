@@ -17,7 +17,7 @@ PUBLIC = {"sensorsched", "sensorsched.interfaces", "sensorsched.problem", "senso
           "sensorsched.kalman", "sensorsched.lp", "sensorsched.evaluate", "sensorsched.evaluation",
           "sensorsched.errors", "sensorsched.hookspecs", "sensorsched.testing", "sensorsched.record",
           "sensorsched.geometry", "sensorsched.trajectory", "sensorsched.team", "sensorsched.discretise",
-          "sensorsched.geo", "sensorsched.api", "sensorsched.faults", "sensorsched.policy"}
+          "sensorsched.geo", "sensorsched.api", "sensorsched.faults", "sensorsched.policy", "sensorsched.inputs"}
 
 
 def _module_name(path: Path) -> str:

@@ -8,6 +8,7 @@ import re
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sensorsched._internal import registry
@@ -226,3 +227,53 @@ def _cli_export(d: Path) -> tuple[int, str]:
         code = main(["export", str(d)])
     assert "has changed since the run read it" in err.getvalue(), err.getvalue()
     return code, err.getvalue()
+
+
+# --- a budget before work --------------------------------------------------------------------------------
+def test_the_soft_budget_refuses_with_the_estimate_and_allow_large_goes_on(tmp_path):
+    import yaml
+
+    from sensorsched._internal.resolve import resolve
+    from sensorsched._internal.spec import load_spec
+    from sensorsched.errors import SpecError
+
+    root = Path(__file__).resolve().parents[2]
+    raw = yaml.safe_load((root / "specs/examples/constant.yaml").read_text())
+    raw.update(trials=1)
+    raw["evaluation"]["faults"] = [{"type": "outage", "rate": 1e5, "mean": 1e-3}]
+    spec_file = tmp_path / "s.yaml"
+    spec_file.write_text(yaml.safe_dump(raw))
+    with pytest.raises(SpecError, match=r"evaluation.faults\[0\]: outage rate=100000 mean=0.001 draws about 6e\+07 "
+                                        r"random events in one run of 600 s .*allow_large: true"):
+        resolve(load_spec(spec_file))
+    resolve(load_spec(spec_file, overrides=["allow_large=true"]))  # the estimate is the only objection
+    a, b = load_spec(spec_file), load_spec(spec_file, overrides=["allow_large=true"])
+    assert a.store_digest() == b.store_digest()  # how a run is allowed to go does not change its results
+
+
+def test_outages_are_drawn_as_the_scalar_loop_drew_them():
+    """The vectorised outage draw gives the lost instants and leaves the generator where the loop of
+    alternating exponential calls (the implementation before) did."""
+    from sensorsched_faults.models import Outage
+
+    def loop(model, t, vehicles, rng):
+        lost = np.zeros((vehicles, t.size), dtype=bool)
+        for v in range(vehicles):
+            clock = 0.0
+            while True:
+                clock += rng.exponential(1.0 / model.rate)
+                if clock > t[-1]:
+                    break
+                length = rng.exponential(model.mean)
+                lost[v, (t >= clock) & (t < clock + length)] = True
+                clock += length
+        return lost
+
+    meta = np.random.default_rng(9)
+    for seed in range(60):
+        model = Outage(rate=float(10 ** meta.uniform(-3, 0.5)), mean=float(10 ** meta.uniform(-2, 2)))
+        t = np.arange(int(meta.integers(1, 700))) / float(meta.choice([0.5, 1.0, 2.0]))
+        vehicles = int(meta.integers(1, 4))
+        r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
+        assert np.array_equal(model.realise(t, vehicles, r1).lost, loop(model, t, vehicles, r2)), seed
+        assert r1.random() == r2.random()

@@ -50,6 +50,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--parquet", action="store_true", help="also write results.parquet (needs pyarrow)")
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--report", action="store_true", help="also write the report (tables and figures)")
+    r.add_argument("--allow-large", action="store_true", help="go on past the run's soft budget (the memory of one "
+                   "trial's evaluation, random fault events per run): the spec's allow_large: true")
     v = sub.add_parser("validate", help="check a spec without running it", parents=[common])
     v.add_argument("spec")
     v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -120,7 +122,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
     from .resolve import resolve
 
     logging.getLogger("sensorsched").info("planning: loading %s and resolving its sweep", a.spec)
-    spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
+    overrides = [*a.overrides, *(["allow_large=true"] if a.allow_large else [])]
+    spec = load_spec(a.spec, overrides=overrides, trials=a.trials)
     experiment = resolve(spec, source=a.spec)  # a bad spec fails here, before any directory is made
     out = a.out or default_out(spec.name)
     if not a.out and a.verbosity >= 0:

@@ -12,7 +12,14 @@ memory or the process table runs out. The estimates are upper bounds of what the
 - the exact evaluator's cycle: even the fastest cycle (the path at v_max) has length x rate / v_max
   samples;
 - the inverse speeds of a schedule (segments), each stored in every trial's record;
-- the waypoints of an exported schedule (``sensorsched export --spacing``).
+- the waypoints of an exported schedule (``sensorsched export --spacing``);
+- the vehicles of a team: each has its own sensing intervals of every point, plan and evaluation;
+- a full (dense) process covariance W of N points: every covariance of an evaluation is N x N;
+- the random events of a fault model (outages) in one run.
+
+The soft limits (the memory of one trial's evaluation, fault events) are there to stop what would not
+fit on a usual machine; ``allow_large: true`` in the spec, or ``sensorsched run --allow-large``, goes on
+past them. The others bound what a run can hold at all and always hold.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ import os
 from ..errors import SensorschedError
 
 __all__ = ["MAX_TRIALS", "MAX_SWEEP_POINTS", "MAX_SIMULATION_BYTES", "MAX_CYCLE_SAMPLES", "MAX_SEGMENTS",
-           "MAX_EXPORT_ROWS", "max_workers", "check_workers", "simulation_bytes", "human_bytes"]
+           "MAX_EXPORT_ROWS", "MAX_VEHICLES", "MAX_FAULT_EVENTS", "max_workers", "dense_bytes", "check_workers", "simulation_bytes", "human_bytes"]
 
 #: the most trials of one run, over every sweep point
 MAX_TRIALS = 1_000_000
@@ -36,6 +43,10 @@ MAX_CYCLE_SAMPLES = 10_000_000
 MAX_SEGMENTS = 1_000_000
 #: the most waypoints of one exported schedule
 MAX_EXPORT_ROWS = 10_000_000
+#: the most vehicles of one team
+MAX_VEHICLES = 1_000
+#: the most random events (outages, ...) a fault model may draw in one run (soft)
+MAX_FAULT_EVENTS = 10_000_000
 
 
 def max_workers() -> int:
@@ -61,6 +72,13 @@ def human_bytes(n: float) -> str:
             return f"{n:.3g} {unit}" if unit != "bytes" else f"{n:.0f} bytes"
         n /= 1000.0
     return f"{n:.3g} PB"  # pragma: no cover
+
+
+def dense_bytes(points: int, runs: int) -> float:
+    """Bytes one schedule's evaluation of a full N x N covariance allocates: W and the batch of ``runs``
+    covariances with the work arrays of the time domain (about six N x N per run), and about sixteen N x N
+    of the exact evaluator's periodic solution."""
+    return 8.0 * points * points * (6 * max(runs, 1) + 16)
 
 
 def simulation_bytes(samples: float, runs: int, schedules: int, points: int) -> float:

@@ -31,7 +31,15 @@ from ..scenario import Scenario
 from ..scenario import check_W as _check_W
 from .boundary import call as plugin_call
 from .boundary import guard, probe_footprint, probe_objective, probe_path
-from .limits import MAX_CYCLE_SAMPLES, MAX_SEGMENTS, MAX_SIMULATION_BYTES, human_bytes, simulation_bytes
+from .limits import (
+    MAX_CYCLE_SAMPLES,
+    MAX_FAULT_EVENTS,
+    MAX_SEGMENTS,
+    MAX_SIMULATION_BYTES,
+    dense_bytes,
+    human_bytes,
+    simulation_bytes,
+)
 from .numbers import check_component_numbers
 from .points import draw_positions
 from .registry import Registry, get_registry
@@ -429,17 +437,33 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
     ic = spec.evaluation.initial_covariance
     if isinstance(ic, (int, float)) and not (np.isfinite(ic) and ic >= 0):
         raise SpecError("must be >= 0", field="evaluation.initial_covariance")
-    _check_sizes(spec, fleet, planned, evaluators)  # type: ignore[arg-type]
+    _check_sizes(spec, fleet, planned, evaluators, process)  # type: ignore[arg-type]
     packages.update(_packages(registry, [("objective", o) for o in objectives]
                               + [("evaluator", e) for e in evaluators]))
     return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
                       objectives, tuple(evaluators), fleet, origin=origin, packages=packages)  # type: ignore[arg-type]
 
 
+_GO_ON = "; or set allow_large: true (sensorsched run --allow-large) on a machine that holds it"
+
+
+def _dense(process: Any, length: float) -> bool:
+    """Whether ``process`` gives a full W (an N x N matrix), asked of a draw on two points (a model whose
+    draw fails on them is left to the trials, which say why)."""
+    from ..problem import PointSet
+
+    pts = PointSet(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([0.0, 1.0]), float(length))
+    try:
+        W, _ = process.dynamics(pts, np.random.default_rng(0))
+        return bool(np.ndim(W) == 2)
+    except Exception:
+        return False
+
+
 def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[PlannedScheduler],
-                 evaluators: Sequence[Evaluator]) -> None:
+                 evaluators: Sequence[Evaluator], process: Any = None) -> None:
     """What one trial of this sweep point would allocate, against the stated limits (:mod:`.limits`); and a
-    steady-state window that holds a sample instant."""
+    steady-state window that holds a sample instant. ``allow_large`` lifts the soft limits."""
     from ..evaluate.simulate import window_start
 
     sc, ev = spec.scenario, spec.evaluation
@@ -465,15 +489,29 @@ def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[Pl
     # the runs of one fault are simulated together: initial positions x repeats
     runs = len(ev.initial_positions) * (ev.repeats if ev.faults else 1)
     need = simulation_bytes(samples + 1, runs, schedules, n * len(fleet))
-    if need > MAX_SIMULATION_BYTES:
+    soft = not spec.allow_large
+    if soft and need > MAX_SIMULATION_BYTES:
         how = (f"{len(ev.initial_positions)} initial position(s)" if not ev.faults else
                f"{runs:,} run(s) per fault ({len(ev.initial_positions)} initial position(s) x {ev.repeats} "
                "repeat(s))")
         raise SpecError(f"one trial's simulation needs about {human_bytes(need)} ({samples + 1:.3g} samples of "
                         f"{ev.duration:g} s at {rate:g} Hz x {how} x "
                         f"{schedules} schedule(s) x {n} point(s)), above the limit of "
-                        f"{human_bytes(MAX_SIMULATION_BYTES)}; lower evaluation.duration or scenario.sensor.rate",
-                        field="evaluation.duration")
+                        f"{human_bytes(MAX_SIMULATION_BYTES)}; lower evaluation.duration or scenario.sensor.rate"
+                        f"{_GO_ON}", field="evaluation.duration")
+    dense = dense_bytes(n, runs)
+    if soft and dense > MAX_SIMULATION_BYTES and process is not None and _dense(process, fleet[0].path.length):
+        raise SpecError(f"the process gives a full covariance W of {n:,} x {n:,} points: one schedule's evaluation "
+                        f"needs about {human_bytes(dense)} (W and {runs} run(s) of N x N covariances), above the "
+                        f"limit of {human_bytes(MAX_SIMULATION_BYTES)}; use fewer points or a diagonal W{_GO_ON}",
+                        field="scenario.process")
+    vehicles = len(fleet)
+    for k, fault in enumerate(next((e.faults for e in evaluators if getattr(e, "faults", None)), ())):
+        events = float(fault.events(ev.duration, vehicles))
+        if soft and events > MAX_FAULT_EVENTS:
+            raise SpecError(f"{fault.display} draws about {events:.3g} random events in one run of {ev.duration:g} s "
+                            f"({vehicles} vehicle(s)), above the limit of {MAX_FAULT_EVENTS:,}; lower its rate"
+                            f"{_GO_ON}", field=f"evaluation.faults[{k}]")
     for v, fv in enumerate(fleet):
         fastest = float(fv.path.length) / fv.v_max * rate
         if fastest > MAX_CYCLE_SAMPLES:

@@ -21,7 +21,7 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from ..errors import ParameterError, SpecError
-from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, max_workers
+from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, MAX_VEHICLES, max_workers
 from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_yaml
 from .numbers import check_spec_numbers
 
@@ -200,6 +200,14 @@ class TeamSpec(_Model):
 
     count: int = Field(ge=1)
 
+    @field_validator("count")
+    @classmethod
+    def _holdable(cls, n: int) -> int:
+        if n > MAX_VEHICLES:
+            raise ValueError(f"a team of {n:,} vehicles is above the limit of {MAX_VEHICLES:,} a run holds (every "
+                             "vehicle has its own sensing intervals of every point, plan and evaluation)")
+        return n
+
 
 class ScenarioSpec(_Model):
     path: ComponentSpec
@@ -209,7 +217,7 @@ class ScenarioSpec(_Model):
     sensor: SensorSpec = Field(default_factory=SensorSpec)
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
     overlap: Literal["error", "allow"] = "error"
-    vehicles: list[TeamVehicleSpec] | None = Field(default=None, min_length=1)
+    vehicles: list[TeamVehicleSpec] | None = Field(default=None, min_length=1, max_length=MAX_VEHICLES)
     team: TeamSpec | None = None
 
     @model_validator(mode="after")
@@ -279,6 +287,9 @@ class Spec(_Model):
     workers: int | None = Field(default=None, ge=1)
     dask_address: str | None = None
     on_error: Literal["record", "stop"] = "record"
+    #: go on past the soft limits of the run's budget (memory of one trial's evaluation, random fault
+    #: events per run) on a machine that can hold more; the hard limits stay (:mod:`.limits`)
+    allow_large: bool = False
     #: the file (or ``<dict>``, ``<string>``) the spec came from; named in errors, not part of the spec
     _source: str = PrivateAttr(default="<spec>")
     #: the ``--set`` overrides applied, by the spec path they set: errors in those values blame ``--set``
@@ -408,13 +419,13 @@ _DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 INPUT_PARAMETERS = ("file",)
 
 #: top-level keys that say how a run is carried out, not what its trials compute
-_RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
+_RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error", "allow_large")
 
 
 #: spec keys added after the first wave, with their defaults (left out of the digest while at them)
 LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.vehicles": None, "scenario.team": None,
                              "scenario.vehicle.a_lat": None, "scenario.vehicle.j_max": None,
-                             "on_error": "record",
+                             "on_error": "record", "allow_large": False,
                              "scenario.points.from_path": False, "evaluation.faults": [],
                              "evaluation.repeats": 1}
 
