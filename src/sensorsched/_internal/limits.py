@@ -29,7 +29,8 @@ import os
 from ..errors import SensorschedError
 
 __all__ = ["MAX_TRIALS", "MAX_SWEEP_POINTS", "MAX_SIMULATION_BYTES", "MAX_CYCLE_SAMPLES", "MAX_SEGMENTS",
-           "MAX_EXPORT_ROWS", "MAX_VEHICLES", "MAX_FAULT_EVENTS", "max_workers", "dense_bytes", "check_workers", "simulation_bytes", "human_bytes"]
+           "MAX_EXPORT_ROWS", "MAX_VEHICLES", "MAX_FAULT_EVENTS", "max_workers", "dense_bytes", "check_workers",
+           "simulation_bytes", "human_bytes"]
 
 #: the most trials of one run, over every sweep point
 MAX_TRIALS = 1_000_000

@@ -506,7 +506,8 @@ def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[Pl
                         f"limit of {human_bytes(MAX_SIMULATION_BYTES)}; use fewer points or a diagonal W{_GO_ON}",
                         field="scenario.process")
     vehicles = len(fleet)
-    for k, fault in enumerate(next((e.faults for e in evaluators if getattr(e, "faults", None)), ())):
+    faults: Sequence[Any] = next((e.faults for e in evaluators if getattr(e, "faults", None)), ())  # type: ignore[attr-defined]
+    for k, fault in enumerate(faults):
         events = float(fault.events(ev.duration, vehicles))
         if soft and events > MAX_FAULT_EVENTS:
             raise SpecError(f"{fault.display} draws about {events:.3g} random events in one run of {ev.duration:g} s "
