@@ -201,6 +201,9 @@ ARG_CASES = [
     ("export with a spec.resolved.yaml that is not UTF-8", ["export", "latin1"]),
     ("run again after the route file changed (--trials 2)", ["run", "geo.yaml", "--out", "geo-out", "--trials", "2"]),
     ("export after the route file changed", ["export", "geo-out"]),
+    ("verify a record with a trajectory knot of negative speed", ["verify", "geo-negative"]),
+    ("report of a record whose trajectory knots are out of order", ["report", "geo-order"]),
+    ("verify a record whose drift A has the wrong shape", ["verify", "geo-drift"]),
 ]
 
 
@@ -261,6 +264,21 @@ def _damaged_folders() -> None:
     geo["evaluation"].update(duration=300.0, window=100.0, initial_positions=[0.0])
     Path("geo.yaml").write_text(yaml.safe_dump(geo))
     _cli(["run", "geo.yaml", "--out", "geo-out", "--executor", "serial", "--no-progress"])
+    knots = json.loads(Path("geo-out/trials.jsonl").read_text().splitlines()[0])
+
+    def knot(k: int, value: list[float]):
+        def damage(r):
+            traj = [list(x) for x in r["schedules"][0]["trajectory"]]
+            traj[k] = value
+            return {**r, "schedules": [{**r["schedules"][0], "trajectory": traj}, *r["schedules"][1:]]}
+        return damage
+
+    traj0 = knots["schedules"][0]["trajectory"]
+    for name, damage in (("geo-negative", knot(3, [traj0[3][0], -2.0])),
+                         ("geo-order", knot(3, [traj0[5][0], traj0[3][1]])),
+                         ("geo-drift", lambda r: {**r, "A": [[0.1, 0.2]]})):
+        shutil.copytree("geo-out", name)
+        Path(name, "trials.jsonl").write_text(json.dumps(damage(knots)) + "\n")
     text = Path("field.geojson").read_text()
     Path("field.geojson").write_text(text.replace("5.5317739", "5.5337739", 1))
 

@@ -41,14 +41,14 @@ from typing import IO, Any
 import numpy as np
 import orjson
 import pydantic
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .errors import ResultsError
 from .intervals import SensingInterval
 from .problem import Point, Problem, Vehicle
 from .profile import VelocityProfile
 from .schedule import Schedule, VehiclePlan
-from .trajectory import Motion, Trajectory
+from .trajectory import KNOT_TOL, Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
            "PointRecord", "FailureRecord", "RunRecord", "read_records", "record_texts", "records_source",
@@ -367,6 +367,16 @@ class TrialRecord(_Model):
     def team_size(self) -> int:
         return len(self.path_lengths) if self.path_lengths else 1
 
+    @model_validator(mode="after")
+    def _consistent(self) -> TrialRecord:
+        """What the record's readers build from it, checked where it is read: shapes against the number
+        of points and vehicles, trajectory knots (finite, positive speeds, arc length rising from 0 to the
+        path length), the runs' knots and lost instants. Raises ValueError naming the key."""
+        why = _record_problem(self)
+        if why is not None:
+            raise ValueError(why)
+        return self
+
     def problem(self) -> Problem:
         """The trial's :class:`~sensorsched.problem.Problem`, rebuilt from the record alone."""
         team = self.team_size > 1
@@ -403,6 +413,87 @@ class TrialRecord(_Model):
                     None)
 
 
+def _knots_problem(knots: Sequence[Sequence[float]], length: float | None, where: str) -> str | None:
+    """What is wrong with trajectory knots [[theta, v], ...] on a path of ``length`` m (None: a run's
+    unwrapped knots, which start at 0 and only rise), or None."""
+    k = np.asarray(knots, dtype=float)
+    if k.ndim != 2 or k.shape[1] != 2 or k.shape[0] < 2:
+        return f"{where}: a trajectory needs at least two knots [theta, v]"
+    th, v = k[:, 0], k[:, 1]
+    if not (np.all(np.isfinite(k)) and np.all(v > 0)):
+        j = int(np.argmax(~np.isfinite(k).all(axis=1) | ~(v > 0)))
+        return f"{where}[{j}]: knot {list(knots[j])!r} must be finite with a positive speed (m/s)"
+    if np.any(np.diff(th) < 0):
+        j = int(np.argmax(np.diff(th) < 0)) + 1
+        return f"{where}[{j}]: knot positions must not fall (theta {float(th[j - 1])!r} then {float(th[j])!r} m)"
+    end = float(th[-1]) if length is None else float(length)
+    if abs(th[0]) > KNOT_TOL * max(end, 1.0) or (length is not None and abs(th[-1] - end) > KNOT_TOL * end):
+        return f"{where}: knot positions must rise from 0 to the path length {end!r} m (they go from " \
+               f"{float(th[0])!r} to {float(th[-1])!r})"
+    return None
+
+
+def _shape_problem(value: Any, n: int, key: str, *, vector: bool = True, matrix: bool = True) -> str | None:
+    a = np.asarray(value, dtype=float)
+    if (vector and a.shape == (n,)) or (matrix and a.shape == (n, n)):
+        return None
+    forms = " or ".join(f for f, ok in ((f"{n} numbers", vector), (f"{n} x {n}", matrix)) if ok)
+    return f"{key}: has shape {a.shape} for {n} points (expected {forms})"
+
+
+def _record_problem(rec: TrialRecord) -> str | None:
+    """The first inconsistency of a parsed record (see :meth:`TrialRecord._consistent`), or None."""
+    n, team = len(rec.points), rec.team_size
+    for key, value in (("W", rec.W), ("initial_covariance", rec.initial_covariance), ("A", rec.A)):
+        if value is not None:
+            try:
+                why = _shape_problem(value, n, key)
+            except ValueError:  # ragged lists
+                why = f"{key}: is not {n} numbers nor an {n} x {n} matrix"
+            if why is not None:
+                return why
+    lengths = list(rec.path_lengths) if rec.path_lengths else [rec.path_length]
+    if any(not (math.isfinite(L) and L > 0) for L in lengths):
+        return "path_lengths: every path length must be a positive number of m"
+    if rec.vehicle_limits is not None and len(rec.vehicle_limits) != team:
+        return f"vehicle_limits: holds {len(rec.vehicle_limits)} vehicles for a team of {team}"
+    for i, s in enumerate(rec.schedules):
+        where = f"schedules[{i}]"
+        if s.trajectory is not None:
+            why = _knots_problem(s.trajectory, lengths[0], f"{where}.trajectory")
+            if why is not None:
+                return why
+        if s.vehicles is not None:
+            if len(s.vehicles) != team:
+                return f"{where}.vehicles: holds {len(s.vehicles)} vehicles for a team of {team}"
+            for v, (veh, L) in enumerate(zip(s.vehicles, lengths, strict=True)):
+                if veh.trajectory is not None:
+                    why = _knots_problem(veh.trajectory, L, f"{where}.vehicles[{v}].trajectory")
+                    if why is not None:
+                        return why
+                if not math.isfinite(veh.start):
+                    return f"{where}.vehicles[{v}].start: must be a finite arc length in m"
+    samples = int(math.floor(rec.duration * rec.rate * (1 + 1e-9) + 1e-9)) + 1 if rec.duration >= 0 else 0
+    for r, run in enumerate(rec.runs):
+        where = f"runs[{r}]"
+        dropped: list[Any] = [run.dropped] if team == 1 else list(run.dropped)
+        if len(dropped) != team or any(not isinstance(d, list) for d in dropped):
+            return f"{where}.dropped: must hold one list of instants per vehicle ({team})"
+        for d in dropped:
+            bad = [k for k in d if not isinstance(k, int) or not 0 <= k < samples]
+            if bad:
+                return f"{where}.dropped: instant {bad[0]!r} is outside the run's {samples} sample instants"
+        if run.trajectory is not None:
+            knots: list[Any] = [run.trajectory] if team == 1 else list(run.trajectory)
+            if len(knots) != team:
+                return f"{where}.trajectory: must hold one list of knots per vehicle ({team})"
+            for v, kv in enumerate(knots):
+                why = _knots_problem(kv, None, f"{where}.trajectory" + (f"[{v}]" if team > 1 else ""))
+                if why is not None:
+                    return why
+    return None
+
+
 def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
     """One record from its JSON line; :class:`ResultsError` naming ``where`` and the first problem."""
     try:
@@ -416,7 +507,8 @@ def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
     except pydantic.ValidationError as e:
         err = e.errors()[0]
         loc = ".".join(str(x) for x in err["loc"])
-        raise ResultsError(f"{where}: {loc}: {err['msg']}") from None
+        msg = str(err["msg"]).removeprefix("Value error, ")
+        raise ResultsError(f"{where}: {loc}: {msg}" if loc else f"{where}: {msg}") from None
 
 
 def records_source(path: str | FsPath) -> FsPath:

@@ -272,7 +272,7 @@ def test_verify_names_a_conflicting_duplicate_record_placed_first(bounded):
 @pytest.mark.parametrize(("damage", "expected"), [
     (lambda r: r.pop("rate"), "trials.jsonl:1: rate: Field required"),
     (lambda r: r["schedules"][0]["alpha"].__setitem__(0, -0.1),
-     "trials.jsonl:1: schedules.0.alpha: Value error, inverse speed 0 is -0.1"),
+     "trials.jsonl:1: schedules.0.alpha: inverse speed 0 is -0.1"),
     (None, "trials.jsonl:1: a record must be a JSON object, got list"),
 ])
 def test_verify_names_the_line_of_a_record_that_is_not_one(bounded, damage, expected):

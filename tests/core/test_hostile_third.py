@@ -277,3 +277,41 @@ def test_outages_are_drawn_as_the_scalar_loop_drew_them():
         r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
         assert np.array_equal(model.realise(t, vehicles, r1).lost, loop(model, t, vehicles, r2)), seed
         assert r1.random() == r2.random()
+
+
+# --- records checked where they are read ---------------------------------------------------------------
+@pytest.mark.parametrize("damage, message", [
+    (lambda r: r["schedules"][0]["trajectory"][3].__setitem__(1, -2.0),
+     r"schedules\[0\]\.trajectory\[3\]: knot \[.*, -2\.0\] must be finite with a positive speed"),
+    (lambda r: r["schedules"][0]["trajectory"][3].__setitem__(0, 1e6),
+     r"schedules\[0\]\.trajectory\[4\]: knot positions must not fall"),
+    (lambda r: r.__setitem__("A", [[0.1, 0.2]]), r"A: has shape \(1, 2\) for 8 points"),
+    (lambda r: r.__setitem__("W", [1.0, 2.0]), r"W: has shape \(2,\) for 8 points"),
+    (lambda r: r.__setitem__("runs", [{"scheduler": "knockdown", "plan_objective": "spectral-radius",
+                                       "initial_position": 0.0, "dropped": [10**9]}]),
+     r"runs\[0\]\.dropped: instant 1000000000 is outside the run's 301 sample instants"),
+])
+def test_a_damaged_record_is_one_line_naming_file_line_and_key(tmp_path, damage, message):
+    import json
+    import shutil
+
+    import yaml
+
+    from sensorsched._internal.experiment import run
+    from sensorsched._internal.spec import load_spec
+    from sensorsched.errors import ResultsError
+    from sensorsched.record import parse_record
+
+    root = Path(__file__).resolve().parents[2]
+    shutil.copy(root / "specs/examples/data/field.geojson", tmp_path / "field.geojson")
+    geo = yaml.safe_load((root / "specs/examples/geo-route.yaml").read_text())
+    geo.update(trials=1, executor="serial", schedulers=[{"type": "knockdown", "segments": 272}])
+    geo["scenario"]["path"]["file"] = "field.geojson"
+    geo["evaluation"].update(duration=300.0, window=100.0, initial_positions=[0.0])
+    (tmp_path / "geo.yaml").write_text(yaml.safe_dump(geo))
+    run(load_spec(tmp_path / "geo.yaml"), out=tmp_path / "o", progress=False)
+    rec = json.loads((tmp_path / "o" / "trials.jsonl").read_text().splitlines()[0])
+    parse_record(json.dumps(rec))  # the record as written reads back
+    damage(rec)
+    with pytest.raises(ResultsError, match=r"^x\.jsonl:1: " + message):
+        parse_record(json.dumps(rec), "x.jsonl:1")
