@@ -30,3 +30,15 @@ def registry():
     from sensorsched._internal.registry import get_registry
 
     return get_registry()
+
+
+# Property tests draw the same examples on every run (hypothesis's derandomize): a failure found once is
+# found again, and CI's verdict does not depend on the draw. HYPOTHESIS_PROFILE=explore draws anew.
+try:
+    from hypothesis import settings as _hypothesis_settings
+
+    _hypothesis_settings.register_profile("ci", derandomize=True)
+    _hypothesis_settings.register_profile("explore", derandomize=False)
+    _hypothesis_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+except ImportError:  # pragma: no cover - hypothesis comes with the test extra
+    pass

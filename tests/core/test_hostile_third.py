@@ -155,7 +155,7 @@ def test_a_team_vehicle_that_sees_no_point_is_refused_with_the_reason(tmp_path):
 
 
 def test_a_fault_panel_counts_the_runs_its_mean_leaves_out():
-    from sensorsched._internal.report.faults import unbounded_note
+    from sensorsched._internal.report.figures import unbounded_note
     from sensorsched._internal.report.tables import fault_table
 
     base = {"sweep": "base", "trial": 0, "scheduler": "constant", "plan_objective": "spectral-radius",

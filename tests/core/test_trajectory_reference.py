@@ -116,7 +116,9 @@ def test_limit_caps_is_the_time_optimal_envelope_below_any_caps(seed, a_max):
 @given(st.integers(0, 2**31 - 1), st.floats(0.05, 20.0))
 def test_limit_caps_of_a_plan_is_limit(seed, a_max):
     prof, _ = _profile(seed)
-    assert _difference(limit_caps(*plan_caps(prof), a_max, prof.length), limit(prof, a_max)) <= TIGHT
+    # the two build the same knots in a different order of operations: times summed over hundreds of knots
+    # differ by a few ulps each (1.1e-12 relative seen at seed 1048575, a_max 7)
+    assert _difference(limit_caps(*plan_caps(prof), a_max, prof.length), limit(prof, a_max)) <= 10 * TIGHT
 
 
 def test_min_caps_is_the_pointwise_minimum(rng):

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures import STYLE, _colors, _plt, _save, _series_of, objective_label, slug
+from .figures import STYLE, _colors, _plt, _save, _series_of, objective_label, slug, unbounded_note
 from .tables import FAULT_COLUMNS, NO_FAULT, fault_table, has_faults
 
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "FaultAxis", "fault_axes", "fault_table", "fault_figures", "has_faults"]
@@ -62,17 +62,6 @@ def _positions(labels: Sequence[str], axes: Mapping[str, FaultAxis]) -> tuple[li
         name = axes[faulty[0]].level_name or "fault level"
         return [xs.get(lab, math.nan) for lab in labels], [f"{xs[lab]:g}" if lab in xs else "" for lab in labels], name
     return [float(i) for i in range(len(labels))], [lab.replace(" ", "\n", 1) for lab in labels], "fault model"
-
-
-def unbounded_note(cells: Sequence[tuple[str, str, Mapping[str, Any]]], most: int = 4) -> str | None:
-    """The text a panel carries about its unbounded runs (left out of its mean and percentile): one line
-    per (schedule, fault label, fault-table row) that has any, at most ``most`` of them; None when none has."""
-    gone = [f"{name}, {' '.join(label.split())}: {t['unbounded']} of {t['runs']}" for name, label, t in cells
-            if t.get("unbounded")]
-    if not gone:
-        return None
-    more = f"\n... and {len(gone) - most} more (faults.csv)" if len(gone) > most else ""
-    return "unbounded runs, left out:\n" + "\n".join(gone[:most]) + more
 
 
 def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAxis], out: Path) -> list[Path]:

@@ -218,6 +218,19 @@ def _numeric_keys(sweep_values: Mapping[str, Mapping[str, Any]]) -> list[str]:
             and len({float(s[k]) for s in sweep_values.values()}) > 1]
 
 
+def unbounded_note(cells: Sequence[tuple[str, str, Mapping[str, Any]]], most: int = 4,
+                   table: str = "faults.csv") -> str | None:
+    """The text a panel carries about its unbounded runs (left out of its mean and percentile): one line
+    per (schedule, fault label, fault-table row) that has any, at most ``most`` of them (the rest are in
+    ``table``); None when none has."""
+    gone = [f"{name}, {' '.join(label.split())}: {t['unbounded']} of {t['runs']}" for name, label, t in cells
+            if t.get("unbounded")]
+    if not gone:
+        return None
+    more = f"\n... and {len(gone) - most} more ({table})" if len(gone) > most else ""
+    return "unbounded runs, left out:\n" + "\n".join(gone[:most]) + more
+
+
 def sweep_figures(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping[str, Any]],
                   out: Path, refs: Mapping[str, Reference] | None = None) -> list[Path]:
     """Per numeric sweep key and objective: median against the key, interquartile band, a line per schedule;
@@ -272,11 +285,15 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
         for a, combo in enumerate(combos):
             for b, ev in enumerate(evaluators):
                 ax = axes[a, b]
+                gone = []  # unbounded runs are out of the percentiles: the panel says how many
                 for n, (s, c) in enumerate(zip(series, colors, strict=True)):
                     marker, ls = marks[n % len(marks)]
                     pts = []
                     for x in xs:
                         v = np.array(groups.get((ev, combo, *s, x), []), dtype=float)
+                        inf = int(np.sum(~np.isfinite(v) & ~(v == -np.inf)))
+                        if inf:
+                            gone.append((names[s], f"{x:g}", {"unbounded": inf, "runs": int(v.size)}))
                         v = v[np.isfinite(v)]
                         if v.size:
                             pts.append((x, *np.percentile(v, [25, 50, 75])))
@@ -287,6 +304,9 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
                     ax.fill_between(xd, p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
                     ax.plot(xd, p[:, 2], color=c, marker=marker, ms=3.5, lw=1.2, ls=ls, label=names[s],
                             markerfacecolor="none" if n % 2 else c)
+                note = unbounded_note(gone, table="summary.csv")
+                if note:
+                    ax.text(0.02, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=5, color="0.25")
                 if logx:
                     ax.set_xscale("log")
                 ax.set_xticks(xs, [f"{x:g}" for x in xs])
