@@ -89,6 +89,11 @@ class Registrar:
         self.add("fault", cls, **kw)
 
 
+def _is_the_public_registrar(r: Registrar) -> hookspecs.Registrar:
+    """Never called: mypy checks here that this class is what ``hookspecs.Registrar`` promises plugins."""
+    return r
+
+
 class Registry:
     """Components by kind and name, filled by the plugins' ``sensorsched_register`` hooks."""
 
