@@ -573,6 +573,11 @@ def _cases() -> dict[str, Case]:
     c["trajectory-results"] = Case("acceleration.yaml and geo-route.yaml with the reference's trajectory code "
                                    "against the new: results.csv row by row", lambda r, ref: tc.case_results(r), 1,
                                    section="trajectory", on_request=True, timeout=7200.0)
+    import growth
+
+    c["growth"] = Case("per-trial time of every scheduler and evaluator with a_max against N = 10, 100, 1000 "
+                       "points and K = 1, 4, 16 vehicles", lambda r, ref: growth.case_growth(r), 1,
+                       section="growth", on_request=True, timeout=14400.0)
     return c
 
 
@@ -940,6 +945,9 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
                  f"{len(r.get('times', [1]))} | {goal} | {', '.join(f'{t:.3f}' for t in r.get('times', []))} |")
     L += _cli_why(kept)
     L += _trajectory_section(kept)
+    import growth
+
+    L += growth.section(kept.get("growth"))
     return "\n".join(L) + "\n"
 
 

@@ -1,0 +1,143 @@
+"""The growth benchmark (issue 23): per-trial time of every scheduler and evaluator with a_max against the
+number of points N and the team size K, with the fitted exponents.
+
+Every measurement is one trial of one scheduler under one evaluator, run in this process through
+``sensorsched.run`` (warm: the first run of each scheduler is a warm-up), serial. The scenario: a 50 km
+circle (the path does not grow with N, so a cycle has the same number of samples at every size), a
+30 m x 17.32 m footprint, points placed one at a time (``sequential``), W_i ~ U[0, 1] (diagonal), V = 10,
+v_max = 30 m/s, v_min = 0.1 m/s, a_max = 2 m/s^2, 1 Hz; the time domain runs three cycles of the
+fastest lap (5,000 s) from one initial position and takes the last 1,700 s as its window. N = 10, 100,
+1000 points with one vehicle; K = 1, 4, 16 identical vehicles on 100 points. The exponent is the slope
+of log time against log size, least squares over the three sizes. A measurement that passes
+:data:`BUDGET` seconds stops that scheduler's larger sizes (marked so in the table).
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEDULERS = ("constant", "first-order", "knockdown", "periodic-riccati", "coordinated")
+EVALUATORS = ("simulate", "exact")
+NS = (10, 100, 1000)
+KS = (1, 4, 16)
+#: seconds after which a scheduler's larger sizes are not run
+BUDGET = 300.0
+
+
+def _raw(n: int, k: int, scheduler: str, evaluator: str) -> dict[str, Any]:
+    return {
+        "name": f"growth-{scheduler}-{evaluator}-N{n}-K{k}", "seed": 2023, "trials": 1, "executor": "serial",
+        "scenario": {"path": {"type": "circle", "perimeter": 50_000.0},
+                     "footprint": {"type": "camera-rectangle", "along": 30.0, "across": 17.32},
+                     "points": {"count": n, "sampler": "sequential"},
+                     "process": {"type": "wiener", "low": 0.0, "high": 1.0},
+                     "sensor": {"rate": 1.0, "V": 10.0},
+                     "vehicle": {"v_min": 0.1, "v_max": 30.0, "a_max": 2.0},
+                     **({"team": {"count": k}} if k > 1 else {})},
+        "schedulers": [{"type": scheduler, "segments": 400}],
+        "objectives": ["spectral-radius"],
+        "evaluation": {"method": evaluator, "duration": 5000.0, "window": 1700.0, "initial_positions": [0.0],
+                       "initial_covariance": "V"},
+    }
+
+
+def _trial_seconds(raw: dict[str, Any], out: Path) -> float:
+    import sensorsched
+    from sensorsched._internal.spec import parse_spec
+
+    spec = parse_spec(raw)
+    t = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sensorsched.run(spec, out=out, executor="serial", progress=False)
+    return time.perf_counter() - t
+
+
+def exponent(sizes: tuple[int, ...], seconds: list[float]) -> float:
+    """Least-squares slope of log(seconds) against log(size); NaN with fewer than two finite times."""
+    pts = [(math.log(s), math.log(t)) for s, t in zip(sizes, seconds, strict=False) if t and math.isfinite(t)]
+    if len(pts) < 2:
+        return math.nan
+    x, y = np.array(pts).T
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def case_growth(repeats: int) -> dict[str, Any]:
+    """The table of the module docstring: {"N": {scheduler: {evaluator: [s, ...]}}, "K": ..., exponents}."""
+    out: dict[str, Any] = {"N": {}, "K": {}, "exponent_N": {}, "exponent_K": {}, "sizes_N": list(NS),
+                           "sizes_K": list(KS)}
+    with tempfile.TemporaryDirectory(prefix="bench-growth-team-") as d:
+        dd = Path(d)
+        runs = 0
+
+        def measure(n: int, k: int, s: str, e: str) -> float:
+            nonlocal runs
+            times = []
+            for _ in range(repeats):
+                runs += 1
+                times.append(_trial_seconds(_raw(n, k, s, e), dd / f"r{runs}"))
+            return statistics.median(times)
+
+        for s in SCHEDULERS:
+            runs += 1
+            _trial_seconds(_raw(10, 1, s, "simulate"), dd / f"warm{runs}")  # imports and caches
+            for axis, sizes in (("N", NS), ("K", KS)):
+                out[axis].setdefault(s, {})
+                out[f"exponent_{axis}"].setdefault(s, {})
+                for e in EVALUATORS:
+                    got: list[float] = []
+                    for size in sizes:
+                        if got and got[-1] > BUDGET:
+                            got.append(math.inf)  # not run: the smaller size passed the budget
+                            continue
+                        n, k = (size, 1) if axis == "N" else (100, size)
+                        try:
+                            got.append(measure(n, k, s, e))
+                        except Exception as ex:  # a refusal (e.g. a team the scheduler cannot plan) is a row
+                            out.setdefault("refused", {})[f"{s}-{e}-{axis}{size}"] = str(ex).splitlines()[0][:200]
+                            got.append(math.nan)
+                    out[axis][s][e] = got
+                    out[f"exponent_{axis}"][s][e] = exponent(sizes, got)
+    finite = [t for axis in ("N", "K") for s in out[axis].values() for ts in s.values() for t in ts
+              if math.isfinite(t)]
+    out["seconds"] = max(finite) if finite else math.nan
+    return out
+
+
+def section(r: dict[str, Any] | None) -> list[str]:
+    """The growth section of results.md from the last measurement."""
+    L = ["", "## Growth with points and vehicles", "",
+         "`python benchmarks/run.py --only growth` (benchmarks/growth.py says what it runs): seconds per trial "
+         "of one scheduler under one evaluator, with a_max = 2 m/s^2 on a 50 km circle, against N points (one "
+         "vehicle) and K identical vehicles (100 points); the exponent is the least-squares slope of log time "
+         "against log size. Goal (issue 23): no worse than N^1.3 and K^1.3 for this diagonal model.", ""]
+    if r is None:
+        return L + ["not measured yet"]
+    if "error" in r:
+        return L + [f"error: {r['error']}"]
+
+    def cell(t: float) -> str:
+        return "not run (budget)" if t == math.inf else "refused" if math.isnan(t) else f"{t:.2f}"
+
+    for axis, sizes in (("N", r["sizes_N"]), ("K", r["sizes_K"])):
+        head = " | ".join(f"{axis} = {x}" for x in sizes)
+        L += [f"| scheduler | evaluator | {head} | exponent | goal <= 1.3 |",
+              "|---|---|" + "---|" * len(sizes) + "---|---|"]
+        for s, by in r[axis].items():
+            for e, ts in by.items():
+                x = r[f"exponent_{axis}"][s][e]
+                ok = "-" if not math.isfinite(x) else ("met" if x <= 1.3 else "**not met**")
+                L.append(f"| {s} | {e} | " + " | ".join(cell(t) for t in ts) + f" | {x:.2f} | {ok} |")
+        L.append("")
+    for key, why in sorted((r.get("refused") or {}).items()):
+        L.append(f"- refused: {key}: {why}")
+    L.append(f"\nMeasured {r.get('measured', '')} at `{r.get('commit', '')}`.")
+    return L
