@@ -1,7 +1,10 @@
 """An independent re-computation of time-domain rows from ``trials.jsonl`` alone.
 
 Nothing here imports ``sensorsched``: each vehicle is flown from its record (``alpha`` per segment, or the
-``trajectory`` knots under constant acceleration) from ``(theta0 + start) mod L``, every point is tested
+``trajectory`` knots under constant acceleration) from where the record's ``team_start`` puts it (a team under
+``formation``: the lead at theta0 and vehicle v where its plan is when the lead's is at theta0, i.e. started
+t_v(start_v) + t_0(theta0) - t_0(start_0) into its cycle; under ``arc-offset``, or a team record without the key:
+``(theta0 + start) mod L``), every point is tested
 against its recorded intervals on that vehicle's path, and one textbook Kalman filter runs over the stacked
 observations of the whole team (a point seen by two vehicles at one instant gets two rows), with Phi and Q
 from Van Loan's block matrix for a drift. The value is the objective's maximum of the prior covariance
@@ -44,11 +47,33 @@ def _arc_at(L, s, tau, v, t):
     return np.mod(x, L) if np.isfinite(L) else x
 
 
+def _time_of(L, theta, alpha, knots):
+    """The time (s) at which a vehicle that passed arc 0 at time 0 reaches arc ``theta``."""
+    s, tau, v = _arc_times(L, alpha, knots)
+    theta = float(np.mod(theta, L))
+    return float(np.interp(theta, s, tau)) if v is None else _time_to(theta, s, tau, v)
+
+
 def _positions(L, theta_start, alpha, knots, times):
     s, tau, v = _arc_times(L, alpha, knots)
-    # the time at which a vehicle starting at arc 0 reaches theta_start
-    t0 = float(np.interp(theta_start, s, tau)) if v is None else _time_to(theta_start, s, tau, v)
-    return _arc_at(L, s, tau, v, times + t0)
+    return _arc_at(L, s, tau, v, times + _time_of(L, theta_start, alpha, knots))
+
+
+def _starts(rec, plans, lengths, theta0):
+    """Each vehicle's arc position at t = 0 in the run from ``theta0``."""
+    if len(plans) == 1:
+        return [float(np.mod(theta0, lengths[0]))]
+    if rec.get("team_start", "arc-offset") == "arc-offset":
+        return [float(np.mod(theta0 + p["start"], L)) for p, L in zip(plans, lengths, strict=True)]
+    lead = plans[0]
+    lag = _time_of(lengths[0], theta0, lead.get("alpha"), lead.get("trajectory")) - _time_of(
+        lengths[0], lead["start"], lead.get("alpha"), lead.get("trajectory"))
+    out = [float(np.mod(theta0, lengths[0]))]
+    for p, L in zip(plans[1:], lengths[1:], strict=True):
+        s, tau, v = _arc_times(L, p.get("alpha"), p.get("trajectory"))
+        t = _time_of(L, p["start"], p.get("alpha"), p.get("trajectory")) + lag
+        out.append(float(_arc_at(L, s, tau, v, np.array([t]))[0]))
+    return out
 
 
 def _time_to(x, s, tau, v):
@@ -86,9 +111,10 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
     ]
     seen = np.zeros((times.size, n), dtype=int)
     team = len(plans) > 1
+    starts = _starts(rec, plans, lengths, theta0)
     for v, plan in enumerate(plans):
         L = lengths[v]
-        start = np.mod(theta0 + plan["start"], L)
+        start = starts[v]
         if run is not None and run.get("trajectory") is not None:
             knots = np.asarray(run["trajectory"][v] if team else run["trajectory"], dtype=float)
             D = knots[-1, 0]

@@ -22,6 +22,7 @@ from sensorsched.evaluate import (
     simulate_runs,
 )
 from sensorsched.faults import fault_rng
+from sensorsched.team import DEFAULT_TEAM_START, TEAM_STARTS
 
 __all__ = ["Simulate"]
 
@@ -47,6 +48,10 @@ class Simulate(Evaluator):
         ``repeat``, and the trial record's ``runs`` keeps what each run realised.
     repeats : int
         Monte-Carlo draws per fault model, schedule and initial position (>= 1).
+    team_start : {"formation", "arc-offset"}
+        Where a team's vehicles start in a run from theta0 (:func:`sensorsched.team.start_positions`):
+        ``formation`` puts the lead vehicle at theta0 and the others where the plan puts them relative to it
+        in time; ``arc-offset`` puts vehicle v at theta0 + start_v (a mis-timed start where the speed varies).
 
     A schedule with a closed-loop policy is flown step by step (its fault-free rows too, each recorded in
     ``runs``). Each value row carries ``time_average``, the objective averaged over the continuous window. A
@@ -60,8 +65,11 @@ class Simulate(Evaluator):
     series: bool = False
     faults: tuple[FaultModel, ...] = ()
     repeats: int = 1
+    team_start: str = DEFAULT_TEAM_START
 
     def __post_init__(self) -> None:
+        if self.team_start not in TEAM_STARTS:
+            raise ParameterError("team_start", f"must be one of {', '.join(TEAM_STARTS)}, got {self.team_start!r}")
         if not (isinstance(self.repeats, int) and self.repeats >= 1):
             raise ParameterError("repeats", f"must be a whole number >= 1, got {self.repeats!r}")
         labels = [f.display for f in self.faults]
@@ -84,7 +92,7 @@ class Simulate(Evaluator):
             warnings.simplefilter("ignore", WindowWarning)  # reported once per run by the experiment
             results = simulate_many([(cases[k].problem, cases[k].schedule, cases[k].P0) for k in fixed],
                                     initial_positions=self.initial_positions, duration=self.duration,
-                                    window=self.window, objectives=objectives)
+                                    window=self.window, objectives=objectives, team_start=self.team_start)
         nominal: dict[int, tuple[SimulationResult, tuple[dict[str, Any], ...]]] = {
             k: (res, ()) for k, res in zip(fixed, results, strict=True)}
         out = []
@@ -114,11 +122,11 @@ class Simulate(Evaluator):
               ) -> tuple[SimulationResult, tuple[dict[str, Any], ...]]:
         try:
             runs: list[Run] = realise_runs(case.problem, case.schedule, case.P0, fault, self._draws(case, f),
-                                           self.duration)
+                                           self.duration, self.team_start)
         except ValueError as e:
             raise EvaluationError(str(e).splitlines()[0]) from None
         res, seen = simulate_runs(case.problem, case.schedule, case.P0, runs, duration=self.duration,
-                                  window=self.window, objectives=objectives)
+                                  window=self.window, objectives=objectives, team_start=self.team_start)
         return res, tuple(r.record(s) for r, s in zip(runs, seen, strict=True))
 
     def _fault_values(self, res: SimulationResult, n_objectives: int, label: str) -> list[Value]:
@@ -148,7 +156,8 @@ class Simulate(Evaluator):
                                       series=True)[0]
             else:
                 res = simulate(case.problem, case.schedule, initial_positions=theta0, duration=self.duration,
-                               window=self.window, objectives=objectives, initial_covariance=case.P0, series=True)
+                               window=self.window, objectives=objectives, initial_covariance=case.P0, series=True,
+                               team_start=self.team_start)
         assert res.series is not None and res.series_post is not None
         return tuple({"objective": o.name, "initial_position": float(theta0[0]), "t": res.times.tolist(),
                       "pre": res.series[0, :, m].tolist(), "post": res.series_post[0, :, m].tolist()}

@@ -9,9 +9,9 @@ description: >-
 notes:
   - "Values the paper leaves open use the project defaults: rate 1 Hz, v_min 0.1 m/s, initial covariance diag(V)."
   - "docs/teams.md (python docs/scripts/teams.py) tabulates the value against K and the cost per vehicle."
-  - "One initial position: a run from theta0 starts vehicle v at theta0 + start_v (the record's convention), which
-    for theta0 != 0 changes the vehicles' spacing in time wherever the speed varies; the exact rows are the worst
-    case over the team's common sampling phase with the planned spacing."
+  - "One initial position: a run from theta0 puts the lead vehicle at theta0 and every other vehicle where the plan
+    puts it relative to the lead in time (evaluation.team_start: formation, the default), so each run is the plan
+    at one sampling phase; the exact rows are the worst case over the team's common sampling phase."
   - "12 regions of 30 m take 72 % of the loop: the points are placed one at a time (sampler: sequential),
     and some draws leave no room for the last point; seed 2021 is the first from 2019 whose 10 trials all fit."
 seed: 2021

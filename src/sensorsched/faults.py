@@ -10,7 +10,9 @@ when the motion differs from the plan, the realised knots.
 A realised run is a :class:`~sensorsched.trajectory.Trajectory` over the whole run rather than one
 cycle: knots ``[distance, v]`` in unwrapped arc length from the run's start (0 at t = 0), v^2 linear in
 distance between knots, ending beyond the last sample instant. Vehicle v is at
-``(theta0 + start_v + distance(t)) mod L_v``.
+``(s_v + distance(t)) mod L_v``, s_v its start in the run (:func:`sensorsched.team.start_positions`: under the
+default ``formation`` the lead at theta0 and the others at the plan's spacing in time; under ``arc-offset``
+theta0 + start_v).
 
 Every fault draw is seeded from the trial: :func:`fault_rng` spawns (trial, fault, initial position,
 repeat) children of the spec's seed, so each fault realisation is the same for every schedule of a

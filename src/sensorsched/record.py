@@ -13,7 +13,8 @@ schedule's ``bounds`` (objective name -> bound), the vehicle's ``a_max`` (m/s^2,
 the process's drift ``A`` (N numbers or an N x N matrix per second; absent for the random walk, A = 0),
 ``path_lengths`` and each point's ``intervals_by_vehicle`` (one entry per vehicle of a team, the first
 equal to ``path_length`` and ``intervals``), each schedule's ``vehicles`` (per vehicle its ``alpha``,
-``start`` (m, relative to the run's initial position) and ``trajectory`` where it has one) and, for a
+``start`` (m, where it is when the plan begins; a run places it by ``team_start``, below) and ``trajectory``
+where it has one) and, for a
 schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2 linear in
 theta between knots) and ``bound_planned`` (the plan's bound without the limits); such a schedule's
 ``cycle_time`` and ``bound`` are those of the trajectory. ``failures`` (present only when a schedule of
@@ -22,7 +23,10 @@ kind, message} (and ``evaluator`` for the evaluate stage); each has a row with a
 results.csv. ``runs`` (present only with ``evaluation.faults`` or a closed-loop schedule) lists every
 faulty or closed-loop run with what re-computes its rows without the random generator
 (:class:`RunRecord`: the lost sample instants and the realised trajectory); a closed-loop schedule has
-``policy`` (its tuning).
+``policy`` (its tuning). ``team_start`` (top level, present only for a team: ``formation`` or ``arc-offset``)
+is the convention by which every run of the trial placed the team from its initial position
+(:func:`sensorsched.team.start_positions`); a team record without it was written before the key existed,
+when every run was ``arc-offset``.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import IO, Any
+from typing import IO, Any, Literal
 
 import numpy as np
 import orjson
@@ -46,6 +50,7 @@ from .intervals import SensingInterval
 from .problem import Point, Problem, Vehicle
 from .profile import VelocityProfile
 from .schedule import Schedule, VehiclePlan
+from .team import LEGACY_TEAM_START
 from .trajectory import Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
@@ -103,8 +108,10 @@ def _list(a: np.ndarray | None) -> list[Any] | None:
 
 def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, window: float,
                  initial_positions: Sequence[float], initial_covariance: np.ndarray,
-                 schedules: Sequence[PlannedSchedule]) -> dict[str, Any]:
-    """The record of one trial (schema :data:`SCHEMA_VERSION`) as a mapping, ready for :func:`encode`."""
+                 schedules: Sequence[PlannedSchedule], team_start: str | None = None) -> dict[str, Any]:
+    """The record of one trial (schema :data:`SCHEMA_VERSION`) as a mapping, ready for :func:`encode`;
+    ``team_start`` (the runs' convention for a team, :func:`sensorsched.team.start_positions`) is written for
+    a team only."""
     return {
         "sweep": sweep,
         "trial": trial,
@@ -129,6 +136,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
                                                                for v in problem.vehicles]}),
         "a_max": problem.a_max,
         **({} if problem.A is None else {"A": problem.A.tolist()}),
+        **({"team_start": team_start} if problem.team_size > 1 and team_start is not None else {}),
         "schedules": [
             {
                 "scheduler": e.label,
@@ -216,8 +224,8 @@ class PointRecord(_Model):
 
 
 class VehicleRecord(_Model):
-    """One vehicle of a team's schedule: its ``alpha`` (s/m), ``start`` (m) and, where it differs from the
-    plan, its ``trajectory`` knots."""
+    """One vehicle of a team's schedule: its ``alpha`` (s/m), ``start`` (m, its arc position when the plan
+    begins) and, where it differs from the plan, its ``trajectory`` knots."""
 
     alpha: list[float] = Field(min_length=1)
     start: float = 0.0
@@ -348,6 +356,10 @@ class TrialRecord(_Model):
     A: list[float] | list[list[float]] | None = None
     path_lengths: list[float] | None = None
     vehicle_limits: list[LimitsRecord] | None = None
+    team_start: Literal["formation", "arc-offset"] | None = Field(
+        default=None, description="a team's runs only: how each run placed the team from its initial position "
+        "(formation: the lead vehicle at theta0, the others at the plan's spacing in time; arc-offset: vehicle v "
+        "at theta0 + start_v); absent in a team's records written before the key, whose runs were arc-offset")
     series: list[dict[str, Any]] | None = None
     runs: list[RunRecord] = Field(default_factory=list)
     failures: list[FailureRecord] = Field(default_factory=list)
@@ -356,6 +368,12 @@ class TrialRecord(_Model):
     @property
     def team_size(self) -> int:
         return len(self.path_lengths) if self.path_lengths else 1
+
+    @property
+    def team_start_used(self) -> str:
+        """The convention of the trial's runs: ``team_start``, or ``arc-offset`` for a record written before
+        the key existed (a single vehicle starts at theta0 under both)."""
+        return self.team_start if self.team_start is not None else LEGACY_TEAM_START
 
     def problem(self) -> Problem:
         """The trial's :class:`~sensorsched.problem.Problem`, rebuilt from the record alone."""

@@ -22,8 +22,9 @@ __all__ = ["Schedule", "VehiclePlan"]
 @dataclass(frozen=True, eq=False)
 class VehiclePlan:
     """What one vehicle of a team flies: its planned ``profile``, its ``trajectory`` where it differs
-    (an acceleration limit), and ``start``, the arc offset (m) at which it starts relative to the run's
-    initial position: at t = 0 it is at (theta0 + start) mod L on its own path."""
+    (an acceleration limit), and ``start``, its arc position (m) on its own path when the plan begins: the
+    plan's spacing of a team is in time (vehicle v is t_v(start_v) into its cycle when the lead is
+    t_0(start_0) into its). Where a run from theta0 puts each vehicle: :func:`sensorsched.team.start_positions`."""
 
     profile: VelocityProfile
     start: float = 0.0

@@ -4,8 +4,22 @@ A team is a :class:`~sensorsched.problem.Problem` with several vehicles: every p
 intervals on every vehicle's path (possibly none), every vehicle samples at t_k = k / rate, and the one
 filter takes the observations of all of them (a point seen by two vehicles at the same instant gets
 both rows). A team's schedule holds one :class:`~sensorsched.schedule.VehiclePlan` per vehicle: its
-profile (and trajectory) and ``start``, the arc offset at which it starts relative to the run's initial
-position.
+profile (and trajectory) and ``start``, where it is when the plan begins: at plan time 0 vehicle v is at
+arc ``start_v`` of its own path, and the plan's spacing is in time (vehicle v is t_v(start_v) into its
+own cycle when the lead, vehicle 0, is t_0(start_0) into its).
+
+Where a run puts the team (:func:`start_positions`), by the evaluation's ``team_start`` convention:
+
+- ``formation`` (the default): the run's initial position theta0 places the lead vehicle, and every other
+  vehicle starts where the plan puts it when the lead's plan is at theta0, the same time offsets as the
+  planned spacing: vehicle v starts at theta_v(t_v(start_v) + t_0(theta0) - t_0(start_0)). Every run is
+  then the plan at some sampling phase, so every bound of the plan (the exact evaluator's worst case over
+  the common phase) holds for every run at steady state;
+- ``arc-offset`` (the convention before ``team_start`` existed, kept for a study of mis-timed starts):
+  vehicle v starts at (theta0 + start_v) mod L_v. Where the speed varies this changes the vehicles'
+  spacing in time, and the plan's bounds do not hold for such runs.
+
+A single vehicle starts at theta0 under both.
 
 Schedulers written for one vehicle serve a team through this module:
 
@@ -14,9 +28,6 @@ Schedulers written for one vehicle serve a team through this module:
 - :func:`independent`: vehicles on different paths (or with different limits) each fly the plan made
   for the points their own path sees, all starting at their theta = 0.
 
-Adding observations never raises a covariance, so a bound that holds for one vehicle's plan flown
-alone still holds with the others flying too: :func:`spread` keeps the plan's bounds and
-:func:`independent` keeps, per point, the best of the vehicles' point bounds.
 """
 
 from __future__ import annotations
@@ -30,10 +41,58 @@ from .problem import Problem
 from .profile import ceil_samples, is_whole
 from .schedule import Schedule, VehiclePlan
 
-__all__ = ["spread", "independent", "team_samples", "MAX_TEAM_SAMPLES"]
+__all__ = ["spread", "independent", "team_samples", "start_positions", "MAX_TEAM_SAMPLES", "TEAM_STARTS",
+           "DEFAULT_TEAM_START", "LEGACY_TEAM_START"]
 
 #: The exact evaluator's largest common cycle of a team, in sampling periods.
 MAX_TEAM_SAMPLES = 20_000
+
+#: How a run's initial position places a team's vehicles (:func:`start_positions`).
+TEAM_STARTS = ("formation", "arc-offset")
+#: The convention of the evaluation's ``team_start`` by default.
+DEFAULT_TEAM_START = "formation"
+#: The convention of every run recorded before ``team_start`` existed (a team record without the key).
+LEGACY_TEAM_START = "arc-offset"
+
+
+def start_positions(problem: Problem, schedule: Schedule, theta0: np.ndarray | Sequence[float] | float,
+                    team_start: str = DEFAULT_TEAM_START) -> list[np.ndarray]:
+    """Where each vehicle of ``schedule`` is at t = 0 in runs from the initial positions ``theta0`` (m).
+
+    Parameters
+    ----------
+    problem : Problem
+        Gives each vehicle's path length.
+    schedule : Schedule
+        One plan per vehicle (a single vehicle: one).
+    theta0 : (B,) array
+        The runs' initial positions, arc lengths in m.
+    team_start : {"formation", "arc-offset"}
+        The convention (module docstring).
+
+    Returns
+    -------
+    list of (B,) arrays
+        One per vehicle: its arc position (m, in [0, L_v)) at t = 0. The lead's is theta0 itself (taken
+        modulo L_0) under ``formation`` and for a single vehicle.
+    """
+    if team_start not in TEAM_STARTS:
+        raise ValueError(f"team_start must be one of {', '.join(TEAM_STARTS)}, got {team_start!r}")
+    th = np.atleast_1d(np.asarray(theta0, dtype=float))
+    plans = schedule.plans()
+    lengths = [problem.vehicles[v].length for v in range(len(plans))]
+    if len(plans) == 1:
+        return [np.mod(th, lengths[0])]
+    if team_start == "arc-offset":
+        return [np.mod(th + plan.start, L) for plan, L in zip(plans, lengths, strict=True)]
+    lead = plans[0].flown
+    # plan time at which the lead is at theta0, counted from the plan's own start
+    tau = np.asarray(lead.time_at(th), dtype=float) - float(lead.time_at(plans[0].start))
+    out = [np.mod(th, lengths[0])]
+    for plan in plans[1:]:
+        motion = plan.flown
+        out.append(np.asarray(motion.theta_at(float(motion.time_at(plan.start)) + tau), dtype=float))
+    return out
 
 
 def spread(schedule: Schedule, team_size: int) -> Schedule:

@@ -81,6 +81,9 @@ DOCS: dict[str, str] = {
     "evaluation.initial_covariance": "V (diag V), a number c (c I), N variances, an N x N matrix, or {W: c}",
     "evaluation.objectives": "objectives evaluated (default: the planning objectives)",
     "evaluation.series": "record the objective at every sample of the first initial position (for the time series)",
+    "evaluation.team_start": "where a team starts in a run from theta0: formation (the lead vehicle at theta0, the "
+                             "others where the plan puts them relative to it in time) or arc-offset (vehicle v at "
+                             "theta0 + start_v, which mis-times the team where the speed varies)",
 }
 
 
@@ -227,7 +230,8 @@ class EvaluationSpec(_Model):
     a list of N variances, an N x N matrix, or ``{W: c}`` for c W. ``objectives`` defaults to the spec's
     objectives. ``series: true`` records the objective at every sample of the first initial position.
     ``faults``: fault models (``{type: dropout, p: 0.05}``, ...) the time domain also runs every schedule
-    under, ``repeats`` draws each per initial position."""
+    under, ``repeats`` draws each per initial position. ``team_start`` says where a team's vehicles start in a
+    run from theta0 (:func:`sensorsched.team.start_positions`)."""
 
     method: str | list[str] = "simulate"
     duration: float = Field(default=600.0, gt=0, allow_inf_nan=False)
@@ -238,6 +242,7 @@ class EvaluationSpec(_Model):
     series: bool = False
     faults: list[ComponentSpec] = Field(default_factory=list)
     repeats: int = Field(default=1, ge=1, le=100_000)
+    team_start: Literal["formation", "arc-offset"] = "formation"
 
     @model_validator(mode="after")
     def _window(self) -> EvaluationSpec:
@@ -326,7 +331,10 @@ class Spec(_Model):
         """The spec as JSON data without the keys added by later versions while they hold their default
         (:data:`LATER_KEYS`): a spec that does not use them keeps its digests."""
         doc = self.model_dump(mode="json")
+        sc = doc.get("scenario") or {}
         for path, default in LATER_KEYS.items():
+            if path in TEAM_KEYS and (sc.get("vehicles") is not None or sc.get("team") is not None):
+                continue  # a team's runs changed with this key's arrival: its digest names the convention
             node = doc
             *head, last = path.split(".")
             for k in head:
@@ -363,7 +371,11 @@ _RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
 LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.vehicles": None, "scenario.team": None,
                              "on_error": "record",
                              "scenario.points.from_path": False, "evaluation.faults": [],
-                             "evaluation.repeats": 1}
+                             "evaluation.repeats": 1, "evaluation.team_start": "formation"}
+#: later keys that count in the digest of a spec with a team even at their default: the runs of a team changed
+#: when they arrived (``evaluation.team_start``: before it, every team started as ``arc-offset``), so a results
+#: folder of the old runs is not resumed with the new ones
+TEAM_KEYS = {"evaluation.team_start"}
 
 _KNOWN_KEYS = {f for m in (PointSpec, PointsSpec, SensorSpec, VehicleSpec, ScenarioSpec, ScaledW, EvaluationSpec,
                             TeamVehicleSpec, TeamSpec, Spec) for f in m.model_fields} | {"extends"}

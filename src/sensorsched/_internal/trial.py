@@ -382,7 +382,8 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
         sweep=point.label, trial=p.trial, problem=p.problem, duration=ev_spec.duration, window=ev_spec.window,
         initial_positions=ev_spec.initial_positions, initial_covariance=p.P0,
         schedules=[PlannedSchedule(plan.entry.label, plan.entry.plugin, plan.objective, plan.schedule, pk)
-                   for plan, pk in zip(p.plans, peaks, strict=True)])
+                   for plan, pk in zip(p.plans, peaks, strict=True)],
+        team_start=ev_spec.team_start)
     if series:
         record["series"] = series
     if runs:

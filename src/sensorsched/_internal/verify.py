@@ -104,7 +104,8 @@ def _evaluator(name: str, rec: TrialRecord) -> Any:
         cls = reg.get("evaluator", name)
     except PluginError as e:
         raise ResultsError(f"results.csv names evaluator {name!r}: {e}") from None
-    settings = {"duration": rec.duration, "window": rec.window, "initial_positions": tuple(rec.initial_positions)}
+    settings = {"duration": rec.duration, "window": rec.window, "initial_positions": tuple(rec.initial_positions),
+                "team_start": rec.team_start_used}
     return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
 
 
@@ -380,7 +381,7 @@ def _verify_runs(runs: dict[tuple, list[tuple[int, dict[str, Any]]]], by_trial: 
         names = sorted({r["objective"] for _, r in items})
         objectives: list[Objective] = [reg.get("objective", o)() for o in names]  # type: ignore[misc]
         res, _ = simulate_runs(problem, schedule, rec.P0, [run], duration=rec.duration, window=rec.window,
-                               objectives=objectives)
+                               objectives=objectives, team_start=rec.team_start_used)
         for (n, r), k in zip(items, keys, strict=True):
             checked += 1
             v = float(res.values[0, names.index(r["objective"])])

@@ -24,6 +24,7 @@ from ..intervals import observation_mask
 from ..kalman import update_diagonal, update_matrix
 from ..problem import Problem
 from ..schedule import Schedule
+from ..team import DEFAULT_TEAM_START, start_positions
 from ..trajectory import Trajectory
 from .simulate import SimulationResult, _Flow, _inputs, _kind, run_kernel, sample_instants, window_start
 
@@ -56,12 +57,15 @@ class Run:
         return out
 
 
-def vehicle_positions(problem: Problem, schedule: Schedule, run: Run, times: np.ndarray) -> list[np.ndarray]:
-    """Each vehicle's arc positions (K,) at ``times`` in the run."""
+def vehicle_positions(problem: Problem, schedule: Schedule, run: Run, times: np.ndarray,
+                      team_start: str = DEFAULT_TEAM_START) -> list[np.ndarray]:
+    """Each vehicle's arc positions (K,) at ``times`` in the run; a team's vehicles start where
+    ``team_start`` puts them (:func:`sensorsched.team.start_positions`)."""
     out = []
+    starts = start_positions(problem, schedule, run.initial_position, team_start)
     for v, plan in enumerate(schedule.plans()):
         L = problem.vehicles[v].length
-        start = float(np.mod(run.initial_position + plan.start, L))
+        start = float(starts[v][0])
         if run.motion is None:
             out.append(plan.flown.positions(np.array([start]), times)[0])
         else:
@@ -69,11 +73,12 @@ def vehicle_positions(problem: Problem, schedule: Schedule, run: Run, times: np.
     return out
 
 
-def run_observations(problem: Problem, schedule: Schedule, run: Run, times: np.ndarray) -> tuple[np.ndarray, ...]:
+def run_observations(problem: Problem, schedule: Schedule, run: Run, times: np.ndarray,
+                     team_start: str = DEFAULT_TEAM_START) -> tuple[np.ndarray, ...]:
     """(K, N) observations of the run (bool for one vehicle, counts for a team) and each vehicle's (K, N)
     sightings before losses."""
     seen = []
-    for v, theta in enumerate(vehicle_positions(problem, schedule, run, times)):
+    for v, theta in enumerate(vehicle_positions(problem, schedule, run, times, team_start)):
         seen.append(observation_mask(problem.intervals_of(v), problem.vehicles[v].length, theta))
     if len(seen) == 1:
         return seen[0] & ~run.lost[0][:, None], np.stack(seen)
@@ -82,12 +87,13 @@ def run_observations(problem: Problem, schedule: Schedule, run: Run, times: np.n
 
 
 def simulate_runs(problem: Problem, schedule: Schedule, P0: np.ndarray, runs: Sequence[Run], *, duration: float,
-                  window: float, objectives: Sequence[Objective], series: bool = False
-                  ) -> tuple[SimulationResult, list[np.ndarray]]:
-    """The time-domain values of each run (a batch over ``runs``) and each run's sightings (V, K, N)."""
+                  window: float, objectives: Sequence[Objective], series: bool = False,
+                  team_start: str = DEFAULT_TEAM_START) -> tuple[SimulationResult, list[np.ndarray]]:
+    """The time-domain values of each run (a batch over ``runs``) and each run's sightings (V, K, N); a
+    team's vehicles start where ``team_start`` puts them (:func:`sensorsched.team.start_positions`)."""
     times = sample_instants(duration, problem.rate)
     k0 = window_start(duration, window, problem.rate)
-    obs, seen = zip(*(run_observations(problem, schedule, r, times) for r in runs), strict=True)
+    obs, seen = zip(*(run_observations(problem, schedule, r, times, team_start) for r in runs), strict=True)
     kind = _kind(problem, P0)
     W, V, P, A = _inputs(problem, P0, kind, len(runs))
     res = run_kernel(W, V, P, np.stack(obs), problem.rate, k0, objectives, span=(duration - window, duration), A=A,
@@ -110,9 +116,11 @@ def simulate_policy(problem: Problem, schedule: Schedule, *, initial_positions: 
 
 
 def realise_runs(problem: Problem, schedule: Schedule, P0: np.ndarray, fault: FaultModel | None,
-                 draws: Sequence[tuple[float, int | None, np.random.Generator | None]], duration: float) -> list[Run]:
+                 draws: Sequence[tuple[float, int | None, np.random.Generator | None]], duration: float,
+                 team_start: str = DEFAULT_TEAM_START) -> list[Run]:
     """One run per (initial position, repeat, generator) under ``fault`` (None: fault-free, only for a
-    policy); a policy is flown in closed loop, a fixed schedule flies its plan, warped by any speed error."""
+    policy); a policy is flown in closed loop, a fixed schedule flies its plan, warped by any speed error
+    (a team's vehicles from where ``team_start`` puts them: :func:`sensorsched.team.start_positions`)."""
     times = sample_instants(duration, problem.rate)
     K = times.size
     n_veh = len(schedule.plans())
@@ -140,8 +148,9 @@ def realise_runs(problem: Problem, schedule: Schedule, P0: np.ndarray, fault: Fa
     for (start, repeat, _), real in zip(draws, reals, strict=True):
         motion = None
         if real.factor is not None:
-            motion = tuple(warp(plan.flown, float(np.mod(start + plan.start, problem.vehicles[v].length)),
-                                real.factor[v], problem.rate) for v, plan in enumerate(schedule.plans()))
+            starts = start_positions(problem, schedule, start, team_start)
+            motion = tuple(warp(plan.flown, float(starts[v][0]), real.factor[v], problem.rate)
+                           for v, plan in enumerate(schedule.plans()))
         runs.append(Run(start, real.lost, motion, label, repeat))
     return runs
 

@@ -25,6 +25,7 @@ from ..intervals import observation_mask
 from ..kalman import update_diagonal_quiet, update_matrix
 from ..problem import Problem
 from ..schedule import Schedule
+from ..team import DEFAULT_TEAM_START, start_positions
 from ..trajectory import Motion
 
 __all__ = ["SimulationResult", "simulate", "sample_instants", "observation_mask", "run_kernel", "WindowWarning",
@@ -334,12 +335,14 @@ def simulate(
     objectives: Sequence[Objective],
     initial_covariance: np.ndarray | None = None,
     series: bool = False,
+    team_start: str = DEFAULT_TEAM_START,
 ) -> SimulationResult:
     """Simulate ``profile`` (a planned profile, a flown trajectory, or a schedule: a team's too) on
     ``problem`` from each initial arc position theta(0) (m).
 
     ``initial_covariance`` is (N,) variances or (N, N); default diag(V). The matrix path runs when W
-    or the initial covariance is a full matrix. Returns a batch over the initial positions.
+    or the initial covariance is a full matrix. ``team_start`` says where a team's vehicles start
+    (:func:`sensorsched.team.start_positions`). Returns a batch over the initial positions.
     """
     if window > duration or window < 0:
         raise ValueError(f"window {window} s must lie within the run of {duration} s")
@@ -357,28 +360,29 @@ def simulate(
     if isinstance(profile, Schedule) and profile.policy is not None:
         raise ValueError("a closed-loop policy is flown step by step: sensorsched.evaluate.faulty.simulate_policy")
     kind = _kind(problem, P0)
-    observed = observations(problem, profile, theta0, times)
+    observed = observations(problem, profile, theta0, times, team_start)
     W, V, P, A = _inputs(problem, P0, kind, B)
     return run_kernel(W, V, P, observed, problem.rate, k0, objectives, series=series,
                       span=(duration - window, duration), A=A)
 
 
-def observations(problem: Problem, flown: Motion | Schedule, theta0: np.ndarray, times: np.ndarray) -> np.ndarray:
+def observations(problem: Problem, flown: Motion | Schedule, theta0: np.ndarray, times: np.ndarray,
+                 team_start: str = DEFAULT_TEAM_START) -> np.ndarray:
     """Which point is observed at which sample, from each initial position: (B, K, N).
 
-    ``flown`` is one vehicle's motion, or a schedule (a team: every vehicle v starts at
-    (theta0 + start_v) mod L_v on its own path, and the counts of the vehicles that see a point add up).
-    Bool for one vehicle, int for a team.
+    ``flown`` is one vehicle's motion, or a schedule (a team: every vehicle starts where ``team_start``
+    puts it, :func:`sensorsched.team.start_positions`, and the counts of the vehicles that see a point
+    add up). Bool for one vehicle, int for a team.
     """
     plans = flown.plans() if isinstance(flown, Schedule) else None
     if plans is None or len(plans) == 1:
         motion = flown.flown if isinstance(flown, Schedule) else flown
         return observation_mask(problem.intervals, problem.length, motion.positions(theta0, times))
+    assert isinstance(flown, Schedule)
     out = np.zeros((theta0.size, times.size, problem.N), dtype=np.int64)
-    for v, plan in enumerate(plans):
+    for v, (plan, start) in enumerate(zip(plans, start_positions(problem, flown, theta0, team_start), strict=True)):
         L = problem.vehicles[v].length
-        theta = plan.flown.positions(np.mod(theta0 + plan.start, L), times)
-        out += observation_mask(problem.intervals_of(v), L, theta)
+        out += observation_mask(problem.intervals_of(v), L, plan.flown.positions(start, times))
     return out
 
 
@@ -422,6 +426,7 @@ def simulate_many(
     duration: float,
     window: float,
     objectives: Sequence[Objective],
+    team_start: str = DEFAULT_TEAM_START,
 ) -> list[SimulationResult]:
     """:func:`simulate` for many (problem, profile, initial covariance) cases in few kernel calls.
 
@@ -449,7 +454,7 @@ def simulate_many(
         obs, parts = [], []
         for i in idx:
             problem, prof, P, _ = prepared[i]
-            obs.append(observations(problem, prof, theta0, times))
+            obs.append(observations(problem, prof, theta0, times, team_start))
             parts.append(_inputs(problem, P, kind, B))
         Ws, Vs, Ps, As = zip(*parts, strict=True)
         A = None if kind[1] == "none" else np.concatenate(As)
