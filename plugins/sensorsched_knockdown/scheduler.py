@@ -8,6 +8,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
+from sensorsched.evaluate import bound_team
 from sensorsched.intervals import pieces
 from sensorsched.lp import min_time_profile, region_capacity
 from sensorsched.profile import pad_to
@@ -193,7 +194,8 @@ class Knockdown(Scheduler):
                 plans.append(self._plan(sub, objective))
             except PlanningError as e:
                 raise PlanningError(f"knockdown (vehicle {v}): {e}") from None
-        return independent(problem, plans, [idx for _, idx in subs])
+        team = independent(problem, plans, [idx for _, idx in subs])
+        return bound_team(problem, team, plans, [objective])  # the team's own bound, not each vehicle's
 
     def _plan(self, problem: Problem, objective: Objective, vehicles: int = 1) -> Schedule:
         """One vehicle's plan, or with ``vehicles`` > 1 the plan every vehicle of an identical team flies,
@@ -239,7 +241,7 @@ class Knockdown(Scheduler):
         one = Schedule(profile=profile, trajectory=flown if problem.a_max is not None else None,
                        dwell=flown_dwell.copy(), bounds=bounds, point_bounds=peaks, diagnostics=diagnostics,
                        bounds_planned=_bounds_of(planned) if diag and problem.a_max is not None else {})
-        return one if vehicles == 1 else spread(one, vehicles)
+        return one if vehicles == 1 else spread(one, vehicles, keep_bounds=True)  # bounds of the pass period
 
     def _schedule(self, problem: Problem, objective: Objective, g: GreedyResult, sched: Schedule,
                   info: dict[str, Any]) -> Schedule:

@@ -28,12 +28,19 @@ Schedulers written for one vehicle serve a team through this module:
 - :func:`independent`: vehicles on different paths (or with different limits) each fly the plan made
   for the points their own path sees, all starting at their theta = 0.
 
+A plan made for one vehicle bounds what that vehicle achieves alone, which is true of the team but not its
+bound: both leave it out (it stays in the diagnostics, ``one_vehicle_bounds``), and
+:func:`sensorsched.evaluate.bound_team` gives the team its own (the exact worst case over the team's common
+sampling phase) where the exact evaluator can find it. A plan made for the team (team knockdown's) keeps its
+own bounds (``spread(..., keep_bounds=True)``).
+
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +49,7 @@ from .profile import ceil_samples, is_whole
 from .schedule import Schedule, VehiclePlan
 
 __all__ = ["spread", "independent", "team_samples", "start_positions", "MAX_TEAM_SAMPLES", "TEAM_STARTS",
-           "DEFAULT_TEAM_START", "LEGACY_TEAM_START"]
+           "DEFAULT_TEAM_START", "LEGACY_TEAM_START", "NO_TEAM_BOUND"]
 
 #: The exact evaluator's largest common cycle of a team, in sampling periods.
 MAX_TEAM_SAMPLES = 20_000
@@ -53,6 +60,8 @@ TEAM_STARTS = ("formation", "arc-offset")
 DEFAULT_TEAM_START = "formation"
 #: The convention of every run recorded before ``team_start`` existed (a team record without the key).
 LEGACY_TEAM_START = "arc-offset"
+#: The diagnostics' ``team_bound`` of a team that flies one-vehicle plans and has no bound of its own (yet).
+NO_TEAM_BOUND = "none: the plans' bounds are one vehicle's (sensorsched.evaluate.bound_team gives the team's)"
 
 
 def start_positions(problem: Problem, schedule: Schedule, theta0: np.ndarray | Sequence[float] | float,
@@ -95,31 +104,40 @@ def start_positions(problem: Problem, schedule: Schedule, theta0: np.ndarray | S
     return out
 
 
-def spread(schedule: Schedule, team_size: int) -> Schedule:
-    """``schedule`` flown by ``team_size`` vehicles on one path, starts spaced by T / K of travel time."""
+def spread(schedule: Schedule, team_size: int, *, keep_bounds: bool = False) -> Schedule:
+    """``schedule`` flown by ``team_size`` vehicles on one path, starts spaced by T / K of travel time.
+
+    The bounds of a plan made for one vehicle are that vehicle's, not the team's: they are left out (kept in
+    the diagnostics as ``one_vehicle_bounds``); :func:`sensorsched.evaluate.bound_team` gives the team its
+    own. ``keep_bounds``: the plan's bounds already are the team's (a plan made for the team, such as team
+    knockdown's with the pass period T / K), kept as they are.
+    """
     motion = schedule.flown
     T = motion.cycle_time
     starts = [0.0] + [float(motion.theta_at(v * T / team_size)) for v in range(1, team_size)]
     plans = [VehiclePlan(schedule.profile, s, schedule.trajectory) for s in starts]
-    return Schedule.team(plans, dwell=schedule.dwell, bounds=schedule.bounds, point_bounds=schedule.point_bounds,
-                         diagnostics={**schedule.diagnostics, "team": "spread"},
-                         bounds_planned=schedule.bounds_planned)
+    diagnostics: dict[str, Any] = {**schedule.diagnostics, "team": "spread"}
+    if keep_bounds:
+        return Schedule.team(plans, dwell=schedule.dwell, bounds=schedule.bounds,
+                             point_bounds=schedule.point_bounds, diagnostics=diagnostics,
+                             bounds_planned=schedule.bounds_planned)
+    if schedule.bounds or schedule.point_bounds is not None:
+        diagnostics.update(one_vehicle_bounds=dict(schedule.bounds), team_bound=NO_TEAM_BOUND)
+    return Schedule.team(plans, dwell=schedule.dwell, diagnostics=diagnostics)
 
 
 def independent(problem: Problem, schedules: Sequence[Schedule], seen: Sequence[np.ndarray]) -> Schedule:
     """One plan per vehicle, made on the points its path sees (``seen[v]``, indices into the team's
-    points), combined: every vehicle starts at its own theta = 0. The point bound of point i is the
-    least of those of the vehicles that see it (None when some point has none)."""
+    points), combined: every vehicle starts at its own theta = 0.
+
+    The plans' bounds are each vehicle's alone: they are left out (kept in the diagnostics as
+    ``one_vehicle_bounds``, one entry per vehicle); :func:`sensorsched.evaluate.bound_team` gives the team
+    its own."""
     plans = [VehiclePlan(s.profile, 0.0, s.trajectory) for s in schedules]
-    pb = np.full(problem.N, np.inf)
-    have = all(s.point_bounds is not None for s in schedules)
-    if have:
-        for s, idx in zip(schedules, seen, strict=True):
-            pb[idx] = np.minimum(pb[idx], np.asarray(s.point_bounds, dtype=float))
-    point_bounds = pb if have and np.all(np.isfinite(pb)) else None
-    return Schedule.team(plans, point_bounds=point_bounds,
-                         diagnostics={"team": "independent",
-                                      "vehicles": [dict(s.diagnostics) for s in schedules]})
+    diagnostics: dict[str, Any] = {"team": "independent", "vehicles": [dict(s.diagnostics) for s in schedules]}
+    if any(s.bounds or s.point_bounds is not None for s in schedules):
+        diagnostics.update(one_vehicle_bounds=[dict(s.bounds) for s in schedules], team_bound=NO_TEAM_BOUND)
+    return Schedule.team(plans, diagnostics=diagnostics)
 
 
 def team_samples(cycle_times: Sequence[float], rate: float) -> int | None:

@@ -254,17 +254,33 @@ def _plan_raw(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Sche
         raise PluginFailure.of(entry.plugin, entry.package, "plan", reason_of(e)) from e
 
 
-def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
+def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem,
+              objectives: Sequence[Objective] = ()) -> Schedule:
     """One checked schedule. A team of vehicles goes to a scheduler that declares ``teams = True`` as it
     is; any other scheduler plans for one vehicle and the team flies that plan (:mod:`sensorsched.team`):
-    spread over identical vehicles, or one plan per vehicle on the points its path sees."""
+    spread over identical vehicles, or one plan per vehicle on the points its path sees, with the team's
+    own bounds on ``obj`` and ``objectives`` (the evaluated ones) where the plan bounds them."""
     if problem.team_size == 1 or getattr(entry.scheduler, "teams", False):
         schedule = _plan_raw(entry, obj, problem)
-    elif problem.identical_vehicles:
-        schedule = spread(_plan_raw(entry, obj, problem.for_vehicle(0)[0]), problem.team_size)
     else:
-        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
-        schedule = independent(problem, [_plan_raw(entry, obj, sub) for sub, _ in subs], [idx for _, idx in subs])
+        from ..evaluate import bound_team
+
+        K = problem.team_size
+        subs = [problem.for_vehicle(v) for v in range(1 if problem.identical_vehicles else K)]
+        singles = [_plan_raw(entry, obj, sub) for sub, _ in subs]
+        for s in singles:
+            if not isinstance(s, Schedule):
+                raise _fail(entry, f"returned {type(s).__name__}, not a Schedule")
+        if problem.identical_vehicles:
+            team = spread(singles[0], K)
+            plain = spread(Schedule(profile=singles[0].profile), K)
+        else:
+            seen = [idx for _, idx in subs]
+            team = independent(problem, singles, seen)
+            plain = independent(problem, [Schedule(profile=s.profile) for s in singles], seen)
+        wanted = list({o.name: o for o in [obj, *objectives]}.values())
+        schedule = bound_team(problem, team, singles, wanted,
+                              plain if any(s.trajectory is not None for s in singles) else None)
     return _check_schedule(schedule, entry, problem)
 
 
@@ -285,7 +301,7 @@ def _caught(e: BaseException, stage: str, **where: str) -> Failure:
 
 def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:
     """Plan every scheduler entry of ``point`` for each of its planning objectives (the first error raises)."""
-    return [Plan(entry, obj.name, _plan_one(entry, obj, problem)) for entry in point.schedulers
+    return [Plan(entry, obj.name, _plan_one(entry, obj, problem, point.objectives)) for entry in point.schedulers
             for obj in entry.objectives]
 
 
@@ -298,7 +314,7 @@ def plan_each(point: SweepPoint, problem: Problem, *, stop: bool = False,
     for entry in point.schedulers:
         for obj in entry.objectives:
             try:
-                plans.append(Plan(entry, obj.name, _plan_one(entry, obj, problem)))
+                plans.append(Plan(entry, obj.name, _plan_one(entry, obj, problem, point.objectives)))
             except Exception as e:  # a plugin's bug must not end the experiment
                 if isinstance(e, PluginFailure) and trial is not None:
                     who = f"scheduler {entry.label!r} " if entry.label != entry.plugin else ""
