@@ -4,7 +4,8 @@ Nothing here imports ``sensorsched``: each vehicle is flown from its record (``a
 ``trajectory`` knots under constant acceleration) from where the record's ``team_start`` puts it (a team under
 ``formation``: the lead at theta0 and vehicle v where its plan is when the lead's is at theta0, i.e. started
 t_v(start_v) + t_0(theta0) - t_0(start_0) into its cycle; under ``arc-offset``, or a team record without the key:
-``(theta0 + start) mod L``), every point is tested
+``(theta0 + start) mod L``), every point is tested at each sample's position 1e-9 sampling periods later (the
+tie rule: a sample that close before a boundary crossing counts as at it)
 against its recorded intervals on that vehicle's path, and one textbook Kalman filter runs over the stacked
 observations of the whole team (a point seen by two vehicles at one instant gets two rows), with Phi and Q
 from Van Loan's block matrix for a drift. The value is the objective's maximum of the prior covariance
@@ -102,6 +103,7 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
     n = len(points)
     lengths = rec.get("path_lengths") or [rec["path_length"]]
     times = np.arange(int(duration * rate + 1e-9) + 1) / rate
+    at = times + 1e-9 / rate  # where each sample is decided (the tie rule)
     plans = schedule.get("vehicles") or [
         {
             "alpha": schedule["alpha"],
@@ -119,9 +121,9 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
             knots = np.asarray(run["trajectory"][v] if team else run["trajectory"], dtype=float)
             D = knots[-1, 0]
             s_, tau, vv = _arc_times(D, None, knots)
-            theta = np.mod(start + _arc_at(np.inf, s_, tau, vv, times), L)
+            theta = np.mod(start + _arc_at(np.inf, s_, tau, vv, at), L)
         else:
-            theta = _positions(L, start, plan.get("alpha"), plan.get("trajectory"), times)
+            theta = _positions(L, start, plan.get("alpha"), plan.get("trajectory"), at)
         lost = np.zeros(times.size, dtype=bool)
         if run is not None:
             lost[np.asarray(run["dropped"][v] if team else run["dropped"], dtype=int)] = True

@@ -4,6 +4,20 @@ is seen at an arc position.
 A sensing interval is [start, end) in m of arc length along the direction of travel, on a closed path of
 length L; it wraps past L when end < start. Every other module that needs intervals (geometry, the
 evaluators, the LP helpers, the schedulers) calls these functions.
+
+The tie rule. On round-number specs samples fall exactly on region boundaries (a corner of a polygon at
+a whole number of metres, reached at 30 m/s after a whole number of seconds), and floating point puts
+such a sample a few 1e-11 m on either side of the boundary at random. Both evaluators therefore decide a
+sample that is within :data:`TIE_TOL` sampling periods before a boundary crossing as if it were exactly
+at the crossing, where [start, end) applies: at a start it is inside, at an end outside. In time this is
+the membership of the position at t_k + TIE_TOL / rate (:func:`tie_shift`): every crossing within that
+time after the sample counts as passed, every other one as it is. The exact evaluator's phase events use
+the same tolerance (events closer than TIE_TOL sampling periods are one event, and its patterns are those
+of the phases between events), so a simulated run at a phase that sits on an event has the pattern of
+the phases just after it, one the exact evaluator solves. TIE_TOL is far above the rounding of the
+sample positions (a few 1e-12 s over 10^3 samples) and far below any real offset of a sample from a
+boundary; a position moved by less than about TIE_TOL / rate times the speed there (3e-8 m at 30 m/s and
+1 Hz) decides every sample the same way.
 """
 
 from __future__ import annotations
@@ -18,7 +32,16 @@ if TYPE_CHECKING:  # scipy is imported where it is used, not by `sensorsched val
     from scipy import sparse
 
 __all__ = ["SensingInterval", "Intervals", "pieces", "find_overlaps", "union_length", "region_lengths",
-           "segment_overlaps", "observation_mask", "single_interval_problems"]
+           "segment_overlaps", "observation_mask", "single_interval_problems", "TIE_TOL", "tie_shift"]
+
+#: The tie rule's tolerance, in sampling periods: a sample this close before a boundary crossing counts as
+#: at the crossing (module docstring); the exact evaluator merges phase events this close.
+TIE_TOL = 1e-9
+
+
+def tie_shift(rate: float) -> float:
+    """The tie rule as a time offset (s): a sample at t_k is decided by the position at t_k + TIE_TOL / rate."""
+    return TIE_TOL / float(rate)
 
 
 @dataclass(frozen=True)
@@ -150,7 +173,8 @@ def segment_overlaps(intervals: Intervals, L: float, J: int) -> sparse.csr_array
 def observation_mask(intervals: Intervals, length: float, theta: np.ndarray) -> np.ndarray:
     """Which point is seen at which arc position: theta (shape S, in [0, L)) -> bool S + (N,).
 
-    Point i is seen at theta when theta lies in one of its intervals [start, end).
+    Point i is seen at theta when theta lies in one of its intervals [start, end). The evaluators pass the
+    positions of their samples under the tie rule (the module docstring: each at t_k + :func:`tie_shift`).
     """
     a, b, who = pieces(intervals, length)
     out = np.zeros(theta.shape + (len(intervals),), dtype=bool)

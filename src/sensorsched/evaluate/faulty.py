@@ -20,7 +20,7 @@ import numpy as np
 
 from ..faults import Realisation, as_trajectory, lost_where_seen, run_positions, warp
 from ..interfaces import FaultModel, Objective
-from ..intervals import observation_mask
+from ..intervals import observation_mask, tie_shift
 from ..kalman import update_diagonal, update_matrix
 from ..problem import Problem
 from ..schedule import Schedule
@@ -75,10 +75,12 @@ def vehicle_positions(problem: Problem, schedule: Schedule, run: Run, times: np.
 
 def run_observations(problem: Problem, schedule: Schedule, run: Run, times: np.ndarray,
                      team_start: str = DEFAULT_TEAM_START) -> tuple[np.ndarray, ...]:
-    """(K, N) observations of the run (bool for one vehicle, counts for a team) and each vehicle's (K, N)
-    sightings before losses."""
+    """(K, N) observations of the run at the sample instants ``times`` (bool for one vehicle, counts for a
+    team) and each vehicle's (K, N) sightings before losses; each sample is decided by the tie rule (the
+    position at t_k + :func:`sensorsched.intervals.tie_shift`)."""
     seen = []
-    for v, theta in enumerate(vehicle_positions(problem, schedule, run, times, team_start)):
+    at = times + tie_shift(problem.rate)
+    for v, theta in enumerate(vehicle_positions(problem, schedule, run, at, team_start)):
         seen.append(observation_mask(problem.intervals_of(v), problem.vehicles[v].length, theta))
     if len(seen) == 1:
         return seen[0] & ~run.lost[0][:, None], np.stack(seen)
@@ -166,6 +168,7 @@ def fly_policy(problem: Problem, schedule: Schedule, theta0: np.ndarray, P0: np.
     if len(schedule.plans()) > 1:
         raise ValueError("a closed-loop policy flies one vehicle")
     B, K, dt = theta0.size, samples, 1.0 / problem.rate
+    shift = tie_shift(problem.rate)
     veh = problem.vehicle
     L, v_min, v_max, a_max = veh.length, veh.v_min, veh.v_max, veh.a_max
     full, drift = _kind(problem, P0)
@@ -196,7 +199,10 @@ def fly_policy(problem: Problem, schedule: Schedule, theta0: np.ndarray, P0: np.
                 cov = cov + step
             else:
                 var = var + step
-        obs = observation_mask(problem.intervals, L, theta) & ~lost[:, k, None]
+        # the tie rule: the position a tie_shift later, at the speed the period starts with (without an
+        # acceleration limit the commanded speed may jump at t_k; the recorded run decides the rows)
+        ahead = np.mod(theta + f[:, k] * v * shift, L)
+        obs = observation_mask(problem.intervals, L, ahead) & ~lost[:, k, None]
         if full:
             update_matrix(cov, V, obs)
             state = cov

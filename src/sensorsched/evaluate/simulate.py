@@ -1,6 +1,8 @@
 """Time-domain evaluation: the Kalman covariance along a run, sampled at t_k = k / rate.
 
-A point is observed at t_k exactly when theta(t_k) lies in one of its sensing intervals [start, end).
+A point is observed at t_k exactly when theta(t_k) lies in one of its sensing intervals [start, end), a
+sample within 1e-9 sampling periods of a boundary crossing counting as at the crossing (the tie rule of
+:mod:`sensorsched.intervals`: the position is taken at t_k + :func:`~sensorsched.intervals.tie_shift`).
 Between samples the covariance grows by W dt; at each sample it takes the Riccati update. The
 steady-state figure of an objective is its maximum over the pre-update instants t_k in the closed
 window [duration - window, duration]; it is infinite when some point with W_i > 0 is not observed at
@@ -21,7 +23,7 @@ import numpy as np
 from ..discretise import exprel
 from ..discretise import step as discrete_step
 from ..interfaces import Objective
-from ..intervals import observation_mask
+from ..intervals import observation_mask, tie_shift
 from ..kalman import update_diagonal_quiet, update_matrix
 from ..problem import Problem
 from ..schedule import Schedule
@@ -372,17 +374,19 @@ def observations(problem: Problem, flown: Motion | Schedule, theta0: np.ndarray,
 
     ``flown`` is one vehicle's motion, or a schedule (a team: every vehicle starts where ``team_start``
     puts it, :func:`sensorsched.team.start_positions`, and the counts of the vehicles that see a point
-    add up). Bool for one vehicle, int for a team.
+    add up). Bool for one vehicle, int for a team. ``times`` are the sample instants t_k; each is decided
+    by the tie rule (the position at t_k + :func:`sensorsched.intervals.tie_shift`).
     """
     plans = flown.plans() if isinstance(flown, Schedule) else None
+    at = times + tie_shift(problem.rate)  # the tie rule
     if plans is None or len(plans) == 1:
         motion = flown.flown if isinstance(flown, Schedule) else flown
-        return observation_mask(problem.intervals, problem.length, motion.positions(theta0, times))
+        return observation_mask(problem.intervals, problem.length, motion.positions(theta0, at))
     assert isinstance(flown, Schedule)
     out = np.zeros((theta0.size, times.size, problem.N), dtype=np.int64)
     for v, (plan, start) in enumerate(zip(plans, start_positions(problem, flown, theta0, team_start), strict=True)):
         L = problem.vehicles[v].length
-        out += observation_mask(problem.intervals_of(v), L, plan.flown.positions(start, times))
+        out += observation_mask(problem.intervals_of(v), L, plan.flown.positions(start, at))
     return out
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import EvaluationError
-from ...intervals import observation_mask, pieces
+from ...intervals import TIE_TOL, observation_mask, pieces
 from ...problem import Problem
 from ...profile import VelocityProfile, ceil_samples, is_whole, pad_to_whole
 from ...schedule import Schedule, VehiclePlan
@@ -34,8 +34,9 @@ from ...trajectory import Motion, Trajectory, free_stretches, pad_trajectory
 
 __all__ = ["pad_profile", "phase_patterns"]
 
-#: Events closer than this fraction of a sampling period are merged.
-_EVENT_TOL = 1e-9
+#: Events closer than this fraction of a sampling period are merged: the tie rule of the time domain
+#: (:data:`sensorsched.intervals.TIE_TOL`).
+_EVENT_TOL = TIE_TOL
 
 
 def pad_profile(problem: Problem, profile: Motion) -> tuple[Motion, bool]:
