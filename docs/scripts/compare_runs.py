@@ -28,7 +28,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 #: record keys a later schema adds (top level, per point, per schedule): allowed to appear
 ADDED = {
-    "record": {"schema", "a_max", "A", "path_lengths", "runs", "failures"},
+    "record": {"schema", "a_max", "A", "path_lengths", "runs", "failures", "team_start"},
     "point": {"intervals_by_vehicle"},
     "schedule": {"bounds", "trajectory", "vehicles", "bound_planned"},
 }

@@ -431,7 +431,9 @@ def test_a_bound_below_the_schedules_own_value_is_flagged_and_warned(tmp_path, l
 
     report = write_report(tmp_path / "o", figures=False)
     assert any("claim a bound below their own steady-state value" in n for n in report["notes"])
-    assert verify_directory(tmp_path / "o")[1] == []  # flagged where the bound is broken: consistent
+    # flagged where the bound is broken, as it should be; and each row above its bound at steady state fails
+    problems = [str(p) for p in verify_directory(tmp_path / "o")[1]]
+    assert len(problems) == len(res.rows) and all("above its bound 1e-06 at steady state" in p for p in problems)
 
 
 def _subclass(reg, kind, name, new_name, **members):

@@ -66,10 +66,14 @@ def test_every_team_row_is_within_its_bound_in_formation(tmp_path, capsys, name,
     assert over[0][2] > over[0][3] * 1.03  # well above, not a rounding
     exact = [r for r in rows if r["evaluator"] == "exact"]
     assert exact[0]["value"] == next(r for r in old if r["evaluator"] == "exact")["value"]
-    # verify reproduces both, each from its own record's convention
-    for d in (name, name + "-old"):
-        assert main(["verify", str(tmp_path / d)]) == 0
+    # verify reproduces both, each from its own record's convention, and fails the mis-timed row: the
+    # formation that theta0 made under arc-offset has a steady state above the plan's bound
+    assert main(["verify", str(tmp_path / name)]) == 0
     capsys.readouterr()
+    assert main(["verify", str(tmp_path / (name + "-old"))]) == 1
+    text = capsys.readouterr()
+    lines = [ln for ln in (text.out + text.err).splitlines() if "above its bound" in ln]
+    assert len(lines) == 1 and f"theta0={theta0}" in lines[0] and "arc-offset" in lines[0], lines
     recs = [json.loads((tmp_path / d / "trials.jsonl").read_text()) for d in (name, name + "-old")]
     assert [r["team_start"] for r in recs] == ["formation", "arc-offset"]
 
@@ -83,8 +87,10 @@ def test_faulty_runs_start_the_team_by_the_same_convention(tmp_path, capsys):
         plain = {r["initial_position"]: r["value"] for r in rows if not r.get("fault")}
         faulty = {r["initial_position"]: r["value"] for r in rows if r.get("fault")}
         assert plain == faulty and len(plain) == 2
-        assert main(["verify", str(tmp_path / f"faulty-{conv}")]) == 0
-    capsys.readouterr()
+        # reproduced either way; the mis-timed fault-free row is above its bound (a faulty row is not checked)
+        assert main(["verify", str(tmp_path / f"faulty-{conv}")]) == (conv == "arc-offset")
+        out = capsys.readouterr().out
+        assert out.count("above its bound") == (conv == "arc-offset")
 
 
 def _two_vehicle_problem(L2: float = 300.0) -> Problem:

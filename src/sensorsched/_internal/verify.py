@@ -5,6 +5,18 @@ duration, window, initial positions and covariance, each schedule's inverse spee
 schedule from scratch with the evaluator each row names (the registered ``simulate`` and ``exact``
 evaluators, built from the record's settings), and compares with every row of ``results.csv``. It never
 reads the spec, so it checks that the records are complete and that the table follows from them.
+
+It also fails every row above its bound at steady state: a row whose value exceeds its bound by more than
+:data:`~sensorsched._internal.boundary.BOUND_RTOL` relative while the steady state of what it flew does too.
+That steady state is the row's own value for a steady-state evaluator (``exact``) and, for a fault-free
+time-domain row, the exact periodic steady state (worst case over the sampling phase) of the team as the
+row flew it: the schedule itself (one vehicle, or a team placed in ``formation``), or under ``arc-offset``
+the formation that row's initial position made. A time-domain row above its bound whose steady state is
+within it is above only in its transient (the window came too early) and passes. Faulty rows are not
+checked (a bound is a claim about the fault-free run), nor closed-loop ones (a policy has no periodic
+steady state). The tolerance: two exact computations of one steady state in this package agree to about
+1e-12 relative (the Mobius fixed points and the lifted DARE to 1e-9, docs/baselines.md), so 1e-9 is above
+their rounding and below any excess found so far (the smallest, 2.8e-8 relative).
 """
 
 from __future__ import annotations
@@ -21,9 +33,11 @@ from ..errors import PluginError, ResultsError
 from ..evaluate import sample_instants, simulate_runs
 from ..evaluation import Case
 from ..interfaces import Objective
-from ..record import TrialRecord, parse_record, record_texts
+from ..record import ScheduleRecord, TrialRecord, parse_record, record_texts
+from ..schedule import Schedule, VehiclePlan
+from ..team import start_positions
 from ..trajectory import Trajectory
-from .boundary import bound_broken
+from .boundary import BOUND_RTOL, bound_broken, exceeds
 from .registry import get_registry
 from .results import read_results_csv
 
@@ -220,6 +234,7 @@ def verify_directory(directory: str | Path, *,
             elif not _same(float(r["value"]), float(v), rtol):
                 bad.append(Mismatch(n, key, r["value"], float(np.float64(v))))
     bad += _check_bounds(rows, by_trial, rtol)
+    bad += _check_above_bounds(rows, by_trial)
     bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(d))
     return checked, bad
 
@@ -300,6 +315,68 @@ def _check_bounds(rows: list[dict[str, Any]], by_trial: dict[tuple, TrialRecord]
             out.append(RowIssue(flagged[0], f"{_describe(_cell(r0))}: marked bound_exceeded, but the steady state "
                                             f"is within the bound {bound!r}"))
     return out
+
+
+def _check_above_bounds(rows: list[dict[str, Any]], by_trial: dict[tuple, TrialRecord]) -> list[RowIssue]:
+    """Every row above its bound (by more than :data:`BOUND_RTOL` relative) whose steady state is above it too
+    (the module docstring says which steady state): one issue per such row."""
+    out: list[RowIssue] = []
+    reg = get_registry()
+    cache: dict[tuple, float | None] = {}
+    timed: dict[str, bool] = {}
+    for n, row in enumerate(rows, 2):
+        if row.get("error") or row.get("value") is None or row.get("fault"):
+            continue
+        b, v = row.get("bound"), float(row["value"])
+        if b is None or not math.isfinite(b) or math.isnan(v) or not exceeds(v, b):
+            continue
+        rec = by_trial.get((row["sweep"], row["trial"]))
+        sched = None if rec is None else rec.schedule(row["scheduler"], row["plan_objective"])
+        if rec is None or sched is None:
+            continue  # reported as a row the records do not reproduce
+        ev = row["evaluator"] or ""
+        if ev not in timed:
+            timed[ev] = _timed(ev, row["initial_position"] is not None)
+        if not timed[ev]:
+            steady: float | None = v
+            how = ""
+        elif sched.policy is not None:
+            continue
+        else:
+            theta = row["initial_position"]
+            mis_timed = rec.team_size > 1 and rec.team_start_used == "arc-offset" and theta is not None
+            key = (row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row["objective"],
+                   float(theta) if mis_timed else None)
+            if key not in cache:
+                cache[key] = _steady(rec, sched, row["objective"], float(theta) if mis_timed else None, reg)
+            steady = cache[key]
+            how = (" (the formation flown from this initial position: team_start arc-offset)" if mis_timed
+                   else " (exact, worst case over the sampling phase)")
+        if steady is not None and exceeds(steady, b):
+            out.append(RowIssue(n, f"{_describe(_cell(row))}: value {v!r} is above its bound {b!r} at steady state: "
+                                   f"the steady state{how} is {steady!r} (tolerance {BOUND_RTOL:g} relative)"))
+    return out
+
+
+def _steady(rec: TrialRecord, sched: ScheduleRecord, objective: str, theta0: float | None, reg: Any) -> float | None:
+    """The exact steady state of ``objective`` for the schedule as flown: by its plan, or (``theta0``) by the
+    team placed from ``theta0`` under arc-offset; None when the exact evaluator cannot find it."""
+    from ..evaluate import steady_state
+
+    try:
+        obj = reg.get("objective", objective)()
+    except PluginError:
+        return None
+    problem = rec.problem()
+    schedule = sched.schedule(problem.length, [v.length for v in problem.vehicles])
+    if theta0 is not None:
+        starts = start_positions(problem, schedule, theta0, "arc-offset")
+        schedule = Schedule.team([VehiclePlan(p.profile, float(s[0]), p.trajectory)
+                                  for p, s in zip(schedule.plans(), starts, strict=True)])
+    try:
+        return float(steady_state(problem, schedule, [obj], initial_covariance=rec.P0).values[0])
+    except Exception:  # the exact evaluator's limits (a team that is not periodic, ...): nothing to confirm
+        return None
 
 
 def _check_complete(rows: list[dict[str, Any]], seen: dict[tuple, int], by_trial: dict[tuple, TrialRecord],

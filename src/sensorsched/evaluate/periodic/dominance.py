@@ -22,17 +22,28 @@ from .phases import _Patterns
 
 
 def _covers(u: np.ndarray, v: np.ndarray, K: int, N: int) -> bool:
-    """Whether every observation of ``u`` (codes k * N + i) is one of ``v``'s, up to a shift of -1, 0, 1."""
+    """Whether every observation of ``u`` (codes k * N + i) is one of ``v``'s, up to a shift of -1, 0, 1.
+
+    A team's pattern lists a point seen by several vehicles at one sample once per vehicle: the codes are a
+    multiset, and each must appear in ``v`` at least as often as in ``u``."""
     if u.size > v.size:
         return False
     if u.size == 0:
         return True
+    repeats = bool(np.any(u[1:] == u[:-1]))
     k, i = np.divmod(u, N)
     for s in (0, 1, -1):
         c = np.sort(((k + s) % K) * N + i) if s else u
         pos = np.searchsorted(v, c)
         if np.all(pos < v.size) and np.array_equal(v[np.minimum(pos, v.size - 1)], c):
-            return True
+            if not repeats:
+                return True
+            # the j-th repeat of a code must find a j-th copy in v: its rank among equal codes
+            first = np.searchsorted(c, c)
+            rank = np.arange(c.size) - first
+            at = pos + rank
+            if np.all(at < v.size) and np.array_equal(v[np.minimum(at, v.size - 1)], c):
+                return True
     return False
 
 
