@@ -155,8 +155,8 @@ def team_bounds(run: Run) -> str:
 
 
 def stale_bounds(run: Run) -> str:
-    """Schedulers whose recorded bound, in a team, is far above their exact value (a single-vehicle bound)."""
-    out = []
+    """Whether the recorded bounds of single-vehicle plans flown by a team are the team's exact worst case."""
+    out, exact_everywhere = [], True
     for lb in run.labels():
         if lb in ("knockdown", COORD):
             continue
@@ -168,13 +168,18 @@ def stale_bounds(run: Run) -> str:
                 if e.bound is not None and e.exact is not None:
                     ratios.append(e.bound / e.exact)
         if ratios:
+            exact_everywhere &= all(math.isclose(r, 1.0, rel_tol=1e-9) for r in ratios)
             out.append(f"{lb}'s recorded bound is {num(median(ratios), 3)} times its exact value (median over "
-                       f"K > 1 and trials)")
+                       f"K > 1 and {plural(len(ratios), 'trial')})")
     if not out:
         return ""
+    if exact_everywhere:
+        return ("- **Bounds of single-vehicle plans flown by a team** are the team's own: " + "; ".join(out)
+                + ", equal to 1e-9 in every trial. The recorded bound is the exact worst case over the team's "
+                "common sampling phase (`sensorsched.evaluate.bound_team`), not that of one vehicle flying the "
+                "plan alone, which the schedule's diagnostics keep as `one_vehicle_bounds`.")
     return ("- **Bounds of single-vehicle plans flown by a team.** " + "; ".join(out) + ": the bound recorded "
-            "is that of the single-vehicle plan (one vehicle flying it), which a team flying the same plan only "
-            "improves on. It holds, but it is not the team's bound.")
+            "is not the team's exact worst case.")
 
 
 def team_findings(run: Run, co: dict[str, Any]) -> str:
@@ -394,7 +399,10 @@ vehicles with their own paths and limits; see the user guide). The schedulers pl
 
 - a single-vehicle scheduler (constant, first-order, periodic-riccati) plans for one vehicle and, on a
   shared path, the team flies that plan with starts spaced by equal travel time, T / K apart; on different
-  paths each vehicle is planned on the points its own path sees and flown independently;
+  paths each vehicle is planned on the points its own path sees and flown independently. The bound such a
+  plan claims is one vehicle's; the team records its own instead, the exact worst case over the team's
+  common sampling phase, or none where the exact evaluator cannot give it (a cycle that is not a whole
+  number of sampling periods, where the team's runs are not periodic);
 - team knockdown plans K identical, evenly spaced vehicles itself: each point is seen K times per cycle,
   with gaps T / K, so the greedy and its tight bound carry over with the pass period T / K;
 - coordinated chooses every vehicle's dwell counts and the relative starts together against the team's
@@ -414,7 +422,11 @@ All values are the spectral radius of the steady-state covariance (the largest p
 diagonal), in the units of the state squared; lower is better. "Exact" is the team's worst case over
 the common sampling phase (the relative starts are the schedule's); "simulate" the maximum over the last
 {ev['window']:g} s of a {ev['duration']:g} s time-domain run
-({plural(len(ev['initial_positions']), 'initial position')}).
+({plural(len(ev['initial_positions']), 'initial position')}). A run from theta0 puts the lead vehicle at
+theta0 and every other vehicle where the plan puts it relative to the lead in time (`evaluation.team_start:
+formation`, the default), so each run is the plan at one sampling phase and stays within the exact worst
+case; `team_start: arc-offset` (vehicle v at theta0 + start_v, how teams started before the key) mis-times
+the team wherever the speed varies, and its runs may exceed the plan's bound.
 
 ## Value against K (team.yaml)
 

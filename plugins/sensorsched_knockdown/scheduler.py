@@ -9,7 +9,7 @@ import numpy as np
 
 from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
 from sensorsched.evaluate import bound_team
-from sensorsched.intervals import pieces
+from sensorsched.intervals import TIE_TOL, pieces
 from sensorsched.lp import min_time_profile, region_capacity
 from sensorsched.profile import pad_to
 from sensorsched.team import independent, spread
@@ -27,6 +27,29 @@ def _bounds_of(peaks: np.ndarray) -> dict[str, float]:
     with np.errstate(divide="ignore"):
         return {"spectral-radius": float(np.max(peaks)), "trace": float(np.sum(peaks)),
                 "log-det": float(np.sum(np.log(peaks)))}
+
+
+def _passes_apart(problem: Problem, team: Schedule, objective: Objective) -> Schedule:
+    """Team knockdown's plan with its closed-form bound where that is the team's, else the exact team bound.
+
+    Lemma 3 with the pass period P = T / K needs every point's passes apart in time: a vehicle's time in
+    the point's region at most P (up to the tie rule's 1e-9 sampling periods), so that no two vehicles see
+    it at once. Where a dwell is longer than P the passes overlap, two vehicles observe the point at the
+    same instants, and the closed form is no bound (a point dwelt 21 s with P = 20 s: 2.68 against its exact
+    3.66): the team records its exact worst case instead (:func:`sensorsched.evaluate.bound_team`)."""
+    flown = team.plans()[0].flown
+    P = flown.cycle_time / problem.team_size
+    slack = TIE_TOL / problem.rate
+    late = [i for i, pt in enumerate(problem.points)
+            if sum(flown.time_between(iv.start, iv.end) for iv in pt.intervals) > P + slack]
+    if not late:
+        return team
+    i = late[0]
+    reason = (f"point {i} is in its region longer than the pass period of {P:.6g} s: the passes overlap, and "
+              "Lemma 3 with the pass period does not bound the team")
+    bare = Schedule.team(team.plans(), dwell=team.dwell,
+                         diagnostics={**team.diagnostics, "closed_form_bound": f"none: {reason}"})
+    return bound_team(problem, bare, [team], [objective])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -186,7 +209,8 @@ class Knockdown(Scheduler):
         if problem.team_size == 1:
             return self._plan(problem, objective)
         if problem.identical_vehicles:  # the pass period T / K (the docstring of .cycle.PassCycle)
-            return self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
+            team = self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
+            return _passes_apart(problem, team, objective)
         subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
         plans = []
         for v, (sub, _) in enumerate(subs):

@@ -21,6 +21,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -169,3 +170,56 @@ def test_the_exact_worst_case_counts_a_point_seen_by_two_vehicles_at_once(regist
     every = steady_state(problem, plan.schedule, [trace], patterns="all")
     assert every.patterns == 2 and float(every.phase_values[:, 0].max()) > float(every.phase_values[:, 0].min())
     assert worst.values[0] == every.values[0] == every.phase_values[:, 0].max()
+
+
+def test_a_negative_bound_on_log_det_is_a_bound_when_log_det_is_not_planned_for():
+    """Found by the property test: team knockdown with a fast-forgetting drift (tau = 5 s) bounds every
+    objective, log-det among them, below 0 (a log of variances below 1); planned for the spectral radius
+    only, it was refused as a bound below 0 on a non-logarithmic objective. A registered logarithmic
+    objective may have a negative bound whether or not it is planned for."""
+    doc = {"name": "neg-log-det", "seed": 458, "trials": 1,
+           "scenario": {"path": {"type": "circle", "perimeter": 500.0},
+                        "footprint": {"type": "camera-rectangle", "along": 30.0, "across": 17.32},
+                        "points": {"count": 4, "sampler": "sequential"},
+                        "process": {"type": "ornstein-uhlenbeck", "low": 0.05, "high": 1.0, "tau": 5.0},
+                        "sensor": {"rate": 1.0, "V": 10.0}, "vehicle": {"v_min": 0.1, "v_max": 30.0, "a_max": 5.0},
+                        "team": {"count": 2}},
+           "schedulers": [{"type": "knockdown", "segments": 60}], "objectives": ["spectral-radius"],
+           "evaluation": {"method": "exact"}}
+    out = run_point(resolve(parse_spec(doc)).points[0], [0])[0]
+    rows = json.loads(out.rows_json)
+    assert rows and not [r for r in rows if r.get("error")]
+    rec = json.loads(out.record_json)
+    assert rec["schedules"][0]["bounds"]["log-det"] < 0
+
+
+def test_team_knockdown_keeps_its_closed_form_only_while_the_passes_are_apart(registry):
+    """Found by the property test: with 3 vehicles on 2 points the greedy dwells 21 s on point 1 with a pass
+    period of 20 s; two vehicles then see the point at once, and Lemma 3 with the pass period (2.68) is no
+    bound on its exact 3.66. Team knockdown records the exact team bound there; with the passes apart
+    (knockdown.yaml's trial 0, 2 vehicles) it keeps its closed form, which the exact evaluator attains."""
+    from sensorsched.evaluate import steady_state
+
+    radius = registry.get("objective", "spectral-radius")()
+
+    def plan(scenario: dict, seed: int):
+        doc = {"name": "kd", "seed": seed, "trials": 1, "scenario": scenario,
+               "schedulers": [{"type": "knockdown", "segments": 60}], "objectives": ["spectral-radius"],
+               "evaluation": {"method": "exact"}}
+        point = resolve(parse_spec(doc)).points[0]
+        problem = point.problem(0)
+        return problem, point.schedulers[0].scheduler.plan(problem, radius)
+
+    base = {"path": {"type": "circle", "perimeter": 500.0},
+            "footprint": {"type": "camera-rectangle", "along": 30.0, "across": 17.32},
+            "process": {"type": "wiener", "low": 0.05, "high": 1.0}, "sensor": {"rate": 1.0, "V": 10.0}}
+    problem, s = plan({**base, "points": {"count": 2, "sampler": "sequential"},
+                       "vehicle": {"v_min": 0.1, "v_max": 20.0}, "team": {"count": 3}}, 3)
+    exact = float(steady_state(problem, s, [radius]).values[0])
+    assert s.bounds == {"spectral-radius": exact} and s.diagnostics["closed_form_bound"].startswith("none: point 1")
+    assert s.diagnostics["bounds"]["spectral-radius"] < 0.97 * exact  # the closed form it did not record
+    problem, s = plan({**base, "process": {"type": "wiener", "low": 0.0, "high": 1.0},
+                       "points": {"count": 6, "sampler": "whole-set"}, "vehicle": {"v_min": 0.1, "v_max": 30.0},
+                       "team": {"count": 2}}, 2019)
+    assert "closed_form_bound" not in s.diagnostics
+    assert s.bound == pytest.approx(float(steady_state(problem, s, [radius]).values[0]), rel=1e-12)

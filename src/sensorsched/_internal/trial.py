@@ -35,6 +35,7 @@ from ..schedule import Schedule, VehiclePlan
 from ..team import independent, spread
 from ..trajectory import limit
 from .boundary import BOUND_RTOL, bound_broken, reason_of
+from .registry import get_registry
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
 __all__ = ["TrialOutput", "TrialFailure", "Failure", "Plan", "plan_all", "run_point", "run_chunk",
@@ -118,7 +119,8 @@ def _fail(entry: PlannedScheduler, reason: str) -> PluginFailure:
     return PluginFailure.of(entry.plugin, entry.package, "plan", reason)
 
 
-def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem) -> Schedule:
+def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem,
+                    objectives: Sequence[Objective] = ()) -> Schedule:
     """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
     within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (an
     acceleration limit) the plans flown through :func:`sensorsched.trajectory.limit`; bounds that are
@@ -153,7 +155,7 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
             if why is not None:
                 raise _fail(entry, f"{who}returned a trajectory outside the vehicle's limits: {why}")
         limited.append(plan.trajectory is None and vehicle.a_max is not None)
-    why = _claims_problem(schedule, entry, problem)
+    why = _claims_problem(schedule, entry, problem, objectives)
     if why is not None:
         raise _fail(entry, why)
     if any(limited):
@@ -161,12 +163,25 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
     return schedule
 
 
-def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem) -> str | None:
-    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None."""
-    logarithmic = {o.name for o in entry.objectives if getattr(o, "logarithmic", False)}
+def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem,
+                    objectives: Sequence[Objective] = ()) -> str | None:
+    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None. A bound
+    may be negative on a logarithmic objective: one planned for or evaluated, or a registered one (a
+    scheduler may bound objectives it did not plan for, as knockdown bounds log-det)."""
+    known = {o.name: o for o in [*objectives, *entry.objectives]}
+
+    def logarithmic(name: str) -> bool:
+        o: Any = known.get(name)
+        if o is None:
+            try:
+                o = get_registry().get("objective", name)
+            except Exception:  # an objective nobody registered: no exemption
+                return False
+        return bool(getattr(o, "logarithmic", False))
+
     for attr in ("bounds", "bounds_planned"):
         for name, b in getattr(schedule, attr).items():
-            if math.isnan(b) or b == -math.inf or (b < 0 and name not in logarithmic):
+            if math.isnan(b) or b == -math.inf or (b < 0 and not logarithmic(name)):
                 what = "its bound" if attr == "bounds" else "its planned bound"
                 return (f"{what} on {name} is {b!r}: a bound must be a number >= 0 (any number for a logarithmic "
                         "objective) or +inf")
@@ -281,7 +296,7 @@ def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem,
         wanted = list({o.name: o for o in [obj, *objectives]}.values())
         schedule = bound_team(problem, team, singles, wanted,
                               plain if any(s.trajectory is not None for s in singles) else None)
-    return _check_schedule(schedule, entry, problem)
+    return _check_schedule(schedule, entry, problem, objectives)
 
 
 def _caught(e: BaseException, stage: str, **where: str) -> Failure:
