@@ -40,8 +40,14 @@ def _passes_apart(problem: Problem, team: Schedule, objective: Objective) -> Sch
     flown = team.plans()[0].flown
     P = flown.cycle_time / problem.team_size
     slack = TIE_TOL / problem.rate
+    T = flown.cycle_time
+
+    def inside(start: float, end: float) -> float:  # time from start to end, going forward
+        d = float(flown.time_at(end) - flown.time_at(start))
+        return d + T if d < 0 else d
+
     late = [i for i, pt in enumerate(problem.points)
-            if sum(flown.time_between(iv.start, iv.end) for iv in pt.intervals) > P + slack]
+            if sum(inside(iv.start, iv.end) for iv in pt.intervals) > P + slack]
     if not late:
         return team
     i = late[0]
