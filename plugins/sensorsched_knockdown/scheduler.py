@@ -8,7 +8,8 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
-from sensorsched.intervals import pieces
+from sensorsched.evaluate import bound_team
+from sensorsched.intervals import TIE_TOL, pieces
 from sensorsched.lp import min_time_profile, region_capacity
 from sensorsched.profile import pad_to
 from sensorsched.team import independent, spread
@@ -26,6 +27,35 @@ def _bounds_of(peaks: np.ndarray) -> dict[str, float]:
     with np.errstate(divide="ignore"):
         return {"spectral-radius": float(np.max(peaks)), "trace": float(np.sum(peaks)),
                 "log-det": float(np.sum(np.log(peaks)))}
+
+
+def _passes_apart(problem: Problem, team: Schedule, objective: Objective) -> Schedule:
+    """Team knockdown's plan with its closed-form bound where that is the team's, else the exact team bound.
+
+    Lemma 3 with the pass period P = T / K needs every point's passes apart in time: a vehicle's time in
+    the point's region at most P (up to the tie rule's 1e-9 sampling periods), so that no two vehicles see
+    it at once. Where a dwell is longer than P the passes overlap, two vehicles observe the point at the
+    same instants, and the closed form is no bound (a point dwelt 21 s with P = 20 s: 2.68 against its exact
+    3.66): the team records its exact worst case instead (:func:`sensorsched.evaluate.bound_team`)."""
+    flown = team.plans()[0].flown
+    P = flown.cycle_time / problem.team_size
+    slack = TIE_TOL / problem.rate
+    T = flown.cycle_time
+
+    def inside(start: float, end: float) -> float:  # time from start to end, going forward
+        d = float(flown.time_at(end) - flown.time_at(start))
+        return d + T if d < 0 else d
+
+    late = [i for i, pt in enumerate(problem.points)
+            if sum(inside(iv.start, iv.end) for iv in pt.intervals) > P + slack]
+    if not late:
+        return team
+    i = late[0]
+    reason = (f"point {i} is in its region longer than the pass period of {P:.6g} s: the passes overlap, and "
+              "Lemma 3 with the pass period does not bound the team")
+    bare = Schedule.team(team.plans(), dwell=team.dwell,
+                         diagnostics={**team.diagnostics, "closed_form_bound": f"none: {reason}"})
+    return bound_team(problem, bare, [team], [objective])
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -187,7 +217,8 @@ class Knockdown(Scheduler):
         if problem.team_size == 1:
             return self._plan(problem, objective)
         if problem.identical_vehicles:  # the pass period T / K (the docstring of .cycle.PassCycle)
-            return self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
+            team = self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
+            return _passes_apart(problem, team, objective)
         subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
         plans = []
         for v, (sub, _) in enumerate(subs):
@@ -195,7 +226,8 @@ class Knockdown(Scheduler):
                 plans.append(self._plan(sub, objective))
             except PlanningError as e:
                 raise PlanningError(f"knockdown (vehicle {v}): {e}") from None
-        return independent(problem, plans, [idx for _, idx in subs])
+        team = independent(problem, plans, [idx for _, idx in subs])
+        return bound_team(problem, team, plans, [objective])  # the team's own bound, not each vehicle's
 
     def _plan(self, problem: Problem, objective: Objective, vehicles: int = 1) -> Schedule:
         """One vehicle's plan, or with ``vehicles`` > 1 the plan every vehicle of an identical team flies,
@@ -241,7 +273,7 @@ class Knockdown(Scheduler):
         one = Schedule(profile=profile, trajectory=flown if problem.a_max is not None else None,
                        dwell=flown_dwell.copy(), bounds=bounds, point_bounds=peaks, diagnostics=diagnostics,
                        bounds_planned=_bounds_of(planned) if diag and problem.a_max is not None else {})
-        return one if vehicles == 1 else spread(one, vehicles)
+        return one if vehicles == 1 else spread(one, vehicles, keep_bounds=True)  # bounds of the pass period
 
     def _schedule(self, problem: Problem, objective: Objective, g: GreedyResult, sched: Schedule,
                   info: dict[str, Any]) -> Schedule:
