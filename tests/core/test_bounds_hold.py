@@ -173,24 +173,35 @@ def test_the_exact_worst_case_counts_a_point_seen_by_two_vehicles_at_once(regist
 
 
 def test_a_negative_bound_on_log_det_is_a_bound_when_log_det_is_not_planned_for():
-    """Found by the property test: team knockdown with a fast-forgetting drift (tau = 5 s) bounds every
-    objective, log-det among them, below 0 (a log of variances below 1); planned for the spectral radius
-    only, it was refused as a bound below 0 on a non-logarithmic objective. A registered logarithmic
-    objective may have a negative bound whether or not it is planned for."""
+    """Found by the property test: team knockdown bounds every objective, log-det among them, and with a
+    fast-forgetting drift (tau = 5 s) that bound is below 0 (a log of variances below 1); planned for the
+    spectral radius only, the schedule was refused as claiming a bound below 0 on a non-logarithmic
+    objective. A registered logarithmic objective may have a negative bound whether or not it is planned
+    for; any other may not."""
+    from sensorsched._internal.trial import _claims_problem
+    from sensorsched.schedule import Schedule
+
     doc = {"name": "neg-log-det", "seed": 458, "trials": 1,
            "scenario": {"path": {"type": "circle", "perimeter": 500.0},
                         "footprint": {"type": "camera-rectangle", "along": 30.0, "across": 17.32},
                         "points": {"count": 4, "sampler": "sequential"},
                         "process": {"type": "ornstein-uhlenbeck", "low": 0.05, "high": 1.0, "tau": 5.0},
-                        "sensor": {"rate": 1.0, "V": 10.0}, "vehicle": {"v_min": 0.1, "v_max": 30.0, "a_max": 5.0},
-                        "team": {"count": 2}},
+                        "sensor": {"rate": 1.0, "V": 10.0}, "vehicle": {"v_min": 0.1, "v_max": 30.0}},
            "schedulers": [{"type": "knockdown", "segments": 60}], "objectives": ["spectral-radius"],
            "evaluation": {"method": "exact"}}
-    out = run_point(resolve(parse_spec(doc)).points[0], [0])[0]
-    rows = json.loads(out.rows_json)
-    assert rows and not [r for r in rows if r.get("error")]
-    rec = json.loads(out.record_json)
-    assert rec["schedules"][0]["bounds"]["log-det"] < 0
+    point = resolve(parse_spec(doc)).points[0]
+    problem = point.problem(0)
+    entry = point.schedulers[0]
+    assert [o.name for o in entry.objectives] == ["spectral-radius"]
+    plan = entry.scheduler.plan(problem, entry.objectives[0])
+    assert plan.bounds["log-det"] < 0
+    assert _claims_problem(plan, entry, problem) is None
+    profile = plan.profile
+    assert _claims_problem(Schedule(profile=profile, bounds={"log-det": -2.0}), entry, problem) is None
+    why = _claims_problem(Schedule(profile=profile, bounds={"trace": -2.0}), entry, problem)
+    assert why is not None and "its bound on trace is -2.0" in why
+    out = run_point(point, [0])[0]
+    assert not [r for r in json.loads(out.rows_json) if r.get("error")]
 
 
 def test_team_knockdown_keeps_its_closed_form_only_while_the_passes_are_apart(registry):
