@@ -134,7 +134,9 @@ def test_record_key_schema_and_legacy_records(tmp_path):
     rec = json.loads((tmp_path / "single" / "trials.jsonl").read_text())
     assert "team_start" not in rec
     assert parse_record(json.dumps(rec)).team_start_used == "arc-offset"  # irrelevant for one vehicle
-    team = dict(rec, path_lengths=[500.0, 500.0])
+    # the same record as a team of two on one circle (the reader checks each schedule has both vehicles)
+    team = dict(rec, path_lengths=[500.0, 500.0],
+                schedules=[dict(s, vehicles=2 * s["vehicles"]) if s.get("vehicles") else s for s in rec["schedules"]])
     assert parse_record(json.dumps(team)).team_start_used == "arc-offset"
     assert parse_record(json.dumps(dict(team, team_start="formation"))).team_start_used == "formation"
 
