@@ -167,10 +167,23 @@ def _brute_force(problem, prof, objectives, cycles=4000):
     return worst
 
 
-@pytest.mark.parametrize("kind", ["ou", "field"])
+def _drifted(p, kind):
+    """The problem with a drift of ``kind``: ou (diagonal W, per-point time constants), field (full W, one
+    time constant), field-taus (full W, per-point time constants), full-A (a coupled drift)."""
+    taus = np.array([10.0, 60.0, 600.0, 30.0])
+    if kind == "ou":
+        return p.replace(A=-1.0 / taus)
+    if kind == "field":
+        return _field(p)
+    if kind == "field-taus":
+        return _field(p).replace(A=-1.0 / taus)
+    A = -np.diag(1.0 / taus) + 0.01 * (np.roll(np.eye(4), 1, 0) + np.roll(np.eye(4), -1, 0))
+    return _field(p).replace(A=A)
+
+
+@pytest.mark.parametrize("kind", ["ou", "field", "field-taus", "full-A"])
 def test_exact_with_a_drift_equals_brute_force_riccati_iteration(registry, kind):
-    p = tiny_problem(W=(0.9, 0.2, 0.5, 0.05))
-    p = p.replace(A=np.array([-1 / 10.0, -1 / 60.0, -1 / 600.0, -1 / 30.0])) if kind == "ou" else _field(p)
+    p = _drifted(tiny_problem(W=(0.9, 0.2, 0.5, 0.05)), kind)
     prof = _profile(p)
     objs = _objectives(registry)
     ex = steady_state(p, prof, objs)
@@ -178,6 +191,52 @@ def test_exact_with_a_drift_equals_brute_force_riccati_iteration(registry, kind)
     assert np.allclose(ex.values, _brute_force(p, prof, objs), rtol=1e-9, atol=1e-12)
     if kind == "ou":  # the diagonal closed form equals the lifted DARE
         assert np.allclose(steady_state(p, prof, objs, method="dare").values, ex.values, rtol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["field", "field-taus", "full-A"])
+def test_batched_drift_solvers_equal_control_dare_pattern_by_pattern(registry, kind):
+    """Every distinct pattern's values through the block solver (diagonal drift) or the batched general
+    path (coupled drift) equal the lifted DARE of control.dare followed by one pass through the cycle."""
+    from sensorsched.evaluate.periodic.drift import _cycle, _lifted_start
+
+    p = _drifted(tiny_problem(W=(0.9, 0.2, 0.5, 0.05)), kind)
+    prof, _ = pad_profile(p, _profile(p))
+    objs = _objectives(registry)
+    got = steady_state(p, prof, objs, patterns="all")
+    _, patterns = phase_patterns(p, prof)
+    K, dt = patterns.shape[1], 1.0 / p.rate
+    A = np.diag(p.A) if p.A.ndim == 1 else p.A
+    one = step(A, p.W_matrix, dt)
+    Qs = [step(A, p.W_matrix, k * dt).q for k in range(K + 1)]
+    for q, obs in enumerate(patterns):
+        k, i = np.nonzero(obs)
+        covs = _cycle(_lifted_start(k, i, K, one.phi, Qs, p.V), k, i, K, one.phi, one.q, p.V)
+        ref = [float(np.max(o.of_matrix(covs))) for o in objs]
+        np.testing.assert_allclose(got.phase_values[q], ref, rtol=1e-10)
+        np.testing.assert_allclose(got.phase_peaks[q], np.diagonal(covs, axis1=1, axis2=2).max(axis=0), rtol=1e-10)
+
+
+def test_the_block_solver_with_a_drift_equals_the_general_path(registry, monkeypatch):
+    """A diagonal drift with a full W, solved block by block (blocks of W, points that forget left
+    unobserved, a block never observed at its stationary covariance), equals the general lifted path."""
+    import sensorsched.evaluate.periodic.steady as steady
+    from sensorsched.problem import Point
+
+    p = tiny_problem(positions=(40.0, 70.0, 260.0, 410.0), W=(0.9, 0.2, 0.5, 0.05))
+    hidden = Point(p.points[3].xy, p.points[3].position, (), p.points[3].V)  # never in view
+    W = np.diag([0.9, 0.2, 0.5, 0.05])
+    W[0, 1] = W[1, 0] = 0.2  # block {0, 1}; {2}; {3}, never observed
+    p = p.replace(points=(*p.points[:3], hidden), W=W, A=np.array([-0.1, -0.02, -0.05, -0.01]))
+    prof = _profile(p)
+    objs = _objectives(registry)
+    blocks = steady_state(p, prof, objs, patterns="all")
+    monkeypatch.setattr(steady, "_DRIFT_SPAN", 0.0)
+    general = steady_state(p, prof, objs, patterns="all")
+    assert np.all(np.isfinite(blocks.values))
+    np.testing.assert_allclose(blocks.values, general.values, rtol=1e-10)
+    np.testing.assert_allclose(blocks.phase_values, general.phase_values, rtol=1e-10)
+    np.testing.assert_allclose(blocks.point_peaks, general.point_peaks, rtol=1e-10)
+    assert blocks.point_peaks[3] == pytest.approx(0.05 / (2 * 0.01), rel=1e-12)  # its stationary variance
 
 
 # --- a time constant of infinity is the random walk -------------------------------------------------------

@@ -10,6 +10,15 @@ pattern's instants; any other is evaluated on the assembled covariance.
 
 A point with W_i > 0 that a sub-pattern never observes makes its objectives infinite; the other points
 of the block keep the steady state of their own (marginal) filter.
+
+With a diagonal drift ``a`` (x_i' = a_i x_i + w_i, the Gaussian field's and Ornstein-Uhlenbeck's A) the
+blocks are those of W still, each solved by the lifted DARE with the drift (:mod:`.lifted`); a point that
+forgets (a_i < 0) need not be observed (it stays in its block's filter), and a block that a sub-pattern
+does not observe at all sits at its stationary covariance W_il / -(a_i + a_l). Between observations
+each point's variance only grows (it stays below its stationary variance), so point peaks are read at
+observation instants; whole covariances only grow between observations when every point has the same
+drift (then Sigma(t + s) = e^{2 a s} Sigma + (1 - e^{2 a s}) P_inf >= Sigma), otherwise an objective is
+evaluated at every sample of the cycle.
 """
 
 from __future__ import annotations
@@ -41,9 +50,11 @@ def _blocks(W: np.ndarray, noisy: np.ndarray) -> list[np.ndarray]:
     return [act[g] for g in np.split(order, cuts)]
 
 
-def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], report_all: bool) -> tuple:
+def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], report_all: bool,
+                 a: np.ndarray | None = None) -> tuple:
     """Worst values (M,), the distinct pattern attaining each, per-pattern values (Q, M) and peaks (Q, N)
-    (with ``report_all``), the point peaks (N,) and the number of block steady states solved."""
+    (with ``report_all``), the point peaks (N,) and the number of block steady states solved. ``a`` (N,):
+    a diagonal drift per second (None: the random walk)."""
     pat = ctx.pat
     N, K = pat.N, pat.K
     W = 0.5 * (W + W.T)
@@ -70,6 +81,7 @@ def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], 
     # those of every needed global pattern when an objective needs whole patterns
     elems_of: list[dict[int, _Element | None]] = []
     elements: list[_Element] = []
+    stationary: list[_Element] = []
     for b, idx in enumerate(blocks):
         n = idx.size
         nb = _undominated(sub_ids[b][ctx.ids], sub_codes[b], K, n)
@@ -80,19 +92,26 @@ def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], 
             k, lp = np.divmod(sub_codes[b][s], n)
             present = np.unique(lp)
             e: _Element | None
-            if present.size == n:
-                e = _Element(idx, k, lp)
+            forget = a is not None and bool(np.all(a[idx[np.setdiff1d(np.arange(n), present)]] < 0))
+            if present.size == n or (forget and present.size):
+                e = _Element(idx, k, lp, a=None if a is None else a[idx])
+            elif forget:  # a block of points that forget, never observed: its stationary covariance
+                assert a is not None
+                e = _stationary(idx, W, a, K, ctx.dt)
             elif present.size:  # some point never observed: solve the marginal filter of the others
                 remap = np.full(n, -1, dtype=np.int64)
                 remap[present] = np.arange(present.size)
-                e = _Element(idx[present], k, remap[lp], bad=True)
+                e = _Element(idx[present], k, remap[lp], bad=True, a=None if a is None else a[idx[present]])
             else:
                 e = None
             got[int(s)] = e
-            if e is not None:
+            if e is not None and e.X is None:
                 elements.append(e)
+            elif e is not None:
+                stationary.append(e)
         elems_of.append(got)
     solve_lifted(elements, W, ctx.V, K, ctx.dt)
+    elements += stationary
     point_peaks = np.where(ctx.noisy, -np.inf, 0.0)
     for e in elements:
         point_peaks[e.idx] = np.maximum(point_peaks[e.idx], e.diag_at_events().max(axis=0))
@@ -100,9 +119,10 @@ def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], 
     point_peaks = np.where(ctx.noisy, point_peaks, np.where(quiet_lost, ctx.p0, 0.0))
     vals = np.full((Q, M), -np.inf)
     values, worst_q = [], []
+    prune = a is None or bool(np.all(a <= 0))
     for j, (o, rule) in enumerate(zip(objectives, rules, strict=True)):
         if rule == "max":
-            v, q = _values_max(o, blocks, sub_ids, elems_of, ctx, vals[:, j], report_all)
+            v, q = _values_max(o, blocks, sub_ids, elems_of, ctx, vals[:, j], report_all, prune)
         else:
             _values_whole(o, rule, blocks, sub_ids, elems_of, ctx, vals[:, j])
             vals[ctx.bad_q, j] = np.inf
@@ -125,14 +145,27 @@ def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], 
     return values, worst_q, vals, peaks_q, point_peaks, len(elements)
 
 
+def _stationary(idx: np.ndarray, W: np.ndarray, a: np.ndarray, K: int, dt: float) -> _Element:
+    """A block of points with drift ``a`` (all < 0) that is never observed: its covariance is the
+    stationary W_il / -(a_i + a_l) at every instant (one dummy observation time, no gains)."""
+    ab = a[idx]
+    Wb = W[np.ix_(idx, idx)]
+    X = Wb / -(ab[:, None] + ab[None, :])
+    e = _Element(idx, np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), a=ab)
+    e.X, e.Gt, e.W, e.dt, e.K = 0.5 * (X + X.T), np.zeros((0, idx.size)), Wb, dt, K
+    return e
+
+
 def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray], elems_of: list[dict],
-                ctx: _Context, col: np.ndarray, report_all: bool) -> tuple[float, int]:
+                ctx: _Context, col: np.ndarray, report_all: bool, prune: bool = True) -> tuple[float, int]:
     """A max-rule objective: worst over blocks and their solved sub-patterns (and noiseless points).
 
     Fills ``col`` (Q,) with every pattern's value when ``report_all`` (every sub-pattern is solved then).
     For the largest eigenvalue, instants are skipped that cannot beat the value that matters (the worst
     so far; that of its own pattern with ``report_all``): observations only lower the covariance, so by
-    Weyl's inequality lambda(Sigma(t)) <= lambda(Sigma(t_f)) + (t - t_f) lambda(W) after an evaluated t_f.
+    Weyl's inequality lambda(Sigma(t)) <= lambda(Sigma(t_f)) + (t - t_f) lambda(W) after an evaluated t_f
+    (also with a drift that only forgets, a_i <= 0: then Sigma(t) <= Sigma(t_f) + (t - t_f) W; ``prune``
+    False evaluates every instant).
     """
     Q = len(ctx.first)
     spectral = o.monotone and _spectral(o)
@@ -149,7 +182,7 @@ def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray
         if e is None or e.bad:
             v = np.inf
         elif not spectral:
-            ks = e.events()[0] if o.monotone else np.arange(e.K)
+            ks = e.events()[0] if o.monotone and ctx.between else np.arange(e.K)
             v = -np.inf
             for c0 in range(0, ks.size, 64):
                 v = max(v, float(np.max(o.of_matrix(e.covs_at(ks[c0 : c0 + 64])))))
@@ -157,7 +190,8 @@ def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray
             if e.idx.size not in lam_w:
                 lam_w.clear()
             lw = lam_w.setdefault(e.idx.size, float(np.linalg.eigvalsh(e.W)[-1]))
-            v = _max_eigen_chain(o, e, lw, -np.inf if report_all else best)
+            every = None if ctx.between else np.mod(e.k[0] + np.arange(e.K), e.K)
+            v = _max_eigen_chain(o, e, lw if prune else np.inf, -np.inf if report_all else best, ks=every)
         val_s[b][s] = v
         if v > best:
             best, best_q = v, int(np.flatnonzero(sub_ids[b] == s)[0])
@@ -186,22 +220,28 @@ def _top_eigenvalues(covs: np.ndarray) -> np.ndarray:
                          check_finite=False)[0] for c in covs])
 
 
-def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run: int = 1) -> float:
-    """Largest eigenvalue of ``e``'s covariance over its observation instants, or any value <= ``floor``
-    when it cannot exceed ``floor``; evaluates only instants the Weyl chain cannot rule out. (``o`` is
-    the top eigenvalue, checked by :func:`_spectral`; it is computed here for that eigenvalue alone.)"""
-    ks = e.events()[0]
-    t = (ks - ks[0]) * e.dt
+def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run: int = 1,
+                     ks: np.ndarray | None = None) -> float:
+    """Largest eigenvalue of ``e``'s covariance over its observation instants (or the samples ``ks``, in
+    cyclic order from the element's first observation), or any value <= ``floor`` when it cannot exceed
+    ``floor``; evaluates only instants the Weyl chain cannot rule out (none with ``lam_w`` = inf). (``o``
+    is the top eigenvalue, checked by :func:`_spectral`; it is computed here for that eigenvalue alone.)"""
+    if ks is None:
+        ks = e.events()[0]
+    if e.a is not None and e.idx.size <= 32:  # small blocks with a drift: every instant in one batch
+        return float(_top_eigenvalues(e.covs_at(ks)).max())
+    t = np.mod(ks - ks[0], e.K) * e.dt
     v = -np.inf
     offset = np.inf  # min over evaluated instants g of lambda_g - t_g lambda_W
     i = 0
     while i < ks.size:
-        if t[i] * lam_w + offset <= max(v, floor):
+        if np.isfinite(lam_w) and t[i] * lam_w + offset <= max(v, floor):
             i += 1
             continue
         f = _top_eigenvalues(e.covs_at(ks[i : i + run]))
         v = max(v, float(f.max()))
-        offset = min(offset, float(np.min(f - t[i : i + run] * lam_w)))
+        if np.isfinite(lam_w):
+            offset = min(offset, float(np.min(f - t[i : i + run] * lam_w)))
         i += run
     return v
 

@@ -75,11 +75,13 @@ class _Context:
     V: np.ndarray  # (N,) observation noise variances
     dt: float  # sampling period, s
     everything: bool  # every pattern is needed (patterns="all" or a non-monotone objective)
+    between: bool = True  # covariances only grow between observations (no drift, or one drift for all)
 
     def instants(self, q: int, monotone: bool) -> np.ndarray:
         """Samples of pattern q at which an objective's maximum over the cycle is attained: those with an
-        observation for a monotone objective (at least one), every sample otherwise."""
-        if not monotone:
+        observation for a monotone objective (at least one) when covariances only grow between
+        observations, every sample otherwise."""
+        if not (monotone and self.between):
             return np.arange(self.pat.K)
         ks = np.unique(self.dcodes[q] // self.pat.N)
         return ks if ks.size else np.zeros(1, dtype=np.int64)

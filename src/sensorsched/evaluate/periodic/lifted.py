@@ -18,6 +18,18 @@ through the samples: with the innovations of the observations before t, g_j (the
 and the DARE residual is T W - sum_j g_j g_j^T (checked). :func:`lifted_dare` keeps the same DARE
 through ``control.dare`` as a reference. W must be well conditioned on the points with process noise
 (condition number at most :data:`COND_LIMIT`, checked per block of correlated points).
+
+A diagonal drift x_i' = a_i x_i + w_i (an element's ``a``, per second) keeps this structure: the
+transition over t seconds is E(t) = diag(e^{a t}) and the noise Q(t)_il = W_il t exprel((a_i + a_l) t)
+(:mod:`sensorsched.discretise`), both closed forms, one per sample for every point. The lifted system has
+C_j = e^{a_p tau_j} e_p^T (p = p_j), R_jl = e^{a_p (tau_j - tau_l)} Q(tau_l)_{p_j p_l} for tau_j >= tau_l,
+S_j = E(T - tau_j) Q(tau_j) e_p and the cycle's own F = E(T), Q(T), so X = F X F + Q(T) - (F X C^T + S)
+(C X C^T + R)^-1 (.)^T is solved by the same doubling (with A = F - S R^-1 C). With the gains g_j, the
+columns of (X C^T + E(T)^-1 S) L^-T, the covariance at any instant t of the cycle is
+
+    Sigma(t) = E(t) (X - sum_{tau_j < t} g_j g_j^T) E(t) + Q(t),
+
+which is the random walk's formula when a = 0 (that path is kept as it is, operation for operation).
 """
 
 from __future__ import annotations
@@ -25,9 +37,11 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from ...discretise import exprel
 from ...errors import EvaluationError
 
 __all__ = ["cycle_covariances", "lifted_dare", "solve_lifted", "COND_LIMIT"]
@@ -45,16 +59,25 @@ _BATCH_DOUBLES = 4_000_000
 _WARM_MIN = 40
 
 
+_CONTROLLER: list[Any] = []  # the threadpoolctl controller, made once (finding the libraries takes ms)
+
+
 @contextlib.contextmanager
 def _one_blas_thread() -> Iterator[None]:
     """Run BLAS single-threaded: the matrices are small, and a multi-threaded OpenBLAS makes their
     solves many times slower (more on a busy machine). No-op without threadpoolctl."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover
+    if not _CONTROLLER:
+        try:
+            import scipy.linalg  # noqa: F401  (its BLAS is loaded before the libraries are listed)
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover
+            _CONTROLLER.append(None)
+        else:
+            _CONTROLLER.append(ThreadpoolController())
+    if _CONTROLLER[0] is None:  # pragma: no cover
         yield
         return
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _CONTROLLER[0].limit(limits=1, user_api="blas"):
         yield
 
 
@@ -100,6 +123,7 @@ class _Element:
     W: np.ndarray | None = None
     dt: float = 1.0
     K: int = 1
+    a: np.ndarray | None = None  # the block's drift per point (diagonal A), (n,); None: the random walk
 
     def events(self) -> tuple[np.ndarray, np.ndarray]:
         """Distinct observation samples and the index of each one's first observation."""
@@ -135,7 +159,13 @@ class _Element:
                 part = np.swapaxes(mask[:, :, None] * blk[None], 1, 2) @ blk
             else:
                 part = np.zeros((sel.size, n, n))
-            out[sel] = self.X[None] + (rel[sel] * self.dt)[:, None, None] * self.W[None] - (base[None] + part)
+            if self.a is None:
+                out[sel] = self.X[None] + (rel[sel] * self.dt)[:, None, None] * self.W[None] - (base[None] + part)
+            else:
+                t = rel[sel] * self.dt
+                e = np.exp(t[:, None] * self.a[None, :])  # E(t), (len, n)
+                inner = self.X[None] - (base[None] + part)
+                out[sel] = e[:, :, None] * inner * e[:, None, :] + _noise(self.W, self.a, t)
         return out
 
     def diag_at_events(self) -> np.ndarray:
@@ -144,7 +174,18 @@ class _Element:
         ke, je = self.events()
         c = np.concatenate([np.zeros((1, self.Gt.shape[1])), np.cumsum(self.Gt**2, axis=0)])
         t = (ke - self.k[0]) * self.dt
-        return np.diagonal(self.X)[None] + t[:, None] * np.diagonal(self.W)[None] - c[je]
+        if self.a is None:
+            return np.diagonal(self.X)[None] + t[:, None] * np.diagonal(self.W)[None] - c[je]
+        x = t[:, None] * self.a[None, :]
+        w = np.diagonal(self.W)[None]
+        return np.exp(2.0 * x) * (np.diagonal(self.X)[None] - c[je]) + w * t[:, None] * exprel(2.0 * x)
+
+
+def _noise(W: np.ndarray, a: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Q(t) of a diagonal drift ``a`` (n,) for every time in ``t`` (len,): W_il t exprel((a_i + a_l) t),
+    (len, n, n)."""
+    s = a[:, None] + a[None, :]
+    return W[None] * t[:, None, None] * exprel(s[None] * t[:, None, None])
 
 
 def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: int, dt: float) -> None:
@@ -181,6 +222,9 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
     """Solve the lifted DARE of ``els`` (blocks of ``n`` points, at most ``m`` observations, padded with
     dummy observations) at once; from ``X0`` (1, n, n) by fixed-point iteration when given, falling back
     to doubling. Fills each element's ``X``, ``Gt``, ``W``, ``dt`` and ``K``."""
+    if els[0].a is not None:
+        _solve_batch_drift(els, W, V, T, K, dt, n, m, X0)
+        return
     B = len(els)
     Wb = np.stack([W[np.ix_(e.idx, e.idx)] for e in els])
     Vb = np.stack([V[e.idx] for e in els])
@@ -248,6 +292,102 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
     Gt = gains(X)
     resid = T * Wb - tr(Gt) @ Gt
     scale = np.maximum(np.abs(X).max(axis=(-2, -1)), T * np.abs(Wb).max(axis=(-2, -1)))
+    rel = np.abs(resid).max(axis=(-2, -1)) / np.maximum(scale, 1e-300)
+    if not np.all(np.isfinite(X)) or float(rel.max()) > _RESIDUAL_TOL:
+        raise EvaluationError("exact evaluator: the lifted DARE solution does not satisfy the Riccati equation "
+                              f"(relative residual {float(rel.max()):.2e}); W may be too ill-conditioned")
+    for b, e in enumerate(els):
+        e.X = 0.5 * (X[b] + X[b].T)
+        e.Gt = Gt[b, : e.k.size]
+        e.W = Wb[b]
+        e.dt, e.K = dt, K
+
+
+def _solve_batch_drift(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K: int, dt: float, n: int,
+                       m: int, X0: np.ndarray | None = None) -> None:
+    """:func:`_solve_batch` for elements with a diagonal drift (``e.a``): the lifted system of the module
+    docstring, batched over the elements (dummy observations: zero rows of C, unit noise)."""
+    B = len(els)
+    Wb = np.stack([W[np.ix_(e.idx, e.idx)] for e in els])
+    Vb = np.stack([V[e.idx] for e in els])
+    ab = np.stack([np.asarray(e.a, dtype=float) for e in els])  # (B, n)
+    p = np.zeros((B, m), dtype=np.int64)
+    tau = np.zeros((B, m))
+    valid = np.zeros((B, m), dtype=bool)
+    for b, e in enumerate(els):
+        p[b, : e.k.size] = e.pt
+        tau[b, : e.k.size] = (e.k - e.k[0]) * dt
+        valid[b, : e.k.size] = True
+    tr = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
+    both = valid[:, :, None] & valid[:, None, :]
+    ap = np.take_along_axis(ab, p, axis=1)  # (B, m): drift of each observed point
+    c = np.where(valid, np.exp(ap * tau), 0.0)  # C_j = c_j e_{p_j}^T
+    # S0_j = E(tau_j)^-1 Q(tau_j) e_{p_j}, (B, n, m); S = E(T) S0
+    Wp = np.take_along_axis(Wb, p[:, None, :], axis=2)  # (B, n, m): W[:, p_j]
+    x = (ab[:, :, None] + ap[:, None, :]) * tau[:, None, :]
+    S0 = np.where(valid[:, None, :], np.exp(-ab[:, :, None] * tau[:, None, :]) * Wp * tau[:, None, :] * exprel(x), 0.0)
+    F = np.exp(ab * T)  # (B, n)
+    S = F[:, :, None] * S0
+    # R_jl = e^{a_{p_j} (tau_j - tau_l)} Q(tau_l)_{p_j p_l} for tau_j >= tau_l (the later observation's drift)
+    Wpp = np.take_along_axis(Wp, p[:, :, None], axis=1)  # (B, m, m): W[p_j, p_l]
+    lo = np.minimum(tau[:, :, None], tau[:, None, :])
+    later = np.where(tau[:, :, None] >= tau[:, None, :], ap[:, :, None], ap[:, None, :])
+    pair = (ap[:, :, None] + ap[:, None, :]) * lo
+    R = np.exp(later * np.abs(tau[:, :, None] - tau[:, None, :])) * Wpp * lo * exprel(pair)
+    R = np.where(both, R, 0.0)
+    R = 0.5 * (R + tr(R))
+    R += np.where(np.eye(m, dtype=bool)[None], np.where(valid, np.take_along_axis(Vb, p, axis=1), 1.0)[:, :, None], 0.0)
+    QT = Wb * T * exprel((ab[:, :, None] + ab[:, None, :]) * T)
+
+    def gains(X: np.ndarray) -> np.ndarray:
+        """Gains (B, m, n): rows of (X C^T + S0) L^-T, L the Cholesky factor of C X C^T + R."""
+        Xp = np.take_along_axis(X, p[:, None, :], axis=2) * c[:, None, :]  # (B, n, m): X C^T
+        Z = Xp + S0
+        M = np.take_along_axis(Xp, p[:, :, None], axis=1) * c[:, :, None] + R
+        M = 0.5 * (M + tr(M))
+        try:
+            L = np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            raise EvaluationError("exact evaluator: the lifted DARE solution gives an indefinite innovation "
+                                  "covariance; W may be too ill-conditioned") from None
+        if B == 1:
+            from scipy.linalg import solve_triangular
+
+            return solve_triangular(L[0], Z[0].T, lower=True, check_finite=False)[None]
+        return np.linalg.solve(L, tr(Z))
+
+    def cycle(X: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The covariance one cycle after X: E(T) (X - g^T g) E(T) + Q(T)."""
+        Xn = F[:, :, None] * (X - tr(g) @ g) * F[:, None, :] + QT
+        return 0.5 * (Xn + tr(Xn))
+
+    X = None
+    if X0 is not None:  # fixed-point iteration of the cycle map from a nearby solution
+        X, last = np.array(X0, dtype=float), np.inf
+        for _ in range(30):
+            Xn = cycle(X, gains(X))
+            delta = float(np.max(np.abs(Xn - X).max(axis=(-2, -1)) / np.abs(Xn).max(axis=(-2, -1))))
+            X = Xn
+            r = delta / last
+            if delta <= 1e-15 or (delta <= 1e-9 and r < 0.5 and delta * r / (1 - r) <= 1e-16):
+                break
+            last = delta
+        else:
+            X = None
+    if X is None:
+        C = np.zeros((B, m, n))
+        np.put_along_axis(C, p[:, :, None], c[:, :, None], axis=2)
+        Y = np.linalg.solve(R, np.concatenate([C, tr(S)], axis=-1))
+        RiC, RiSt = Y[..., :n], Y[..., n:]
+        A = F[:, :, None] * np.eye(n)[None] - S @ RiC
+        G = tr(C) @ RiC
+        G = 0.5 * (G + tr(G))
+        H = QT - S @ RiSt
+        H = 0.5 * (H + tr(H))
+        X = _sda(tr(A), G, H)
+    Gt = gains(X)
+    resid = cycle(X, Gt) - X
+    scale = np.maximum(np.abs(X).max(axis=(-2, -1)), np.abs(QT).max(axis=(-2, -1)))
     rel = np.abs(resid).max(axis=(-2, -1)) / np.maximum(scale, 1e-300)
     if not np.all(np.isfinite(X)) or float(rel.max()) > _RESIDUAL_TOL:
         raise EvaluationError("exact evaluator: the lifted DARE solution does not satisfy the Riccati equation "

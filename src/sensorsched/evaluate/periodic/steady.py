@@ -34,6 +34,10 @@ from .phases import _distinct, _pattern_set, _team_pattern_set, pad_profile, pad
 
 __all__ = ["PeriodicResult", "steady_state"]
 
+#: A diagonal drift is solved block by block (:mod:`.blocks`) while 2 max|a_i| T stays below this (the
+#: gains of that form grow like e^{|a| T}); beyond it, by the general lifted path (:mod:`.drift`).
+_DRIFT_SPAN = 600.0
+
 
 @dataclass(frozen=True, eq=False)
 class PeriodicResult:
@@ -156,15 +160,23 @@ def steady_state(
     bad_q = np.asarray(unobserved_q.any(axis=1), dtype=bool)
     everything = patterns == "all" or any(not o.monotone for o in objectives)
     need_q = np.ones(Q, dtype=bool) if everything else _undominated(ids, dcodes, K, N)
-    ctx = _Context(pat, ids, first, dcodes, need_q, seen, bad_q, noisy, p0, V, dt, everything)
+    # covariances only grow between observations without a drift, for a diagonal W (every variance does),
+    # and with one drift for every point (see .blocks)
+    between = drift is None or problem.diagonal or bool(np.all(drift == drift[0]))
+    ctx = _Context(pat, ids, first, dcodes, need_q, seen, bad_q, noisy, p0, V, dt, everything, between)
     used: str = method
     if method == "mobius" and (drift is None or problem.drift_diagonal):
         values, worst_q, vals_q, peaks_q, point_peaks, solved = _mobius_values(ctx, w, objectives, drift)
+    elif drift is not None and problem.drift_diagonal and 2.0 * float(np.abs(drift).max()) * cycle_time <= _DRIFT_SPAN:
+        with _one_blas_thread():
+            values, worst_q, vals_q, peaks_q, point_peaks, solved = _dare_values(
+                ctx, problem.W_matrix, objectives, patterns == "all", drift)
+        used = "drift-dare"
     elif not problem.random_walk:
         assert problem.A is not None
         with _one_blas_thread():
             values, worst_q, vals_q, peaks_q, point_peaks, solved = _drift_values(
-                ctx, problem.W_matrix, problem.A, objectives, patterns == "all")
+                ctx, problem.W_matrix, problem.A, objectives, patterns == "all", problem._cached)
         used = "drift-dare"
     else:
         with _one_blas_thread():
