@@ -133,7 +133,8 @@ class Knockdown(Scheduler):
             return None
         if not problem.drift_diagonal:
             raise PlanningError("knockdown: the drift A couples points (it is not diagonal); the bound needs each "
-                                "point's own dynamics: use periodic-riccati")
+                                "point's own dynamics: use periodic-riccati, which plans on the coupled drift "
+                                "(from knockdown on its diagonal part), or constant")
         if self.gap != "corrected":
             raise PlanningError(f"knockdown: the {self.gap} gap convention is the random walk's; with a drift "
                                 "use gap: corrected")

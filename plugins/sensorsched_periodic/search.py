@@ -1,8 +1,8 @@
 """Local search on dwell counts against the exact periodic steady state.
 
 A dwell vector d (observations per cycle per point) is turned into a schedule by the robust LP
-(:func:`sensorsched.lp.min_time_profile` with required time d_i / rate), padded to a whole number of
-sampling periods (:func:`sensorsched.evaluate.periodic.pad_profile`), and scored by the exact worst case
+(:func:`sensorsched.lp.min_time_profile` with required time d_i / rate), flown within the vehicle's
+limits a whole number of sampling periods a cycle (:mod:`.flight`), and scored by the exact worst case
 over sampling phases of the objective (:func:`sensorsched.evaluate.periodic.steady_state`).
 
 The search is best-improvement hill climbing: from the current d, score every neighbour d +- e_i
@@ -17,6 +17,26 @@ first strict improvement among the ``screen`` best-ranked moves is taken; a line
 the same move with doubling steps while it keeps improving. It stops when none of the ``screen``
 best-ranked moves improves: a local optimum of the screened neighbourhood, reached with a few exact
 scores per step instead of 2 N.
+
+What one candidate costs (N points, J segments, K samples a cycle, P phase patterns). A candidate
+differs from the current dwell vector at one point, and the scorer keeps what that does not change
+(:mod:`.reuse`):
+
+- the LP: when no segment is shared by two regions, only the moved point's region is solved (O(J_i),
+  its J_i segments), once per (point, dwell count); otherwise the whole LP (one HiGHS solve, O(J N));
+- the motion: O(J) for the plan and its padding without a limit; with a_max the time-optimal
+  trajectory (:func:`sensorsched.trajectory.limit`, O(J^2)) and its padding
+  (:func:`~sensorsched.trajectory.pad_trajectory`, a few passes over its knots), whole for every candidate;
+- the exact value, for a diagonal W and drift with the spectral radius (every point's worst phase is its
+  own): the times its 2 N region boundaries are crossed (O(N log knots)), and the exact evaluator on each
+  point alone only for the points whose sensing window or whose K changed: O(P_i K) for point i, so
+  O(K) per candidate when K stays, O(N K) when it changes. Otherwise (a full W, trace or log-det) the
+  whole exact evaluation: O(P K log J) for the sensing instants and O(P N + P K) Mobius products for a
+  diagonal W; for a full W per undominated pattern one lifted DARE by doubling per block of correlated
+  points (O(n^3 + m^3), batched) and the eigenvalues at its observation instants (O(m n^3)).
+
+The best candidate, the start and the baselines are scored again by the whole exact evaluator, so the
+value reported is the exact evaluator's.
 """
 
 from __future__ import annotations
@@ -27,7 +47,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sensorsched import EvaluationError, Objective, PlanningError, Problem, VelocityProfile
-from sensorsched.trajectory import Motion, limit
+from sensorsched.trajectory import Motion
+
+from .flight import Flight, fly, free_segments
+from .reuse import PointPeaks, RegionPlans
 
 __all__ = ["Candidate", "SearchResult", "DwellScorer", "local_search", "diagonal_peaks", "MovePredictor"]
 
@@ -37,7 +60,8 @@ _IMPROVE = 1e-12
 @dataclass(frozen=True, eq=False)
 class Candidate:
     """One scored dwell vector: what is flown (the padded profile, or with an acceleration limit the
-    padded trajectory), its exact worst-case value and per-point peaks, and the LP's plan."""
+    time-optimal trajectory below its padded plan), its exact worst-case value and per-point peaks, and
+    the plan it flies (:class:`.flight.Flight`)."""
 
     dwell: np.ndarray
     profile: Motion | None
@@ -46,6 +70,7 @@ class Candidate:
     padded: bool = False
     lp: dict = field(default_factory=dict)
     plan: VelocityProfile | None = None
+    flight: Flight | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,7 +83,8 @@ class SearchResult:
 
 
 class DwellScorer:
-    """Scores dwell vectors on one problem and objective; caches by dwell vector.
+    """Scores dwell vectors on one problem and objective; caches by dwell vector and keeps, across
+    candidates, each region's LP and each point's exact peak where they do not change (:mod:`.reuse`).
 
     Parameters
     ----------
@@ -68,12 +94,19 @@ class DwellScorer:
         J of the robust LP.
     lp, solver : str
         Passed to :func:`sensorsched.lp.min_time_profile`.
+    reuse : bool
+        Keep the per-region LPs and per-point peaks (default); False solves the whole LP and runs the
+        whole exact evaluator for every candidate (the reference the tests compare with).
     """
 
-    def __init__(self, problem: Problem, objective: Objective, segments: int, lp: str, solver: str):
+    def __init__(self, problem: Problem, objective: Objective, segments: int, lp: str, solver: str,
+                 reuse: bool = True):
         self.problem, self.objective = problem, objective
         self.segments, self.lp, self.solver = segments, lp, solver
         self.cache: dict[tuple[int, ...], Candidate] = {}
+        self.regions = RegionPlans(problem, segments, lp, solver) if reuse else None
+        self.points = PointPeaks(problem, objective) if reuse else None
+        self.free = free_segments(problem, segments)
 
     def __call__(self, dwell: np.ndarray) -> Candidate:
         key = tuple(int(x) for x in dwell)
@@ -82,19 +115,39 @@ class DwellScorer:
         return self.cache[key]
 
     def _score(self, dwell: np.ndarray) -> Candidate:
-        from sensorsched.evaluate import pad_profile, steady_state
+        from sensorsched.evaluate import steady_state
         from sensorsched.lp import min_time_profile
 
         problem = self.problem
         try:
-            alpha, info = min_time_profile(problem, dwell / problem.rate, self.segments, self.lp, self.solver)  # type: ignore[arg-type]
-            plan = VelocityProfile(alpha, problem.length)
-            flown: Motion = plan if problem.a_max is None else limit(plan, problem.a_max)
-            prof, padded = pad_profile(problem, flown)
-            res = steady_state(problem, prof, [self.objective])
+            if self.regions is not None:
+                alpha, info = self.regions(dwell)
+            else:
+                alpha, info = min_time_profile(problem, dwell / problem.rate, self.segments, self.lp,  # type: ignore[arg-type]
+                                               self.solver)
+            flight = fly(problem, alpha, info, self.free)
+            if self.points is not None and self.points.enabled:
+                value, peaks = self.points(flight.flown)
+            else:
+                res = steady_state(problem, flight.flown, [self.objective])
+                value, peaks = float(res.values[0]), res.point_peaks
         except (PlanningError, EvaluationError):
             return Candidate(dwell, None, np.inf)
-        return Candidate(dwell, prof, float(res.values[0]), res.point_peaks, padded, info, plan)
+        return Candidate(dwell, flight.flown, value, peaks, flight.padded, info, flight.plan, flight)
+
+    def exact(self, cand: Candidate) -> Candidate:
+        """``cand`` scored by the whole exact evaluator (its value and point peaks as the evaluator gives
+        them; the same numbers as the per-point scores up to the evaluator's event merging)."""
+        from sensorsched.evaluate import steady_state
+
+        if cand.profile is None:
+            return cand
+        try:
+            res = steady_state(self.problem, cand.profile, [self.objective])
+        except EvaluationError:
+            return Candidate(cand.dwell, None, np.inf)
+        return Candidate(cand.dwell, cand.profile, float(res.values[0]), res.point_peaks, cand.padded, cand.lp,
+                         cand.plan, cand.flight)
 
 
 def local_search(score: Callable[[np.ndarray], Candidate], start: np.ndarray, lower: np.ndarray,

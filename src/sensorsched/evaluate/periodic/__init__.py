@@ -14,7 +14,9 @@ worst case over every sampling phase (:func:`steady_state`). One concept a modul
   any instant of the cycle;
 - :mod:`.blocks`: the full-W path, block by block of correlated points;
 - :mod:`.diagonal`: the diagonal-W path, closed-form Mobius fixed points per (pattern, point);
-- :mod:`.steady`: :class:`PeriodicResult` and :func:`steady_state`, which put them together.
+- :mod:`.steady`: :class:`PeriodicResult` and :func:`steady_state`, which put them together;
+- :mod:`.choose`: the baselines a scheduler can build (constant speed, knockdown) and the best of
+  several schedules as :func:`steady_state` measures them.
 
 The registered ``exact`` evaluator (built-in plugin ``sensorsched_evaluators``) is built on
 :func:`steady_state`.
@@ -22,9 +24,11 @@ The registered ``exact`` evaluator (built-in plugin ``sensorsched_evaluators``) 
 
 from __future__ import annotations
 
+from .choose import BASELINES, Scored, baselines, best_of
 from .lifted import COND_LIMIT, cycle_covariances, lifted_dare, solve_lifted
 from .phases import pad_profile, phase_patterns
-from .steady import PeriodicResult, steady_state
+from .steady import PeriodicResult, point_separable, steady_state
 
 __all__ = ["PeriodicResult", "phase_patterns", "pad_profile", "steady_state", "cycle_covariances",
-           "lifted_dare", "solve_lifted", "COND_LIMIT"]
+           "lifted_dare", "solve_lifted", "COND_LIMIT", "BASELINES", "Scored", "baselines", "best_of",
+           "point_separable"]

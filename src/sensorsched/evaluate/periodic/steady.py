@@ -31,8 +31,9 @@ from .dominance import _Context, _undominated
 from .drift import _drift_values
 from .lifted import _one_blas_thread
 from .phases import _distinct, _pattern_set, _team_pattern_set, pad_profile, pad_team
+from .rules import _rule
 
-__all__ = ["PeriodicResult", "steady_state"]
+__all__ = ["PeriodicResult", "steady_state", "point_separable"]
 
 #: A diagonal drift is solved block by block (:mod:`.blocks`) while 2 max|a_i| T stays below this (the
 #: gains of that form grow like e^{|a| T}); beyond it, by the general lifted path (:mod:`.drift`).
@@ -191,3 +192,13 @@ def steady_state(
     worst = np.array([pat.phases[first[int(q)]] for q in worst_q])
     return PeriodicResult(np.asarray(values, dtype=float), point_peaks, unobserved, K, cycle_time, padded,
                           used, worst, Q, solved, **extra)
+
+
+def point_separable(problem: Problem, objective: Objective) -> bool:
+    """Whether the exact worst case of ``objective`` on ``problem`` is the objective of the points' own worst
+    peaks (each point's worst case over the sampling phases on its own, :attr:`PeriodicResult.point_peaks`):
+    a diagonal W with a diagonal drift (every point is its own scalar filter) and a monotone objective that
+    is the maximum over points (the spectral radius). Then the worst case of every point can be computed
+    from that point alone, and the phases that are worst for different points need not coincide."""
+    return bool(problem.diagonal and problem.drift_diagonal and objective.monotone
+                and _rule(objective, diagonal=True) == "max")
