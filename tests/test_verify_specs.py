@@ -17,7 +17,8 @@ SPECS = sorted((ROOT / "specs").rglob("*.yaml"))
 # the paper specs are verified in tests/test_paper_specs.py; the rest here
 OTHERS = [p for p in SPECS if "paper" not in p.parts]
 # teams, drift and acceleration limits: these must have time-domain rows to re-compute
-MUST_SIMULATE = {"team", "two-loops", "ornstein-uhlenbeck", "gaussian-field", "acceleration", "nominal", "faults"}
+MUST_SIMULATE = {"team", "two-loops", "ornstein-uhlenbeck", "gaussian-field", "acceleration", "nominal", "faults",
+                 "coupled-drift"}
 # fewer Monte-Carlo draws where a spec asks for many: the code paths are the same
 REDUCE = {"faults": ["--set", "evaluation.repeats=2"]}
 

@@ -1,5 +1,6 @@
-"""The built-in closed-loop scheduler ``threshold-policy``: dwell at a point until its variance is back
-below the level its plan leaves it at, as long as no other point's predicted peak suffers."""
+"""The built-in closed-loop scheduler ``threshold-policy``: fly the better of constant speed and knockdown,
+tracking it in time, and dwell where a lost sample left a point short, as long as no other point's
+predicted peak suffers."""
 
 from sensorsched import hookimpl
 

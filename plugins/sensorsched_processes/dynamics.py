@@ -3,7 +3,10 @@
 ``ornstein-uhlenbeck``
     Each point reverts to its mean with time constant tau_i: x_i' = -x_i / tau_i + w_i, so A = -1 / tau
     (diagonal) and, for a diagonal W, the stationary variance is W_i tau_i / 2. ``tau: .inf`` is the
-    random walk.
+    random walk. With ``diffusion`` the points also exchange with their neighbours (a coupled drift):
+    x_i' = -x_i / tau_i + kappa sum_j c_ij (x_j - x_i) + w_i, c_ij = exp(-d_ij^2 / (2 l^2)), so
+    A = -diag(1 / tau) - kappa L with L the graph Laplacian of c (A is symmetric and, with a finite tau,
+    stable).
 ``gaussian-field``
     A separable spatio-temporal Gaussian field: covariance sigma^2 exp(-|dt| / tau) exp(-d^2 / (2 l^2))
     between points at distance d (along the path or straight). As a state-space model, x' = -x / tau + w
@@ -58,6 +61,16 @@ class OrnsteinUhlenbeck(ProcessModel):
         The noise intensity per second (one or N numbers).
     low, high : float
         W_i ~ U[low, high] when neither ``variance`` nor ``W`` is given (default U[0, 1], the paper's).
+    diffusion : float
+        kappa, per second (>= 0): the rate at which each point moves towards its neighbours' values,
+        weighted by c_ij = exp(-d_ij^2 / (2 l^2)). 0 (default) keeps every point's own dynamics (a
+        diagonal A); above 0 the drift couples points (a full A), which knockdown's bound does not
+        cover and periodic-riccati plans on. ``variance`` still sets W_i = 2 sigma_i^2 / tau_i, so
+        with diffusion the stationary variances are lower than sigma_i^2.
+    diffusion_length : float
+        l, m (> 0): how far the exchange reaches (default 80 m).
+    distance : {"arc", "euclidean"}
+        d_ij along the path (``arc``) or straight between the points.
     """
 
     name: ClassVar[str] = "ornstein-uhlenbeck"
@@ -69,8 +82,15 @@ class OrnsteinUhlenbeck(ProcessModel):
     W: float | list[float] | None = None
     low: float = 0.0
     high: float = 1.0
+    diffusion: float = 0.0
+    diffusion_length: float = 80.0
+    distance: Literal["arc", "euclidean"] = "arc"
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.diffusion) and self.diffusion >= 0):
+            raise ParameterError("diffusion", f"must be a finite rate >= 0 per second, got {self.diffusion}")
+        if not (math.isfinite(self.diffusion_length) and self.diffusion_length > 0):
+            raise ParameterError("diffusion_length", f"must be positive and finite (m), got {self.diffusion_length}")
         taus = np.atleast_1d(np.asarray(self.tau, dtype=float))
         if taus.size == 0 or np.any(np.isnan(taus)) or np.any(taus <= 0):
             raise ParameterError("tau", f"time constants must be > 0 s (inf for the random walk), got {self.tau}")
@@ -106,6 +126,13 @@ class OrnsteinUhlenbeck(ProcessModel):
             w = 2.0 * _per_point(self.variance, n, "variance") / tau
         with np.errstate(divide="ignore"):
             a = np.where(np.isinf(tau), 0.0, -1.0 / tau)
+        if self.diffusion > 0 and n > 1:
+            d = _distance(points, self.distance)
+            c = np.exp(-(d**2) / (2.0 * self.diffusion_length**2))
+            np.fill_diagonal(c, 0.0)
+            c = 0.5 * (c + c.T)
+            laplacian = np.diag(c.sum(axis=1)) - c
+            return w, np.diag(a) - self.diffusion * laplacian
         return w, (None if not np.any(a) else a)
 
     def covariance(self, points: PointSet, rng: np.random.Generator) -> np.ndarray:

@@ -265,3 +265,30 @@ def test_tau_infinity_gives_the_random_walks_results_byte_for_byte(tmp_path):
     for line in (runs["ou"] / "trials.jsonl").read_text().splitlines():
         assert "A" not in json.loads(line)
     assert "ornstein-uhlenbeck" in (runs["ou"] / "spec.resolved.yaml").read_text()  # the process did change
+
+
+# --- a coupled drift: the ornstein-uhlenbeck process with diffusion ---------------------------------------
+def test_diffusion_couples_neighbours_through_a_laplacian(registry):
+    from sensorsched.problem import PointSet
+
+    OU = registry.get("process", "ornstein-uhlenbeck")
+    pts = PointSet(np.zeros((4, 2)), np.array([0.0, 50.0, 100.0, 400.0]), 500.0)
+    w0, a0 = OU(tau=100.0, W=0.5).dynamics(pts, np.random.default_rng(0))
+    w1, A = OU(tau=100.0, W=0.5, diffusion=0.02, diffusion_length=60.0).dynamics(pts, np.random.default_rng(0))
+    assert np.array_equal(w0, w1) and a0.shape == (4,) and A.shape == (4, 4)
+    d = np.abs(pts.position[:, None] - pts.position[None, :])
+    c = np.exp(-np.minimum(d, 500 - d) ** 2 / (2 * 60.0**2))
+    np.fill_diagonal(c, 0.0)
+    np.testing.assert_allclose(A - np.diag(a0), -0.02 * (np.diag(c.sum(axis=1)) - c), rtol=1e-15)  # -kappa L
+    assert np.allclose(A, A.T) and np.linalg.eigvalsh(A).max() < 0  # symmetric and stable
+    assert OU(tau=100.0, W=0.5, diffusion=0.0).dynamics(pts, np.random.default_rng(0))[1].shape == (4,)
+
+
+@pytest.mark.parametrize("field, value", [("diffusion", -0.1), ("diffusion", float("inf")), ("diffusion_length", 0.0)])
+def test_bad_diffusion_is_one_clear_error(registry, field, value):
+    from sensorsched import SpecError
+    from sensorsched._internal.resolve import build_component
+
+    with pytest.raises(SpecError, match=field):
+        build_component("process", {"type": "ornstein-uhlenbeck", "tau": 60.0, field: value}, registry=registry,
+                        source="t", field="scenario.process")

@@ -54,6 +54,7 @@ BUILT_INS: list[tuple[str, str, dict[str, Any]]] = [
     ("process", "ornstein-uhlenbeck", {}),
     ("process", "ornstein-uhlenbeck", {"tau": 60.0, "variance": [0.5, 1.0, 0.0, 2.0, 0.1]}),
     ("process", "ornstein-uhlenbeck", {"tau_low": 10.0, "tau_high": 600.0, "W": 0.4}),
+    ("process", "ornstein-uhlenbeck", {"tau": 120.0, "diffusion": 0.02, "diffusion_length": 100.0}),
     ("process", "gaussian-field", {}),
     ("process", "gaussian-field", {"time_constant": 30.0, "length_scale": 15.0, "distance": "euclidean"}),
     ("objective", "spectral-radius", {}),
