@@ -493,6 +493,124 @@ def case_cli_start(command: str) -> dict[str, Any]:
     return {"seconds": time.perf_counter() - t0}
 
 
+
+# --- periodic-riccati's search and the dense process models (issue 23) -------------------------------------
+def _field_problem(n: int, trial: int = 0) -> Any:
+    """specs/examples/gaussian-field.yaml with n points on a circle of 50 n m (the spec's density: 20 points
+    on 1000 m), trial ``trial``."""
+    from sensorsched._internal.resolve import resolve
+    from sensorsched._internal.spec import load_spec
+
+    spec = load_spec(ROOT / "specs/examples/gaussian-field.yaml", trials=trial + 1,
+                     overrides=[f"scenario.points.count={n}", f"scenario.path.perimeter={50.0 * n}"])
+    return resolve(spec).points[0].problem(trial)
+
+
+def _search_problems() -> list[tuple[str, Any, int]]:
+    from sensorsched._internal.resolve import resolve
+    from sensorsched._internal.spec import load_spec
+
+    def trial0(path: str, *over: str) -> Any:
+        return resolve(load_spec(ROOT / path, trials=1, overrides=list(over))).points[0].problem(0)
+
+    return [("gaussian-field", trial0("specs/examples/gaussian-field.yaml"), 400),
+            ("nominal N = 6", trial0("specs/examples/constant.yaml"), 200),
+            ("acceleration a_max = 2", trial0("specs/examples/acceleration.yaml", "vehicle.a_max=2"), 200),
+            ("paper-like N = 50", scenarios(50, range(1))[0], 2000)]
+
+
+def case_periodic_search(repeats: int, reference: bool) -> dict[str, Any]:
+    """periodic-riccati's local search alone (from the knockdown start, screen 24) on four problems; its
+    evaluations per second with the per-region LPs and per-point peaks kept, and (reference) with every
+    candidate scored by the whole LP and the whole exact evaluator."""
+    import numpy as np
+
+    from sensorsched_periodic.search import DwellScorer, MovePredictor, local_search
+
+    obj = objective()
+    rates: dict[str, list[float]] = {}
+    total = {True: 0.0, False: 0.0}
+    for name, p, J in _search_problems():
+        pr = scheduler("periodic-riccati", J)
+        kd, _ = pr.start(p, obj)
+        cap, low = pr.capacity(p), pr.floor(p)
+        low = np.minimum(low, cap)
+        start = np.clip(np.asarray(kd.dwell, dtype=np.int64), low, None)
+        rank = MovePredictor(p, obj, p.length - p.union_length)
+        for reuse in ((True, False) if reference else (True,)):
+            best = np.inf
+            for _ in range(repeats):
+                scorer = DwellScorer(p, obj, J, "auto", "highs", reuse=reuse)
+                t0 = time.perf_counter()
+                res = local_search(scorer, start, low, cap, 1000, screen=24, rank=rank)
+                best = min(best, time.perf_counter() - t0)
+            total[reuse] += best
+            rates.setdefault(name, []).append(res.evaluations / best)
+    note = "; ".join(f"{k}: {v[0]:.1f}" + (f" ({v[1]:.1f} without reuse)" if len(v) > 1 else "") + " evaluations/s"
+                     for k, v in rates.items())
+    out: dict[str, Any] = {"seconds": total[True], "reference_note": note}
+    if reference:
+        out["reference_seconds"] = total[False]
+    return out
+
+
+def case_field_trial(repeats: int, reference: bool) -> dict[str, Any]:
+    """One trial of specs/examples/gaussian-field.yaml (4 schedulers, simulate and exact) through the Python
+    API, serial, into a new directory."""
+    import sensorsched
+    from sensorsched._internal.spec import load_spec
+
+    spec = load_spec(ROOT / "specs/examples/gaussian-field.yaml", trials=1, overrides=["executor=serial"])
+    times = []
+    for _ in range(repeats):
+        with tempfile.TemporaryDirectory() as d:
+            dt, _ = timed(lambda d=d: sensorsched.run(spec, out=Path(d) / "out", progress=False))
+        times.append(dt)
+    return {"seconds": statistics.median(times), "times": times}
+
+
+def case_growth_field(repeats: int, reference: bool) -> dict[str, Any]:
+    """The exact evaluator (knockdown's plan, spectral radius) on the Gaussian field at N = 20, 100, 400 (the
+    spec's density), and periodic-riccati's cost per candidate at N = 20 and 100 (its limit is 200 points);
+    the exponent is the least-squares slope of log time on log N."""
+    import math
+
+    from sensorsched.evaluate.periodic import steady_state
+
+    obj = objective()
+    ns = (20, 100, 400)
+    ex: list[float] = []
+    per_candidate: list[float] = []
+    for n in ns:
+        p = _field_problem(n)
+        kd = scheduler("knockdown", 20 * n).plan(p, obj)
+        runs = repeats if n < 400 else 1
+        ex.append(min(timed(lambda p=p, kd=kd: steady_state(p, kd, [obj]))[0] for _ in range(runs)))
+        if n <= 100:
+            dt, s = timed(lambda p=p, n=n: scheduler("periodic-riccati", 20 * n).plan(p, obj))
+            per_candidate.append(dt / s.diagnostics["evaluations"])
+
+    def slope(x: list[int], y: list[float]) -> float:
+        lx, ly = [math.log(v) for v in x], [math.log(v) for v in y]
+        mx, my = sum(lx) / len(lx), sum(ly) / len(ly)
+        return sum((a - mx) * (b - my) for a, b in zip(lx, ly, strict=True)) / sum((a - mx) ** 2 for a in lx)
+
+    note = (f"exact at N = 20, 100, 400: {', '.join(f'{t:.3g}' for t in ex)} s, exponent {slope(list(ns), ex):.2f}; "
+            f"periodic-riccati per candidate at N = 20, 100: {', '.join(f'{t:.3g}' for t in per_candidate)} s, "
+            f"exponent {slope([20, 100], per_candidate):.2f}")
+    return {"seconds": ex[-1], "times": ex, "reference_note": note}
+
+
+def _periodic_cases(c: dict[str, Case]) -> None:
+    """Register the issue-23 cases of periodic-riccati and the dense models."""
+    c["periodic-search"] = Case("periodic-riccati's search alone on gaussian-field, nominal, acceleration (a_max 2) "
+                                "and N = 50 (reference: no reuse between candidates)",
+                                lambda r, ref: case_periodic_search(r, ref), 3)
+    c["field-trial"] = Case("one trial of specs/examples/gaussian-field.yaml, serial (4 schedulers, simulate and "
+                            "exact)", lambda r, ref: case_field_trial(r, ref), 3)
+    c["growth-field"] = Case("the Gaussian field at N = 20, 100, 400: exact evaluator and periodic-riccati",
+                             lambda r, ref: case_growth_field(r, ref), 1, timeout=3600.0)
+
 @dataclass(frozen=True)
 class Case:
     what: str
@@ -558,6 +676,7 @@ def _cases() -> dict[str, Case]:
         c[f"cli-{cmd}"] = Case(f"`sensorsched {cmd}`" + (" specs/examples/nominal.yaml" if cmd == "validate" else "")
                                + ", one cold command", (lambda r, ref, cmd=cmd: case_cli_start(cmd)), 7, 0.3,
                                cold=True, section="cli")
+    _periodic_cases(c)
     return c
 
 

@@ -292,3 +292,26 @@ def test_bad_diffusion_is_one_clear_error(registry, field, value):
     with pytest.raises(SpecError, match=field):
         build_component("process", {"type": "ornstein-uhlenbeck", "tau": 60.0, field: value}, registry=registry,
                         source="t", field="scenario.process")
+
+
+def test_the_forgetting_chain_on_a_large_field_block_keeps_the_worst_case(registry, monkeypatch):
+    """A Gaussian field of 40 points in one block (above the size evaluated in one batch): the spectral
+    radius found by the chain that skips instants equals the general path's, which evaluates every
+    instant of every pattern."""
+    import sensorsched.evaluate.periodic.steady as steady
+
+    n = 40
+    p = tiny_problem(positions=np.arange(n) * 50.0 + 20.0, W=np.ones(n), perimeter=50.0 * n)
+    p = _field(p, tau=120.0, length=80.0)
+    alpha = np.full(400, 1 / 30.0)
+    alpha[::7] = 1 / 4.0
+    prof = VelocityProfile(alpha, p.length)
+    objs = _objectives(registry)[:2]
+    from sensorsched.evaluate.periodic.blocks import _blocks
+
+    assert max(b.size for b in _blocks(p.W_matrix, p.W_diag > 0)) == n  # one block, above the batch size
+    fast = steady_state(p, prof, objs)
+    monkeypatch.setattr(steady, "_DRIFT_SPAN", 0.0)
+    every = steady_state(p, prof, objs)
+    np.testing.assert_allclose(fast.values, every.values, rtol=1e-10)
+    np.testing.assert_allclose(fast.point_peaks, every.point_peaks, rtol=1e-10)

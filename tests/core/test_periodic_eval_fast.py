@@ -233,3 +233,28 @@ def test_warm_started_blocks_equal_doubling(objectives, monkeypatch):
         np.testing.assert_allclose(b.phase_peaks, a.phase_peaks, rtol=1e-11)
         vals, _ = brute_pattern_values(sc, prof, objectives)
         np.testing.assert_allclose(b.phase_values, vals, rtol=1e-9)
+
+
+def test_blocks_of_one_size_each_use_their_own_noise_in_the_eigenvalue_chain(objectives):
+    """Two blocks of two points: the first (largest variance, poorly observed) with a small W, the second
+    with a W twenty times larger. The chain that skips instants must bound each block by its own
+    lambda(W): every pattern's spectral radius equals the dense cycle's."""
+    sc = tiny_scenario(positions=(40.0, 75.0, 260.0, 295.0), W=(0.05, 0.05, 1.0, 1.0), v_max=30.0)
+    W = np.diag([0.05, 0.05, 1.0, 1.0])
+    W[0, 1] = W[1, 0] = 0.04
+    W[2, 3] = W[3, 2] = 0.8
+    pts = list(sc.points)
+    from sensorsched.problem import Point
+
+    pts[0] = Point(pts[0].xy, pts[0].position, pts[0].intervals, 400.0)
+    pts[1] = Point(pts[1].xy, pts[1].position, pts[1].intervals, 400.0)
+    sc = sc.replace(points=tuple(pts), W=W)
+    alpha = np.full(100, 1 / 30.0)
+    alpha[50:60] = 1 / 2.0
+    prof, _ = pad_profile(sc, VelocityProfile(alpha, sc.length))
+    res = steady_state(sc, prof, objectives[:1], patterns="all")
+    _, observed = phase_patterns(sc, prof)
+    for q, obs in enumerate(observed):
+        covs = cycle_covariances(obs, W, sc.V, 1.0 / sc.rate)
+        want = np.linalg.eigvalsh(covs[np.flatnonzero(obs.any(axis=1))])[:, -1].max()
+        assert res.phase_values[q, 0] == pytest.approx(want, rel=1e-9)

@@ -187,9 +187,9 @@ def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray
             for c0 in range(0, ks.size, 64):
                 v = max(v, float(np.max(o.of_matrix(e.covs_at(ks[c0 : c0 + 64])))))
         else:
-            if e.idx.size not in lam_w:
-                lam_w.clear()
-            lw = lam_w.setdefault(e.idx.size, float(np.linalg.eigvalsh(e.W)[-1]))
+            if b not in lam_w:  # lambda(W) of the block, once per block
+                lam_w[b] = float(np.linalg.eigvalsh(e.W)[-1])
+            lw = lam_w[b]
             every = None if ctx.between else np.mod(e.k[0] + np.arange(e.K), e.K)
             v = _max_eigen_chain(o, e, lw if prune else np.inf, -np.inf if report_all else best, ks=every)
         val_s[b][s] = v
@@ -225,15 +225,37 @@ def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run:
     """Largest eigenvalue of ``e``'s covariance over its observation instants (or the samples ``ks``, in
     cyclic order from the element's first observation), or any value <= ``floor`` when it cannot exceed
     ``floor``; evaluates only instants the Weyl chain cannot rule out (none with ``lam_w`` = inf). (``o``
-    is the top eigenvalue, checked by :func:`_spectral`; it is computed here for that eigenvalue alone.)"""
+    is the top eigenvalue, checked by :func:`_spectral`; it is computed here for that eigenvalue alone.)
+
+    With one drift a < 0 for every point of the block the chain is sharper: the covariance s seconds after
+    an instant t_f is at most e^{2 a s} Sigma(t_f) + (1 - e^{2 a s}) P_inf (observations only lower it,
+    and Q(s) = (1 - e^{2 a s}) P_inf with P_inf = W / -2a), so lambda(t) <= lambda_inf - (lambda_inf -
+    lambda(t_f)) e^{2 a (t - t_f)} with lambda_inf = lambda(W) / -2a, which grows towards lambda_inf at the
+    rate the field forgets instead of at lambda(W)."""
     if ks is None:
         ks = e.events()[0]
     if e.a is not None and e.idx.size <= 32:  # small blocks with a drift: every instant in one batch
         return float(_top_eigenvalues(e.covs_at(ks)).max())
     t = np.mod(ks - ks[0], e.K) * e.dt
     v = -np.inf
-    offset = np.inf  # min over evaluated instants g of lambda_g - t_g lambda_W
     i = 0
+    if e.a is not None and np.isfinite(lam_w) and bool(np.all(e.a == e.a[0])) and e.a[0] < 0:
+        r = -2.0 * float(e.a[0])  # the chain in logs: M = max_g log(lambda_inf - lambda_g) + r t_g
+        inf = lam_w / r
+        if floor >= inf:
+            return floor
+        log_m = -np.inf
+        while i < ks.size:
+            if np.isfinite(log_m) and inf - np.exp(log_m - r * t[i]) <= max(v, floor):
+                i += 1
+                continue
+            f = _top_eigenvalues(e.covs_at(ks[i : i + run]))
+            v = max(v, float(f.max()))
+            with np.errstate(divide="ignore"):
+                log_m = max(log_m, float(np.max(np.log(np.maximum(inf - f, 0.0)) + r * t[i : i + run])))
+            i += run
+        return v
+    offset = np.inf  # min over evaluated instants g of lambda_g - t_g lambda_W
     while i < ks.size:
         if np.isfinite(lam_w) and t[i] * lam_w + offset <= max(v, floor):
             i += 1

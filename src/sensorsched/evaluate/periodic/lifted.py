@@ -184,6 +184,8 @@ class _Element:
 def _noise(W: np.ndarray, a: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Q(t) of a diagonal drift ``a`` (n,) for every time in ``t`` (len,): W_il t exprel((a_i + a_l) t),
     (len, n, n)."""
+    if np.all(a == a[0]):  # one drift for all: one exprel per time
+        return W[None] * (t * exprel(2.0 * a[0] * t))[:, None, None]
     s = a[:, None] + a[None, :]
     return W[None] * t[:, None, None] * exprel(s[None] * t[:, None, None])
 
