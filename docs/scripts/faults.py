@@ -94,7 +94,8 @@ def margin_sentence(table: Sequence[Mapping[str, Any]]) -> str:
 
 
 def page(directory: Path, figure: str, *, reduced: str) -> str:
-    rows, _ = load_run(directory)
+    rows, records = load_run(directory)
+    plans = nominal_plans(records)
     import yaml
 
     resolved = yaml.safe_load((directory / "spec.resolved.yaml").read_text())
@@ -126,11 +127,10 @@ def page(directory: Path, figure: str, *, reduced: str) -> str:
     losses = [_loss(table, f) for f in faults if f != NO_FAULT and f not in wins]
     md += ["", f"Over all {len(faults) - 1} fault models the policy has the lowest 95th percentile under "
            f"{len(wins)}: {', '.join(wins) if wins else 'none'}"
-           + (f"; not under {'; '.join(x for x in losses if x)}" if losses else "") + ". Without faults it gives up "
-           f"{_fault_free_cost(table)} against knockdown's value, the price of its rule (it flies the knockdown "
-           "plan and adds dwell only where the estimate in flight asks for it; see "
-           "`plugins/sensorsched_closed_loop`). It carries no bound.", "",
-           "## Margins", "", margin_sentence(table), "",
+           + (f"; not under {'; '.join(x for x in losses if x)}" if losses else "") + ". It carries no bound "
+           "(see `plugins/sensorsched_closed_loop`).", ""]
+    md += plan_section(against_plan(rows, plans), plans)
+    md += ["", "## Margins", "", margin_sentence(table), "",
            f"![{figure}](figures/{figure})", "",
            "The figure: mean (filled markers) and 95th percentile (open markers) per schedule against the fault "
            "level (dropout: the share of samples lost; outages and speed errors as categories), and below, "
@@ -165,12 +165,81 @@ def _loss(table: Sequence[Mapping[str, Any]], fault: str) -> str:
     return f"{fault} (`{best}` {_num(cells[best])}, the policy {_num(cells[POLICY])})"
 
 
-def _fault_free_cost(table: Sequence[Mapping[str, Any]]) -> str:
-    cells = {t["scheduler"]: t for t in table if t["fault"] == NO_FAULT}
-    if POLICY not in cells or "knockdown" not in cells:
-        return "-"
-    a, b = cells[POLICY]["mean"], cells["knockdown"]["mean"]
-    return f"{100 * (a - b) / b:.1f} % on the mean ({_num(a)} against {_num(b)})"
+def nominal_plans(records: Sequence[Any]) -> dict[tuple[str, int], str]:
+    """The fixed schedule each trial's policy flies as its plan (the ``nominal`` of its diagnostics)."""
+    out = {}
+    for rec in records:
+        for s in rec.schedules:
+            if s.scheduler == POLICY and s.diagnostics.get("nominal"):
+                out[(rec.sweep, int(rec.trial))] = str(s.diagnostics["nominal"])
+    return out
+
+
+def against_plan(rows: Sequence[Mapping[str, Any]], plans: Mapping[tuple[str, int], str]) -> list[dict[str, Any]]:
+    """Per fault: the policy's runs against the same runs (trial, fault, draw, initial position) of the fixed
+    schedule it flies as its plan: both means, both 95th percentiles, the share of runs the policy is
+    lower, equal (1e-9) or higher, and the largest relative difference."""
+    key = lambda r: (r["sweep"], int(r["trial"]), r["fault"] or NO_FAULT, r.get("repeat"), r["initial_position"])  # noqa: E731
+    mine = {key(r): float(r["value"]) for r in rows if r["scheduler"] == POLICY and r.get("value") is not None}
+    theirs = {key(r): float(r["value"]) for r in rows if r.get("value") is not None
+              and plans.get((r["sweep"], int(r["trial"]))) == r["scheduler"]}
+    out = []
+    for fault in dict.fromkeys(k[2] for k in mine):
+        ks = [k for k in mine if k[2] == fault and k in theirs]
+        a = [mine[k] for k in ks]
+        b = [theirs[k] for k in ks]
+        if not ks:
+            continue
+        fa = [x for x in a if math.isfinite(x)]
+        fb = [x for x in b if math.isfinite(x)]
+        rel = [abs(x - y) / abs(y) for x, y in zip(a, b, strict=True) if math.isfinite(x) and math.isfinite(y) and y]
+        lower = sum(1 for x, y in zip(a, b, strict=True) if x < y * (1 - 1e-9))
+        higher = sum(1 for x, y in zip(a, b, strict=True) if x > y * (1 + 1e-9))
+        out.append({"fault": fault, "runs": len(ks), "mean": sum(fa) / len(fa) if fa else math.nan,
+                    "plan_mean": sum(fb) / len(fb) if fb else math.nan, "p95": _p95(a), "plan_p95": _p95(b),
+                    "lower": lower, "higher": higher, "equal": len(ks) - lower - higher,
+                    "max_rel": max(rel) if rel else math.nan})
+    return out
+
+
+def _p95(values: Sequence[float]) -> float:
+    v = sorted(values)
+    return v[max(math.ceil(0.95 * len(v)) - 1, 0)] if v else math.nan
+
+
+def plan_section(cmp: Sequence[Mapping[str, Any]], plans: Mapping[tuple[str, int], str]) -> list[str]:
+    """The policy against its own plan: the sentence without faults, and the table per fault."""
+    names = sorted(set(plans.values()))
+    which = (f"`{names[0]}` in every trial" if len(names) == 1 else
+             ", ".join(f"`{n}` in {sum(1 for v in plans.values() if v == n)}" for n in names) + " trials")
+    free = [c for c in cmp if c["fault"] == NO_FAULT]
+    lines = ["## The closed loop against its own plan", "",
+             f"The policy's plan is the better of constant speed and knockdown on the exact worst case ({which}); "
+             "the policy tracks it in time and adds dwell only where samples were lost. Each of its runs is "
+             "compared with the same run (trial, fault draw, initial position) of that plan flown open loop."]
+    if free:
+        c = free[0]
+        same = c["higher"] == 0 and c["lower"] == 0
+        lines.append("")
+        lines.append(f"Without faults it {'equals' if same else 'does not equal'} its plan: mean {_num(c['mean'], 4)} "
+                     f"against {_num(c['plan_mean'], 4)}, largest relative difference of a run "
+                     f"{c['max_rel']:.1e} ({c['runs']} runs)." if math.isfinite(c["max_rel"]) else "")
+    lines += ["", "| fault | runs | policy mean | plan mean | policy p95 | plan p95 | runs lower / equal / higher |",
+              "|---|---|---|---|---|---|---|"]
+    for c in cmp:
+        lines.append(f"| {c['fault']} | {c['runs']} | {_num(c['mean'])} | {_num(c['plan_mean'])} | {_num(c['p95'])} | "
+                     f"{_num(c['plan_p95'])} | {c['lower']} / {c['equal']} / {c['higher']} |")
+    idle = [c["fault"] for c in cmp if c["fault"] != NO_FAULT and c["equal"] == c["runs"]]
+    faulty = [c for c in cmp if c["fault"] != NO_FAULT and c["fault"] not in idle]
+    better = [c["fault"] for c in faulty if c["mean"] < c["plan_mean"] and c["p95"] <= c["plan_p95"]]
+    worse = [c["fault"] for c in faulty if c["fault"] not in better]
+    if idle:
+        lines += ["", f"Under {', '.join(idle)} nothing goes wrong and every run equals its plan's."]
+    lines += ["", f"Under {len(better)} of the {len(faulty)} other fault models the policy "
+              "has both the lower mean and a 95th percentile no higher than its plan's"
+              + (f": {', '.join(better)}" if better else "")
+              + (f"; not under {', '.join(worse)}." if worse else ".")]
+    return lines
 
 
 def main(argv: list[str]) -> int:

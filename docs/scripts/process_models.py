@@ -1,11 +1,13 @@
-"""Run specs/examples/ornstein-uhlenbeck.yaml and gaussian-field.yaml and write docs/process-models.md.
+"""Run specs/examples/ornstein-uhlenbeck.yaml, gaussian-field.yaml and coupled-drift.yaml and write
+docs/process-models.md.
 
 usage: python docs/scripts/process_models.py [--trials N] [--from-data] [--check] [--spot]
 
-Two runs: ``ornstein-uhlenbeck`` (the paper's nominal scenario with points that revert to their mean, time
-constant tau swept over 10, 60, 600 s and infinity, every scheduler) and ``gaussian-field`` (20 points of a
-separable spatio-temporal Gaussian field, full W). Every number of the page comes from the two results
-tables and trial records (through the digest docs/scripts/data/process-models.json; see _docgen.py).
+Three runs: ``ornstein-uhlenbeck`` (the paper's nominal scenario with points that revert to their mean, time
+constant tau swept over 10, 60, 600 s and infinity, every scheduler), ``gaussian-field`` (20 points of a
+separable spatio-temporal Gaussian field, full W) and ``coupled-drift`` (points that forget and exchange with
+their neighbours: a full drift A). Every number of the page comes from the results tables and trial records
+(through the digest docs/scripts/data/process-models.json; see _docgen.py).
 """
 
 from __future__ import annotations
@@ -41,12 +43,12 @@ from _docgen import (
 
 PAGE = "process-models"
 KEY = "process.tau"
-OU, GF = "ornstein-uhlenbeck", "gaussian-field"
+OU, GF, CD = "ornstein-uhlenbeck", "gaussian-field", "coupled-drift"
 PR = "periodic-riccati"
 SOURCES = [
     Source(OU, SPECS / "ornstein-uhlenbeck.yaml", spot=("process.tau=60.0", "process.tau=inf")),
-    # periodic-riccati on the 20-point field takes most of a minute per trial: the spot check leaves it out
-    Source(GF, SPECS / "gaussian-field.yaml", spot=("base",), spot_labels=("constant", "first-order", "knockdown")),
+    Source(GF, SPECS / "gaussian-field.yaml", spot=("base",)),
+    Source(CD, SPECS / "coupled-drift.yaml", spot=("base",)),
 ]
 FIG_OU, FIG_GF = "process-models-ou.png", "process-models-gaussian-field.png"
 
@@ -344,6 +346,56 @@ def gf_findings(run: Run, d: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+# --- the coupled drift ----------------------------------------------------------------------------------------
+def cd_data(run: Run) -> dict[str, Any]:
+    sweep = next(iter(run.sweep))
+    planned = [lb for lb in run.labels() if run.per_trial(sweep, lb)]
+    others = [lb for lb in planned if lb != PR]
+    per = {lb: run.per_trial(sweep, lb) for lb in planned}
+    rows = []
+    for e in run.schedules(sweep, PR):
+        t = e.trial
+        vals = {lb: per[lb][t] for lb in others if t in per[lb]}
+        best = min(vals, key=lambda lb: vals[lb]) if vals else None
+        rows.append({"trial": t, "values": vals, PR: per[PR].get(t), "best": best, "dwell": e.dwell,
+                     "win": -pct(per[PR][t], vals[best]) if best and t in per[PR] else math.nan,
+                     "above": sum(1 for v in e.simulate if e.bound is not None and v > e.bound * (1 + 1e-9)),
+                     "sims": len(e.simulate)})
+    refused = [e for e in run.entries if e.error]
+    return {"rows": rows, "others": others, "refused": refused, "labels": run.labels(), "sweep": sweep}
+
+
+def cd_table(d: dict[str, Any]) -> str:
+    rows = []
+    for r in d["rows"]:
+        dw = r["dwell"] or []
+        rows.append([str(r["trial"])] + [num(r["values"].get(lb)) for lb in d["others"]]
+                    + [num(r[PR]), fixed(r["win"], 2), f"{sum(dw)} ({sum(1 for x in dw if x > 1)})"])
+    return table(["trial"] + d["others"] + [PR, f"{PR} wins over the best other (%)",
+                                            f"{PR}'s sum d_i (points with d_i > 1)"], rows)
+
+
+def cd_findings(run: Run, d: dict[str, Any]) -> str:
+    wins = [r["win"] for r in d["rows"] if math.isfinite(r["win"])]
+    pos = sum(1 for w in wins if w > 1e-7)
+    neg = sum(1 for w in wins if w < -1e-7)
+    lines = [f"- **Periodic-riccati plans on the coupled drift and wins {fixed(median(wins), 1)} %** over the best "
+             f"of the other schedulers that plan (median over {plural(len(wins), 'trial')}, from "
+             f"{fixed(min(wins), 1)} % to {fixed(max(wins), 1)} %; better in {pos}, worse in {neg}). It starts "
+             "from knockdown's dwell counts on the diagonal part of A (each point's own dynamics) and searches "
+             "on the exact steady state of the coupled model."]
+    kd = [e for e in d["refused"] if e.label == "knockdown"]
+    if kd:
+        lines.append(f"- **Knockdown refuses** in {len(kd)} of {plural(run.trials, 'trial')}, and says which "
+                     f"scheduler plans: \"{kd[0].error}\"")
+    sims = sum(r["sims"] for r in d["rows"])
+    above = sum(r["above"] for r in d["rows"])
+    lines.append(f"- Periodic-riccati's bound (its exact worst case) holds in the time domain: no value is above "
+                 f"it ({sims} values)." if above == 0 else
+                 f"- **{above} of {sims} time-domain values of periodic-riccati are above its bound.**")
+    return "\n".join(lines)
+
+
 # --- figures -------------------------------------------------------------------------------------------------
 def fig_ou(run: Run, data: list[dict[str, Any]]) -> Figure:
     def draw(path: Path) -> None:
@@ -409,10 +461,12 @@ def fig_gf(d: dict[str, Any]) -> Figure:
 
 
 def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, Figure]]:
-    ou, gf = runs[OU], runs[GF]
-    sc, gsc = ou.spec["scenario"], gf.spec["scenario"]
+    ou, gf, cd = runs[OU], runs[GF], runs[CD]
+    sc, gsc, csc = ou.spec["scenario"], gf.spec["scenario"], cd.spec["scenario"]
     data = dwell_data(ou)
     g = gf_data(gf)
+    c = cd_data(cd)
+    cproc = csc["process"]
     proc = gsc["process"]
     n_ou = sc["points"]["count"]
     tau_values = ", ".join(tau_label(t) for _, t in taus(ou))
@@ -420,19 +474,24 @@ def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, F
 
 A process model gives W (per second) and a drift A: x' = A x + w. The random walk (`wiener`) has A = 0;
 `ornstein-uhlenbeck` has A = -1 / tau per point, so a point left unobserved saturates at its stationary
-variance W_i tau / 2; `gaussian-field` is a separable spatio-temporal field (exponential in time,
+variance W_i tau / 2, and with `diffusion` its points also move towards their neighbours' values (a full,
+coupled A); `gaussian-field` is a separable spatio-temporal field (exponential in time,
 squared-exponential in space along the path), with a diagonal A and a full W. The core discretises the
 model for every step (Phi = expm(A tau), Q by Van Loan's method); knockdown's bound carries over for a
 diagonal A (the growth between samples is P -> phi^2 P + q, still a linear-fractional map) and
 periodic-riccati works with any A.
 
-Two experiments: `specs/examples/ornstein-uhlenbeck.yaml` (the paper's nominal scenario, {n_ou} points on
+Three experiments: `specs/examples/ornstein-uhlenbeck.yaml` (the paper's nominal scenario, {n_ou} points on
 the {sc['path']['perimeter']:g} m circle, V = {sc['sensor']['V']:g}, W_i ~ U[{sc['process']['low']:g},
 {sc['process']['high']:g}] per second, tau = {tau_values} s; {plural(ou.trials, 'trial')} per tau, seed
-{ou.spec['seed']}) and `specs/examples/gaussian-field.yaml` ({gsc['points']['count']} points on a
+{ou.spec['seed']}), `specs/examples/gaussian-field.yaml` ({gsc['points']['count']} points on a
 {gsc['path']['perimeter']:g} m circle, stationary variance {proc['variance']:g}, time constant
 {proc['time_constant']:g} s, length scale {proc['length_scale']:g} m along the path, nugget {proc['nugget']:g},
-V = {gsc['sensor']['V']:g}; {plural(gf.trials, 'trial')}, seed {gf.spec['seed']}). {failures_text([ou, gf])}
+V = {gsc['sensor']['V']:g}; {plural(gf.trials, 'trial')}, seed {gf.spec['seed']}) and
+`specs/examples/coupled-drift.yaml` ({csc['points']['count']} points on the {csc['path']['perimeter']:g} m
+circle, V = {csc['sensor']['V']:g}, W_i ~ U[{cproc['low']:g}, {cproc['high']:g}] per second, tau =
+{cproc['tau']:g} s, diffusion kappa = {cproc['diffusion']:g} per second over {cproc['diffusion_length']:g}
+m; {plural(cd.trials, 'trial')}, seed {cd.spec['seed']}). {failures_text([ou, gf])}
 
 {regenerate(PAGE, meta['command'], SOURCES)}
 
@@ -479,7 +538,18 @@ and how crowded the points it dwells at are.
 
 {gf_findings(gf, g)}
 
-The specs' notes: {' '.join(dict.fromkeys(notes(ou.spec) + notes(gf.spec)))}
+## A coupled drift (coupled-drift.yaml)
+
+x_i' = -x_i / tau + kappa sum_j c_ij (x_j - x_i) + w_i with c_ij = exp(-d_ij^2 / (2 l^2)) over the
+distance along the path: A = -I / tau - kappa L, L the graph Laplacian of c, a full, symmetric, stable
+matrix. Exact values per trial of the schedulers that plan, and the win of periodic-riccati over the
+best of the others, 100 (best - periodic-riccati) / best, %.
+
+{cd_table(c)}
+
+{cd_findings(cd, c)}
+
+The specs' notes: {' '.join(dict.fromkeys(notes(ou.spec) + notes(gf.spec) + notes(cd.spec)))}
 """
     return text, {FIG_OU: fig_ou(ou, data), FIG_GF: fig_gf(g)}
 

@@ -11,6 +11,7 @@ description: >-
   the exact steady state of the coupled model.
 notes:
   - "Values the paper leaves open use the project defaults: rate 1 Hz, v_min 0.1 m/s, initial covariance diag(V)."
+  - "knockdown is listed to show its refusal: every trial leaves a failure row naming the scheduler that plans."
   - "docs/process-models.md (python docs/scripts/process_models.py) compares the schedulers on it."
 seed: 2019
 trials: 10
@@ -24,6 +25,7 @@ scenario:
 schedulers:
   - {type: constant, segments: 200}
   - {type: first-order, segments: 200}
+  - {type: knockdown, segments: 200}
   - {type: periodic-riccati, segments: 200}
 objectives: [spectral-radius]
 evaluation:

@@ -315,3 +315,21 @@ def test_the_forgetting_chain_on_a_large_field_block_keeps_the_worst_case(regist
     every = steady_state(p, prof, objs)
     np.testing.assert_allclose(fast.values, every.values, rtol=1e-10)
     np.testing.assert_allclose(fast.point_peaks, every.point_peaks, rtol=1e-10)
+
+
+def test_evaluating_each_block_as_it_is_solved_gives_the_same_worst_case(registry, monkeypatch):
+    """Above a memory budget each solved sub-pattern is evaluated at once and released: the same values and
+    point peaks as holding them all."""
+    import sensorsched.evaluate.periodic.blocks as blocks
+
+    n = 40
+    p = _field(tiny_problem(positions=np.arange(n) * 50.0 + 20.0, W=np.ones(n), perimeter=50.0 * n))
+    alpha = np.full(400, 1 / 30.0)
+    alpha[::9] = 1 / 3.0
+    prof = VelocityProfile(alpha, p.length)
+    sr = _objectives(registry)[:1]
+    held = steady_state(p, prof, sr)
+    monkeypatch.setattr(blocks, "_HELD_BYTES", 0)
+    streamed = steady_state(p, prof, sr)
+    assert streamed.values[0] == pytest.approx(held.values[0], rel=1e-12)
+    np.testing.assert_allclose(streamed.point_peaks, held.point_peaks, rtol=1e-12)

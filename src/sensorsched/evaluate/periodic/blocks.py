@@ -33,6 +33,11 @@ from .lifted import _check_conditioning, _Element, solve_lifted
 from .phases import _distinct
 from .rules import _rule, _spectral
 
+#: When the solved sub-patterns of an evaluation would hold more than this (bytes), and every objective is a
+#: maximum over blocks (the spectral radius) with the worst case only asked for, each is evaluated as soon
+#: as it is solved and released (:func:`_streamed`).
+_HELD_BYTES = 256 * 2**20
+
 
 def _blocks(W: np.ndarray, noisy: np.ndarray) -> list[np.ndarray]:
     """Connected blocks of the points with process noise, coupled where |W_ij| > 2^-53 / N sqrt(W_ii W_jj)."""
@@ -110,6 +115,14 @@ def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], 
             elif e is not None:
                 stationary.append(e)
         elems_of.append(got)
+    prune = a is None or bool(np.all(a <= 0))
+    held = 8 * sum(e.idx.size * (e.idx.size + e.k.size) for e in elements)
+    if not whole and not report_all and held > _HELD_BYTES:
+        where = {id(e): (b, s) for b in range(len(blocks)) for s, e in elems_of[b].items() if e is not None}
+        values, worst_q, point_peaks = _streamed(objectives, elements, stationary, where, sub_ids, ctx, W, K, prune)
+        quiet_lost = ~ctx.noisy & ~ctx.seen.all(axis=0)
+        point_peaks = np.where(ctx.noisy, point_peaks, np.where(quiet_lost, ctx.p0, 0.0))
+        return values, worst_q, np.full((Q, M), -np.inf), None, point_peaks, len(elements) + len(stationary)
     solve_lifted(elements, W, ctx.V, K, ctx.dt)
     elements += stationary
     point_peaks = np.where(ctx.noisy, -np.inf, 0.0)
@@ -119,7 +132,6 @@ def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], 
     point_peaks = np.where(ctx.noisy, point_peaks, np.where(quiet_lost, ctx.p0, 0.0))
     vals = np.full((Q, M), -np.inf)
     values, worst_q = [], []
-    prune = a is None or bool(np.all(a <= 0))
     for j, (o, rule) in enumerate(zip(objectives, rules, strict=True)):
         if rule == "max":
             v, q = _values_max(o, blocks, sub_ids, elems_of, ctx, vals[:, j], report_all, prune)
@@ -179,19 +191,7 @@ def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray
     lam_w: dict[int, float] = {}
     val_s: list[dict[int, float]] = [{} for _ in blocks]
     for _, b, s, e in order:
-        if e is None or e.bad:
-            v = np.inf
-        elif not spectral:
-            ks = e.events()[0] if o.monotone and ctx.between else np.arange(e.K)
-            v = -np.inf
-            for c0 in range(0, ks.size, 64):
-                v = max(v, float(np.max(o.of_matrix(e.covs_at(ks[c0 : c0 + 64])))))
-        else:
-            if b not in lam_w:  # lambda(W) of the block, once per block
-                lam_w[b] = float(np.linalg.eigvalsh(e.W)[-1])
-            lw = lam_w[b]
-            every = None if ctx.between else np.mod(e.k[0] + np.arange(e.K), e.K)
-            v = _max_eigen_chain(o, e, lw if prune else np.inf, -np.inf if report_all else best, ks=every)
+        v = _element_value(o, e, b, ctx, lam_w, prune, -np.inf if report_all else best, spectral)
         val_s[b][s] = v
         if v > best:
             best, best_q = v, int(np.flatnonzero(sub_ids[b] == s)[0])
@@ -207,6 +207,61 @@ def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray
             if report_all:
                 col[q] = max(col[q], v)
     return best, best_q
+
+
+def _element_value(o: Objective, e: _Element | None, b: int, ctx: _Context, lam_w: dict[int, float], prune: bool,
+                   floor: float, spectral: bool) -> float:
+    """A max-rule objective's largest value over the cycle of one solved element of block ``b`` (inf for a
+    block with a point never observed), or any value <= ``floor`` when it cannot exceed it (the top
+    eigenvalue's chain); ``lam_w`` keeps lambda(W) per block."""
+    if e is None or e.bad:
+        return np.inf
+    if not spectral:
+        ks = e.events()[0] if o.monotone and ctx.between else np.arange(e.K)
+        v = -np.inf
+        for c0 in range(0, ks.size, 64):
+            v = max(v, float(np.max(o.of_matrix(e.covs_at(ks[c0 : c0 + 64])))))
+        return v
+    if b not in lam_w:  # lambda(W) of the block, once per block
+        assert e.W is not None
+        lam_w[b] = float(np.linalg.eigvalsh(e.W)[-1])
+    every = None if ctx.between else np.mod(e.k[0] + np.arange(e.K), e.K)
+    return _max_eigen_chain(o, e, lam_w[b] if prune else np.inf, floor, ks=every)
+
+
+def _streamed(objectives: Sequence[Objective], elements: list[_Element], stationary: list[_Element],
+              where: dict[int, tuple[int, int]], sub_ids: list[np.ndarray], ctx: _Context, W: np.ndarray,
+              K: int, prune: bool) -> tuple[list[float], list[int], np.ndarray]:
+    """Max-rule objectives and the point peaks with every element evaluated as soon as it is solved and its
+    solution then released (memory: one element at a time instead of all of them). ``where`` maps an
+    element (by id) to its (block, sub-pattern)."""
+    best = [-np.inf] * len(objectives)
+    best_q = [0] * len(objectives)
+    spectral = [o.monotone and _spectral(o) for o in objectives]
+    lam_w: dict[int, float] = {}
+    point_peaks = np.where(ctx.noisy, -np.inf, 0.0)
+
+    def take(e: _Element) -> None:
+        point_peaks[e.idx] = np.maximum(point_peaks[e.idx], e.diag_at_events().max(axis=0))
+        b, s = where[id(e)]
+        for j, o in enumerate(objectives):
+            v = _element_value(o, e, b, ctx, lam_w, prune, best[j], spectral[j])
+            if v > best[j]:
+                best[j], best_q[j] = v, int(np.flatnonzero(sub_ids[b] == s)[0])
+
+    solve_lifted(elements, W, ctx.V, K, ctx.dt, each=take)
+    for e in stationary:
+        take(e)
+    for j, o in enumerate(objectives):
+        if (~ctx.noisy).any():
+            for q in range(len(ctx.first)):
+                v = float(np.max(o.of_matrix(ctx.quiet_const(q)[:, None, None])))
+                if v > best[j]:
+                    best[j], best_q[j] = v, q
+        for bad in np.flatnonzero(ctx.bad_q).tolist():  # a pattern that never observes a point: inf
+            if best[j] < np.inf:
+                best[j], best_q[j] = np.inf, int(bad)
+    return best, best_q, point_peaks
 
 
 def _top_eigenvalues(covs: np.ndarray) -> np.ndarray:

@@ -35,7 +35,7 @@ which is the random walk's formula when a = 0 (that path is kept as it is, opera
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -190,18 +190,25 @@ def _noise(W: np.ndarray, a: np.ndarray, t: np.ndarray) -> np.ndarray:
     return W[None] * t[:, None, None] * exprel(s[None] * t[:, None, None])
 
 
-def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: int, dt: float) -> None:
+def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: int, dt: float,
+                 each: Callable[[_Element], None] | None = None) -> None:
     """Solve the lifted DARE of every element (batched by block size); fills ``X`` and ``Gt``.
 
     ``W`` (N, N) and ``V`` (N,) are the problem's; each element's block is ``W[idx][:, idx]``. Blocks of
     at least ``_WARM_MIN`` points are solved one sub-pattern after the other, each from the previous
     one's covariance by plain fixed-point iteration of the lifted cycle map (neighbouring patterns differ
     by a few observations, and the iteration contracts fast); doubling is the fallback and the start.
+    With ``each``, every element is handed to it as soon as it is solved and its solution is then
+    released (``X`` and ``Gt`` set to None once no later element starts from it).
     """
     groups: dict[int, list[_Element]] = {}
     for e in elements:
         groups.setdefault(e.idx.size, []).append(e)
     T = K * dt
+
+    def release(e: _Element) -> None:
+        e.X = e.Gt = None
+
     for n, group in groups.items():
         if n >= _WARM_MIN:
             prev: _Element | None = None
@@ -210,13 +217,24 @@ def solve_lifted(elements: Sequence[_Element], W: np.ndarray, V: np.ndarray, K: 
                 if prev is not None and prev.idx is e.idx:
                     X0 = prev.covs_at(np.array([e.k[0]]))
                 _solve_batch([e], W, V, T, K, dt, n, e.k.size, X0)
+                if each is not None:
+                    each(e)
+                    if prev is not None:
+                        release(prev)
                 prev = e
+            if each is not None and prev is not None:
+                release(prev)
             continue
         m_max = max(e.k.size for e in group)
         per = 10 * n * n + 4 * m_max * m_max + 8 * n * m_max
         chunk = max(1, _BATCH_DOUBLES // per)
         for c0 in range(0, len(group), chunk):
-            _solve_batch(group[c0 : c0 + chunk], W, V, T, K, dt, n, max(e.k.size for e in group[c0 : c0 + chunk]))
+            part = group[c0 : c0 + chunk]
+            _solve_batch(part, W, V, T, K, dt, n, max(e.k.size for e in part))
+            if each is not None:
+                for e in part:
+                    each(e)
+                    release(e)
 
 
 def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K: int, dt: float, n: int,
