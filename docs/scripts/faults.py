@@ -68,7 +68,7 @@ def tail_verdict(table: Sequence[Mapping[str, Any]], fault: str) -> str:
     fixed = {k: t["p95"] for k, t in cells.items() if k != POLICY}
     best = min(fixed, key=lambda k: fixed[k])
     other = fixed[best]
-    if mine < other:
+    if _shown(mine) < _shown(other):  # as the tables show them: a tie at their precision is no win
         return (f"- **{fault}**: yes. The policy's 95th percentile is {_num(mine)}, against {_num(other)} for the "
                 f"best fixed schedule (`{best}`): {100 * (other - mine) / other:.0f} % lower; the worst fixed "
                 f"schedule (`{max(fixed, key=lambda k: fixed[k])}`) has {_num(max(fixed.values()))}.")
@@ -152,9 +152,14 @@ def page(directory: Path, figure: str, *, reduced: str) -> str:
     return "\n".join(md).rstrip() + "\n"
 
 
+def _shown(x: float) -> float:
+    """``x`` at the precision the tables show (two decimals)."""
+    return round(x, 2) if math.isfinite(x) else x
+
+
 def _policy_best(table: Sequence[Mapping[str, Any]], fault: str) -> bool:
     cells = {t["scheduler"]: t["p95"] for t in table if t["fault"] == fault}
-    return POLICY in cells and all(cells[POLICY] < v for k, v in cells.items() if k != POLICY)
+    return POLICY in cells and all(_shown(cells[POLICY]) < _shown(v) for k, v in cells.items() if k != POLICY)
 
 
 def _loss(table: Sequence[Mapping[str, Any]], fault: str) -> str:
