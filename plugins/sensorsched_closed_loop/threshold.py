@@ -94,12 +94,40 @@ class ThresholdPolicy(Scheduler):
             ends=ends, owner=owner, entry_times=np.asarray(flown.time_at(starts), dtype=float),
             cycle_time=float(flown.cycle_time), length=problem.length, v_min=problem.v_min, v_max=problem.v_max,
             a_max=problem.a_max, rate=problem.rate, max_extra=self.max_extra, slack=self.slack)
+        targets = _post_visit(nominal, problem, st)
+        law = _with_targets(law, targets)
         diagnostics = {"policy": "threshold", "nominal": chosen.name, "candidates": {c.name: c.value for c in scored},
                        "nominal_value": chosen.value, "objective": objective.name,
                        "nominal_bound": nominal.bound_on(objective, problem.diagonal),
-                       "max_extra": self.max_extra, "slack": self.slack}
+                       "targets": targets, "max_extra": self.max_extra, "slack": self.slack}
         return Schedule(profile=nominal.profile, trajectory=nominal.trajectory, dwell=nominal.dwell,
                         diagnostics=diagnostics, policy=law)
+
+
+def _post_visit(nominal: Schedule, problem: Problem, st: Any) -> list[float] | None:
+    """The variance the plan leaves each point at after its visit in the worst case (its point bound after
+    d_i updates, with the growth between them), for the record; None when the plan has no point bounds."""
+    lam, d = nominal.point_bounds, nominal.dwell
+    if lam is None or d is None or not np.all(np.isfinite(lam)):
+        return None
+    phi = np.diagonal(st.phi) if np.ndim(st.phi) == 2 else np.asarray(st.phi)
+    q = np.diagonal(st.q) if np.ndim(st.q) == 2 else np.asarray(st.q)
+    V = np.asarray(problem.V, dtype=float)
+    out = np.array(lam, dtype=float)
+    for i in range(problem.N):
+        p = out[i]
+        for j in range(max(int(d[i]), 1)):
+            p = p * V[i] / (p + V[i])
+            if j < int(d[i]) - 1:
+                p = phi[i] * p * phi[i] + q[i]
+        out[i] = p
+    return [float(x) for x in out]
+
+
+def _with_targets(law: ThresholdLaw, targets: list[float] | None) -> ThresholdLaw:
+    from dataclasses import replace
+
+    return replace(law, targets=targets)
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,12 +154,14 @@ class ThresholdLaw(Policy):
     rate: float
     max_extra: int
     slack: float
+    targets: list[float] | None = None  # recorded only: the levels the plan leaves the points at
 
     def controller(self, problem: Problem, runs: int) -> Controller:
         return _ThresholdController(self, runs)
 
     def describe(self) -> dict[str, Any]:
-        return {"max_extra": self.max_extra, "slack": self.slack, "tracks": "the nominal plan, in time"}
+        return {"targets": self.targets, "max_extra": self.max_extra, "slack": self.slack,
+                "tracks": "the nominal plan, in time"}
 
     def predicted(self, state: np.ndarray) -> np.ndarray:
         """Each run's predicted variances one sampling period after ``state`` (post-update variances (B, N)
