@@ -75,11 +75,12 @@ class ThresholdPolicy(Scheduler):
             raise ParameterError("slack", f"must be a finite number >= 0, got {self.slack!r}")
 
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
-        from sensorsched.evaluate.periodic import baselines, best_of
+        from sensorsched.evaluate import baselines, best_of
+        from sensorsched_periodic.baselines import baseline_schedulers
 
         if problem.team_size > 1:
             raise PlanningError("threshold-policy flies one vehicle; a team needs a fixed schedule")
-        options = baselines(problem, objective, self.segments)
+        options = baselines(problem, objective, baseline_schedulers(self.segments))
         if not options:
             raise PlanningError("threshold-policy: neither constant speed nor knockdown can plan this problem")
         chosen, scored = best_of(problem, objective, list(options.items()))

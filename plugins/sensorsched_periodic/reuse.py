@@ -85,7 +85,7 @@ class PointPeaks:
     """Per-point worst peaks of flown motions, each point computed alone and kept (module docstring)."""
 
     def __init__(self, problem: Problem, objective: Objective):
-        from sensorsched.evaluate.periodic import point_separable
+        from sensorsched.evaluate import point_separable
 
         self.problem, self.objective = problem, objective
         self.enabled = point_separable(problem, objective)

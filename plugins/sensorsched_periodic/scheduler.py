@@ -51,6 +51,7 @@ from sensorsched import (
 )
 from sensorsched.trajectory import Trajectory
 
+from .baselines import baseline_schedulers
 from .search import Candidate, DwellScorer, MovePredictor, local_search
 
 __all__ = ["PeriodicRiccati", "MAX_POINTS"]
@@ -132,8 +133,10 @@ class PeriodicRiccati(Scheduler):
         return np.maximum(np.floor(t * (1 - 1e-9)), 1).astype(np.int64)
 
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
-        from sensorsched.evaluate.periodic import Scored, baselines, best_of
+        from sensorsched.evaluate import Scored, baselines, best_of
 
+        if problem.N == 0:
+            raise PlanningError("periodic-riccati: no point is seen from the path (nothing to dwell on)")
         if problem.N > MAX_POINTS:
             raise PlanningError(f"periodic-riccati handles at most {MAX_POINTS} points (one DARE per "
                                 f"observation pattern per candidate); this problem has {problem.N}")
@@ -151,7 +154,7 @@ class PeriodicRiccati(Scheduler):
             own = Scored("periodic-riccati", self._schedule(problem, objective, best), best.value, None)
         # knockdown's baseline is the start (planned on diag(W) and the diagonal part of the drift, which is
         # the schedule knockdown plans on the problem itself: it uses diag(W) and refuses a coupled drift)
-        options = baselines(problem, objective, self.segments, lp=self.lp, solver=self.solver,
+        options = baselines(problem, objective, baseline_schedulers(self.segments, lp=self.lp, solver=self.solver),
                             known={} if kd is None else {"knockdown": kd})
         chosen, scored = best_of(problem, objective, ([own] if own is not None else []) + list(options.items()))
         if not np.isfinite(chosen.value):

@@ -24,11 +24,11 @@ The registered ``exact`` evaluator (built-in plugin ``sensorsched_evaluators``) 
 
 from __future__ import annotations
 
-from .choose import BASELINES, Scored, baselines, best_of
+from .choose import Scored, baselines, best_of
 from .lifted import COND_LIMIT, cycle_covariances, lifted_dare, solve_lifted
 from .phases import pad_profile, phase_patterns
 from .steady import PeriodicResult, point_separable, steady_state
 
 __all__ = ["PeriodicResult", "phase_patterns", "pad_profile", "steady_state", "cycle_covariances",
-           "lifted_dare", "solve_lifted", "COND_LIMIT", "BASELINES", "Scored", "baselines", "best_of",
+           "lifted_dare", "solve_lifted", "COND_LIMIT", "Scored", "baselines", "best_of",
            "point_separable"]

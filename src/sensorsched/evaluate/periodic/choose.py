@@ -4,7 +4,8 @@ measures it.
 A scheduler that searches (periodic-riccati) or plans for something else (threshold-policy's nominal
 plan) should never return a schedule worse, on the objective it plans for, than a baseline it could have
 built: constant speed, and knockdown (planned on the diagonal part of a drift that couples points, which
-knockdown itself refuses). :func:`baselines` plans them with the registered schedulers; :func:`best_of`
+knockdown itself refuses). :func:`baselines` plans the schedulers the caller gives (the core names no
+plugin); :func:`best_of`
 scores every candidate by the exact evaluator (:func:`~sensorsched.evaluate.periodic.steady_state`: the
 worst case over every sampling phase of the steady state of what is flown, padded to a whole number of
 sampling periods as the evaluator pads it) and keeps the lowest, the first one on a tie within 1e-12
@@ -18,16 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import EvaluationError, PlanningError, PluginError
-from ...interfaces import Objective
+from ...errors import EvaluationError, PlanningError
+from ...interfaces import Objective, Scheduler
 from ...problem import Problem
 from ...schedule import Schedule
 from .steady import PeriodicResult, steady_state
 
-__all__ = ["Scored", "baselines", "best_of", "BASELINES"]
+__all__ = ["Scored", "baselines", "best_of"]
 
-#: The baselines, by registered scheduler name, in the order they are tried.
-BASELINES = ("constant", "knockdown")
 _TIE = 1e-12
 
 
@@ -42,32 +41,25 @@ class Scored:
     result: PeriodicResult | None
 
 
-def baselines(problem: Problem, objective: Objective, segments: int, *, lp: str = "auto",
-              solver: str = "highs", known: Mapping[str, Schedule] | None = None) -> dict[str, Schedule]:
-    """Constant speed and knockdown planned on ``problem`` for ``objective`` by the registered schedulers,
-    J = ``segments``; knockdown on the diagonal part of a drift that couples points (the dwell counts its
-    bound gives each point on its own dynamics). A baseline whose scheduler is not registered or refuses
-    the problem is left out; those in ``known`` (by name) are taken as given, not planned again."""
-    from ..._internal.registry import get_registry
-
-    reg = get_registry()
+def baselines(problem: Problem, objective: Objective, schedulers: Mapping[str, Scheduler], *,
+              known: Mapping[str, Schedule] | None = None) -> dict[str, Schedule]:
+    """The baseline ``schedulers`` (the caller's, by its names for them, e.g. constant speed and knockdown)
+    planned on ``problem`` for ``objective``. One that refuses a drift coupling the points is planned on
+    the drift's diagonal part (each point on its own dynamics; knockdown's bound needs that); one that
+    refuses that too is left out. Those in ``known`` (by name) are taken as given, not planned again."""
     out: dict[str, Schedule] = {}
-    for name in BASELINES:
+    for name, scheduler in schedulers.items():
         if known and name in known:
             out[name] = known[name]
             continue
         try:
-            cls = reg.get("scheduler", name)
-        except PluginError:
+            out[name] = scheduler.plan(problem, objective)
             continue
-        params: dict[str, object] = {"segments": segments}
-        on = problem
-        if name == "knockdown":
-            params.update(lp=lp, solver=solver)
-            if not problem.drift_diagonal:
-                on = problem.replace(A=problem.A_diag)
+        except PlanningError:
+            if problem.drift_diagonal:
+                continue
         try:
-            out[name] = cls(**params).plan(on, objective)  # type: ignore[call-arg, attr-defined]
+            out[name] = scheduler.plan(problem.replace(A=problem.A_diag), objective)
         except PlanningError:
             continue
     return out
