@@ -56,7 +56,7 @@ __all__ = [
     "Trajectory", "VehiclePlan", "GeoOrigin", "PointOfInterest", "Corner",
     "ceil_samples",
     "hookimpl", "load_spec", "run", "run_file", "Results", "load_results", "get_registry", "resolve", "Experiment",
-    "component", "objective", "simulate", "steady_state", "__version__",
+    "component", "objective", "simulate", "steady_state", "lower_bound", "__version__",
     "SensorschedError", "SpecError", "PluginError", "ScenarioError", "PlanningError", "EvaluationError",
     "ResultsError", "ParameterError",
 ]
@@ -66,7 +66,7 @@ _LAZY = {  # keep `import sensorsched` light for plugins: orchestration loads on
     "run": "._internal.experiment", "run_file": "._internal.experiment", "Results": "._internal.experiment",
     "load_spec": "._internal.spec", "get_registry": "._internal.registry", "resolve": "._internal.resolve",
     "Experiment": "._internal.resolve", "load_results": ".api", "component": ".api", "objective": ".api",
-    "simulate": ".api", "steady_state": ".api",
+    "simulate": ".api", "steady_state": ".api", "lower_bound": ".lowerbound",
 }
 
 
