@@ -94,7 +94,7 @@ the convergence of its own dwell from it.
 
 from __future__ import annotations
 
-import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -110,7 +110,7 @@ if TYPE_CHECKING:
     from .interfaces import Objective
     from .problem import Problem
 
-__all__ = ["lower_bound", "lower_bound_events", "LowerBoundEvents", "MAX_COMBINATIONS"]
+__all__ = ["lower_bound", "lower_bounds", "lower_bound_events", "LowerBoundEvents", "MAX_COMBINATIONS"]
 
 #: Most combinations of the other vehicles' positions tried per instant; beyond, the points the other
 #: vehicles see are taken as just observed (a weaker, still valid relaxation).
@@ -167,12 +167,21 @@ def lower_bound(problem: Problem, objective: Objective | str, *, after: int | No
         In the objective's units (state units^2 for the spectral radius and the trace; the natural log
         for log-det); inf when some point that no vehicle sees grows without bound.
     """
+    return lower_bounds(problem, [objective], after=after)[0]
+
+
+def lower_bounds(problem: Problem, objectives: Sequence[Objective | str], *, after: int | None = None) -> list[float]:
+    """:func:`lower_bound` of each of ``objectives``, from one computation of the relaxed covariances."""
     from .api import objective as _objective
 
-    obj = _objective(objective)
-    if not getattr(obj, "monotone", False):
+    objs = [_objective(o) for o in objectives]
+    ev = lower_bound_events(problem, after=after) if any(getattr(o, "monotone", False) for o in objs) else None
+    return [_of(problem, o, ev, after) for o in objs]
+
+
+def _of(problem: Problem, obj: Objective, ev: LowerBoundEvents | None, after: int | None) -> float:
+    if ev is None or not getattr(obj, "monotone", False):
         return float(obj.lowest)
-    ev = lower_bound_events(problem, after=after)
     if ev.covariances is not None:
         vals = np.asarray(obj.of_matrix(ev.covariances), dtype=float).reshape(-1)
         return float(np.max(vals)) if vals.size else float(obj.lowest)
@@ -251,10 +260,9 @@ def _ages(problem: Problem, *, combine: bool) -> tuple[np.ndarray, np.ndarray, n
         n_comb = int(np.prod([o.shape[0] for o in others])) if others else 1
         if others and (not combine or n_comb > MAX_COMBINATIONS):
             others = [o.min(axis=0, keepdims=True) for o in others]
-        if others:
-            combos = np.array([np.min(np.stack(c), axis=0) for c in itertools.product(*others)])  # (C, N)
-        else:
-            combos = np.full((1, N), np.inf)
+        combos = np.full((1, N), np.inf)  # (C, N): every combination of the others' candidate positions
+        for o in others:
+            combos = np.minimum(combos[:, None, :], o[None, :, :]).reshape(-1, N)
         out_v.append(np.full(xs.size, v))
         out_x.append(xs)
         out_a.append(np.minimum(ev[:, None, :], combos[None, :, :]))

@@ -192,9 +192,13 @@ class Results:
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
         from .report import normalise, summary_text
+        from .report.gaps import add_gaps, compare_with_constant
 
         rows = [dict(r) for r in self.rows]
-        return summary_text(rows, normalise(rows, lambda: self.records, None))
+        refs = normalise(rows, lambda: self.records, None)
+        add_gaps(rows, lambda: self.records)  # the lower bound and the gap to it, recomputed from the records
+        # constant speed from the run's own constant scheduler; `sensorsched report` also computes it on the fly
+        return summary_text(rows, refs, constant=compare_with_constant(rows, None))
 
     def report(self, *, normalise_by: str | None = None) -> Path:
         """Write the report into ``DIRECTORY/report`` and return the path of its ``index.html``."""

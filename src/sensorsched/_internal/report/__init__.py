@@ -3,7 +3,8 @@
 ``write_report(DIR)`` writes ``DIR/report/``:
 
 - ``summary.md`` and ``index.html`` (every table and figure; the page is self-contained);
-- ``summary.csv`` (raw values), ``normalised.csv``, ``robustness.csv``, ``failures.csv``: keyed by every group
+- ``summary.csv`` (raw values, with the lower bound, the gap to it and the count of rows worse than constant
+  speed: :mod:`.gaps`), ``normalised.csv``, ``robustness.csv``, ``failures.csv``: keyed by every group
   key (sweep point, scheduler label, planning objective, evaluator, objective, and fault when the run has
   faults); ``faults.csv``: per fault model, mean, 95th percentile and share of runs above the bound;
 - figures: ``boxplot-OBJECTIVE``, ``sweep-KEY-OBJECTIVE``, ``faults-OBJECTIVE``, ``timeseries``,
@@ -22,8 +23,10 @@ from ...record import TrialRecord, read_records
 from ..results import clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
 from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
+from .gaps import add_gaps, compare_with_constant, constant_note
 from .tables import (
     FAILURE_COLUMNS,
+    GAP_NOTE,
     GROUP,
     ROBUSTNESS_COLUMNS,
     STATS,
@@ -107,6 +110,8 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     doc = _resolved(d)
     spec_json = doc.get("spec")
     refs = normalise(rows, records, references(rows, normalise_by))
+    add_gaps(rows, records)
+    constant = compare_with_constant(rows, records)
     out = d / "report"
     try:
         out.mkdir(exist_ok=True)
@@ -129,6 +134,7 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
         n = sum(1 for r in rows if r.get("error"))
         notes.append(f"{n} schedule(s) could not be planned or evaluated: see the failures table and the "
                      "error column of results.csv")
+    notes.append(constant_note(rows, constant))
     from ..trial import bound_notes
 
     notes += bound_notes(rows)  # claims below the schedule's own steady state (bound_exceeded rows)
@@ -144,7 +150,7 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     ref_text = "; ".join(r.describe() for r in refs.values())
     md = [f"# Report of `{d}`", ""]
     md += [f"> {n}" for n in notes] + ([""] if notes else [])
-    md += ["## Values", "", table_md(summary, vcols)]
+    md += ["## Values", "", GAP_NOTE, "", table_md(summary, vcols)]
     if norm:
         md += ["", "## Normalised (%)", "", f"References: {ref_text}.", "", table_md(norm, ncols)]
     if faulty:
@@ -173,7 +179,9 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
             f"{(prov.get('versions') or {}).get('sensorsched')}"]
     html_tables = [
         ("summary", "Values", "Median, quartiles, mean, min and max of the finite values per group; unbounded "
-         "(+inf) values are counted apart; a log-det of -inf (a point known exactly) is a value.", summary, vcols),
+         "(+inf) values are counted apart; a log-det of -inf (a point known exactly) is a value. " + GAP_NOTE
+         + " worse_than_constant: rows planned for their objective that constant speed beats (marked).", summary,
+         vcols),
         ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, ncols),
         ("faults", "Under faults", FAULTS_NOTE, faulty, FAULT_COLUMNS),
         ("robustness", "Range across initial positions", "Per trial, the range of the normalised value across "

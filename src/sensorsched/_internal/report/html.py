@@ -16,6 +16,9 @@ from .tables import fmt
 
 __all__ = ["page"]
 
+#: The summary column that counts rows worse than constant speed (:mod:`.gaps`): marked in the page.
+WORSE = "worse_than_constant"
+
 _STYLE = """
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",sans-serif;margin:0 auto;max-width:1200px;padding:1em 2em;
 color:#222}
@@ -30,6 +33,7 @@ th[aria-sort=ascending]::after{content:" \\25B2"}th[aria-sort=descending]::after
 td.t,th.t{text-align:left}tbody tr:hover{background:#f7fbff}
 figure{margin:1.2em 0}figure img{max-width:100%;height:auto;border:1px solid #eee}
 figcaption{color:#555;font-size:.9em}
+td.warn{background:#fde2e2;color:#a00000;font-weight:600}tr.worse td{background:#fff0f0}
 """
 
 _SCRIPT = """
@@ -69,11 +73,16 @@ def _table(name: str, rows: Sequence[Mapping[str, Any]], cols: Sequence[str]) ->
     body = []
     for r in rows:
         cells = []
+        worse = r.get(WORSE) or 0
         for c in cols:
             v = r.get(c, "")
-            data = f' data-v="{v!r}"' if isinstance(v, float) else ""
+            data = f' data-v="{v!r}"' if isinstance(v, (float, int)) and not isinstance(v, bool) else ""
+            if c == WORSE and worse:  # the visible mark: rows that constant speed beats on their own objective
+                cells.append(f'<td class="warn"{data} title="{worse} row(s) worse than constant speed on the '
+                             f'objective they planned for">\u26a0 {html.escape(fmt(v))}</td>')
+                continue
             cells.append(f"<td{cls(c)}{data}>{html.escape(fmt(v))}</td>")
-        body.append("<tr>" + "".join(cells) + "</tr>")
+        body.append(('<tr class="worse">' if worse else "<tr>") + "".join(cells) + "</tr>")
     return (f'<div class="wrap"><table class="sortable" id="table-{name}"><thead><tr>{head}</tr></thead>'
             f"<tbody>{''.join(body)}</tbody></table></div>")
 

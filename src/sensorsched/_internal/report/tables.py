@@ -94,8 +94,27 @@ def summarise(rows: Iterable[dict[str, Any]], key: str = "value") -> list[dict[s
         d.update(_stats([float(r[key]) for r in rs]))
         b = [float(r["bound"]) for r in rs if r.get("bound") not in (None, "")]
         d["mean_bound"] = float(np.mean(b)) if b else math.nan
+        _lower(d, rs)
         out.append(d)
     return out
+
+
+def _lower(d: dict[str, Any], rs: Sequence[Mapping[str, Any]]) -> None:
+    """The group's mean lower bound, median gap to it (%, finite gaps) and count of rows worse than constant
+    speed (:mod:`.gaps`), where the rows carry them."""
+    lbs = [float(r["lower_bound"]) for r in rs if r.get("lower_bound") is not None]
+    if lbs:
+        fin = [x for x in lbs if math.isfinite(x)]
+        if len(fin) == len(lbs):
+            d["lower_bound"] = float(np.mean(fin))
+        else:  # every bound the same infinity, or a mixture that has no mean
+            d["lower_bound"] = lbs[0] if len(set(lbs)) == 1 else math.nan
+        gaps = [float(r["gap"]) for r in rs if r.get("gap") is not None]
+        fin_gaps = [g for g in gaps if math.isfinite(g)]
+        d["gap"] = float(np.median(fin_gaps)) if fin_gaps else (math.inf if gaps else math.nan)
+    flags = [bool(r["worse_than_constant"]) for r in rs if r.get("worse_than_constant") is not None]
+    if flags:
+        d["worse_than_constant"] = int(sum(flags))
 
 
 def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
@@ -104,8 +123,16 @@ def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
 
 
 def value_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
-    """The columns of the values table of ``rows`` (:data:`VALUE_COLUMNS`, with ``fault`` when grouped by it)."""
-    return list(group_keys(rows)) + list(STATS) + ["mean_bound"]
+    """The columns of the values table of ``rows`` (:data:`VALUE_COLUMNS`, with ``fault`` when grouped by it,
+    and the lower bound, the gap to it and the count of rows worse than constant speed where the rows carry
+    them: :mod:`.gaps`)."""
+    rows = list(rows)
+    cols = list(group_keys(rows)) + list(STATS) + ["mean_bound"]
+    if any(r.get("lower_bound") is not None for r in rows):
+        cols += ["lower_bound", "gap"]
+    if any(r.get("worse_than_constant") is not None for r in rows):
+        cols.append("worse_than_constant")
+    return cols
 
 
 def normalised_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
@@ -307,6 +334,9 @@ def table_md(table: list[dict[str, Any]], cols: Sequence[str]) -> str:
     return "\n".join(lines)
 
 
+GAP_NOTE = ("lower_bound: the certified lower bound no schedule within the speed limits can beat "
+            "(sensorsched.lower_bound); gap: the median gap to it, 100 (v - LB) / LB % (log-det: the change of the "
+            "geometric-mean variance, 100 (exp((v - LB) / N) - 1) %).")
 VALUE_COLUMNS = list(GROUP) + list(STATS) + ["mean_bound"]
 NORMALISED_COLUMNS = list(GROUP) + ["reference"] + list(STATS)
 ROBUSTNESS_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "trials", "mean_range", "worst_range",
@@ -324,11 +354,19 @@ def normalised_table(rows: list[dict[str, Any]], refs: Mapping[str, Reference]) 
     return table
 
 
-def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] | None = None) -> str:
+def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] | None = None,
+                 constant: str | None = None) -> str:
     """The summary as aligned plain-text tables: values, normalised values (where the run has a reference)
-    and failures, each keyed by every group key."""
+    and failures, each keyed by every group key. ``constant`` is how constant speed was found for the
+    "worse than constant" comparison (:func:`.gaps.compare_with_constant`); its line follows the values."""
     rows = list(rows)
     text = table_text(summarise(rows), value_columns(rows))
+    if any(r.get("lower_bound") is not None for r in rows):
+        text += "\n\n" + GAP_NOTE
+    if constant is not None:
+        from .gaps import constant_note
+
+        text += "\n" + constant_note(rows, constant)
     if refs:
         norm = normalised_table(rows, refs)
         if norm:

@@ -1,0 +1,236 @@
+"""What every row of a run is measured against, beside the normalisation: the lower bound and constant speed.
+
+- **Gap to the lower bound.** :func:`add_gaps` puts on every row with a value the certified lower bound of
+  its trial and objective (:func:`sensorsched.lower_bound`, recomputed from the trial record: no schedule
+  within the vehicles' speed limits does better) and the row's gap to it: 100 (v - LB) / LB % on a linear
+  objective, and for a logarithmic one (log-det) the change of the geometric-mean variance of the N points,
+  100 (exp((v - LB) / N) - 1) %, as the normalisation does. A ``simulate`` row uses the bound certified
+  for its window (``after`` = the window's first sample index: it holds from any initial covariance); any
+  other evaluator the steady-state bound. No gap where the bound is not positive (linear) or not finite.
+- **Worse than constant speed.** :func:`compare_with_constant` marks every row whose schedule was planned
+  for the row's objective and whose value exceeds that of constant speed in the same trial, sweep point,
+  evaluator, initial position and fault (and Monte-Carlo repeat), by more than 1e-9 relative. Constant
+  speed is the run's own ``constant`` scheduler where it has one; otherwise it is computed from the trial
+  record: every vehicle at its v_max everywhere (inverse speed 1 / v_max on as many segments as the trial's
+  first schedule has, spread over identical vehicles as the run spreads a single-vehicle plan, each vehicle
+  on its own path otherwise, flown through the acceleration limit like any plan), evaluated by the row's
+  evaluator with the record's settings; rows under a fault get no on-the-fly comparison (their fault draws
+  are not rebuilt here). A mixed run, with the constant scheduler in some trials only, compares the others
+  with nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from dataclasses import fields
+from typing import Any
+
+import numpy as np
+
+from ...interfaces import Objective
+from ...record import TrialRecord
+
+__all__ = ["add_gaps", "compare_with_constant", "constant_note", "constant_schedule", "gap", "CONSTANT", "WORSE_RTOL"]
+
+#: The plugin whose rows are constant speed.
+CONSTANT = "constant"
+#: A value is worse than constant speed's when it exceeds it by more than this, relative (|c| at least 1 for
+#: a logarithmic objective).
+WORSE_RTOL = 1e-9
+
+
+def gap(value: float, bound: float, logarithmic: bool, n_points: int) -> float | None:
+    """The gap (%) of ``value`` to the lower ``bound`` (module docstring); None where it is undefined."""
+    if not math.isfinite(bound) or math.isnan(value):
+        return None
+    if logarithmic:
+        return math.inf if value == math.inf else 100.0 * math.expm1((value - bound) / n_points)
+    if bound <= 0:
+        return None
+    return math.inf if value == math.inf else 100.0 * (value - bound) / bound
+
+
+def _logarithmic(objective: str) -> bool:
+    from .tables import _logarithmic as log
+
+    return log(objective)
+
+
+def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]]) -> None:
+    """Add ``lower_bound`` and ``gap`` (%) to every row with a value, in place (module docstring)."""
+    need: dict[tuple[str, int], set[str]] = defaultdict(set)
+    for r in rows:
+        if r.get("value") is not None and r.get("objective"):
+            need[(r["sweep"], int(r["trial"]))].add(r["objective"])
+    if not need:
+        return
+    from ...evaluate.simulate import window_start
+    from ...lowerbound import lower_bounds
+    from ..registry import get_registry
+
+    reg = get_registry()
+    recs = records() if callable(records) else records
+    bounds: dict[tuple[str, int, str, bool], float] = {}
+    n_points: dict[tuple[str, int], int] = {}
+    for rec in recs:
+        key = (rec.sweep, rec.trial)
+        if key not in need:
+            continue
+        names = sorted(need[key])
+        objs: list[Objective | None] = []
+        for name in names:
+            try:
+                objs.append(reg.get("objective", name)())  # type: ignore[arg-type]
+            except Exception:  # an objective whose plugin is not installed here: no bound
+                objs.append(None)
+        known = [ob for ob in objs if ob is not None]
+        problem = rec.problem()
+        n_points[key] = problem.N
+        k0 = window_start(rec.duration, rec.window, problem.rate)
+        for timed in (False, True):
+            vals = iter(lower_bounds(problem, known, after=k0 if timed else None))
+            for name, ob in zip(names, objs, strict=True):
+                bounds[(rec.sweep, rec.trial, name, timed)] = next(vals) if ob is not None else math.nan
+    logs = {o: _logarithmic(o) for o in {r["objective"] for r in rows if r.get("objective")}}
+    for r in rows:
+        if r.get("value") is None or not r.get("objective"):
+            continue
+        key = (r["sweep"], int(r["trial"]))
+        lb = bounds.get((*key, r["objective"], r.get("evaluator") == "simulate"))
+        if lb is None:
+            continue
+        r["lower_bound"] = lb
+        g = gap(float(r["value"]), lb, logs[r["objective"]], n_points[key])
+        if g is not None:
+            r["gap"] = g
+
+
+def _key(r: dict[str, Any]) -> tuple[Any, ...]:
+    theta = r.get("initial_position")
+    return (r["sweep"], int(r["trial"]), r["evaluator"], r["objective"], None if theta is None else float(theta),
+            r.get("fault") or "", r.get("repeat"))
+
+
+def _is_constant(r: dict[str, Any]) -> bool:
+    return (r.get("plugin") or r.get("scheduler")) == CONSTANT
+
+
+def compare_with_constant(rows: list[dict[str, Any]],
+                          records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]] | None = None) -> str:
+    """Add ``constant_value`` and ``worse_than_constant`` (bool) to every row planned for its own objective,
+    in place; returns how constant speed was found: ``"run"`` (the run's constant scheduler), ``"records"``
+    (computed on the fly from ``records``) or ``"none"`` (no constant scheduler and no records given)."""
+    const: dict[tuple[Any, ...], float] = {}
+    for r in rows:
+        if r.get("value") is not None and _is_constant(r):
+            const.setdefault(_key(r), float(r["value"]))
+    source = "run"
+    if not const:
+        if records is None:
+            return "none"
+        const = _constant_on_the_fly(rows, records() if callable(records) else records)
+        source = "records"
+    logs: dict[str, bool] = {}
+    for r in rows:
+        if r.get("value") is None or _is_constant(r) or r.get("objective") != r.get("plan_objective"):
+            continue
+        c = const.get(_key(r))
+        if c is None:
+            continue
+        o = r["objective"]
+        if o not in logs:
+            logs[o] = _logarithmic(o)
+        v = float(r["value"])
+        r["constant_value"] = c
+        r["worse_than_constant"] = _worse(v, c, logs[o])
+    return source
+
+
+def _worse(v: float, c: float, logarithmic: bool) -> bool:
+    if math.isnan(v):
+        return True
+    if c == math.inf or v == c:
+        return False
+    if v == math.inf:
+        return True
+    scale = max(abs(c), 1.0) if logarithmic else abs(c)
+    return v > c + WORSE_RTOL * scale
+
+
+def _constant_on_the_fly(rows: list[dict[str, Any]], records: Sequence[TrialRecord]) -> dict[tuple[Any, ...], float]:
+    """Constant speed's value for every fault-free (trial, evaluator, objective, initial position) that a row
+    planned for its own objective needs, evaluated from the record (module docstring)."""
+    from ...evaluation import Case
+    from ..registry import get_registry
+
+    need: dict[tuple[str, int], dict[str, set[str]]] = defaultdict(lambda: defaultdict(set))
+    for r in rows:
+        if r.get("value") is None or r.get("fault") or r.get("objective") != r.get("plan_objective"):
+            continue
+        need[(r["sweep"], int(r["trial"]))][r["evaluator"]].add(r["objective"])
+    reg = get_registry()
+    out: dict[tuple[Any, ...], float] = {}
+    for rec in records:
+        asks = need.get((rec.sweep, rec.trial))
+        if not asks:
+            continue
+        problem = rec.problem()
+        # as many segments as the trial's first schedule: the same arithmetic as a constant scheduler of the spec
+        schedule = constant_schedule(problem, len(rec.schedules[0].alpha) if rec.schedules else 1)
+        for method, names in asks.items():
+            try:
+                cls = reg.get("evaluator", method)
+                settings = {"duration": rec.duration, "window": rec.window,
+                            "initial_positions": tuple(rec.initial_positions)}
+                evaluator: Any = cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
+                objs = sorted(names)
+                ev = evaluator.evaluate(Case(problem, schedule, rec.P0), [reg.get("objective", o)() for o in objs])
+            except Exception:  # an evaluator that cannot fly it (or is not installed here): no comparison
+                continue
+            for val in ev.values:
+                theta = val.initial_position
+                out[(rec.sweep, rec.trial, method, objs[val.objective], None if theta is None else float(theta), "",
+                     None)] = float(val.value)
+    return out
+
+
+def constant_schedule(problem: Any, segments: int = 1) -> Any:
+    """Constant speed on ``problem``: every vehicle at its v_max everywhere (``segments`` equal segments of
+    inverse speed 1 / v_max), flown as the run flies a single-vehicle plan (spread over identical vehicles,
+    one plan per path otherwise, through the acceleration limit)."""
+    from ...profile import VelocityProfile
+    from ...schedule import Schedule
+    from ...team import independent, spread
+    from ..trial import flown_within_limits
+
+    def one(sub: Any) -> Any:
+        return Schedule.from_alpha(np.full(segments, 1.0 / sub.v_max), sub.length, diagnostics={"speed": sub.v_max})
+
+    if problem.team_size == 1:
+        schedule = one(problem)
+    elif problem.identical_vehicles:
+        schedule = spread(one(problem.for_vehicle(0)[0]), problem.team_size)
+    else:
+        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
+        schedule = independent(problem, [one(sub) for sub, _ in subs], [idx for _, idx in subs])
+    if any(v.a_max is not None for v in problem.vehicles):
+        schedule = flown_within_limits(schedule, problem)
+    assert isinstance(schedule.profile, VelocityProfile)
+    return schedule
+
+
+def constant_note(rows: Sequence[dict[str, Any]], source: str) -> str:
+    """One line on the comparison with constant speed: how many rows are worse, and what constant speed was."""
+    if source == "none":
+        return ("worse_than_constant: not compared (the run has no constant scheduler; `sensorsched report` "
+                "computes constant speed, v_max everywhere, from the trial records)")
+    compared = [r for r in rows if r.get("worse_than_constant") is not None]
+    worse = sum(1 for r in compared if r["worse_than_constant"])
+    how = ("the run's constant scheduler" if source == "run" else
+           "constant speed computed from the trial records (every vehicle at v_max everywhere; fault-free rows)")
+    if not compared:
+        return f"worse_than_constant: no row to compare with {how}"
+    return (f"worse_than_constant: {worse} of {len(compared)} row(s) planned for their objective are worse than "
+            f"{how} in the same trial, sweep point, evaluator, initial position and fault")
