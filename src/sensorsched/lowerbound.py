@@ -51,16 +51,19 @@ t_k, k >= k0, whose recent history spans a samples; without ``after`` it uses X_
 below: the scalar fixed point in closed form, or the doubling iterates X_(2^s) of the matrix step, every
 one of which is itself a floor).
 
-*Lemma 3 (the ages).* Let vehicle v (speed <= v_max) reach arc position x of its path at time t_x, and
-let t* be the first sampling instant >= t_x. Every earlier instant of the pass had the vehicle at a
-position before x, so a sample of point j by vehicle v before t* was taken inside one of j's intervals
-[s, e) at a position before x; from there to x the vehicle travelled at least d_j(x), the distance
-from the interval's end e to x (0 when x lies in (s, e]), so that sample is more than d_j(x) / v_max
-before t*: at least a_j = max(1, ceil(d_j(x) rate / v_max)) sampling periods before (the ceiling with a
-1e-9 tolerance, :func:`~sensorsched.profile.ceil_samples`, so that rounding never lengthens it). Another
-vehicle u, at an unknown position y at t*, last sampled j at least a_j^u(y) periods before by the same
-argument; a_j^u(y) is non-decreasing in y between consecutive interval starts of u's path, so its
-least value over y is taken at the right-limits just after those starts, finitely many candidates.
+*Lemma 3 (the ages).* Let vehicle v (speed <= v_max, always forward) reach arc position x of its path
+at time t_x, and let t* be the first sampling instant >= t_x. No sample falls in [t_x, t*), so the last
+sample of point j by vehicle v before t* was taken before t_x, at a position theta inside one of j's
+intervals [s, e). From theta the vehicle went forward to x: unless x lies in (s, e], it passed e on the
+way (or, for x = s = theta, went a whole lap), so it travelled at least d_j(x), the distance from e to x
+(d_j(x) = 0 when x lies in (s, e]; the least over j's intervals). That sample is therefore at least
+d_j(x) / v_max before t*: at least a_j = max(1, ceil(d_j(x) rate / v_max)) sampling periods (the
+ceiling with a 1e-9 tolerance, :func:`~sensorsched.profile.ceil_samples`, so that rounding never
+lengthens it). Another vehicle u, at an unknown position y at t*, last sampled j at least a_j^u(y)
+periods before t* by the same argument. Between consecutive interval starts of u's path every d_j(y) is
+non-decreasing in y (it only drops, to 0, just after a start of j), so the least value over y of a
+monotone function of the ages is its value at the right-limits just after those starts: finitely many
+candidates.
 
 *Theorem.* At t*, point j cannot have been observed at the a_j - 1 instants before t* (a_j = the least
 age over the vehicles), and was observed at most m_j times at each earlier instant. By Lemma 1 the
@@ -78,7 +81,12 @@ a random walk with W_j > 0; the stationary W_j / (-2 a_jj) for a stable drift).
 
 When it applies
 ---------------
-- ``exact``: always (its steady state is periodic; its worst case over phases is at least any phase).
+- ``exact``: always (its steady state is periodic; its worst case over phases is at least any phase). It
+  reads the maximum at the instants that have an observation, which is the maximum over all pre-update
+  instants wherever the covariance only grows between observations: the random walk, and a diagonal drift
+  in steady state (every variance then stays below its stationary value and grows towards it); a drift
+  that couples points can in principle shrink a covariance between samples, and then the evaluator's
+  figure, not this bound, is the one that may fall short of the true maximum.
 - ``simulate``: whenever the window holds a whole pass of some vehicle plus one sampling period (so that
   the instant t* of the best x falls in it), with the floor of ``after = window start`` (the default
   steady-state floor is reached from below to rounding within a few dozen sampling periods on the
@@ -87,9 +95,8 @@ When it applies
 - Faults that lose samples (dropout, outages) only remove observations, so the bound holds under them;
   a speed error can carry a vehicle faster than v_max, and then it need not.
 
-It is tight where the relaxation is: a point whose region is the only one and which the vehicle leaves
-at v_max and observes at every sample while inside (for example one point on a short loop) is within
-the convergence of its own dwell from it.
+How far schedules are from it: ``docs/knockdown.md`` ("The greedy against its whole family") and the
+report's ``gap`` column.
 """
 
 from __future__ import annotations
