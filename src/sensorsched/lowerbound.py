@@ -101,6 +101,7 @@ report's ``gap`` column.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -179,11 +180,17 @@ def lower_bound(problem: Problem, objective: Objective | str, *, after: int | No
 
 def lower_bounds(problem: Problem, objectives: Sequence[Objective | str], *, after: int | None = None) -> list[float]:
     """:func:`lower_bound` of each of ``objectives``, from one computation of the relaxed covariances."""
-    from .api import objective as _objective
-
     objs = [_objective(o) for o in objectives]
     ev = lower_bound_events(problem, after=after) if any(getattr(o, "monotone", False) for o in objs) else None
     return [_of(problem, o, ev, after) for o in objs]
+
+
+def _objective(o: Objective | str) -> Objective:
+    """An objective from itself or its registered name (the registry, above the core, loaded on first use)."""
+    if not isinstance(o, str):
+        return o
+    registry = importlib.import_module("sensorsched._internal.registry")
+    return registry.get_registry().get("objective", o)()  # type: ignore[no-any-return]
 
 
 def _of(problem: Problem, obj: Objective, ev: LowerBoundEvents | None, after: int | None) -> float:

@@ -13,7 +13,7 @@ import yaml
 from sensorsched._internal.cli import main
 from sensorsched._internal.experiment import Results
 from sensorsched._internal.report import load_run, write_report
-from sensorsched._internal.report.gaps import add_gaps, compare_with_constant, constant_note, gap
+from sensorsched._internal.report.gaps import add_gaps, constant_note, flag_rows, full_speed, gap
 from sensorsched._internal.report.html import page
 from sensorsched._internal.report.tables import summarise, summary_text, value_columns
 from sensorsched.evaluate.simulate import window_start
@@ -85,7 +85,7 @@ def test_without_a_constant_scheduler_constant_speed_is_flown_from_the_records(k
     path.write_text(yaml.safe_dump(spec))
     out = _run(path, tmp_path / "out", "--trials", "3", "--set", "evaluation.method=[simulate, exact]")
     rep = write_report(out, figures=False)
-    assert any("computed from the trial records" in n for n in rep["notes"])
+    assert any("flown from the trial records in 3 trial(s)" in n for n in rep["notes"])
     with_constant, _ = load_run(knockdown_run)
     const = {(r["trial"], r["evaluator"], r["initial_position"]): r["value"] for r in with_constant
              if r["scheduler"] == "constant"}
@@ -94,7 +94,7 @@ def test_without_a_constant_scheduler_constant_speed_is_flown_from_the_records(k
     for r in compared:
         assert r["constant_value"] == const[(r["trial"], r["evaluator"], r["initial_position"])]
     # the terminal summary names what it compared with (here: nothing, the run has no constant scheduler)
-    assert "not compared" in Results.load(out).summary()
+    assert "none in 3 trial(s)" in Results.load(out).summary()
 
 
 def _row(**kw):
@@ -105,27 +105,38 @@ def _row(**kw):
 
 
 def test_the_flag_compares_the_objective_a_schedule_planned_for():
-    rows = [_row(scheduler="constant", plugin="constant", value=10.0),
-            _row(scheduler="constant", plugin="constant", objective="log-det", value=-2.0),
+    key = ("base", 0, "exact")
+    const = {(*key, "trace", None, "", None): 10.0, (*key, "log-det", None, "", None): -2.0}
+    rows = [_row(scheduler="c", value=10.0),  # constant speed itself (under any label): never flagged
+            _row(scheduler="c", objective="log-det", value=-2.0),
             _row(value=10.0 + 1e-7),  # worse by more than 1e-9 relative
-            _row(scheduler="t", plugin="t", value=10.0 + 1e-9),  # within the tolerance
-            _row(scheduler="u", plugin="u", objective="log-det", value=-2.0 + 1e-8),
-            _row(scheduler="w", plugin="w", objective="log-det", value=-1.0),  # planned for trace: not compared
-            _row(scheduler="i", plugin="i", value=math.inf)]
-    rows[4]["plan_objective"] = "log-det"
-    assert compare_with_constant(rows) == "run"
+            _row(scheduler="t", value=10.0 + 1e-9),  # within the tolerance
+            _row(scheduler="u", plan_objective="log-det", objective="log-det", value=-2.0 + 1e-8),
+            _row(scheduler="w", objective="log-det", value=-1.0),  # planned for the trace: not compared
+            _row(scheduler="i", value=math.inf)]
+    flag_rows(rows, const, {("base", 0): {("c", "trace")}})
     flags = {r["scheduler"] + "/" + r["objective"]: r.get("worse_than_constant") for r in rows}
-    assert flags == {"constant/trace": None, "constant/log-det": None, "s/trace": True, "t/trace": False,
+    assert flags == {"c/trace": None, "c/log-det": None, "s/trace": True, "t/trace": False,
                      "u/log-det": True, "w/log-det": None, "i/trace": True}
-    assert "3 of 4 row(s)" in constant_note(rows, "run")
+    note = constant_note(rows, {"run": 1, "records": 0, "none": 0})
+    assert "3 of 4 row(s)" in note
     table = summarise(rows)
     assert "worse_than_constant" in value_columns(rows)
     assert {t["scheduler"]: t.get("worse_than_constant") for t in table}["s"] == 1
     html = page(title="t", meta=[], notes=[], tables=[("summary", "Values", "", table, value_columns(rows))],
                 figures=[])
     assert html.count('class="warn"') == 3 and '<tr class="worse">' in html
-    assert "worse_than_constant: 3 of 4" in summary_text(rows, None, constant="run")
-    assert compare_with_constant([_row()]) == "none"
+    assert "worse_than_constant: 3 of 4" in summary_text(rows, None, notes=[note])
+
+
+def test_a_schedule_that_flies_v_max_everywhere_is_constant_speed_whatever_its_label(tmp_path):
+    # first-order on the paper's circle flies v_max everywhere (docs/baselines.md): it is constant speed too
+    out = _run(EXAMPLES / "nominal.yaml", tmp_path / "out", "--trials", "1")
+    rep = write_report(out, figures=False)
+    rec = rep["records"][0]
+    assert full_speed(rec) == [("constant", "spectral-radius"), ("first-order", "spectral-radius")]
+    flagged = {r["scheduler"] for r in rep["rows"] if r.get("worse_than_constant") is not None}
+    assert flagged == {"knockdown"}
 
 
 # --- no row of an example spec is below the bound ------------------------------------------------------------

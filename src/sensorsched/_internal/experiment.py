@@ -192,13 +192,14 @@ class Results:
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
         from .report import normalise, summary_text
-        from .report.gaps import add_gaps, compare_with_constant
+        from .report.gaps import add_gaps, compare_with_constant, constant_note
 
         rows = [dict(r) for r in self.rows]
         refs = normalise(rows, lambda: self.records, None)
         add_gaps(rows, lambda: self.records)  # the lower bound and the gap to it, recomputed from the records
-        # constant speed from the run's own constant scheduler; `sensorsched report` also computes it on the fly
-        return summary_text(rows, refs, constant=compare_with_constant(rows, None))
+        # constant speed from the run's own full-speed schedules; `sensorsched report` also flies it on the fly
+        counts = compare_with_constant(rows, lambda: self.records, on_the_fly=False)
+        return summary_text(rows, refs, notes=[constant_note(rows, counts)])
 
     def report(self, *, normalise_by: str | None = None) -> Path:
         """Write the report into ``DIRECTORY/report`` and return the path of its ``index.html``."""

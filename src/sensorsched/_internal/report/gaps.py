@@ -10,13 +10,14 @@
 - **Worse than constant speed.** :func:`compare_with_constant` marks every row whose schedule was planned
   for the row's objective and whose value exceeds that of constant speed in the same trial, sweep point,
   evaluator, initial position and fault (and Monte-Carlo repeat), by more than 1e-9 relative. Constant
-  speed is the run's own ``constant`` scheduler where it has one; otherwise it is computed from the trial
-  record: every vehicle at its v_max everywhere (inverse speed 1 / v_max on as many segments as the trial's
-  first schedule has, spread over identical vehicles as the run spreads a single-vehicle plan, each vehicle
-  on its own path otherwise, flown through the acceleration limit like any plan), evaluated by the row's
-  evaluator with the record's settings; rows under a fault get no on-the-fly comparison (their fault draws
-  are not rebuilt here). A mixed run, with the constant scheduler in some trials only, compares the others
-  with nothing.
+  speed is every vehicle at its v_max everywhere. It is the trial's first schedule that flies so
+  (:func:`full_speed`, read from the record: the constant scheduler, or any other that ends up there, such
+  as first-order on the paper's circle; those rows are the baseline and are not flagged). A trial without
+  one gets it flown from its record: inverse speed 1 / v_max on as many segments as the trial's first
+  schedule has, spread over identical vehicles as the run spreads a single-vehicle plan, each vehicle on
+  its own path otherwise, flown through the acceleration limit like any plan, and evaluated by the row's
+  evaluator with the record's settings; rows under a fault get no such comparison (their fault draws are
+  not rebuilt here).
 """
 
 from __future__ import annotations
@@ -32,10 +33,9 @@ import numpy as np
 from ...interfaces import Objective
 from ...record import TrialRecord
 
-__all__ = ["add_gaps", "compare_with_constant", "constant_note", "constant_schedule", "gap", "CONSTANT", "WORSE_RTOL"]
+__all__ = ["add_gaps", "compare_with_constant", "flag_rows", "constant_note", "constant_schedule", "full_speed", "gap",
+           "WORSE_RTOL"]
 
-#: The plugin whose rows are constant speed.
-CONSTANT = "constant"
 #: A value is worse than constant speed's when it exceeds it by more than this, relative (|c| at least 1 for
 #: a logarithmic objective).
 WORSE_RTOL = 1e-9
@@ -61,9 +61,11 @@ def _logarithmic(objective: str) -> bool:
 def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]]) -> None:
     """Add ``lower_bound`` and ``gap`` (%) to every row with a value, in place (module docstring)."""
     need: dict[tuple[str, int], set[str]] = defaultdict(set)
+    timing: dict[tuple[str, int], set[bool]] = defaultdict(set)  # which of the two bounds a trial's rows use
     for r in rows:
         if r.get("value") is not None and r.get("objective"):
             need[(r["sweep"], int(r["trial"]))].add(r["objective"])
+            timing[(r["sweep"], int(r["trial"]))].add(r.get("evaluator") == "simulate")
     if not need:
         return
     from ...evaluate.simulate import window_start
@@ -89,7 +91,7 @@ def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callab
         problem = rec.problem()
         n_points[key] = problem.N
         k0 = window_start(rec.duration, rec.window, problem.rate)
-        for timed in (False, True):
+        for timed in sorted(timing[key]):
             vals = iter(lower_bounds(problem, known, after=k0 if timed else None))
             for name, ob in zip(names, objs, strict=True):
                 bounds[(rec.sweep, rec.trial, name, timed)] = next(vals) if ob is not None else math.nan
@@ -113,39 +115,83 @@ def _key(r: dict[str, Any]) -> tuple[Any, ...]:
             r.get("fault") or "", r.get("repeat"))
 
 
-def _is_constant(r: dict[str, Any]) -> bool:
-    return (r.get("plugin") or r.get("scheduler")) == CONSTANT
+def full_speed(rec: TrialRecord) -> list[tuple[str, str]]:
+    """(label, planning objective) of the trial's schedules that fly every vehicle at its v_max everywhere
+    (inverse speeds and any recorded trajectory knots within 1e-9 of v_max; no closed-loop policy), in
+    the record's order: constant speed, whichever scheduler planned it."""
+    limits = [lim.v_max for lim in rec.vehicle_limits] if rec.vehicle_limits else None
+    out = []
+    for sch in rec.schedules:
+        if sch.policy is not None:
+            continue
+        plans = [(v.alpha, v.trajectory) for v in sch.vehicles] if sch.vehicles else [(sch.alpha, sch.trajectory)]
+        v_max = limits if limits and len(limits) == len(plans) else [rec.v_max] * len(plans)
+        ok = all(np.allclose(np.asarray(a, dtype=float) * vm, 1.0, rtol=0, atol=1e-9)
+                 and (t is None or np.allclose(np.asarray(t, dtype=float).reshape(-1, 2)[:, 1] / vm, 1.0, rtol=0,
+                                               atol=1e-9))
+                 for (a, t), vm in zip(plans, v_max, strict=True))
+        if ok:
+            out.append((sch.scheduler, sch.plan_objective))
+    return out
 
 
 def compare_with_constant(rows: list[dict[str, Any]],
-                          records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]] | None = None) -> str:
-    """Add ``constant_value`` and ``worse_than_constant`` (bool) to every row planned for its own objective,
-    in place; returns how constant speed was found: ``"run"`` (the run's constant scheduler), ``"records"``
-    (computed on the fly from ``records``) or ``"none"`` (no constant scheduler and no records given)."""
+                          records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]],
+                          *, on_the_fly: bool = True) -> dict[str, int]:
+    """Add ``constant_value`` and ``worse_than_constant`` (bool) to every row planned for its own objective
+    whose schedule is not itself constant speed, in place (module docstring).
+
+    Constant speed of a trial is its first schedule that flies v_max everywhere (:func:`full_speed`); a
+    trial without one gets it flown from its record (``on_the_fly``) or no comparison. Returns how many
+    trials took it from the run (``"run"``), flew it (``"records"``) or have none (``"none"``).
+    """
+    recs = records() if callable(records) else records
+    trials = {(r["sweep"], int(r["trial"])) for r in rows if r.get("value") is not None}
+    baseline: dict[tuple[str, int], set[tuple[str, str]]] = {}
+    first: dict[tuple[str, int], tuple[str, str]] = {}
+    for rec in recs:
+        if (rec.sweep, rec.trial) in trials:
+            fs = full_speed(rec)
+            baseline[(rec.sweep, rec.trial)] = set(fs)
+            if fs:
+                first[(rec.sweep, rec.trial)] = fs[0]
     const: dict[tuple[Any, ...], float] = {}
     for r in rows:
-        if r.get("value") is not None and _is_constant(r):
+        t = (r["sweep"], int(r["trial"])) if r.get("value") is not None else None
+        if t is not None and first.get(t) == (r["scheduler"], r["plan_objective"]):
             const.setdefault(_key(r), float(r["value"]))
-    source = "run"
-    if not const:
-        if records is None:
-            return "none"
-        const = _constant_on_the_fly(rows, records() if callable(records) else records)
-        source = "records"
+    missing = trials - set(first)
+    counts = {"run": len(trials & set(first)), "records": 0, "none": len(missing)}
+    if missing and on_the_fly:
+        flown = _constant_on_the_fly([r for r in rows if r.get("value") is not None
+                                      and (r["sweep"], int(r["trial"])) in missing],
+                                     [rec for rec in recs if (rec.sweep, rec.trial) in missing])
+        const.update(flown)
+        counts["records"] = len({k[:2] for k in flown})
+        counts["none"] = len(missing) - counts["records"]
+    flag_rows(rows, const, baseline)
+    return counts
+
+
+def flag_rows(rows: list[dict[str, Any]], const: dict[tuple[Any, ...], float],
+              baseline: dict[tuple[str, int], set[tuple[str, str]]]) -> None:
+    """The flag itself: ``const`` holds constant speed's value by (sweep, trial, evaluator, objective, initial
+    position, fault, repeat); ``baseline`` the (label, planning objective) of each trial that are constant
+    speed themselves (never flagged). Rows planned for another objective than theirs are not compared."""
     logs: dict[str, bool] = {}
     for r in rows:
-        if r.get("value") is None or _is_constant(r) or r.get("objective") != r.get("plan_objective"):
+        if r.get("value") is None or r.get("objective") != r.get("plan_objective"):
             continue
+        if (r["scheduler"], r["plan_objective"]) in baseline.get((r["sweep"], int(r["trial"])), set()):
+            continue  # constant speed itself, under whatever label
         c = const.get(_key(r))
         if c is None:
             continue
         o = r["objective"]
         if o not in logs:
             logs[o] = _logarithmic(o)
-        v = float(r["value"])
         r["constant_value"] = c
-        r["worse_than_constant"] = _worse(v, c, logs[o])
-    return source
+        r["worse_than_constant"] = _worse(float(r["value"]), c, logs[o])
 
 
 def _worse(v: float, c: float, logarithmic: bool) -> bool:
@@ -221,16 +267,20 @@ def constant_schedule(problem: Any, segments: int = 1) -> Any:
     return schedule
 
 
-def constant_note(rows: Sequence[dict[str, Any]], source: str) -> str:
-    """One line on the comparison with constant speed: how many rows are worse, and what constant speed was."""
-    if source == "none":
-        return ("worse_than_constant: not compared (the run has no constant scheduler; `sensorsched report` "
-                "computes constant speed, v_max everywhere, from the trial records)")
+def constant_note(rows: Sequence[dict[str, Any]], counts: dict[str, int]) -> str:
+    """One line on the comparison with constant speed: how many rows are worse, and where constant speed
+    came from (``counts`` as :func:`compare_with_constant` returns them)."""
     compared = [r for r in rows if r.get("worse_than_constant") is not None]
     worse = sum(1 for r in compared if r["worse_than_constant"])
-    how = ("the run's constant scheduler" if source == "run" else
-           "constant speed computed from the trial records (every vehicle at v_max everywhere; fault-free rows)")
-    if not compared:
-        return f"worse_than_constant: no row to compare with {how}"
+    parts = []
+    if counts.get("run"):
+        parts.append(f"a schedule of the run that flies v_max everywhere in {counts['run']} trial(s)")
+    if counts.get("records"):
+        parts.append(f"v_max everywhere flown from the trial records in {counts['records']} trial(s) "
+                     "(fault-free rows)")
+    if counts.get("none"):
+        parts.append(f"none in {counts['none']} trial(s) (`sensorsched report` flies it from the records)")
+    how = "; ".join(parts) or "no trial"
     return (f"worse_than_constant: {worse} of {len(compared)} row(s) planned for their objective are worse than "
-            f"{how} in the same trial, sweep point, evaluator, initial position and fault")
+            f"constant speed in the same trial, sweep point, evaluator, initial position and fault (constant "
+            f"speed: {how})")

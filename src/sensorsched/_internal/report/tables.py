@@ -355,18 +355,16 @@ def normalised_table(rows: list[dict[str, Any]], refs: Mapping[str, Reference]) 
 
 
 def summary_text(rows: Iterable[dict[str, Any]], refs: Mapping[str, Reference] | None = None,
-                 constant: str | None = None) -> str:
+                 notes: Sequence[str] = ()) -> str:
     """The summary as aligned plain-text tables: values, normalised values (where the run has a reference)
-    and failures, each keyed by every group key. ``constant`` is how constant speed was found for the
-    "worse than constant" comparison (:func:`.gaps.compare_with_constant`); its line follows the values."""
+    and failures, each keyed by every group key. ``notes`` follow the values (the "worse than constant"
+    line of :func:`.gaps.constant_note`)."""
     rows = list(rows)
     text = table_text(summarise(rows), value_columns(rows))
     if any(r.get("lower_bound") is not None for r in rows):
         text += "\n\n" + GAP_NOTE
-    if constant is not None:
-        from .gaps import constant_note
-
-        text += "\n" + constant_note(rows, constant)
+    for note in notes:
+        text += "\n" + note
     if refs:
         norm = normalised_table(rows, refs)
         if norm:
