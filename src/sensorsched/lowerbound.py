@@ -17,7 +17,7 @@ What it relaxes
    turn and jerk limits, and the path's cycle structure beyond the distances below, are dropped.
 2. **Every point is observed as often as it could possibly be, except where the geometry forbids it.**
    Before the instant the bound looks at, each point is taken as observed at every sample, by every
-   vehicle whose path sees it (the "floor", point 4 below); near that instant it is taken as observed at
+   vehicle whose path sees it (the floor, Lemma 2 below); near that instant it is taken as observed at
    every sample the distance travelled allows.
 3. **The maximum over time is replaced by its value at one instant:** the first sample at or after a
    vehicle reaches the start of a sensing interval (the best such instant is kept). At that instant the
@@ -87,11 +87,11 @@ When it applies
   in steady state (every variance then stays below its stationary value and grows towards it); a drift
   that couples points can in principle shrink a covariance between samples, and then the evaluator's
   figure, not this bound, is the one that may fall short of the true maximum.
-- ``simulate``: whenever the window holds a whole pass of some vehicle plus one sampling period (so that
-  the instant t* of the best x falls in it), with the floor of ``after = window start`` (the default
-  steady-state floor is reached from below to rounding within a few dozen sampling periods on the
-  specs, but a run that starts below it, e.g. from a zero initial covariance, is certified only with
-  ``after``).
+- ``simulate``: whenever the window holds a whole pass of every vehicle plus one sampling period (so
+  that the instant t* of the best x falls in it), with the floor of ``after = window start``, which holds
+  from any initial covariance. The steady-state floor (no ``after``) is the limit the relaxed filter
+  approaches geometrically; a run that starts below it (a zero initial covariance, say) can sit below
+  the steady-state bound early on.
 - Faults that lose samples (dropout, outages) only remove observations, so the bound holds under them;
   a speed error can carry a vehicle faster than v_max, and then it need not.
 
