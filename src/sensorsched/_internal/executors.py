@@ -74,6 +74,7 @@ def worker_main(conn: Any, parent: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     _die_with_parent(parent)
+    from . import trial
     from .trial import run_chunk
 
     payloads: dict[str, tuple[str, bytes]] = {}
@@ -90,14 +91,39 @@ def worker_main(conn: Any, parent: int) -> None:
             payloads[msg[1]] = (msg[1], msg[2])
             continue
         _, chunk_id, digest, tasks = msg
+        trial.progress = _Steps(conn, chunk_id)
         try:
             out: tuple[Any, ...] = ("done", chunk_id, run_chunk(payloads[digest], tasks))
         except Exception as e:  # a bug in a plugin or here: the parent raises it
             out = ("error", chunk_id, _portable(e))
+        finally:
+            trial.progress = None
         try:
             conn.send(out)
         except (OSError, ValueError):
             return
+
+
+class _Steps:
+    """How far a worker's chunk is, sent to the parent as ``("step", chunk, trials)`` at most every
+    :data:`STEP_EVERY` seconds: a long trial moves the progress bar, short ones add no messages."""
+
+    def __init__(self, conn: Any, chunk_id: int):
+        self.conn, self.chunk_id = conn, chunk_id
+        self.since = time.monotonic()
+        self.pending = 0.0
+
+    def __call__(self, trials: float) -> None:
+        self.pending += trials
+        now = time.monotonic()
+        if now - self.since >= STEP_EVERY:
+            with contextlib.suppress(OSError, ValueError):
+                self.conn.send(("step", self.chunk_id, self.pending))
+            self.pending, self.since = 0.0, now
+
+
+#: the shortest time between two progress messages of one worker, s
+STEP_EVERY = 0.5
 
 
 def _portable(e: BaseException) -> BaseException:
@@ -118,6 +144,7 @@ class _Worker:
     ready: bool = False
     digest: str = ""
     chunk: tuple[int, Chunk] | None = None
+    credit: float = 0.0  # trials its chunk reported done so far (the progress bar's share)
 
 
 @dataclass(eq=False)
@@ -153,13 +180,22 @@ class WorkerPool:
         return [w.process.pid for w in self.workers]
 
     def run(self, payload: tuple[str, bytes], chunks: Iterator[Chunk],
-            local: Callable[[Chunk], list[Any]] | None = None) -> Iterator[list[Any]]:
+            local: Callable[[Chunk], list[Any]] | None = None,
+            on_step: Callable[[float], None] | None = None) -> Iterator[list[Any]]:
         """Run every chunk on the workers and yield each chunk's results as it finishes (in any order).
 
         ``local``: while no worker is ready yet (spawned workers import for a while), this process runs
         a chunk itself with it. A worker that dies has its chunk run again on a new worker, at most
-        :data:`RETRIES` times per chunk; then :class:`WorkerDied`.
+        :data:`RETRIES` times per chunk; then :class:`WorkerDied`. ``on_step(trials)``: the share of
+        trials a running chunk reports done; taken back (a negative share) when the chunk's results
+        arrive or its worker dies.
         """
+
+        def settle(w: _Worker) -> None:
+            if on_step is not None and w.credit:
+                on_step(-w.credit)
+            w.credit = 0.0
+
         from multiprocessing.connection import wait
 
         self.start()
@@ -213,6 +249,7 @@ class WorkerPool:
                         msg = w.conn.recv()
                 if msg is None:  # the worker died
                     lost = w.chunk
+                    settle(w)
                     self._forget(w)
                     if not w.ready:
                         unready_deaths += 1
@@ -233,6 +270,12 @@ class WorkerPool:
                 if msg[0] == "ready":
                     w.ready = True
                     continue
+                if msg[0] == "step":
+                    w.credit += msg[2]
+                    if on_step is not None:
+                        on_step(msg[2])
+                    continue
+                settle(w)
                 w.chunk = None
                 busy -= 1
                 if msg[0] == "error":

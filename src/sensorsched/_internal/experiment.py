@@ -13,6 +13,7 @@ import json
 import logging
 import os
 import sys
+import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
@@ -306,9 +307,71 @@ def _chunks(tasks: Iterable[tuple[int, int]], size: int) -> Iterator[list[tuple[
         yield chunk
 
 
-def _serial(experiment: Experiment, chunks: Iterator[list[tuple[int, int]]]) -> Iterator[list]:
+class _Estimate:
+    """Says once, in one line, how long the rest of a run will take when that is a minute or more: from
+    the wall time per finished trial so far, once 5 s have passed or a twentieth of the trials are done.
+    ``quiet``: a progress bar shows it already."""
+
+    def __init__(self, todo: int, workers: int, *, quiet: bool):
+        self.todo, self.workers, self.quiet = todo, workers, quiet
+        self.start, self.finished, self.said = time.monotonic(), 0, quiet
+
+    def done(self, n: int) -> None:
+        self.finished += n
+        if self.said or not self.finished:
+            return
+        elapsed = time.monotonic() - self.start
+        if elapsed < 5.0 and self.finished < max(1, self.todo // 20):
+            return
+        self.said = True
+        left = (self.todo - self.finished) * elapsed / self.finished
+        if left >= 60.0:
+            log.warning("estimate: about %s more for the %d trials left (%.3g s per trial so far, %d worker%s)",
+                        _duration(left), self.todo - self.finished, elapsed / self.finished * self.workers,
+                        self.workers, "" if self.workers == 1 else "s")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 3600:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _Steps:
+    """The progress bar's share of a chunk run in this process: it moves as the chunk reports trials
+    done (:data:`sensorsched._internal.trial.progress`) and takes them back when the chunk's finished
+    trials are counted."""
+
+    def __init__(self, bar: Any):
+        self.bar, self.credit = bar, 0.0
+
+    def __call__(self, trials: float) -> None:
+        self.credit += trials
+        self.bar.update(trials)
+
+    def settle(self) -> None:
+        if self.credit:
+            self.bar.update(-self.credit)
+        self.credit = 0.0
+
+
+def _local(experiment: Experiment, chunk: list[tuple[int, int]], steps: _Steps | None) -> list:
+    """One chunk in this process, its progress on the bar as it goes."""
+    from . import trial
+
+    trial.progress = steps
+    try:
+        return run_chunk(experiment, chunk)
+    finally:
+        trial.progress = None
+        if steps is not None:
+            steps.settle()
+
+
+def _serial(experiment: Experiment, chunks: Iterator[list[tuple[int, int]]],
+            steps: _Steps | None = None) -> Iterator[list]:
     for c in chunks:
-        yield run_chunk(experiment, c)
+        yield _local(experiment, c, steps)
 
 
 def _progress(total: int, initial: int, enabled: bool | None) -> Any:
@@ -471,12 +534,13 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     client: Any = None
     futures: set[Any] = set()
     try:
+        steps = None if bar is None else _Steps(bar)
         if kind == "serial" or not n_todo:
-            stream: Iterator[list] = _serial(experiment, chunks)
+            stream: Iterator[list] = _serial(experiment, chunks, steps)
         elif kind == "processes":
             pool = _shared_pool(n_workers)
             stream = pool.run(experiment_payload(experiment), chunks,
-                              local=lambda c: run_chunk(experiment, c))
+                              local=lambda c: _local(experiment, c, steps), on_step=None if bar is None else bar.update)
         else:
             from .executors import dask_client, dask_stream
 
@@ -484,6 +548,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
             stream = dask_stream(client, experiment_payload(experiment), chunks, 2 * n_workers + 2, futures)
         hook = registry.trial_observer(lambda text: log.warning("warning: %s", text))
         observed = on_trial is not None or bool(registry.pm.hook.sensorsched_trial_done.get_hookimpls())
+        eta = _Estimate(n_todo, n_workers if kind != "serial" else 1, quiet=bar is not None)
         for chunk in stream:
             finished = []
             failure: SensorschedError | None = None
@@ -526,6 +591,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
                 hook(sweep=labels[s], trial=t, rows=rows)
             if bar is not None:
                 bar.update(len(finished))
+            eta.done(len(finished))
             if failure is not None:
                 if any(f.traceback for _, f in failed):
                     failure = type(failure)(f"{failure} (traceback in {out / ERRORS_LOG})")

@@ -19,7 +19,7 @@ import json
 import math
 import pickle
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -499,16 +499,28 @@ def _failure(e: SensorschedError) -> TrialFailure:
     return TrialFailure(type(e).__name__, str(e))
 
 
+#: Where the work of a chunk reports how far it is, in trials (a trial's planning is one share of it and
+#: each evaluator one more): the progress bar of a long trial moves with it. None: nobody listens.
+progress: Callable[[float], None] | None = None
+
+
+def _advance(trials: float) -> None:
+    if progress is not None and trials > 0:
+        progress(trials)
+
+
 def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput | TrialFailure]:
     """Run trials of one sweep point: plan each, evaluate all schedules per evaluator in one batch."""
     out: dict[int, TrialOutput | TrialFailure] = {}
     ready: list[_Prepared] = []
+    share = 1.0 / (1 + len(point.evaluators))  # of a trial: its planning, then each evaluator
     for t in trials:
         try:
             ready.append(_prepare(point, t))
         except Exception as e:  # the scenario cannot be built: one failure, no record
             f = _caught(e, "scenario")
             out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
+        _advance(share)
     paths = tuple(fv.path for fv in point.fleet) if point.fleet else (point.path,)  # for evaluators that fly them
     cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial), paths) for p in ready for plan in p.plans]
     who = [(p.trial, plan) for p in ready for plan in p.plans]
@@ -544,6 +556,7 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
                 if why is not None:
                     got[i] = failure(who[i][0], who[i][1], why)
         per_evaluator.append(got)
+        _advance(share * len(ready))
     k = 0
     for p in ready:
         n = len(p.plans)

@@ -1,0 +1,92 @@
+"""Feedback on long work (issue 23): the progress bar moves within a trial, and a run that will take minutes
+says how long before most of it is done."""
+
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+from sensorsched._internal import experiment as ex
+from sensorsched._internal import trial
+from sensorsched._internal.resolve import resolve
+from sensorsched._internal.spec import parse_spec
+
+RAW = {"name": "progress", "trials": 3, "seed": 5, "executor": "serial",
+       "scenario": {"path": {"type": "circle", "perimeter": 200.0}, "footprint": {"type": "disk", "radius": 10.0},
+                    "points": {"count": 3}, "vehicle": {"v_min": 0.1, "v_max": 10.0}},
+       "schedulers": [{"type": "constant", "segments": 20}, {"type": "knockdown", "segments": 20}],
+       "evaluation": {"method": ["simulate", "exact"], "duration": 100.0, "window": 50.0,
+                      "initial_positions": [0.0]}}
+
+
+def test_a_chunk_reports_each_trials_planning_and_each_evaluator_as_shares_of_trials(monkeypatch):
+    shares: list[float] = []
+    monkeypatch.setattr(trial, "progress", shares.append)
+    experiment = resolve(parse_spec(RAW))
+    out = trial.run_chunk(experiment, [(0, 0), (0, 1), (0, 2)])
+    assert len(out) == 3
+    # planning: a third of each trial (two evaluators); then each evaluator a third of the three trials
+    assert shares == pytest.approx([1 / 3, 1 / 3, 1 / 3, 1.0, 1.0])
+    assert sum(shares) == pytest.approx(3.0)
+
+
+class _Bar:
+    def __init__(self) -> None:
+        self.n = 0.0
+        self.moves: list[float] = []
+
+    def update(self, x: float) -> None:
+        self.n += x
+        self.moves.append(x)
+
+
+def test_the_bar_moves_within_a_chunk_and_counts_each_trial_once():
+    bar = _Bar()
+    experiment = resolve(parse_spec(RAW))
+    steps = ex._Steps(bar)
+    chunks = iter([[(0, 0), (0, 1)], [(0, 2)]])
+    for got in ex._serial(experiment, chunks, steps):
+        bar.update(len(got))  # what _execute adds for the chunk's finished trials
+    assert bar.n == pytest.approx(3.0)
+    assert sum(1 for m in bar.moves if 0 < m < 1) >= 4  # it moved before the chunks were done
+
+
+def test_worker_steps_are_sent_at_most_every_half_second(monkeypatch):
+    from sensorsched._internal import executors
+
+    sent: list[tuple] = []
+
+    class Conn:
+        def send(self, msg):
+            sent.append(msg)
+
+    clock = [100.0]
+    monkeypatch.setattr(executors.time, "monotonic", lambda: clock[0])
+    steps = executors._Steps(Conn(), 7)
+    for dt in (0.1, 0.1, 0.4, 0.1, 0.6):
+        clock[0] += dt
+        steps(0.25)
+    # 0.6 s passed at the third call (sent 0.75), then 0.7 s more at the fifth (sent the other 0.5)
+    assert sent == [("step", 7, 0.75), ("step", 7, 0.5)]
+
+
+def test_a_long_run_says_how_long_once(monkeypatch, caplog):
+    clock = [0.0]
+    monkeypatch.setattr(ex.time, "monotonic", lambda: clock[0])
+    eta = ex._Estimate(100, 2, quiet=False)
+    with caplog.at_level(logging.WARNING, logger="sensorsched"):
+        clock[0] = 2.0
+        eta.done(1)  # 2 s and 1 of 100 trials: too early to say
+        clock[0] = 6.0
+        eta.done(1)  # 6 s for 2 trials: 98 left take about 294 s
+        clock[0] = 12.0
+        eta.done(2)
+    lines = [r.getMessage() for r in caplog.records]
+    assert lines == ["estimate: about 5 min more for the 98 trials left (6 s per trial so far, 2 workers)"]
+    quick = ex._Estimate(10, 1, quiet=False)
+    with caplog.at_level(logging.WARNING, logger="sensorsched"):
+        caplog.clear()
+        clock[0] = 20.0
+        quick.done(5)  # 8 s for 5 trials: the 5 left take 8 s, under a minute: nothing to say
+    assert not caplog.records
