@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from sensorsched import Objective, ParameterError, PlanningError, Problem, Schedule, Scheduler
+from sensorsched import (
+    EvaluationError,
+    Objective,
+    ParameterError,
+    PlanningError,
+    Problem,
+    Schedule,
+    Scheduler,
+    VehiclePlan,
+    VelocityProfile,
+)
+from sensorsched.evaluate import steady_state
 from sensorsched.intervals import pieces
 from sensorsched.lp import min_time_profile, region_capacity
-from sensorsched.profile import pad_to
+from sensorsched.profile import ceil_samples, pad_to
 from sensorsched.team import independent, spread
 from sensorsched.trajectory import Trajectory, free_stretches, limit, slow_to
 
@@ -68,10 +79,23 @@ class Knockdown(Scheduler):
         MarginCycle`); ``dwell`` records d_i + m. 0 (default): the paper's plan.
 
     A drift (a diagonal A: points that forget, x_i' = a_i x_i + w_i) enters the bound through each point's
-    growth p -> e^{2 a s} p + W s exprel(2 a s) (:mod:`sensorsched_knockdown.bound`). A team of identical
-    vehicles on one path is planned for the time between passes, T / K, and flies the plan T / K apart
-    (the cycle padded so that passes are whole sampling periods apart, where the bound is tight); a team
-    on different paths gets one plan per vehicle on the points it sees.
+    growth p -> e^{2 a s} p + W s exprel(2 a s) (:mod:`sensorsched_knockdown.bound`).
+
+    Teams, and what they fly. K identical vehicles on one path are planned for the pass period T / K
+    (:class:`~sensorsched_knockdown.cycle.PassCycle`): every vehicle flies the plan as the fastest
+    trajectory within its limit, slowed on the stretches outside every region to a lap of K whole pass
+    periods, K ceil(T_f rate / K) / rate for the time-optimal lap T_f (padded by less than K sampling
+    periods a lap: ``diagnostics["cycle_time"]`` against ``["cycle_time_fastest"]``), the vehicles T / K
+    apart, where the bound is tight. Vehicles on different paths (or with different limits) get one plan
+    each, on the points their own path sees, flown time-optimally and unpadded from their own theta = 0.
+    Either plan is then compared with what the team could fly instead, on the planning objective as the
+    exact evaluator measures it (the worst case over the team's common sampling phase,
+    :func:`sensorsched.evaluate.steady_state`): constant speed and, for identical vehicles, the
+    single-vehicle knockdown plan, both spread T / K apart as a run flies a single-vehicle plan. One that
+    is lower by more than 1e-12 (relative) is returned instead (``diagnostics["kept"]`` names it), its laps
+    padded to whole sampling periods so that its bound, the exact worst case, is that of what is flown;
+    ``diagnostics["candidates"]`` gives each candidate's exact value. A single vehicle's plan is never
+    compared (the paper's method, unchanged).
 
     Points whose sensing region is not a single interval are refused: the bound assumes one series of
     observations per cycle. With a full W the plan uses its diagonal; ``point_bounds`` then bound the
@@ -184,16 +208,57 @@ class Knockdown(Scheduler):
     def plan(self, problem: Problem, objective: Objective) -> Schedule:
         if problem.team_size == 1:
             return self._plan(problem, objective)
+        return self._plan_team(problem, objective)
+
+    def _plan_team(self, problem: Problem, objective: Objective) -> Schedule:
+        """A team's plan: knockdown's own (the pass period T / K for identical vehicles, else one plan per
+        vehicle on the points its path sees), or the best of the baselines it can build when one of them
+        is lower on ``objective`` as the exact evaluator measures it (the class docstring)."""
         if problem.identical_vehicles:  # the pass period T / K (the docstring of .cycle.PassCycle)
-            return self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
-        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
-        plans = []
-        for v, (sub, _) in enumerate(subs):
+            own = self._plan(problem.for_vehicle(0)[0], objective, problem.team_size)
+            own_name = "team-knockdown"
+        else:
+            subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
+            plans = []
+            for v, (sub, _) in enumerate(subs):
+                try:
+                    plans.append(self._plan(sub, objective))
+                except PlanningError as e:
+                    raise PlanningError(f"knockdown (vehicle {v}): {e}") from None
+            own = independent(problem, plans, [idx for _, idx in subs])
+            own_name = "knockdown"
+        candidates: list[tuple[str, Schedule]] = [(own_name, own)]
+        if problem.identical_vehicles:
             try:
-                plans.append(self._plan(sub, objective))
-            except PlanningError as e:
-                raise PlanningError(f"knockdown (vehicle {v}): {e}") from None
-        return independent(problem, plans, [idx for _, idx in subs])
+                candidates.append(("knockdown", spread(self._plan(problem.for_vehicle(0)[0], objective),
+                                                       problem.team_size)))
+            except PlanningError:
+                pass
+        candidates.append(("constant", _constant_team(problem, self.segments)))
+        values = [_exact_value(problem, s, objective) for _, s in candidates]
+        k = int(np.argmin(values))
+        if not values[k] < values[0] * (1 - 1e-12):
+            k = 0
+        name, chosen = candidates[k]
+        report = {"candidates": {n: (v if np.isfinite(v) else None) for (n, _), v in zip(candidates, values,
+                                                                                         strict=True)},
+                  "chosen": name}
+        if k == 0:
+            return replace(chosen, diagnostics={**chosen.diagnostics, **report})
+        # a baseline flies laps that are not whole numbers of sampling periods, so the team is not periodic and
+        # the exact evaluator's worst case is that of the laps padded to whole ones: fly those padded laps
+        try:
+            chosen = _whole_laps(problem, chosen, self.segments)
+        except ValueError:
+            return own
+        value, peaks = _exact(problem, chosen, objective)
+        if not value < values[0] * (1 - 1e-12):
+            return replace(own, diagnostics={**own.diagnostics, **report, "chosen": own_name})
+        return Schedule.team(chosen.plans(), dwell=chosen.dwell, bounds={objective.name: value},
+                             point_bounds=peaks if problem.diagonal else None,
+                             diagnostics={**chosen.diagnostics, **report, "kept": name,
+                                          "kept_as": "its laps padded to whole sampling periods",
+                                          "bound": "the exact worst case over the team's common sampling phase"})
 
     def _plan(self, problem: Problem, objective: Objective, vehicles: int = 1) -> Schedule:
         """One vehicle's plan, or with ``vehicles`` > 1 the plan every vehicle of an identical team flies,
@@ -207,6 +272,7 @@ class Knockdown(Scheduler):
             return self._schedule(problem, objective, g, sched, info)
         profile = sched.profile
         flown: Any = profile if problem.a_max is None else limit(profile, problem.a_max)
+        fastest = flown.cycle_time
         if vehicles > 1:  # whole sampling periods between passes, where the bound is tight
             passes = float(np.ceil(flown.cycle_time * problem.rate / vehicles * (1 - 1e-12)))
             flown = _pad(problem, flown, vehicles * passes / problem.rate, self.segments)
@@ -229,6 +295,8 @@ class Knockdown(Scheduler):
                        "stopped": g.stopped},
             "gap": self.gap, "max_depth": self.max_depth,
         }
+        if vehicles > 1:  # the time-optimal lap below the padded one
+            diagnostics["cycle_time_fastest"] = fastest
         if self.margin:
             diagnostics["margin"] = self.margin
             diagnostics["bound_assumes"] = (f"at most {self.margin} lost sample(s) per pass: {self.margin} extra "
@@ -274,15 +342,80 @@ class Knockdown(Scheduler):
                         diagnostics=diagnostics)
 
 
-def _pad(problem: Problem, flown: Any, target: float, segments: int) -> Any:
-    """``flown`` (a profile or a trajectory) slowed to ``target`` s outside every region."""
+def _pad(problem: Problem, flown: Any, target: float, segments: int, exact: bool = False) -> Any:
+    """``flown`` (a profile or a trajectory) slowed to ``target`` s outside every region (``exact``: to
+    1e-12 relative, raising ValueError, else until T rate is whole)."""
+    rate = None if exact else problem.rate
     try:
         if isinstance(flown, Trajectory):
             a, b, _ = pieces(problem.intervals, problem.length)
             free = free_stretches([list(zip(a.tolist(), b.tolist(), strict=True))], problem.length)
-            return slow_to(flown, target, free, problem.v_min, problem.a_max, problem.rate)
+            return slow_to(flown, target, free, problem.v_min, problem.a_max, rate)
         ov = problem.segment_overlaps(segments)
         free_seg = np.bincount(ov.indices[ov.data > 0], minlength=segments) == 0
-        return pad_to(flown, target, free_seg, 1.0 / problem.v_min, problem.rate)
+        return pad_to(flown, target, free_seg, 1.0 / problem.v_min, rate)
     except ValueError as e:
+        if exact:
+            raise
         raise PlanningError(f"knockdown: cannot space the team's passes by whole sampling periods: {e}") from None
+
+
+def _constant_team(problem: Problem, segments: int) -> Schedule:
+    """Constant speed as a run flies it for the team: every vehicle at v_max (the ``constant`` scheduler's
+    plan), spread T / K apart over identical vehicles, else each from its own theta = 0, flown within its
+    acceleration limit."""
+    def one(p: Problem) -> Schedule:
+        return Schedule.from_alpha(np.full(segments, 1.0 / p.v_max), p.length, diagnostics={"speed": p.v_max})
+
+    if problem.identical_vehicles:
+        team = spread(one(problem.for_vehicle(0)[0]), problem.team_size)
+    else:
+        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
+        team = independent(problem, [one(sub) for sub, _ in subs], [idx for _, idx in subs])
+    plans = [VehiclePlan(p.profile, p.start, p.trajectory if p.trajectory is not None or vehicle.a_max is None
+                         else limit(p.profile, vehicle.a_max))
+             for p, vehicle in zip(team.plans(), problem.vehicles, strict=True)]
+    return Schedule.team(plans, diagnostics={"team": team.diagnostics.get("team"), "speed": problem.v_max})
+
+
+def _exact(problem: Problem, schedule: Schedule, objective: Objective) -> tuple[float, np.ndarray | None]:
+    """``objective``'s worst case over the team's common sampling phase (inf when it cannot be evaluated)
+    and every point's worst peak (None unless all are finite)."""
+    try:
+        res = steady_state(problem, schedule, [objective])
+    except EvaluationError:
+        return float("inf"), None
+    pk = np.asarray(res.point_peaks, dtype=float)
+    return float(res.values[0]), (pk if np.all(np.isfinite(pk)) else None)
+
+
+def _exact_value(problem: Problem, schedule: Schedule, objective: Objective) -> float:
+    return _exact(problem, schedule, objective)[0]
+
+
+def _whole_laps(problem: Problem, schedule: Schedule, segments: int) -> Schedule:
+    """``schedule`` with every vehicle's motion slowed outside every region to exactly the next whole number
+    of sampling periods (the exact evaluator's padding, to rounding: slowed to just below it, then every
+    speed scaled by T / target <= 1); starts kept; a lap whole to the evaluator's 1e-9 already is kept.
+    Raises ValueError when a lap cannot be padded."""
+    plans = []
+    for v, plan in enumerate(schedule.plans()):
+        sub = problem.view(v)
+        motion = plan.flown
+        target = float(ceil_samples(motion.cycle_time, problem.rate)) / problem.rate  # the exact evaluator's
+        if motion.cycle_time >= target:  # whole, or above a whole number within 1e-9: kept (faster would
+            plans.append(plan)  # shorten every dwell as much)
+            continue
+        if isinstance(motion, Trajectory):
+            slowed = motion
+            if motion.cycle_time < target * (1 - 1e-12):
+                slowed = _pad(sub, motion, target * (1 - 1e-12), segments, exact=True)
+            c = slowed.cycle_time / target
+            plans.append(VehiclePlan(plan.profile, plan.start,
+                                     slowed if c == 1.0 else Trajectory(slowed.theta, slowed.v * c, slowed.length)))
+        else:
+            slowed = _pad(sub, motion, target, segments, exact=True) if motion.cycle_time < target else motion
+            c = slowed.cycle_time / target
+            plans.append(VehiclePlan(slowed if c == 1.0 else VelocityProfile(slowed.alpha / c, slowed.length),
+                                     plan.start, None))
+    return Schedule.team(plans, dwell=schedule.dwell, diagnostics=schedule.diagnostics)
