@@ -5,16 +5,20 @@ usage: python docs/scripts/teams.py [--trials N] [--from-data] [--check] [--spot
 Two runs: ``team`` (specs/examples/team.yaml: the paper's circle with 12 points, K = 1, 2, 3, 4 identical
 vehicles, every scheduler) and ``two-loops`` (specs/examples/two-loops.yaml: a circle and a rectangle that
 share two points, one vehicle each). Every number of the page comes from the two results tables and trial
-records (through the digest docs/scripts/data/teams.json; see _docgen.py for the options).
+records (through the digest docs/scripts/data/teams.json; see _docgen.py for the options). This page's
+digest adds, per team schedule of knockdown and coordinated, what its record's diagnostics say it flew
+(``plans``: the plan chosen or the baseline kept, the laps and their padding).
 """
 
 from __future__ import annotations
 
 import math
 import sys
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import _docgen
 import numpy as np
 from _docgen import (
     SPECS,
@@ -39,6 +43,9 @@ from _docgen import (
 )
 
 PAGE = "teams"
+#: The diagnostics of a team schedule this page reports (knockdown's and coordinated's records).
+PLAN_KEYS = ("chosen", "kept", "cycle_time", "cycle_time_fastest", "padding", "laps", "lock", "evaluations",
+             "stopped")
 KEY = "team.count"
 COORD = "coordinated"
 SOURCES = [
@@ -46,6 +53,96 @@ SOURCES = [
     Source("two-loops", SPECS / "two-loops.yaml", spot=("base",)),
 ]
 FIG_K, FIG_LOOPS = "teams-value-against-k.png", "teams-two-loops.png"
+
+
+def plans_digest(directory: Path) -> dict[str, Any]:
+    """Per team schedule of knockdown and coordinated: the diagnostics of :data:`PLAN_KEYS`."""
+    from sensorsched._internal.report import load_run
+
+    _, records = load_run(directory)
+    out = []
+    for rec in records:
+        alone = None
+        for s in rec.schedules:
+            if s.scheduler not in ("knockdown", COORD) or not s.vehicles or len(s.vehicles) < 2:
+                continue
+            d = s.diagnostics
+            if s.scheduler == COORD and rec.path_lengths and len(set(rec.path_lengths)) > 1:
+                alone = alone_values(rec.problem(), s.plan_objective, len(s.alpha))
+            out.append({"sweep": rec.sweep, "trial": rec.trial, "label": s.scheduler,
+                        **{k: d.get(k) for k in PLAN_KEYS}, "alone": alone if s.scheduler == COORD else None})
+    return _docgen.columns(out)
+
+
+#: The most observations per lap tried for each point only one vehicle sees (:func:`alone_values`).
+ALONE_DWELL = 9
+
+
+def alone_values(problem: Any, objective: str, segments: int) -> list[float] | None:
+    """A lower bound on any team schedule of dwell counts, laps and starts, per vehicle: the least worst
+    peak over the points only its path sees that the vehicle can reach, exhaustively over 0 (or what v_max
+    gives) to :data:`ALONE_DWELL` observations of each such point, the other points at what v_max gives
+    (more only lengthens the lap), on its fastest whole lap (a longer one only raises every peak). Those
+    points' peaks depend on this vehicle's flight alone, so no schedule of the family has a lower value
+    than the largest of these (within the range searched). For the spectral radius only (None otherwise)."""
+    import itertools
+
+    from sensorsched import api
+    from sensorsched_coordinated.flights import Fleet
+    from sensorsched_coordinated.worst_case import team_worst_case
+
+    if objective != "spectral-radius":
+        return None
+    obj = api.objective(objective)
+    fleet = Fleet(problem, segments, "auto", "highs")
+    out = []
+    for v in range(problem.team_size):
+        seen = fleet.seen[v]
+        own = [k for k, i in enumerate(seen) if sum(bool(problem.points[i].intervals_on(u))
+                                                    for u in range(problem.team_size)) == 1]
+        best = float("inf")
+        ranges = [range(int(fleet.floors[v][k]), min(int(fleet.caps[v][k]), ALONE_DWELL) + 1) for k in own]
+        for combo in itertools.product(*ranges):
+            d = [int(x) for x in fleet.floors[v]]
+            for k, x in zip(own, combo, strict=True):
+                d[k] = x
+            n = fleet.fastest(v, tuple(d))
+            f = fleet.flight(v, tuple(d), n) if n is not None else None
+            if f is None:
+                continue
+            peaks = team_worst_case(problem, [f.passes], [0.0], [obj]).point_peaks
+            best = min(best, float(np.max(peaks[[int(seen[k]) for k in own]])))
+        out.append(best if own else 0.0)
+    return out
+
+
+_digest_run = _docgen.digest_run
+
+
+def digest_run(directory: Path, trial_info: bool = True) -> dict[str, Any]:
+    """_docgen's digest of a run and this page's ``plans``."""
+    d = _digest_run(directory, trial_info)
+    d["plans"] = _docgen._round(plans_digest(directory))
+    return d
+
+
+@dataclass
+class TeamRun(Run):
+    """A run's digest with its ``plans`` (:func:`plans_digest`)."""
+
+    plans: list[dict[str, Any]] = field(default_factory=list)
+
+    @classmethod
+    def from_digest(cls, name: str, d: Any) -> TeamRun:
+        base = Run.from_digest(name, d)
+        return cls(**vars(base), plans=_docgen.dicts(d["plans"]) if "plans" in d else [])
+
+    def plan(self, sweep: str, trial: int, label: str) -> dict[str, Any] | None:
+        return next((p for p in self.plans if (p["sweep"], p["trial"], p["label"]) == (sweep, trial, label)), None)
+
+
+_docgen.digest_run = digest_run  # the runs of this page are digested with their plans
+_docgen.Run = TeamRun  # type: ignore[misc]
 
 
 def ks(run: Run) -> list[tuple[str, int]]:
@@ -200,19 +297,15 @@ def team_findings(run: Run, co: dict[str, Any]) -> str:
     lost = sum(r["loses_kd"] for r in multi)
     n = sum(r["n"] for r in multi)
     won = sum(r["beats_kd"] for r in multi)
-    if lost > won:
-        lines.append(f"- **Coordination loses to team knockdown here.** With K > 1 coordinated is above team "
-                     f"knockdown's exact value in {lost} of {plural(n, 'trial')} (below in {won}); median "
-                     + ", ".join(f"{fixed(r['vs_kd'], 1, True)} % at K = {r['k']}" for r in multi)
-                     + ". Coordinated starts from the single-vehicle knockdown dwell counts spread T / K apart "
-                     "(the plan periodic-riccati's team flies) and improves on that in "
-                     f"{sum(r['beats_pr'] for r in multi)} of these trials (above it in "
-                     f"{sum(r['loses_pr'] for r in multi)}), while team knockdown re-plans the dwell counts for the "
-                     "pass period T / K, which coordinated's search does not reach here.")
-    else:
-        lines.append(f"- **Coordination beats team knockdown** in {won} of {plural(n, 'trial')} with K > 1 "
-                     f"(above it in {lost}); median "
-                     + ", ".join(f"{fixed(r['vs_kd'], 1, True)} % at K = {r['k']}" for r in multi) + ".")
+    verdict = ("is never above team knockdown" if lost == 0 else
+               f"**is above team knockdown in {plural(lost, 'trial')}**, which its fallbacks should exclude")
+    lines.append(f"- **Coordinated {verdict}** (K > 1, {plural(n, 'trial')}): below it in {won}, equal in "
+                 f"{n - won - lost}; median " + ", ".join(f"{fixed(r['vs_kd'], 2, True)} % at K = {r['k']}"
+                                                          for r in multi)
+                 + ". On one path with identical vehicles team knockdown's plan (the greedy for the pass period "
+                 "T / K, its bound tight) is a warm start and a fallback of coordinated's search, which "
+                 + ("found no lower exact value from it here." if won == 0 else
+                    f"found a lower exact value in {plural(won, 'trial')}."))
     lines.append("- " + team_bounds(run))
     s = stale_bounds(run)
     if s:
@@ -292,19 +385,36 @@ def loops_findings(run: Run, d: dict[str, Any]) -> str:
         lines.append("- **Coordinated is above the best independent plan in "
                      + ", ".join(f"trial {r['trial']}" for r in lost)
                      + "**, which its design (never worse than splitting the work) should exclude.")
+    kept = [t for t in sorted({e.trial for e in run.schedules(sweep, COORD)})
+            if (run.plan(sweep, t, COORD) or {}).get("kept")]  # type: ignore[attr-defined]
+    own = [t for t in sorted({e.trial for e in run.schedules(sweep, COORD)}) if t not in kept]
     co = {e.trial: e for e in run.schedules(sweep, COORD)}
-    kd = {e.trial: e for e in run.schedules(sweep, "knockdown")}
-    fallback = [t for t in co if t in kd and co[t].vehicle_cycles and kd[t].vehicle_cycles
-                and all(math.isclose(a, b, rel_tol=1e-9) for a, b in zip(co[t].vehicle_cycles, kd[t].vehicle_cycles,
-                                                                            strict=True))]
-    equalised = [t for t in co if co[t].vehicle_cycles and math.isclose(min(co[t].vehicle_cycles),
-                                                                         max(co[t].vehicle_cycles), rel_tol=1e-9)]
-    lines.append(f"- In {plural(len(fallback), 'trial')} coordinated returns the independent knockdown plans (the same "
-                 "cycles per vehicle): its search found no team schedule with equal cycles that beats them. In "
-                 + (", ".join(f"trial {t} (team period {num(co[t].exact_cycle)} s, against "
-                              f"{num(kd[t].exact_cycle)} s for the independent plans)" for t in equalised)
-                    if equalised else "no trial")
-                 + " it flies both vehicles on one equalised cycle.")
+    locks = {t: ":".join(str(r) for r in (run.plan(sweep, t, COORD) or {}).get("lock") or []) or "free"  # type: ignore[attr-defined]
+             for t in own}
+    lines.append(f"- Coordinated flies its own search's schedule in {plural(len(own), 'trial')}"
+                 + (" (" + ", ".join(f"trial {t}: laps "
+                                     + " / ".join(num(c) for c in co[t].vehicle_cycles or [])
+                                     + f" s, locked {locks[t]}" for t in own) + ")" if own else "")
+                 + f" and keeps a fallback in {plural(len(kept), 'trial')}"
+                 + (" (" + ", ".join(f"trial {t}: {(run.plan(sweep, t, COORD) or {}).get('kept')}"  # type: ignore[attr-defined]
+                                     for t in kept) + ")" if kept else "") + ".")
+    bounded = []
+    for t in sorted(co):
+        alone = (run.plan(sweep, t, COORD) or {}).get("alone")  # type: ignore[attr-defined]
+        if alone and co[t].exact is not None and math.isclose(co[t].exact, max(alone), rel_tol=1e-9):
+            bounded.append(t)
+    if bounded:
+        kd_of = {e.trial: e.exact for e in run.schedules(sweep, "knockdown")}
+        tied = [t for t in bounded if kd_of.get(t) is not None and not lower(co[t].exact, kd_of[t])]
+        lines.append(f"- **Coordinated reaches a lower bound of every team schedule** in "
+                     f"{plural(len(bounded), 'trial')} (trial{'s' if len(bounded) > 1 else ''} "
+                     f"{', '.join(map(str, bounded))}): its value equals the lowest worst peak one vehicle can "
+                     "reach alone on the points only its path sees, found exhaustively over 0 to "
+                     f"{ALONE_DWELL} observations of each of them (its other points at what v_max gives them; a "
+                     "longer lap or more observations elsewhere only raise those peaks). Those peaks depend on "
+                     "that vehicle alone, so no choice of dwell counts, laps and starts of the team is lower."
+                     + (f" In {', '.join(f'trial {t}' for t in tied)} that bound is knockdown's own value (the worst "
+                        "point is seen from one path only): no coordination can help there." if tied else ""))
     differ = [lb for lb in d["labels"] if any(e.vehicle_cycles and not math.isclose(min(e.vehicle_cycles),
                                                                                     max(e.vehicle_cycles), rel_tol=1e-9)
                                               for e in run.schedules(sweep, lb))]
@@ -315,6 +425,118 @@ def loops_findings(run: Run, d: dict[str, Any]) -> str:
                               "period in brackets above)." if differ else
                               "Planned independently, the two vehicles' cycles are equal."))
     return "\n".join(lines)
+
+
+# --- what the team schedulers fly, and coordination against knockdown ------------------------------------
+def _team_plans(run: TeamRun, label: str) -> list[tuple[int, dict[str, Any]]]:
+    """(K, plan) of every team schedule of ``label`` (K > 1)."""
+    out = []
+    for sweep, k in ks(run) if KEY in run.spec.get("sweep", {}) else [(next(iter(run.sweep)), 0)]:
+        for t in range(run.trials):
+            pl = run.plan(sweep, t, label)
+            if pl is not None:
+                out.append((k, pl))
+    return out
+
+
+def knockdown_padding(run: TeamRun) -> dict[str, Any]:
+    """Team knockdown's own plans: the padding of the lap to K whole pass periods over the time-optimal
+    lap (%), per K; and how many plans kept a baseline."""
+    per: dict[int, list[float]] = {}
+    kept: dict[str, int] = {}
+    n = 0
+    for k, pl in _team_plans(run, "knockdown"):
+        n += 1
+        if pl.get("kept"):
+            kept[pl["kept"]] = kept.get(pl["kept"], 0) + 1
+        elif pl.get("cycle_time_fastest"):
+            per.setdefault(k, []).append(pct(pl["cycle_time"], pl["cycle_time_fastest"]))
+    return {"per_k": {k: (median(v), max(v)) for k, v in sorted(per.items())}, "kept": kept, "n": n,
+            "all": [x for v in per.values() for x in v]}
+
+
+def coordinated_flown(run: TeamRun) -> dict[str, Any]:
+    """Coordinated's team plans: how many are its own search's, which baselines it kept, and how far its
+    laps are above the fastest whole lap of their dwell counts (samples, and % of that lap)."""
+    own, kept, padded, worst, locks = 0, {}, 0, 0.0, {}
+    n = 0
+    for _, pl in _team_plans(run, COORD):
+        n += 1
+        if pl.get("kept"):
+            kept[pl["kept"]] = kept.get(pl["kept"], 0) + 1
+            continue
+        own += 1
+        pad, laps = pl.get("padding") or [], pl.get("laps") or []
+        if any(x > 0 for x in pad):
+            padded += 1
+            worst = max(worst, max(100.0 * x / (lap - x) for x, lap in zip(pad, laps, strict=True)))
+        lock = ":".join(str(r) for r in pl.get("lock") or []) or "free"
+        locks[lock] = locks.get(lock, 0) + 1
+    return {"n": n, "own": own, "kept": kept, "padded": padded, "worst": worst, "locks": locks}
+
+
+def _kept_text(kept: dict[str, int]) -> str:
+    return ", ".join(f"{name} in {c}" for name, c in sorted(kept.items())) or "none"
+
+
+def flown_text(team: TeamRun, loops: TeamRun) -> str:
+    kp = knockdown_padding(team)
+    per = "; ".join(f"K = {k}: median {fixed(m, 1)} %, at most {fixed(x, 1)} %" for k, (m, x) in kp["per_k"].items())
+    ct, cl = coordinated_flown(team), coordinated_flown(loops)
+    lk = knockdown_padding(loops)
+    lines = [
+        "- **Single-vehicle schedulers** (constant, first-order, periodic-riccati, and knockdown's own plans on "
+        "different paths) fly each vehicle's plan as the fastest trajectory within its limits below it, unpadded: "
+        "a lap is whatever the plan takes, and where it is not a whole number of sampling periods the team is not "
+        "periodic; the exact evaluator pads every lap on the stretches outside every region to the next whole "
+        "sampling period (less than one sampling period a lap) and reports the worst case of that team.",
+        f"- **Team knockdown** flies its plan's time-optimal trajectory slowed outside every region to a lap of K "
+        f"whole pass periods, K ceil(T_f rate / K) / rate for the time-optimal lap T_f: a padding of less than K "
+        f"sampling periods a lap, here ({per}) of the time-optimal lap, over the {plural(len(kp['all']), 'plan')} it "
+        f"kept of its own. It kept a baseline instead in {plural(sum(kp['kept'].values()), 'team plan')} of "
+        f"{kp['n']} on team.yaml ({_kept_text(kp['kept'])}) and in {sum(lk['kept'].values())} of {lk['n']} on "
+        f"two-loops.yaml ({_kept_text(lk['kept'])}); a kept baseline flies its laps padded to whole sampling "
+        "periods, the laps the exact evaluator evaluates.",
+        f"- **Coordinated** flies laps of whole sampling periods: the fastest lap of its dwell counts rounded up "
+        f"to the next sampling period, or a longer one where its search found that better. Its own search's "
+        f"schedule in {ct['own']} of {ct['n']} team plans on team.yaml and {cl['own']} of {cl['n']} on "
+        f"two-loops.yaml; it kept a baseline in the others (team.yaml: {_kept_text(ct['kept'])}; two-loops.yaml: "
+        f"{_kept_text(cl['kept'])}), its laps padded to whole sampling periods. Of its own schedules "
+        f"{ct['padded'] + cl['padded']} fly a lap longer than the fastest whole one"
+        + (f" (by at most {fixed(max(ct['worst'], cl['worst']), 1)} % of it)" if ct["padded"] + cl["padded"] else "")
+        + ".",
+    ]
+    return "\n".join(lines)
+
+
+def distribution(pairs: list[tuple[float, float]]) -> dict[str, Any]:
+    """Coordinated (a) against knockdown (b) over trials: below / equal / above (1e-9 relative) and the
+    gain 100 (b - a) / b, median over all trials and over the wins."""
+    wins = [-pct(a, b) for a, b in pairs if lower(a, b)]
+    return {"n": len(pairs), "below": len(wins), "above": sum(1 for a, b in pairs if lower(b, a)),
+            "median": median(-pct(a, b) for a, b in pairs), "median_win": median(wins) if wins else None,
+            "best": max(wins) if wins else None}
+
+
+def distribution_rows(team: TeamRun, loops: TeamRun) -> list[tuple[str, dict[str, Any]]]:
+    rows = []
+    for sweep, k in ks(team):
+        if k == 1:
+            continue
+        c, kd = team.per_trial(sweep, COORD), team.per_trial(sweep, "knockdown")
+        rows.append((f"team.yaml, K = {k}", distribution([(c[t], kd[t]) for t in c if t in kd])))
+    sweep = next(iter(loops.sweep))
+    c, kd = loops.per_trial(sweep, COORD), loops.per_trial(sweep, "knockdown")
+    rows.append(("two-loops.yaml", distribution([(c[t], kd[t]) for t in c if t in kd])))
+    return rows
+
+
+def distribution_table(rows: list[tuple[str, dict[str, Any]]]) -> str:
+    return table(["experiment", "trials", "coordinated below / equal / above knockdown",
+                  "median gain (%)", "median gain where below (%)", "largest gain (%)"],
+                 [[name, str(r["n"]), f"{r['below']} / {r['n'] - r['below'] - r['above']} / {r['above']}",
+                   fixed(r["median"], 2), fixed(r["median_win"], 2) if r["median_win"] is not None else "-",
+                   fixed(r["best"], 2) if r["best"] is not None else "-"] for name, r in rows])
 
 
 # --- figures -------------------------------------------------------------------------------------------------
@@ -380,6 +602,7 @@ def fig_loops(run: Run, d: dict[str, Any]) -> Figure:
 
 def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, Figure]]:
     team, loops = runs["team"], runs["two-loops"]
+    assert isinstance(team, TeamRun) and isinstance(loops, TeamRun)
     sc = team.spec["scenario"]
     co = coordination_team(team)
     d = loops_data(loops)
@@ -396,10 +619,13 @@ vehicles with their own paths and limits; see the user guide). The schedulers pl
   shared path, the team flies that plan with starts spaced by equal travel time, T / K apart; on different
   paths each vehicle is planned on the points its own path sees and flown independently;
 - team knockdown plans K identical, evenly spaced vehicles itself: each point is seen K times per cycle,
-  with gaps T / K, so the greedy and its tight bound carry over with the pass period T / K;
-- coordinated chooses every vehicle's dwell counts and the relative starts together against the team's
-  exact objective (a local search started from knockdown's single-vehicle dwell counts, the cycles
-  equalised so that the team is periodic) and keeps the single-vehicle plans when nothing beats them.
+  with gaps T / K, so the greedy and its tight bound carry over with the pass period T / K (on different
+  paths, one knockdown plan per vehicle); it then compares its plan with constant speed and its
+  single-vehicle plan flown by the team, on the exact objective, and keeps the lowest;
+- coordinated searches every vehicle's dwell counts, laps (whole sampling periods, locked at a ratio or
+  free) and starts together against the team's exact objective: a local search from every single-vehicle
+  plan (knockdown's, team knockdown's, constant speed) that stops at a local optimum or after
+  `max_evaluations` candidates, and it keeps the lowest of its result and those plans.
 
 Two experiments: `specs/examples/team.yaml` (the paper's {sc['path']['perimeter']:g} m circle with
 {sc['points']['count']} random points, V = {sc['sensor']['V']:g}, W_i ~ U[{sc['process']['low']:g},
@@ -415,6 +641,18 @@ diagonal), in the units of the state squared; lower is better. "Exact" is the te
 the common sampling phase (the relative starts are the schedule's); "simulate" the maximum over the last
 {ev['window']:g} s of a {ev['duration']:g} s time-domain run
 ({plural(len(ev['initial_positions']), 'initial position')}).
+
+## What each scheduler flies
+
+{flown_text(team, loops)}
+
+## Coordinated against knockdown
+
+Per experiment, over trials: how often coordinated's exact value is below, equal to (within 1e-9) or
+above knockdown's (team knockdown on team.yaml; knockdown's plans per vehicle on two-loops.yaml), and
+the gain 100 (knockdown - coordinated) / knockdown, %.
+
+{distribution_table(distribution_rows(team, loops))}
 
 ## Value against K (team.yaml)
 

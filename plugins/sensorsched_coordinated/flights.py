@@ -26,15 +26,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sensorsched import PlanningError, Problem, VelocityProfile
+from sensorsched import PlanningError, Problem, Schedule, VehiclePlan, VelocityProfile
 from sensorsched.intervals import pieces
 from sensorsched.lp import min_time_profile, region_capacity, region_times
-from sensorsched.profile import pad_to
+from sensorsched.profile import ceil_samples, pad_to
 from sensorsched.trajectory import Motion, Trajectory, free_stretches, limit, slow_to
 
 from .worst_case import Passes
 
-__all__ = ["Fleet", "Flight", "exact_cycle"]
+__all__ = ["Fleet", "Flight", "exact_cycle", "fastest_samples"]
 
 #: A flown cycle within this relative distance above n sampling periods counts as n (rounding noise).
 _ROUNDING = 1e-12
@@ -85,7 +85,9 @@ def exact_cycle(motion: Motion, target: float, free_traj: list[tuple[float, floa
 class Fleet:
     """Flights of every vehicle of ``problem`` for J = ``segments`` (LP by ``lp`` / ``solver``), kept by key.
 
-    ``dwell`` vectors are over the points each vehicle's path sees (``seen[v]``, team indices, in order).
+    ``dwell`` vectors are over the points each vehicle's path sees (``seen[v]``, team indices, in order):
+    from ``floors`` (the observations flying the region at v_max guarantees, 0 for a region shorter than
+    v_max / rate: nothing asked of the LP) to ``caps`` (the most its region holds at v_min).
     ``calls`` counts the LPs, ``slowed`` the slowed laps computed (cache misses)."""
 
     def __init__(self, problem: Problem, segments: int, lp: str, solver: str) -> None:
@@ -107,7 +109,7 @@ class Fleet:
                 self.caps.append(np.floor(region_capacity(sub, J) * rate * (1 + 1e-12)).astype(np.int64))
                 ov = sub.segment_overlaps(J)
                 t = region_times(ov, np.full(J, 1.0 / sub.v_max)) * rate
-                self.floors.append(np.maximum(np.floor(t * (1 - 1e-9)), 1).astype(np.int64))
+                self.floors.append(np.floor(t * (1 - 1e-9)).astype(np.int64))  # what v_max gives (may be 0)
                 self._free_seg.append(np.bincount(ov.indices[ov.data > 0], minlength=J) == 0)
                 a, b, _ = pieces(sub.intervals, sub.length)
                 self._free_traj.append(free_stretches([list(zip(a.tolist(), b.tolist(), strict=True))], sub.length))
@@ -133,6 +135,27 @@ class Fleet:
     def size(self) -> int:
         return len(self.subs)
 
+    def whole_laps(self, schedule: Schedule) -> Schedule:
+        """``schedule`` with every vehicle's motion slowed to exactly the next whole number of sampling
+        periods (as the exact evaluator pads it, but to rounding), every start kept: what the exact
+        evaluator evaluates is then what is flown. A lap already whole to the evaluator's 1e-9, or above a
+        whole number by less, is kept as it is (making it exact would speed it up and shorten every dwell
+        by as much). Raises ValueError when a lap cannot be padded."""
+        plans = []
+        for v, plan in enumerate(schedule.plans()):
+            sub = self.subs[v]
+            motion = plan.flown
+            n = int(ceil_samples(motion.cycle_time, sub.rate))  # the exact evaluator's whole number
+            if motion.cycle_time >= n / sub.rate:  # whole already, or above it within 1e-9: kept (faster
+                plans.append(plan)  # would shorten a dwell by as much)
+                continue
+            new = exact_cycle(motion, n / sub.rate, self._free_traj[v], self._free_seg[v], sub.v_min, sub.a_max)
+            if isinstance(new, Trajectory):
+                plans.append(VehiclePlan(plan.profile, plan.start, new))
+            else:
+                plans.append(VehiclePlan(new, plan.start, None))  # type: ignore[arg-type]
+        return Schedule.team(plans, dwell=schedule.dwell, diagnostics=schedule.diagnostics)
+
     def planned(self, v: int, dwell: tuple[int, ...]) -> tuple[VelocityProfile, Motion] | None:
         """The plan for ``dwell`` and its fastest flown motion, or None when the LP refuses it."""
         key = (self.group[v], dwell)
@@ -156,7 +179,7 @@ class Fleet:
 
     def flight(self, v: int, dwell: tuple[int, ...], samples: int) -> Flight | None:
         """Vehicle v's lap for ``dwell`` slowed to exactly ``samples`` sampling periods, or None (refused,
-        or the free stretches cannot hold the extra time)."""
+        the free stretches cannot hold the extra time, or the slowed trajectory breaks the limits)."""
         key = (self.group[v], dwell, samples)
         if key in self._flights:
             return self._flights[key]
@@ -171,6 +194,8 @@ class Fleet:
                                      sub.a_max)
             except ValueError:
                 motion = None
+            if isinstance(motion, Trajectory) and motion.within(sub.v_min, sub.v_max, sub.a_max) is not None:
+                motion = None  # a lap the run would refuse (the trajectory arithmetic's rounding): not flown
             if motion is not None:
                 st, en, who = self._ivs[v]
                 traj = motion if isinstance(motion, Trajectory) else None

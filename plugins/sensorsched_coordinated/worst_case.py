@@ -19,11 +19,12 @@ keeps per dwell vector and cycle; a move that changes one vehicle's start or cyc
 the others' motions.
 
 Cost of one call, for P phases (two events per interval per vehicle: P <= 2 sum_v M_v for M_v intervals),
-a team period of n samples and O observations per phase (sum over vehicles of n / n_v times its
-observations per lap): O(P O log(P O)) for the observation lists and the Mobius cycles, plus, for an
-objective other than the spectral radius, O(P E N log(P O)) for the variances of every point at the E
-instants of a phase that have an observation. No Python loop runs over phases, points or samples; one
-loop runs over the most observations a (phase, point) pair has in a team period.
+N points, a team period of n samples and O observations per phase (each point over its own period, the
+least common multiple of the laps of the vehicles that see it): O(P O log(P O)) for the observation
+lists and the Mobius cycles, plus, for an objective other than the spectral radius, O(P n N) for every
+point's variance at every sample of the team period (a dense grid filled forward from each observation),
+of which the instants with an observation are kept. No Python loop runs over phases, points or samples;
+one runs over the most observations a (phase, point) pair has in its period.
 """
 
 from __future__ import annotations
