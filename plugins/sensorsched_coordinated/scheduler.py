@@ -208,9 +208,11 @@ class Coordinated(Scheduler):
                 value, peaks = _exact(problem, chosen, objective)
             diagnostics.update(chosen=name, kept=name, kept_as="its laps padded to whole sampling periods",
                                value=_finite(value), search_value=_finite(found[1]) if found is not None else None)
-        bounds = {objective.name: value} if math.isfinite(value) else {}
+        # the bound: the worst case over every observation pattern of what is flown
+        bound, peaks = _exact(problem, chosen, objective, every=True) if math.isfinite(value) else (value, None)
+        bounds = {objective.name: bound} if math.isfinite(bound) else {}
         point_bounds = None
-        if problem.diagonal and math.isfinite(value) and peaks is not None and np.all(np.isfinite(peaks)):
+        if problem.diagonal and math.isfinite(bound) and peaks is not None and np.all(np.isfinite(peaks)):
             point_bounds = np.asarray(peaks, dtype=float)
         return Schedule.team(chosen.plans(), dwell=None, bounds=bounds, point_bounds=point_bounds,
                              diagnostics=diagnostics)
@@ -288,11 +290,14 @@ class Coordinated(Scheduler):
         return None
 
 
-def _exact(problem: Problem, schedule: Schedule, objective: Objective) -> tuple[float, np.ndarray | None]:
+def _exact(problem: Problem, schedule: Schedule, objective: Objective,
+           every: bool = False) -> tuple[float, np.ndarray | None]:
     """``objective``'s worst case over the team's common sampling phase and every point's worst peak
-    (inf and None when the exact evaluator cannot evaluate the schedule)."""
+    (inf and None when the exact evaluator cannot evaluate the schedule). ``every``: over every distinct
+    observation pattern (``patterns="all"``), for a bound: the default skips patterns a neighbour dominates,
+    and a pattern in which two vehicles observe a point at one sample can be skipped wrongly there."""
     try:
-        res = steady_state(problem, schedule, [objective])
+        res = steady_state(problem, schedule, [objective], patterns="all" if every else "worst")
     except EvaluationError:
         return math.inf, None
     return float(res.values[0]), res.point_peaks

@@ -251,10 +251,11 @@ class Knockdown(Scheduler):
             chosen = _whole_laps(problem, chosen, self.segments)
         except ValueError:
             return own
-        value, peaks = _exact(problem, chosen, objective)
+        value = _exact_value(problem, chosen, objective)
         if not value < values[0] * (1 - 1e-12):
             return replace(own, diagnostics={**own.diagnostics, **report, "chosen": own_name})
-        return Schedule.team(chosen.plans(), dwell=chosen.dwell, bounds={objective.name: value},
+        bound, peaks = _exact(problem, chosen, objective, every=True)  # the bound: over every pattern
+        return Schedule.team(chosen.plans(), dwell=chosen.dwell, bounds={objective.name: bound},
                              point_bounds=peaks if problem.diagonal else None,
                              diagnostics={**chosen.diagnostics, **report, "kept": name,
                                           "kept_as": "its laps padded to whole sampling periods",
@@ -378,11 +379,14 @@ def _constant_team(problem: Problem, segments: int) -> Schedule:
     return Schedule.team(plans, diagnostics={"team": team.diagnostics.get("team"), "speed": problem.v_max})
 
 
-def _exact(problem: Problem, schedule: Schedule, objective: Objective) -> tuple[float, np.ndarray | None]:
+def _exact(problem: Problem, schedule: Schedule, objective: Objective,
+           every: bool = False) -> tuple[float, np.ndarray | None]:
     """``objective``'s worst case over the team's common sampling phase (inf when it cannot be evaluated)
-    and every point's worst peak (None unless all are finite)."""
+    and every point's worst peak (None unless all are finite); ``every``: over every distinct observation
+    pattern (``patterns="all"``, for a bound: the default skips patterns a neighbour dominates, and a
+    pattern in which two vehicles observe a point at one sample can be skipped wrongly there)."""
     try:
-        res = steady_state(problem, schedule, [objective])
+        res = steady_state(problem, schedule, [objective], patterns="all" if every else "worst")
     except EvaluationError:
         return float("inf"), None
     pk = np.asarray(res.point_peaks, dtype=float)

@@ -49,7 +49,8 @@ def test_coordinated_is_never_worse_than_what_it_could_fall_back_on(registry, ki
     p = two_paths(seed, limits) if kind.startswith("two") else one_path(seed, limits)
     s = Coordinated(segments=J, max_evaluations=60).plan(p, obj)
     value = _exact(p, s, obj)
-    assert value == pytest.approx(s.bounds[obj.name], rel=1e-12)
+    every = float(steady_state(p, s, [obj], patterns="all").values[0])
+    assert value <= every * (1 + 1e-12) and every == pytest.approx(s.bounds[obj.name], rel=1e-12)
     others = [_as_run(p, lambda q: Constant(segments=J).plan(q, obj)),
               _as_run(p, lambda q: Knockdown(segments=J).plan(q.replace(W=q.W_diag), obj)),
               Knockdown(segments=J).plan(p, obj)]

@@ -90,3 +90,25 @@ def _starts(p, v):
 def _ends(p, v):
     return np.array([iv.end for ivs in p.intervals_of(v) for iv in ivs])
 
+
+
+def test_two_vehicles_at_one_sample_every_pattern_counts(registry):
+    """Two vehicles 0.3 s apart observe points at the same samples. The exact evaluator's default leaves out
+    a pattern that a neighbouring one dominates, comparing their observations as sets: a pattern with one
+    observation of a point at a sample looks as if it held every observation of one with two (both
+    vehicles') there, so it is left out though it may be the worse, and the default's worst case on the
+    trace and log-det is lower than over every pattern. team_worst_case, which solves every phase, gives the latter
+    (the coordinated scheduler bounds its plans with steady_state(..., patterns="all"))."""
+    objs = [registry.get("objective", n)() for n in ("trace", "log-det")]
+    p = one_path(32, (None, None))
+    fleet = Fleet(p, 60, "auto", "highs")
+    r = np.random.default_rng(32)
+    d = tuple(int(r.integers(f, min(c, f + 3) + 1)) for f, c in zip(fleet.floors[0], fleet.caps[0], strict=True))
+    f = fleet.flight(0, d, fleet.fastest(0, d))
+    plans = [VehiclePlan(f.profile, 0.0, f.trajectory), VehiclePlan(f.profile, float(f.motion.theta_at(0.3)),
+                                                                     f.trajectory)]
+    s = Schedule.team(plans)
+    every = steady_state(p, s, objs, patterns="all")
+    got = team_worst_case(p, [f.passes, f.passes], [float(f.motion.time_at(pl.start)) for pl in plans], objs)
+    np.testing.assert_allclose(got.values, np.max(every.phase_values, axis=0), rtol=1e-12)
+    assert np.any(steady_state(p, s, objs).values < got.values * (1 - 1e-6))

@@ -52,7 +52,8 @@ def test_team_knockdown_is_never_worse_than_constant_or_its_single_vehicle_plan(
     assert set(d["candidates"]) >= {"constant"} and d["chosen"] in d["candidates"]
     if "kept" in d:
         assert d["kept"] == d["chosen"] != ("team-knockdown" if p.identical_vehicles else "knockdown")
-        assert s.bounds[obj.name] == pytest.approx(value, rel=1e-12)
+        every = float(steady_state(p, s, [obj], patterns="all").values[0])
+        assert value <= every * (1 + 1e-12) and s.bounds[obj.name] == pytest.approx(every, rel=1e-12)
 
 
 def test_a_kept_constant_speed_is_said_flies_whole_laps_and_is_bounded_by_what_is_flown(registry):
