@@ -315,3 +315,68 @@ def test_a_damaged_record_is_one_line_naming_file_line_and_key(tmp_path, damage,
     damage(rec)
     with pytest.raises(ResultsError, match=r"^x\.jsonl:1: " + message):
         parse_record(json.dumps(rec), "x.jsonl:1")
+
+
+# --- random mutations of every example spec ------------------------------------------------------------
+def _example_specs():
+    root = Path(__file__).resolve().parents[2]
+    return sorted((root / "specs" / "examples").glob("*.yaml"))
+
+
+def _leaf_paths(node, prefix=()):
+    if prefix:
+        yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _leaf_paths(v, (*prefix, k))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _leaf_paths(v, (*prefix, i))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spec_file", _example_specs(), ids=lambda p: p.stem)
+def test_random_mutations_of_every_example_spec_are_clean_one_line_errors(spec_file):
+    """Any value of any key of an example spec (the second and third waves' included) replaced by junk or
+    deleted: the spec loads and its first trial's problem is built, or one line names the file."""
+    import copy
+
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    from sensorsched._internal.resolve import resolve
+    from sensorsched._internal.spec import load_spec, parse_spec
+    from sensorsched.errors import ScenarioError, SpecError
+
+    base = load_spec(spec_file).model_dump(mode="json")
+    base.pop("sweep", None)  # the first sweep point's values are the base's
+    paths = list(_leaf_paths(base))
+    junk = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**12), st.floats(allow_nan=True),
+                     st.sampled_from([1e300, -1e300, float("inf"), "1e300", "nan", "", "x" * 40]),
+                     st.text(max_size=6), st.lists(st.floats(-1e3, 1e3), max_size=3),
+                     st.dictionaries(st.text(max_size=4), st.integers(), max_size=2))
+
+    tried = []
+
+    @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(st.sampled_from(paths), junk, st.booleans())
+    def mutate(path, value, delete):
+        tried.append(path)
+        raw = copy.deepcopy(base)
+        node = raw
+        for k in path[:-1]:
+            node = node[k]
+        if delete and isinstance(node, dict):
+            del node[path[-1]]
+        else:
+            node[path[-1]] = value
+        raw["trials"] = 1
+        try:
+            resolve(parse_spec(raw, source="mutated.yaml")).points[0].problem(0)
+        except SpecError as e:
+            assert str(e).startswith("mutated.yaml") and "\n" not in str(e), str(e)
+        except ScenarioError as e:
+            assert "\n" not in str(e) and str(e).strip(), str(e)
+
+    mutate()
+    assert len(set(tried)) > 10  # many keys of the spec were tried
