@@ -249,7 +249,7 @@ def test_slow_to_errors_as_the_reference():
 
 # --- every call of the example specs that fly trajectories -------------------------------------------------
 CALLERS = {"sensorsched._internal.trial": ["limit"], "sensorsched_knockdown.scheduler": ["limit", "slow_to"],
-           "sensorsched_coordinated.scheduler": ["limit", "slow_to"],
+           "sensorsched_coordinated.flights": ["limit", "slow_to"], "sensorsched_coordinated.baselines": ["limit"],
            "sensorsched_periodic.flight": ["limit", "pad_trajectory"],
            "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
 

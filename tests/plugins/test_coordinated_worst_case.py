@@ -94,11 +94,11 @@ def _ends(p, v):
 
 def test_two_vehicles_at_one_sample_every_pattern_counts(registry):
     """Two vehicles 0.3 s apart observe points at the same samples. The exact evaluator's default leaves out
-    a pattern that a neighbouring one dominates, comparing their observations as sets: a pattern with one
-    observation of a point at a sample looks as if it held every observation of one with two (both
-    vehicles') there, so it is left out though it may be the worse, and the default's worst case on the
-    trace and log-det is lower than over every pattern. team_worst_case, which solves every phase, gives the latter
-    (the coordinated scheduler bounds its plans with steady_state(..., patterns="all"))."""
+    a pattern that a neighbouring one dominates; it compared their observations as sets, so a pattern with
+    one observation of a point at a sample looked as if it held every observation of one with two (both
+    vehicles') there, was left out though it may be the worse, and the default's worst case on the trace
+    and log-det came out lower than over every pattern (now compared as multisets). team_worst_case, which
+    solves every phase, gives the worst over every pattern, and so does the default now."""
     objs = [registry.get("objective", n)() for n in ("trace", "log-det")]
     p = one_path(32, (None, None))
     fleet = Fleet(p, 60, "auto", "highs")
@@ -111,4 +111,4 @@ def test_two_vehicles_at_one_sample_every_pattern_counts(registry):
     every = steady_state(p, s, objs, patterns="all")
     got = team_worst_case(p, [f.passes, f.passes], [float(f.motion.time_at(pl.start)) for pl in plans], objs)
     np.testing.assert_allclose(got.values, np.max(every.phase_values, axis=0), rtol=1e-12)
-    assert np.any(steady_state(p, s, objs).values < got.values * (1 - 1e-6))
+    np.testing.assert_allclose(steady_state(p, s, objs).values, got.values, rtol=1e-12)
