@@ -691,8 +691,12 @@ def _cases() -> dict[str, Case]:
     c["trajectory-results"] = Case("acceleration.yaml and geo-route.yaml with the reference's trajectory code "
                                    "against the new: results.csv row by row", lambda r, ref: tc.case_results(r), 1,
                                    section="trajectory", on_request=True, timeout=7200.0)
+    import field_team
     import growth
 
+    c["field-team"] = Case("all 5 trials of specs/examples/field-team.yaml through `sensorsched run`, against "
+                           "a_max: null", lambda r, ref: field_team.case_field_team(r), 2, section="field-team",
+                           on_request=True, timeout=3600.0)
     c["growth"] = Case("per-trial time of every scheduler and evaluator with a_max against N = 10, 100, 1000 "
                        "points and K = 1, 4, 16 vehicles", lambda r, ref: growth.case_growth(r), 1,
                        section="growth", on_request=True, timeout=14400.0)
@@ -1067,6 +1071,9 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
     import growth
 
     L += growth.section(kept.get("growth"))
+    import field_team
+
+    L += field_team.section(kept.get("field-team"))
     return "\n".join(L) + "\n"
 
 
