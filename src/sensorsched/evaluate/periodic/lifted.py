@@ -283,21 +283,12 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
             return solve_triangular(L[0], Z[0].T, lower=True, check_finite=False)[None]
         return np.linalg.solve(L, tr(Z))  # dummy rows are zero
 
-    X = None
-    if X0 is not None:  # fixed-point iteration of the cycle map from a nearby solution
-        X, last = np.array(X0, dtype=float), np.inf
-        for _ in range(30):
-            g = gains(X)
-            Xn = X + T * Wb - tr(g) @ g
-            Xn = 0.5 * (Xn + tr(Xn))
-            delta = float(np.max(np.abs(Xn - X).max(axis=(-2, -1)) / np.abs(Xn).max(axis=(-2, -1))))
-            X = Xn
-            r = delta / last
-            if delta <= 1e-15 or (delta <= 1e-9 and r < 0.5 and delta * r / (1 - r) <= 1e-16):
-                break
-            last = delta
-        else:
-            X = None
+    def grow(X: np.ndarray) -> np.ndarray:
+        g = gains(X)
+        Xn = X + T * Wb - tr(g) @ g
+        return 0.5 * (Xn + tr(Xn))
+
+    X = None if X0 is None else _fixed_point(np.array(X0, dtype=float), grow)
     if X is None:
         C = np.zeros((B, m, n))
         np.put_along_axis(C, p[:, :, None], valid[:, :, None].astype(float), axis=2)
@@ -381,19 +372,7 @@ def _solve_batch_drift(els: list[_Element], W: np.ndarray, V: np.ndarray, T: flo
         Xn = F[:, :, None] * (X - tr(g) @ g) * F[:, None, :] + QT
         return 0.5 * (Xn + tr(Xn))
 
-    X = None
-    if X0 is not None:  # fixed-point iteration of the cycle map from a nearby solution
-        X, last = np.array(X0, dtype=float), np.inf
-        for _ in range(30):
-            Xn = cycle(X, gains(X))
-            delta = float(np.max(np.abs(Xn - X).max(axis=(-2, -1)) / np.abs(Xn).max(axis=(-2, -1))))
-            X = Xn
-            r = delta / last
-            if delta <= 1e-15 or (delta <= 1e-9 and r < 0.5 and delta * r / (1 - r) <= 1e-16):
-                break
-            last = delta
-        else:
-            X = None
+    X = None if X0 is None else _fixed_point(np.array(X0, dtype=float), lambda X: cycle(X, gains(X)))
     if X is None:
         C = np.zeros((B, m, n))
         np.put_along_axis(C, p[:, :, None], c[:, :, None], axis=2)
@@ -511,3 +490,19 @@ def cycle_covariances(observed: np.ndarray, W: np.ndarray, V: np.ndarray, dt: fl
             solve_lifted([e], W, V, K, dt)
         out[np.ix_(np.arange(K), act, act)] = e.covs_at(np.arange(K))
     return out
+
+
+def _fixed_point(X: np.ndarray, step: Callable[[np.ndarray], np.ndarray]) -> np.ndarray | None:
+    """Iterate the cycle map ``step`` from a nearby solution ``X`` (B, n, n) until it converges (the
+    relative change below 1e-15, or below 1e-9 and shrinking geometrically so that what is left is below
+    1e-16), at most 30 times; None when it does not (the caller then solves from scratch)."""
+    last = np.inf
+    for _ in range(30):
+        Xn = step(X)
+        delta = float(np.max(np.abs(Xn - X).max(axis=(-2, -1)) / np.abs(Xn).max(axis=(-2, -1))))
+        X = Xn
+        r = delta / last
+        if delta <= 1e-15 or (delta <= 1e-9 and r < 0.5 and delta * r / (1 - r) <= 1e-16):
+            return X
+        last = delta
+    return None
