@@ -1,8 +1,10 @@
 """Run every spec in specs/ and compare the outputs with a reference set of run directories.
 
 usage: python docs/scripts/compare_runs.py OUT [--reference DIR] [--only NAME ...] [--no-run] [--no-verify]
+       [--trials N] [--executor serial|processes]
 
-Each spec ``specs/<group>/<name>.yaml`` runs (full trials, the spec's own executor) into
+Each spec ``specs/<group>/<name>.yaml`` runs (full trials and the spec's own executor, unless ``--trials`` or
+``--executor`` says otherwise: a refactor is checked on a few trials of every spec) into
 ``OUT/<group>_<name>`` (``paper/published`` specs as ``paper_published_<name>``). With ``--reference``, the
 run directories of the same names there are the "before" side:
 
@@ -97,6 +99,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--no-run", action="store_true", help="compare existing directories only")
     ap.add_argument("--no-verify", action="store_true")
+    ap.add_argument("--trials", type=int, help="run this many trials of each spec (default: the spec's)")
+    ap.add_argument("--executor", choices=["serial", "processes"], help="override the specs' executor")
     a = ap.parse_args(argv)
     bad = 0
     for spec in spec_files():
@@ -105,8 +109,10 @@ def main(argv: list[str]) -> int:
             continue
         d = a.out / name
         if not a.no_run:
+            extra = ([f"--trials={a.trials}"] if a.trials else []) + ([f"--executor={a.executor}"] if a.executor
+                                                                        else [])
             r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(spec), "--out", str(d),
-                                "--no-progress"],
+                                "--no-progress", *extra],
                                capture_output=True, text=True)
             if r.returncode != 0:
                 print(f"{name}: run failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}")
