@@ -15,6 +15,7 @@ from sensorsched._internal.experiment import run
 from sensorsched._internal.report import figures, load_run, sweep_values
 from sensorsched._internal.report.figures import axis_label, boxplots, scenario_drawings, sweep_figures
 from sensorsched._internal.results import read_resolved
+from sensorsched._internal.rundir import RunDirectory
 from sensorsched._internal.spec import parse_spec
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -69,8 +70,8 @@ def _drawn_xy(ax) -> np.ndarray:
 
 
 def test_a_team_drawing_holds_every_vehicle_path_and_every_point(two_loops, caught):
-    out, _, records, spec = two_loops
-    scenario_drawings(records, spec, out)
+    out, _, records, _ = two_loops
+    scenario_drawings(records, RunDirectory.open(out), out)
     stem, fig = caught[0]
     assert stem == "scenario"
     rec = records[0]
@@ -107,7 +108,7 @@ def test_on_the_earth_the_axes_are_metres_from_the_named_origin(tmp_path, caught
     out = tmp_path / "out"
     run(spec, out=out, progress=False)
     _, records = load_run(out)
-    scenario_drawings(records, read_resolved(out)["spec"], out)
+    scenario_drawings(records, RunDirectory.open(out), out)
     _, fig = caught[0]
     ax = fig.axes[0]
     assert ax.get_xlabel() == "east (m)" and ax.get_ylabel() == "north (m)"

@@ -238,12 +238,12 @@ def _check_length(flag: str, value: float | None, unit: str, high: float) -> Non
 
 
 def _cmd_verify(a: argparse.Namespace) -> int:
-    from .report import check_run_directory
+    from .rundir import RunDirectory
     from .verify import verify_directory
 
     if not (math.isfinite(a.rtol) and 0 <= a.rtol < 1):  # a relative tolerance of 1 or more accepts anything
         raise SensorschedError(f"--rtol: must be a finite number >= 0 and below 1, got {a.rtol!r}")
-    checked, bad = verify_directory(check_run_directory(a.directory), rtol=a.rtol)
+    checked, bad = verify_directory(RunDirectory.open(a.directory), rtol=a.rtol)
     for m in bad[:50]:
         print(m)
     if len(bad) > 50:

@@ -19,13 +19,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SensorschedError
-from ..record import TrialRecord, parse_record, read_records, record_texts
+from ..record import TrialRecord, parse_record
 from .executors import WorkerDied, WorkerPool
 from .interrupt import Interrupted, signal_name, stop_on_signals
 from .limits import check_workers
 from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import DamagedTrials, ResultStore
+from .rundir import RunDirectory
 from .spec import Spec, load_spec
 from .trial import Failure, TrialFailure, TrialOutput, bound_notes, experiment_payload, run_chunk
 
@@ -70,38 +71,23 @@ class Results:
     def rows(self) -> list[dict[str, Any]]:
         """The rows of results.csv (read from the directory on first use when lazy)."""
         if self._rows is None:
-            from .results import read_results_csv
-
-            assert self.directory is not None
-            self._rows = read_results_csv(self.directory / "results.csv")
+            self._rows = self._run().rows
         return self._rows
 
     @property
     def record_texts(self) -> list[str]:
         """The records' JSON texts (read from the directory on first use when lazy)."""
         if self._texts is None:
-            assert self.directory is not None
-            self._texts = [t for _, t in record_texts(self.directory)]
+            self._texts = [t for _, t in self._run().record_texts()]
         return self._texts
 
     def iter_rows(self) -> Iterator[dict[str, Any]]:
-        """The rows one at a time (from the directory when lazy, as :func:`read_results_csv` types them;
+        """The rows one at a time (from the directory when lazy, as :func:`iter_results_csv` types them;
         columns a plugin adds stay text)."""
         if self._rows is not None:
             yield from self._rows
             return
-        import csv
-
-        assert self.directory is not None
-        with open(self.directory / "results.csv", newline="") as f:
-            for r in csv.DictReader(f):
-                row: dict[str, Any] = dict(r)
-                row["trial"] = int(row["trial"])
-                for k in ("initial_position", "value", "bound", "cycle_time"):
-                    row[k] = None if row.get(k, "") == "" else float(row[k])
-                if row.get("error") == "":
-                    row["error"] = None
-                yield row
+        yield from self._run().iter_rows()
 
     def iter_records(self) -> Iterator[TrialRecord]:
         """The records one at a time (streamed from the directory when lazy)."""
@@ -109,8 +95,11 @@ class Results:
             for n, t in enumerate(self._texts, 1):
                 yield parse_record(t, f"trials.jsonl:{n}")
             return
+        yield from self._run().iter_records()
+
+    def _run(self) -> RunDirectory:
         assert self.directory is not None
-        yield from read_records(self.directory)
+        return RunDirectory(self.directory)
 
     @property
     def n_rows(self) -> int:
@@ -127,21 +116,9 @@ class Results:
     @classmethod
     def load(cls, directory: str | os.PathLike[str]) -> Results:
         """The results of a directory written by ``sensorsched run`` (results.csv, the records and the
-        resolved spec)."""
-        import yaml
-
-        from .report import check_run_directory
-        from .results import read_results_csv
-
-        d = check_run_directory(Path(directory))
-        doc = yaml.safe_load((d / "spec.resolved.yaml").read_text()) if (d / "spec.resolved.yaml").exists() else {}
-        if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
-            raise SensorschedError(f"{d}: spec.resolved.yaml holds no resolved spec")
-        from .spec import parse_spec
-
-        spec = parse_spec(doc["spec"], source=str(d / "spec.resolved.yaml"))
-        texts = [t.rstrip("\n") for _, t in record_texts(d)]
-        return cls(spec, read_results_csv(d / "results.csv"), texts, d)
+        resolved spec), read through :class:`~.rundir.RunDirectory`."""
+        d = RunDirectory.open(directory)
+        return cls(d.require_spec(), d.rows, [t for _, t in d.record_texts()], d.path)
 
     @property
     def records(self) -> list[TrialRecord]:
@@ -157,9 +134,9 @@ class Results:
 
     def sweep_values(self) -> dict[str, dict[str, Any]]:
         """The value of every swept key at each sweep point, by the sweep label of the ``sweep`` column."""
-        from .spec import sweep_overrides
+        from .spec import sweep_values
 
-        return {label: dict(settings) for label, settings in sweep_overrides(self.spec)} if self.spec.sweep else {}
+        return sweep_values(self.spec)
 
     def to_pandas(self) -> Any:
         """The results table as a pandas DataFrame: one row per result, the columns of results.csv, and

@@ -38,12 +38,12 @@ it takes from ``start_m`` to the end of its lap; 0 for a vehicle starting at the
 there for ``delay_s`` (a MAV_CMD_NAV_DELAY item: relative, or with ``start_time`` until that UTC time
 plus the delay); from the last departure on, the team flies the schedule's spacing.
 
-The path is rebuilt from ``DIR/spec.resolved.yaml`` (the resolved spec under ``spec``) with the same
-registered components, one per sweep point. Files go to ``OUT/<sweep>/trial-<trial>/<scheduler>--<plan
-objective>/``, with ``OUT/index.csv`` listing them (default OUT: ``DIR/export``): ``cycle_time_s`` is the
-flown lap's time (the first vehicle's), ``planned_cycle_time_s`` the planned profile's, ``vehicles`` the
-team's size and ``team`` the team index (empty for one vehicle). Floats are written with ``repr`` so they
-read back exactly.
+The path is rebuilt from ``DIR/spec.resolved.yaml`` (the resolved spec under ``spec``, resolved once through
+:class:`~.rundir.RunDirectory`) with the same registered components, one per sweep point. Files go to
+``OUT/<sweep>/trial-<trial>/<scheduler>--<plan objective>/``, with ``OUT/index.csv`` listing them (default
+OUT: ``DIR/export``): ``cycle_time_s`` is the flown lap's time (the first vehicle's), ``planned_cycle_time_s``
+the planned profile's, ``vehicles`` the team's size and ``team`` the team index (empty for one vehicle).
+Floats are written with ``repr`` so they read back exactly.
 """
 
 from __future__ import annotations
@@ -65,11 +65,12 @@ import numpy as np
 from ..errors import ResultsError, SensorschedError
 from ..interfaces import Path
 from ..profile import VelocityProfile
-from ..record import ScheduleRecord, TrialRecord, read_records
+from ..record import ScheduleRecord, TrialRecord
 from ..trajectory import Motion, Trajectory
 from .limits import MAX_EXPORT_ROWS
 from .mission import DEFAULT_ALTITUDE, DEFAULT_TOLERANCE, mission_legs, qgc_plan, route_geojson
-from .results import changed_inputs, clean_temporaries, format_cell, read_resolved, write_atomic
+from .results import clean_temporaries, format_cell, write_atomic
+from .rundir import RECORDS, RESOLVED, RunDirectory
 
 if TYPE_CHECKING:
     from .resolve import SweepPoint
@@ -233,13 +234,6 @@ def _mkdir(d: FsPath) -> None:
         raise ResultsError(f"{d}: cannot create the folder ({e.strerror or e})") from None
 
 
-def _points_by_sweep(spec_doc: dict[str, Any], source: str) -> dict[str, SweepPoint]:
-    from .resolve import resolve
-    from .spec import parse_spec
-
-    return {p.label: p for p in resolve(parse_spec(spec_doc, source=source)).points}
-
-
 def _geo_files(d: FsPath, path: Path, origin: Any, motion: Motion, points: list[dict[str, Any]],
                meta: dict[str, Any], *, spacing: float | None, altitude: float, tolerance: float,
                delay: float | None = None, start_time: dt.datetime | None = None) -> FsPath | None:
@@ -300,27 +294,15 @@ def _team(d: FsPath, dest: FsPath, point: SweepPoint, rec: TrialRecord, s: Sched
     return tuple(plans), d / "team.csv"
 
 
-def _read(results_dir: FsPath) -> tuple[dict[str, Any], list[TrialRecord]]:
-    from ..record import records_source
-
-    spec_file = results_dir / "spec.resolved.yaml"
-    missing = None if spec_file.exists() else spec_file.name  # the spec first, as before the records had forms
-    if missing is None:
-        try:
-            records_source(results_dir)
-        except ResultsError:
-            missing = "trials.jsonl"
-    if missing:
-        raise ResultsError(f"{results_dir}: no {missing} (is this a finished sensorsched run directory? "
-                           "rerun the same command to finish and export it)")
-    doc = read_resolved(results_dir)
-    if not isinstance(doc.get("spec"), dict):
-        raise ResultsError(f"{spec_file}: holds no resolved spec under 'spec'")
-    changed = changed_inputs(doc)
+def _open(results_dir: FsPath) -> RunDirectory:
+    """The results folder with its resolved spec and records, refused when a file the run read has changed."""
+    run = RunDirectory.open(results_dir, needs=(RESOLVED, RECORDS))  # the spec first, as before records had forms
+    run.require_spec()
+    changed = run.changed_inputs()
     if changed:  # the route would be rebuilt from another file than the one flown
         raise ResultsError(f"{results_dir}: {changed[0]}; the export rebuilds the path from it, so restore the file "
                            "or run again")
-    return doc["spec"], list(read_records(results_dir))
+    return run
 
 
 def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, spacing: float | None = None, *,
@@ -355,10 +337,9 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
         if not (math.isfinite(value) and value > 0):
             raise SensorschedError(f"export: {name} must be a positive length in m, got {value}")
     rd = FsPath(results_dir)
-    if not rd.is_dir():
-        raise ResultsError(f"{rd}: no such results directory")
-    spec_doc, records = _read(rd)
-    points = _points_by_sweep(spec_doc, str(rd / "spec.resolved.yaml"))
+    run = _open(rd)
+    records = run.records
+    points = run.points()
     dest = FsPath(out) if out is not None else rd / "export"
     if dest.exists() and not dest.is_dir():
         raise ResultsError(f"{dest}: is a file, not a folder; give export another --out folder")

@@ -44,7 +44,7 @@ from ..record import RECORD_FILES, encode, pack, unpack
 
 __all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "format_cell",
            "Exported", "RECORDS", "check_out_directory", "clean_temporaries", "read_results_csv", "read_resolved",
-           "write_parquet", "export_extent"]
+           "write_parquet", "export_extent", "iter_results_csv"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -669,13 +669,13 @@ def _arrow_type(pa: Any, column: str, kinds: set[type]) -> Any:
     return pa.string()
 
 
-def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read results.csv back with numbers as floats (``inf`` included) and empty cells as None.
+def iter_results_csv(path: str | os.PathLike[str]) -> Iterator[dict[str, Any]]:
+    """The rows of results.csv one at a time, streamed: ``trial`` an int, the number columns of
+    :data:`COLUMNS` floats (``inf`` included), empty cells None; the columns a plugin adds stay text.
 
     A file that is not such a table (not UTF-8, a header without the columns of :data:`COLUMNS`, a row of
     another number of cells than the header, a cell of a number column that is not one: a damaged or
     truncated file) is a :class:`ResultsError` naming the line."""
-    out = []
     p = Path(path)
     try:
         with open(p, newline="", encoding="utf-8") as f:
@@ -693,15 +693,21 @@ def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
                 row: dict[str, Any] = dict(zip(header, cells, strict=True))
                 try:
                     row["trial"] = int(row["trial"])
-                    for k in ("initial_position", "value", "bound", "cycle_time"):
+                    for k in _FLOAT_COLUMNS:
                         row[k] = None if row.get(k, "") == "" else float(row[k])
                 except ValueError as e:
                     raise ResultsError(f"{p}:{n}: {e} (a damaged file?)") from None
                 if "error" in row and row["error"] == "":
                     row["error"] = None
-                out.append(row)
+                yield row
     except UnicodeDecodeError as e:
         raise ResultsError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start}): a damaged file?") from None
+
+
+def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Read results.csv back (:func:`iter_results_csv`), and the columns a plugin adds as booleans or
+    numbers where every cell of the column is one."""
+    out = list(iter_results_csv(path))
     for col in (c for c in (out[0] if out else {}) if c not in COLUMNS and c not in _TEXT_COLUMNS):
         cells = [r[col] for r in out]
         if all(c in ("", "true", "false") for c in cells):

@@ -26,7 +26,7 @@ from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_
 from .numbers import check_spec_numbers
 
 __all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
-           "parse_value", "sweep_overrides", "first_error", "blame", "override_path"]
+           "parse_value", "sweep_overrides", "sweep_values", "first_error", "blame", "override_path"]
 
 
 class _Model(BaseModel):
@@ -839,6 +839,11 @@ def sweep_overrides(spec: Spec) -> list[tuple[str, list[tuple[str, Any]]]]:
         label = ",".join(f"{k}={_label_value(v)}" for k, v in zip(keys, combo, strict=True))
         out.append((label, list(zip(keys, combo, strict=True))))
     return out
+
+
+def sweep_values(spec: Spec) -> dict[str, dict[str, Any]]:
+    """The value of every swept key at each sweep point, by sweep label (``{}`` without a sweep)."""
+    return {label: dict(settings) for label, settings in sweep_overrides(spec)} if spec.sweep else {}
 
 
 def _component_schema(kind: str, name: str, cls: type, extra: dict[str, Any] | None = None) -> dict[str, Any]:

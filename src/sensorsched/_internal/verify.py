@@ -33,13 +33,13 @@ from ..errors import PluginError, ResultsError
 from ..evaluate import sample_instants, simulate_runs
 from ..evaluation import Case
 from ..interfaces import Objective
-from ..record import ScheduleRecord, TrialRecord, parse_record, record_texts
+from ..record import ScheduleRecord, TrialRecord, parse_record
 from ..schedule import Schedule, VehiclePlan
 from ..team import start_positions
 from ..trajectory import Trajectory
 from .boundary import BOUND_RTOL, bound_broken, exceeds
 from .registry import get_registry
-from .results import read_results_csv
+from .rundir import RunDirectory
 
 __all__ = ["Mismatch", "verify_directory"]
 
@@ -133,12 +133,12 @@ def _expected_failure(row: dict[str, Any], rec: TrialRecord | None) -> bool:
                for f in rec.failures)
 
 
-def _read_records(directory: Path) -> list[tuple[int, TrialRecord]]:
+def _read_records(run: RunDirectory) -> list[tuple[int, TrialRecord]]:
     """(line number, record) of every record of the directory (trials.jsonl, trials.jsonl.gz or the store:
     :func:`~sensorsched.record.record_texts`); a line that is not a record is a :class:`ResultsError`
     naming it. For records kept only in the store the number is the record's position."""
     out = []
-    for k, (where, text) in enumerate(record_texts(directory), 1):
+    for k, (where, text) in enumerate(run.record_texts(), 1):
         line = where.rsplit(":", 1)[-1]
         out.append((int(line) if line.isdigit() else k, parse_record(text, where)))
     return out
@@ -161,20 +161,17 @@ def _describe(key: tuple) -> str:
     return f"sweep {sw!r} trial {tr} {label!r} (planned for {po}) {ev} {obj}{run}"
 
 
-def verify_directory(directory: str | Path, *,
+def verify_directory(directory: str | Path | RunDirectory, *,
                      rtol: float = 1e-9) -> tuple[int, list[Mismatch | RecordIssue | RowIssue]]:
     """Re-compute every row of ``directory``'s results.csv, check the table's completeness and bounds and
     the records' trajectories; returns (rows checked, problems found)."""
 
-    d = Path(directory)
-    try:
-        rows = read_results_csv(d / "results.csv")
-    except (OSError, ValueError, KeyError, UnicodeDecodeError) as e:
-        raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
+    run = directory if isinstance(directory, RunDirectory) else RunDirectory(directory)
+    rows = run.rows
     bad: list[Mismatch | RecordIssue | RowIssue] = []
     by_trial: dict[tuple, TrialRecord] = {}
     line_of: dict[tuple, int] = {}
-    for line, one in _read_records(d):
+    for line, one in _read_records(run):
         trial = (one.sweep, one.trial)
         if trial in by_trial:
             differs = "" if one == by_trial[trial] else " with other contents (which of the two the rows came " \
@@ -235,25 +232,20 @@ def verify_directory(directory: str | Path, *,
                 bad.append(Mismatch(n, key, r["value"], float(np.float64(v))))
     bad += _check_bounds(rows, by_trial, rtol)
     bad += _check_above_bounds(rows, by_trial)
-    bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(d))
+    bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(run))
     return checked, bad
 
 
-def _spec_evaluation(d: Path) -> dict[str, list[str]]:
-    """Evaluator -> evaluated objectives (registered names) as the run's ``spec.resolved.yaml`` gives them;
-    empty when it is missing or unreadable (the table alone then says which there are)."""
-    import yaml
-
+def _spec_evaluation(run: RunDirectory) -> dict[str, list[str]]:
+    """Evaluator -> evaluated objectives (registered names) as the run's resolved spec gives them; empty
+    when it is missing or unreadable (the table alone then says which there are)."""
     try:
-        doc = yaml.safe_load((d / "spec.resolved.yaml").read_text(encoding="utf-8"))
-        spec = doc["spec"]
-        ev = spec.get("evaluation") or {}
-        methods = ev.get("method", "simulate")
-        names = ev.get("objectives") or spec.get("objectives") or ["spectral-radius"]
+        spec = run.spec
+        if spec is None:
+            return {}
         reg = get_registry()
-        objectives = list(dict.fromkeys(str(reg.get("objective", str(o)).name) for o in names))
-        return {str(reg.get("evaluator", str(m)).name): objectives
-                for m in ([methods] if isinstance(methods, str) else methods)}
+        objectives = list(dict.fromkeys(str(reg.get("objective", o).name) for o in spec.eval_objectives))
+        return {str(reg.get("evaluator", m).name): objectives for m in spec.evaluation.methods}
     except Exception:  # no spec to go by: the table's own evaluators and objectives
         return {}
 

@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from ...errors import ResultsError
-from ...record import TrialRecord, read_records
-from ..results import changed_inputs, clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
+from ...record import TrialRecord
+from ..results import clean_temporaries, rows_to_csv, write_atomic
+from ..rundir import RunDirectory
 from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
 from .tables import (
@@ -51,48 +52,23 @@ __all__ = ["summarise", "summary_text", "normalise", "references", "reference_la
 
 def check_run_directory(directory: str | Path) -> Path:
     """``directory`` as a finished results directory, or a :class:`ResultsError` saying what is missing."""
-    d = Path(directory)
-    if not d.is_dir():
-        raise ResultsError(f"{d}: no such results directory")
-    from ...record import records_source
-
-    for name in ("results.csv", "trials.jsonl"):
-        if name == "trials.jsonl":  # or trials.jsonl.gz, or the store of a run exported with --records store
-            try:
-                records_source(d)
-                continue
-            except ResultsError:
-                pass
-        if not (d / name).exists():
-            if (d / "store.sqlite").exists():
-                raise ResultsError(f"{d}: has no {name}: the run did not finish; run the same sensorsched run "
-                                   "command again to resume it")
-            raise ResultsError(f"{d}: has no {name} (not a results directory of sensorsched run)")
-    return d
+    return RunDirectory.open(directory).path
 
 
 def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRecord]]:
     """The rows of ``DIR/results.csv`` (numbers as floats) and the records of ``DIR/trials.jsonl``."""
-    d = check_run_directory(directory)
-    try:
-        rows = read_results_csv(d / "results.csv")
-    except (OSError, ValueError, KeyError) as e:
-        raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
-    return rows, list(read_records(d))
-
-
-def _resolved(d: Path) -> dict[str, Any]:
-    return read_resolved(d)
+    d = RunDirectory.open(directory)
+    return d.rows, d.records
 
 
 def sweep_values(spec_json: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
     """The value of every swept key at every sweep point, by sweep label (``{}`` without a sweep)."""
     if not spec_json or not spec_json.get("sweep"):
         return {}
-    from ..spec import Spec, sweep_overrides
+    from ..spec import Spec
+    from ..spec import sweep_values as values_of
 
-    spec = Spec.model_validate(spec_json)
-    return {label: dict(settings) for label, settings in sweep_overrides(spec)}
+    return values_of(Spec.model_validate(spec_json))
 
 
 def write_report(directory: str | Path, *, normalise_by: str | None = None,
@@ -102,9 +78,8 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     ``normalise_by`` names the reference schedule (its bound where it has one, else its values);
     ``series_window`` the time range (s) of the time series.
     """
-    d = Path(directory)
-    rows, records = load_run(d)
-    doc = _resolved(d)
+    run = RunDirectory.open(directory)
+    d, rows, records, doc = run.path, run.rows, run.records, run.document
     spec_json = doc.get("spec")
     refs = normalise(rows, records, references(rows, normalise_by))
     out = d / "report"
@@ -135,14 +110,14 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
     figs: list[Path] = []
     if figures:
         figs += boxplots(rows, refs, out)
-        figs += sweep_figures(rows, sweep_values(spec_json), out, refs)
+        figs += sweep_figures(rows, run.sweep_values(), out, refs)
         figs += fault_figures(faulty, fault_axes(spec_json), out)
         figs += timeseries(records, out, series_window)
-        changed = changed_inputs(doc)
+        changed = run.changed_inputs()
         if changed:  # the drawing rebuilds the path from the file: it would show another route than was flown
             why = [f"scenario drawing skipped: {changed[0]}"]
         else:
-            drawn, why = scenario_drawings(records, spec_json, out)
+            drawn, why = scenario_drawings(records, run, out)
             figs += drawn
         notes += why
     ref_text = "; ".join(r.describe() for r in refs.values())

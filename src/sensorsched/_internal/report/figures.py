@@ -22,13 +22,16 @@ import re
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ...record import TrialRecord
 from ..spec import unit_of
 from .tables import Reference, series_name
+
+if TYPE_CHECKING:
+    from ..rundir import RunDirectory
 
 __all__ = ["boxplots", "sweep_figures", "timeseries", "scenario_drawings", "DPI", "FORMATS", "slug", "axis_label",
            "KEY_NAMES"]
@@ -610,17 +613,15 @@ def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: 
         return _save(fig, out, stem)
 
 
-def scenario_drawings(records: Sequence[TrialRecord], spec_json: dict[str, Any] | None, out: Path,
+def scenario_drawings(records: Sequence[TrialRecord], run: RunDirectory, out: Path,
                       max_figures: int = 6) -> tuple[list[Path], list[str]]:
     """The first trial of each sweep point (up to ``max_figures``): ``scenario`` for the first sweep point,
-    ``scenario-SWEEP`` for the others; returns the files and notes on what could not be drawn."""
-    if not records or spec_json is None:
+    ``scenario-SWEEP`` for the others, drawn with the components of ``run``'s experiment; returns the files
+    and notes on what could not be drawn."""
+    if not records or not isinstance(run.document.get("spec"), dict):
         return [], []
-    from .. import resolve as _resolve
-    from ..spec import parse_spec
-
     try:
-        points = {p.label: p for p in _resolve.resolve(parse_spec(spec_json, source="spec.resolved.yaml")).points}
+        points = run.points()
     except Exception as e:  # a component whose plugin is missing here: no drawing, but say why
         return [], [f"scenario drawing skipped: the spec's components cannot be built here ({e})"]
     firsts: dict[str, TrialRecord] = {}
