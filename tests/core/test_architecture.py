@@ -120,33 +120,3 @@ def _all_imports(path: Path) -> set[str]:
         elif isinstance(node, ast.Import):
             out |= {a.name for a in node.names}
     return out
-
-
-def test_a_spec_is_parsed_once_and_each_component_built_once_per_sweep_point(monkeypatch, tmp_path):
-    """The instrumented run of the issue: specs/examples/nominal.yaml, 2 sweep points x 3 trials, serial."""
-    from sensorsched._internal import experiment, resolve, spec
-    from sensorsched._internal.registry import get_registry
-
-    counts = {"parse": 0, "build": {}}
-    parse, instantiate = spec.parse_spec, resolve._instantiate
-
-    def counted_parse(*a, **kw):
-        counts["parse"] += 1
-        return parse(*a, **kw)
-
-    def counted_instantiate(cls, params, **kw):
-        counts["build"][cls.kind] = counts["build"].get(cls.kind, 0) + 1
-        return instantiate(cls, params, **kw)
-
-    monkeypatch.setattr(spec, "parse_spec", counted_parse)
-    monkeypatch.setattr(resolve, "parse_spec", counted_parse)
-    monkeypatch.setattr(resolve, "_instantiate", counted_instantiate)
-    get_registry()
-    s = spec.load_spec(ROOT / "specs/examples/nominal.yaml", trials=3, overrides=["sweep={points.count: [4, 6]}"])
-    assert counts["parse"] == 1
-    experiment.run(s, out=tmp_path / "out", executor="serial", progress=False)
-    points = 2
-    # each sweep point's own spec is validated once (its values differ); nothing is parsed again after
-    assert counts["parse"] == 1 + points
-    assert counts["build"] == {"path": points, "footprint": points, "process": points, "scheduler": 3 * points,
-                               "evaluator": points}

@@ -10,9 +10,13 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import SensorschedError
 from .interrupt import Interrupted, signal_name, stop_on_signals
+
+if TYPE_CHECKING:
+    from .rundir import RunDirectory
 
 __all__ = ["main", "entry"]
 
@@ -143,8 +147,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
     for w in caught:
         if issubclass(w.category, UserWarning) and a.verbosity >= 0:
             print(f"warning: {w.message}", file=sys.stderr)
-    if a.report:
-        _print_report(res.directory, None, a.verbosity)
+    if a.report:  # the run's own spec, experiment, rows and records: nothing is read or built again
+        _print_report(res.run_directory(), None, a.verbosity)
     fails = res.n_failures
     if a.verbosity >= 0:
         note = f"; {fails} failure row(s), see the error column" if fails else ""
@@ -190,7 +194,7 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-def _print_report(directory: str | Path | None, normalise_by: str | None, verbosity: int = 0,
+def _print_report(directory: str | Path | RunDirectory | None, normalise_by: str | None, verbosity: int = 0,
                   series_window: tuple[float, float] | None = None) -> dict:
     from .report import write_report
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SensorschedError
-from ..record import TrialRecord, parse_record
+from ..record import TrialRecord
 from .executors import WorkerDied, WorkerPool
 from .interrupt import Interrupted, signal_name, stop_on_signals
 from .limits import check_workers
@@ -52,7 +52,7 @@ class Results:
 
     def __init__(self, spec: Spec, rows: list[dict[str, Any]] | None = None, record_texts: list[str] | None = None,
                  directory: Path | None = None, warnings: list[str] | None = None, *,
-                 counts: tuple[int, int, int] | None = None) -> None:
+                 counts: tuple[int, int, int] | None = None, experiment: Experiment | None = None) -> None:
         if (rows is None or record_texts is None) and directory is None:
             raise SensorschedError("a lazy Results needs its directory")
         self.spec = spec
@@ -62,6 +62,8 @@ class Results:
         self.warnings = list(warnings or [])
         self._counts = counts
         self._records: list[TrialRecord] | None = None
+        self._experiment = experiment
+        self._dir: RunDirectory | None = None
 
     @property
     def lazy(self) -> bool:
@@ -92,15 +94,25 @@ class Results:
 
     def iter_records(self) -> Iterator[TrialRecord]:
         """The records one at a time (streamed from the directory when lazy)."""
-        if self._texts is not None:
-            for n, t in enumerate(self._texts, 1):
-                yield parse_record(t, f"trials.jsonl:{n}")
+        if self._records is not None:
+            yield from self._records
             return
         yield from self._run().iter_records()
 
     def _run(self) -> RunDirectory:
-        assert self.directory is not None
-        return RunDirectory(self.directory)
+        """The results folder, holding what this Results holds (:meth:`run_directory`)."""
+        if self._dir is None:
+            self._dir = RunDirectory.held(self.directory or Path(), spec=self.spec, experiment=self._experiment,
+                                          rows=self._rows, texts=self._texts, records=self._records)
+        return self._dir
+
+    def run_directory(self) -> RunDirectory:
+        """The results folder as a :class:`~.rundir.RunDirectory` that holds what this Results holds: the
+        spec, the experiment when it ran here, the rows and the records (the report of ``run --report``
+        parses and builds nothing again)."""
+        if self.directory is None:
+            raise SensorschedError("this Results has no directory")
+        return self._run()
 
     @property
     def n_rows(self) -> int:
@@ -125,7 +137,7 @@ class Results:
     def records(self) -> list[TrialRecord]:
         """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
         if self._records is None:
-            self._records = [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
+            self._records = self._run().records
         return self._records
 
     @property
@@ -185,7 +197,7 @@ class Results:
             raise SensorschedError("this Results has no directory to write a report into")
         from .report import write_report
 
-        return Path(write_report(self.directory, normalise_by=normalise_by)["directory"]) / "index.html"
+        return Path(write_report(self.run_directory(), normalise_by=normalise_by)["directory"]) / "index.html"
 
     def __repr__(self) -> str:
         fails = self.n_failures
@@ -626,8 +638,9 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     for note in texts:
         warnings.warn(note, stacklevel=4)
     if lazy:
-        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures))
-    return Results(spec, exported.row_list, exported.texts, out, texts)
+        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures),
+                       experiment=experiment)
+    return Results(spec, exported.row_list, exported.texts, out, texts, experiment=experiment)
 
 
 class _WindowNotes:

@@ -9,7 +9,6 @@ trial's scenario (random points, sensing intervals, W) with the trial's own seed
 
 from __future__ import annotations
 
-import copy
 import difflib
 import functools
 import os
@@ -43,7 +42,7 @@ from .limits import (
 from .numbers import check_component_numbers
 from .points import draw_positions
 from .registry import Registry, get_registry
-from .spec import INPUT_PARAMETERS, Spec, apply_override, first_error, parse_spec, sweep_overrides
+from .spec import INPUT_PARAMETERS, Spec, first_error, sweep_overrides, with_values
 
 __all__ = ["Experiment", "SweepPoint", "PlannedScheduler", "resolve", "build_component", "trial_generators",
            "initial_covariance"]
@@ -71,10 +70,12 @@ MAX_FAULTY_RUNS = 10_000
 
 
 def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, field: str,
-                    source: str | None = None, ignore: Sequence[str] = ()) -> Component:
+                    source: str | None = None, ignore: Sequence[str] = (), built: Built | None = None) -> Component:
     """Instantiate the ``kind`` component named by ``entry['type']`` with the other keys as parameters.
 
-    Errors are :class:`SpecError` naming ``field`` (and ``source`` when given).
+    Errors are :class:`SpecError` naming ``field`` (and ``source`` when given). ``built``: the components
+    built so far by this resolve, by class and parameters: an equal entry is the same object (a sweep
+    builds each component once, not once per sweep point).
     """
     if not isinstance(entry, Mapping):
         raise SpecError(f"must be a mapping with a 'type' key, got {entry!r}", source=source, field=field)
@@ -85,7 +86,36 @@ def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, 
     except PluginError as e:
         raise SpecError(str(e), source=source, field=f"{field}.type") from None
     params = {k: v for k, v in entry.items() if k != "type" and k not in ignore}
-    return _instantiate(cls, params, source=source, field=field)
+    return _build(cls, params, source=source, field=field, built=built)
+
+
+#: components built by one resolve, by (class, parameters as a hashable key)
+Built = dict[tuple[Any, Any], Component]
+
+
+def _key(x: Any) -> Any:
+    """A hashable stand-in for parameters that tells apart what pydantic may build differently (1 and 1.0,
+    a list and a tuple); TypeError for a value that is not hashable."""
+    if isinstance(x, Mapping):
+        return ("map", tuple(sorted((str(k), _key(v)) for k, v in x.items())))
+    if isinstance(x, (list, tuple)):
+        return (type(x).__name__, tuple(_key(v) for v in x))
+    hash(x)
+    return (type(x).__name__, x)
+
+
+def _build(cls: type[Component], params: Mapping[str, Any], *, source: str | None, field: str,
+           built: Built | None) -> Component:
+    """:func:`_instantiate`, once per class and parameters when ``built`` keeps what was built."""
+    if built is None:
+        return _instantiate(cls, params, source=source, field=field)
+    try:
+        key = (cls, _key(params))
+    except TypeError:  # a parameter that is not hashable: built each time
+        return _instantiate(cls, params, source=source, field=field)
+    if key not in built:
+        built[key] = _instantiate(cls, params, source=source, field=field)
+    return built[key]
 
 
 def _instantiate(cls: type[Component], params: Mapping[str, Any], *, source: str | None, field: str) -> Component:
@@ -219,15 +249,8 @@ class Experiment:
 
 
 def _point_spec(spec: Spec, settings: list[tuple[str, Any]], label: str, source: str) -> Spec:
-    if not settings:
-        return spec
-    raw = spec.model_dump(mode="json")
-    raw["sweep"] = {}
-    where = f"{source}: sweep"
-    for k, v in settings:
-        apply_override(raw, k, copy.deepcopy(v), source=where)
-    out = parse_spec(raw, source=f"{source} (sweep {label})")
-    return out
+    """The spec of one sweep point: its values set on the typed spec (:func:`~.spec.with_values`)."""
+    return with_values(spec, settings, source=source, label=label) if settings else spec
 
 
 def _objective(registry: Registry, name: str, field: str) -> Objective:
@@ -237,14 +260,16 @@ def _objective(registry: Registry, name: str, field: str) -> Objective:
         raise SpecError(str(e), field=field) from None
 
 
-def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry) -> tuple[FleetVehicle, ...]:
+def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry,
+           built: Built | None = None) -> tuple[FleetVehicle, ...]:
     sc = spec.scenario
     out = []
     for k, e in enumerate(sc.team_entries()):
         where = f"scenario.vehicles[{k}]"
-        p = path if e.path is None else build_component("path", e.path, registry=registry, field=f"{where}.path")
+        p = path if e.path is None else build_component("path", e.path, registry=registry, field=f"{where}.path",
+                                                        built=built)
         f = footprint if e.footprint is None else build_component("footprint", e.footprint, registry=registry,
-                                                                    field=f"{where}.footprint")
+                                                                    field=f"{where}.footprint", built=built)
         v_min = sc.vehicle.v_min if e.v_min is None else e.v_min
         v_max = sc.vehicle.v_max if e.v_max is None else e.v_max
         a_max = sc.vehicle.a_max if e.a_max is None else e.a_max
@@ -310,7 +335,8 @@ def _as_origin(value: Any, who: str) -> GeoOrigin | None:
         raise PluginError(f"path {who!r}: geo_origin must be a GeoOrigin or (lat, lon), got {value!r}") from None
 
 
-def _build_path(entry: Mapping[str, Any], registry: Registry) -> tuple[Path, GeoOrigin | None]:
+def _build_path(entry: Mapping[str, Any], registry: Registry,
+                built: Built | None = None) -> tuple[Path, GeoOrigin | None]:
     """The path component and its origin on the Earth. ``origin`` is a spec key of every path: it is taken
     out of the parameters (and handed to a path class that declares an ``origin`` field of its own, such
     as ``geojson``, which then projects its data about it)."""
@@ -329,7 +355,7 @@ def _build_path(entry: Mapping[str, Any], registry: Registry) -> tuple[Path, Geo
             cls = None  # build_component names the unknown type
         if origin is not None and cls is not None and "origin" in {f.name for f in fields(cls) if f.init}:  # type: ignore[arg-type]
             entry["origin"] = origin
-    path: Path = build_component("path", entry, registry=registry, field=where)  # type: ignore[assignment]
+    path: Path = build_component("path", entry, registry=registry, field=where, built=built)  # type: ignore[assignment]
     try:
         pkg = registry.registration("path", path.name).package
     except PluginError:
@@ -359,10 +385,10 @@ def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[
     return tuple(out)
 
 
-def _faults(spec: Spec, registry: Registry) -> list[Component]:
+def _faults(spec: Spec, registry: Registry, built: Built | None = None) -> list[Component]:
     out = []
     for k, entry in enumerate(spec.evaluation.faults):
-        out.append(build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]"))
+        out.append(build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]", built=built))
     labels = [f.display for f in out]  # type: ignore[attr-defined]
     for k, lab in enumerate(labels):
         if labels.index(lab) != k:
@@ -371,18 +397,19 @@ def _faults(spec: Spec, registry: Registry) -> list[Component]:
     return out
 
 
-def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> SweepPoint:
+def _resolve_point(spec: Spec, index: int, label: str, registry: Registry, built: Built | None = None) -> SweepPoint:
     sc = spec.scenario
-    path, origin = _build_path(sc.path, registry)
-    footprint = build_component("footprint", sc.footprint, registry=registry, field="scenario.footprint")
-    fleet = _fleet(spec, path, footprint, registry)  # type: ignore[arg-type]
+    path, origin = _build_path(sc.path, registry, built)
+    footprint = build_component("footprint", sc.footprint, registry=registry, field="scenario.footprint", built=built)
+    fleet = _fleet(spec, path, footprint, registry, built)  # type: ignore[arg-type]
     path, footprint = fleet[0].path, fleet[0].footprint
-    process = build_component("process", sc.process, registry=registry, field="scenario.process")
+    process = build_component("process", sc.process, registry=registry, field="scenario.process", built=built)
     labels = spec.labels()
     planned = []
     for i, entry in enumerate(spec.schedulers):
         where = f"schedulers[{i}]"
-        sched = build_component("scheduler", entry, registry=registry, field=where, ignore=("label", "objectives"))
+        sched = build_component("scheduler", entry, registry=registry, field=where, ignore=("label", "objectives"),
+                                built=built)
         if labels.count(labels[i]) > 1:
             raise SpecError(f"label {labels[i]!r} is used by two schedulers; give each a distinct label",
                             field=f"{where}.label")
@@ -415,8 +442,8 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
             raise SpecError(str(e), field=where) from None
         params = {f.name: ev[f.name] for f in fields(cls) if f.init and f.name in ev}  # type: ignore[arg-type]
         if "faults" in params:
-            params["faults"] = tuple(_faults(spec, registry))
-        evaluators.append(_instantiate(cls, params, source=None, field="evaluation"))
+            params["faults"] = tuple(_faults(spec, registry, built))
+        evaluators.append(_build(cls, params, source=None, field="evaluation", built=built))
     if spec.evaluation.faults and not any(hasattr(e, "faults") for e in evaluators):
         raise SpecError("no evaluator of evaluation.method runs faults; add the time domain (simulate)",
                         field="evaluation.faults")
@@ -556,6 +583,7 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     base = _spec_directory(src)
     spec = _absolute_files(spec, base)
     points = []
+    built: Built = {}
     for index, (label, settings) in enumerate(sweep_overrides(spec)):
         try:
             point_spec = _absolute_files(_point_spec(spec, settings, label, src), base)
@@ -566,7 +594,7 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
             raise SpecError(e.message, source=f"{who} (sweep {label})", field=e.field) from None
         where = src if not settings else f"{src} (sweep {label})"
         try:
-            points.append(_resolve_point(point_spec, index, label, reg))
+            points.append(_resolve_point(point_spec, index, label, reg, built))
         except SpecError as e:
             if e.source is not None:
                 raise

@@ -38,6 +38,19 @@ class RunDirectory:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
+        self._texts: Sequence[str] | None = None
+
+    @classmethod
+    def held(cls, path: str | os.PathLike[str], *, spec: Spec | None = None, experiment: Experiment | None = None,
+             rows: list[dict[str, Any]] | None = None, texts: Sequence[str] | None = None,
+             records: list[TrialRecord] | None = None) -> RunDirectory:
+        """The folder a run has just written, with what the run holds already (its spec and experiment, the
+        rows, the records' texts or the records themselves): those are not read or parsed again."""
+        d = cls(path)
+        given = {"spec": spec, "experiment": experiment, "rows": rows, "records": records}
+        d.__dict__.update({k: v for k, v in given.items() if v is not None})
+        d._texts = texts
+        return d
 
     @classmethod
     def open(cls, path: str | os.PathLike[str], needs: Sequence[str] = (TABLE, RECORDS)) -> RunDirectory:
@@ -121,6 +134,8 @@ class RunDirectory:
     # --- the records -------------------------------------------------------------------------------
     def record_texts(self) -> Iterator[tuple[str, str]]:
         """(where, JSON text) of every record, streamed (:func:`sensorsched.record.record_texts`)."""
+        if self._texts is not None:
+            return ((f"trials.jsonl:{n}", t) for n, t in enumerate(self._texts, 1))
         return record_texts(self.path)
 
     def iter_records(self) -> Iterator[TrialRecord]:

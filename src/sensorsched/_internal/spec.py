@@ -13,6 +13,7 @@ import hashlib
 import itertools
 import json
 import math
+import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FsPath
 from typing import Any, Literal
@@ -23,10 +24,10 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator,
 from ..errors import ParameterError, SpecError
 from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, MAX_VEHICLES, max_workers
 from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_yaml
-from .numbers import check_spec_numbers
+from .numbers import check_spec_numbers, number_problem
 
 __all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
-           "parse_value", "sweep_overrides", "sweep_values", "first_error", "blame", "override_path"]
+           "parse_value", "sweep_overrides", "sweep_values", "with_values", "first_error", "blame", "override_path"]
 
 
 class _Model(BaseModel):
@@ -513,6 +514,81 @@ def apply_override(raw: dict[str, Any], key: str, value: Any, *, source: str = "
         if not isinstance(node, dict):
             raise SpecError("is not a mapping", source=source, field=_fmt_path(parts[:-1]))
         node[last] = value
+
+
+def with_values(spec: Spec, settings: Sequence[tuple[str, Any]], *, source: str, label: str) -> Spec:
+    """``spec`` at one sweep point: each (key, value) of ``settings`` set on the typed spec, without a sweep.
+
+    Only the models on a key's path are validated again, with the new value and their other fields as they
+    are: the spec is never dumped and parsed again. A key that reaches no value is a :class:`SpecError` of
+    ``SOURCE: sweep`` (as :func:`apply_override` says it); a value the schema refuses, of ``SOURCE (sweep
+    LABEL)`` naming the field."""
+    out: Any = spec
+    for key, value in settings:
+        try:
+            parts = _parse_key(key)
+        except ValueError as e:
+            raise SpecError(str(e), source=f"{source}: sweep", field=key) from None
+        where = (f"{source}: sweep", f"{source} (sweep {label})")
+        bad = number_problem(value, _hint_at(parts), untyped=False)
+        if bad is not None:
+            raise SpecError(bad[1], source=where[1], field=_fmt_path(parts) + bad[0])
+        out = _set_at(out, parts, 0, copy.deepcopy(value), where)
+    result: Spec = out.model_copy(update={"sweep": {}})
+    result._source = f"{source} (sweep {label})"
+    return result
+
+
+def _hint_at(parts: Sequence[str | int]) -> Any:
+    """The declared type of the value at ``parts`` of a spec (``Any`` inside a component's settings)."""
+    hint: Any = Spec
+    for p in parts:
+        members = [m for m in typing.get_args(hint) or (hint,) if m is not type(None)]
+        model = next((m for m in members if isinstance(m, type) and issubclass(m, BaseModel)), None)
+        if isinstance(p, str) and model is not None and p in model.model_fields:
+            hint = model.model_fields[p].annotation
+            continue
+        items = [typing.get_args(m)[0] for m in members if typing.get_origin(m) is list]
+        hint = items[0] if isinstance(p, int) and items else Any
+        if hint is Any:
+            return Any
+    return hint
+
+
+def _set_at(node: Any, parts: Sequence[str | int], k: int, value: Any, where: tuple[str, str]) -> Any:
+    """``node`` (a spec model, a component mapping, a list) with ``value`` at ``parts[k:]``; each model on the
+    way validated again with its new field. Missing keys of a mapping are made on the way, as
+    :func:`apply_override` makes them in a raw spec. ``where``: the sources that errors of the key and
+    errors of the value name."""
+    if k == len(parts):
+        return value
+    p = parts[k]
+    if isinstance(p, int):
+        if not isinstance(node, list) or p >= len(node):
+            raise SpecError("index out of range", source=where[0], field=_fmt_path(parts[: k + 1]))
+        items = list(node)
+        items[p] = _set_at(items[p], parts, k + 1, value, where)
+        return items
+    if isinstance(node, BaseModel):
+        fields = {f: getattr(node, f) for f in type(node).model_fields}
+        fields[p] = _set_at(fields.get(p, _made(parts, k)), parts, k + 1, value, where)
+        try:
+            return type(node).model_validate(fields)
+        except pydantic.ValidationError as e:
+            loc, msg = first_error(e)
+            here = _fmt_path(parts[:k])
+            field = here + ("" if not loc else loc if loc.startswith("[") or not here else f".{loc}")
+            raise SpecError(msg, source=where[1], field=field or None) from None
+    if not isinstance(node, dict):
+        raise SpecError("is not a mapping", source=where[0], field=_fmt_path(parts[:k]))
+    out = dict(node)
+    out[p] = _set_at(out.get(p, _made(parts, k)), parts, k + 1, value, where)
+    return out
+
+
+def _made(parts: Sequence[str | int], k: int) -> Any:
+    """What :func:`apply_override` puts at a missing key on the way: a list before an index, else a mapping."""
+    return [] if k + 1 < len(parts) and isinstance(parts[k + 1], int) else {} if k + 1 < len(parts) else None
 
 
 def override_path(key: str) -> str:

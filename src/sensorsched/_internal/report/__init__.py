@@ -74,15 +74,17 @@ def sweep_values(spec_json: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
     return values_of(Spec.model_validate(spec_json))
 
 
-def write_report(directory: str | Path, *, normalise_by: str | None = None,
+def write_report(directory: str | Path | RunDirectory, *, normalise_by: str | None = None,
                  series_window: tuple[float, float] | None = None, figures: bool = True) -> dict[str, Any]:
     """Write ``DIR/report/`` (see the module docstring). Returns what was written and the tables.
 
     ``normalise_by`` names the reference schedule (its bound where it has one, else its values);
-    ``series_window`` the time range (s) of the time series.
+    ``series_window`` the time range (s) of the time series. ``directory`` may be a
+    :class:`~..rundir.RunDirectory` that holds what a run has just made (its experiment, rows and records).
     """
-    run = RunDirectory.open(directory)
-    d, rows, records, doc = run.path, run.rows, run.records, run.document
+    run = directory if isinstance(directory, RunDirectory) else RunDirectory.open(directory)
+    d, records, doc = run.path, run.records, run.document
+    rows = [dict(r) for r in run.rows]  # the report adds columns (normalised values, gaps) to its own copy
     spec_json = doc.get("spec")
     refs = normalise(rows, records, references(rows, normalise_by))
     add_gaps(rows, records)
