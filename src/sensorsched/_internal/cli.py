@@ -10,9 +10,13 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import SensorschedError
 from .interrupt import Interrupted, signal_name, stop_on_signals
+
+if TYPE_CHECKING:
+    from .rundir import RunDirectory
 
 __all__ = ["main", "entry"]
 
@@ -143,8 +147,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
     for w in caught:
         if issubclass(w.category, UserWarning) and a.verbosity >= 0:
             print(f"warning: {w.message}", file=sys.stderr)
-    if a.report:
-        _print_report(res.directory, None, a.verbosity)
+    if a.report:  # the run's own spec, experiment, rows and records: nothing is read or built again
+        _print_report(res.run_directory(), None, a.verbosity)
     fails = res.n_failures
     if a.verbosity >= 0:
         note = f"; {fails} failure row(s), see the error column" if fails else ""
@@ -190,7 +194,7 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-def _print_report(directory: str | Path | None, normalise_by: str | None, verbosity: int = 0,
+def _print_report(directory: str | Path | RunDirectory | None, normalise_by: str | None, verbosity: int = 0,
                   series_window: tuple[float, float] | None = None) -> dict:
     from .report import write_report
 
@@ -238,12 +242,12 @@ def _check_length(flag: str, value: float | None, unit: str, high: float) -> Non
 
 
 def _cmd_verify(a: argparse.Namespace) -> int:
-    from .report import check_run_directory
+    from .rundir import RunDirectory
     from .verify import verify_directory
 
     if not (math.isfinite(a.rtol) and 0 <= a.rtol < 1):  # a relative tolerance of 1 or more accepts anything
         raise SensorschedError(f"--rtol: must be a finite number >= 0 and below 1, got {a.rtol!r}")
-    checked, bad = verify_directory(check_run_directory(a.directory), rtol=a.rtol)
+    checked, bad = verify_directory(RunDirectory.open(a.directory), rtol=a.rtol)
     for m in bad[:50]:
         print(m)
     if len(bad) > 50:
