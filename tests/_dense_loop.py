@@ -1,8 +1,12 @@
 """An independent re-computation of time-domain rows from ``trials.jsonl`` alone.
 
 Nothing here imports ``sensorsched``: each vehicle is flown from its record (``alpha`` per segment, the
-``trajectory`` knots under constant acceleration, or the ``scurve`` knots under constant jerk) from
-``(theta0 + start) mod L``, every point is tested
+``trajectory`` knots under constant acceleration, or the ``scurve`` knots under constant jerk) from where the
+record's ``team_start`` puts it (a team under ``formation``: the lead at theta0 and vehicle v where its plan is
+when the lead's is at theta0, i.e. started t_v(start_v) + t_0(theta0) - t_0(start_0) into its cycle; under
+``arc-offset``, or a team record without the key: ``(theta0 + start) mod L``), every point is tested at each
+sample's position 1e-9 sampling periods later (the tie rule: a sample that close before a boundary crossing
+counts as at it)
 against its recorded intervals on that vehicle's path, and one textbook Kalman filter runs over the stacked
 observations of the whole team (a point seen by two vehicles at one instant gets two rows), with Phi and Q
 from Van Loan's block matrix for a drift. The value is the objective's maximum of the prior covariance
@@ -69,16 +73,42 @@ def _scurve_time_to(knots, x):
     return lo
 
 
-def _positions(L, theta_start, alpha, knots, times, scurve=None):
-    if scurve is not None:
-        k = np.asarray(scurve["knots"], dtype=float)
-        T = float(k[-1, 0])
-        t = np.mod(times + _scurve_time_to(k, theta_start), T)
-        return np.mod(_scurve_at(k, t), L)
-    s, tau, v = _arc_times(L, alpha, knots)
-    # the time at which a vehicle starting at arc 0 reaches theta_start
-    t0 = float(np.interp(theta_start, s, tau)) if v is None else _time_to(theta_start, s, tau, v)
-    return _arc_at(L, s, tau, v, times + t0)
+def _time_of(L, theta, plan):
+    """The time (s) at which a vehicle flying ``plan`` (a record's alpha, trajectory or scurve) that passed
+    arc 0 at time 0 reaches arc ``theta``."""
+    theta = float(np.mod(theta, L))
+    if plan.get("scurve") is not None:
+        return _scurve_time_to(plan["scurve"]["knots"], theta)
+    s, tau, v = _arc_times(L, plan.get("alpha"), plan.get("trajectory"))
+    return float(np.interp(theta, s, tau)) if v is None else _time_to(theta, s, tau, v)
+
+
+def _at_time(L, plan, t):
+    """Arc position (m, in [0, L)) at times ``t`` (s) of a vehicle flying ``plan`` that passed arc 0 at 0."""
+    if plan.get("scurve") is not None:
+        k = np.asarray(plan["scurve"]["knots"], dtype=float)
+        return np.mod(_scurve_at(k, np.mod(t, k[-1, 0])), L)
+    s, tau, v = _arc_times(L, plan.get("alpha"), plan.get("trajectory"))
+    return _arc_at(L, s, tau, v, t)
+
+
+def _positions(L, theta_start, plan, times):
+    return _at_time(L, plan, times + _time_of(L, theta_start, plan))
+
+
+def _starts(rec, plans, lengths, theta0):
+    """Each vehicle's arc position at t = 0 in the run from ``theta0``."""
+    if len(plans) == 1:
+        return [float(np.mod(theta0, lengths[0]))]
+    if rec.get("team_start", "arc-offset") == "arc-offset":
+        return [float(np.mod(theta0 + p["start"], L)) for p, L in zip(plans, lengths, strict=True)]
+    lead = plans[0]
+    lag = _time_of(lengths[0], theta0, lead) - _time_of(lengths[0], lead["start"], lead)
+    out = [float(np.mod(theta0, lengths[0]))]
+    for p, L in zip(plans[1:], lengths[1:], strict=True):
+        t = _time_of(L, p["start"], p) + lag
+        out.append(float(_at_time(L, p, np.array([t]))[0]))
+    return out
 
 
 def _time_to(x, s, tau, v):
@@ -107,6 +137,7 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
     n = len(points)
     lengths = rec.get("path_lengths") or [rec["path_length"]]
     times = np.arange(int(duration * rate + 1e-9) + 1) / rate
+    at = times + 1e-9 / rate  # where each sample is decided (the tie rule)
     plans = schedule.get("vehicles") or [
         {
             "alpha": schedule["alpha"],
@@ -117,19 +148,20 @@ def dense_values(rec: dict, schedule: dict, theta0: float, run: dict | None = No
     ]
     seen = np.zeros((times.size, n), dtype=int)
     team = len(plans) > 1
+    starts = _starts(rec, plans, lengths, theta0)
     for v, plan in enumerate(plans):
         L = lengths[v]
-        start = np.mod(theta0 + plan["start"], L)
+        start = starts[v]
         if run is not None and run.get("scurve") is not None:  # an S-curve's realised run: its own law
             knots = np.asarray(run["scurve"][v] if team else run["scurve"], dtype=float)
-            theta = np.mod(start + _scurve_at(knots, np.minimum(times, knots[-1, 0])), L)
+            theta = np.mod(start + _scurve_at(knots, np.minimum(at, knots[-1, 0])), L)
         elif run is not None and run.get("trajectory") is not None:
             knots = np.asarray(run["trajectory"][v] if team else run["trajectory"], dtype=float)
             D = knots[-1, 0]
             s_, tau, vv = _arc_times(D, None, knots)
-            theta = np.mod(start + _arc_at(np.inf, s_, tau, vv, times), L)
+            theta = np.mod(start + _arc_at(np.inf, s_, tau, vv, at), L)
         else:
-            theta = _positions(L, start, plan.get("alpha"), plan.get("trajectory"), times, plan.get("scurve"))
+            theta = _positions(L, start, plan, at)
         lost = np.zeros(times.size, dtype=bool)
         if run is not None:
             lost[np.asarray(run["dropped"][v] if team else run["dropped"], dtype=int)] = True

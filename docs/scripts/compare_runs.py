@@ -1,9 +1,10 @@
 """Run every spec in specs/ and compare the outputs with a reference set of run directories.
 
-usage: python docs/scripts/compare_runs.py OUT [--reference DIR] [--only NAME ...] [--trials N] [--no-run]
-                                          [--no-verify]
+usage: python docs/scripts/compare_runs.py OUT [--reference DIR] [--only NAME ...] [--no-run] [--no-verify]
+       [--trials N] [--executor serial|processes]
 
-Each spec ``specs/<group>/<name>.yaml`` runs (full trials, or ``--trials N``; the spec's own executor) into
+Each spec ``specs/<group>/<name>.yaml`` runs (full trials and the spec's own executor, unless ``--trials`` or
+``--executor`` says otherwise: a refactor is checked on a few trials of every spec) into
 ``OUT/<group>_<name>`` (``paper/published`` specs as ``paper_published_<name>``). With ``--reference``, the
 run directories of the same names there are the "before" side:
 
@@ -29,7 +30,8 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 #: record keys a later schema adds (top level, per point, per schedule): allowed to appear
 ADDED = {
-    "record": {"schema", "a_max", "a_lat", "j_max", "speed_caps", "A", "path_lengths", "runs", "failures"},
+    "record": {"schema", "a_max", "a_lat", "j_max", "speed_caps", "A", "path_lengths", "runs", "failures",
+               "team_start"},
     "limits": {"a_lat", "j_max", "speed_caps"},
     "point": {"intervals_by_vehicle"},
     "schedule": {"bounds", "trajectory", "scurve", "vehicles", "bound_planned"},
@@ -96,9 +98,10 @@ def main(argv: list[str]) -> int:
     ap.add_argument("out", type=Path)
     ap.add_argument("--reference", type=Path)
     ap.add_argument("--only", nargs="*")
-    ap.add_argument("--trials", type=int, help="run this many trials of each spec (a quick comparison)")
     ap.add_argument("--no-run", action="store_true", help="compare existing directories only")
     ap.add_argument("--no-verify", action="store_true")
+    ap.add_argument("--trials", type=int, help="run this many trials of each spec (default: the spec's)")
+    ap.add_argument("--executor", choices=["serial", "processes"], help="override the specs' executor")
     a = ap.parse_args(argv)
     bad = 0
     for spec in spec_files():
@@ -107,9 +110,10 @@ def main(argv: list[str]) -> int:
             continue
         d = a.out / name
         if not a.no_run:
-            more = [] if a.trials is None else ["--trials", str(a.trials)]
+            extra = ([f"--trials={a.trials}"] if a.trials else []) + ([f"--executor={a.executor}"] if a.executor
+                                                                        else [])
             r = subprocess.run([sys.executable, "-m", "sensorsched", "run", str(spec), "--out", str(d),
-                                "--no-progress", *more],
+                                "--no-progress", *extra],
                                capture_output=True, text=True)
             if r.returncode != 0:
                 print(f"{name}: run failed: {(r.stderr or r.stdout).strip().splitlines()[-1:]}")

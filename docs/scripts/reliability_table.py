@@ -126,6 +126,18 @@ CASES = [
         method="exact", faults=[{"type": "dropout", "p": 0.1}])),
     ("repeats: true", lambda r: r["evaluation"].update(repeats=True, faults=[{"type": "dropout"}])),
     ("repeats: 0", lambda r: r["evaluation"].update(repeats=0, faults=[{"type": "dropout"}])),
+    # work that cannot fit, refused before it starts
+    ("a team of 10^9 vehicles", at(["scenario", "team"], {"count": 1_000_000_000})),
+    ("outages at 10^6 per second of 1 ns each", at(["evaluation", "faults"],
+                                                   [{"type": "outage", "rate": 1e6, "mean": 1e-9}])),
+    ("a dense Gaussian field of 100,000 points", lambda r: r["scenario"].update(
+        path={"type": "circle", "perimeter": 5e6}, points={"count": 100_000, "sampler": "sequential"},
+        process={"type": "gaussian-field", "variance": 1.0, "time_constant": 120.0, "length_scale": 80.0,
+                 "nugget": 0.01})),
+    # files a spec reads: regular files of bounded size only
+    ("a route file that is a FIFO nobody writes", at(["scenario", "path"], {"type": "geojson", "file": "route.fifo"})),
+    ("a route file that is a link to /dev/zero", at(["scenario", "path"], {"type": "geojson", "file": "zero.geojson"})),
+    ("a route file that is a folder", at(["scenario", "path"], {"type": "geojson", "file": "foreign"})),
 ]
 RAW_CASES = [
     ("YAML syntax error", "name: x\nscenario: [unclosed\n"),
@@ -187,6 +199,11 @@ ARG_CASES = [
     ("verify --rtol 1e300 (accepts anything)", ["verify", "out", "--rtol", "1e300"]),
     ("report of a truncated results.csv", ["report", "truncated"]),
     ("export with a spec.resolved.yaml that is not UTF-8", ["export", "latin1"]),
+    ("run again after the route file changed (--trials 2)", ["run", "geo.yaml", "--out", "geo-out", "--trials", "2"]),
+    ("export after the route file changed", ["export", "geo-out"]),
+    ("verify a record with a trajectory knot of negative speed", ["verify", "geo-negative"]),
+    ("report of a record whose trajectory knots are out of order", ["report", "geo-order"]),
+    ("verify a record whose drift A has the wrong shape", ["verify", "geo-drift"]),
 ]
 
 
@@ -237,6 +254,33 @@ def _damaged_folders() -> None:
     Path("truncated/results.csv").write_text(Path("out/results.csv").read_text()[:300])
     shutil.copytree("out", "latin1")
     Path("latin1/spec.resolved.yaml").write_bytes(b"name: caf\xe9\n")
+    os.mkfifo("route.fifo")
+    os.symlink("/dev/zero", "zero.geojson")
+    # a run on a route read from a file, which then changes
+    shutil.copy(ROOT / "specs/examples/data/field.geojson", "field.geojson")
+    geo = yaml.safe_load((ROOT / "specs/examples/geo-route.yaml").read_text())
+    geo.update(trials=1, schedulers=[{"type": "constant", "segments": 272}])
+    geo["scenario"]["path"]["file"] = "field.geojson"
+    geo["evaluation"].update(duration=300.0, window=100.0, initial_positions=[0.0])
+    Path("geo.yaml").write_text(yaml.safe_dump(geo))
+    _cli(["run", "geo.yaml", "--out", "geo-out", "--executor", "serial", "--no-progress"])
+    knots = json.loads(Path("geo-out/trials.jsonl").read_text().splitlines()[0])
+
+    def knot(k: int, value: list[float]):
+        def damage(r):
+            traj = [list(x) for x in r["schedules"][0]["trajectory"]]
+            traj[k] = value
+            return {**r, "schedules": [{**r["schedules"][0], "trajectory": traj}, *r["schedules"][1:]]}
+        return damage
+
+    traj0 = knots["schedules"][0]["trajectory"]
+    for name, damage in (("geo-negative", knot(3, [traj0[3][0], -2.0])),
+                         ("geo-order", knot(3, [traj0[5][0], traj0[3][1]])),
+                         ("geo-drift", lambda r: {**r, "A": [[0.1, 0.2]]})):
+        shutil.copytree("geo-out", name)
+        Path(name, "trials.jsonl").write_text(json.dumps(damage(knots)) + "\n")
+    text = Path("field.geojson").read_text()
+    Path("field.geojson").write_text(text.replace("5.5317739", "5.5337739", 1))
 
 
 def collect() -> list[tuple[str, int, str]]:
@@ -270,7 +314,16 @@ def collect() -> list[tuple[str, int, str]]:
                 out.append((name, *_cli(args + extra)))
         finally:
             os.chdir(cwd)
+        # messages that name a file of the temporary folder name it relative to the folder the case ran in
+        here = {os.path.realpath(tmp) + os.sep, tmp + os.sep}
+        out = [(name, code, _relative(msg, here)) for name, code, msg in out]
     return out
+
+
+def _relative(msg: str, prefixes: set[str]) -> str:
+    for p in sorted(prefixes, key=len, reverse=True):
+        msg = msg.replace(p, "")
+    return msg
 
 
 def render(results: list[tuple[str, int, str]]) -> str:

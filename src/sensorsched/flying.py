@@ -25,7 +25,8 @@ from .problem import Vehicle
 from .profile import VelocityProfile
 from .trajectory import Motion, Trajectory, hold_caps, limit, limit_caps, min_caps, plan_caps
 
-__all__ = ["fly", "flies_as_planned", "vehicle_caps", "caps_arrays", "turn_envelope", "flown_limits_broken"]
+__all__ = ["fly", "flown_trajectory", "flies_as_planned", "vehicle_caps", "caps_arrays", "turn_envelope",
+           "flown_limits_broken"]
 
 
 @functools.lru_cache(maxsize=256)
@@ -103,6 +104,16 @@ def fly(plan: VelocityProfile, vehicle: Vehicle) -> VelocityProfile | Trajectory
     if vehicle.a_max is None:
         return hold_caps(b, c, plan.length)
     return limit_caps(b, c, vehicle.a_max, plan.length)
+
+
+def flown_trajectory(plan: VelocityProfile, vehicle: Vehicle) -> Trajectory | None:
+    """:func:`fly` as a schedule keeps it: None when the vehicle flies the plan as it is
+    (:func:`flies_as_planned`), else the trajectory it flies."""
+    if flies_as_planned(vehicle):
+        return None
+    flown = fly(plan, vehicle)
+    assert isinstance(flown, Trajectory)
+    return flown
 
 
 def turn_envelope(vehicle: Vehicle) -> Trajectory:

@@ -17,7 +17,8 @@ vehicle in ``vehicle_limits`` likewise), the process's drift ``A`` (N numbers or
 absent for the random walk, A = 0),
 ``path_lengths`` and each point's ``intervals_by_vehicle`` (one entry per vehicle of a team, the first
 equal to ``path_length`` and ``intervals``), each schedule's ``vehicles`` (per vehicle its ``alpha``,
-``start`` (m, relative to the run's initial position) and ``trajectory`` where it has one) and, for a
+``start`` (m, where it is when the plan begins; a run places it by ``team_start``, below) and ``trajectory``
+where it has one) and, for a
 schedule that flies a trajectory, ``trajectory`` (knots [[theta, v], ...] over one cycle, v^2 linear in
 theta between knots; under a jerk limit ``scurve`` instead: {knots [[t, theta, v, a, jerk], ...] with the
 jerk constant between them, and the caps, a_max and j_max the limiter made them below},
@@ -28,7 +29,10 @@ kind, message} (and ``evaluator`` for the evaluate stage); each has a row with a
 results.csv. ``runs`` (present only with ``evaluation.faults`` or a closed-loop schedule) lists every
 faulty or closed-loop run with what re-computes its rows without the random generator
 (:class:`RunRecord`: the lost sample instants and the realised trajectory); a closed-loop schedule has
-``policy`` (its tuning).
+``policy`` (its tuning). ``team_start`` (top level, present only for a team: ``formation`` or ``arc-offset``)
+is the convention by which every run of the trial placed the team from its initial position
+(:func:`sensorsched.team.start_positions`); a team record without it was written before the key existed,
+when every run was ``arc-offset``.
 """
 
 from __future__ import annotations
@@ -40,12 +44,12 @@ import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import IO, Any
+from typing import IO, Any, Literal
 
 import numpy as np
 import orjson
 import pydantic
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .errors import ResultsError
 from .intervals import SensingInterval
@@ -53,7 +57,8 @@ from .problem import Point, Problem, Vehicle
 from .profile import VelocityProfile
 from .schedule import Schedule, VehiclePlan
 from .scurve import SCurve
-from .trajectory import Motion, Trajectory
+from .team import LEGACY_TEAM_START
+from .trajectory import KNOT_TOL, Motion, Trajectory
 
 __all__ = ["SCHEMA_VERSION", "PlannedSchedule", "trial_record", "encode", "TrialRecord", "ScheduleRecord",
            "PointRecord", "FailureRecord", "RunRecord", "SCurveRecord", "read_records", "record_texts",
@@ -110,8 +115,10 @@ def _list(a: np.ndarray | None) -> list[Any] | None:
 
 def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, window: float,
                  initial_positions: Sequence[float], initial_covariance: np.ndarray,
-                 schedules: Sequence[PlannedSchedule]) -> dict[str, Any]:
-    """The record of one trial (schema :data:`SCHEMA_VERSION`) as a mapping, ready for :func:`encode`."""
+                 schedules: Sequence[PlannedSchedule], team_start: str | None = None) -> dict[str, Any]:
+    """The record of one trial (schema :data:`SCHEMA_VERSION`) as a mapping, ready for :func:`encode`;
+    ``team_start`` (the runs' convention for a team, :func:`sensorsched.team.start_positions`) is written for
+    a team only."""
     return {
         "sweep": sweep,
         "trial": trial,
@@ -140,6 +147,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
         "j_max": problem.j_max,
         **_caps(problem.vehicle),
         **({} if problem.A is None else {"A": problem.A.tolist()}),
+        **({"team_start": team_start} if problem.team_size > 1 and team_start is not None else {}),
         "schedules": [
             {
                 "scheduler": e.label,
@@ -266,8 +274,8 @@ def _flown_of(trajectory: list[tuple[float, float]] | None, scurve: SCurveRecord
 
 
 class VehicleRecord(_Model):
-    """One vehicle of a team's schedule: its ``alpha`` (s/m), ``start`` (m) and, where it differs from the
-    plan, its ``trajectory`` knots (``scurve`` under a jerk limit)."""
+    """One vehicle of a team's schedule: its ``alpha`` (s/m), ``start`` (m, its arc position when the plan
+    begins) and, where it differs from the plan, its ``trajectory`` knots (``scurve`` under a jerk limit)."""
 
     alpha: list[float] = Field(min_length=1)
     start: float = 0.0
@@ -448,6 +456,10 @@ class TrialRecord(_Model):
     A: list[float] | list[list[float]] | None = None
     path_lengths: list[float] | None = None
     vehicle_limits: list[LimitsRecord] | None = None
+    team_start: Literal["formation", "arc-offset"] | None = Field(
+        default=None, description="a team's runs only: how each run placed the team from its initial position "
+        "(formation: the lead vehicle at theta0, the others at the plan's spacing in time; arc-offset: vehicle v "
+        "at theta0 + start_v); absent in a team's records written before the key, whose runs were arc-offset")
     series: list[dict[str, Any]] | None = None
     runs: list[RunRecord] = Field(default_factory=list)
     failures: list[FailureRecord] = Field(default_factory=list)
@@ -458,6 +470,22 @@ class TrialRecord(_Model):
     @property
     def team_size(self) -> int:
         return len(self.path_lengths) if self.path_lengths else 1
+
+    @model_validator(mode="after")
+    def _consistent(self) -> TrialRecord:
+        """What the record's readers build from it, checked where it is read: shapes against the number
+        of points and vehicles, trajectory knots (finite, positive speeds, arc length rising from 0 to the
+        path length), the runs' knots and lost instants. Raises ValueError naming the key."""
+        why = _record_problem(self)
+        if why is not None:
+            raise ValueError(why)
+        return self
+
+    @property
+    def team_start_used(self) -> str:
+        """The convention of the trial's runs: ``team_start``, or ``arc-offset`` for a record written before
+        the key existed (a single vehicle starts at theta0 under both)."""
+        return self.team_start if self.team_start is not None else LEGACY_TEAM_START
 
     def problem(self) -> Problem:
         """The trial's :class:`~sensorsched.problem.Problem`, rebuilt from the record alone."""
@@ -497,6 +525,87 @@ class TrialRecord(_Model):
                     None)
 
 
+def _knots_problem(knots: Sequence[Sequence[float]], length: float | None, where: str) -> str | None:
+    """What is wrong with trajectory knots [[theta, v], ...] on a path of ``length`` m (None: a run's
+    unwrapped knots, which start at 0 and only rise), or None."""
+    k = np.asarray(knots, dtype=float)
+    if k.ndim != 2 or k.shape[1] != 2 or k.shape[0] < 2:
+        return f"{where}: a trajectory needs at least two knots [theta, v]"
+    th, v = k[:, 0], k[:, 1]
+    if not (np.all(np.isfinite(k)) and np.all(v > 0)):
+        j = int(np.argmax(~np.isfinite(k).all(axis=1) | ~(v > 0)))
+        return f"{where}[{j}]: knot {list(knots[j])!r} must be finite with a positive speed (m/s)"
+    if np.any(np.diff(th) < 0):
+        j = int(np.argmax(np.diff(th) < 0)) + 1
+        return f"{where}[{j}]: knot positions must not fall (theta {float(th[j - 1])!r} then {float(th[j])!r} m)"
+    end = float(th[-1]) if length is None else float(length)
+    if abs(th[0]) > KNOT_TOL * max(end, 1.0) or (length is not None and abs(th[-1] - end) > KNOT_TOL * end):
+        return f"{where}: knot positions must rise from 0 to the path length {end!r} m (they go from " \
+               f"{float(th[0])!r} to {float(th[-1])!r})"
+    return None
+
+
+def _shape_problem(value: Any, n: int, key: str, *, vector: bool = True, matrix: bool = True) -> str | None:
+    a = np.asarray(value, dtype=float)
+    if (vector and a.shape == (n,)) or (matrix and a.shape == (n, n)):
+        return None
+    forms = " or ".join(f for f, ok in ((f"{n} numbers", vector), (f"{n} x {n}", matrix)) if ok)
+    return f"{key}: has shape {a.shape} for {n} points (expected {forms})"
+
+
+def _record_problem(rec: TrialRecord) -> str | None:
+    """The first inconsistency of a parsed record (see :meth:`TrialRecord._consistent`), or None."""
+    n, team = len(rec.points), rec.team_size
+    for key, value in (("W", rec.W), ("initial_covariance", rec.initial_covariance), ("A", rec.A)):
+        if value is not None:
+            try:
+                why = _shape_problem(value, n, key)
+            except ValueError:  # ragged lists
+                why = f"{key}: is not {n} numbers nor an {n} x {n} matrix"
+            if why is not None:
+                return why
+    lengths = list(rec.path_lengths) if rec.path_lengths else [rec.path_length]
+    if any(not (math.isfinite(L) and L > 0) for L in lengths):
+        return "path_lengths: every path length must be a positive number of m"
+    if rec.vehicle_limits is not None and len(rec.vehicle_limits) != team:
+        return f"vehicle_limits: holds {len(rec.vehicle_limits)} vehicles for a team of {team}"
+    for i, s in enumerate(rec.schedules):
+        where = f"schedules[{i}]"
+        if s.trajectory is not None:
+            why = _knots_problem(s.trajectory, lengths[0], f"{where}.trajectory")
+            if why is not None:
+                return why
+        if s.vehicles is not None:
+            if len(s.vehicles) != team:
+                return f"{where}.vehicles: holds {len(s.vehicles)} vehicles for a team of {team}"
+            for v, (veh, L) in enumerate(zip(s.vehicles, lengths, strict=True)):
+                if veh.trajectory is not None:
+                    why = _knots_problem(veh.trajectory, L, f"{where}.vehicles[{v}].trajectory")
+                    if why is not None:
+                        return why
+                if not math.isfinite(veh.start):
+                    return f"{where}.vehicles[{v}].start: must be a finite arc length in m"
+    samples = int(math.floor(rec.duration * rec.rate * (1 + 1e-9) + 1e-9)) + 1 if rec.duration >= 0 else 0
+    for r, run in enumerate(rec.runs):
+        where = f"runs[{r}]"
+        dropped: list[Any] = [run.dropped] if team == 1 else list(run.dropped)
+        if len(dropped) != team or any(not isinstance(d, list) for d in dropped):
+            return f"{where}.dropped: must hold one list of instants per vehicle ({team})"
+        for d in dropped:
+            bad = [k for k in d if not isinstance(k, int) or not 0 <= k < samples]
+            if bad:
+                return f"{where}.dropped: instant {bad[0]!r} is outside the run's {samples} sample instants"
+        if run.trajectory is not None:
+            knots: list[Any] = [run.trajectory] if team == 1 else list(run.trajectory)
+            if len(knots) != team:
+                return f"{where}.trajectory: must hold one list of knots per vehicle ({team})"
+            for v, kv in enumerate(knots):
+                why = _knots_problem(kv, None, f"{where}.trajectory" + (f"[{v}]" if team > 1 else ""))
+                if why is not None:
+                    return why
+    return None
+
+
 def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
     """One record from its JSON line; :class:`ResultsError` naming ``where`` and the first problem."""
     try:
@@ -510,7 +619,8 @@ def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
     except pydantic.ValidationError as e:
         err = e.errors()[0]
         loc = ".".join(str(x) for x in err["loc"])
-        raise ResultsError(f"{where}: {loc}: {err['msg']}") from None
+        msg = str(err["msg"]).removeprefix("Value error, ")
+        raise ResultsError(f"{where}: {loc}: {msg}" if loc else f"{where}: {msg}") from None
 
 
 def records_source(path: str | FsPath) -> FsPath:

@@ -136,6 +136,11 @@ class Trajectory:
         v = np.repeat(1.0 / profile.alpha, 2)
         return cls(theta, v, profile.length)
 
+    def scaled(self, k: float) -> Trajectory:
+        """The same path flown ``k`` >= 1 times slower: every time times k, every speed / k (accelerations
+        / k^2: every limit kept)."""
+        return Trajectory(self.theta, self.v / k, self.length)
+
     def knots(self) -> list[list[float]]:
         """``[[theta, v], ...]``, the record's form."""
         return np.column_stack([self.theta, self.v]).tolist()

@@ -167,10 +167,23 @@ def _brute_force(problem, prof, objectives, cycles=4000):
     return worst
 
 
-@pytest.mark.parametrize("kind", ["ou", "field"])
+def _drifted(p, kind):
+    """The problem with a drift of ``kind``: ou (diagonal W, per-point time constants), field (full W, one
+    time constant), field-taus (full W, per-point time constants), full-A (a coupled drift)."""
+    taus = np.array([10.0, 60.0, 600.0, 30.0])
+    if kind == "ou":
+        return p.replace(A=-1.0 / taus)
+    if kind == "field":
+        return _field(p)
+    if kind == "field-taus":
+        return _field(p).replace(A=-1.0 / taus)
+    A = -np.diag(1.0 / taus) + 0.01 * (np.roll(np.eye(4), 1, 0) + np.roll(np.eye(4), -1, 0))
+    return _field(p).replace(A=A)
+
+
+@pytest.mark.parametrize("kind", ["ou", "field", "field-taus", "full-A"])
 def test_exact_with_a_drift_equals_brute_force_riccati_iteration(registry, kind):
-    p = tiny_problem(W=(0.9, 0.2, 0.5, 0.05))
-    p = p.replace(A=np.array([-1 / 10.0, -1 / 60.0, -1 / 600.0, -1 / 30.0])) if kind == "ou" else _field(p)
+    p = _drifted(tiny_problem(W=(0.9, 0.2, 0.5, 0.05)), kind)
     prof = _profile(p)
     objs = _objectives(registry)
     ex = steady_state(p, prof, objs)
@@ -178,6 +191,52 @@ def test_exact_with_a_drift_equals_brute_force_riccati_iteration(registry, kind)
     assert np.allclose(ex.values, _brute_force(p, prof, objs), rtol=1e-9, atol=1e-12)
     if kind == "ou":  # the diagonal closed form equals the lifted DARE
         assert np.allclose(steady_state(p, prof, objs, method="dare").values, ex.values, rtol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["field", "field-taus", "full-A"])
+def test_batched_drift_solvers_equal_control_dare_pattern_by_pattern(registry, kind):
+    """Every distinct pattern's values through the block solver (diagonal drift) or the batched general
+    path (coupled drift) equal the lifted DARE of control.dare followed by one pass through the cycle."""
+    from sensorsched.evaluate.periodic.drift import _cycle, _lifted_start
+
+    p = _drifted(tiny_problem(W=(0.9, 0.2, 0.5, 0.05)), kind)
+    prof, _ = pad_profile(p, _profile(p))
+    objs = _objectives(registry)
+    got = steady_state(p, prof, objs, patterns="all")
+    _, patterns = phase_patterns(p, prof)
+    K, dt = patterns.shape[1], 1.0 / p.rate
+    A = np.diag(p.A) if p.A.ndim == 1 else p.A
+    one = step(A, p.W_matrix, dt)
+    Qs = [step(A, p.W_matrix, k * dt).q for k in range(K + 1)]
+    for q, obs in enumerate(patterns):
+        k, i = np.nonzero(obs)
+        covs = _cycle(_lifted_start(k, i, K, one.phi, Qs, p.V), k, i, K, one.phi, one.q, p.V)
+        ref = [float(np.max(o.of_matrix(covs))) for o in objs]
+        np.testing.assert_allclose(got.phase_values[q], ref, rtol=1e-10)
+        np.testing.assert_allclose(got.phase_peaks[q], np.diagonal(covs, axis1=1, axis2=2).max(axis=0), rtol=1e-10)
+
+
+def test_the_block_solver_with_a_drift_equals_the_general_path(registry, monkeypatch):
+    """A diagonal drift with a full W, solved block by block (blocks of W, points that forget left
+    unobserved, a block never observed at its stationary covariance), equals the general lifted path."""
+    import sensorsched.evaluate.periodic.steady as steady
+    from sensorsched.problem import Point
+
+    p = tiny_problem(positions=(40.0, 70.0, 260.0, 410.0), W=(0.9, 0.2, 0.5, 0.05))
+    hidden = Point(p.points[3].xy, p.points[3].position, (), p.points[3].V)  # never in view
+    W = np.diag([0.9, 0.2, 0.5, 0.05])
+    W[0, 1] = W[1, 0] = 0.2  # block {0, 1}; {2}; {3}, never observed
+    p = p.replace(points=(*p.points[:3], hidden), W=W, A=np.array([-0.1, -0.02, -0.05, -0.01]))
+    prof = _profile(p)
+    objs = _objectives(registry)
+    blocks = steady_state(p, prof, objs, patterns="all")
+    monkeypatch.setattr(steady, "_DRIFT_SPAN", 0.0)
+    general = steady_state(p, prof, objs, patterns="all")
+    assert np.all(np.isfinite(blocks.values))
+    np.testing.assert_allclose(blocks.values, general.values, rtol=1e-10)
+    np.testing.assert_allclose(blocks.phase_values, general.phase_values, rtol=1e-10)
+    np.testing.assert_allclose(blocks.point_peaks, general.point_peaks, rtol=1e-10)
+    assert blocks.point_peaks[3] == pytest.approx(0.05 / (2 * 0.01), rel=1e-12)  # its stationary variance
 
 
 # --- a time constant of infinity is the random walk -------------------------------------------------------
@@ -206,3 +265,71 @@ def test_tau_infinity_gives_the_random_walks_results_byte_for_byte(tmp_path):
     for line in (runs["ou"] / "trials.jsonl").read_text().splitlines():
         assert "A" not in json.loads(line)
     assert "ornstein-uhlenbeck" in (runs["ou"] / "spec.resolved.yaml").read_text()  # the process did change
+
+
+# --- a coupled drift: the ornstein-uhlenbeck process with diffusion ---------------------------------------
+def test_diffusion_couples_neighbours_through_a_laplacian(registry):
+    from sensorsched.problem import PointSet
+
+    OU = registry.get("process", "ornstein-uhlenbeck")
+    pts = PointSet(np.zeros((4, 2)), np.array([0.0, 50.0, 100.0, 400.0]), 500.0)
+    w0, a0 = OU(tau=100.0, W=0.5).dynamics(pts, np.random.default_rng(0))
+    w1, A = OU(tau=100.0, W=0.5, diffusion=0.02, diffusion_length=60.0).dynamics(pts, np.random.default_rng(0))
+    assert np.array_equal(w0, w1) and a0.shape == (4,) and A.shape == (4, 4)
+    d = np.abs(pts.position[:, None] - pts.position[None, :])
+    c = np.exp(-np.minimum(d, 500 - d) ** 2 / (2 * 60.0**2))
+    np.fill_diagonal(c, 0.0)
+    np.testing.assert_allclose(A - np.diag(a0), -0.02 * (np.diag(c.sum(axis=1)) - c), rtol=1e-15)  # -kappa L
+    assert np.allclose(A, A.T) and np.linalg.eigvalsh(A).max() < 0  # symmetric and stable
+    assert OU(tau=100.0, W=0.5, diffusion=0.0).dynamics(pts, np.random.default_rng(0))[1].shape == (4,)
+
+
+@pytest.mark.parametrize("field, value", [("diffusion", -0.1), ("diffusion", float("inf")), ("diffusion_length", 0.0)])
+def test_bad_diffusion_is_one_clear_error(registry, field, value):
+    from sensorsched import SpecError
+    from sensorsched._internal.resolve import build_component
+
+    with pytest.raises(SpecError, match=field):
+        build_component("process", {"type": "ornstein-uhlenbeck", "tau": 60.0, field: value}, registry=registry,
+                        source="t", field="scenario.process")
+
+
+def test_the_forgetting_chain_on_a_large_field_block_keeps_the_worst_case(registry, monkeypatch):
+    """A Gaussian field of 40 points in one block (above the size evaluated in one batch): the spectral
+    radius found by the chain that skips instants equals the general path's, which evaluates every
+    instant of every pattern."""
+    import sensorsched.evaluate.periodic.steady as steady
+
+    n = 40
+    p = tiny_problem(positions=np.arange(n) * 50.0 + 20.0, W=np.ones(n), perimeter=50.0 * n)
+    p = _field(p, tau=120.0, length=80.0)
+    alpha = np.full(400, 1 / 30.0)
+    alpha[::7] = 1 / 4.0
+    prof = VelocityProfile(alpha, p.length)
+    objs = _objectives(registry)[:2]
+    from sensorsched.evaluate.periodic.blocks import _blocks
+
+    assert max(b.size for b in _blocks(p.W_matrix, p.W_diag > 0)) == n  # one block, above the batch size
+    fast = steady_state(p, prof, objs)
+    monkeypatch.setattr(steady, "_DRIFT_SPAN", 0.0)
+    every = steady_state(p, prof, objs)
+    np.testing.assert_allclose(fast.values, every.values, rtol=1e-10)
+    np.testing.assert_allclose(fast.point_peaks, every.point_peaks, rtol=1e-10)
+
+
+def test_evaluating_each_block_as_it_is_solved_gives_the_same_worst_case(registry, monkeypatch):
+    """Above a memory budget each solved sub-pattern is evaluated at once and released: the same values and
+    point peaks as holding them all."""
+    import sensorsched.evaluate.periodic.blocks as blocks
+
+    n = 40
+    p = _field(tiny_problem(positions=np.arange(n) * 50.0 + 20.0, W=np.ones(n), perimeter=50.0 * n))
+    alpha = np.full(400, 1 / 30.0)
+    alpha[::9] = 1 / 3.0
+    prof = VelocityProfile(alpha, p.length)
+    sr = _objectives(registry)[:1]
+    held = steady_state(p, prof, sr)
+    monkeypatch.setattr(blocks, "_HELD_BYTES", 0)
+    streamed = steady_state(p, prof, sr)
+    assert streamed.values[0] == pytest.approx(held.values[0], rel=1e-12)
+    np.testing.assert_allclose(streamed.point_peaks, held.point_peaks, rtol=1e-12)

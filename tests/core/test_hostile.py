@@ -272,7 +272,7 @@ def test_verify_names_a_conflicting_duplicate_record_placed_first(bounded):
 @pytest.mark.parametrize(("damage", "expected"), [
     (lambda r: r.pop("rate"), "trials.jsonl:1: rate: Field required"),
     (lambda r: r["schedules"][0]["alpha"].__setitem__(0, -0.1),
-     "trials.jsonl:1: schedules.0.alpha: Value error, inverse speed 0 is -0.1"),
+     "trials.jsonl:1: schedules.0.alpha: inverse speed 0 is -0.1"),
     (None, "trials.jsonl:1: a record must be a JSON object, got list"),
 ])
 def test_verify_names_the_line_of_a_record_that_is_not_one(bounded, damage, expected):
@@ -431,7 +431,9 @@ def test_a_bound_below_the_schedules_own_value_is_flagged_and_warned(tmp_path, l
 
     report = write_report(tmp_path / "o", figures=False)
     assert any("claim a bound below their own steady-state value" in n for n in report["notes"])
-    assert verify_directory(tmp_path / "o")[1] == []  # flagged where the bound is broken: consistent
+    # flagged where the bound is broken, as it should be; and each row above its bound at steady state fails
+    problems = [str(p) for p in verify_directory(tmp_path / "o")[1]]
+    assert len(problems) == len(res.rows) and all("above its bound 1e-06 at steady state" in p for p in problems)
 
 
 def _subclass(reg, kind, name, new_name, **members):

@@ -116,9 +116,9 @@ def test_limit_caps_is_the_time_optimal_envelope_below_any_caps(seed, a_max):
 @given(st.integers(0, 2**31 - 1), st.floats(0.05, 20.0))
 def test_limit_caps_of_a_plan_is_limit(seed, a_max):
     prof, _ = _profile(seed)
-    # limit measures distances in whole segments, limit_caps from the breakpoints: a few ulp apart (seed
-    # 1048575 at a_max = 7: 1.1e-12)
-    assert _difference(limit_caps(*plan_caps(prof), a_max, prof.length), limit(prof, a_max)) <= 4 * TIGHT
+    # the two build the same knots in a different order of operations: times summed over hundreds of knots
+    # differ by a few ulps each (1.1e-12 relative seen at seed 1048575, a_max 7)
+    assert _difference(limit_caps(*plan_caps(prof), a_max, prof.length), limit(prof, a_max)) <= 10 * TIGHT
 
 
 def test_min_caps_is_the_pointwise_minimum(rng):
@@ -250,7 +250,8 @@ def test_slow_to_errors_as_the_reference():
 # --- every call of the example specs that fly trajectories -------------------------------------------------
 # every scheduler and the core fly a plan through sensorsched.flying.fly, which calls limit
 CALLERS = {"sensorsched.flying": ["limit"], "sensorsched_knockdown.scheduler": ["slow_to"],
-           "sensorsched_coordinated.scheduler": ["slow_to"], "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
+           "sensorsched_coordinated.flights": ["slow_to"], "sensorsched_periodic.flight": ["pad_trajectory"],
+           "sensorsched.evaluate.periodic.phases": ["pad_trajectory"]}
 
 
 def _spec_calls(monkeypatch, tmp_path, name: str, trials: int) -> dict[str, list]:

@@ -10,9 +10,13 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import SensorschedError
 from .interrupt import Interrupted, signal_name, stop_on_signals
+
+if TYPE_CHECKING:
+    from .rundir import RunDirectory
 
 __all__ = ["main", "entry"]
 
@@ -50,6 +54,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--parquet", action="store_true", help="also write results.parquet (needs pyarrow)")
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
     r.add_argument("--report", action="store_true", help="also write the report (tables and figures)")
+    r.add_argument("--allow-large", action="store_true", help="go on past the run's soft budget (the memory of one "
+                   "trial's evaluation, random fault events per run): the spec's allow_large: true")
     v = sub.add_parser("validate", help="check a spec without running it", parents=[common])
     v.add_argument("spec")
     v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -120,7 +126,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
     from .resolve import resolve
 
     logging.getLogger("sensorsched").info("planning: loading %s and resolving its sweep", a.spec)
-    spec = load_spec(a.spec, overrides=a.overrides, trials=a.trials)
+    overrides = [*a.overrides, *(["allow_large=true"] if a.allow_large else [])]
+    spec = load_spec(a.spec, overrides=overrides, trials=a.trials)
     experiment = resolve(spec, source=a.spec)  # a bad spec fails here, before any directory is made
     out = a.out or default_out(spec.name)
     if not a.out and a.verbosity >= 0:
@@ -140,8 +147,8 @@ def _cmd_run(a: argparse.Namespace) -> int:
     for w in caught:
         if issubclass(w.category, UserWarning) and a.verbosity >= 0:
             print(f"warning: {w.message}", file=sys.stderr)
-    if a.report:
-        _print_report(res.directory, None, a.verbosity)
+    if a.report:  # the run's own spec, experiment, rows and records: nothing is read or built again
+        _print_report(res.run_directory(), None, a.verbosity)
     fails = res.n_failures
     if a.verbosity >= 0:
         note = f"; {fails} failure row(s), see the error column" if fails else ""
@@ -187,7 +194,7 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-def _print_report(directory: str | Path | None, normalise_by: str | None, verbosity: int = 0,
+def _print_report(directory: str | Path | RunDirectory | None, normalise_by: str | None, verbosity: int = 0,
                   series_window: tuple[float, float] | None = None) -> dict:
     from .report import write_report
 
@@ -228,19 +235,19 @@ def _cmd_report(a: argparse.Namespace) -> int:
     return 0
 
 
-def _check_quantity(flag: str, value: float | None, unit: str, low: float, high: float) -> None:
-    """Refuse a command-line number outside (low, high] (NaN and infinities included) in one line."""
-    if value is not None and not (math.isfinite(value) and low < value <= high):
-        raise SensorschedError(f"{flag}: must be a number in ({low:g}, {high:g}]{unit}, got {value!r}")
+def _check_length(flag: str, value: float | None, unit: str, high: float) -> None:
+    """Refuse a command-line length outside (0, high] (NaN and infinities included) in one line."""
+    if value is not None and not (math.isfinite(value) and 0 < value <= high):
+        raise SensorschedError(f"{flag}: must be a positive length of at most {high:g} m{unit}, got {value!r}")
 
 
 def _cmd_verify(a: argparse.Namespace) -> int:
-    from .report import check_run_directory
+    from .rundir import RunDirectory
     from .verify import verify_directory
 
     if not (math.isfinite(a.rtol) and 0 <= a.rtol < 1):  # a relative tolerance of 1 or more accepts anything
         raise SensorschedError(f"--rtol: must be a finite number >= 0 and below 1, got {a.rtol!r}")
-    checked, bad = verify_directory(check_run_directory(a.directory), rtol=a.rtol)
+    checked, bad = verify_directory(RunDirectory.open(a.directory), rtol=a.rtol)
     for m in bad[:50]:
         print(m)
     if len(bad) > 50:
@@ -255,9 +262,9 @@ def _cmd_export(a: argparse.Namespace) -> int:
     from .export import export_results
 
     # a multirotor's mission stays below 10 km; a tolerance beyond that would let the mission leave the path
-    _check_quantity("--altitude", a.altitude, " m above home", 0.0, 1e4)
-    _check_quantity("--tolerance", a.tolerance, " m", 0.0, 1e4)
-    _check_quantity("--spacing", a.spacing, " m", 0.0, 1e100)  # numbers.MAX_MAGNITUDE, not imported at start-up
+    _check_length("--altitude", a.altitude, " above home", 1e4)
+    _check_length("--tolerance", a.tolerance, "", 1e4)
+    _check_length("--spacing", a.spacing, "", 1e100)  # numbers.MAX_MAGNITUDE, not imported at start-up
     start = None
     if a.start_time is not None:
         try:

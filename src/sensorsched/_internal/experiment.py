@@ -13,19 +13,21 @@ import json
 import logging
 import os
 import sys
+import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 from ..errors import SensorschedError
-from ..record import TrialRecord, parse_record, read_records, record_texts
+from ..record import TrialRecord
 from .executors import WorkerDied, WorkerPool
 from .interrupt import Interrupted, signal_name, stop_on_signals
 from .limits import check_workers
 from .registry import get_registry
 from .resolve import Experiment, resolve
 from .results import DamagedTrials, ResultStore
+from .rundir import RunDirectory
 from .spec import Spec, load_spec
 from .trial import Failure, TrialFailure, TrialOutput, bound_notes, experiment_payload, run_chunk
 
@@ -50,7 +52,7 @@ class Results:
 
     def __init__(self, spec: Spec, rows: list[dict[str, Any]] | None = None, record_texts: list[str] | None = None,
                  directory: Path | None = None, warnings: list[str] | None = None, *,
-                 counts: tuple[int, int, int] | None = None) -> None:
+                 counts: tuple[int, int, int] | None = None, experiment: Experiment | None = None) -> None:
         if (rows is None or record_texts is None) and directory is None:
             raise SensorschedError("a lazy Results needs its directory")
         self.spec = spec
@@ -60,6 +62,8 @@ class Results:
         self.warnings = list(warnings or [])
         self._counts = counts
         self._records: list[TrialRecord] | None = None
+        self._experiment = experiment
+        self._dir: RunDirectory | None = None
 
     @property
     def lazy(self) -> bool:
@@ -70,47 +74,45 @@ class Results:
     def rows(self) -> list[dict[str, Any]]:
         """The rows of results.csv (read from the directory on first use when lazy)."""
         if self._rows is None:
-            from .results import read_results_csv
-
-            assert self.directory is not None
-            self._rows = read_results_csv(self.directory / "results.csv")
+            self._rows = self._run().rows
         return self._rows
 
     @property
     def record_texts(self) -> list[str]:
         """The records' JSON texts (read from the directory on first use when lazy)."""
         if self._texts is None:
-            assert self.directory is not None
-            self._texts = [t for _, t in record_texts(self.directory)]
+            self._texts = [t for _, t in self._run().record_texts()]
         return self._texts
 
     def iter_rows(self) -> Iterator[dict[str, Any]]:
-        """The rows one at a time (from the directory when lazy, as :func:`read_results_csv` types them;
+        """The rows one at a time (from the directory when lazy, as :func:`iter_results_csv` types them;
         columns a plugin adds stay text)."""
         if self._rows is not None:
             yield from self._rows
             return
-        import csv
-
-        assert self.directory is not None
-        with open(self.directory / "results.csv", newline="") as f:
-            for r in csv.DictReader(f):
-                row: dict[str, Any] = dict(r)
-                row["trial"] = int(row["trial"])
-                for k in ("initial_position", "value", "bound", "cycle_time"):
-                    row[k] = None if row.get(k, "") == "" else float(row[k])
-                if row.get("error") == "":
-                    row["error"] = None
-                yield row
+        yield from self._run().iter_rows()
 
     def iter_records(self) -> Iterator[TrialRecord]:
         """The records one at a time (streamed from the directory when lazy)."""
-        if self._texts is not None:
-            for n, t in enumerate(self._texts, 1):
-                yield parse_record(t, f"trials.jsonl:{n}")
+        if self._records is not None:
+            yield from self._records
             return
-        assert self.directory is not None
-        yield from read_records(self.directory)
+        yield from self._run().iter_records()
+
+    def _run(self) -> RunDirectory:
+        """The results folder, holding what this Results holds (:meth:`run_directory`)."""
+        if self._dir is None:
+            self._dir = RunDirectory.held(self.directory or Path(), spec=self.spec, experiment=self._experiment,
+                                          rows=self._rows, texts=self._texts, records=self._records)
+        return self._dir
+
+    def run_directory(self) -> RunDirectory:
+        """The results folder as a :class:`~.rundir.RunDirectory` that holds what this Results holds: the
+        spec, the experiment when it ran here, the rows and the records (the report of ``run --report``
+        parses and builds nothing again)."""
+        if self.directory is None:
+            raise SensorschedError("this Results has no directory")
+        return self._run()
 
     @property
     def n_rows(self) -> int:
@@ -127,27 +129,15 @@ class Results:
     @classmethod
     def load(cls, directory: str | os.PathLike[str]) -> Results:
         """The results of a directory written by ``sensorsched run`` (results.csv, the records and the
-        resolved spec)."""
-        import yaml
-
-        from .report import check_run_directory
-        from .results import read_results_csv
-
-        d = check_run_directory(Path(directory))
-        doc = yaml.safe_load((d / "spec.resolved.yaml").read_text()) if (d / "spec.resolved.yaml").exists() else {}
-        if not isinstance(doc, dict) or not isinstance(doc.get("spec"), dict):
-            raise SensorschedError(f"{d}: spec.resolved.yaml holds no resolved spec")
-        from .spec import parse_spec
-
-        spec = parse_spec(doc["spec"], source=str(d / "spec.resolved.yaml"))
-        texts = [t.rstrip("\n") for _, t in record_texts(d)]
-        return cls(spec, read_results_csv(d / "results.csv"), texts, d)
+        resolved spec), read through :class:`~.rundir.RunDirectory`."""
+        d = RunDirectory.open(directory)
+        return cls(d.require_spec(), d.rows, [t for _, t in d.record_texts()], d.path)
 
     @property
     def records(self) -> list[TrialRecord]:
         """The trials.jsonl records, one per trial, in (sweep point, trial) order."""
         if self._records is None:
-            self._records = [parse_record(t, f"trials.jsonl:{n}") for n, t in enumerate(self.record_texts, 1)]
+            self._records = self._run().records
         return self._records
 
     @property
@@ -157,9 +147,9 @@ class Results:
 
     def sweep_values(self) -> dict[str, dict[str, Any]]:
         """The value of every swept key at each sweep point, by the sweep label of the ``sweep`` column."""
-        from .spec import sweep_overrides
+        from .spec import sweep_values
 
-        return {label: dict(settings) for label, settings in sweep_overrides(self.spec)} if self.spec.sweep else {}
+        return sweep_values(self.spec)
 
     def to_pandas(self) -> Any:
         """The results table as a pandas DataFrame: one row per result, the columns of results.csv, and
@@ -192,9 +182,14 @@ class Results:
     def summary(self) -> str:
         """A plain-text summary table (see :mod:`sensorsched.report`)."""
         from .report import normalise, summary_text
+        from .report.gaps import add_gaps, compare_with_constant, constant_note
 
         rows = [dict(r) for r in self.rows]
-        return summary_text(rows, normalise(rows, lambda: self.records, None))
+        refs = normalise(rows, lambda: self.records, None)
+        add_gaps(rows, lambda: self.records)  # the lower bound and the gap to it, recomputed from the records
+        # constant speed from the run's own full-speed schedules; `sensorsched report` also flies it on the fly
+        counts = compare_with_constant(rows, lambda: self.records, on_the_fly=False)
+        return summary_text(rows, refs, notes=[constant_note(rows, counts)])
 
     def report(self, *, normalise_by: str | None = None) -> Path:
         """Write the report into ``DIRECTORY/report`` and return the path of its ``index.html``."""
@@ -202,7 +197,7 @@ class Results:
             raise SensorschedError("this Results has no directory to write a report into")
         from .report import write_report
 
-        return Path(write_report(self.directory, normalise_by=normalise_by)["directory"]) / "index.html"
+        return Path(write_report(self.run_directory(), normalise_by=normalise_by)["directory"]) / "index.html"
 
     def __repr__(self) -> str:
         fails = self.n_failures
@@ -306,9 +301,71 @@ def _chunks(tasks: Iterable[tuple[int, int]], size: int) -> Iterator[list[tuple[
         yield chunk
 
 
-def _serial(experiment: Experiment, chunks: Iterator[list[tuple[int, int]]]) -> Iterator[list]:
+class _Estimate:
+    """Says once, in one line, how long the rest of a run will take when that is a minute or more: from
+    the wall time per finished trial so far, once 5 s have passed or a twentieth of the trials are done.
+    ``quiet``: a progress bar shows it already."""
+
+    def __init__(self, todo: int, workers: int, *, quiet: bool):
+        self.todo, self.workers, self.quiet = todo, workers, quiet
+        self.start, self.finished, self.said = time.monotonic(), 0, quiet
+
+    def done(self, n: int) -> None:
+        self.finished += n
+        if self.said or not self.finished:
+            return
+        elapsed = time.monotonic() - self.start
+        if elapsed < 5.0 and self.finished < max(1, self.todo // 20):
+            return
+        self.said = True
+        left = (self.todo - self.finished) * elapsed / self.finished
+        if left >= 60.0:
+            log.warning("estimate: about %s more for the %d trials left (%.3g s per trial so far, %d worker%s)",
+                        _duration(left), self.todo - self.finished, elapsed / self.finished * self.workers,
+                        self.workers, "" if self.workers == 1 else "s")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 3600:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _Steps:
+    """The progress bar's share of a chunk run in this process: it moves as the chunk reports trials
+    done (:data:`sensorsched._internal.trial.progress`) and takes them back when the chunk's finished
+    trials are counted."""
+
+    def __init__(self, bar: Any):
+        self.bar, self.credit = bar, 0.0
+
+    def __call__(self, trials: float) -> None:
+        self.credit += trials
+        self.bar.update(trials)
+
+    def settle(self) -> None:
+        if self.credit:
+            self.bar.update(-self.credit)
+        self.credit = 0.0
+
+
+def _local(experiment: Experiment, chunk: list[tuple[int, int]], steps: _Steps | None) -> list:
+    """One chunk in this process, its progress on the bar as it goes."""
+    from . import trial
+
+    trial.progress = steps
+    try:
+        return run_chunk(experiment, chunk)
+    finally:
+        trial.progress = None
+        if steps is not None:
+            steps.settle()
+
+
+def _serial(experiment: Experiment, chunks: Iterator[list[tuple[int, int]]],
+            steps: _Steps | None = None) -> Iterator[list]:
     for c in chunks:
-        yield run_chunk(experiment, c)
+        yield _local(experiment, c, steps)
 
 
 def _progress(total: int, initial: int, enabled: bool | None) -> Any:
@@ -413,14 +470,15 @@ def _run(spec: Spec | Experiment, *, out: str | os.PathLike[str] | None, executo
     source = experiment.source
     spec_json = spec.model_dump(mode="json")
     digest = spec.store_digest()
+    inputs = spec.input_digests()
     n_workers = workers or spec.workers or os.cpu_count() or 1
     check_workers(n_workers, "workers")  # before anything is written
     out = Path(out) if out is not None else default_out(spec.name)
-    store = ResultStore(out, digest, spec.name)
+    store = ResultStore(out, digest, spec.name, inputs=inputs)
     try:
         from .provenance import write_resolved_spec
 
-        write_resolved_spec(Path(out), spec_json, digest)
+        write_resolved_spec(Path(out), spec_json, digest, inputs)
         return _execute(experiment, store, Path(out), executor=executor, workers=workers, progress=progress,
                         source=source, on_trial=on_trial, dask_address=dask_address, records=records,
                         parquet=parquet, lazy=lazy, registry=registry)
@@ -470,12 +528,13 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     client: Any = None
     futures: set[Any] = set()
     try:
+        steps = None if bar is None else _Steps(bar)
         if kind == "serial" or not n_todo:
-            stream: Iterator[list] = _serial(experiment, chunks)
+            stream: Iterator[list] = _serial(experiment, chunks, steps)
         elif kind == "processes":
             pool = _shared_pool(n_workers)
             stream = pool.run(experiment_payload(experiment), chunks,
-                              local=lambda c: run_chunk(experiment, c))
+                              local=lambda c: _local(experiment, c, steps), on_step=None if bar is None else bar.update)
         else:
             from .executors import dask_client, dask_stream
 
@@ -483,6 +542,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
             stream = dask_stream(client, experiment_payload(experiment), chunks, 2 * n_workers + 2, futures)
         hook = registry.trial_observer(lambda text: log.warning("warning: %s", text))
         observed = on_trial is not None or bool(registry.pm.hook.sensorsched_trial_done.get_hookimpls())
+        eta = _Estimate(n_todo, n_workers if kind != "serial" else 1, quiet=bar is not None)
         for chunk in stream:
             finished = []
             failure: SensorschedError | None = None
@@ -525,6 +585,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
                 hook(sweep=labels[s], trial=t, rows=rows)
             if bar is not None:
                 bar.update(len(finished))
+            eta.done(len(finished))
             if failure is not None:
                 if any(f.traceback for _, f in failed):
                     failure = type(failure)(f"{failure} (traceback in {out / ERRORS_LOG})")
@@ -577,8 +638,9 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
     for note in texts:
         warnings.warn(note, stacklevel=4)
     if lazy:
-        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures))
-    return Results(spec, exported.row_list, exported.texts, out, texts)
+        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures),
+                       experiment=experiment)
+    return Results(spec, exported.row_list, exported.texts, out, texts, experiment=experiment)
 
 
 class _WindowNotes:

@@ -9,7 +9,6 @@ trial's scenario (random points, sensing intervals, W) with the trial's own seed
 
 from __future__ import annotations
 
-import copy
 import difflib
 import functools
 import os
@@ -31,11 +30,19 @@ from ..scenario import Scenario
 from ..scenario import check_W as _check_W
 from .boundary import call as plugin_call
 from .boundary import guard, probe_footprint, probe_objective, probe_path
-from .limits import MAX_CYCLE_SAMPLES, MAX_SEGMENTS, MAX_SIMULATION_BYTES, human_bytes, simulation_bytes
+from .limits import (
+    MAX_CYCLE_SAMPLES,
+    MAX_FAULT_EVENTS,
+    MAX_SEGMENTS,
+    MAX_SIMULATION_BYTES,
+    dense_bytes,
+    human_bytes,
+    simulation_bytes,
+)
 from .numbers import check_component_numbers
 from .points import draw_positions
 from .registry import Registry, get_registry
-from .spec import Spec, apply_override, first_error, parse_spec, sweep_overrides
+from .spec import INPUT_PARAMETERS, Spec, first_error, sweep_overrides, with_values
 
 __all__ = ["Experiment", "SweepPoint", "PlannedScheduler", "resolve", "build_component", "trial_generators",
            "initial_covariance"]
@@ -63,10 +70,12 @@ MAX_FAULTY_RUNS = 10_000
 
 
 def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, field: str,
-                    source: str | None = None, ignore: Sequence[str] = ()) -> Component:
+                    source: str | None = None, ignore: Sequence[str] = (), built: Built | None = None) -> Component:
     """Instantiate the ``kind`` component named by ``entry['type']`` with the other keys as parameters.
 
-    Errors are :class:`SpecError` naming ``field`` (and ``source`` when given).
+    Errors are :class:`SpecError` naming ``field`` (and ``source`` when given). ``built``: the components
+    built so far by this resolve, by class and parameters: an equal entry is the same object (a sweep
+    builds each component once, not once per sweep point).
     """
     if not isinstance(entry, Mapping):
         raise SpecError(f"must be a mapping with a 'type' key, got {entry!r}", source=source, field=field)
@@ -77,7 +86,36 @@ def build_component(kind: str, entry: Mapping[str, Any], *, registry: Registry, 
     except PluginError as e:
         raise SpecError(str(e), source=source, field=f"{field}.type") from None
     params = {k: v for k, v in entry.items() if k != "type" and k not in ignore}
-    return _instantiate(cls, params, source=source, field=field)
+    return _build(cls, params, source=source, field=field, built=built)
+
+
+#: components built by one resolve, by (class, parameters as a hashable key)
+Built = dict[tuple[Any, Any], Component]
+
+
+def _key(x: Any) -> Any:
+    """A hashable stand-in for parameters that tells apart what pydantic may build differently (1 and 1.0,
+    a list and a tuple); TypeError for a value that is not hashable."""
+    if isinstance(x, Mapping):
+        return ("map", tuple(sorted((str(k), _key(v)) for k, v in x.items())))
+    if isinstance(x, (list, tuple)):
+        return (type(x).__name__, tuple(_key(v) for v in x))
+    hash(x)
+    return (type(x).__name__, x)
+
+
+def _build(cls: type[Component], params: Mapping[str, Any], *, source: str | None, field: str,
+           built: Built | None) -> Component:
+    """:func:`_instantiate`, once per class and parameters when ``built`` keeps what was built."""
+    if built is None:
+        return _instantiate(cls, params, source=source, field=field)
+    try:
+        key = (cls, _key(params))
+    except TypeError:  # a parameter that is not hashable: built each time
+        return _instantiate(cls, params, source=source, field=field)
+    if key not in built:
+        built[key] = _instantiate(cls, params, source=source, field=field)
+    return built[key]
 
 
 def _instantiate(cls: type[Component], params: Mapping[str, Any], *, source: str | None, field: str) -> Component:
@@ -213,15 +251,8 @@ class Experiment:
 
 
 def _point_spec(spec: Spec, settings: list[tuple[str, Any]], label: str, source: str) -> Spec:
-    if not settings:
-        return spec
-    raw = spec.model_dump(mode="json")
-    raw["sweep"] = {}
-    where = f"{source}: sweep"
-    for k, v in settings:
-        apply_override(raw, k, copy.deepcopy(v), source=where)
-    out = parse_spec(raw, source=f"{source} (sweep {label})")
-    return out
+    """The spec of one sweep point: its values set on the typed spec (:func:`~.spec.with_values`)."""
+    return with_values(spec, settings, source=source, label=label) if settings else spec
 
 
 def _objective(registry: Registry, name: str, field: str) -> Objective:
@@ -231,14 +262,16 @@ def _objective(registry: Registry, name: str, field: str) -> Objective:
         raise SpecError(str(e), field=field) from None
 
 
-def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry) -> tuple[FleetVehicle, ...]:
+def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry,
+           built: Built | None = None) -> tuple[FleetVehicle, ...]:
     sc = spec.scenario
     out = []
     for k, e in enumerate(sc.team_entries()):
         where = f"scenario.vehicles[{k}]"
-        p = path if e.path is None else build_component("path", e.path, registry=registry, field=f"{where}.path")
+        p = path if e.path is None else build_component("path", e.path, registry=registry, field=f"{where}.path",
+                                                        built=built)
         f = footprint if e.footprint is None else build_component("footprint", e.footprint, registry=registry,
-                                                                    field=f"{where}.footprint")
+                                                                    field=f"{where}.footprint", built=built)
         v_min = sc.vehicle.v_min if e.v_min is None else e.v_min
         v_max = sc.vehicle.v_max if e.v_max is None else e.v_max
         a_max = sc.vehicle.a_max if e.a_max is None else e.a_max
@@ -292,7 +325,7 @@ def _jerk_needs_a_max(sc: Any, entry: Any, where: str, a_max: float | None, j_ma
 
 
 #: component parameters that name a file; a relative name in a spec is taken from the spec file's directory
-FILE_PARAMETERS = ("file",)
+FILE_PARAMETERS = INPUT_PARAMETERS
 
 
 def _spec_directory(source: str) -> FsPath:
@@ -335,7 +368,8 @@ def _as_origin(value: Any, who: str) -> GeoOrigin | None:
         raise PluginError(f"path {who!r}: geo_origin must be a GeoOrigin or (lat, lon), got {value!r}") from None
 
 
-def _build_path(entry: Mapping[str, Any], registry: Registry) -> tuple[Path, GeoOrigin | None]:
+def _build_path(entry: Mapping[str, Any], registry: Registry,
+                built: Built | None = None) -> tuple[Path, GeoOrigin | None]:
     """The path component and its origin on the Earth. ``origin`` is a spec key of every path: it is taken
     out of the parameters (and handed to a path class that declares an ``origin`` field of its own, such
     as ``geojson``, which then projects its data about it)."""
@@ -354,7 +388,7 @@ def _build_path(entry: Mapping[str, Any], registry: Registry) -> tuple[Path, Geo
             cls = None  # build_component names the unknown type
         if origin is not None and cls is not None and "origin" in {f.name for f in fields(cls) if f.init}:  # type: ignore[arg-type]
             entry["origin"] = origin
-    path: Path = build_component("path", entry, registry=registry, field=where)  # type: ignore[assignment]
+    path: Path = build_component("path", entry, registry=registry, field=where, built=built)  # type: ignore[assignment]
     try:
         pkg = registry.registration("path", path.name).package
     except PluginError:
@@ -384,10 +418,10 @@ def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[
     return tuple(out)
 
 
-def _faults(spec: Spec, registry: Registry) -> list[Component]:
+def _faults(spec: Spec, registry: Registry, built: Built | None = None) -> list[Component]:
     out = []
     for k, entry in enumerate(spec.evaluation.faults):
-        out.append(build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]"))
+        out.append(build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]", built=built))
     labels = [f.display for f in out]  # type: ignore[attr-defined]
     for k, lab in enumerate(labels):
         if labels.index(lab) != k:
@@ -396,18 +430,19 @@ def _faults(spec: Spec, registry: Registry) -> list[Component]:
     return out
 
 
-def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> SweepPoint:
+def _resolve_point(spec: Spec, index: int, label: str, registry: Registry, built: Built | None = None) -> SweepPoint:
     sc = spec.scenario
-    path, origin = _build_path(sc.path, registry)
-    footprint = build_component("footprint", sc.footprint, registry=registry, field="scenario.footprint")
-    fleet = _fleet(spec, path, footprint, registry)  # type: ignore[arg-type]
+    path, origin = _build_path(sc.path, registry, built)
+    footprint = build_component("footprint", sc.footprint, registry=registry, field="scenario.footprint", built=built)
+    fleet = _fleet(spec, path, footprint, registry, built)  # type: ignore[arg-type]
     path, footprint = fleet[0].path, fleet[0].footprint
-    process = build_component("process", sc.process, registry=registry, field="scenario.process")
+    process = build_component("process", sc.process, registry=registry, field="scenario.process", built=built)
     labels = spec.labels()
     planned = []
     for i, entry in enumerate(spec.schedulers):
         where = f"schedulers[{i}]"
-        sched = build_component("scheduler", entry, registry=registry, field=where, ignore=("label", "objectives"))
+        sched = build_component("scheduler", entry, registry=registry, field=where, ignore=("label", "objectives"),
+                                built=built)
         if labels.count(labels[i]) > 1:
             raise SpecError(f"label {labels[i]!r} is used by two schedulers; give each a distinct label",
                             field=f"{where}.label")
@@ -440,8 +475,8 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
             raise SpecError(str(e), field=where) from None
         params = {f.name: ev[f.name] for f in fields(cls) if f.init and f.name in ev}  # type: ignore[arg-type]
         if "faults" in params:
-            params["faults"] = tuple(_faults(spec, registry))
-        evaluators.append(_instantiate(cls, params, source=None, field="evaluation"))
+            params["faults"] = tuple(_faults(spec, registry, built))
+        evaluators.append(_build(cls, params, source=None, field="evaluation", built=built))
     if spec.evaluation.faults and not any(hasattr(e, "faults") for e in evaluators):
         raise SpecError("no evaluator of evaluation.method runs faults; add the time domain (simulate)",
                         field="evaluation.faults")
@@ -462,17 +497,33 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry) -> Sw
     ic = spec.evaluation.initial_covariance
     if isinstance(ic, (int, float)) and not (np.isfinite(ic) and ic >= 0):
         raise SpecError("must be >= 0", field="evaluation.initial_covariance")
-    _check_sizes(spec, fleet, planned, evaluators)  # type: ignore[arg-type]
+    _check_sizes(spec, fleet, planned, evaluators, process)  # type: ignore[arg-type]
     packages.update(_packages(registry, [("objective", o) for o in objectives]
                               + [("evaluator", e) for e in evaluators]))
     return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
                       objectives, tuple(evaluators), fleet, origin=origin, packages=packages)  # type: ignore[arg-type]
 
 
+_GO_ON = "; or set allow_large: true (sensorsched run --allow-large) on a machine that holds it"
+
+
+def _dense(process: Any, length: float) -> bool:
+    """Whether ``process`` gives a full W (an N x N matrix), asked of a draw on two points (a model whose
+    draw fails on them is left to the trials, which say why)."""
+    from ..problem import PointSet
+
+    pts = PointSet(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([0.0, 1.0]), float(length))
+    try:
+        W, _ = process.dynamics(pts, np.random.default_rng(0))
+        return bool(np.ndim(W) == 2)
+    except Exception:
+        return False
+
+
 def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[PlannedScheduler],
-                 evaluators: Sequence[Evaluator]) -> None:
+                 evaluators: Sequence[Evaluator], process: Any = None) -> None:
     """What one trial of this sweep point would allocate, against the stated limits (:mod:`.limits`); and a
-    steady-state window that holds a sample instant."""
+    steady-state window that holds a sample instant. ``allow_large`` lifts the soft limits."""
     from ..evaluate.simulate import window_start
 
     sc, ev = spec.scenario, spec.evaluation
@@ -498,15 +549,30 @@ def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[Pl
     # the runs of one fault are simulated together: initial positions x repeats
     runs = len(ev.initial_positions) * (ev.repeats if ev.faults else 1)
     need = simulation_bytes(samples + 1, runs, schedules, n * len(fleet))
-    if need > MAX_SIMULATION_BYTES:
+    soft = not spec.allow_large
+    if soft and need > MAX_SIMULATION_BYTES:
         how = (f"{len(ev.initial_positions)} initial position(s)" if not ev.faults else
                f"{runs:,} run(s) per fault ({len(ev.initial_positions)} initial position(s) x {ev.repeats} "
                "repeat(s))")
         raise SpecError(f"one trial's simulation needs about {human_bytes(need)} ({samples + 1:.3g} samples of "
                         f"{ev.duration:g} s at {rate:g} Hz x {how} x "
                         f"{schedules} schedule(s) x {n} point(s)), above the limit of "
-                        f"{human_bytes(MAX_SIMULATION_BYTES)}; lower evaluation.duration or scenario.sensor.rate",
-                        field="evaluation.duration")
+                        f"{human_bytes(MAX_SIMULATION_BYTES)}; lower evaluation.duration or scenario.sensor.rate"
+                        f"{_GO_ON}", field="evaluation.duration")
+    dense = dense_bytes(n, runs)
+    if soft and dense > MAX_SIMULATION_BYTES and process is not None and _dense(process, fleet[0].path.length):
+        raise SpecError(f"the process gives a full covariance W of {n:,} x {n:,} points: one schedule's evaluation "
+                        f"needs about {human_bytes(dense)} (W and {runs} run(s) of N x N covariances), above the "
+                        f"limit of {human_bytes(MAX_SIMULATION_BYTES)}; use fewer points or a diagonal W{_GO_ON}",
+                        field="scenario.process")
+    vehicles = len(fleet)
+    faults: Sequence[Any] = next((e.faults for e in evaluators if getattr(e, "faults", None)), ())  # type: ignore[attr-defined]
+    for k, fault in enumerate(faults):
+        events = float(fault.events(ev.duration, vehicles))
+        if soft and events > MAX_FAULT_EVENTS:
+            raise SpecError(f"{fault.display} draws about {events:.3g} random events in one run of {ev.duration:g} s "
+                            f"({vehicles} vehicle(s)), above the limit of {MAX_FAULT_EVENTS:,}; lower its rate"
+                            f"{_GO_ON}", field=f"evaluation.faults[{k}]")
     for v, fv in enumerate(fleet):
         fastest = float(fv.path.length) / fv.v_max * rate
         if fastest > MAX_CYCLE_SAMPLES:
@@ -550,6 +616,7 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     base = _spec_directory(src)
     spec = _absolute_files(spec, base)
     points = []
+    built: Built = {}
     for index, (label, settings) in enumerate(sweep_overrides(spec)):
         try:
             point_spec = _absolute_files(_point_spec(spec, settings, label, src), base)
@@ -560,7 +627,7 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
             raise SpecError(e.message, source=f"{who} (sweep {label})", field=e.field) from None
         where = src if not settings else f"{src} (sweep {label})"
         try:
-            points.append(_resolve_point(point_spec, index, label, reg))
+            points.append(_resolve_point(point_spec, index, label, reg, built))
         except SpecError as e:
             if e.source is not None:
                 raise

@@ -13,6 +13,7 @@ import hashlib
 import itertools
 import json
 import math
+import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FsPath
 from typing import Any, Literal
@@ -21,12 +22,12 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from ..errors import ParameterError, SpecError
-from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, max_workers
+from .limits import MAX_SWEEP_POINTS, MAX_TRIALS, MAX_VEHICLES, max_workers
 from .loader import MAX_BYTES, LimitError, check_depth, decode, load_toml, load_yaml
-from .numbers import check_spec_numbers
+from .numbers import check_spec_numbers, number_problem
 
 __all__ = ["Spec", "load_spec", "unit_of", "UNITS", "DOCS", "json_schema", "parse_spec", "apply_override", "read_raw",
-           "parse_value", "sweep_overrides", "first_error", "blame", "override_path"]
+           "parse_value", "sweep_overrides", "sweep_values", "with_values", "first_error", "blame", "override_path"]
 
 
 class _Model(BaseModel):
@@ -87,6 +88,9 @@ DOCS: dict[str, str] = {
     "evaluation.initial_covariance": "V (diag V), a number c (c I), N variances, an N x N matrix, or {W: c}",
     "evaluation.objectives": "objectives evaluated (default: the planning objectives)",
     "evaluation.series": "record the objective at every sample of the first initial position (for the time series)",
+    "evaluation.team_start": "where a team starts in a run from theta0: formation (the lead vehicle at theta0, the "
+                             "others where the plan puts them relative to it in time) or arc-offset (vehicle v at "
+                             "theta0 + start_v, which mis-times the team where the speed varies)",
 }
 
 
@@ -204,6 +208,14 @@ class TeamSpec(_Model):
 
     count: int = Field(ge=1)
 
+    @field_validator("count")
+    @classmethod
+    def _holdable(cls, n: int) -> int:
+        if n > MAX_VEHICLES:
+            raise ValueError(f"a team of {n:,} vehicles is above the limit of {MAX_VEHICLES:,} a run holds (every "
+                             "vehicle has its own sensing intervals of every point, plan and evaluation)")
+        return n
+
 
 class ScenarioSpec(_Model):
     path: ComponentSpec
@@ -213,7 +225,7 @@ class ScenarioSpec(_Model):
     sensor: SensorSpec = Field(default_factory=SensorSpec)
     vehicle: VehicleSpec = Field(default_factory=VehicleSpec)
     overlap: Literal["error", "allow"] = "error"
-    vehicles: list[TeamVehicleSpec] | None = Field(default=None, min_length=1)
+    vehicles: list[TeamVehicleSpec] | None = Field(default=None, min_length=1, max_length=MAX_VEHICLES)
     team: TeamSpec | None = None
 
     @model_validator(mode="after")
@@ -241,7 +253,8 @@ class EvaluationSpec(_Model):
     a list of N variances, an N x N matrix, or ``{W: c}`` for c W. ``objectives`` defaults to the spec's
     objectives. ``series: true`` records the objective at every sample of the first initial position.
     ``faults``: fault models (``{type: dropout, p: 0.05}``, ...) the time domain also runs every schedule
-    under, ``repeats`` draws each per initial position."""
+    under, ``repeats`` draws each per initial position. ``team_start`` says where a team's vehicles start in a
+    run from theta0 (:func:`sensorsched.team.start_positions`)."""
 
     method: str | list[str] = "simulate"
     duration: float = Field(default=600.0, gt=0, allow_inf_nan=False)
@@ -252,6 +265,7 @@ class EvaluationSpec(_Model):
     series: bool = False
     faults: list[ComponentSpec] = Field(default_factory=list)
     repeats: int = Field(default=1, ge=1, le=100_000)
+    team_start: Literal["formation", "arc-offset"] = "formation"
 
     @model_validator(mode="after")
     def _window(self) -> EvaluationSpec:
@@ -283,6 +297,9 @@ class Spec(_Model):
     workers: int | None = Field(default=None, ge=1)
     dask_address: str | None = None
     on_error: Literal["record", "stop"] = "record"
+    #: go on past the soft limits of the run's budget (memory of one trial's evaluation, random fault
+    #: events per run) on a machine that can hold more; the hard limits stay (:mod:`.limits`)
+    allow_large: bool = False
     #: the file (or ``<dict>``, ``<string>``) the spec came from; named in errors, not part of the spec
     _source: str = PrivateAttr(default="<spec>")
     #: the ``--set`` overrides applied, by the spec path they set: errors in those values blame ``--set``
@@ -340,7 +357,10 @@ class Spec(_Model):
         """The spec as JSON data without the keys added by later versions while they hold their default
         (:data:`LATER_KEYS`): a spec that does not use them keeps its digests."""
         doc = self.model_dump(mode="json")
+        sc = doc.get("scenario") or {}
         for path, default in LATER_KEYS.items():
+            if path in TEAM_KEYS and (sc.get("vehicles") is not None or sc.get("team") is not None):
+                continue  # a team's runs changed with this key's arrival: its digest names the convention
             node = doc
             *head, last = path.split(".")
             for k in head:
@@ -353,17 +373,52 @@ class Spec(_Model):
                     del entry[key]
         return doc
 
+    def input_files(self) -> list[tuple[str, str]]:
+        """(field, file name) of every file the spec's components read (their ``file`` parameters), in
+        spec order; the names as the spec holds them (absolute once resolved)."""
+        found: list[tuple[str, str]] = []
+        sc = self.scenario
+        entries: list[tuple[str, Any]] = [(f"scenario.{k}", getattr(sc, k)) for k in ("path", "footprint", "process")]
+        for i, v in enumerate(sc.vehicles or []):
+            entries += [(f"scenario.vehicles[{i}].{k}", getattr(v, k)) for k in ("path", "footprint")]
+        entries += [(f"schedulers[{i}]", e) for i, e in enumerate(self.schedulers)]
+        for where, e in entries:
+            if isinstance(e, Mapping):
+                found += [(f"{where}.{k}", e[k]) for k in INPUT_PARAMETERS if isinstance(e.get(k), str) and e[k]]
+        return found
+
+    def input_digests(self) -> dict[str, str]:
+        """File name -> SHA-256 of its content (:func:`sensorsched.inputs.input_digest`) for every file the
+        spec reads; a file that cannot be read (its component says why when it is built) gets the reason."""
+        from ..inputs import input_digest
+
+        out: dict[str, str] = {}
+        for _, name in self.input_files():
+            if name not in out:
+                try:
+                    out[name] = input_digest(name)
+                except ValueError as e:
+                    out[name] = f"unreadable: {e}"
+        return out
+
+    def _digest_document(self) -> dict[str, Any]:
+        doc = self._document()
+        inputs = self.input_digests()
+        if inputs:  # the content of the files read counts, not only their names (a spec without keeps its digest)
+            doc["inputs"] = inputs
+        return doc
+
     def digest(self) -> str:
-        """A hash of the resolved spec; equal specs give equal digests (keys added by later versions
-        count only when they differ from their defaults)."""
-        text = json.dumps(self._document(), sort_keys=True, separators=(",", ":"))
+        """A hash of the resolved spec and of the content of the files it reads; equal specs give equal
+        digests (keys added by later versions count only when they differ from their defaults)."""
+        text = json.dumps(self._digest_document(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def store_digest(self) -> str:
         """A hash of what a trial's results depend on: the spec without ``trials`` (trial t does not depend
         on the trial count) and without how the run is carried out (executor, workers, on_error). A
         results directory of the same store digest is resumed, with more trials or fewer."""
-        doc = self._document()
+        doc = self._digest_document()
         for key in _RUN_ONLY:
             doc.pop(key, None)
         text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
@@ -373,16 +428,23 @@ class Spec(_Model):
 #: the schemes of dask's comm layer a scheduler's address may use
 _DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 
+#: component parameters that name a file the component reads (their content counts in the digests)
+INPUT_PARAMETERS = ("file",)
+
 #: top-level keys that say how a run is carried out, not what its trials compute
-_RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error")
+_RUN_ONLY = ("trials", "executor", "workers", "dask_address", "on_error", "allow_large")
 
 
 #: spec keys added after the first wave, with their defaults (left out of the digest while at them)
 LATER_KEYS: dict[str, Any] = {"scenario.vehicle.a_max": None, "scenario.vehicles": None, "scenario.team": None,
                              "scenario.vehicle.a_lat": None, "scenario.vehicle.j_max": None,
-                             "on_error": "record",
+                             "on_error": "record", "allow_large": False,
                              "scenario.points.from_path": False, "evaluation.faults": [],
-                             "evaluation.repeats": 1}
+                             "evaluation.repeats": 1, "evaluation.team_start": "formation"}
+#: later keys that count in the digest of a spec with a team even at their default: the runs of a team changed
+#: when they arrived (``evaluation.team_start``: before it, every team started as ``arc-offset``), so a results
+#: folder of the old runs is not resumed with the new ones
+TEAM_KEYS = {"evaluation.team_start"}
 
 #: keys of a team's vehicle entry added after the team itself, left out of the digest while at their defaults
 LATER_VEHICLE_KEYS: dict[str, Any] = {"a_lat": None, "j_max": None}
@@ -456,6 +518,81 @@ def apply_override(raw: dict[str, Any], key: str, value: Any, *, source: str = "
         if not isinstance(node, dict):
             raise SpecError("is not a mapping", source=source, field=_fmt_path(parts[:-1]))
         node[last] = value
+
+
+def with_values(spec: Spec, settings: Sequence[tuple[str, Any]], *, source: str, label: str) -> Spec:
+    """``spec`` at one sweep point: each (key, value) of ``settings`` set on the typed spec, without a sweep.
+
+    Only the models on a key's path are validated again, with the new value and their other fields as they
+    are: the spec is never dumped and parsed again. A key that reaches no value is a :class:`SpecError` of
+    ``SOURCE: sweep`` (as :func:`apply_override` says it); a value the schema refuses, of ``SOURCE (sweep
+    LABEL)`` naming the field."""
+    out: Any = spec
+    for key, value in settings:
+        try:
+            parts = _parse_key(key)
+        except ValueError as e:
+            raise SpecError(str(e), source=f"{source}: sweep", field=key) from None
+        where = (f"{source}: sweep", f"{source} (sweep {label})")
+        bad = number_problem(value, _hint_at(parts), untyped=False)
+        if bad is not None:
+            raise SpecError(bad[1], source=where[1], field=_fmt_path(parts) + bad[0])
+        out = _set_at(out, parts, 0, copy.deepcopy(value), where)
+    result: Spec = out.model_copy(update={"sweep": {}})
+    result._source = f"{source} (sweep {label})"
+    return result
+
+
+def _hint_at(parts: Sequence[str | int]) -> Any:
+    """The declared type of the value at ``parts`` of a spec (``Any`` inside a component's settings)."""
+    hint: Any = Spec
+    for p in parts:
+        members = [m for m in typing.get_args(hint) or (hint,) if m is not type(None)]
+        model = next((m for m in members if isinstance(m, type) and issubclass(m, BaseModel)), None)
+        if isinstance(p, str) and model is not None and p in model.model_fields:
+            hint = model.model_fields[p].annotation
+            continue
+        items = [typing.get_args(m)[0] for m in members if typing.get_origin(m) is list]
+        hint = items[0] if isinstance(p, int) and items else Any
+        if hint is Any:
+            return Any
+    return hint
+
+
+def _set_at(node: Any, parts: Sequence[str | int], k: int, value: Any, where: tuple[str, str]) -> Any:
+    """``node`` (a spec model, a component mapping, a list) with ``value`` at ``parts[k:]``; each model on the
+    way validated again with its new field. Missing keys of a mapping are made on the way, as
+    :func:`apply_override` makes them in a raw spec. ``where``: the sources that errors of the key and
+    errors of the value name."""
+    if k == len(parts):
+        return value
+    p = parts[k]
+    if isinstance(p, int):
+        if not isinstance(node, list) or p >= len(node):
+            raise SpecError("index out of range", source=where[0], field=_fmt_path(parts[: k + 1]))
+        items = list(node)
+        items[p] = _set_at(items[p], parts, k + 1, value, where)
+        return items
+    if isinstance(node, BaseModel):
+        fields = {f: getattr(node, f) for f in type(node).model_fields}
+        fields[p] = _set_at(fields.get(p, _made(parts, k)), parts, k + 1, value, where)
+        try:
+            return type(node).model_validate(fields)
+        except pydantic.ValidationError as e:
+            loc, msg = first_error(e)
+            here = _fmt_path(parts[:k])
+            field = here + ("" if not loc else loc if loc.startswith("[") or not here else f".{loc}")
+            raise SpecError(msg, source=where[1], field=field or None) from None
+    if not isinstance(node, dict):
+        raise SpecError("is not a mapping", source=where[0], field=_fmt_path(parts[:k]))
+    out = dict(node)
+    out[p] = _set_at(out.get(p, _made(parts, k)), parts, k + 1, value, where)
+    return out
+
+
+def _made(parts: Sequence[str | int], k: int) -> Any:
+    """What :func:`apply_override` puts at a missing key on the way: a list before an index, else a mapping."""
+    return [] if k + 1 < len(parts) and isinstance(parts[k + 1], int) else {} if k + 1 < len(parts) else None
 
 
 def override_path(key: str) -> str:
@@ -782,6 +919,11 @@ def sweep_overrides(spec: Spec) -> list[tuple[str, list[tuple[str, Any]]]]:
         label = ",".join(f"{k}={_label_value(v)}" for k, v in zip(keys, combo, strict=True))
         out.append((label, list(zip(keys, combo, strict=True))))
     return out
+
+
+def sweep_values(spec: Spec) -> dict[str, dict[str, Any]]:
+    """The value of every swept key at each sweep point, by sweep label (``{}`` without a sweep)."""
+    return {label: dict(settings) for label, settings in sweep_overrides(spec)} if spec.sweep else {}
 
 
 def _component_schema(kind: str, name: str, cls: type, extra: dict[str, Any] | None = None) -> dict[str, Any]:

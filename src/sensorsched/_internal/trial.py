@@ -19,7 +19,7 @@ import json
 import math
 import pickle
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -28,14 +28,14 @@ import numpy as np
 from .. import errors
 from ..errors import PluginFailure, SensorschedError
 from ..evaluation import Case, Evaluation, Value
-from ..flying import flies_as_planned, flown_limits_broken, fly
+from ..flying import flies_as_planned, flown_limits_broken, flown_trajectory
 from ..interfaces import Evaluator, Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, pack, trial_record
 from ..schedule import Schedule, VehiclePlan
 from ..team import independent, spread
-from ..trajectory import Trajectory
 from .boundary import BOUND_RTOL, bound_broken, reason_of
+from .registry import get_registry
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 
 __all__ = ["TrialOutput", "TrialFailure", "Failure", "Plan", "plan_all", "run_point", "run_chunk",
@@ -119,7 +119,8 @@ def _fail(entry: PlannedScheduler, reason: str) -> PluginFailure:
     return PluginFailure.of(entry.plugin, entry.package, "plan", reason)
 
 
-def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem) -> Schedule:
+def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem,
+                    objectives: Sequence[Objective] = ()) -> Schedule:
     """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
     within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (a
     vehicle limit: a_max, turn caps, j_max) the plans flown through :func:`sensorsched.flying.fly`; bounds
@@ -154,7 +155,7 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
             if why is not None:
                 raise _fail(entry, f"{who}returned a trajectory outside the vehicle's limits: {why}")
         limited.append(plan.trajectory is None and not flies_as_planned(vehicle))
-    why = _claims_problem(schedule, entry, problem)
+    why = _claims_problem(schedule, entry, problem, objectives)
     if why is not None:
         raise _fail(entry, why)
     if any(limited):
@@ -162,26 +163,30 @@ def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem)
     return schedule
 
 
-def _lowest(objective: str, entry: PlannedScheduler) -> float:
+def _lowest(objective: str, known: Mapping[str, Any]) -> float:
     """The least value of the objective named ``objective`` (its class attribute ``lowest``; -inf for a
-    logarithmic one), asked of the planning objectives or else of the registry; 0 for a name none has."""
-    found: Any = next((o for o in entry.objectives if o.name == objective), None)
+    logarithmic one), asked of the planned or evaluated objectives ``known`` or else of the registry; 0
+    for a name none has."""
+    found: Any = known.get(objective)
     if found is None:
-        from .registry import get_registry
-
         try:
             found = get_registry().get("objective", objective)
-        except SensorschedError:
+        except Exception:  # an objective nobody registered: no exemption
             return 0.0
     # an objective of an older plugin that says it is logarithmic but not its least value: any number
     return -math.inf if getattr(found, "logarithmic", False) else float(getattr(found, "lowest", 0.0))
 
 
-def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem) -> str | None:
-    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None."""
+def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem,
+                    objectives: Sequence[Objective] = ()) -> str | None:
+    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None. A bound
+    may be below 0 only on an objective whose least value (``Objective.lowest``) is: one planned for or
+    evaluated, or a registered one (a scheduler may bound objectives it did not plan for, as knockdown
+    bounds log-det)."""
+    known = {o.name: o for o in [*objectives, *entry.objectives]}
     for attr in ("bounds", "bounds_planned"):
         for name, b in getattr(schedule, attr).items():
-            lowest = _lowest(name, entry)
+            lowest = _lowest(name, known)
             if math.isnan(b) or b < lowest or (b == -math.inf and lowest > -math.inf):
                 what = "its bound" if attr == "bounds" else "its planned bound"
                 return (f"{what} on {name} is {b!r}: a bound must be a number >= 0 (any number for a logarithmic "
@@ -245,10 +250,8 @@ def flown_within_limits(schedule: Schedule, problem: Problem) -> Schedule:
     plans = []
     for plan, vehicle in zip(schedule.plans(), problem.vehicles, strict=True):
         traj = plan.trajectory
-        if traj is None and not flies_as_planned(vehicle):
-            flown = fly(plan.profile, vehicle)
-            assert isinstance(flown, Trajectory)
-            traj = flown
+        if traj is None:
+            traj = flown_trajectory(plan.profile, vehicle)
         plans.append(VehiclePlan(plan.profile, plan.start, traj))
     common = {"dwell": schedule.dwell, "bounds": {}, "point_bounds": None, "diagnostics": schedule.diagnostics,
               "bounds_planned": schedule.bounds}
@@ -282,19 +285,34 @@ def _plan_vehicle(entry: PlannedScheduler, obj: Objective, sub: Problem, vehicle
         raise errors.PlanningError(f"vehicle {vehicle}: {e}") from None
 
 
-def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
+def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem,
+              objectives: Sequence[Objective] = ()) -> Schedule:
     """One checked schedule. A team of vehicles goes to a scheduler that declares ``teams = True`` as it
     is; any other scheduler plans for one vehicle and the team flies that plan (:mod:`sensorsched.team`):
-    spread over identical vehicles, or one plan per vehicle on the points its path sees."""
+    spread over identical vehicles, or one plan per vehicle on the points its path sees, with the team's
+    own bounds on ``obj`` and ``objectives`` (the evaluated ones) where the plan bounds them."""
     if problem.team_size == 1 or getattr(entry.scheduler, "teams", False):
         schedule = _plan_raw(entry, obj, problem)
-    elif problem.identical_vehicles:
-        schedule = spread(_plan_raw(entry, obj, problem.for_vehicle(0)[0]), problem.team_size)
     else:
-        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
-        schedule = independent(problem, [_plan_vehicle(entry, obj, sub, v) for v, (sub, _) in enumerate(subs)],
-                               [idx for _, idx in subs])
-    return _check_schedule(schedule, entry, problem)
+        from ..evaluate import bound_team
+
+        K = problem.team_size
+        subs = [problem.for_vehicle(v) for v in range(1 if problem.identical_vehicles else K)]
+        singles = [_plan_vehicle(entry, obj, sub, v) for v, (sub, _) in enumerate(subs)]
+        for s in singles:
+            if not isinstance(s, Schedule):
+                raise _fail(entry, f"returned {type(s).__name__}, not a Schedule")
+        if problem.identical_vehicles:
+            team = spread(singles[0], K)
+            plain = spread(Schedule(profile=singles[0].profile), K)
+        else:
+            seen = [idx for _, idx in subs]
+            team = independent(problem, singles, seen)
+            plain = independent(problem, [Schedule(profile=s.profile) for s in singles], seen)
+        wanted = list({o.name: o for o in [obj, *objectives]}.values())
+        schedule = bound_team(problem, team, singles, wanted,
+                              plain if any(s.trajectory is not None for s in singles) else None)
+    return _check_schedule(schedule, entry, problem, objectives)
 
 
 def _caught(e: BaseException, stage: str, **where: str) -> Failure:
@@ -314,7 +332,7 @@ def _caught(e: BaseException, stage: str, **where: str) -> Failure:
 
 def plan_all(point: SweepPoint, problem: Problem) -> list[Plan]:
     """Plan every scheduler entry of ``point`` for each of its planning objectives (the first error raises)."""
-    return [Plan(entry, obj.name, _plan_one(entry, obj, problem)) for entry in point.schedulers
+    return [Plan(entry, obj.name, _plan_one(entry, obj, problem, point.objectives)) for entry in point.schedulers
             for obj in entry.objectives]
 
 
@@ -327,7 +345,7 @@ def plan_each(point: SweepPoint, problem: Problem, *, stop: bool = False,
     for entry in point.schedulers:
         for obj in entry.objectives:
             try:
-                plans.append(Plan(entry, obj.name, _plan_one(entry, obj, problem)))
+                plans.append(Plan(entry, obj.name, _plan_one(entry, obj, problem, point.objectives)))
             except Exception as e:  # a plugin's bug must not end the experiment
                 if isinstance(e, PluginFailure) and trial is not None:
                     who = f"scheduler {entry.label!r} " if entry.label != entry.plugin else ""
@@ -411,7 +429,8 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
         sweep=point.label, trial=p.trial, problem=p.problem, duration=ev_spec.duration, window=ev_spec.window,
         initial_positions=ev_spec.initial_positions, initial_covariance=p.P0,
         schedules=[PlannedSchedule(plan.entry.label, plan.entry.plugin, plan.objective, plan.schedule, pk)
-                   for plan, pk in zip(p.plans, peaks, strict=True)])
+                   for plan, pk in zip(p.plans, peaks, strict=True)],
+        team_start=ev_spec.team_start)
     if series:
         record["series"] = series
     if runs:
@@ -480,16 +499,28 @@ def _failure(e: SensorschedError) -> TrialFailure:
     return TrialFailure(type(e).__name__, str(e))
 
 
+#: Where the work of a chunk reports how far it is, in trials (a trial's planning is one share of it and
+#: each evaluator one more): the progress bar of a long trial moves with it. None: nobody listens.
+progress: Callable[[float], None] | None = None
+
+
+def _advance(trials: float) -> None:
+    if progress is not None and trials > 0:
+        progress(trials)
+
+
 def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput | TrialFailure]:
     """Run trials of one sweep point: plan each, evaluate all schedules per evaluator in one batch."""
     out: dict[int, TrialOutput | TrialFailure] = {}
     ready: list[_Prepared] = []
+    share = 1.0 / (1 + len(point.evaluators))  # of a trial: its planning, then each evaluator
     for t in trials:
         try:
             ready.append(_prepare(point, t))
         except Exception as e:  # the scenario cannot be built: one failure, no record
             f = _caught(e, "scenario")
             out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
+        _advance(share)
     paths = tuple(fv.path for fv in point.fleet) if point.fleet else (point.path,)  # for evaluators that fly them
     cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial), paths) for p in ready for plan in p.plans]
     who = [(p.trial, plan) for p in ready for plan in p.plans]
@@ -525,6 +556,7 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
                 if why is not None:
                     got[i] = failure(who[i][0], who[i][1], why)
         per_evaluator.append(got)
+        _advance(share * len(ready))
     k = 0
     for p in ready:
         n = len(p.plans)

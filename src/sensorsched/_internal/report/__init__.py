@@ -3,7 +3,8 @@
 ``write_report(DIR)`` writes ``DIR/report/``:
 
 - ``summary.md`` and ``index.html`` (every table and figure; the page is self-contained);
-- ``summary.csv`` (raw values), ``normalised.csv``, ``robustness.csv``, ``failures.csv``: keyed by every group
+- ``summary.csv`` (raw values, with the lower bound, the gap to it and the count of rows worse than constant
+  speed: :mod:`.gaps`), ``normalised.csv``, ``robustness.csv``, ``failures.csv``: keyed by every group
   key (sweep point, scheduler label, planning objective, evaluator, objective, and fault when the run has
   faults); ``faults.csv``: per fault model, mean, 95th percentile and share of runs above the bound;
 - figures: ``boxplot-OBJECTIVE``, ``sweep-KEY-OBJECTIVE``, ``faults-OBJECTIVE``, ``timeseries``,
@@ -18,12 +19,15 @@ from pathlib import Path
 from typing import Any
 
 from ...errors import ResultsError
-from ...record import TrialRecord, read_records
-from ..results import clean_temporaries, read_resolved, read_results_csv, rows_to_csv, write_atomic
+from ...record import TrialRecord
+from ..results import clean_temporaries, rows_to_csv, write_atomic
+from ..rundir import RunDirectory
 from .faults import FAULT_COLUMNS, fault_axes, fault_figures, fault_table
 from .figures import boxplots, scenario_drawings, sweep_figures, timeseries
+from .gaps import add_gaps, compare_with_constant, constant_note
 from .tables import (
     FAILURE_COLUMNS,
+    GAP_NOTE,
     GROUP,
     ROBUSTNESS_COLUMNS,
     STATS,
@@ -51,62 +55,40 @@ __all__ = ["summarise", "summary_text", "normalise", "references", "reference_la
 
 def check_run_directory(directory: str | Path) -> Path:
     """``directory`` as a finished results directory, or a :class:`ResultsError` saying what is missing."""
-    d = Path(directory)
-    if not d.is_dir():
-        raise ResultsError(f"{d}: no such results directory")
-    from ...record import records_source
-
-    for name in ("results.csv", "trials.jsonl"):
-        if name == "trials.jsonl":  # or trials.jsonl.gz, or the store of a run exported with --records store
-            try:
-                records_source(d)
-                continue
-            except ResultsError:
-                pass
-        if not (d / name).exists():
-            if (d / "store.sqlite").exists():
-                raise ResultsError(f"{d}: has no {name}: the run did not finish; run the same sensorsched run "
-                                   "command again to resume it")
-            raise ResultsError(f"{d}: has no {name} (not a results directory of sensorsched run)")
-    return d
+    return RunDirectory.open(directory).path
 
 
 def load_run(directory: str | Path) -> tuple[list[dict[str, Any]], list[TrialRecord]]:
     """The rows of ``DIR/results.csv`` (numbers as floats) and the records of ``DIR/trials.jsonl``."""
-    d = check_run_directory(directory)
-    try:
-        rows = read_results_csv(d / "results.csv")
-    except (OSError, ValueError, KeyError) as e:
-        raise ResultsError(f"{d}: cannot read results.csv ({e})") from None
-    return rows, list(read_records(d))
-
-
-def _resolved(d: Path) -> dict[str, Any]:
-    return read_resolved(d)
+    d = RunDirectory.open(directory)
+    return d.rows, d.records
 
 
 def sweep_values(spec_json: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
     """The value of every swept key at every sweep point, by sweep label (``{}`` without a sweep)."""
     if not spec_json or not spec_json.get("sweep"):
         return {}
-    from ..spec import Spec, sweep_overrides
+    from ..spec import Spec
+    from ..spec import sweep_values as values_of
 
-    spec = Spec.model_validate(spec_json)
-    return {label: dict(settings) for label, settings in sweep_overrides(spec)}
+    return values_of(Spec.model_validate(spec_json))
 
 
-def write_report(directory: str | Path, *, normalise_by: str | None = None,
+def write_report(directory: str | Path | RunDirectory, *, normalise_by: str | None = None,
                  series_window: tuple[float, float] | None = None, figures: bool = True) -> dict[str, Any]:
     """Write ``DIR/report/`` (see the module docstring). Returns what was written and the tables.
 
     ``normalise_by`` names the reference schedule (its bound where it has one, else its values);
-    ``series_window`` the time range (s) of the time series.
+    ``series_window`` the time range (s) of the time series. ``directory`` may be a
+    :class:`~..rundir.RunDirectory` that holds what a run has just made (its experiment, rows and records).
     """
-    d = Path(directory)
-    rows, records = load_run(d)
-    doc = _resolved(d)
+    run = directory if isinstance(directory, RunDirectory) else RunDirectory.open(directory)
+    d, records, doc = run.path, run.records, run.document
+    rows = [dict(r) for r in run.rows]  # the report adds columns (normalised values, gaps) to its own copy
     spec_json = doc.get("spec")
     refs = normalise(rows, records, references(rows, normalise_by))
+    add_gaps(rows, records)
+    constant = compare_with_constant(rows, records)
     out = d / "report"
     try:
         out.mkdir(exist_ok=True)
@@ -129,22 +111,27 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
         n = sum(1 for r in rows if r.get("error"))
         notes.append(f"{n} schedule(s) could not be planned or evaluated: see the failures table and the "
                      "error column of results.csv")
+    notes.append(constant_note(rows, constant))
     from ..trial import bound_notes
 
     notes += bound_notes(rows)  # claims below the schedule's own steady state (bound_exceeded rows)
     figs: list[Path] = []
     if figures:
         figs += boxplots(rows, refs, out)
-        figs += sweep_figures(rows, sweep_values(spec_json), out, refs)
+        figs += sweep_figures(rows, run.sweep_values(), out, refs)
         figs += fault_figures(faulty, fault_axes(spec_json), out)
         figs += timeseries(records, out, series_window)
-        drawn, why = scenario_drawings(records, spec_json, out)
-        figs += drawn
+        changed = run.changed_inputs()
+        if changed:  # the drawing rebuilds the path from the file: it would show another route than was flown
+            why = [f"scenario drawing skipped: {changed[0]}"]
+        else:
+            drawn, why = scenario_drawings(records, run, out)
+            figs += drawn
         notes += why
     ref_text = "; ".join(r.describe() for r in refs.values())
     md = [f"# Report of `{d}`", ""]
     md += [f"> {n}" for n in notes] + ([""] if notes else [])
-    md += ["## Values", "", table_md(summary, vcols)]
+    md += ["## Values", "", GAP_NOTE, "", table_md(summary, vcols)]
     if norm:
         md += ["", "## Normalised (%)", "", f"References: {ref_text}.", "", table_md(norm, ncols)]
     if faulty:
@@ -173,7 +160,9 @@ def write_report(directory: str | Path, *, normalise_by: str | None = None,
             f"{(prov.get('versions') or {}).get('sensorsched')}"]
     html_tables = [
         ("summary", "Values", "Median, quartiles, mean, min and max of the finite values per group; unbounded "
-         "(+inf) values are counted apart; a log-det of -inf (a point known exactly) is a value.", summary, vcols),
+         "(+inf) values are counted apart; a log-det of -inf (a point known exactly) is a value. " + GAP_NOTE
+         + " worse_than_constant: rows planned for their objective that constant speed beats (marked).", summary,
+         vcols),
         ("normalised", "Normalised (%)", f"References: {ref_text}." if refs else "", norm, ncols),
         ("faults", "Under faults", FAULTS_NOTE, faulty, FAULT_COLUMNS),
         ("robustness", "Range across initial positions", "Per trial, the range of the normalised value across "
