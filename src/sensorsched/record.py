@@ -553,6 +553,17 @@ def _shape_problem(value: Any, n: int, key: str, *, vector: bool = True, matrix:
     return f"{key}: has shape {a.shape} for {n} points (expected {forms})"
 
 
+def _scurve_problem(data: Any, length: float | None, where: str) -> str | None:
+    """Why an S-curve of the record (a schedule's ``scurve``, or a run's knots) cannot be flown, or None."""
+    try:
+        knots = data.knots if isinstance(data, SCurveRecord) else data
+        L = float(np.asarray(knots, dtype=float).reshape(-1, 5)[-1, 1]) if length is None else length
+        SCurve.from_record(data.model_dump() if isinstance(data, SCurveRecord) else data, L)
+    except (ValueError, IndexError) as e:
+        return f"{where}: {e}"
+    return None
+
+
 def _record_problem(rec: TrialRecord) -> str | None:
     """The first inconsistency of a parsed record (see :meth:`TrialRecord._consistent`), or None."""
     n, team = len(rec.points), rec.team_size
@@ -575,12 +586,20 @@ def _record_problem(rec: TrialRecord) -> str | None:
             why = _knots_problem(s.trajectory, lengths[0], f"{where}.trajectory")
             if why is not None:
                 return why
+        if s.scurve is not None:
+            why = _scurve_problem(s.scurve, lengths[0], f"{where}.scurve")
+            if why is not None:
+                return why
         if s.vehicles is not None:
             if len(s.vehicles) != team:
                 return f"{where}.vehicles: holds {len(s.vehicles)} vehicles for a team of {team}"
             for v, (veh, L) in enumerate(zip(s.vehicles, lengths, strict=True)):
                 if veh.trajectory is not None:
                     why = _knots_problem(veh.trajectory, L, f"{where}.vehicles[{v}].trajectory")
+                    if why is not None:
+                        return why
+                if veh.scurve is not None:
+                    why = _scurve_problem(veh.scurve, L, f"{where}.vehicles[{v}].scurve")
                     if why is not None:
                         return why
                 if not math.isfinite(veh.start):
@@ -601,6 +620,14 @@ def _record_problem(rec: TrialRecord) -> str | None:
                 return f"{where}.trajectory: must hold one list of knots per vehicle ({team})"
             for v, kv in enumerate(knots):
                 why = _knots_problem(kv, None, f"{where}.trajectory" + (f"[{v}]" if team > 1 else ""))
+                if why is not None:
+                    return why
+        if run.scurve is not None:
+            curves: list[Any] = [run.scurve] if team == 1 else list(run.scurve)
+            if len(curves) != team:
+                return f"{where}.scurve: must hold one list of knots per vehicle ({team})"
+            for v, kv in enumerate(curves):
+                why = _scurve_problem(kv, None, f"{where}.scurve" + (f"[{v}]" if team > 1 else ""))
                 if why is not None:
                     return why
     return None

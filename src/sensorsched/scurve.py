@@ -147,7 +147,7 @@ class SCurve(Trajectory):
             i = int(k[np.argmax(bad)])
             b = int(np.argmax(bad))
             raise ValueError(f"S-curve knot {i + 1} does not continue the motion of knot {i} (by the law: theta "
-                             f"{th1[b]!r} m, v {v1[b]!r} m/s, a {a1[b]!r} m/s^2)")
+                             f"{float(th1[b])!r} m, v {float(v1[b])!r} m/s, a {float(a1[b])!r} m/s^2)")
         th = th.copy()
         th[0], th[-1] = 0.0, L
         for x in (t, th, v, a, j):

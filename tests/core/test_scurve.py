@@ -19,7 +19,8 @@ from sensorsched._internal.spec import parse_spec
 from sensorsched._internal.verify import verify_directory
 from sensorsched.faults import warp
 from sensorsched.profile import VelocityProfile
-from sensorsched.record import encode
+from sensorsched.errors import ResultsError
+from sensorsched.record import encode, parse_record
 from sensorsched.scurve import SCurve, as_scurve, jerk_limit, transfer_distance
 from sensorsched.trajectory import limit, limit_caps, pad_trajectory
 
@@ -173,5 +174,12 @@ def test_a_run_with_turns_jerk_and_faults_re_computes_from_the_record(tmp_path):
     lines = (out / "trials.jsonl").read_text().splitlines()
     lines[0] = encode(recs[0])
     (out / "trials.jsonl").write_text("\n".join(lines) + "\n")
-    _, bad = verify_directory(out)
-    assert any("scurve" in str(b) for b in bad), bad
+    # refused where any reader reads it (verify included): one line naming the line and the key
+    with pytest.raises(ResultsError, match=r"trials\.jsonl:1: schedules\[1\]\.scurve: S-curve knot 4"):
+        verify_directory(out)
+    with pytest.raises(ResultsError, match=r"^t\.jsonl:1: schedules\[1\]\.scurve: S-curve knot 4 does not continue"):
+        parse_record(encode(recs[0]), "t.jsonl:1")
+    recs[0]["schedules"][1]["scurve"]["knots"][3][4] /= 3.0
+    recs[0]["schedules"][1]["scurve"]["knots"][2][2] = -1.0
+    with pytest.raises(ResultsError, match=r"schedules\[1\]\.scurve: S-curve knots must be finite with positive"):
+        parse_record(encode(recs[0]), "t.jsonl:1")
