@@ -17,9 +17,9 @@ from scipy import integrate
 import sensorsched
 from sensorsched._internal.spec import parse_spec
 from sensorsched._internal.verify import verify_directory
+from sensorsched.errors import ResultsError
 from sensorsched.faults import warp
 from sensorsched.profile import VelocityProfile
-from sensorsched.errors import ResultsError
 from sensorsched.record import encode, parse_record
 from sensorsched.scurve import SCurve, as_scurve, jerk_limit, transfer_distance
 from sensorsched.trajectory import limit, limit_caps, pad_trajectory
