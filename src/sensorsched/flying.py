@@ -16,47 +16,15 @@ its path at all; :func:`flown_limits_broken` checks any motion against all of a 
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Sequence
-
 import numpy as np
 
 from .problem import Vehicle
 from .profile import VelocityProfile
-from .trajectory import Motion, Trajectory, hold_caps, limit, limit_caps, min_caps, plan_caps
+from .scurve import jerk_limit
+from .trajectory import Motion, Trajectory, caps_arrays, hold_caps, limit, limit_caps, min_caps, plan_caps
 
 __all__ = ["fly", "flown_trajectory", "flies_as_planned", "vehicle_caps", "caps_arrays", "turn_envelope",
            "flown_limits_broken"]
-
-
-@functools.lru_cache(maxsize=256)
-def _caps(stretches: tuple[tuple[float, float, float], ...], length: float) -> tuple[np.ndarray, np.ndarray]:
-    b, c = [0.0], []
-    for start, end, cap in stretches:
-        if not (b[-1] <= start <= end <= length) or not cap > 0:
-            raise ValueError(f"speed caps must be sorted stretches [start, end] within [0, {length}] m with caps > 0, "
-                             f"got ({start}, {end}, {cap}) after {b[-1]} m")
-        if start > b[-1]:
-            b.append(start)
-            c.append(np.inf)
-        b.append(end)
-        c.append(cap)
-    if b[-1] < length:
-        b.append(length)
-        c.append(np.inf)
-    breaks, caps = np.array(b, dtype=float), np.array(c, dtype=float)
-    breaks[-1] = length
-    for a in (breaks, caps):
-        a.setflags(write=False)
-    return breaks, caps
-
-
-def caps_arrays(stretches: Sequence[Sequence[float]], length: float) -> tuple[np.ndarray, np.ndarray]:
-    """Speed caps ``((start, end, cap), ...)`` (m, m, m/s; sorted, disjoint but for shared ends; the form of
-    :attr:`~sensorsched.problem.Vehicle.speed_caps`) as breakpoints (M + 1,) from 0 to ``length`` and caps
-    (M,) with ``inf`` where there is none, the form of :func:`~sensorsched.trajectory.limit_caps`."""
-    key = tuple((float(a), float(b), float(c)) for a, b, c in stretches)
-    return _caps(key, float(length))
 
 
 def vehicle_caps(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | None:
@@ -98,8 +66,6 @@ def fly(plan: VelocityProfile, vehicle: Vehicle) -> VelocityProfile | Trajectory
     if vehicle.j_max is not None:
         if vehicle.a_max is None:
             raise ValueError("a jerk limit needs an acceleration limit (vehicle.a_max)")
-        from .scurve import jerk_limit
-
         return jerk_limit(b, c, vehicle.a_max, vehicle.j_max, plan.length)
     if vehicle.a_max is None:
         return hold_caps(b, c, plan.length)

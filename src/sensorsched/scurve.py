@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from .trajectory import KNOT_TOL, Trajectory, limit_caps, min_caps
+from .trajectory import KNOT_TOL, Trajectory, caps_arrays, limit_caps, min_caps
 
 __all__ = ["SCurve", "jerk_limit", "transfer_distance", "warp_scurve", "as_scurve", "SCURVE_TOL"]
 
@@ -185,8 +185,6 @@ class SCurve(Trajectory):
         if isinstance(data, dict):
             source = None
             if data.get("caps") is not None and data.get("a_max") is not None and data.get("j_max") is not None:
-                from .flying import caps_arrays
-
                 b, c = caps_arrays(data["caps"], length)
                 source = (np.array(b), np.array(c), float(data["a_max"]), float(data["j_max"]))
             return cls.from_knots(data["knots"], length, source=source)

@@ -44,6 +44,7 @@ them (cubic in time), which :class:`Trajectory` and the record would carry.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
@@ -53,8 +54,8 @@ import numpy as np
 from .profile import VelocityProfile, ceil_samples, is_whole
 
 __all__ = ["Motion", "Trajectory", "limit", "limit_caps", "hold_caps", "caps_broken", "min_caps", "plan_caps",
-           "cap_speed", "capped_cycle_time", "capped_times", "free_stretches", "pad_trajectory", "pad_cap", "slow_to",
-           "KNOT_TOL"]
+           "caps_arrays", "cap_speed", "capped_cycle_time", "capped_times", "free_stretches", "pad_trajectory",
+           "pad_cap", "slow_to", "KNOT_TOL"]
 
 #: Relative tolerance (of L, or of v^2) within which knots are checked: theta ends at L, v^2 linear.
 KNOT_TOL = 1e-9
@@ -318,6 +319,37 @@ def caps_broken(traj: Trajectory, breaks: np.ndarray, caps: np.ndarray, *, rtol:
             m = int(np.flatnonzero(point)[bad[0]])
             return f"speed {float(at[bad[0]]):.9g} m/s at the corner {lo[m]:.9g} m, above its cap {c[m]:.9g} m/s"
     return None
+
+
+@functools.lru_cache(maxsize=256)
+def _caps(stretches: tuple[tuple[float, float, float], ...], length: float) -> tuple[np.ndarray, np.ndarray]:
+    b, c = [0.0], []
+    for start, end, cap in stretches:
+        if not (b[-1] <= start <= end <= length) or not cap > 0:
+            raise ValueError(f"speed caps must be sorted stretches [start, end] within [0, {length}] m with caps > 0, "
+                             f"got ({start}, {end}, {cap}) after {b[-1]} m")
+        if start > b[-1]:
+            b.append(start)
+            c.append(np.inf)
+        b.append(end)
+        c.append(cap)
+    if b[-1] < length:
+        b.append(length)
+        c.append(np.inf)
+    breaks, caps = np.array(b, dtype=float), np.array(c, dtype=float)
+    breaks[-1] = length
+    for a in (breaks, caps):
+        a.setflags(write=False)
+    return breaks, caps
+
+
+def caps_arrays(stretches: Sequence[Sequence[float]], length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Speed caps ``((start, end, cap), ...)`` (m, m, m/s; sorted, disjoint but for shared ends; the form of
+    :attr:`~sensorsched.problem.Vehicle.speed_caps`) as breakpoints (M + 1,) from 0 to ``length`` and caps
+    (M,) with ``inf`` where there is none, the form of :func:`~sensorsched.trajectory.limit_caps`."""
+    key = tuple((float(a), float(b), float(c)) for a, b, c in stretches)
+    return _caps(key, float(length))
+
 
 
 # --- the limiter ------------------------------------------------------------------------------------------

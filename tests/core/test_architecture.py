@@ -17,7 +17,8 @@ PUBLIC = {"sensorsched", "sensorsched.interfaces", "sensorsched.problem", "senso
           "sensorsched.kalman", "sensorsched.lp", "sensorsched.evaluate", "sensorsched.evaluation",
           "sensorsched.errors", "sensorsched.hookspecs", "sensorsched.testing", "sensorsched.record",
           "sensorsched.geometry", "sensorsched.trajectory", "sensorsched.team", "sensorsched.discretise",
-          "sensorsched.geo", "sensorsched.api", "sensorsched.faults", "sensorsched.policy", "sensorsched.inputs"}
+          "sensorsched.geo", "sensorsched.api", "sensorsched.faults", "sensorsched.policy", "sensorsched.inputs",
+          "sensorsched.flying", "sensorsched.scurve"}
 
 
 def _module_name(path: Path) -> str:
