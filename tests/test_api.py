@@ -43,9 +43,9 @@ def test_any_scheduler_runs_on_it_with_objectives_by_name():
     assert np.all(res.values[:, 0] <= kd.bounds["trace"] * (1 + 1e-9))  # the bound holds in the time domain
     exact = sensorsched.steady_state(sc, kd, "trace")
     assert float(np.ravel(exact.values)[0]) <= kd.bounds["trace"] * (1 + 1e-9)
-    # a scheduler's plan takes a name and a Scenario too, and gives what the Objective object gives
+    # a Scenario plans a Scheduler object too, by the objective's name: what its own plan gives on the problem
     const = sensorsched.component("scheduler", "constant", segments=40)
-    a = const.plan(sc, "trace")
+    a = sc.plan(const, "trace")
     b = const.plan(sc.problem, sensorsched.objective("trace"))
     assert np.array_equal(a.alpha, b.alpha)
 

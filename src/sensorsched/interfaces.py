@@ -10,8 +10,6 @@ process noise ``W`` per second. Arrays put points along axis 0 unless a batch ax
 
 from __future__ import annotations
 
-import functools
-import importlib
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -284,37 +282,14 @@ class Objective(Component, ABC):
         """Objective of diagonal covariances given by their variances, shape B + (N,); returns shape B."""
 
 
-def _objective_named(name: str) -> Objective:
-    # the registry lives above the interfaces: loaded on first use of a name, never imported at module level
-    registry = importlib.import_module("sensorsched._internal.registry")
-    return registry.get_registry().get("objective", name)()  # type: ignore[no-any-return]
-
-
-def _accepting_names(plan: Any) -> Any:
-    """Wrap a scheduler's ``plan`` so that callers may pass an objective by name and a Scenario for its
-    problem; the implementation always receives a Problem and an Objective."""
-
-    @functools.wraps(plan)
-    def wrapper(self: Scheduler, problem: Any, objective: Any, *args: Any, **kw: Any) -> Any:
-        if isinstance(objective, str):
-            objective = _objective_named(objective)
-        if not hasattr(problem, "points") and hasattr(problem, "problem"):  # a Scenario
-            problem = problem.problem
-        return plan(self, problem, objective, *args, **kw)
-
-    wrapper.__sensorsched_wrapped__ = True  # type: ignore[attr-defined]
-    return wrapper
-
-
 @dataclass(frozen=True, kw_only=True)
 class Scheduler(Component, ABC):
     """Chooses the inverse-speed profile along the path.
 
     ``segments`` is J, the number of equal-length segments of the piecewise-constant profile.
 
-    Callers may pass the objective by registered name (``scheduler.plan(problem, "trace")``) and a
-    :class:`~sensorsched.scenario.Scenario` for its problem; an implementation of :meth:`plan` always
-    receives a :class:`~sensorsched.problem.Problem` and an :class:`Objective`.
+    :meth:`plan` receives a :class:`~sensorsched.problem.Problem` and an :class:`Objective`; by names and
+    on a scenario, :meth:`sensorsched.Scenario.plan` (``scenario.plan("knockdown", "trace")``).
     """
 
     kind: ClassVar[str] = "scheduler"
@@ -323,13 +298,6 @@ class Scheduler(Component, ABC):
     #: plan (:mod:`sensorsched.team`).
     teams: ClassVar[bool] = False
     segments: int = 200
-
-    def __init_subclass__(cls, **kw: Any) -> None:
-        super().__init_subclass__(**kw)
-        plan = cls.__dict__.get("plan")
-        if plan is not None and not getattr(plan, "__isabstractmethod__", False) \
-                and not getattr(plan, "__sensorsched_wrapped__", False):
-            cls.plan = _accepting_names(plan)  # type: ignore[method-assign]
 
     def __post_init__(self) -> None:
         from .errors import ParameterError

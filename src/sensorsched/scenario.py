@@ -158,4 +158,4 @@ class Scenario:
         """Plan ``scheduler`` (a Scheduler, a registered name, or ``{"type": NAME, ...parameters}``) on this
         scenario's problem for ``objective`` (an Objective or its registered name)."""
         s = _component("scheduler", Scheduler, scheduler)
-        return s.plan(self.problem, objective)  # type: ignore[no-any-return]
+        return s.plan(self.problem, _component("objective", Objective, objective))  # type: ignore[no-any-return]

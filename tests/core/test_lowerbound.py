@@ -197,7 +197,8 @@ def test_no_built_in_schedule_is_below_the_bound(positions, W, objective, v_max)
     pr = tiny_problem(positions=pos, W=W[: len(pos)], v_max=v_max)
     for name in SCHEDULERS:
         try:
-            sched = sensorsched.component("scheduler", name, segments=100).plan(pr, objective)
+            planner = sensorsched.component("scheduler", name, segments=100)
+            sched = planner.plan(pr, sensorsched.objective(objective))
         except PlanningError:
             continue
         _check(pr, sched, objectives=(objective,))
@@ -207,7 +208,7 @@ def test_a_run_from_zero_needs_the_floor_of_its_window():
     # from a zero initial covariance the run climbs to its steady state from below: a short run can sit
     # below the steady-state bound, never below the bound certified for its window
     pr = tiny_problem(W=(0.9, 0.2, 0.5, 0.05), v_max=30.0)
-    prof = sensorsched.component("scheduler", "constant", segments=50).plan(pr, "trace")
+    prof = sensorsched.component("scheduler", "constant", segments=50).plan(pr, sensorsched.objective("trace"))
     T = prof.flown.cycle_time
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", WindowWarning)
@@ -224,10 +225,12 @@ def test_teams_are_never_below_the_bound():
         pts = tuple(Point(p.xy, p.position, p.intervals, p.V, (p.intervals,) * k) for p in pr.points)
         team = pr.replace(vehicles=pr.vehicles * k, points=pts)
         for name in ("constant", "knockdown"):
-            sched = sensorsched.component("scheduler", name, segments=100).plan(team, "spectral-radius")
+            planner = sensorsched.component("scheduler", name, segments=100)
+            sched = planner.plan(team, sensorsched.objective("spectral-radius"))
             _check(team, sched, objectives=OBJECTIVES)
         # relative starts the plan did not choose: still above
-        prof = sensorsched.component("scheduler", "constant", segments=100).plan(pr, "trace").profile
+        constant = sensorsched.component("scheduler", "constant", segments=100)
+        prof = constant.plan(pr, sensorsched.objective("trace")).profile
         plans = [VehiclePlan(prof, s) for s in np.linspace(0, 37.0, k)]
         _check(team, Schedule.team(plans), objectives=OBJECTIVES)
     # two paths that share a point: the other vehicle may be anywhere
@@ -245,7 +248,8 @@ def test_teams_are_never_below_the_bound():
 def test_the_bound_is_not_vacuous_on_the_paper_scenario():
     # knockdown's exact worst case on the paper-like problem is within 30 % of the bound
     pr = tiny_problem()
-    sched = sensorsched.component("scheduler", "knockdown", segments=200).plan(pr, "spectral-radius")
+    knockdown = sensorsched.component("scheduler", "knockdown", segments=200)
+    sched = knockdown.plan(pr, sensorsched.objective("spectral-radius"))
     v = sensorsched.steady_state(pr, sched, ["spectral-radius"]).values[0]
     lb = lower_bound(pr, "spectral-radius")
     assert lb <= v <= 1.3 * lb
