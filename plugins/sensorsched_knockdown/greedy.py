@@ -17,9 +17,10 @@ W_i > 0 enter the objective and the choice: a point with W_i = 0 has a zero peak
 keeps one observation, and would only make log-det -inf for every step. When to stop is the end
 condition (:mod:`.end`): the provably safe one by default, the authors' ``max_depth``, or ``exhaust``.
 
-:func:`greedy_knockdown` runs it on the readable pieces (``accelerate=False``: :class:`.bound.Peaks` and
-the end tests of :mod:`.end`) or, by default, on the accelerator's (:mod:`.accel`), which give the same
-result bit for bit.
+:func:`greedy_knockdown` runs it on the readable pieces (:class:`.bound.Peaks` and the end tests of
+:mod:`.end`); :func:`.accel.greedy_knockdown` gives the same result, bit for bit, on the accelerator's. The
+scheduler chooses between them (``accelerate``); this module never imports the accelerator, which builds
+on it.
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ from .cycle import CycleModel, samples_per_cycle
 from .end import EndCondition, cannot_beat_budget, cannot_beat_max, end_condition
 from .gap import Gap, gap_convention
 
-__all__ = ["GreedyResult", "MaxRule", "DecreaseRule", "knockdown", "greedy_knockdown", "dwell_values",
-           "v_min_capacity"]
+__all__ = ["GreedyResult", "MaxRule", "DecreaseRule", "knockdown", "greedy_knockdown", "dwell_values", "Search",
+           "search_of", "trivial", "readable", "v_min_capacity"]
 
 Rule = Literal["max", "decrease"]
 Reduce = Callable[[np.ndarray], np.ndarray]
@@ -185,6 +186,48 @@ def make_rule(rule: Rule, active: np.ndarray, capacity: np.ndarray, objective: R
     raise ValueError(f"unknown rule {rule!r}; choose max or decrease")
 
 
+@dataclass(frozen=True)
+class Search:
+    """The checked inputs of a greedy search: variances and capacities as arrays, the gap convention,
+    the drift (None for none), the points with W_i > 0 (``active``), the objective of their peaks and
+    whether it is the default one (their max)."""
+
+    W: np.ndarray
+    V: np.ndarray
+    capacity: np.ndarray
+    gap: Gap
+    drift: np.ndarray | None
+    active: np.ndarray
+    objective: Reduce
+    default: bool
+
+
+def search_of(W: np.ndarray, V: np.ndarray, capacity: np.ndarray, *, reduce: Reduce | None, gap: str | Gap,
+              max_depth: int | None, end: str, drift: np.ndarray | None) -> Search:
+    """The inputs of :func:`greedy_knockdown` checked (a ValueError names what is wrong)."""
+    W = np.asarray(W, dtype=float)
+    V = np.asarray(V, dtype=float)
+    cap = np.asarray(capacity, dtype=np.int64)
+    g = gap_convention(gap)
+    if np.any(cap < 1):
+        raise ValueError("every point needs a capacity of at least one observation")
+    if end == "safe" and max_depth is None and not g.safe_end:
+        raise ValueError(f"the safe end condition is proved for the corrected and published-2019 gaps, not "
+                         f"{g.name!r}; give max_depth or end='exhaust'")
+    if drift is not None and not np.any(drift):
+        drift = None
+    return Search(W, V, cap, g, drift, np.flatnonzero(W > 0), reduce if reduce is not None else _largest,
+                  reduce is None)
+
+
+def trivial(s: Search, cycle: CycleModel) -> GreedyResult:
+    """The result when no point has W_i > 0: one observation each, nothing to choose."""
+    d = np.ones(s.W.size, dtype=np.int64)
+    T = float(cycle(d))
+    lam = peak_from_samples(s.W, s.V, d, ceil_samples(T, cycle.rate), cycle.rate, s.gap, drift=s.drift)
+    return GreedyResult(d, lam, 0.0, T, 0, np.zeros(1), "trivial")
+
+
 def greedy_knockdown(
     W: np.ndarray,
     V: np.ndarray,
@@ -197,10 +240,10 @@ def greedy_knockdown(
     max_depth: int | None = None,
     end: Literal["safe", "exhaust"] = "safe",
     max_steps: int = 1_000_000,
-    accelerate: bool = True,
     drift: np.ndarray | None = None,
 ) -> GreedyResult:
-    """Greedy Knockdown dwell counts.
+    """Greedy Knockdown dwell counts, on the readable pieces (:func:`.accel.greedy_knockdown`: the same,
+    accelerated).
 
     Parameters
     ----------
@@ -224,38 +267,20 @@ def greedy_knockdown(
         until the rule has no admissible move (for tests).
     max_steps : int
         Hard limit on the number of steps.
-    accelerate : bool
-        True (default): the accelerator (:mod:`.accel`); False: the readable pieces. Same result. The
-        accelerator covers the random walk with Eq. 18 and with its braking form (an acceleration limit);
-        with another cycle model (a team's pass period, a margin) or a ``drift`` the readable pieces run.
     drift : (N,) or None
         The points' own drift per second (a diagonal A; None: the random walk), for the peaks.
     """
-    W = np.asarray(W, dtype=float)
-    V = np.asarray(V, dtype=float)
-    cap = np.asarray(capacity, dtype=np.int64)
-    g = gap_convention(gap)
-    if np.any(cap < 1):
-        raise ValueError("every point needs a capacity of at least one observation")
-    if end == "safe" and max_depth is None and not g.safe_end:
-        raise ValueError(f"the safe end condition is proved for the corrected and published-2019 gaps, not "
-                         f"{g.name!r}; give max_depth or end='exhaust'")
-    if drift is not None and not np.any(drift):
-        drift = None
-    act = np.flatnonzero(W > 0)
-    if act.size == 0:
-        d = np.ones(W.size, dtype=np.int64)
-        T = float(cycle(d))
-        lam = peak_from_samples(W, V, d, ceil_samples(T, cycle.rate), cycle.rate, g, drift=drift)
-        return GreedyResult(d, lam, 0.0, T, 0, np.zeros(1), "trivial")
-    objective = reduce if reduce is not None else _largest
-    if accelerate and drift is None:
-        from . import accel  # (the accelerator builds on this module)
+    s = search_of(W, V, capacity, reduce=reduce, gap=gap, max_depth=max_depth, end=end, drift=drift)
+    if s.active.size == 0:
+        return trivial(s, cycle)
+    return readable(s, cycle, rule=rule, max_depth=max_depth, end=end, max_steps=max_steps)
 
-        if accel.covers(cycle):
-                return accel.greedy(W, V, cycle, cap, act, rule=rule, objective=objective, default=reduce is None,
-                                gap=g, max_depth=max_depth, end=end, max_steps=max_steps)
-    peaks = Peaks(W, V, cycle.rate, g, drift)
+
+def readable(s: Search, cycle: CycleModel, *, rule: Rule, max_depth: int | None, end: str,
+             max_steps: int) -> GreedyResult:
+    """Algorithm 1 on :class:`.bound.Peaks` and the end tests of :mod:`.end`, for checked inputs."""
+    peaks = Peaks(s.W, s.V, cycle.rate, s.gap, s.drift)
+    cap, act, objective = s.capacity, s.active, s.objective
     if rule == "max":
         def cannot_beat(d: np.ndarray, best: float) -> bool:
             return cannot_beat_max(peaks, d, cap, act, cycle, best)

@@ -18,6 +18,7 @@ from sensorsched import (
     VehiclePlan,
     VelocityProfile,
 )
+from sensorsched import objective as objective_named
 from sensorsched.evaluate import bound_team, steady_state
 from sensorsched.intervals import TIE_TOL, pieces
 from sensorsched.lp import min_time_profile, region_capacity
@@ -25,6 +26,7 @@ from sensorsched.profile import ceil_samples, pad_to
 from sensorsched.team import independent, spread
 from sensorsched.trajectory import Trajectory, free_stretches, limit, slow_to
 
+from . import accel
 from .bound import PeakOracle, Peaks
 from .cycle import BrakingCycle, CycleModel, MarginCycle, PassCycle, samples_per_cycle
 from .gap import gap_convention
@@ -33,10 +35,13 @@ from .greedy import GreedyResult, Rule, greedy_knockdown, v_min_capacity
 __all__ = ["Knockdown"]
 
 
+#: the objectives a plan records its bounds on, whatever it planned for: each bound is asked of the objective,
+#: its value of the per-point peaks (Lemma 3 bounds every point, and these objectives are monotone)
+BOUNDED = ("spectral-radius", "trace", "log-det")
+
+
 def _bounds_of(peaks: np.ndarray) -> dict[str, float]:
-    with np.errstate(divide="ignore"):
-        return {"spectral-radius": float(np.max(peaks)), "trace": float(np.sum(peaks)),
-                "log-det": float(np.sum(np.log(peaks)))}
+    return {o.name: float(o.of_diagonal(peaks)) for o in map(objective_named, BOUNDED)}
 
 
 def _passes_apart(problem: Problem, team: Schedule, objective: Objective) -> Schedule:
@@ -219,9 +224,9 @@ class Knockdown(Scheduler):
             i = int(np.argmax(capacity < 1))
             raise PlanningError(f"knockdown: point {i} cannot take 1 + margin = {1 + self.margin} samples per "
                                 f"cycle: its region holds {capacity[i] + self.margin} at v_min")
-        return greedy_knockdown(problem.W_diag, problem.V, self.cycle_model(problem, vehicles),
-                                capacity, rule=rule, reduce=reduce, gap=self.gap,
-                                max_depth=self.max_depth, accelerate=self.accelerate, drift=self.drift(problem))
+        search = accel.greedy_knockdown if self.accelerate else greedy_knockdown  # the same result, bit for bit
+        return search(problem.W_diag, problem.V, self.cycle_model(problem, vehicles), capacity, rule=rule,
+                      reduce=reduce, gap=self.gap, max_depth=self.max_depth, drift=self.drift(problem))
 
     def point_bounds(self, problem: Problem, dwell: np.ndarray, cycle_time: float,
                      oracle: PeakOracle | None = None) -> np.ndarray:

@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorsched_knockdown import Knockdown
+from sensorsched_knockdown import Knockdown, accel
 from sensorsched_knockdown.accel import few as few_module
 from sensorsched_knockdown.cycle import CycleModel
-from sensorsched_knockdown.greedy import GreedyResult, greedy_knockdown
+from sensorsched_knockdown.greedy import GreedyResult
+from sensorsched_knockdown.greedy import greedy_knockdown as readable_knockdown
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER_SPECS = ("fig4c-points", "fig4c-noise", "fig4c-speed", "robustness", "fig4b-timeseries", "table1")
@@ -124,9 +125,9 @@ def test_fast_greedy_equals_the_readable_greedy(registry, objective, gap):
     for sc in _scenarios(61, 10, 12):
         cap, cyc = Knockdown().capacity(sc), CycleModel.of(sc)
         for kw in ({}, {"max_depth": 6}, {"end": "exhaust", "max_steps": 150}):
-            ref = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, accelerate=False,
+            ref = readable_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap,
                                    **kw)
-            got = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, **kw)
+            got = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, **kw)
             _same_greedy(got, ref, f"{sc.N} points, {kw}")
 
 
@@ -142,8 +143,8 @@ def test_many_points_take_the_array_path(registry):
                            W=rng.uniform(0.05, 1, n), V=10.0, v_min=0.4, perimeter=2000.0)
         assert n > few_module.SCALAR_POINTS
         cap, cyc = Knockdown().capacity(sc), CycleModel.of(sc)
-        ref = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, accelerate=False)
-        got = greedy_knockdown(sc.W_diag, sc.V, cyc, cap)
+        ref = readable_knockdown(sc.W_diag, sc.V, cyc, cap)
+        got = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap)
         assert type(got.oracle).__name__ == "PeakTable"
         _same_greedy(got, ref, f"{n} points")
 

@@ -10,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sensorsched_knockdown import Knockdown
+from sensorsched_knockdown import Knockdown, accel
 from sensorsched_knockdown.accel import covers
 from sensorsched_knockdown.cycle import BrakingCycle, CycleModel, MarginCycle, PassCycle
-from sensorsched_knockdown.greedy import GreedyResult, greedy_knockdown
+from sensorsched_knockdown.greedy import GreedyResult
+from sensorsched_knockdown.greedy import greedy_knockdown as readable_knockdown
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -62,9 +63,9 @@ def test_fast_greedy_with_braking_equals_the_readable_greedy(registry, objective
     for sc, a_max in _scenarios(71, 6, 12):
         cap, cyc = Knockdown().capacity(sc), BrakingCycle.braking(sc, a_max)
         for kw in ({}, {"max_depth": 6}, {"end": "exhaust", "max_steps": 150}):
-            ref = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, accelerate=False,
+            ref = readable_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap,
                                    **kw)
-            got = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, **kw)
+            got = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, **kw)
             assert type(got.oracle).__name__ == "PeakTable" and type(ref.oracle).__name__ == "Peaks"
             _same_greedy(got, ref, f"{sc.N} points, a_max {a_max}, {kw}")
 
@@ -78,8 +79,8 @@ def test_many_points_with_braking(registry):
         sc = tiny_scenario(positions=np.sort(rng.choice(np.arange(0.0, 2000.0, 40.0), n, replace=False)),
                            W=rng.uniform(0.05, 1, n), V=10.0, v_min=0.4, perimeter=2000.0)
         cap, cyc = Knockdown().capacity(sc), BrakingCycle.braking(sc, a_max)
-        _same_greedy(greedy_knockdown(sc.W_diag, sc.V, cyc, cap),
-                     greedy_knockdown(sc.W_diag, sc.V, cyc, cap, accelerate=False), f"{n} points")
+        _same_greedy(accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap),
+                     readable_knockdown(sc.W_diag, sc.V, cyc, cap), f"{n} points")
 
 
 def test_the_acceleration_spec_plans_the_same_with_the_accelerator(registry):

@@ -10,7 +10,7 @@ import pytest
 from sensorsched import ceil_samples
 from sensorsched.lp import region_capacity
 from sensorsched.testing import tiny_scenario
-from sensorsched_knockdown import Knockdown
+from sensorsched_knockdown import Knockdown, accel
 from sensorsched_knockdown import end as end_module
 from sensorsched_knockdown.accel import few as few_module
 from sensorsched_knockdown.accel.end import cannot_beat_max, hopeless, least_dwell, no_witness
@@ -19,7 +19,7 @@ from sensorsched_knockdown.accel.table import PeakTable
 from sensorsched_knockdown.bound import Peaks, peak_from_samples
 from sensorsched_knockdown.cycle import CycleModel, samples_per_cycle, union_length
 from sensorsched_knockdown.gap import gap_convention
-from sensorsched_knockdown.greedy import dwell_values, greedy_knockdown, v_min_capacity
+from sensorsched_knockdown.greedy import dwell_values, v_min_capacity
 
 OBJECTIVES = ("spectral-radius", "trace", "log-det")
 
@@ -83,8 +83,8 @@ def test_safe_end_condition_loses_nothing(registry, objective, gap):
     for sc in _scenarios(7 if gap == "corrected" else 8, 8, 5, v_min=0.4, zero_w=True):
         cap = Knockdown().capacity(sc)
         cyc = CycleModel.of(sc)
-        safe = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap)
-        full = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, end="exhaust")
+        safe = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap)
+        full = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap, rule=rule, reduce=reduce, gap=gap, end="exhaust")
         assert full.stopped in ("path-end", "trivial")
         assert safe.stopped in ("proved", "path-end", "trivial")
         assert safe.value == full.value and np.array_equal(safe.dwell, full.dwell)
@@ -95,7 +95,7 @@ def test_safe_end_condition_loses_nothing(registry, objective, gap):
 def test_safe_stop_is_early_on_the_paper_configuration(registry):
     steps = []
     for sc in _scenarios(11, 10, 6):
-        g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc))
+        g = accel.greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc))
         steps.append(g.steps - g.best_step)
     assert max(steps) <= 60, steps
 
@@ -105,7 +105,7 @@ def test_the_value_is_computed_from_the_returned_dwell(registry):
         rule, reduce = _rule(registry, name)
         red = reduce or (lambda x: np.max(x, axis=-1))
         for sc in _scenarios(3, 4, 4):
-            g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), rule=rule,
+            g = accel.greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), rule=rule,
                                  reduce=reduce)
             assert dwell_values(sc.W_diag, sc.V, CycleModel.of(sc), g.dwell[None], red)[0] == g.value
             assert g.value == g.values.min() and g.values[g.best_step] == g.value
@@ -114,9 +114,9 @@ def test_the_value_is_computed_from_the_returned_dwell(registry):
 def test_max_depth_stops_like_the_published_code():
     sc = tiny_scenario(positions=(60.0, 250.0), W=(1.0, 0.05), V=50.0)
     cyc, cap = CycleModel.of(sc), Knockdown().capacity(sc)
-    free = greedy_knockdown(sc.W_diag, sc.V, cyc, cap)
+    free = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap)
     assert free.dwell.max() > 6  # the safe stop goes further here
-    g = greedy_knockdown(sc.W_diag, sc.V, cyc, cap, max_depth=6)
+    g = accel.greedy_knockdown(sc.W_diag, sc.V, cyc, cap, max_depth=6)
     assert g.stopped == "max-depth" and g.dwell.max() <= 5  # the state reaching the depth is not evaluated
     assert g.value >= free.value
     # the path up to the stop is the safe run's path
@@ -126,7 +126,7 @@ def test_max_depth_stops_like_the_published_code():
 def test_capacity_caps_the_dwell():
     sc = tiny_scenario(positions=(60.0,), W=(1.0,), V=1000.0, v_min=5.0)
     cap = Knockdown().capacity(sc)
-    g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap)
+    g = accel.greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap)
     assert g.dwell[0] == cap[0] and g.stopped in ("path-end", "proved")
 
 
@@ -148,7 +148,7 @@ def test_greedy_against_exhaustive_search(registry, capsys):
         scs = _scenarios(2024, 30, 3, v_min=1.5)
         for sc in scs:
             cap = Knockdown().capacity(sc)
-            g = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap, rule=rule, reduce=reduce)
+            g = accel.greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), cap, rule=rule, reduce=reduce)
             best, _ = _exhaustive(sc, cap, red)
             assert g.value >= best - 1e-12 * abs(best)
             if sc.N == 1:
@@ -291,12 +291,12 @@ def test_few_points_take_the_same_path_as_the_arrays(monkeypatch, gap):
     implementation, bit for bit, for the safe stop, the whole path and the authors' depth."""
     scs = _scenarios(5 if gap == "corrected" else 6, 16, 16, zero_w=True)
     runs = [dict(), dict(end="exhaust"), dict(max_depth=6)]
-    few = [[greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
+    few = [[accel.greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
             for kw in runs] for sc in scs]
     monkeypatch.setattr(few_module, "SCALAR_POINTS", 0)
     for sc, results in zip(scs, few, strict=True):
         for kw, got in zip(runs, results, strict=True):
-            ref = greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
+            ref = accel.greedy_knockdown(sc.W_diag, sc.V, CycleModel.of(sc), Knockdown().capacity(sc), gap=gap, **kw)
             _same_result(got, ref)
 
 

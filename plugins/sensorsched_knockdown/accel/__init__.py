@@ -13,8 +13,9 @@ counts, which the tests check on every paper scenario and on random ones:
     :func:`~.few.greedy_few`, the whole path in Python floats for up to
     :data:`~.few.SCALAR_POINTS` points with the ``max`` rule (the paper's N <= 8).
 
-:func:`greedy` picks among them; :func:`..greedy.greedy_knockdown` calls it unless ``accelerate=False``,
-for the cycle models it :func:`covers`: the paper's Eq. 18, and Eq. 18 with the braking of every dwell
+:func:`greedy` picks among them; :func:`greedy_knockdown` (what the scheduler calls unless
+``accelerate: false``) runs it for the cycle models it :func:`covers`, and the readable
+:func:`..greedy.readable` for the others: the paper's Eq. 18, and Eq. 18 with the braking of every dwell
 (:class:`..cycle.BrakingCycle`, a vehicle with an acceleration limit). The table does not depend on the
 cycle model, and the end test's proofs need only what both models give: a cycle time that grows with every
 dwell count, and each point's term at least d_i / rate. The Python-float path inlines Eq. 18 and stays
@@ -23,17 +24,44 @@ with it; with braking the readable loop runs on the table and the accelerated en
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
 from ..cycle import BrakingCycle, CycleModel
 from ..end import cannot_beat_budget, end_condition
 from ..gap import Gap
-from ..greedy import GreedyResult, Reduce, Rule, knockdown, make_rule
+from ..greedy import GreedyResult, Reduce, Rule, knockdown, make_rule, readable, search_of, trivial
 from . import few
 from .end import cannot_beat_max
 from .table import PeakTable
 
-__all__ = ["greedy", "covers", "PeakTable"]
+__all__ = ["greedy", "greedy_knockdown", "covers", "PeakTable"]
+
+
+def greedy_knockdown(
+    W: np.ndarray,
+    V: np.ndarray,
+    cycle: CycleModel,
+    capacity: np.ndarray,
+    *,
+    rule: Rule = "max",
+    reduce: Reduce | None = None,
+    gap: str | Gap = "corrected",
+    max_depth: int | None = None,
+    end: Literal["safe", "exhaust"] = "safe",
+    max_steps: int = 1_000_000,
+    drift: np.ndarray | None = None,
+) -> GreedyResult:
+    """:func:`..greedy.greedy_knockdown`, the same result bit for bit, on the accelerator where it
+    :func:`covers` the cycle model and the points have no drift, else on the readable pieces."""
+    s = search_of(W, V, capacity, reduce=reduce, gap=gap, max_depth=max_depth, end=end, drift=drift)
+    if s.active.size == 0:
+        return trivial(s, cycle)
+    if s.drift is None and covers(cycle):
+        return greedy(s.W, s.V, cycle, s.capacity, s.active, rule=rule, objective=s.objective, default=s.default,
+                      gap=s.gap, max_depth=max_depth, end=end, max_steps=max_steps)
+    return readable(s, cycle, rule=rule, max_depth=max_depth, end=end, max_steps=max_steps)
 
 
 def covers(cycle: CycleModel) -> bool:
