@@ -70,7 +70,7 @@ OBJ = get_registry().get("objective", "spectral-radius")()
 
 def knockdown(**kw) -> Bound:
     k = Knockdown(**kw)
-    return lambda sc: float(k.plan(sc, OBJ).bound)
+    return lambda sc: float(k.plan(sc, OBJ).bounds.get("spectral-radius"))
 
 
 def greedy_only(gap: str, max_depth: int | None = None) -> Bound:

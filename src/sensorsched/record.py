@@ -149,7 +149,7 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
                 "plan_objective": e.plan_objective,
                 "alpha": e.schedule.alpha.tolist(),
                 "dwell": _list(e.schedule.dwell),
-                "bound": _num(e.schedule.bound),
+                "bound": _num(e.schedule.bounds.get(SCHEMA_1_BOUND)),
                 "bounds": {k: _num(v) for k, v in e.schedule.bounds.items()},
                 "cycle_time": e.schedule.cycle_time,
                 "point_bounds": _list(e.schedule.point_bounds),
@@ -167,11 +167,17 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
     }
 
 
+#: the objective whose bound a schedule's ``bound`` and ``bound_planned`` keys hold: the first schema's keys,
+#: written as they were (the bounds on every objective are under ``bounds``)
+SCHEMA_1_BOUND = "spectral-radius"
+
+
 def _flown(schedule: Schedule) -> dict[str, Any]:
     """The keys of a schedule that flies a trajectory: its knots and the bound of the plan."""
     if schedule.trajectory is None:
         return {}
-    return {"trajectory": schedule.trajectory.knots(), "bound_planned": _num(schedule.bound_planned)}
+    return {"trajectory": schedule.trajectory.knots(),
+            "bound_planned": _num(schedule.bounds_planned.get(SCHEMA_1_BOUND))}
 
 
 def _plain(x: Any) -> Any:

@@ -113,16 +113,6 @@ class Schedule:
         """T in s of what is flown."""
         return self.flown.cycle_time
 
-    @property
-    def bound(self) -> float | None:
-        """The bound on the spectral radius, when the scheduler gives one."""
-        return self.bounds.get("spectral-radius")
-
-    @property
-    def bound_planned(self) -> float | None:
-        """The spectral-radius bound of the plan flown without acceleration limits (with a trajectory)."""
-        return self.bounds_planned.get("spectral-radius")
-
     def bound_on(self, objective: Objective, diagonal: bool) -> float | None:
         """The guaranteed bound on ``objective``: from ``bounds``, else (diagonal W, monotone objective)
         the objective of ``point_bounds``; None when the schedule guarantees nothing about it."""

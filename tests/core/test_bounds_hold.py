@@ -233,4 +233,5 @@ def test_team_knockdown_keeps_its_closed_form_only_while_the_passes_are_apart(re
                        "points": {"count": 6, "sampler": "whole-set"}, "vehicle": {"v_min": 0.1, "v_max": 30.0},
                        "team": {"count": 2}}, 2019)
     assert "closed_form_bound" not in s.diagnostics
-    assert s.bound == pytest.approx(float(steady_state(problem, s, [radius]).values[0]), rel=1e-12)
+    exact = float(steady_state(problem, s, [radius]).values[0])
+    assert s.bounds.get("spectral-radius") == pytest.approx(exact, rel=1e-12)

@@ -189,7 +189,7 @@ def test_knockdown_margin_one_bounds_one_lost_sample_per_pass(seed):
     pos = np.sort(r.choice(np.arange(20, 480, 40), 4, replace=False)).astype(float)
     problem = tiny_problem(positions=pos, W=r.uniform(0.1, 1.0, 4), V=float(r.uniform(2, 15)))
     sched = Knockdown(segments=60, margin=1).plan(problem, _objective())
-    bound = float(sched.bound)
+    bound = float(sched.bounds.get("spectral-radius"))
     T = sched.flown.cycle_time
     duration = 40 * T + 50
     times = sample_instants(duration, problem.rate)
@@ -213,7 +213,7 @@ def test_a_margin_raises_the_bound_and_the_dwell():
     problem = tiny_problem()
     plain = Knockdown(segments=60).plan(problem, _objective())
     m1 = Knockdown(segments=60, margin=1).plan(problem, _objective())
-    assert float(m1.bound) > float(plain.bound)
+    assert float(m1.bounds.get("spectral-radius")) > float(plain.bounds.get("spectral-radius"))
     assert np.all(np.asarray(m1.dwell) >= 2)
 
 

@@ -270,7 +270,7 @@ def test_worst_phase_equals_the_knockdown_bound_on_padded_schedules():
         # the bound uses ceil(T rate) of the realised T, which padding leaves unchanged
         assert round(prof.cycle_time * sc.rate) == np.ceil(s.cycle_time * sc.rate - 1e-9)
         res = steady_state(sc, prof, [sr])
-        assert res.values[0] == pytest.approx(s.bound, rel=1e-9)
+        assert res.values[0] == pytest.approx(s.bounds.get("spectral-radius"), rel=1e-9)
         assert np.all(res.point_peaks <= np.asarray(s.point_bounds) * (1 + 1e-9))
 
 

@@ -20,6 +20,7 @@ from sensorsched.testing import tiny_problem
 from sensorsched_knockdown import Knockdown
 
 ROOT = Path(__file__).resolve().parents[2]
+SR = "spectral-radius"
 
 
 def _sr(registry):
@@ -63,10 +64,11 @@ def test_the_flown_bound_holds_and_is_the_exact_worst_case(registry, seed, a_max
     obj = _sr(registry)
     s = Knockdown(segments=100, plan_limits=plan_limits).plan(problem, obj)
     assert s.trajectory is not None and s.trajectory.within(problem.v_min, problem.v_max, a_max) is None
-    assert s.bound is not None and s.bound_planned is not None and s.bound >= s.bound_planned * (1 - 1e-12)
+    bound, planned = s.bounds.get(SR), s.bounds_planned.get(SR)
+    assert bound is not None and planned is not None and bound >= planned * (1 - 1e-12)
     exact = float(steady_state(problem, s, [obj]).values[0])
-    assert exact == pytest.approx(s.bound, rel=1e-9)
-    assert _worst_simulated(problem, s, obj) <= s.bound * (1 + 1e-9)
+    assert exact == pytest.approx(s.bounds.get(SR), rel=1e-9)
+    assert _worst_simulated(problem, s, obj) <= s.bounds.get(SR) * (1 + 1e-9)
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -78,9 +80,9 @@ def test_a_drift_keeps_the_bound_tight_and_valid(registry, seed):
     obj = _sr(registry)
     s = Knockdown(segments=100).plan(problem, obj)
     exact = steady_state(problem, s, [obj])
-    assert float(exact.values[0]) == pytest.approx(s.bound, rel=1e-9)
+    assert float(exact.values[0]) == pytest.approx(s.bounds.get(SR), rel=1e-9)
     assert np.all(exact.point_peaks <= s.point_bounds * (1 + 1e-9))
-    assert _worst_simulated(problem, s, obj) <= s.bound * (1 + 1e-9)
+    assert _worst_simulated(problem, s, obj) <= s.bounds.get(SR) * (1 + 1e-9)
 
 
 def test_a_stable_drift_never_raises_the_covariance_and_a_vanishing_one_is_the_random_walk(registry):
@@ -95,10 +97,11 @@ def test_a_stable_drift_never_raises_the_covariance_and_a_vanishing_one_is_the_r
     assert np.all(with_drift.point_peaks <= on_walk.point_peaks * (1 + 1e-12))
     assert float(with_drift.values[0]) < float(on_walk.values[0])
     fast = Knockdown().plan(drifting, obj)
-    assert fast.bound <= float(with_drift.values[0]) * (1 + 1e-12)  # planned for the drift beats the walk's plan
+    # planned for the drift beats the walk's plan
+    assert fast.bounds.get(SR) <= float(with_drift.values[0]) * (1 + 1e-12)
     almost = Knockdown().plan(base.replace(A=np.full(4, -1e-12)), obj)
     assert np.array_equal(almost.dwell, walk.dwell)
-    assert almost.bound == pytest.approx(walk.bound, rel=1e-9)
+    assert almost.bounds.get(SR) == pytest.approx(walk.bounds.get(SR), rel=1e-9)
 
 
 @pytest.mark.parametrize("K", [2, 3, 4])
@@ -114,11 +117,11 @@ def test_team_knockdown_bound_is_the_exact_worst_case_and_holds_at_the_planned_s
     T = s.cycle_time
     assert T * p.rate / K == pytest.approx(round(T * p.rate / K), abs=1e-9)  # passes whole periods apart
     exact = float(steady_state(team, s, [obj]).values[0])
-    assert exact == pytest.approx(s.bound, rel=1e-9)
+    assert exact == pytest.approx(s.bounds.get(SR), rel=1e-9)
     res = simulate(team, s, initial_positions=[0.0], duration=60 * T + 200, window=3 * T, objectives=[obj])
-    assert float(res.values.max()) <= s.bound * (1 + 1e-9)
+    assert float(res.values.max()) <= s.bounds.get(SR) * (1 + 1e-9)
     single = Knockdown().plan(p, obj)
-    assert s.bound < single.bound  # K vehicles see each point K times a cycle
+    assert s.bounds.get(SR) < single.bounds.get(SR)  # K vehicles see each point K times a cycle
 
 
 @pytest.mark.slow

@@ -99,7 +99,8 @@ def test_simulated_peaks_never_exceed_the_bound(sc):
                        objectives=[_objective()], initial_covariance=np.zeros(sc.N))
         pb = s.point_bounds
         assert np.all(res.point_peaks <= pb * (1 + 1e-9) + 1e-12), (res.point_peaks.max(0), pb)
-        assert s.bound == pb.max() and s.diagnostics["bounds"]["spectral-radius"] == s.bound
+        bound = s.bounds.get("spectral-radius")
+        assert bound == pb.max() and s.diagnostics["bounds"]["spectral-radius"] == bound
         assert s.diagnostics["bounds"]["trace"] == pytest.approx(pb.sum())
 
 
@@ -166,7 +167,7 @@ def test_coarse_segments_give_a_longer_cycle_and_the_bound_follows(registry):
     assert s.cycle_time > eq18 + 1.0
     assert s.point_bounds == pytest.approx(k.point_bounds(sc, s.dwell, s.cycle_time))
     assert s.diagnostics["samples_per_cycle"] == int(np.ceil(s.cycle_time * sc.rate))
-    assert s.bound > k.point_bounds(sc, s.dwell, eq18).max()
+    assert s.bounds.get("spectral-radius") > k.point_bounds(sc, s.dwell, eq18).max()
 
 
 def test_diagnostics(registry):
@@ -196,7 +197,7 @@ def test_full_W_reports_diagonal_bounds_only(registry):
     W = np.array([[0.5, 0.2], [0.2, 0.5]])
     sc = sc0.replace(points=sc0.points, W=W)
     s = Knockdown().plan(sc, _objective())
-    assert s.bound is None and s.diagnostics["bounds"] == {} and s.point_bounds.shape == (2,)
+    assert s.bounds.get("spectral-radius") is None and s.diagnostics["bounds"] == {} and s.point_bounds.shape == (2,)
     res = simulate(sc, s.profile, initial_positions=[0.0, 7.0], duration=40 * s.cycle_time,
                    window=40 * s.cycle_time, objectives=[_objective()], initial_covariance=np.zeros(2))
     assert np.all(res.point_peaks <= s.point_bounds * (1 + 1e-9))  # diagonal entries stay bounded
