@@ -59,6 +59,7 @@ class Simulate(Evaluator):
     """
 
     name: ClassVar[str] = "simulate"
+    time_domain: ClassVar[bool] = True
     duration: float = 600.0
     window: float = 150.0
     initial_positions: tuple[float, ...] = (0.0,)

@@ -325,6 +325,11 @@ class Evaluator(Component, ABC):
     """
 
     kind: ClassVar[str] = "evaluator"
+    #: True when the rows are the time-domain kernel's (:func:`sensorsched.evaluate.simulate`): from each
+    #: initial position, the largest value over the last ``window`` s of a run, and the runs of a closed-loop
+    #: or faulty schedule kept in the trial record. The run's window note, the report's robustness and fault
+    #: tables and its lower-bound gap, and verify's re-computation of recorded runs go by it.
+    time_domain: ClassVar[bool] = False
 
     @abstractmethod
     def evaluate(self, case: Case, objectives: Sequence[Objective]) -> Evaluation:

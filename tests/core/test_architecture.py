@@ -120,3 +120,12 @@ def _all_imports(path: Path) -> set[str]:
         elif isinstance(node, ast.Import):
             out |= {a.name for a in node.names}
     return out
+
+
+def test_the_core_asks_an_evaluator_what_it_is_rather_than_comparing_its_name():
+    evaluators = {"simulate", "exact", "rotorpy"}
+    for f in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Compare):
+                named = [c.value for c in [node.left, *node.comparators] if isinstance(c, ast.Constant)]
+                assert not set(named) & evaluators, f"{f}:{node.lineno} compares with an evaluator's name"

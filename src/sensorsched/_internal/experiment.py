@@ -611,7 +611,7 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
         raise type(err)(line if total == 1 else f"{line} (and every other of the {total} trials failed: no results)")
     if lazy is None:
         lazy = total > LAZY_ABOVE
-    notes = _WindowNotes(spec)
+    notes = _WindowNotes(experiment)
     broken: list[dict[str, Any]] = []  # rows of schedules whose claimed bound is below their steady state
 
     def observe(r: dict[str, Any]) -> None:
@@ -647,15 +647,17 @@ class _WindowNotes:
     """The note on schedules whose steady-state window is shorter than two cycles, from the rows streamed
     by the export (the rows of one schedule are consecutive)."""
 
-    def __init__(self, spec: Spec) -> None:
-        self.window = spec.evaluation.window if "simulate" in spec.evaluation.methods else None
+    def __init__(self, experiment: Experiment) -> None:
+        timed = {e.name for e in experiment.points[0].evaluators if e.time_domain} if experiment.points else set()
+        self.window = experiment.spec.evaluation.window if timed else None
+        self.timed = timed
         self.count = 0
         self.first: tuple[str, int, str, str] | None = None
         self._last: tuple[str, int, str, str] | None = None
 
     def __call__(self, r: dict[str, Any]) -> None:
         w = self.window
-        if w is None or r["evaluator"] != "simulate" or r["cycle_time"] is None or not w < 2 * r["cycle_time"]:
+        if w is None or r["evaluator"] not in self.timed or r["cycle_time"] is None or not w < 2 * r["cycle_time"]:
             return
         key = (r["sweep"], r["trial"], r["scheduler"], r["plan_objective"])
         if key != self._last:

@@ -237,6 +237,15 @@ def _names(value: str | None) -> set[str] | None:
 _DEFAULT: Registry | None = None
 
 
+def time_domain(evaluator: str | None) -> bool:
+    """Whether the registered evaluator named ``evaluator`` gives time-domain rows
+    (:attr:`~sensorsched.interfaces.Evaluator.time_domain`); False for a name none registered."""
+    try:
+        return bool(getattr(get_registry().get("evaluator", str(evaluator)), "time_domain", False))
+    except PluginError:
+        return False
+
+
 def get_registry() -> Registry:
     """The process-wide registry, loaded from entry points on first use."""
     global _DEFAULT

@@ -38,7 +38,7 @@ from ..schedule import Schedule, VehiclePlan
 from ..team import start_positions
 from ..trajectory import Trajectory
 from .boundary import BOUND_RTOL, bound_broken, exceeds
-from .registry import get_registry
+from .registry import get_registry, time_domain
 from .rundir import RunDirectory
 
 __all__ = ["Mismatch", "verify_directory"]
@@ -199,7 +199,7 @@ def verify_directory(directory: str | Path | RunDirectory, *,
             continue
         rec = by_trial.get((row["sweep"], row["trial"]))
         sched = None if rec is None else rec.schedule(row["scheduler"], row["plan_objective"])
-        if row.get("fault") or (row["evaluator"] == "simulate" and sched is not None and sched.policy is not None):
+        if row.get("fault") or (time_domain(row["evaluator"]) and sched is not None and sched.policy is not None):
             runs[(row["sweep"], row["trial"], row["scheduler"], row["plan_objective"], row.get("fault") or "",
                   row["initial_position"], row.get("repeat"))].append((n, row))
             continue
@@ -224,7 +224,7 @@ def verify_directory(directory: str | Path | RunDirectory, *,
         for n, r in items:
             checked += 1
             theta = r["initial_position"]
-            key = (sw, tr, label, po, r["objective"], theta if method != "exact" else "exact")
+            key = (sw, tr, label, po, r["objective"], theta if theta is not None else method)
             v = found.get((r["objective"], None if theta is None else float(theta)))
             if v is None:
                 bad.append(Mismatch(n, key, r["value"], None))

@@ -32,6 +32,7 @@ import numpy as np
 
 from ...interfaces import Objective
 from ...record import TrialRecord
+from ..registry import time_domain
 
 __all__ = ["add_gaps", "compare_with_constant", "flag_rows", "constant_note", "constant_schedule", "full_speed", "gap",
            "WORSE_RTOL"]
@@ -65,7 +66,7 @@ def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callab
     for r in rows:
         if r.get("value") is not None and r.get("objective"):
             need[(r["sweep"], int(r["trial"]))].add(r["objective"])
-            timing[(r["sweep"], int(r["trial"]))].add(r.get("evaluator") == "simulate")
+            timing[(r["sweep"], int(r["trial"]))].add(time_domain(r.get("evaluator")))
     if not need:
         return
     from ...evaluate.simulate import window_start
@@ -100,7 +101,7 @@ def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callab
         if r.get("value") is None or not r.get("objective"):
             continue
         key = (r["sweep"], int(r["trial"]))
-        lb = bounds.get((*key, r["objective"], r.get("evaluator") == "simulate"))
+        lb = bounds.get((*key, r["objective"], time_domain(r.get("evaluator"))))
         if lb is None:
             continue
         r["lower_bound"] = lb

@@ -29,6 +29,7 @@ import numpy as np
 
 from ...errors import ResultsError
 from ...record import TrialRecord
+from ..registry import time_domain
 
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "fault_table", "has_faults", "GROUP", "STATS", "group_keys",
            "value_columns", "normalised_columns", "Reference", "summarise", "references", "normalise",
@@ -265,7 +266,7 @@ def robustness(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """
     per: dict[tuple, list[float]] = defaultdict(list)
     for r in rows:
-        if r.get("normalised") is None or r["evaluator"] != "simulate":
+        if r.get("normalised") is None or not time_domain(r["evaluator"]):
             continue
         per[(r["sweep"], r["scheduler"], r["plan_objective"], r["objective"], r["trial"])].append(
             float(r["normalised"]))
@@ -411,7 +412,7 @@ def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
         return []
     groups: dict[tuple, list[Mapping[str, Any]]] = defaultdict(list)
     for r in rows:
-        if r.get("value") is None or r.get("evaluator") != "simulate":
+        if r.get("value") is None or not time_domain(r.get("evaluator")):
             continue
         key = (r["sweep"], r["scheduler"], r["plan_objective"], r["objective"], r.get("fault") or NO_FAULT)
         groups[key].append(r)
