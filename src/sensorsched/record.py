@@ -36,7 +36,6 @@ from __future__ import annotations
 import gzip
 import json
 import math
-import sqlite3
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
@@ -552,17 +551,9 @@ def records_source(path: str | FsPath) -> FsPath:
 
 def _exported_to_store(db: FsPath) -> bool:
     """Whether ``db`` is the store of a run whose last export kept the records only there."""
-    if not db.is_file():
-        return False
-    try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
-        try:
-            row = con.execute("SELECT value FROM meta WHERE key='export_records'").fetchone()
-        finally:
-            con.close()
-    except sqlite3.Error:
-        return False
-    return row is not None and row[0] == "store"
+    from ._internal.store import records_form
+
+    return records_form(db) == "store"
 
 
 def record_texts(path: str | FsPath) -> Iterator[tuple[str, str]]:
@@ -590,24 +581,15 @@ def record_texts(path: str | FsPath) -> Iterator[tuple[str, str]]:
 
 def _store_texts(db: FsPath) -> Iterator[tuple[str, str]]:
     """The records of a store, in (sweep index, trial) order, within the extent its last export held."""
+    from ._internal import store
+
     try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=30)
-    except sqlite3.Error as e:
-        raise ResultsError(f"{db}: cannot read ({e})") from None
-    try:
-        meta = dict(con.execute("SELECT key, value FROM meta WHERE key IN ('export_points', 'export_trials')"))
-        conds, args = ["record != ''"], []
-        for key, column in (("export_points", "sweep_index"), ("export_trials", "trial")):
-            if meta.get(key):
-                conds.append(f"{column} < ?")
-                args.append(int(meta[key]))
-        query = f"SELECT sweep_index, trial, record FROM trials WHERE {' AND '.join(conds)} ORDER BY sweep_index, trial"
-        for s, t, rec in con.execute(query, args):
+        for s, t, rec in store.stored_records(db):
             yield f"{db}: sweep index {s} trial {t}", unpack(rec)
-    except (sqlite3.Error, OSError, EOFError, UnicodeDecodeError) as e:
+    except store.Error as e:
         raise ResultsError(f"{db}: cannot read the records ({e})") from None
-    finally:
-        con.close()
+    except (OSError, EOFError, UnicodeDecodeError) as e:
+        raise ResultsError(f"{db}: cannot read the records ({e})") from None
 
 
 def read_records(path: str | FsPath) -> Iterator[TrialRecord]:

@@ -30,7 +30,6 @@ import json
 import math
 import os
 import re
-import sqlite3
 import zlib
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -41,10 +40,11 @@ import orjson
 
 from ..errors import ResultsError, SensorschedError
 from ..record import RECORD_FILES, encode, pack, unpack
+from . import store
 
 __all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "format_cell",
            "Exported", "RECORDS", "check_out_directory", "clean_temporaries", "read_results_csv", "read_resolved",
-           "write_parquet", "export_extent", "iter_results_csv"]
+           "write_parquet", "iter_results_csv"]
 
 COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
            "value", "bound", "cycle_time"]
@@ -187,9 +187,8 @@ def _resolved_digest(directory: Path) -> tuple[bool, str | None]:
 def _store_digest(db: Path) -> tuple[bool, str | None]:
     """(whether ``db`` is a results store, the digest it records), read-only."""
     try:
-        with _read_only(db, timeout=5) as con:
-            rows = dict(con.execute("SELECT key, value FROM meta").fetchall())
-    except sqlite3.Error:
+        rows = store.meta_of(db)
+    except store.Error:
         return False, None
     if "digest" not in rows or rows.get("kind", MARKER) != MARKER:
         return False, None
@@ -204,9 +203,8 @@ def _empty_store(db: Path) -> bool:
     if not db.is_file() or db.stat().st_size == 0:
         return True
     try:
-        with _read_only(db, timeout=5) as con:
-            return con.execute("SELECT count(*) FROM sqlite_master").fetchone()[0] == 0
-    except sqlite3.Error:
+        return not store.has_tables(db)
+    except store.Error:
         return False
 
 
@@ -300,30 +298,18 @@ class ResultStore:
         clean_temporaries(self.dir)
         self.path = self.dir / "store.sqlite"
         try:
-            self.db = sqlite3.connect(self.path, timeout=30)
-            self.db.execute("PRAGMA journal_mode=WAL")
-            # WAL with synchronous=NORMAL: a committed trial survives the process being killed at any
-            # moment (SIGINT, SIGKILL); only a power cut could lose the last commits, never corrupt
-            self.db.execute("PRAGMA synchronous=NORMAL")
-            self.db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
-            self.db.execute(
-                "CREATE TABLE IF NOT EXISTS trials (sweep_index INTEGER, trial INTEGER, rows TEXT, record TEXT,"
-                " PRIMARY KEY (sweep_index, trial))"
-            )
-            self.db.commit()
-            row = self.db.execute("SELECT value FROM meta WHERE key='digest'").fetchone()
-        except sqlite3.DatabaseError as e:
-            raise ResultsError(_store_problem(self.path, e)) from None
-        if row is None:
+            self.db = store.Database(self.path)
+            stored = self.db.meta("digest")
+        except store.DatabaseError as e:
+            raise ResultsError(store.problem(self.path, e)) from None
+        if stored is None:
             with self._writing("set up"):
-                self.db.execute("INSERT INTO meta VALUES ('digest', ?)", (digest,))
-                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('name', ?)", (spec_name,))
-                self.db.execute("INSERT OR REPLACE INTO meta VALUES ('kind', ?)", (MARKER,))
-        elif row[0] != digest:
+                self.db.set_meta([("digest", digest), ("name", spec_name), ("kind", MARKER)])
+        elif stored != digest:
             changed = _changed_inputs(self.dir, inputs)
             raise ResultsError(
                 f"{self.dir}: holds results of a different spec "
-                + (f"({changed})" if changed else f"(digest {row[0]}, this spec {digest})")
+                + (f"({changed})" if changed else f"(digest {stored}, this spec {digest})")
                 + "; choose another --out directory or delete it"
             )
         self.digest = digest
@@ -331,14 +317,13 @@ class ResultStore:
     def done(self) -> set[tuple[int, int]]:
         """Every stored (sweep index, trial); :meth:`missing` plans a large run without holding them."""
         try:
-            return {(s, t) for s, t in self.db.execute("SELECT sweep_index, trial FROM trials")}
-        except sqlite3.DatabaseError as e:
-            raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
+            return self.db.keys()
+        except store.DatabaseError as e:
+            raise ResultsError(store.problem(self.path, e, "read the stored trials")) from None
 
     def count(self, points: int | None = None, trials: int | None = None) -> int:
         """How many trials are stored with sweep index < ``points`` and trial < ``trials`` (None: any)."""
-        where, args = _extent(points, trials)
-        return int(self.db.execute(f"SELECT COUNT(*) FROM trials{where}", args).fetchone()[0])
+        return self.db.count(points, trials)
 
     def missing(self, points: int, trials: int) -> Iterator[tuple[int, int]]:
         """The (sweep index, trial) pairs below ``points`` x ``trials`` that are not stored, in order,
@@ -346,8 +331,7 @@ class ResultStore:
         for s in range(points):
             for lo in range(0, trials, _WINDOW):
                 hi = min(trials, lo + _WINDOW)
-                have = {t for (t,) in self.db.execute(
-                    "SELECT trial FROM trials WHERE sweep_index=? AND trial>=? AND trial<?", (s, lo, hi))}
+                have = self.db.trials_of(s, lo, hi)
                 for t in range(lo, hi):
                     if t not in have:
                         yield s, t
@@ -364,21 +348,18 @@ class ResultStore:
         """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record), the record
         packed by :func:`sensorsched.record.pack` (or its JSON text; empty: the trial has no record)."""
         with self._writing("store finished trials"):
-            self.db.executemany("INSERT OR REPLACE INTO trials VALUES (?, ?, ?, ?)", items)
+            self.db.put(items)
 
     def iter_trials(self, points: int | None = None,
                     trials: int | None = None) -> Iterator[tuple[int, int, str, str | bytes]]:
         """(sweep index, trial, rows JSON, stored record) in (sweep index, trial) order, streamed (a cursor:
         nothing is left to clean up when its reader stops early)."""
-        where, args = _extent(points, trials)
-        return self.db.execute(
-            f"SELECT sweep_index, trial, rows, record FROM trials{where} ORDER BY sweep_index, trial", args)
+        return self.db.trials(points, trials)
 
     def _remove_damaged(self, damaged: list[tuple[int, int, str]]) -> None:
         """Remove stored trials that do not read back and raise :class:`DamagedTrials` (nothing exported)."""
         with self._writing("remove the damaged trials"):
-            self.db.executemany("DELETE FROM trials WHERE sweep_index = ? AND trial = ?",
-                                [(s, t) for s, t, _ in damaged])
+            self.db.delete((s, t) for s, t, _ in damaged)
         s, t, why = damaged[0]
         raise DamagedTrials(f"{self.path}: {len(damaged)} stored trial(s) are damaged (first: sweep point {s} trial "
                             f"{t}, {why}); they are removed from the store and nothing was exported: results.csv and "
@@ -390,10 +371,10 @@ class ResultStore:
         """One transaction; a file-system or database error (full, read-only, damaged) is one line, and
         every trial committed before stays stored."""
         try:
-            with self.db:
+            with self.db.transaction():
                 yield
-        except sqlite3.DatabaseError as e:
-            raise ResultsError(f"{_store_problem(self.path, e, what)}; the trials stored before are kept: fix "
+        except store.DatabaseError as e:
+            raise ResultsError(f"{store.problem(self.path, e, what)}; the trials stored before are kept: fix "
                                "that and run the same command again to resume") from None
 
     def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
@@ -474,30 +455,18 @@ class ResultStore:
                     raise _Damaged
         except _Damaged:
             self._remove_damaged(damaged)
-        except sqlite3.DatabaseError as e:
-            raise ResultsError(_store_problem(self.path, e, "read the stored trials")) from None
+        except store.DatabaseError as e:
+            raise ResultsError(store.problem(self.path, e, "read the stored trials")) from None
         out.files = [self.dir / "results.csv"] + ([self.dir / name] if name else [])
         for form, other in RECORD_FILES.items():
             if form != records:
                 with contextlib.suppress(FileNotFoundError):
                     (self.dir / other).unlink()
         with self._writing("note what the export holds"):  # for readers of records kept only here
-            self.db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
-                                [("export_points", "" if points is None else str(points)),
-                                 ("export_trials", "" if trials is None else str(trials)),
-                                 ("export_records", records)])
+            self.db.set_meta([("export_points", "" if points is None else str(points)),
+                              ("export_trials", "" if trials is None else str(trials)),
+                              ("export_records", records)])
         return out
-
-
-def _extent(points: int | None, trials: int | None) -> tuple[str, tuple[int, ...]]:
-    conds, args = [], []
-    if points is not None:
-        conds.append("sweep_index < ?")
-        args.append(points)
-    if trials is not None:
-        conds.append("trial < ?")
-        args.append(trials)
-    return (" WHERE " + " AND ".join(conds) if conds else ""), tuple(args)
 
 
 def _columns(rows_texts: Iterable[str]) -> list[str]:
@@ -529,41 +498,15 @@ class DamagedTrials(ResultsError):
         self.removed = removed
 
 
-def _store_problem(path: Path, e: sqlite3.Error, what: str = "open") -> str:
-    """One line for a database error of the store."""
-    text = str(e)
-    if "malformed" in text or "not a database" in text:
-        return (f"{path}: is damaged ({text}); the finished tables beside it are untouched: move the folder "
-                "aside and run into a new one")
-    if "readonly" in text or "read-only" in text:
-        return f"{path}: cannot {what}: the folder is read-only ({text})"
-    if "full" in text:
-        return f"{path}: cannot {what}: the disk is full ({text})"
-    if "unable to open" in text:
-        return f"{path}: cannot {what}: the file cannot be opened ({text}; is the folder writable?)"
-    return f"{path}: cannot {what} ({text})"
-
-
 def stored_trials(directory: str | os.PathLike[str]) -> int:
     """How many finished trials ``DIR/store.sqlite`` holds, read-only (safe while a run writes); 0 when none."""
     db = Path(directory) / "store.sqlite"
     if not db.exists():
         return 0
     try:
-        with _read_only(db, timeout=5) as con:
-            return int(con.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
-    except sqlite3.Error:
+        return store.trial_count(db)
+    except store.Error:
         return 0
-
-
-@contextlib.contextmanager
-def _read_only(db: Path, timeout: float) -> Iterator[sqlite3.Connection]:
-    """A read-only connection to a results store (readers never block or alter a run that writes)."""
-    con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=timeout)
-    try:
-        yield con
-    finally:
-        con.close()
 
 
 def all_columns(rows: Iterable[dict[str, Any]]) -> list[str]:
@@ -583,13 +526,6 @@ def rows_to_csv(rows: list[dict[str, Any]], columns: Sequence[str] | None = None
     for r in rows:
         w.writerow([format_cell(r.get(c)) for c in cols])
     return buf.getvalue()
-
-
-def export_extent(con: sqlite3.Connection) -> tuple[int | None, int | None]:
-    """The (sweep points, trials) the last export of a store held (None: every stored one)."""
-    meta = dict(con.execute("SELECT key, value FROM meta WHERE key IN ('export_points', 'export_trials')"))
-    return (int(meta["export_points"]) if meta.get("export_points") else None,
-            int(meta["export_trials"]) if meta.get("export_trials") else None)
 
 
 #: rows per Parquet row group (and per batch held in memory while writing)
@@ -617,39 +553,36 @@ def write_parquet(directory: str | os.PathLike[str]) -> Path:
     except ImportError:
         raise ResultsError("export --parquet: needs pyarrow ('pip install sensorsched[parquet]')") from None
     path = d / "results.parquet"
-    with _read_only(db, timeout=30) as con:
-        where, args = _extent(*export_extent(con))
-        query = f"SELECT rows FROM trials{where} ORDER BY sweep_index, trial"
-        kinds: dict[str, set[type]] = {}
-        for (text,) in con.execute(query, args):
-            for r in json.loads(text):
-                for k, v in r.items():
-                    kinds.setdefault(k, set())
-                    if v is not None:
-                        kinds[k].add(type(v))
-        cols = COLUMNS + [k for k in kinds if k not in COLUMNS]
-        schema = pa.schema([(c, _arrow_type(pa, c, kinds.get(c, set()))) for c in cols])
-        as_text = {c for c in cols if schema.field(c).type == pa.string()}
+    kinds: dict[str, set[type]] = {}
+    for text in store.stored_rows(db):
+        for r in json.loads(text):
+            for k, v in r.items():
+                kinds.setdefault(k, set())
+                if v is not None:
+                    kinds[k].add(type(v))
+    cols = COLUMNS + [k for k in kinds if k not in COLUMNS]
+    schema = pa.schema([(c, _arrow_type(pa, c, kinds.get(c, set()))) for c in cols])
+    as_text = {c for c in cols if schema.field(c).type == pa.string()}
 
-        def batch(rows: list[dict[str, Any]]) -> Any:
-            data = {c: [(None if r.get(c) is None else str(r[c])) if c in as_text else r.get(c) for r in rows]
-                    for c in cols}
-            return pa.RecordBatch.from_pydict(data, schema=schema)
+    def batch(rows: list[dict[str, Any]]) -> Any:
+        data = {c: [(None if r.get(c) is None else str(r[c])) if c in as_text else r.get(c) for r in rows]
+                for c in cols}
+        return pa.RecordBatch.from_pydict(data, schema=schema)
 
-        with _atomic(path, "wb") as f:
-            writer = pq.ParquetWriter(f, schema)
-            try:
-                pending: list[dict[str, Any]] = []
-                wrote = False
-                for (text,) in con.execute(query, args):
-                    pending.extend(json.loads(text))
-                    if len(pending) >= PARQUET_BATCH:
-                        writer.write_batch(batch(pending))
-                        pending, wrote = [], True
-                if pending or not wrote:
+    with _atomic(path, "wb") as f:
+        writer = pq.ParquetWriter(f, schema)
+        try:
+            pending: list[dict[str, Any]] = []
+            wrote = False
+            for text in store.stored_rows(db):
+                pending.extend(json.loads(text))
+                if len(pending) >= PARQUET_BATCH:
                     writer.write_batch(batch(pending))
-            finally:
-                writer.close()
+                    pending, wrote = [], True
+            if pending or not wrote:
+                writer.write_batch(batch(pending))
+        finally:
+            writer.close()
     return path
 
 
