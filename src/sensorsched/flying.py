@@ -16,15 +16,18 @@ its path at all; :func:`flown_limits_broken` checks any motion against all of a 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from .problem import Vehicle
+from .problem import Problem, Vehicle
 from .profile import VelocityProfile
+from .schedule import Schedule, VehiclePlan
 from .scurve import jerk_limit
 from .trajectory import Motion, Trajectory, caps_arrays, hold_caps, limit, limit_caps, min_caps, plan_caps
 
-__all__ = ["fly", "flown_trajectory", "flies_as_planned", "vehicle_caps", "caps_arrays", "turn_envelope",
-           "flown_limits_broken"]
+__all__ = ["fly", "flown_trajectory", "fly_schedule", "flies_as_planned", "vehicle_caps", "caps_arrays",
+           "turn_envelope", "flown_limits_broken"]
 
 
 def vehicle_caps(vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray] | None:
@@ -80,6 +83,26 @@ def flown_trajectory(plan: VelocityProfile, vehicle: Vehicle) -> Trajectory | No
     flown = fly(plan, vehicle)
     assert isinstance(flown, Trajectory)
     return flown
+
+
+def fly_schedule(schedule: Schedule, problem: Problem) -> Schedule:
+    """``schedule`` as a run flies it: every vehicle that has limits (a_max, turn caps, j_max) but no
+    trajectory flies :func:`flown_trajectory` of its plan. Its bounds were for the plan: they become
+    ``bounds_planned`` and the flown schedule claims none. ``schedule`` itself when no vehicle changes."""
+    plans, changed = [], False
+    for plan, vehicle in zip(schedule.plans(), problem.vehicles, strict=True):
+        traj = plan.trajectory
+        if traj is None:
+            traj = flown_trajectory(plan.profile, vehicle)
+            changed = changed or traj is not None
+        plans.append(VehiclePlan(plan.profile, plan.start, traj))
+    if not changed:
+        return schedule
+    common: dict[str, Any] = {"dwell": schedule.dwell, "bounds": {}, "point_bounds": None,
+                              "diagnostics": schedule.diagnostics, "bounds_planned": schedule.bounds}
+    if schedule.vehicles is None:
+        return Schedule(profile=plans[0].profile, trajectory=plans[0].trajectory, **common)
+    return Schedule.team(plans, **common)
 
 
 def turn_envelope(vehicle: Vehicle) -> Trajectory:

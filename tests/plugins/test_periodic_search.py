@@ -198,3 +198,25 @@ def test_without_knockdown_the_search_starts_from_constant_speed(reg, sr):
     assert s.diagnostics["start"].startswith("constant speed") and s.diagnostics["knockdown_dwell"] is None
     assert s.diagnostics["start_dwell"] == np.minimum(pr.floor(p), pr.capacity(p)).tolist()
     assert np.isfinite(s.diagnostics["value"]) and "knockdown" not in s.diagnostics["candidates"]
+
+
+@pytest.mark.parametrize("j_max", [None, 0.5])
+def test_never_worse_than_the_baselines_as_flown_under_turn_caps(reg, sr, j_max):
+    """On the paper's circle with a_lat = 5 m/s^2 (cap sqrt(a_lat r) = 19.95 m/s, below v_max = 30 m/s),
+    constant speed's plan flies the cap, not v_max: periodic-riccati scores its baselines as flown, so its
+    exact value is at most constant speed's and knockdown's as a run flies them."""
+    from sensorsched.flying import fly_schedule
+
+    rng = seeded_rng(11)
+    PR = reg.get("scheduler", "periodic-riccati")
+    for p in _problems(rng, count=3):
+        v = p.vehicle
+        cap = float(np.sqrt(5.0 * v.length / (2 * np.pi)))
+        q = p.replace(vehicles=(Vehicle(length=v.length, v_min=v.v_min, v_max=v.v_max, a_max=1.0, a_lat=5.0,
+                                        j_max=j_max, speed_caps=((0.0, v.length, cap),)),))
+        s = fly_schedule(PR(max_steps=50).plan(q, sr), q)
+        assert s.trajectory is not None and float(np.max(s.trajectory.v)) <= cap * (1 + 1e-9)
+        value = float(steady_state(q, s, [sr]).values[0])
+        for name in ("constant", "knockdown"):
+            base = fly_schedule(reg.get("scheduler", name)(segments=200).plan(q, sr), q)
+            assert value <= float(steady_state(q, base, [sr]).values[0]) * (1 + 1e-12), name

@@ -28,11 +28,11 @@ import numpy as np
 from .. import errors
 from ..errors import PluginFailure, SensorschedError
 from ..evaluation import Case, Evaluation, Value
-from ..flying import flies_as_planned, flown_limits_broken, flown_trajectory
+from ..flying import flies_as_planned, flown_limits_broken, fly_schedule
 from ..interfaces import Evaluator, Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, pack, trial_record
-from ..schedule import Schedule, VehiclePlan
+from ..schedule import Schedule
 from ..team import independent, spread
 from .boundary import BOUND_RTOL, bound_broken, reason_of
 from .registry import get_registry
@@ -245,19 +245,8 @@ def _not_json(x: Any, where: str, depth: int = 0) -> str | None:
 
 def flown_within_limits(schedule: Schedule, problem: Problem) -> Schedule:
     """A plan made without the vehicle's limits, flown as the fastest trajectory within them by every
-    vehicle that has any (:func:`sensorsched.flying.fly`). Its bounds were for the plan: they become
-    ``bounds_planned`` and the flown schedule guarantees nothing."""
-    plans = []
-    for plan, vehicle in zip(schedule.plans(), problem.vehicles, strict=True):
-        traj = plan.trajectory
-        if traj is None:
-            traj = flown_trajectory(plan.profile, vehicle)
-        plans.append(VehiclePlan(plan.profile, plan.start, traj))
-    common = {"dwell": schedule.dwell, "bounds": {}, "point_bounds": None, "diagnostics": schedule.diagnostics,
-              "bounds_planned": schedule.bounds}
-    if schedule.vehicles is None:
-        return Schedule(profile=plans[0].profile, trajectory=plans[0].trajectory, **common)  # type: ignore[arg-type]
-    return Schedule.team(plans, **common)
+    vehicle that has any (:func:`sensorsched.flying.fly_schedule`): its bounds become ``bounds_planned``."""
+    return fly_schedule(schedule, problem)
 
 
 def _one_line(e: BaseException) -> str:

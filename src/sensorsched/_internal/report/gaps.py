@@ -247,10 +247,10 @@ def constant_schedule(problem: Any, segments: int = 1) -> Any:
     """Constant speed on ``problem``: every vehicle at its v_max everywhere (``segments`` equal segments of
     inverse speed 1 / v_max), flown as the run flies a single-vehicle plan (spread over identical vehicles,
     one plan per path otherwise, through the acceleration limit)."""
+    from ...flying import fly_schedule
     from ...profile import VelocityProfile
     from ...schedule import Schedule
     from ...team import independent, spread
-    from ..trial import flown_within_limits
 
     def one(sub: Any) -> Any:
         return Schedule.from_alpha(np.full(segments, 1.0 / sub.v_max), sub.length, diagnostics={"speed": sub.v_max})
@@ -262,8 +262,7 @@ def constant_schedule(problem: Any, segments: int = 1) -> Any:
     else:
         subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
         schedule = independent(problem, [one(sub) for sub, _ in subs], [idx for _, idx in subs])
-    if any(v.a_max is not None for v in problem.vehicles):
-        schedule = flown_within_limits(schedule, problem)
+    schedule = fly_schedule(schedule, problem)
     assert isinstance(schedule.profile, VelocityProfile)
     return schedule
 

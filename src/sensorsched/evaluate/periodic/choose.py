@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import EvaluationError, PlanningError
+from ...flying import fly_schedule
 from ...interfaces import Objective, Scheduler
 from ...problem import Problem
 from ...schedule import Schedule
@@ -46,20 +47,22 @@ def baselines(problem: Problem, objective: Objective, schedulers: Mapping[str, S
     """The baseline ``schedulers`` (the caller's, by its names for them, e.g. constant speed and knockdown)
     planned on ``problem`` for ``objective``. One that refuses a drift coupling the points is planned on
     the drift's diagonal part (each point on its own dynamics; knockdown's bound needs that); one that
-    refuses that too is left out. Those in ``known`` (by name) are taken as given, not planned again."""
+    refuses that too is left out. Those in ``known`` (by name) are taken as given, not planned again. Each
+    is flown as a run flies it (:func:`sensorsched.flying.fly_schedule`: a plan without a trajectory on a
+    vehicle with limits flies the fastest trajectory within them), so that it is scored on what is flown."""
     out: dict[str, Schedule] = {}
     for name, scheduler in schedulers.items():
         if known and name in known:
             out[name] = known[name]
             continue
         try:
-            out[name] = scheduler.plan(problem, objective)
+            out[name] = fly_schedule(scheduler.plan(problem, objective), problem)
             continue
         except PlanningError:
             if problem.drift_diagonal:
                 continue
         try:
-            out[name] = scheduler.plan(problem.replace(A=problem.A_diag), objective)
+            out[name] = fly_schedule(scheduler.plan(problem.replace(A=problem.A_diag), objective), problem)
         except PlanningError:
             continue
     return out
