@@ -110,6 +110,7 @@ class RotorPyFlight(Evaluator):
     """
 
     name: ClassVar[str] = "rotorpy"
+    from_record: ClassVar[bool] = False  # it flies the paths themselves, which a trial record does not hold
     duration: float = 600.0
     window: float = 150.0
     initial_positions: tuple[float, ...] = (0.0,)

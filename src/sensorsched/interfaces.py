@@ -330,6 +330,10 @@ class Evaluator(Component, ABC):
     #: or faulty schedule kept in the trial record. The run's window note, the report's robustness and fault
     #: tables and its lower-bound gap, and verify's re-computation of recorded runs go by it.
     time_domain: ClassVar[bool] = False
+    #: True when a case rebuilt from a trial record alone (no path object: :attr:`Case.paths` None) can be
+    #: evaluated, so that ``verify`` re-computes the evaluator's rows; False for one that needs the paths
+    #: themselves (a flight simulator): verify lists its rows as not re-computed instead.
+    from_record: ClassVar[bool] = True
 
     @abstractmethod
     def evaluate(self, case: Case, objectives: Sequence[Objective]) -> Evaluation:

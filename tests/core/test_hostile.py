@@ -522,3 +522,22 @@ def test_the_exact_evaluator_is_finite_from_1e_300_to_1e300():
     assert all(math.isfinite(v) and v > 0 for v in values.values()), values
     # for a large V the steady state grows as sqrt(V): the last two agree with that to 1e-6
     assert values[1e300] / values[1e200] == pytest.approx(1e50, rel=1e-6)
+
+
+def test_rows_an_evaluator_cannot_rebuild_from_the_record_are_listed_not_passed(bounded, monkeypatch):
+    """An evaluator that needs the paths themselves (``from_record`` False, e.g. the rotorpy flight) is not
+    re-computed: verify names its rows in a note, counts only the others, and fails nothing for them."""
+    from sensorsched._internal.registry import get_registry
+    from sensorsched._internal.verify import NotRecomputed
+
+    exact_rows = sum(1 for r in csv.DictReader((bounded / "results.csv").open()) if r["evaluator"] == "exact")
+    checked_all, bad_all = verify_directory(bounded)
+    monkeypatch.setattr(get_registry().get("evaluator", "exact"), "from_record", False)
+    checked, found = verify_directory(bounded)
+    assert bad_all == [] and checked == checked_all - exact_rows
+    assert len(found) == 1 and isinstance(found[0], NotRecomputed)
+    assert f"{exact_rows} row(s) of evaluator 'exact' not re-computed" in str(found[0])
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(["verify", str(bounded)])
+    assert code == 0 and "note: results.csv:" in out.getvalue() and ", 0 differ" in out.getvalue()

@@ -247,7 +247,11 @@ def _cmd_verify(a: argparse.Namespace) -> int:
 
     if not (math.isfinite(a.rtol) and 0 <= a.rtol < 1):  # a relative tolerance of 1 or more accepts anything
         raise SensorschedError(f"--rtol: must be a finite number >= 0 and below 1, got {a.rtol!r}")
-    checked, bad = verify_directory(RunDirectory.open(a.directory), rtol=a.rtol)
+    checked, found = verify_directory(RunDirectory.open(a.directory), rtol=a.rtol)
+    notes = [m for m in found if not getattr(m, "fails", True)]
+    bad = [m for m in found if getattr(m, "fails", True)]
+    for m in notes:
+        print(f"note: {m}")
     for m in bad[:50]:
         print(m)
     if len(bad) > 50:

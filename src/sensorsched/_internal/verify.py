@@ -74,6 +74,15 @@ class RowIssue:
 
 
 @dataclass(frozen=True)
+class NotRecomputed(RowIssue):
+    """Rows of an evaluator that cannot evaluate a case rebuilt from the record alone
+    (:attr:`~sensorsched.interfaces.Evaluator.from_record` False: a flight simulator needs the paths
+    themselves). Listed, never counted as re-computed; not a difference."""
+
+    fails = False
+
+
+@dataclass(frozen=True)
 class RecordIssue:
     """A trial record that is not what the run could have produced (e.g. knots outside the limits)."""
 
@@ -140,6 +149,15 @@ def _evaluator(name: str, rec: TrialRecord) -> Any:
     settings = {"duration": rec.duration, "window": rec.window, "initial_positions": tuple(rec.initial_positions),
                 "team_start": rec.team_start_used}
     return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
+
+
+def _from_record(name: str) -> bool:
+    """Whether the registered evaluator ``name`` evaluates a case rebuilt from a record (True when unknown:
+    the re-computation then names it)."""
+    try:
+        return bool(getattr(get_registry().get("evaluator", name), "from_record", True))
+    except PluginError:
+        return True
 
 
 def _expected_failure(row: dict[str, Any], rec: TrialRecord | None) -> bool:
@@ -227,7 +245,11 @@ def verify_directory(directory: str | Path | RunDirectory, *,
     n_runs, found_bad = _verify_runs(runs, by_trial, line_of, rtol)
     checked += n_runs
     bad += found_bad
+    unchecked: dict[str, list[int]] = defaultdict(list)
     for (method, sw, tr, label, po), items in groups.items():
+        if not _from_record(method):
+            unchecked[method] += [n for n, _ in items]
+            continue
         rec = by_trial.get((sw, tr))
         sched = None if rec is None else rec.schedule(label, po)
         if rec is None or sched is None:
@@ -254,6 +276,9 @@ def verify_directory(directory: str | Path | RunDirectory, *,
                 bad.append(Mismatch(n, key, r["value"], None))
             elif not _same(float(r["value"]), float(v), rtol):
                 bad.append(Mismatch(n, key, r["value"], float(np.float64(v))))
+    for method, lines in unchecked.items():
+        bad.append(NotRecomputed(min(lines), f"{len(lines)} row(s) of evaluator {method!r} not re-computed: it needs "
+                                             "the vehicles' paths, which a trial record does not hold"))
     bad += _check_bounds(rows, by_trial, rtol)
     bad += _check_above_bounds(rows, by_trial)
     bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(run))
