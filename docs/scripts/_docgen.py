@@ -489,6 +489,39 @@ def reflow(text: str, width: int = 110) -> str:
     return "\n\n".join(out) + "\n"
 
 
+@dataclass
+class BoundTally:
+    """A scheduler's values against its bounds over a run: ``simulate`` values counted (``n_sim``), how
+    many are above the bound by more than 1e-9 relative (``above``, by up to ``worst`` relative), exact
+    values counted (``n_exact``), above the bound (``exact_above``) and equal to it to 1e-9 (``tight``)."""
+
+    n_sim: int = 0
+    above: int = 0
+    worst: float = 0.0
+    n_exact: int = 0
+    exact_above: int = 0
+    tight: int = 0
+
+
+def bound_tally(run: Run, scheduler: str = "knockdown") -> BoundTally:
+    """:class:`BoundTally` of ``scheduler`` over every sweep point of ``run`` (schedules with a bound)."""
+    t = BoundTally()
+    for sweep in run.sweep:
+        for e in run.schedules(sweep, scheduler):
+            if e.bound is None:
+                continue
+            for v in e.simulate:
+                t.n_sim += 1
+                if v > e.bound * (1 + 1e-9):
+                    t.above += 1
+                    t.worst = max(t.worst, (v - e.bound) / e.bound)
+            if e.exact is not None:
+                t.n_exact += 1
+                t.exact_above += e.exact > e.bound * (1 + 1e-9)
+                t.tight += math.isclose(e.exact, e.bound, rel_tol=1e-9)
+    return t
+
+
 def failures_text(runs: Sequence[Run]) -> str:
     """A sentence on the failure rows of ``runs`` (each listed when there are any)."""
     fails = [(r.name, e) for r in runs for e in r.entries if e.error]

@@ -24,6 +24,7 @@ from _docgen import (
     Figure,
     Run,
     Source,
+    bound_tally,
     failures_text,
     fixed,
     lower,
@@ -160,19 +161,8 @@ def dwell_table(data: list[dict[str, Any]], n_points: int) -> str:
 
 
 def bound_checks(run: Run) -> str:
-    above, n_sim, off, n_ex, worst = 0, 0, 0, 0, 0.0
-    for sweep in run.sweep:
-        for e in run.schedules(sweep, "knockdown"):
-            if e.bound is None:
-                continue
-            for v in e.simulate:
-                n_sim += 1
-                if v > e.bound * (1 + 1e-9):
-                    above += 1
-                    worst = max(worst, (v - e.bound) / e.bound)
-            if e.exact is not None:
-                n_ex += 1
-                off += not math.isclose(e.exact, e.bound, rel_tol=1e-9)
+    t = bound_tally(run)
+    above, n_sim, off, n_ex, worst = t.above, t.n_sim, t.n_exact - t.tight, t.n_exact, t.worst
     sim = (f"no time-domain value of knockdown is above its bound ({n_sim} values)" if above == 0 else
            f"**{above} of {n_sim} time-domain values of knockdown are above its bound** (by up to {100 * worst:.2g} %)")
     ex = (f"the exact evaluator's worst case equals the bound to 1e-9 in all {n_ex} trials" if off == 0 else

@@ -25,6 +25,7 @@ from _docgen import (
     Figure,
     Run,
     Source,
+    bound_tally,
     failures_text,
     fixed,
     lower,
@@ -230,19 +231,8 @@ def coordination_table(co: dict[str, Any]) -> str:
 
 def team_bounds(run: Run) -> str:
     """Team knockdown's bound against both evaluators."""
-    above, n_sim, off, n_ex, worst = 0, 0, 0, 0, 0.0
-    for sweep in run.sweep:
-        for e in run.schedules(sweep, "knockdown"):
-            if e.bound is None:
-                continue
-            for v in e.simulate:
-                n_sim += 1
-                if v > e.bound * (1 + 1e-9):
-                    above += 1
-                    worst = max(worst, (v - e.bound) / e.bound)
-            if e.exact is not None:
-                n_ex += 1
-                off += not math.isclose(e.exact, e.bound, rel_tol=1e-9)
+    t = bound_tally(run)
+    above, n_sim, off, n_ex, worst = t.above, t.n_sim, t.n_exact - t.tight, t.n_exact, t.worst
     sim = ("no time-domain value of team knockdown is above its bound" if above == 0 else
            f"**{above} of {n_sim} time-domain values of team knockdown are above its bound** (by up to "
            f"{100 * worst:.2g} %)")
