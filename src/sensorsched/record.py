@@ -616,20 +616,15 @@ def _record_problem(rec: TrialRecord) -> str | None:
             bad = [k for k in d if not isinstance(k, int) or not 0 <= k < samples]
             if bad:
                 return f"{where}.dropped: instant {bad[0]!r} is outside the run's {samples} sample instants"
-        if run.trajectory is not None:
-            knots: list[Any] = [run.trajectory] if team == 1 else list(run.trajectory)
-            if len(knots) != team:
-                return f"{where}.trajectory: must hold one list of knots per vehicle ({team})"
-            for v, kv in enumerate(knots):
-                why = _knots_problem(kv, None, f"{where}.trajectory" + (f"[{v}]" if team > 1 else ""))
-                if why is not None:
-                    return why
-        if run.scurve is not None:
-            curves: list[Any] = [run.scurve] if team == 1 else list(run.scurve)
-            if len(curves) != team:
-                return f"{where}.scurve: must hold one list of knots per vehicle ({team})"
-            for v, kv in enumerate(curves):
-                why = _scurve_problem(kv, None, f"{where}.scurve" + (f"[{v}]" if team > 1 else ""))
+        for key, check in (("trajectory", _knots_problem), ("scurve", _scurve_problem)):
+            given = getattr(run, key)
+            if given is None:
+                continue
+            per: list[Any] = [given] if team == 1 else list(given)
+            if len(per) != team:
+                return f"{where}.{key}: must hold one list of knots per vehicle ({team})"
+            for v, kv in enumerate(per):
+                why = check(kv, None, f"{where}.{key}" + (f"[{v}]" if team > 1 else ""))
                 if why is not None:
                     return why
     return None
