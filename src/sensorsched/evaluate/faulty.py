@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -46,12 +47,12 @@ class Run:
     fault: str = ""
     repeat: int | None = None
 
-    def record(self, seen: np.ndarray) -> dict:
+    def record(self, seen: np.ndarray) -> dict[str, Any]:
         """The record's entry (without scheduler and plan objective): ``dropped`` as the lost instants at
         which the vehicle saw a point (one list per vehicle for a team), ``trajectory`` the realised knots."""
         dropped = [lost_where_seen(self.lost[v], seen[v]) for v in range(self.lost.shape[0])]
-        out: dict = {"fault": self.fault, "initial_position": float(self.initial_position), "repeat": self.repeat,
-                     "dropped": dropped[0] if len(dropped) == 1 else dropped}
+        out: dict[str, Any] = {"fault": self.fault, "initial_position": float(self.initial_position),
+                               "repeat": self.repeat, "dropped": dropped[0] if len(dropped) == 1 else dropped}
         if self.motion is not None:
             jerk = any(m.law == "jerk" for m in self.motion)  # S-curve runs: the knots of their own law
             knots = [(as_scurve(m) if jerk else m).knots() for m in self.motion]

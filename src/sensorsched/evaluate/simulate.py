@@ -442,7 +442,7 @@ def simulate_many(
         raise ValueError(f"window {window} s must lie within the run of {duration} s")
     theta0 = np.atleast_1d(np.asarray(initial_positions, dtype=float))
     B = theta0.size
-    groups: dict[tuple, list[int]] = {}
+    groups: dict[tuple[int, float, tuple[bool, str]], list[int]] = {}  # (N, rate, kind) -> cases
     prepared = []
     for i, (problem, prof, P0) in enumerate(cases):
         P = problem.V if P0 is None else np.asarray(P0, dtype=float)

@@ -28,7 +28,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ...interfaces import Objective
-from .dominance import _best, _Context, _undominated
+from .dominance import _best, _Context, _undominated, _Values
 from .lifted import _check_conditioning, _Element, solve_lifted
 from .phases import _distinct
 from .rules import _rule, _spectral
@@ -56,7 +56,7 @@ def _blocks(W: np.ndarray, noisy: np.ndarray) -> list[np.ndarray]:
 
 
 def _dare_values(ctx: _Context, W: np.ndarray, objectives: Sequence[Objective], report_all: bool,
-                 a: np.ndarray | None = None) -> tuple:
+                 a: np.ndarray | None = None) -> _Values:
     """Worst values (M,), the distinct pattern attaining each, per-pattern values (Q, M) and peaks (Q, N)
     (with ``report_all``), the point peaks (N,) and the number of block steady states solved. ``a`` (N,):
     a diagonal drift per second (None: the random walk)."""
@@ -168,8 +168,9 @@ def _stationary(idx: np.ndarray, W: np.ndarray, a: np.ndarray, K: int, dt: float
     return e
 
 
-def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray], elems_of: list[dict],
-                ctx: _Context, col: np.ndarray, report_all: bool, prune: bool = True) -> tuple[float, int]:
+def _values_max(o: Objective, blocks: list[np.ndarray], sub_ids: list[np.ndarray],
+                elems_of: list[dict[int, _Element | None]], ctx: _Context, col: np.ndarray, report_all: bool,
+                prune: bool = True) -> tuple[float, int]:
     """A max-rule objective: worst over blocks and their solved sub-patterns (and noiseless points).
 
     Fills ``col`` (Q,) with every pattern's value when ``report_all`` (every sub-pattern is solved then).
@@ -324,7 +325,7 @@ def _max_eigen_chain(o: Objective, e: _Element, lam_w: float, floor: float, run:
 
 
 def _values_whole(o: Objective, rule: str, blocks: list[np.ndarray], sub_ids: list[np.ndarray],
-                  elems_of: list[dict], ctx: _Context, col: np.ndarray) -> None:
+                  elems_of: list[dict[int, _Element | None]], ctx: _Context, col: np.ndarray) -> None:
     """A sum-rule or other objective of every needed pattern at the pattern's instants; fills ``col``."""
     pat = ctx.pat
     N, K = pat.N, pat.K
@@ -338,6 +339,8 @@ def _values_whole(o: Objective, rule: str, blocks: list[np.ndarray], sub_ids: li
             for b in range(len(blocks)):
                 s = int(sub_ids[b][q])
                 e = elems_of[b][s]
+                # None only for a block never observed with a point that never forgets: q is bad, skipped
+                assert e is not None
                 arr = memo.get((b, s))
                 if arr is None:
                     arr = memo[(b, s)] = np.full(K, np.nan)
@@ -356,6 +359,7 @@ def _values_whole(o: Objective, rule: str, blocks: list[np.ndarray], sub_ids: li
                 full = np.zeros((kk.size, N, N))
                 for b in range(len(blocks)):
                     e = elems_of[b][int(sub_ids[b][q])]
+                    assert e is not None  # as above: q is not bad
                     full[np.ix_(np.arange(kk.size), e.idx, e.idx)] = e.covs_at(kk)
                 if quiet.size:
                     full[:, quiet, quiet] = qc

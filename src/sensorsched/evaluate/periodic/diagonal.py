@@ -18,7 +18,7 @@ from ... import mobius
 from ...discretise import exprel, unobserved_variance
 from ...interfaces import Objective
 from ...kalman import update_diagonal
-from .dominance import _best, _Context
+from .dominance import _best, _Context, _Values
 from .phases import _Patterns
 from .rules import _rule
 
@@ -125,7 +125,7 @@ def _diagonal_at(q: int, events: np.ndarray, key: np.ndarray, ks: np.ndarray, po
 
 
 def _mobius_values(ctx: _Context, w: np.ndarray, objectives: Sequence[Objective],
-                   a: np.ndarray | None = None) -> tuple:
+                   a: np.ndarray | None = None) -> _Values:
     """Worst values (M,), the distinct pattern attaining each, per-pattern values (Q, M) and peaks (Q, N),
     the point peaks (N,) and the number of patterns solved, for a diagonal W with diagonal ``w`` (N,) and
     the drift ``a`` (N,) of a diagonal A (None: the random walk)."""

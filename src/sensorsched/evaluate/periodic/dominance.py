@@ -20,6 +20,10 @@ import numpy as np
 
 from .phases import _Patterns
 
+#: What each solver of the distinct patterns returns: the worst values (M,), the pattern attaining each,
+#: the per-pattern values (Q, M) and peaks (Q, N) (None where not computed), the point peaks (N,) and the
+#: number of patterns (or block steady states) solved.
+_Values = tuple[list[float], list[int], np.ndarray, np.ndarray | None, np.ndarray, int]
 
 def _covers(u: np.ndarray, v: np.ndarray, K: int, N: int) -> bool:
     """Whether every observation of ``u`` (codes k * N + i) is one of ``v``'s, up to a shift of -1, 0, 1.

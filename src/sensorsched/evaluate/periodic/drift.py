@@ -27,7 +27,7 @@ points of a coupled field, not for hundreds. :func:`_lifted_start` keeps the sam
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ import numpy as np
 from ...discretise import step as discrete_step
 from ...errors import EvaluationError
 from ...interfaces import Objective
-from .dominance import _best, _Context
+from .dominance import _best, _Context, _Values
 from .lifted import _check_conditioning, _sda
 
 _RESIDUAL_TOL = 1e-7
@@ -122,7 +122,7 @@ def _lifted_batch(codes: list[np.ndarray], N: int, K: int, P: np.ndarray, Qs: np
     for b, c in enumerate(codes):
         kk[b, : c.size], pp[b, : c.size] = np.divmod(c, N)
         valid[b, : c.size] = True
-    tr = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
+    tr: Callable[[np.ndarray], np.ndarray] = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
     C = np.where(valid[:, :, None], P[kk, pp, :], 0.0)  # (B, m, N): rows H_j Phi^{k_j}
     hi = kk[:, :, None] >= kk[:, None, :]
     k_hi = np.where(hi, kk[:, :, None], kk[:, None, :])
@@ -201,7 +201,7 @@ _BATCH_DOUBLES = 4_000_000
 
 
 def _drift_values(ctx: _Context, W: np.ndarray, A: np.ndarray, objectives: Sequence[Objective],
-                  report_all: bool, cache: Any = None) -> tuple:
+                  report_all: bool, cache: Any = None) -> _Values:
     """Worst values (M,), the pattern attaining each, per-pattern values (Q, M) and peaks (Q, N), the point
     peaks (N,) and the number of patterns solved, for any W and drift ``A`` ((N,) or (N, N)).
 
@@ -214,7 +214,7 @@ def _drift_values(ctx: _Context, W: np.ndarray, A: np.ndarray, objectives: Seque
     if noisy.size > 1:
         _check_conditioning(W, [noisy])
     key = ("drift-transitions", K, ctx.dt)
-    make = lambda: _transitions(Am, W, ctx.dt, K)  # noqa: E731
+    make: Callable[[], tuple[np.ndarray, np.ndarray]] = lambda: _transitions(Am, W, ctx.dt, K)  # noqa: E731
     P, Qs = make() if cache is None else cache(key, make)
     Phi, Q1 = P[1], Qs[1]
     Qn = len(ctx.first)

@@ -85,7 +85,7 @@ def _sda(A: np.ndarray, G: np.ndarray, H: np.ndarray) -> np.ndarray:
     """Solve X = A^T X (I + G X)^-1 A + H for a batch (B, n, n) by structure-preserving doubling."""
     n = A.shape[-1]
     eye = np.eye(n)
-    tr = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
+    tr: Callable[[np.ndarray], np.ndarray] = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
     delta, last, converged = np.inf, np.inf, False
     for _ in range(_SDA_MAX_ITER):
         Y = np.linalg.solve(eye + G @ H, np.concatenate([A, G], axis=-1))
@@ -255,7 +255,7 @@ def _solve_batch(els: list[_Element], W: np.ndarray, V: np.ndarray, T: float, K:
         p[b, : e.k.size] = e.pt
         tau[b, : e.k.size] = (e.k - e.k[0]) * dt
         valid[b, : e.k.size] = True
-    tr = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
+    tr: Callable[[np.ndarray], np.ndarray] = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
     both = valid[:, :, None] & valid[:, None, :]
     eye_m = np.eye(m, dtype=bool)
     Wp = np.take_along_axis(Wb, p[:, None, :], axis=2)  # (B, n, m): W[:, p_j]
@@ -329,7 +329,7 @@ def _solve_batch_drift(els: list[_Element], W: np.ndarray, V: np.ndarray, T: flo
         p[b, : e.k.size] = e.pt
         tau[b, : e.k.size] = (e.k - e.k[0]) * dt
         valid[b, : e.k.size] = True
-    tr = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
+    tr: Callable[[np.ndarray], np.ndarray] = lambda x: np.swapaxes(x, -1, -2)  # noqa: E731
     both = valid[:, :, None] & valid[:, None, :]
     ap = np.take_along_axis(ab, p, axis=1)  # (B, m): drift of each observed point
     c = np.where(valid, np.exp(ap * tau), 0.0)  # C_j = c_j e_{p_j}^T

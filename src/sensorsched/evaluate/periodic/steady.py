@@ -187,6 +187,7 @@ def steady_state(
     point_peaks = np.where(unobserved, np.inf, point_peaks)
     extra: dict[str, Any] = {}
     if patterns == "all":
+        assert peaks_q is not None  # every solver computes the per-pattern peaks when asked for all patterns
         extra = {"phases": pat.phases[first], "phase_values": vals_q,
                  "phase_peaks": np.where(unobserved_q, np.inf, peaks_q)}
     worst = np.array([pat.phases[first[int(q)]] for q in worst_q])
