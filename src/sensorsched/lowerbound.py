@@ -190,7 +190,7 @@ def _objective(o: Objective | str) -> Objective:
     if not isinstance(o, str):
         return o
     registry = importlib.import_module("sensorsched._internal.registry")
-    return registry.get_registry().get("objective", o)()  # type: ignore[no-any-return]
+    return registry.get_registry().get("objective", o)()
 
 
 def _of(problem: Problem, obj: Objective, ev: LowerBoundEvents | None, after: int | None) -> float:

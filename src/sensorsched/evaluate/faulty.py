@@ -88,7 +88,7 @@ def run_observations(problem: Problem, schedule: Schedule, run: Run, times: np.n
     if len(seen) == 1:
         return seen[0] & ~run.lost[0][:, None], np.stack(seen)
     obs = sum((s & ~run.lost[v][:, None]).astype(np.int64) for v, s in enumerate(seen))
-    return obs, np.stack(seen)  # type: ignore[return-value]
+    return obs, np.stack(seen)
 
 
 def simulate_runs(problem: Problem, schedule: Schedule, P0: np.ndarray, runs: Sequence[Run], *, duration: float,

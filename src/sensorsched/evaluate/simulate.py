@@ -17,6 +17,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -396,7 +397,8 @@ def _kind(problem: Problem, P0: np.ndarray) -> tuple[bool, str]:
     return (not problem.diagonal or P0.ndim == 2 or drift == "full"), drift
 
 
-def _inputs(problem: Problem, P0: np.ndarray, kind: tuple[bool, str], B: int) -> tuple[np.ndarray, ...]:
+def _inputs(problem: Problem, P0: np.ndarray, kind: tuple[bool, str],
+            B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """W, V, P0 and A of one case broadcast over B runs, in the kernel's shapes (A None for no drift)."""
     full, drift = kind
     n = problem.N
@@ -412,7 +414,7 @@ def _inputs(problem: Problem, P0: np.ndarray, kind: tuple[bool, str], B: int) ->
     elif drift == "full":
         assert problem.A is not None
         A = np.broadcast_to(problem.A, (B, n, n))
-    return W, np.broadcast_to(problem.V, (B, n)), P, A  # type: ignore[return-value]
+    return W, np.broadcast_to(problem.V, (B, n)), P, A
 
 
 def _slice(res: SimulationResult, a: int, b: int) -> SimulationResult:
@@ -466,4 +468,4 @@ def simulate_many(
                          objectives, span=(duration - window, duration), A=A)
         for k, i in enumerate(idx):
             out[i] = _slice(res, k * B, (k + 1) * B)
-    return out  # type: ignore[return-value]
+    return cast("list[SimulationResult]", out)  # every case is in exactly one group: no slot stays None

@@ -127,7 +127,8 @@ def steady_state(
                               "evaluate it in the time domain (method: simulate)")
     team = profile.plans() if isinstance(profile, Schedule) else None
     if team is not None and len(team) > 1:
-        plans, K_team, padded = pad_team(problem, profile)  # type: ignore[arg-type]
+        assert isinstance(profile, Schedule)  # team is None for a bare motion
+        plans, K_team, padded = pad_team(problem, profile)
         pat = _team_pattern_set(problem, plans, K_team)
         cycle_time = K_team / problem.rate
     else:
