@@ -127,7 +127,8 @@ def steady_state(
                               "evaluate it in the time domain (method: simulate)")
     team = profile.plans() if isinstance(profile, Schedule) else None
     if team is not None and len(team) > 1:
-        plans, K_team, padded = pad_team(problem, profile)  # type: ignore[arg-type]
+        assert isinstance(profile, Schedule)  # team is None for a bare motion
+        plans, K_team, padded = pad_team(problem, profile)
         pat = _team_pattern_set(problem, plans, K_team)
         cycle_time = K_team / problem.rate
     else:
@@ -187,6 +188,7 @@ def steady_state(
     point_peaks = np.where(unobserved, np.inf, point_peaks)
     extra: dict[str, Any] = {}
     if patterns == "all":
+        assert peaks_q is not None  # every solver computes the per-pattern peaks when asked for all patterns
         extra = {"phases": pat.phases[first], "phase_values": vals_q,
                  "phase_peaks": np.where(unobserved_q, np.inf, peaks_q)}
     worst = np.array([pat.phases[first[int(q)]] for q in worst_q])
