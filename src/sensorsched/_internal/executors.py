@@ -190,97 +190,33 @@ class WorkerPool:
         trials a running chunk reports done; taken back (a negative share) when the chunk's results
         arrive or its worker dies.
         """
-
-        def settle(w: _Worker) -> None:
-            if on_step is not None and w.credit:
-                on_step(-w.credit)
-            w.credit = 0.0
-
         from multiprocessing.connection import wait
 
         self.start()
-        digest, blob = payload
-        queue: deque[tuple[int, Chunk]] = deque()
-        source = enumerate(chunks)
-        crashes: dict[int, int] = {}
-        unready_deaths = 0
-        busy = 0
-
-        def refill() -> bool:
-            if queue:
-                return True
-            nxt = next(source, None)
-            if nxt is None:
-                return False
-            queue.append(nxt)
-            return True
-
+        run = _PoolRun(self, payload, chunks, on_step)
         while True:
-            for w in self.workers:
-                if w.ready and w.chunk is None and refill():
-                    w.chunk = queue.popleft()
-                    busy += 1
-                    try:  # a worker that died meanwhile is found by its sentinel, its chunk run again
-                        if w.digest != digest:
-                            w.conn.send(("payload", digest, blob))
-                            w.digest = digest
-                        w.conn.send(("chunk", w.chunk[0], digest, w.chunk[1]))
-                    except (OSError, ValueError):
-                        pass
-            if busy == 0 and not refill():
+            run.assign()
+            if run.busy == 0 and not run.refill():
                 return
             # while no worker is ready (spawned workers import for a while) this process runs chunks itself
-            starting = local is not None and busy == 0 and not any(w.ready for w in self.workers)
-            by_handle: dict[Any, _Worker] = {}
-            for w in self.workers:
-                by_handle[w.conn] = w
-                by_handle[w.process.sentinel] = w
+            starting = local is not None and run.busy == 0 and not any(w.ready for w in self.workers)
+            by_handle = self._handles()
             handles: list[Any] = wait(list(by_handle), timeout=0.05 if starting else None)
             if starting and not handles and local is not None:
-                yield local(queue.popleft()[1])
+                yield local(run.queue.popleft()[1])
                 continue
             for handle in handles:
-                w = by_handle[handle]
-                if w not in self.workers:
-                    continue
-                msg: Any = None
-                if handle is w.conn:
-                    with contextlib.suppress(EOFError, OSError):
-                        msg = w.conn.recv()
-                if msg is None:  # the worker died
-                    lost = w.chunk
-                    settle(w)
-                    self._forget(w)
-                    if not w.ready:
-                        unready_deaths += 1
-                        if unready_deaths > START_FAILURES * self.size:
-                            raise WorkerDied(f"worker processes die as they start ({_how(w.process)}, "
-                                             f"{unready_deaths} times)")
-                    if lost is not None:
-                        busy -= 1
-                        crashes[lost[0]] = crashes.get(lost[0], 0) + 1
-                        if crashes[lost[0]] > RETRIES:
-                            raise WorkerDied(f"a worker process died ({_how(w.process)}) running the same "
-                                             f"trials {crashes[lost[0]]} times")
-                        queue.appendleft(lost)
-                        log.warning("a worker process died (%s); its %d trial(s) run again on a new worker",
-                                    _how(w.process), len(lost[1]))
-                    self._spawn()
-                    continue
-                if msg[0] == "ready":
-                    w.ready = True
-                    continue
-                if msg[0] == "step":
-                    w.credit += msg[2]
-                    if on_step is not None:
-                        on_step(msg[2])
-                    continue
-                settle(w)
-                w.chunk = None
-                busy -= 1
-                if msg[0] == "error":
-                    raise msg[2]
-                yield msg[2]
+                results = run.receive(by_handle[handle], handle)
+                if results is not None:
+                    yield results
+
+    def _handles(self) -> dict[Any, _Worker]:
+        """Each worker by its pipe and by its process's sentinel (what the parent waits on)."""
+        by_handle: dict[Any, _Worker] = {}
+        for w in self.workers:
+            by_handle[w.conn] = w
+            by_handle[w.process.sentinel] = w
+        return by_handle
 
     def _forget(self, w: _Worker) -> None:
         self.workers.remove(w)
@@ -307,6 +243,98 @@ class WorkerPool:
                 w.process.join(timeout=1)
             with contextlib.suppress(OSError):
                 w.conn.close()
+
+
+class _PoolRun:
+    """One :meth:`WorkerPool.run`: the chunks not yet handed out, which worker runs which, how often a
+    chunk's worker died, and what each message of a worker does to that."""
+
+    def __init__(self, pool: WorkerPool, payload: tuple[str, bytes], chunks: Iterator[Chunk],
+                 on_step: Callable[[float], None] | None) -> None:
+        self.pool, self.on_step = pool, on_step
+        self.digest, self.blob = payload
+        self.queue: deque[tuple[int, Chunk]] = deque()
+        self.source = enumerate(chunks)
+        self.crashes: dict[int, int] = {}
+        self.unready_deaths = 0
+        self.busy = 0
+
+    def refill(self) -> bool:
+        """Whether a chunk waits in the queue (taking the next one from the source if none does)."""
+        if self.queue:
+            return True
+        nxt = next(self.source, None)
+        if nxt is None:
+            return False
+        self.queue.append(nxt)
+        return True
+
+    def assign(self) -> None:
+        """Hand a chunk to every ready worker that has none (the payload first, once per run)."""
+        for w in self.pool.workers:
+            if w.ready and w.chunk is None and self.refill():
+                w.chunk = self.queue.popleft()
+                self.busy += 1
+                try:  # a worker that died meanwhile is found by its sentinel, its chunk run again
+                    if w.digest != self.digest:
+                        w.conn.send(("payload", self.digest, self.blob))
+                        w.digest = self.digest
+                    w.conn.send(("chunk", w.chunk[0], self.digest, w.chunk[1]))
+                except (OSError, ValueError):
+                    pass
+
+    def receive(self, w: _Worker, handle: Any) -> list[Any] | None:
+        """Act on what woke the parent at ``handle`` of ``w``; a finished chunk's results, else None."""
+        if w not in self.pool.workers:
+            return None
+        msg: Any = None
+        if handle is w.conn:
+            with contextlib.suppress(EOFError, OSError):
+                msg = w.conn.recv()
+        if msg is None:
+            self.died(w)
+        elif msg[0] == "ready":
+            w.ready = True
+        elif msg[0] == "step":
+            w.credit += msg[2]
+            if self.on_step is not None:
+                self.on_step(msg[2])
+        else:
+            self.settle(w)
+            w.chunk = None
+            self.busy -= 1
+            if msg[0] == "error":
+                raise msg[2]
+            return msg[2]
+        return None
+
+    def settle(self, w: _Worker) -> None:
+        """Take back the progress share that ``w``'s chunk reported."""
+        if self.on_step is not None and w.credit:
+            self.on_step(-w.credit)
+        w.credit = 0.0
+
+    def died(self, w: _Worker) -> None:
+        """``w`` died: queue its chunk again (first), start a new worker; :class:`WorkerDied` when the
+        same chunk's worker died more than :data:`RETRIES` times or too many die as they start."""
+        lost = w.chunk
+        self.settle(w)
+        self.pool._forget(w)
+        if not w.ready:
+            self.unready_deaths += 1
+            if self.unready_deaths > START_FAILURES * self.pool.size:
+                raise WorkerDied(f"worker processes die as they start ({_how(w.process)}, "
+                                 f"{self.unready_deaths} times)")
+        if lost is not None:
+            self.busy -= 1
+            self.crashes[lost[0]] = self.crashes.get(lost[0], 0) + 1
+            if self.crashes[lost[0]] > RETRIES:
+                raise WorkerDied(f"a worker process died ({_how(w.process)}) running the same "
+                                 f"trials {self.crashes[lost[0]]} times")
+            self.queue.appendleft(lost)
+            log.warning("a worker process died (%s); its %d trial(s) run again on a new worker",
+                        _how(w.process), len(lost[1]))
+        self.pool._spawn()
 
 
 def _how(process: Any) -> str:
