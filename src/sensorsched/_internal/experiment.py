@@ -16,6 +16,7 @@ import sys
 import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +27,7 @@ from .interrupt import Interrupted, signal_name, stop_on_signals
 from .limits import check_workers
 from .registry import get_registry
 from .resolve import Experiment, resolve
-from .results import DamagedTrials, ResultStore
+from .results import DamagedTrials, Exported, ResultStore
 from .rundir import RunDirectory
 from .spec import Spec, load_spec
 from .trial import Failure, TrialFailure, TrialOutput, bound_notes, experiment_payload, run_chunk
@@ -394,15 +395,21 @@ def default_out(name: str, root: str | os.PathLike[str] = "runs") -> Path:
     return out
 
 
+def _names_itself(label: str, trial: int, message: str) -> bool:
+    """Whether ``message`` is a plugin failure's, which names its sweep and trial itself."""
+    return message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in message
+
+
 def _at(source: str, label: str, trial: int, message: str) -> str:
-    """``SOURCE: sweep S trial T: message``; a plugin failure's message names its sweep and trial itself."""
-    if message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in message:
+    """``SOURCE: sweep S trial T: message`` (``SOURCE: message`` when the message names them)."""
+    if _names_itself(label, trial, message):
         return f"{source}: {message}"
     return f"{source}: sweep {label!r} trial {trial}: {message}"
 
 
 def _failure_line(source: str, label: str, trial: int, f: Failure) -> str:
-    if f.message.startswith("plugin ") and f" for sweep {label!r} trial {trial}" in f.message:
+    """``SOURCE: sweep S trial T scheduler ... evaluator ...: message`` of a schedule's failure."""
+    if _names_itself(label, trial, f.message):
         return f"{source}: {f.message}"
     who = f" scheduler {f.scheduler!r}" if f.scheduler else ""
     planned = f" (planned for {f.plan_objective})" if f.plan_objective else ""
@@ -471,17 +478,16 @@ def _run(spec: Spec | Experiment, *, out: str | os.PathLike[str] | None, executo
     spec_json = spec.model_dump(mode="json")
     digest = spec.store_digest()
     inputs = spec.input_digests()
-    n_workers = workers or spec.workers or os.cpu_count() or 1
-    check_workers(n_workers, "workers")  # before anything is written
+    check_workers(_n_workers(workers, spec), "workers")  # before anything is written
     out = Path(out) if out is not None else default_out(spec.name)
     store = ResultStore(out, digest, spec.name, inputs=inputs)
     try:
         from .provenance import write_resolved_spec
 
         write_resolved_spec(Path(out), spec_json, digest, inputs)
-        return _execute(experiment, store, Path(out), executor=executor, workers=workers, progress=progress,
-                        source=source, on_trial=on_trial, dask_address=dask_address, records=records,
-                        parquet=parquet, lazy=lazy, registry=registry)
+        return _execute(experiment, store, Path(out), _Options(
+            executor=executor, workers=workers, progress=progress, source=source, on_trial=on_trial,
+            dask_address=dask_address, records=records, parquet=parquet, lazy=lazy, registry=registry))
     except Interrupted as e:
         raise _interrupted(e, store, experiment, Path(out)) from None
     finally:
@@ -499,118 +505,244 @@ def _interrupted(e: Interrupted, store: ResultStore, experiment: Experiment, out
                        "command again to resume (only the missing trials run)")
 
 
-def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor: str | None, workers: int | None,
-             progress: bool | None, source: str, on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None,
-             dask_address: str | None, records: str, parquet: bool, lazy: bool | None, registry: Any,
-             retry: bool = True) -> Results:
+def _n_workers(workers: int | None, spec: Spec) -> int:
+    """The worker count: given, else the spec's, else the cores."""
+    return workers or spec.workers or os.cpu_count() or 1
+
+
+@dataclass(frozen=True)
+class _Options:
+    """What :func:`run` was told beyond the experiment and its directory (``source`` names the spec in
+    messages)."""
+
+    executor: str | None
+    workers: int | None
+    progress: bool | None
+    source: str
+    on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None
+    dask_address: str | None
+    records: str
+    parquet: bool
+    lazy: bool | None
+    registry: Any
+
+
+#: a finished trial as stored: (sweep index, trial, rows JSON, record)
+_Encoded = tuple[int, int, str, str | bytes]
+#: a failure of a schedule: its line (``SOURCE: sweep S trial T ...: message``) and the failure
+_Failed = tuple[str, Failure]
+
+
+def _execute(experiment: Experiment, store: ResultStore, out: Path, opts: _Options) -> Results:
+    """Run the trials the store is missing and export the results; trials the export finds damaged are
+    removed from the store, computed again once, then exported."""
+    spec = experiment.spec
+    lazy = len(experiment.points) * spec.trials > LAZY_ABOVE if opts.lazy is None else opts.lazy
+    _run_trials(experiment, store, out, opts)
+    try:
+        exported, texts = _export(experiment, store, opts.records, lazy)
+    except DamagedTrials as e:
+        log.warning("warning: %s", str(e).split("; they are removed", 1)[0] + "; they are computed again")
+        _run_trials(experiment, store, out, opts)
+        exported, texts = _export(experiment, store, opts.records, lazy)
+    if opts.parquet:
+        from .results import write_parquet
+
+        write_parquet(out)
+    for note in texts:
+        warnings.warn(note, stacklevel=4)
+    if lazy:
+        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures),
+                       experiment=experiment)
+    return Results(spec, exported.row_list, exported.texts, out, texts, experiment=experiment)
+
+
+def _executor_kind(kind: str, n_todo: int) -> str:
+    """The executor that runs ``n_todo`` trials when ``kind`` is asked for."""
+    if kind == "processes" and n_todo < SERIAL_BELOW:
+        kind = "serial"  # starting worker processes costs more than a handful of trials
+    if kind not in ("serial", "processes", "dask"):
+        raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
+    return kind
+
+
+def _run_trials(experiment: Experiment, store: ResultStore, out: Path, opts: _Options) -> None:
+    """Run the trials the store is missing on the executor, storing each chunk's finished trials as it
+    comes; the first failure stops the run when ``on_error`` is ``stop``, as does a run in which every
+    trial fails."""
     spec = experiment.spec
     n_points, n_trials = len(experiment.points), spec.trials
     total = n_points * n_trials
     stored = store.count(n_points, n_trials)
     n_todo = total - stored
-    kind = executor or spec.executor
-    n_workers = workers or spec.workers or os.cpu_count() or 1
-    if kind == "processes" and n_todo < SERIAL_BELOW:
-        kind = "serial"  # starting worker processes costs more than a handful of trials
-    if kind not in ("serial", "processes", "dask"):
-        raise SensorschedError(f"executor: unknown executor {kind!r} (serial, processes, dask)")
+    n_workers = _n_workers(opts.workers, spec)
+    kind = _executor_kind(opts.executor or spec.executor, n_todo)
     chunks = _chunks(store.missing(n_points, n_trials), _chunk_size(n_todo, n_workers))
     log.info("running: %d of %d trials to run (%s%s)", n_todo, total, kind,
              f", {n_workers} workers" if kind != "serial" else "")
-    bar = _progress(total, stored, progress)
-    labels = {p.index: p.label for p in experiment.points}
-    stop = spec.on_error == "stop"
-    # failure lines wait until some trial has results: a run in which every trial fails ends with one error
-    pending: list[str] = []
-    any_result = stored > 0
-    first_failure: tuple[Failure, str] | None = None
-    pool: WorkerPool | None = None
-    client: Any = None
-    futures: set[Any] = set()
+    bar = _progress(total, stored, opts.progress)
+    outcomes = _Outcomes(experiment, opts.source, out, any_result=stored > 0)
+    launch = _Launch(kind, n_workers, opts.dask_address or spec.dask_address)
     try:
-        steps = None if bar is None else _Steps(bar)
-        if kind == "serial" or not n_todo:
-            stream: Iterator[list] = _serial(experiment, chunks, steps)
-        elif kind == "processes":
-            pool = _shared_pool(n_workers)
-            stream = pool.run(experiment_payload(experiment), chunks,
-                              local=lambda c: _local(experiment, c, steps), on_step=None if bar is None else bar.update)
-        else:
-            from .executors import dask_client, dask_stream
-
-            client = dask_client(dask_address or spec.dask_address, n_workers)
-            stream = dask_stream(client, experiment_payload(experiment), chunks, 2 * n_workers + 2, futures)
-        hook = registry.trial_observer(lambda text: log.warning("warning: %s", text))
-        observed = on_trial is not None or bool(registry.pm.hook.sensorsched_trial_done.get_hookimpls())
+        stream = launch.stream(experiment, chunks, bar, n_todo)
+        observe = _observer(opts.registry, opts.on_trial, outcomes.labels)
         eta = _Estimate(n_todo, n_workers if kind != "serial" else 1, quiet=bar is not None)
         for chunk in stream:
-            finished = []
-            failure: SensorschedError | None = None
-            failed: list[tuple[str, Failure]] = []
-            for s, t, output in chunk:
-                if isinstance(output, TrialFailure):
-                    if failure is None:
-                        err = output.error()
-                        failure = type(err)(_at(source, labels[s], t, output.message))
-                    continue
-                assert isinstance(output, TrialOutput)
-                lines = [(_failure_line(source, labels[s], t, f), f) for f in output.failures]
-                failed += lines
-                if stop and output.failures:
-                    if failure is None:
-                        err = output.failures[0].error()
-                        failure = type(err)(_at(source, labels[s], t, output.failures[0].message))
-                    continue
-                for line, f in lines:
-                    first_failure = first_failure or (f, line)
-                    pending.append(f"failed: {line}" + (f" (traceback in {out / ERRORS_LOG})"
-                                                        if f.traceback else ""))
-                if output.values > 0:
-                    any_result = True
-                for _, f in lines:
-                    if f.traceback:
-                        log.debug("%s", f.traceback.rstrip())
-                if any_result:
-                    for text in pending:
-                        log.warning("%s", text)
-                    pending.clear()
-                finished.append((s, t, output.rows_json, output.record_json))
+            finished, failed = outcomes.take(chunk)
             store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
             if failed:
                 _log_failures(out, failed)
-            for s, t, rows_json, _ in finished if observed else ():
-                rows = json.loads(rows_json)
-                if on_trial is not None:
-                    on_trial(labels[s], t, rows)
-                hook(sweep=labels[s], trial=t, rows=rows)
+            observe(finished)
             if bar is not None:
                 bar.update(len(finished))
             eta.done(len(finished))
-            if failure is not None:
-                if any(f.traceback for _, f in failed):
-                    failure = type(failure)(f"{failure} (traceback in {out / ERRORS_LOG})")
-                raise failure
+            outcomes.raise_stop(failed)
     except WorkerDied as e:
         n = store.count(n_points, n_trials)
         raise SensorschedError(
-            f"{source}: {e}; {n} of {total} trials are stored, the others are missing: run the same command "
-            "again to resume them"
+            f"{opts.source}: {e}; {n} of {total} trials are stored, the others are missing: run the same "
+            "command again to resume them"
         ) from None
     finally:
         if bar is not None:
             bar.close()
-        if pool is not None and sys.exc_info()[0] is not None:
-            _drop_pool(cancel=True)  # an interrupted or failed run leaves no workers behind
-        if client is not None:
+        launch.close(failed=sys.exc_info()[0] is not None)
+    outcomes.raise_none_succeeded(total)
+
+
+class _Launch:
+    """The executor of one pass over the missing trials: the stream of finished chunks it gives, and
+    what it leaves to clean up (the shared pool of a failed run, a dask client)."""
+
+    def __init__(self, kind: str, n_workers: int, dask_address: str | None) -> None:
+        self.kind, self.n_workers, self.dask_address = kind, n_workers, dask_address
+        self.pool: WorkerPool | None = None
+        self.client: Any = None
+        self.futures: set[Any] = set()
+
+    def stream(self, experiment: Experiment, chunks: Iterator[list[tuple[int, int]]], bar: Any,
+               n_todo: int) -> Iterator[list]:
+        """Each chunk's results as it finishes; the bar moves as chunks report trials done."""
+        steps = None if bar is None else _Steps(bar)
+        if self.kind == "serial" or not n_todo:
+            return _serial(experiment, chunks, steps)
+        if self.kind == "processes":
+            self.pool = _shared_pool(self.n_workers)
+            return self.pool.run(experiment_payload(experiment), chunks,
+                                 local=lambda c: _local(experiment, c, steps),
+                                 on_step=None if bar is None else bar.update)
+        from .executors import dask_client, dask_stream
+
+        self.client = dask_client(self.dask_address, self.n_workers)
+        return dask_stream(self.client, experiment_payload(experiment), chunks, 2 * self.n_workers + 2,
+                           self.futures)
+
+    def close(self, *, failed: bool) -> None:
+        """Stop what the pass started: the pool's workers when the run ``failed`` (an interrupted or failed
+        run leaves no workers behind), the dask client and its LocalCluster always."""
+        if self.pool is not None and failed:
+            _drop_pool(cancel=True)
+        if self.client is not None:
             from .executors import close_dask
 
-            close_dask(client, futures)
-    if not any_result and first_failure is not None:
-        f, line = first_failure
+            close_dask(self.client, self.futures)
+
+
+class _Outcomes:
+    """What the trials of one pass gave, chunk by chunk: the finished trials, the failure lines (logged
+    once some trial has results, so that a run in which every trial fails ends with one error) and the
+    error that stops the run."""
+
+    def __init__(self, experiment: Experiment, source: str, out: Path, *, any_result: bool) -> None:
+        self.source = source
+        self.labels = {p.index: p.label for p in experiment.points}
+        self.stop = experiment.spec.on_error == "stop"
+        self.traceback_note = f" (traceback in {out / ERRORS_LOG})"
+        self.pending: list[str] = []
+        self.any_result = any_result
+        self.first_failure: _Failed | None = None
+        self.stopping: SensorschedError | None = None
+
+    def take(self, chunk: list[Any]) -> tuple[list[_Encoded], list[_Failed]]:
+        """The chunk's finished trials and its failures; the error that stops the run is kept."""
+        finished: list[_Encoded] = []
+        failed: list[_Failed] = []
+        self.stopping = None
+        for s, t, output in chunk:
+            if isinstance(output, TrialFailure):
+                self._stop_at(s, t, output)
+                continue
+            assert isinstance(output, TrialOutput)
+            lines = [(_failure_line(self.source, self.labels[s], t, f), f) for f in output.failures]
+            failed += lines
+            if self.stop and output.failures:
+                self._stop_at(s, t, output.failures[0])
+                continue
+            self._tell(lines, output.values > 0)
+            finished.append((s, t, output.rows_json, output.record_json))
+        return finished, failed
+
+    def _stop_at(self, s: int, t: int, what: TrialFailure | Failure) -> None:
+        """The run stops at trial ``t`` of point ``s`` (the first such trial of the chunk counts)."""
+        if self.stopping is None:
+            err = what.error()
+            self.stopping = type(err)(_at(self.source, self.labels[s], t, what.message))
+
+    def _tell(self, lines: list[_Failed], has_results: bool) -> None:
+        """Log a trial's failure lines (held back while no trial has results; tracebacks at debug)."""
+        for line, f in lines:
+            self.first_failure = self.first_failure or (line, f)
+            self.pending.append(f"failed: {line}" + (self.traceback_note if f.traceback else ""))
+        if has_results:
+            self.any_result = True
+        for _, f in lines:
+            if f.traceback:
+                log.debug("%s", f.traceback.rstrip())
+        if self.any_result:
+            for text in self.pending:
+                log.warning("%s", text)
+            self.pending.clear()
+
+    def raise_stop(self, failed: list[_Failed]) -> None:
+        """Raise the error that stops the run at the last chunk taken, if any."""
+        failure = self.stopping
+        if failure is None:
+            return
+        if any(f.traceback for _, f in failed):
+            failure = type(failure)(f"{failure}{self.traceback_note}")
+        raise failure
+
+    def raise_none_succeeded(self, total: int) -> None:
+        """Raise the first failure when no trial of the ``total`` gave results."""
+        if self.any_result or self.first_failure is None:
+            return
+        line, f = self.first_failure
         err = f.error()
         raise type(err)(line if total == 1 else f"{line} (and every other of the {total} trials failed: no results)")
-    if lazy is None:
-        lazy = total > LAZY_ABOVE
+
+
+def _observer(registry: Any, on_trial: Callable[[str, int, list[dict[str, Any]]], None] | None,
+              labels: dict[int, str]) -> Callable[[list[_Encoded]], None]:
+    """Tell ``on_trial`` and the ``sensorsched_trial_done`` hook of the finished trials of a chunk (after
+    they are stored); nothing is decoded when no one listens."""
+    hook = registry.trial_observer(lambda text: log.warning("warning: %s", text))
+    observed = on_trial is not None or bool(registry.pm.hook.sensorsched_trial_done.get_hookimpls())
+
+    def observe(finished: list[_Encoded]) -> None:
+        for s, t, rows_json, _ in finished if observed else ():
+            rows = json.loads(rows_json)
+            if on_trial is not None:
+                on_trial(labels[s], t, rows)
+            hook(sweep=labels[s], trial=t, rows=rows)
+
+    return observe
+
+
+def _export(experiment: Experiment, store: ResultStore, records: str, lazy: bool) -> tuple[Exported, list[str]]:
+    """Write results.csv and the records from the store; the export and the notes on its rows (short
+    steady-state windows, claimed bounds below the steady state). :class:`DamagedTrials` when some
+    stored trials cannot be read (they are removed from the store)."""
+    n_points, n_trials = len(experiment.points), experiment.spec.trials
     notes = _WindowNotes(experiment)
     broken: list[dict[str, Any]] = []  # rows of schedules whose claimed bound is below their steady state
 
@@ -619,28 +751,9 @@ def _execute(experiment: Experiment, store: ResultStore, out: Path, *, executor:
         if r.get("bound_exceeded"):
             broken.append(r)
 
-    log.info("exporting: results.csv and the records (%s) of %d trials", records, total)
-    try:
-        exported = store.export(points=n_points, trials=n_trials, records=records, collect=not lazy,
-                                observe=observe)
-    except DamagedTrials as e:  # removed from the store: computed again, once, then exported
-        if not retry:
-            raise
-        log.warning("warning: %s", str(e).split("; they are removed", 1)[0] + "; they are computed again")
-        return _execute(experiment, store, out, executor=executor, workers=workers, progress=progress,
-                        source=source, on_trial=on_trial, dask_address=dask_address, records=records,
-                        parquet=parquet, lazy=lazy, registry=registry, retry=False)
-    if parquet:
-        from .results import write_parquet
-
-        write_parquet(out)
-    texts = notes.notes() + bound_notes(broken)
-    for note in texts:
-        warnings.warn(note, stacklevel=4)
-    if lazy:
-        return Results(spec, None, None, out, texts, counts=(exported.rows, exported.records, exported.failures),
-                       experiment=experiment)
-    return Results(spec, exported.row_list, exported.texts, out, texts, experiment=experiment)
+    log.info("exporting: results.csv and the records (%s) of %d trials", records, n_points * n_trials)
+    exported = store.export(points=n_points, trials=n_trials, records=records, collect=not lazy, observe=observe)
+    return exported, notes.notes() + bound_notes(broken)
 
 
 class _WindowNotes:
