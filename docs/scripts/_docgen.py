@@ -307,7 +307,8 @@ def run_spec(source: Source, out: Path, *, trials: int | None = None, executor: 
 
 
 def _yaml_flow(x: Any) -> str:
-    return yaml.safe_dump(x, default_flow_style=True, width=10**6).strip()
+    # keys in their given order: a sweep point's name follows the order of its mapping's keys
+    return yaml.safe_dump(x, default_flow_style=True, width=10**6, sort_keys=False).strip()
 
 
 def spot_check(page: str, sources: Sequence[Source], committed: Mapping[str, Any]) -> list[str]:
