@@ -72,10 +72,11 @@ def test_the_flown_bound_holds_under_turns_and_jerk(registry, seed, kind, a_lat,
     if s.trajectory is not None:
         assert flown_limits_broken(s.trajectory, problem.vehicle) is None
         assert isinstance(s.trajectory, SCurve) == (j_max is not None)
-    assert s.bound is not None and np.isfinite(s.bound)
+    bound = s.bounds.get(obj.name)
+    assert bound is not None and np.isfinite(bound)
     exact = float(steady_state(problem, s, [obj]).values[0])
-    assert exact <= s.bound * (1 + 1e-9)
-    assert _worst_simulated(problem, s, obj) <= s.bound * (1 + 1e-9)
+    assert exact <= bound * (1 + 1e-9)
+    assert _worst_simulated(problem, s, obj) <= bound * (1 + 1e-9)
     # no region is crossed faster than planned: the flown time over each region is at least the dwell
     for i, p in enumerate(problem.points):
         iv = p.intervals[0]
@@ -118,7 +119,7 @@ def test_the_accelerator_gives_the_readable_dwell_under_turns(registry, vehicle)
     obj = registry.get("objective", "spectral-radius")()
     fast = Knockdown(segments=60).plan(problem, obj)
     slow = Knockdown(segments=60, accelerate=False).plan(problem, obj)
-    assert fast.dwell.tolist() == slow.dwell.tolist() and fast.bound == slow.bound
+    assert fast.dwell.tolist() == slow.dwell.tolist() and fast.bounds == slow.bounds and fast.bounds
 
 
 def test_a_vehicle_of_the_paper_circle_flies_turns_below_a_lat():
