@@ -28,6 +28,7 @@ import numpy as np
 
 from ...record import TrialRecord
 from ..spec import unit_of
+from .scene import Scene
 from .tables import Reference, series_name
 
 if TYPE_CHECKING:
@@ -86,13 +87,19 @@ def objective_label(objective: str, normalised: Reference | None = None) -> str:
     return f"{objective} of $\\Sigma_\\infty$ (units$^2$)"
 
 
-def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]], dict[tuple[str, str], str]]:
-    series = list(dict.fromkeys((r["scheduler"], r["plan_objective"]) for r in rows))
+def _series_names(series: Sequence[tuple[str, str]]) -> dict[tuple[str, str], str]:
+    """The legend name of each (scheduler, planning objective): with the objective where the scheduler
+    plans for more than one."""
     plans: dict[str, set[str]] = defaultdict(set)
     for sc, po in series:
         plans[sc].add(po)
-    names = {(sc, po): series_name(sc, po, len(plans[sc]) > 1) for sc, po in series}
-    return series, names
+    return {(sc, po): series_name(sc, po, len(plans[sc]) > 1) for sc, po in series}
+
+
+def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]], dict[tuple[str, str], str]]:
+    """The schedules of ``rows`` in order of appearance, and their legend names."""
+    series = list(dict.fromkeys((r["scheduler"], r["plan_objective"]) for r in rows))
+    return series, _series_names(series)
 
 
 #: what a sweep key is called on an axis (its unit follows from :func:`~..spec.unit_of`)
@@ -343,9 +350,7 @@ def timeseries(records: Sequence[TrialRecord], out: Path, window: tuple[float, f
     series = rec.series or []
     objectives = list(dict.fromkeys(s["objective"] for s in series))
     keys = list(dict.fromkeys((s["scheduler"], s["plan_objective"]) for s in series))
-    plans: dict[str, set[str]] = defaultdict(set)
-    for sc, po in keys:
-        plans[sc].add(po)
+    names = _series_names(keys)
     colors = dict(zip(keys, _colors(len(keys)), strict=True))
     # dash styles too: schedules that coincide (first-order is often constant speed) stay visible
     styles = dict(zip(keys, [("-", 1.0), ((0, (4, 2)), 1.0), ((0, (1, 1.5)), 1.3), ((0, (6, 2, 1, 2)), 1.0)]
@@ -367,7 +372,7 @@ def timeseries(records: Sequence[TrialRecord], out: Path, window: tuple[float, f
                 yy = np.column_stack([pre[keep], post[keep]]).ravel()
                 k = (s["scheduler"], s["plan_objective"])
                 ls, lw = styles[k]
-                ax.plot(tt, yy, lw=lw, ls=ls, color=colors[k], label=series_name(*k, len(plans[k[0]]) > 1))
+                ax.plot(tt, yy, lw=lw, ls=ls, color=colors[k], label=names[k])
             if w0 < t1:
                 ax.axvspan(max(w0, t0), t1, color="0.92", zorder=0, lw=0)
             ax.set_ylabel(objective_label(o))
@@ -392,53 +397,91 @@ def _nice(length: float) -> float:
     return float(10**e)
 
 
-def _runs(alpha: np.ndarray) -> list[tuple[int, int]]:
-    """Runs of equal inverse speed: (first segment, one past the last)."""
-    edges = np.flatnonzero(np.diff(alpha) != 0) + 1
-    starts = np.concatenate([[0], edges])
-    ends = np.concatenate([edges, [alpha.size]])
-    return list(zip(starts.tolist(), ends.tolist(), strict=True))
-
-
-def simplify(xy: np.ndarray, tol: float) -> np.ndarray:
-    """Indices of the vertices of the polyline ``xy`` (M, 2) that Ramer-Douglas-Peucker keeps at tolerance
-    ``tol`` (the first and last always): a straight stretch becomes one segment, a curve keeps what shows."""
-    keep = np.zeros(len(xy), dtype=bool)
-    keep[0] = keep[-1] = True
-    stack = [(0, len(xy) - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j <= i + 1:
-            continue
-        a, b = xy[i], xy[j]
-        d = b - a
-        seg = xy[i + 1 : j] - a
-        norm = math.hypot(*d)
-        dist = np.abs(d[0] * seg[:, 1] - d[1] * seg[:, 0]) / norm if norm > 0 else np.hypot(seg[:, 0], seg[:, 1])
-        k = int(np.argmax(dist))
-        if dist[k] > tol:
-            m = i + 1 + k
-            keep[m] = True
-            stack += [(i, m), (m, j)]
-    return np.flatnonzero(keep)
-
-
 def _origin_text(origin: Any) -> str:
     lat, lon = float(origin.lat), float(origin.lon)
     deg = "\N{DEGREE SIGN}"
     return f"{abs(lat):.5f}{deg} {'N' if lat >= 0 else 'S'}, {abs(lon):.5f}{deg} {'E' if lon >= 0 else 'W'}"
 
 
-def _footprint_outline(footprint: Any, pose: np.ndarray, heading: float, tol: float) -> list[np.ndarray]:
-    """The footprint's outline about ``pose`` at ``heading``, found on a grid (a list of closed polylines)."""
-    import contourpy
+def _speed_scale(scene: Scene, scheds: Sequence[Any]) -> tuple[Any, Any, float, float]:
+    """The speed colours of a drawing: colour map, norm and the least and top speeds (m/s) of its schedules."""
+    from matplotlib.colors import LinearSegmentedColormap, LogNorm, Normalize
 
-    r = float(footprint.reach)
-    g = np.linspace(-1.05 * r, 1.05 * r, 161)
-    gx, gy = np.meshgrid(g, g)
-    inside = np.asarray(footprint.contains(np.stack([gx, gy], -1), np.full(gx.shape, heading)), dtype=float)
-    lines: Any = contourpy.contour_generator(gx, gy, inside).lines(0.5)
-    return [np.asarray(c, dtype=float)[simplify(np.asarray(c, dtype=float), tol)] + pose for c in lines]
+    speeds = [[1.0 / a for a in scene.alphas(s)] for s in scheds]
+    lo = min(float(v.min()) for vs in speeds for v in vs)
+    hi = max(float(v.max()) for vs in speeds for v in vs)
+    norm = LogNorm(vmin=lo, vmax=hi) if hi > lo * 1.0001 else Normalize(vmin=lo * 0.9, vmax=hi * 1.1)
+    # slow (where the vehicle dwells) dark, fast light: the eye goes to the dwells
+    cmap = LinearSegmentedColormap.from_list("speed", _plt().get_cmap("Blues_r")(np.linspace(0.0, 0.72, 256)))
+    return cmap, norm, lo, hi
+
+
+def _draw_schedule(ax: Any, scene: Scene, s: Any, regions: list[np.ndarray], w_diag: np.ndarray,
+                   cmap: Any, norm: Any) -> None:
+    """One schedule's panel: paths coloured by speed, sensing regions, points with their W, and every
+    vehicle with its footprint where the schedule starts it."""
+    from matplotlib.collections import LineCollection
+
+    pieces, speeds = scene.speed_runs(s)
+    ax.add_collection(LineCollection(pieces, colors=[cmap(norm(v)) for v in speeds], linewidths=1.6,
+                                     capstyle="butt", zorder=2))
+    ax.add_collection(LineCollection(regions, colors="tab:orange", linewidths=2.6, capstyle="butt", zorder=1))
+    pxy = scene.points
+    ax.plot(pxy[:, 0], pxy[:, 1], "^", color="black", ms=3.5, zorder=3, ls="none")
+    for i, (x, y) in enumerate(pxy):
+        if np.isfinite(x):
+            ax.annotate(f"{w_diag[i]:.2g}", (x, y), textcoords="offset points", xytext=(2.5, 2.5),
+                        fontsize=5.5, color="0.15")
+    for v, start in enumerate(scene.starts(s)):
+        pose, outline = scene.at_start(v, start)
+        ax.add_collection(LineCollection(outline, colors="red", linewidths=0.8, zorder=4))
+        ax.plot(*pose, "o", color="red", ms=2.5, zorder=5)
+        if scene.count > 1:
+            ax.annotate(f"v{v}", pose, textcoords="offset points", xytext=(-3, -7), fontsize=5.5,
+                        color="red", ha="right")
+
+
+def _frame_panel(ax: Any, scene: Scene, title: str, bottom: bool, left: bool, origin: Any) -> None:
+    """A panel's title, equal axes, scale bar, and the axis labels of the bottom row and left column."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_title(title)
+    bar = _nice(scene.extent / 5)
+    ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} m", "lower left", pad=0.3, frameon=False,
+                                  size_vertical=scene.extent / 200, fontproperties={"size": 6}))
+    if bottom:
+        ax.set_xlabel("x (m)" if origin is None else "east (m)")
+        ax.tick_params(labelbottom=True)
+    if left:
+        ax.set_ylabel("y (m)" if origin is None else "north (m)")
+
+
+def _speed_colorbar(fig: Any, axes: Any, cmap: Any, norm: Any, lo: float, hi: float) -> None:
+    """The colour bar of speed (m/s), ticked at round speeds and at the least and top ones."""
+    sm = _plt().cm.ScalarMappable(norm=norm, cmap=cmap)
+    cb = fig.colorbar(sm, ax=axes.ravel().tolist(), label="speed (m/s)", shrink=0.6, pad=0.02)
+    ticks = [t for t in (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200) if lo <= t <= hi] or [lo, hi]
+    ticks = sorted(set(ticks) | {round(lo, 3), round(hi, 3)})
+    cb.set_ticks(ticks, labels=[f"{t:.3g}" for t in ticks])
+    cb.minorticks_off()
+
+
+def _scenario_legend(fig: Any, rec: TrialRecord, scene: Scene, cmap: Any, origin: Any) -> None:
+    """The legend below the panels, titled with the trial, its points and paths (and the origin)."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=cmap(0.6), lw=1.6), Line2D([], [], color="tab:orange", lw=2.6),
+               Line2D([], [], color="black", marker="^", ms=3.5, ls="none"),
+               Line2D([], [], color="red", lw=0.8), Line2D([], [], color="red", marker="o", ms=2.5, ls="none")]
+    labels = ["vehicle path (colour: speed)", "sensing region", "point, labelled with its $W_i$ (per s)",
+              "footprint at the start",
+              "vehicle at theta = 0" if scene.count == 1 else "vehicle v at its start (t = 0)"]
+    title = f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on {scene.path_text()}"
+    if origin is not None:
+        title += f"\nmetres east and north of (0, 0) = {_origin_text(origin)} (WGS 84)"
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False, title=title)
 
 
 def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: str,
@@ -451,165 +494,33 @@ def draw_scenario(rec: TrialRecord, path: Any, footprint: Any, out: Path, stem: 
     its footprint where the schedule starts it. ``origin``: where the plane lies on the Earth (a
     :class:`~sensorsched.geo.GeoOrigin`): the axes are then metres east and north of it, named.
     """
-    from matplotlib.collections import LineCollection
-    from matplotlib.colors import LogNorm, Normalize
-    from matplotlib.lines import Line2D
-    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
-
     plt = _plt()
     scheds = rec.schedules
     if not scheds:
         return []
-    vehicles = list(fleet) if fleet else [(path, footprint)]
-    lengths = [float(x) for x in (rec.path_lengths or [rec.path_length])]
-    if len(lengths) != len(vehicles):
-        vehicles, lengths = vehicles[:1], lengths[:1]
-    K = len(vehicles)
+    scene = Scene.of(rec, list(fleet) if fleet else [(path, footprint)])
     n = len(scheds)
     ncols = min(n, max_columns)
     nrows = math.ceil(n / ncols)
-    # vehicles that share a path: the second and later are drawn beside it, to its right, one lane each
-    lane = [sum(vehicles[u][0] is vehicles[v][0] for u in range(v)) for v in range(K)]
-    samples = []  # per vehicle: arc positions and positions of the path's samples
-    for (pth, _), L in zip(vehicles, lengths, strict=True):
-        step = min(float(getattr(pth, "resolution", L / 2048)), L / 400)
-        th = np.linspace(0.0, L, int(math.ceil(L / step)) + 1)
-        samples.append((th, np.asarray(pth.position(th), dtype=float)))
-    pxy = np.array([p.xy if p.xy is not None else (math.nan, math.nan) for p in rec.points], dtype=float)
-    every = np.vstack([xy for _, xy in samples] + ([pxy[np.all(np.isfinite(pxy), axis=1)]] if len(pxy) else []))
-    extent = float(np.ptp(every, axis=0).max()) or 1.0
-
-    def beside(v: int, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Positions ``q`` at arcs ``theta`` of vehicle v's path moved into the vehicle's lane."""
-        if not lane[v]:
-            return q
-        hd = np.asarray(vehicles[v][0].heading(np.mod(theta, lengths[v])), dtype=float)
-        d = 0.03 * extent * lane[v]
-        return np.column_stack([q[:, 0] + d * np.sin(hd), q[:, 1] - d * np.cos(hd)])
-
-    def alphas(s: Any) -> list[np.ndarray]:
-        if s.vehicles is not None and len(s.vehicles) == K:
-            return [np.asarray(v.alpha, dtype=float) for v in s.vehicles]
-        return [np.asarray(s.alpha, dtype=float)] * K
-
-    def starts(s: Any) -> list[float]:
-        if s.vehicles is not None and len(s.vehicles) == K:
-            return [float(v.start) for v in s.vehicles]
-        return [0.0] * K
-
-    speeds = [[1.0 / a for a in alphas(s)] for s in scheds]
-    lo = min(float(v.min()) for vs in speeds for v in vs)
-    hi = max(float(v.max()) for vs in speeds for v in vs)
-    norm = LogNorm(vmin=lo, vmax=hi) if hi > lo * 1.0001 else Normalize(vmin=lo * 0.9, vmax=hi * 1.1)
+    cmap, norm, lo, hi = _speed_scale(scene, scheds)
     W = np.asarray(rec.W, dtype=float)
     w_diag = W if W.ndim == 1 else np.diag(W)
-    plans: dict[str, set[str]] = defaultdict(set)
-    for s in scheds:
-        plans[s.scheduler].add(s.plan_objective)
-    from matplotlib.colors import LinearSegmentedColormap
-
-    # slow (where the vehicle dwells) dark, fast light: the eye goes to the dwells
-    cmap = LinearSegmentedColormap.from_list("speed", plt.get_cmap("Blues_r")(np.linspace(0.0, 0.72, 256)))
+    names = _series_names([(s.scheduler, s.plan_objective) for s in scheds])
     with plt.rc_context(STYLE):
         fig, axes = plt.subplots(nrows, ncols, figsize=(2.4 * ncols + 0.9, 2.5 * nrows + 0.7), squeeze=False,
                                  sharex=True, sharey=True, layout="constrained")
         for ax in axes.flat[n:]:
             ax.set_visible(False)
-        tol = extent / 1500  # well under a pixel of a panel at 300 dpi: what simplification drops never shows
-        kept = []
-        for th, xy in samples:
-            mask = np.zeros(th.size, dtype=bool)
-            mask[simplify(xy, tol)] = True
-            kept.append(mask)
-        off = 0.035 * extent  # sensing regions drawn just left of the path
-        region_lines = []
-        for v, ((pth, _), L) in enumerate(zip(vehicles, lengths, strict=True)):
-            if lane[v]:
-                continue  # the same path and regions as an earlier vehicle's
-            for p in rec.points:
-                ivs = p.intervals if v == 0 or p.intervals_by_vehicle is None else p.intervals_by_vehicle[v]
-                for a, b in ivs:
-                    seg = np.linspace(a, b if b > a else b + L, 60)
-                    q = np.asarray(pth.position(np.mod(seg, L)), dtype=float)
-                    hd = np.asarray(pth.heading(np.mod(seg, L)), dtype=float)
-                    line = np.column_stack([q[:, 0] - off * np.sin(hd), q[:, 1] + off * np.cos(hd)])
-                    region_lines.append(line[simplify(line, tol)])
-        outlines: dict[tuple[int, float], tuple[np.ndarray, list[np.ndarray]]] = {}
-
-        def at_start(v: int, start: float) -> tuple[np.ndarray, list[np.ndarray]]:
-            """The vehicle's position at arc ``start`` and its footprint's outline there (cached)."""
-            if (v, start) not in outlines:
-                pth, fp = vehicles[v]
-                theta = np.array(float(np.mod(start, lengths[v])))
-                pose = np.asarray(pth.position(theta), dtype=float)
-                outlines[(v, start)] = (pose, _footprint_outline(fp, pose, float(pth.heading(theta)), tol))
-            return outlines[(v, start)]
-
+        regions = scene.region_lines(rec)
         for k, (ax, s) in enumerate(zip(axes.flat, scheds, strict=False)):
-            pieces, colours = [], []
-            for v, (alpha, ((pth, _), L)) in enumerate(zip(alphas(s), zip(vehicles, lengths, strict=True),
-                                                           strict=True)):
-                th, xy = samples[v]
-                J = alpha.size
-                for j0, j1 in _runs(alpha):
-                    keep = (th > j0 * L / J) & (th < j1 * L / J) & kept[v]
-                    arc = np.concatenate([[j0 * L / J], th[keep], [j1 * L / J]])
-                    ends = np.asarray(pth.position(arc[[0, -1]]), dtype=float)
-                    pieces.append(beside(v, arc, np.vstack([ends[:1], xy[keep], ends[1:]])))
-                    colours.append(cmap(norm(1.0 / alpha[j0])))
-            ax.add_collection(LineCollection(pieces, colors=colours, linewidths=1.6, capstyle="butt",
-                                             zorder=2))
-            ax.add_collection(LineCollection(region_lines, colors="tab:orange", linewidths=2.6, capstyle="butt",
-                                             zorder=1))
-            ax.plot(pxy[:, 0], pxy[:, 1], "^", color="black", ms=3.5, zorder=3, ls="none")
-            for i, (x, y) in enumerate(pxy):
-                if np.isfinite(x):
-                    ax.annotate(f"{w_diag[i]:.2g}", (x, y), textcoords="offset points", xytext=(2.5, 2.5),
-                                fontsize=5.5, color="0.15")
-            for v, start in enumerate(starts(s)):
-                pose, outline = at_start(v, start)
-                ax.add_collection(LineCollection(outline, colors="red", linewidths=0.8, zorder=4))
-                ax.plot(*pose, "o", color="red", ms=2.5, zorder=5)
-                if K > 1:
-                    ax.annotate(f"v{v}", pose, textcoords="offset points", xytext=(-3, -7), fontsize=5.5,
-                                color="red", ha="right")
-            ax.set_aspect("equal")
-            ax.autoscale_view()
-            ax.set_title(f"{series_name(s.scheduler, s.plan_objective, len(plans[s.scheduler]) > 1)}\n"
-                         f"cycle T = {s.cycle_time:.1f} s")
-            bar = _nice(extent / 5)
-            ax.add_artist(AnchoredSizeBar(ax.transData, bar, f"{bar:g} m", "lower left", pad=0.3, frameon=False,
-                                          size_vertical=extent / 200, fontproperties={"size": 6}))
-            if k // ncols == nrows - 1 or k + ncols >= n:
-                ax.set_xlabel("x (m)" if origin is None else "east (m)")
-                ax.tick_params(labelbottom=True)
-            if k % ncols == 0:
-                ax.set_ylabel("y (m)" if origin is None else "north (m)")
-        pad = 0.12 * extent
-        x0, y0 = np.nanmin(every, axis=0) - pad
-        x1, y1 = np.nanmax(every, axis=0) + pad
+            _draw_schedule(ax, scene, s, regions, w_diag, cmap, norm)
+            title = f"{names[(s.scheduler, s.plan_objective)]}\ncycle T = {s.cycle_time:.1f} s"
+            _frame_panel(ax, scene, title, k // ncols == nrows - 1 or k + ncols >= n, k % ncols == 0, origin)
+        x0, x1, y0, y1 = scene.limits()
         axes[0, 0].set_xlim(x0, x1)
         axes[0, 0].set_ylim(y0, y1)
-        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-        cb = fig.colorbar(sm, ax=axes.ravel().tolist(), label="speed (m/s)", shrink=0.6, pad=0.02)
-        ticks = [t for t in (0.1, 0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200) if lo <= t <= hi] or [lo, hi]
-        ticks = sorted(set(ticks) | {round(lo, 3), round(hi, 3)})
-        cb.set_ticks(ticks, labels=[f"{t:.3g}" for t in ticks])
-        cb.minorticks_off()
-        handles = [Line2D([], [], color=cmap(0.6), lw=1.6), Line2D([], [], color="tab:orange", lw=2.6),
-                   Line2D([], [], color="black", marker="^", ms=3.5, ls="none"),
-                   Line2D([], [], color="red", lw=0.8), Line2D([], [], color="red", marker="o", ms=2.5, ls="none")]
-        labels = ["vehicle path (colour: speed)", "sensing region", "point, labelled with its $W_i$ (per s)",
-                  "footprint at the start", "vehicle at theta = 0" if K == 1 else "vehicle v at its start (t = 0)"]
-        own = [L for v, L in enumerate(lengths) if not lane[v]]
-        on = (f"a {lengths[0]:.4g} m path" if K == 1 else f"the {own[0]:.4g} m path of {K} vehicles" if len(own) == 1
-              else f"the paths of {K} vehicles ({', '.join(f'{L:.4g}' for L in own)} m)")
-        if K > len(own):
-            on += "; a vehicle sharing a path drawn beside it"
-        title = f"sweep {rec.sweep}, trial {rec.trial}: {len(rec.points)} points on {on}"
-        if origin is not None:
-            title += f"\nmetres east and north of (0, 0) = {_origin_text(origin)} (WGS 84)"
-        fig.legend(handles, labels, loc="outside lower center", ncol=3, frameon=False, title=title)
+        _speed_colorbar(fig, axes, cmap, norm, lo, hi)
+        _scenario_legend(fig, rec, scene, cmap, origin)
         return _save(fig, out, stem)
 
 
