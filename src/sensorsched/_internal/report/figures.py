@@ -21,6 +21,7 @@ import math
 import re
 from collections import defaultdict
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -255,89 +256,120 @@ def sweep_figures(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
     return paths
 
 
+#: a schedule's (marker, dashes) in a sweep figure: schedules that coincide (first-order is often constant
+#: speed) stay visible
+SWEEP_MARKS = [("o", "-"), ("s", (0, (4, 2))), ("^", (0, (1, 1.5))), ("D", (0, (6, 2, 1, 2))), ("v", "-"),
+               ("P", (0, (4, 2)))]
+
+
+@dataclass(frozen=True)
+class _SweepAxis:
+    """The x axis of a sweep figure: the swept ``key`` and its values ``xs`` (sorted), on a log axis when
+    they span a decade or more (a log axis spaces them evenly)."""
+
+    key: str
+    xs: list[float]
+
+    @property
+    def log(self) -> bool:
+        return self.xs[0] > 0 and self.xs[-1] / self.xs[0] >= 10
+
+    def dodge(self, x: np.ndarray, n: int, count: int) -> np.ndarray:
+        """Schedule n's points moved sideways by its share of 1.5 % of the axis per schedule, so that
+        schedules of equal values (knockdown and coordinated often are) stay side by side, not hidden."""
+        xs = self.xs
+        d = (n - (count - 1) / 2) * 0.015
+        if self.log:
+            return x * (xs[-1] / xs[0]) ** d  # type: ignore[no-any-return]
+        return x + d * (xs[-1] - xs[0])
+
+
+def _combo(settings: Mapping[str, Any], others: Sequence[str]) -> tuple[tuple[str, str], ...]:
+    """The values of the other sweep keys at a sweep point: the row of panels it belongs to."""
+    return tuple((k, repr(settings.get(k))) for k in others)
+
+
+def _sweep_lines(ax: Any, cells: Mapping[tuple, list[float]], axis: _SweepAxis, series: Sequence[tuple[str, str]],
+                 names: Mapping[tuple[str, str], str], colors: Sequence[Any]) -> list[tuple[str, str, dict]]:
+    """Each schedule's median against the swept value with its interquartile band; ``cells`` holds the
+    values by (scheduler, planning objective, swept value). Returns the unbounded runs left out, per
+    schedule and value (for :func:`unbounded_note`)."""
+    gone = []
+    for n, (s, c) in enumerate(zip(series, colors, strict=True)):
+        marker, ls = SWEEP_MARKS[n % len(SWEEP_MARKS)]
+        pts = []
+        for x in axis.xs:
+            v = np.array(cells.get((*s, x), []), dtype=float)
+            inf = int(np.sum(~np.isfinite(v) & ~(v == -np.inf)))
+            if inf:
+                gone.append((names[s], f"{x:g}", {"unbounded": inf, "runs": int(v.size)}))
+            v = v[np.isfinite(v)]
+            if v.size:
+                pts.append((x, *np.percentile(v, [25, 50, 75])))
+        if not pts:
+            continue
+        p = np.array(pts)
+        xd = axis.dodge(p[:, 0], n, len(series))
+        ax.fill_between(xd, p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
+        ax.plot(xd, p[:, 2], color=c, marker=marker, ms=3.5, lw=1.2, ls=ls, label=names[s],
+                markerfacecolor="none" if n % 2 else c)
+    return gone
+
+
+def _sweep_frame(ax: Any, axis: _SweepAxis, ylabel: str, title: str, zero_line: bool) -> None:
+    """A sweep panel's axes: the swept values as ticks, labels, the 0 % line of normalised values, grid."""
+    if axis.log:
+        ax.set_xscale("log")
+    ax.set_xticks(axis.xs, [f"{x:g}" for x in axis.xs])
+    ax.minorticks_off()
+    ax.set_xlabel(axis_label(axis.key))
+    ax.set_ylabel(ylabel)
+    if zero_line:
+        ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, lw=0.5)
+
+
 def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping[str, Any]], out: Path, key: str,
                   o: str, value_key: str, ref: Reference | None) -> list[Path]:
+    """The sweep figure of objective ``o`` against ``key``: panels per evaluator (columns) and per value
+    of the other sweep keys (rows), of ``value_key`` (``value`` or ``normalised`` by ``ref``)."""
     plt = _plt()
-    paths: list[Path] = []
-    data = [r for r in rows if r.get(value_key) is not None and r["sweep"] in sweep_values]
     others = [k for k in dict.fromkeys(k for s in sweep_values.values() for k in s) if k != key]
-    mine = [r for r in data if r["objective"] == o]
+    mine = [r for r in rows if r.get(value_key) is not None and r["sweep"] in sweep_values and r["objective"] == o]
     if not mine:
         return []
     evaluators = list(dict.fromkeys(r["evaluator"] for r in mine))
-    combos = list(dict.fromkeys(tuple((k, repr(sweep_values[r["sweep"]].get(k))) for k in others)
-                                for r in mine))
+    combos = list(dict.fromkeys(_combo(sweep_values[r["sweep"]], others) for r in mine))
     series, names = _series_of(mine)
     colors = _colors(len(series))
-    groups: dict[tuple, list[float]] = defaultdict(list)
+    cells: dict[tuple, dict[tuple, list[float]]] = defaultdict(lambda: defaultdict(list))
     for r in mine:
         sv = sweep_values[r["sweep"]]
-        combo = tuple((k, repr(sv.get(k))) for k in others)
-        groups[(r["evaluator"], combo, r["scheduler"], r["plan_objective"], float(sv[key]))].append(
+        cells[(r["evaluator"], _combo(sv, others))][(r["scheduler"], r["plan_objective"], float(sv[key]))].append(
             float(r[value_key]))
-    xs = sorted({float(s[key]) for s in sweep_values.values()})
-    logx = xs[0] > 0 and xs[-1] / xs[0] >= 10  # a decade or more: a log axis spaces the values evenly
-
-    def dodge(x: np.ndarray, n: int) -> np.ndarray:
-        """Schedule n's points moved sideways by its share of 1.5 % of the axis per schedule, so that
-        schedules of equal values (knockdown and coordinated often are) stay side by side, not hidden."""
-        d = (n - (len(series) - 1) / 2) * 0.015
-        if logx:
-            return x * (xs[-1] / xs[0]) ** d  # type: ignore[no-any-return]
-        return x + d * (xs[-1] - xs[0])
-    # markers and dashes too: schedules that coincide (first-order is often constant speed) stay visible
-    marks = [("o", "-"), ("s", (0, (4, 2))), ("^", (0, (1, 1.5))), ("D", (0, (6, 2, 1, 2))), ("v", "-"),
-             ("P", (0, (4, 2)))]
+    axis = _SweepAxis(key, sorted({float(s[key]) for s in sweep_values.values()}))
     with plt.rc_context(STYLE):
-        fig, axes = plt.subplots(len(combos), len(evaluators), figsize=(3.0 * len(evaluators),
-                                                                        2.4 * len(combos)),
+        fig, axes = plt.subplots(len(combos), len(evaluators), figsize=(3.0 * len(evaluators), 2.4 * len(combos)),
                                  squeeze=False)
         for a, combo in enumerate(combos):
             for b, ev in enumerate(evaluators):
                 ax = axes[a, b]
-                gone = []  # unbounded runs are out of the percentiles: the panel says how many
-                for n, (s, c) in enumerate(zip(series, colors, strict=True)):
-                    marker, ls = marks[n % len(marks)]
-                    pts = []
-                    for x in xs:
-                        v = np.array(groups.get((ev, combo, *s, x), []), dtype=float)
-                        inf = int(np.sum(~np.isfinite(v) & ~(v == -np.inf)))
-                        if inf:
-                            gone.append((names[s], f"{x:g}", {"unbounded": inf, "runs": int(v.size)}))
-                        v = v[np.isfinite(v)]
-                        if v.size:
-                            pts.append((x, *np.percentile(v, [25, 50, 75])))
-                    if not pts:
-                        continue
-                    p = np.array(pts)
-                    xd = dodge(p[:, 0], n)
-                    ax.fill_between(xd, p[:, 1], p[:, 3], color=c, alpha=0.18, lw=0)
-                    ax.plot(xd, p[:, 2], color=c, marker=marker, ms=3.5, lw=1.2, ls=ls, label=names[s],
-                            markerfacecolor="none" if n % 2 else c)
+                # unbounded runs are out of the percentiles: the panel says how many
+                gone = _sweep_lines(ax, cells[(ev, combo)], axis, series, names, colors)
                 note = unbounded_note(gone, table="summary.csv")
                 if note:
                     ax.text(0.02, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=5, color="0.25")
-                if logx:
-                    ax.set_xscale("log")
-                ax.set_xticks(xs, [f"{x:g}" for x in xs])
-                ax.minorticks_off()
-                ax.set_xlabel(axis_label(key))
-                ax.set_ylabel(objective_label(o, ref))
-                if ref is not None:
-                    ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
-                title = f"evaluator: {ev}"
-                if combo:
-                    title += "\n" + ", ".join(f"{k}={v}" for k, v in combo)
-                ax.set_title(title)
-                ax.grid(alpha=0.3, lw=0.5)
-        handles = [plt.Line2D([], [], color=c, marker=marks[n % len(marks)][0], ls=marks[n % len(marks)][1], ms=3.5,
-                              lw=1.2, markerfacecolor="none" if n % 2 else c) for n, c in enumerate(colors)]
+                title = f"evaluator: {ev}" + ("\n" + ", ".join(f"{k}={v}" for k, v in combo) if combo else "")
+                _sweep_frame(ax, axis, objective_label(o, ref), title, ref is not None)
+        handles = [plt.Line2D([], [], color=c, marker=SWEEP_MARKS[n % len(SWEEP_MARKS)][0],
+                              ls=SWEEP_MARKS[n % len(SWEEP_MARKS)][1], ms=3.5, lw=1.2,
+                              markerfacecolor="none" if n % 2 else c) for n, c in enumerate(colors)]
         fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
                    frameon=False, title="schedule (median,\ninterquartile band;\nset apart sideways)")
         fig.tight_layout()
         suffix = "-normalised" if ref is not None else ""
-        paths += _save(fig, out, f"sweep-{slug(key)}-{slug(o)}{suffix}")
-    return paths
+        return _save(fig, out, f"sweep-{slug(key)}-{slug(o)}{suffix}")
 
 
 def timeseries(records: Sequence[TrialRecord], out: Path, window: tuple[float, float] | None = None) -> list[Path]:
