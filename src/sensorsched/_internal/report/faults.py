@@ -18,6 +18,9 @@ from .tables import FAULT_COLUMNS, NO_FAULT, fault_table, has_faults
 
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "FaultAxis", "fault_axes", "fault_table", "fault_figures", "has_faults"]
 
+#: a schedule's marker (by its place in the legend)
+MARKERS = "os^Dv<>P*X"
+
 
 @dataclass(frozen=True)
 class FaultAxis:
@@ -64,6 +67,63 @@ def _positions(labels: Sequence[str], axes: Mapping[str, FaultAxis]) -> tuple[li
     return [float(i) for i in range(len(labels))], [lab.replace(" ", "\n", 1) for lab in labels], "fault model"
 
 
+def _kind_of(label: str, axes: Mapping[str, FaultAxis]) -> str:
+    """The panel a fault label is drawn in: its model's kind, or the label itself when not built here."""
+    return axes[label].kind if label in axes else label
+
+
+def _panels(faults: Sequence[str], axes: Mapping[str, FaultAxis]) -> dict[str, list[str]]:
+    """The fault labels of each panel (one per kind), each with the fault-free runs (``none``) first."""
+    kinds = list(dict.fromkeys(_kind_of(f, axes) for f in faults if f != NO_FAULT))
+    return {k: [NO_FAULT] * (NO_FAULT in faults) + [f for f in faults if f != NO_FAULT and _kind_of(f, axes) == k]
+            for k in kinds}
+
+
+def _fault_column(col: Any, labels: list[str], axes: Mapping[str, FaultAxis], series: Sequence[tuple[str, str]],
+                  names: Mapping[tuple[str, str], str], colors: Sequence[Any],
+                  cell: Mapping[tuple[str, str, str], Mapping[str, Any]], bounded: Sequence[tuple[str, str]]) -> None:
+    """One kind of fault: mean and 95th percentile per schedule in ``col[0]``, the share of runs above the
+    bound in ``col[1]`` (when any schedule has a bound), the unbounded runs counted in the first."""
+    xs, ticks, xname = _positions(labels, axes)
+    order = np.argsort(xs, kind="stable")
+    x = np.asarray(xs)[order]
+    categorical = xname == "fault model"
+    ls_mean, ls_p95 = ("-", (0, (3, 2))) if not categorical else ("none", "none")
+    for n, (s, c) in enumerate(zip(series, colors, strict=True)):
+        ts = [cell.get((*s, labels[i])) for i in order]
+        # categories: each schedule a little aside, so coinciding markers stay visible
+        xn = x + (0.5 * (n - (len(series) - 1) / 2) / len(series) if categorical else 0.0)
+        mean = np.array([t["mean"] if t else math.nan for t in ts], dtype=float)
+        p95 = np.array([t["p95"] if t else math.nan for t in ts], dtype=float)
+        p95 = np.where(np.isinf(p95), np.nan, p95)  # unbounded tails: a gap, counted in the table
+        mk = MARKERS[n % len(MARKERS)]
+        col[0].plot(xn, mean, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean, label=names[s])
+        col[0].plot(xn, p95, color=c, marker=mk, ms=3, lw=0.9, ls=ls_p95, markerfacecolor="none")
+        if s in bounded:
+            share = np.array([100 * t["above_bound"] if t and t["above_bound"] is not None else math.nan
+                              for t in ts], dtype=float)
+            col[1].plot(xn, share, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean)
+    # runs that left a point unobserved are out of the mean and the percentile: say how many
+    note = unbounded_note([(names[s], ticks[i], t) for s in series for i in order if (t := cell.get((*s, labels[i])))])
+    if note:
+        col[0].text(0.02, 0.98, note, transform=col[0].transAxes, ha="left", va="top", fontsize=5, color="0.25")
+    for a in col:
+        a.set_xticks(x, [ticks[i] for i in order])
+        a.set_xlabel(xname)
+        a.grid(alpha=0.3, lw=0.5)
+
+
+def _fault_legend(fig: Any, colors: Sequence[Any], labels: list[str]) -> None:
+    """The legend: a marker per schedule, then what the filled and open markers mean."""
+    plt = _plt()
+    handles = [plt.Line2D([], [], color=c, marker=MARKERS[n % len(MARKERS)], ms=3, lw=1.1)
+               for n, c in enumerate(colors)]
+    handles += [plt.Line2D([], [], color="0.3", marker="o", ms=3, lw=1.1),
+                plt.Line2D([], [], color="0.3", marker="o", ms=3, lw=0.9, ls=(0, (3, 2)), markerfacecolor="none")]
+    fig.legend(handles, labels + ["mean (filled)", "95th percentile (open)"], loc="center left",
+               bbox_to_anchor=(1.0, 0.5), frameon=False, title="schedule")
+
+
 def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAxis], out: Path) -> list[Path]:
     """Per objective and sweep point: one panel per kind of fault, each schedule's mean (solid) and 95th
     percentile (dashed) against the fault level (the fault-free runs at level 0); below, the share of runs
@@ -77,11 +137,7 @@ def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAx
         for o in dict.fromkeys(t["objective"] for t in table if t["sweep"] == sw):
             mine = [t for t in table if t["sweep"] == sw and t["objective"] == o]
             faults = list(dict.fromkeys(t["fault"] for t in mine))
-            kinds = list(dict.fromkeys(axes[f].kind if f in axes else f for f in faults if f != NO_FAULT))
-            panels = {k: [NO_FAULT] * (NO_FAULT in faults) + [f for f in faults
-                                                               if f != NO_FAULT and (axes[f].kind if f in axes
-                                                                                     else f) == k]
-                      for k in kinds}
+            panels = _panels(faults, axes)
             series, names = _series_of(mine)
             colors = _colors(len(series))
             cell = {(t["scheduler"], t["plan_objective"], t["fault"]): t for t in mine}
@@ -89,58 +145,18 @@ def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAx
                                                 for f in faults)]
             nrows = 2 if bounded else 1
             with plt.rc_context(STYLE):
-                fig, ax = plt.subplots(nrows, len(kinds), figsize=(2.6 * len(kinds) + 0.4, 2.3 * nrows + 0.3),
+                fig, ax = plt.subplots(nrows, len(panels), figsize=(2.6 * len(panels) + 0.4, 2.3 * nrows + 0.3),
                                        squeeze=False, sharey="row")
-                for j, kind in enumerate(kinds):
-                    labels = panels[kind]
-                    xs, ticks, xname = _positions(labels, axes)
-                    order = np.argsort(xs, kind="stable")
-                    x = np.asarray(xs)[order]
-                    ls_mean, ls_p95 = ("-", (0, (3, 2))) if xname != "fault model" else ("none", "none")
-                    categorical = xname == "fault model"
-                    for n, (s, c) in enumerate(zip(series, colors, strict=True)):
-                        ts = [cell.get((*s, labels[i])) for i in order]
-                        # categories: each schedule a little aside, so coinciding markers stay visible
-                        xn = x + (0.5 * (n - (len(series) - 1) / 2) / len(series) if categorical else 0.0)
-                        mean = np.array([t["mean"] if t else math.nan for t in ts], dtype=float)
-                        p95 = np.array([t["p95"] if t else math.nan for t in ts], dtype=float)
-                        p95 = np.where(np.isinf(p95), np.nan, p95)  # unbounded tails: a gap, counted in the table
-                        mk = "os^Dv<>P*X"[n % 10]
-                        ax[0, j].plot(xn, mean, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean, label=names[s])
-                        ax[0, j].plot(xn, p95, color=c, marker=mk, ms=3, lw=0.9, ls=ls_p95,
-                                      markerfacecolor="none")
-                        if s in bounded:
-                            share = np.array([100 * t["above_bound"] if t and t["above_bound"] is not None
-                                              else math.nan for t in ts], dtype=float)
-                            ax[1, j].plot(xn, share, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean)
-                    # runs that left a point unobserved are out of the mean and the percentile: say how many
-                    note = unbounded_note([(names[s], ticks[i], t) for s in series for i in order
-                                           if (t := cell.get((*s, labels[i])))])
-                    if note:
-                        ax[0, j].text(0.02, 0.98, note, transform=ax[0, j].transAxes, ha="left", va="top",
-                                      fontsize=5, color="0.25")
-                    for r in range(nrows):
-                        a = ax[r, j]
-                        a.set_xticks(x, [ticks[i] for i in order])
-                        a.set_xlabel(xname)
-                        a.grid(alpha=0.3, lw=0.5)
+                for j, (kind, labels) in enumerate(panels.items()):
+                    _fault_column(ax[:, j], labels, axes, series, names, colors, cell, bounded)
                     ax[0, j].set_title(kind)
                 ax[0, 0].set_ylabel(objective_label(o))
                 if bounded:
                     ax[1, 0].set_ylabel("runs above the bound (%)")
                     for a in ax[1]:
                         a.set_ylim(-3, 103)
-                handles = [plt.Line2D([], [], color=c, marker="os^Dv<>P*X"[n % 10], ms=3, lw=1.1)
-                           for n, c in enumerate(colors)]
-                handles += [plt.Line2D([], [], color="0.3", marker="o", ms=3, lw=1.1),
-                            plt.Line2D([], [], color="0.3", marker="o", ms=3, lw=0.9, ls=(0, (3, 2)),
-                                       markerfacecolor="none")]
-                fig.legend(handles, [names[s] for s in series] + ["mean (filled)", "95th percentile (open)"],
-                           loc="center left",
-                           bbox_to_anchor=(1.0, 0.5), frameon=False, title="schedule")
-                title = f"{o} under faults" + (f", {sw}" if len(sweeps) > 1 else "")
-                fig.suptitle(title, fontsize=8)
+                _fault_legend(fig, colors, [names[s] for s in series])
+                fig.suptitle(f"{o} under faults" + (f", {sw}" if len(sweeps) > 1 else ""), fontsize=8)
                 fig.tight_layout()
-                stem = f"faults-{slug(o)}" + (f"-{slug(sw)}" if len(sweeps) > 1 else "")
-                paths += _save(fig, out, stem)
+                paths += _save(fig, out, f"faults-{slug(o)}" + (f"-{slug(sw)}" if len(sweeps) > 1 else ""))
     return paths
