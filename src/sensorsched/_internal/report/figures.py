@@ -137,6 +137,66 @@ def _sweep_axis_label(sweeps: Sequence[str]) -> tuple[str, list[str]]:
     return "sweep point", [s.replace(",", "\n") for s in sweeps]
 
 
+def _boxes(ax: Any, vals: Mapping[tuple, list[float]], ev: str, sweeps: Sequence[str],
+           series: Sequence[tuple[str, str]], colors: Sequence[Any]) -> None:
+    """Evaluator ``ev``'s panel: a box per sweep point and schedule, its median marked in the schedule's
+    colour, and the unbounded values counted above it (never drawn or averaged)."""
+    S = len(series)
+    pos, box, cols, unbounded = [], [], [], []
+    for i, sw in enumerate(sweeps):
+        for j, s in enumerate(series):
+            v = vals.get((ev, sw, *s), [])
+            fin = [x for x in v if math.isfinite(x)]
+            x = i * (S + 1) + j
+            if len(v) > len(fin):
+                unbounded.append((x, len(v) - len(fin), sum(xv == -math.inf for xv in v)))
+            if fin:
+                pos.append(x)
+                box.append(fin)
+                cols.append(colors[j])
+    if box:
+        bp = ax.boxplot(box, positions=pos, widths=0.7, patch_artist=True, showfliers=True,
+                        medianprops={"color": "black", "lw": 1.0},
+                        flierprops={"marker": ".", "markersize": 2.5, "alpha": 0.6})
+        for patch, c in zip(bp["boxes"], cols, strict=True):
+            patch.set_facecolor(c)
+            patch.set_alpha(0.55)
+        # the median as a marker of the schedule's colour too: a box of equal values (every trial at its
+        # bound, 0 %) has no height and would show as a black line only
+        for x, b, c in zip(pos, box, cols, strict=True):
+            ax.plot(x, float(np.median(b)), marker="D", ms=3.2, color=c, mec="black", mew=0.5, ls="none", zorder=4)
+    for x, n, low in unbounded:
+        parts = (f"{n - low} inf" if n > low else "", f"{low} -inf" if low else "")
+        text = ", ".join(t for t in parts if t)
+        ax.annotate(text, (x, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=5.5,
+                    color="darkred", rotation=90)
+
+
+def _box_frame(ax: Any, sweeps: Sequence[str], S: int, ylabel: str, title: str, zero_line: bool) -> None:
+    """A box panel's axes: a tick per sweep point (under its ``S`` boxes), labels, the 0 % line, grid."""
+    xlabel, ticks = _sweep_axis_label(sweeps)
+    ax.set_xticks([i * (S + 1) + (S - 1) / 2 for i in range(len(sweeps))], ticks)
+    ax.set_xlim(-1, len(sweeps) * (S + 1) - 1)
+    ax.set_xlabel(xlabel)
+    if zero_line:
+        ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(axis="y", alpha=0.3, lw=0.5)
+
+
+def _box_legend(fig: Any, colors: Sequence[Any], labels: list[str]) -> None:
+    """The legend: each schedule's box and median marker side by side."""
+    from matplotlib.legend_handler import HandlerTuple
+
+    plt = _plt()
+    handles = [(plt.Rectangle((0, 0), 1, 1, fc=c, alpha=0.55),
+                plt.Line2D([], [], marker="D", ms=3.2, color=c, mec="black", mew=0.5, ls="none"))
+               for c in colors]
+    fig.legend(handles, labels, loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False,
+               title="schedule (box,\nmedian)", handler_map={tuple: HandlerTuple(ndivide=1)})
+
+
 def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Path) -> list[Path]:
     """One figure per objective: box plots per sweep point and schedule, a panel per evaluator."""
     plt = _plt()
@@ -165,51 +225,9 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
             for ax in axes.flat[len(evaluators):]:
                 ax.set_visible(False)
             for ax, ev in zip(axes.flat, evaluators, strict=False):
-                pos, box, cols, unbounded = [], [], [], []
-                for i, sw in enumerate(sweeps):
-                    for j, s in enumerate(series):
-                        v = vals.get((ev, sw, *s), [])
-                        fin = [x for x in v if math.isfinite(x)]
-                        x = i * (S + 1) + j
-                        if len(v) > len(fin):
-                            unbounded.append((x, len(v) - len(fin), sum(xv == -math.inf for xv in v)))
-                        if fin:
-                            pos.append(x)
-                            box.append(fin)
-                            cols.append(colors[j])
-                if box:
-                    bp = ax.boxplot(box, positions=pos, widths=0.7, patch_artist=True, showfliers=True,
-                                    medianprops={"color": "black", "lw": 1.0},
-                                    flierprops={"marker": ".", "markersize": 2.5, "alpha": 0.6})
-                    for patch, c in zip(bp["boxes"], cols, strict=True):
-                        patch.set_facecolor(c)
-                        patch.set_alpha(0.55)
-                    # the median as a marker of the schedule's colour too: a box of equal values (every
-                    # trial at its bound, 0 %) has no height and would show as a black line only
-                    for x, b, c in zip(pos, box, cols, strict=True):
-                        ax.plot(x, float(np.median(b)), marker="D", ms=3.2, color=c, mec="black", mew=0.5,
-                                ls="none", zorder=4)
-                for x, n, low in unbounded:  # unbounded results are counted, never drawn or averaged
-                    parts = (f"{n - low} inf" if n > low else "", f"{low} -inf" if low else "")
-                    text = ", ".join(t for t in parts if t)
-                    ax.annotate(text, (x, 1.0), xycoords=("data", "axes fraction"), ha="center",
-                                va="bottom", fontsize=5.5, color="darkred", rotation=90)
-                xlabel, ticks = _sweep_axis_label(sweeps)
-                ax.set_xticks([i * (S + 1) + (S - 1) / 2 for i in range(len(sweeps))], ticks)
-                ax.set_xlim(-1, len(sweeps) * (S + 1) - 1)
-                ax.set_xlabel(xlabel)
-                if ref is not None:
-                    ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
-                ax.set_ylabel(objective_label(o, ref))
-                ax.set_title(f"evaluator: {ev}")
-                ax.grid(axis="y", alpha=0.3, lw=0.5)
-            from matplotlib.legend_handler import HandlerTuple
-
-            handles = [(plt.Rectangle((0, 0), 1, 1, fc=c, alpha=0.55),
-                        plt.Line2D([], [], marker="D", ms=3.2, color=c, mec="black", mew=0.5, ls="none"))
-                       for c in colors]
-            fig.legend(handles, [names[s] for s in series], loc="center left", bbox_to_anchor=(1.0, 0.5),
-                       frameon=False, title="schedule (box,\nmedian)", handler_map={tuple: HandlerTuple(ndivide=1)})
+                _boxes(ax, vals, ev, sweeps, series, colors)
+                _box_frame(ax, sweeps, S, objective_label(o, ref), f"evaluator: {ev}", ref is not None)
+            _box_legend(fig, colors, [names[s] for s in series])
             fig.tight_layout()
             paths += _save(fig, out, f"boxplot-{slug(o)}")
     return paths
