@@ -137,6 +137,15 @@ def _sweep_axis_label(sweeps: Sequence[str]) -> tuple[str, list[str]]:
     return "sweep point", [s.replace(",", "\n") for s in sweeps]
 
 
+def _label_panel(ax: Any, ylabel: str, title: str, zero_line: bool, **grid: Any) -> None:
+    """A panel's y label and title, the 0 % line of normalised values (``zero_line``) and its grid."""
+    ax.set_ylabel(ylabel)
+    if zero_line:
+        ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
+    ax.set_title(title)
+    ax.grid(alpha=0.3, lw=0.5, **grid)
+
+
 def _boxes(ax: Any, vals: Mapping[tuple, list[float]], ev: str, sweeps: Sequence[str],
            series: Sequence[tuple[str, str]], colors: Sequence[Any]) -> None:
     """Evaluator ``ev``'s panel: a box per sweep point and schedule, its median marked in the schedule's
@@ -178,11 +187,7 @@ def _box_frame(ax: Any, sweeps: Sequence[str], S: int, ylabel: str, title: str, 
     ax.set_xticks([i * (S + 1) + (S - 1) / 2 for i in range(len(sweeps))], ticks)
     ax.set_xlim(-1, len(sweeps) * (S + 1) - 1)
     ax.set_xlabel(xlabel)
-    if zero_line:
-        ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
-    ax.set_ylabel(ylabel)
-    ax.set_title(title)
-    ax.grid(axis="y", alpha=0.3, lw=0.5)
+    _label_panel(ax, ylabel, title, zero_line, axis="y")
 
 
 def _box_legend(fig: Any, colors: Sequence[Any], labels: list[str]) -> None:
@@ -341,11 +346,7 @@ def _sweep_frame(ax: Any, axis: _SweepAxis, ylabel: str, title: str, zero_line: 
     ax.set_xticks(axis.xs, [f"{x:g}" for x in axis.xs])
     ax.minorticks_off()
     ax.set_xlabel(axis_label(axis.key))
-    ax.set_ylabel(ylabel)
-    if zero_line:
-        ax.axhline(0.0, color="0.3", lw=0.6, ls="--", zorder=0)
-    ax.set_title(title)
-    ax.grid(alpha=0.3, lw=0.5)
+    _label_panel(ax, ylabel, title, zero_line)
 
 
 def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping[str, Any]], out: Path, key: str,
