@@ -212,7 +212,7 @@ def write_report(directory: str | Path | RunDirectory, *, normalise_by: str | No
     :class:`~..rundir.RunDirectory` that holds what a run has just made (its experiment, rows and records).
     """
     run = directory if isinstance(directory, RunDirectory) else RunDirectory.open(directory)
-    records = run.records
+    records, _ = run.records, run.document  # both read (a damaged file said) before anything is written
     rows = [dict(r) for r in run.rows]  # the report adds columns (normalised values, gaps) to its own copy
     refs = normalise(rows, records, references(rows, normalise_by))
     add_gaps(rows, records)
