@@ -370,7 +370,7 @@ over all points.
 
 {cycle_table(run)}
 
-![Knockdown's flown speed along the three paths in trial 0: a_max alone, with a_lat, and with j_max too](figures/{SPEEDS})
+![Knockdown's flown speed on the three paths in trial 0: a_max alone, with a_lat, with j_max too](figures/{SPEEDS})
 
 ## What the tables show
 
