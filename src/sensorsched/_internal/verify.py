@@ -241,10 +241,24 @@ def verify_directory(directory: str | Path | RunDirectory, *,
                   row["initial_position"], row.get("repeat"))].append((n, row))
             continue
         groups[(row["evaluator"], row["sweep"], row["trial"], row["scheduler"], row["plan_objective"])].append((n, row))
-    reg = get_registry()
     n_runs, found_bad = _verify_runs(runs, by_trial, line_of, rtol)
-    checked += n_runs
-    bad += found_bad
+    n_groups, group_bad = _verify_groups(groups, by_trial, rtol)
+    checked += n_runs + n_groups
+    bad += found_bad + group_bad
+    bad += _check_bounds(rows, by_trial, rtol)
+    bad += _check_above_bounds(rows, by_trial)
+    bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(run))
+    return checked, bad
+
+
+def _verify_groups(groups: dict[tuple, list[tuple[int, dict[str, Any]]]], by_trial: dict[tuple, TrialRecord],
+                   rtol: float) -> tuple[int, list[Mismatch | RecordIssue | RowIssue]]:
+    """Re-compute each group of rows (one evaluator, trial and schedule) from its record; rows of an evaluator
+    that cannot evaluate a case rebuilt from the record are listed (:class:`NotRecomputed`), not checked.
+    Returns (rows checked, problems found)."""
+    reg = get_registry()
+    checked = 0
+    bad: list[Mismatch | RecordIssue | RowIssue] = []
     unchecked: dict[str, list[int]] = defaultdict(list)
     for (method, sw, tr, label, po), items in groups.items():
         if not _from_record(method):
@@ -252,20 +266,19 @@ def verify_directory(directory: str | Path | RunDirectory, *,
             continue
         rec = by_trial.get((sw, tr))
         sched = None if rec is None else rec.schedule(label, po)
-        if rec is None or sched is None:
+        case = None
+        if rec is not None and sched is not None:
+            problem = rec.problem()
+            try:
+                case = Case(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]), rec.P0)
+            except ValueError:  # a trajectory the record cannot hold (reported by _check_flown)
+                case = None
+        if rec is None or case is None:
             bad += [Mismatch(n, (sw, tr, label, po, r["objective"], r["initial_position"]), r["value"], None)
                     for n, r in items]
             continue
         names = sorted({r["objective"] for _, r in items})
-        objectives = [reg.get("objective", o)() for o in names]
-        problem = rec.problem()
-        try:
-            case = Case(problem, sched.schedule(problem.length, [v.length for v in problem.vehicles]), rec.P0)
-        except ValueError:  # a trajectory the record cannot hold (reported by _check_flown)
-            bad += [Mismatch(n, (sw, tr, label, po, r["objective"], r["initial_position"]), r["value"], None)
-                    for n, r in items]
-            continue
-        ev = _evaluator(method, rec).evaluate(case, objectives)
+        ev = _evaluator(method, rec).evaluate(case, [reg.get("objective", o)() for o in names])
         found = {(names[v.objective], v.initial_position): v.value for v in ev.values}
         for n, r in items:
             checked += 1
@@ -279,9 +292,6 @@ def verify_directory(directory: str | Path | RunDirectory, *,
     for method, lines in unchecked.items():
         bad.append(NotRecomputed(min(lines), f"{len(lines)} row(s) of evaluator {method!r} not re-computed: it needs "
                                              "the vehicles' paths, which a trial record does not hold"))
-    bad += _check_bounds(rows, by_trial, rtol)
-    bad += _check_above_bounds(rows, by_trial)
-    bad += _check_complete(rows, seen, by_trial, line_of, _spec_evaluation(run))
     return checked, bad
 
 
