@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from sensorsched._internal.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,6 +23,7 @@ def test_the_page_was_made_from_the_committed_spec():
     assert (ROOT / "docs" / "figures" / "faults-spectral-radius.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_the_script_writes_verdicts_that_follow_from_its_tables(tmp_path):
     doc = tmp_path / "faults.md"
     r = subprocess.run([sys.executable, str(ROOT / "docs/scripts/faults.py"), "--trials", "1", "--repeats", "2",

@@ -22,7 +22,8 @@ SCRIPTS = ROOT / "docs" / "scripts"
 PAGES = {"acceleration": "acceleration", "teams": "teams", "process_models": "process-models", "turns": "turns"}
 
 
-@pytest.mark.parametrize("script", sorted(PAGES))
+@pytest.mark.parametrize("script", [pytest.param(s, marks=pytest.mark.slow) if s == "process_models" else s
+                                    for s in sorted(PAGES)])
 def test_the_page_is_what_its_digest_renders_and_the_digest_is_what_the_code_gives(script):
     r = subprocess.run([sys.executable, str(SCRIPTS / f"{script}.py"), "--from-data", "--check", "--spot"],
                        capture_output=True, text=True, cwd=ROOT)

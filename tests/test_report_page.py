@@ -45,7 +45,7 @@ def _csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-@pytest.mark.parametrize("which", ["square", "compare"])
+@pytest.mark.parametrize("which", [pytest.param("square", marks=pytest.mark.slow), "compare"])
 def test_every_objective_has_tables_and_figures(which, request):
     out, rep = request.getfixturevalue(which)
     objectives = {"square": {"trace", "log-det"}, "compare": {"spectral-radius", "trace", "log-det"}}[which]
@@ -79,6 +79,7 @@ def test_figures_are_300_dpi(square):
         assert round(dpi[0]) == 300 and im.size[0] > 1000
 
 
+@pytest.mark.slow
 def test_a_refusal_in_one_trial_leaves_a_failure_row_and_the_rest(tmp_path, monkeypatch):
     """On the square spec: knockdown refuses one trial (as when a point has 2 sensing intervals)."""
     from sensorsched import PlanningError
@@ -127,7 +128,7 @@ def test_a_refusal_in_one_trial_leaves_a_failure_row_and_the_rest(tmp_path, monk
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no Chromium: install Debian's chromium (apt-get install chromium); "
                     ".ci/run does")
-@pytest.mark.parametrize("which", ["square", "compare"])
+@pytest.mark.parametrize("which", [pytest.param("square", marks=pytest.mark.slow), "compare"])
 def test_the_report_page_in_a_real_browser(which, request):
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright's Python package is not installed")
     out, _ = request.getfixturevalue(which)

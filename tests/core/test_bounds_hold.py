@@ -74,6 +74,7 @@ def team_specs(draw: st.DrawFn) -> dict:
     }
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(doc=team_specs())
 def test_no_row_that_carries_a_bound_is_above_it(doc):

@@ -218,6 +218,7 @@ def test_a_margin_raises_the_bound_and_the_dwell():
 
 
 # --- the report's fault table -------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_the_fault_table_is_the_direct_statistic_of_the_rows(tmp_path):
     from sensorsched._internal.report import load_run
     from sensorsched._internal.report.faults import fault_table

@@ -48,6 +48,7 @@ def counts(monkeypatch):
 NOMINAL = ROOT / "specs/examples/nominal.yaml"
 
 
+@pytest.mark.slow
 def test_run_with_a_sweep_and_report_parses_and_resolves_once(tmp_path, counts):
     out = tmp_path / "out"
     code = main(["run", str(NOMINAL), "--out", str(out), "--trials", "2", "--executor", "serial",

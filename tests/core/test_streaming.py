@@ -148,6 +148,7 @@ FAULTY = ["run", str(FAULTS), "--trials", "2", "--no-progress", "-q", "--executo
               "hold: 10.0, label: gust}]"]), [])]
 
 
+@pytest.mark.slow
 def test_faulty_and_closed_loop_runs_stream_and_read_back_in_every_form(tmp_path, capsys):
     outs = {form: tmp_path / form for form in ("jsonl", "gz", "store")}
     base = outs["jsonl"]

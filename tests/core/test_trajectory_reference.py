@@ -192,6 +192,7 @@ def _check_pad(traj: Trajectory, target: float, free, v_min: float, a_max: float
     return abs(new.cycle_time - old.cycle_time) / target, miss
 
 
+@pytest.mark.slow
 @settings(max_examples=50, deadline=None)
 @given(st.integers(0, 2**31 - 1), st.floats(0.05, 20.0), st.sampled_from([0.5, 1.0, 2.0, 10.0]), st.booleans())
 def test_pad_trajectory_solves_the_reference_equation(seed, a_max, rate, limited):
@@ -291,7 +292,7 @@ def _check_calls(calls: dict[str, list], every: int) -> int:
     return len(calls["limit"]) + len(pads)
 
 
-@pytest.mark.parametrize("name", ["acceleration", "geo-route"])
+@pytest.mark.parametrize("name", [pytest.param("acceleration", marks=pytest.mark.slow), "geo-route"])
 def test_every_limit_and_some_pads_of_the_example_specs(monkeypatch, tmp_path, name):
     calls = _spec_calls(monkeypatch, tmp_path, name, trials=1)
     assert calls["limit"]

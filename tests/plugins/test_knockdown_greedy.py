@@ -300,6 +300,7 @@ def test_few_points_take_the_same_path_as_the_arrays(monkeypatch, gap):
             _same_result(got, ref)
 
 
+@pytest.mark.slow
 def test_few_points_end_test_is_the_original_algorithm():
     """FewPoints.cannot_beat and FewPoints.least answer what the original implementation answers, also at ties
     (levels that are peaks of the current state or of states around it) and for extreme W / V."""
