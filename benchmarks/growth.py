@@ -8,14 +8,21 @@ circle (the path does not grow with N, so a cycle has the same number of samples
 v_max = 30 m/s, v_min = 0.1 m/s, a_max = 2 m/s^2, 1 Hz; the time domain runs three cycles of the
 fastest lap (5,000 s) from one initial position and takes the last 1,700 s as its window. N = 10, 100,
 1000 points with one vehicle; K = 1, 4, 16 identical vehicles on 100 points. The exponent is the slope
-of log time against log size, least squares over the three sizes. A measurement that passes
-:data:`BUDGET` seconds stops that scheduler's larger sizes (marked so in the table).
+of log time against log size, least squares over the three sizes. Each measurement runs in a child
+process of its own (after a warm-up run at N = 10 there) and is stopped at :data:`BUDGET` seconds: it is
+then recorded as over the budget, and that scheduler's larger sizes are not run (both marked in the table).
+
+``python benchmarks/growth.py --profile SCHEDULER EVALUATOR N K`` profiles one measurement (cProfile, the
+functions with the most cumulative time), to show where a size that grows too fast spends it.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -29,7 +36,7 @@ EVALUATORS = ("simulate", "exact")
 NS = (10, 100, 1000)
 KS = (1, 4, 16)
 #: seconds after which a scheduler's larger sizes are not run
-BUDGET = 300.0
+BUDGET = 180.0
 
 
 def _raw(n: int, k: int, scheduler: str, evaluator: str) -> dict[str, Any]:
@@ -61,6 +68,26 @@ def _trial_seconds(raw: dict[str, Any], out: Path) -> float:
     return time.perf_counter() - t
 
 
+def _child(n: int, k: int, s: str, e: str, out: Path) -> float:
+    """In the child: a warm-up run (imports and caches), then the measurement; its seconds."""
+    _trial_seconds(_raw(10, 1, s, "simulate"), out / "warm")
+    return _trial_seconds(_raw(n, k, s, e), out / "run")
+
+
+def _measure_capped(n: int, k: int, s: str, e: str, out: Path, cap: float) -> float:
+    """Seconds of one measurement in a child process; inf when it passes ``cap`` s (the child is stopped).
+    Raises RuntimeError with the child's last line when it fails (a refusal)."""
+    try:
+        r = subprocess.run([sys.executable, __file__, "--one", str(n), str(k), s, e, str(out)], capture_output=True,
+                           text=True, timeout=cap)
+    except subprocess.TimeoutExpired:
+        return math.inf
+    if r.returncode != 0:
+        lines = (r.stderr or r.stdout).strip().splitlines()
+        raise RuntimeError(lines[-1] if lines else f"exit {r.returncode}")
+    return float(json.loads(r.stdout.strip().splitlines()[-1]))
+
+
 def exponent(sizes: tuple[int, ...], seconds: list[float]) -> float:
     """Least-squares slope of log(seconds) against log(size); NaN with fewer than two finite times."""
     pts = [(math.log(s), math.log(t)) for s, t in zip(sizes, seconds, strict=False) if t and math.isfinite(t)]
@@ -83,27 +110,31 @@ def case_growth(repeats: int) -> dict[str, Any]:
             times = []
             for _ in range(repeats):
                 runs += 1
-                times.append(_trial_seconds(_raw(n, k, s, e), dd / f"r{runs}"))
+                times.append(_measure_capped(n, k, s, e, dd / f"r{runs}", BUDGET))
             return statistics.median(times)
 
         for s in SCHEDULERS:
-            runs += 1
-            _trial_seconds(_raw(10, 1, s, "simulate"), dd / f"warm{runs}")  # imports and caches
             for axis, sizes in (("N", NS), ("K", KS)):
                 out[axis].setdefault(s, {})
                 out[f"exponent_{axis}"].setdefault(s, {})
                 for e in EVALUATORS:
                     got: list[float] = []
                     for size in sizes:
+                        key = f"{s}-{e}-{axis}{size}"
                         if got and got[-1] > BUDGET:
                             got.append(math.inf)  # not run: the smaller size passed the budget
+                            out.setdefault("not_run", []).append(key)
                             continue
                         n, k = (size, 1) if axis == "N" else (100, size)
                         try:
-                            got.append(measure(n, k, s, e))
+                            t = measure(n, k, s, e)
                         except Exception as ex:  # a refusal (e.g. a team the scheduler cannot plan) is a row
-                            out.setdefault("refused", {})[f"{s}-{e}-{axis}{size}"] = str(ex).splitlines()[0][:200]
-                            got.append(math.nan)
+                            out.setdefault("refused", {})[key] = str(ex).splitlines()[0][:200]
+                            t = math.nan
+                        if t == math.inf:
+                            out.setdefault("over", []).append(key)
+                        got.append(t)
+                        print(f"growth: {key}: {t:.2f} s", file=sys.stderr, flush=True)
                     out[axis][s][e] = got
                     out[f"exponent_{axis}"][s][e] = exponent(sizes, got)
     finite = [t for axis in ("N", "K") for s in out[axis].values() for ts in s.values() for t in ts
@@ -124,7 +155,11 @@ def section(r: dict[str, Any] | None) -> list[str]:
     if "error" in r:
         return L + [f"error: {r['error']}"]
 
-    def cell(t: float) -> str:
+    over = set(r.get("over") or [])
+
+    def cell(t: float, key: str) -> str:
+        if key in over:
+            return f"> {BUDGET:.0f} (stopped)"
         return "not run (budget)" if t == math.inf else "refused" if math.isnan(t) else f"{t:.2f}"
 
     for axis, sizes in (("N", r["sizes_N"]), ("K", r["sizes_K"])):
@@ -135,9 +170,38 @@ def section(r: dict[str, Any] | None) -> list[str]:
             for e, ts in by.items():
                 x = r[f"exponent_{axis}"][s][e]
                 ok = "-" if not math.isfinite(x) else ("met" if x <= 1.3 else "**not met**")
-                L.append(f"| {s} | {e} | " + " | ".join(cell(t) for t in ts) + f" | {x:.2f} | {ok} |")
+                cells = [cell(t, f"{s}-{e}-{axis}{size}") for t, size in zip(ts, sizes, strict=False)]
+                L.append(f"| {s} | {e} | " + " | ".join(cells) + f" | {x:.2f} | {ok} |")
         L.append("")
     for key, why in sorted((r.get("refused") or {}).items()):
         L.append(f"- refused: {key}: {why}")
     L.append(f"\nMeasured {r.get('measured', '')} at `{r.get('commit', '')}`.")
     return L
+
+
+def profile(s: str, e: str, n: int, k: int, top: int = 18) -> str:
+    """cProfile of one measurement (after a warm-up run): the ``top`` functions by cumulative time."""
+    import cProfile
+    import io
+    import pstats
+
+    with tempfile.TemporaryDirectory(prefix="bench-growth-profile-") as d:
+        _trial_seconds(_raw(10, 1, s, "simulate"), Path(d) / "warm")
+        prof = cProfile.Profile()
+        prof.enable()
+        _trial_seconds(_raw(n, k, s, e), Path(d) / "run")
+        prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("cumulative").print_stats(top)
+    return buf.getvalue()
+
+
+if __name__ == "__main__":
+    if sys.argv[1:2] == ["--one"]:
+        n_, k_, s_, e_, out_ = sys.argv[2:7]
+        print(json.dumps(_child(int(n_), int(k_), s_, e_, Path(out_))))
+    elif sys.argv[1:2] == ["--profile"]:
+        s_, e_, n_, k_ = sys.argv[2:6]
+        print(profile(s_, e_, int(n_), int(k_)))
+    else:
+        sys.exit(__doc__)
