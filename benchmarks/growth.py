@@ -179,10 +179,9 @@ def section(r: dict[str, Any] | None) -> list[str]:
     return L
 
 
-def profile(s: str, e: str, n: int, k: int, top: int = 18) -> str:
-    """cProfile of one measurement (after a warm-up run): the ``top`` functions by cumulative time."""
+def _profiled(s: str, e: str, n: int, k: int) -> Any:
+    """pstats.Stats of one measurement (after a warm-up run)."""
     import cProfile
-    import io
     import pstats
 
     with tempfile.TemporaryDirectory(prefix="bench-growth-profile-") as d:
@@ -191,9 +190,59 @@ def profile(s: str, e: str, n: int, k: int, top: int = 18) -> str:
         prof.enable()
         _trial_seconds(_raw(n, k, s, e), Path(d) / "run")
         prof.disable()
+    return pstats.Stats(prof)
+
+
+def profile(s: str, e: str, n: int, k: int, top: int = 18) -> str:
+    """cProfile of one measurement (after a warm-up run): the ``top`` functions by cumulative time."""
+    import io
+
     buf = io.StringIO()
-    pstats.Stats(prof, stream=buf).sort_stats("cumulative").print_stats(top)
+    stats = _profiled(s, e, n, k)
+    stats.stream = buf
+    stats.sort_stats("cumulative").print_stats(top)
     return buf.getvalue()
+
+
+#: the measurements whose growth in K the profile section explains: the exact evaluator alone (constant
+#: speed plans nothing) and team knockdown (which compares its plan with its baselines by that evaluator)
+PROFILED = (("constant", "exact", 100, 16), ("knockdown", "exact", 100, 4))
+#: the sensorsched functions the profile section lists (by name), where the time of a team goes
+WATCHED = ("_team_pattern_set", "steady_state", "_plan_team", "_exact", "bound_team", "simulate_many")
+
+
+def case_growth_profile(repeats: int) -> dict[str, Any]:
+    """Cumulative seconds of the :data:`WATCHED` functions in each :data:`PROFILED` measurement."""
+    out = []
+    for s, e, n, k in PROFILED:
+        stats = _profiled(s, e, n, k)
+        total = max(ct for (_, _, _, ct, _) in stats.stats.values())  # type: ignore[attr-defined]
+        rows = {}
+        for (file, line, fn), (_, calls, _, ct, _) in stats.stats.items():  # type: ignore[attr-defined]
+            if fn in WATCHED and "sensorsched" in file and (fn not in rows or ct > rows[fn][2]):
+                rows[fn] = (f"{Path(file).parent.name}/{Path(file).name}:{line}", calls, ct)
+        out.append({"what": f"{s} {e} N = {n} K = {k}", "seconds": total,
+                    "functions": sorted(([fn, *v] for fn, v in rows.items()), key=lambda r: -r[3])})
+    return {"profiles": out, "seconds": sum(p["seconds"] for p in out)}
+
+
+def profile_section(r: dict[str, Any] | None) -> list[str]:
+    """Where the time of a team goes, from the last ``growth-profile`` measurement."""
+    L = ["", "Why K grows faster than the goal (`python benchmarks/run.py --only growth-profile`: cProfile of one "
+         "measurement each, cumulative seconds of the functions that take it; `python benchmarks/growth.py "
+         "--profile SCHEDULER EVALUATOR N K` prints the whole profile):", ""]
+    if r is None:
+        return L + ["not measured yet"]
+    if "error" in r:
+        return L + [f"error: {r['error']}"]
+    for p in r["profiles"]:
+        L += [f"- {p['what']}: {p['seconds']:.1f} s in all; "
+              + "; ".join(f"`{fn}` ({where}) {calls} call(s), {ct:.1f} s" for fn, where, calls, ct in p["functions"])]
+    L += ["", "The exact evaluator's team pattern set (`_team_pattern_set`: every distinct observation pattern of "
+          "K vehicles over the team period, each solved) is where a team's time goes, and it is evaluated once "
+          "per candidate a team scheduler compares; coordinated evaluates many candidates, so it grows fastest.",
+          f"\nMeasured {r.get('measured', '')} at `{r.get('commit', '')}`."]
+    return L
 
 
 if __name__ == "__main__":

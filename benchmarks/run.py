@@ -700,6 +700,9 @@ def _cases() -> dict[str, Case]:
     c["growth"] = Case("per-trial time of every scheduler and evaluator with a_max against N = 10, 100, 1000 "
                        "points and K = 1, 4, 16 vehicles", lambda r, ref: growth.case_growth(r), 1,
                        section="growth", on_request=True, timeout=14400.0)
+    c["growth-profile"] = Case("where the time of a team goes: cProfile of constant exact at K = 16 and team "
+                               "knockdown exact at K = 4 (100 points)", lambda r, ref: growth.case_growth_profile(r),
+                               1, section="growth", on_request=True, timeout=3600.0)
     _periodic_cases(c)
     return c
 
@@ -1071,6 +1074,7 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
     import growth
 
     L += growth.section(kept.get("growth"))
+    L += growth.profile_section(kept.get("growth-profile"))
     import field_team
 
     L += field_team.section(kept.get("field-team"))
