@@ -134,6 +134,12 @@ CASES = [
         path={"type": "circle", "perimeter": 5e6}, points={"count": 100_000, "sampler": "sequential"},
         process={"type": "gaussian-field", "variance": 1.0, "time_constant": 120.0, "length_scale": 80.0,
                  "nugget": 0.01})),
+    # turns and jerk
+    ("lateral-acceleration limit NaN", at(["scenario", "vehicle", "a_lat"], math.nan)),
+    ("jerk limit without an acceleration limit", at(["scenario", "vehicle", "j_max"], 0.5)),
+    ("jerk limit of 1e300", lambda r: r["scenario"]["vehicle"].update(a_max=1.0, j_max=1e300)),
+    ("corner fillets that do not fit the polygon's edges", at(["scenario", "path"], {
+        "type": "polygon", "waypoints": [[0.0, 0.0], [200.0, 0.0], [200.0, 50.0], [0.0, 50.0]], "turn_radius": 30.0})),
     # files a spec reads: regular files of bounded size only
     ("a route file that is a FIFO nobody writes", at(["scenario", "path"], {"type": "geojson", "file": "route.fifo"})),
     ("a route file that is a link to /dev/zero", at(["scenario", "path"], {"type": "geojson", "file": "zero.geojson"})),
@@ -204,6 +210,7 @@ ARG_CASES = [
     ("verify a record with a trajectory knot of negative speed", ["verify", "geo-negative"]),
     ("report of a record whose trajectory knots are out of order", ["report", "geo-order"]),
     ("verify a record whose drift A has the wrong shape", ["verify", "geo-drift"]),
+    ("verify a record whose S-curve knot has a negative speed", ["verify", "geo-scurve"]),
 ]
 
 
@@ -279,6 +286,13 @@ def _damaged_folders() -> None:
                          ("geo-drift", lambda r: {**r, "A": [[0.1, 0.2]]})):
         shutil.copytree("geo-out", name)
         Path(name, "trials.jsonl").write_text(json.dumps(damage(knots)) + "\n")
+    # the same run under a jerk limit: its S-curve knots damaged
+    geo["scenario"]["vehicle"]["j_max"] = 0.5
+    Path("geo-jerk.yaml").write_text(yaml.safe_dump(geo))
+    _cli(["run", "geo-jerk.yaml", "--out", "geo-scurve", "--executor", "serial", "--no-progress"])
+    jerk = json.loads(Path("geo-scurve/trials.jsonl").read_text().splitlines()[0])
+    jerk["schedules"][0]["scurve"]["knots"][0][2] = -2.0
+    Path("geo-scurve/trials.jsonl").write_text(json.dumps(jerk) + "\n")
     text = Path("field.geojson").read_text()
     Path("field.geojson").write_text(text.replace("5.5317739", "5.5337739", 1))
 
