@@ -3,11 +3,14 @@ and two different paths that share two points."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from sensorsched.flying import fly_schedule
 from sensorsched.problem import Point, Problem, Vehicle
+from sensorsched.schedule import Schedule
+from sensorsched.team import independent, spread
 from sensorsched.testing import tiny_problem
 
 
@@ -36,3 +39,14 @@ def two_paths(seed: int, limits: Sequence[float | None] = (None, None)) -> Probl
     vs = (Vehicle(length=500.0, v_min=0.1, v_max=30.0, a_max=limits[0]),
           Vehicle(length=400.0, v_min=0.1, v_max=30.0, a_max=limits[1]))
     return a.replace(points=tuple(pts), W=np.concatenate([a.W, b.W[2:]]), vehicles=vs)
+
+
+def as_run(problem: Problem, make: Callable[[Problem], Schedule]) -> Schedule:
+    """A single-vehicle scheduler's plan flown by the team as a run flies it: spread T / K apart over
+    identical vehicles, else one plan per path, each vehicle within its limits (``fly_schedule``)."""
+    if problem.identical_vehicles:
+        s = spread(make(problem.for_vehicle(0)[0]), problem.team_size)
+    else:
+        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
+        s = independent(problem, [make(sub) for sub, _ in subs], [idx for _, idx in subs])
+    return fly_schedule(s, problem)

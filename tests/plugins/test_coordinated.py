@@ -9,11 +9,10 @@ import math
 
 import numpy as np
 import pytest
-from _teams import one_path, two_paths
+from _teams import as_run, one_path, two_paths
 
 from sensorsched.evaluate import simulate_many, steady_state
 from sensorsched.schedule import Schedule, VehiclePlan
-from sensorsched.team import independent, spread
 from sensorsched_constant import Constant
 from sensorsched_coordinated import Coordinated
 from sensorsched_knockdown import Knockdown
@@ -21,16 +20,6 @@ from sensorsched_knockdown import Knockdown
 J = 60
 
 
-def _as_run(problem, make):
-    """A single-vehicle scheduler's plan flown by the team as a run flies it (trial._plan_one)."""
-    from sensorsched._internal.trial import flown_within_limits
-
-    if problem.identical_vehicles:
-        s = spread(make(problem.for_vehicle(0)[0]), problem.team_size)
-    else:
-        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
-        s = independent(problem, [make(sub) for sub, _ in subs], [idx for _, idx in subs])
-    return flown_within_limits(s, problem) if any(v.a_max is not None for v in problem.vehicles) else s
 
 
 def _exact(problem, schedule, obj):
@@ -51,8 +40,8 @@ def test_coordinated_is_never_worse_than_what_it_could_fall_back_on(registry, ki
     value = _exact(p, s, obj)
     every = float(steady_state(p, s, [obj], patterns="all").values[0])
     assert value <= every * (1 + 1e-12) and every == pytest.approx(s.bounds[obj.name], rel=1e-12)
-    others = [_as_run(p, lambda q: Constant(segments=J).plan(q, obj)),
-              _as_run(p, lambda q: Knockdown(segments=J).plan(q.replace(W=q.W_diag), obj)),
+    others = [as_run(p, lambda q: Constant(segments=J).plan(q, obj)),
+              as_run(p, lambda q: Knockdown(segments=J).plan(q.replace(W=q.W_diag), obj)),
               Knockdown(segments=J).plan(p, obj)]
     for other in others:
         assert value <= _exact(p, other, obj) * (1 + 1e-9)

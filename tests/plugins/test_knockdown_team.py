@@ -7,25 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _teams import one_path, two_paths
+from _teams import as_run, one_path, two_paths
 
 from sensorsched.evaluate import steady_state
-from sensorsched.team import independent, spread
 from sensorsched_constant import Constant
 from sensorsched_knockdown import Knockdown
 
 J = 60
 
 
-def _as_run(problem, make):
-    from sensorsched._internal.trial import flown_within_limits
-
-    if problem.identical_vehicles:
-        s = spread(make(problem.for_vehicle(0)[0]), problem.team_size)
-    else:
-        subs = [problem.for_vehicle(v) for v in range(problem.team_size)]
-        s = independent(problem, [make(sub) for sub, _ in subs], [idx for _, idx in subs])
-    return flown_within_limits(s, problem) if any(v.a_max is not None for v in problem.vehicles) else s
 
 
 def _exact(problem, schedule, obj):
@@ -45,8 +35,8 @@ def test_team_knockdown_is_never_worse_than_constant_or_its_single_vehicle_plan(
          _forgetful(0, (None,) * 4, 1.0, 10.0)][case]
     s = Knockdown(segments=J).plan(p, obj)
     value = _exact(p, s, obj)
-    for other in (_as_run(p, lambda q: Constant(segments=J).plan(q, obj)),
-                  _as_run(p, lambda q: Knockdown(segments=J).plan(q, obj))):
+    for other in (as_run(p, lambda q: Constant(segments=J).plan(q, obj)),
+                  as_run(p, lambda q: Knockdown(segments=J).plan(q, obj))):
         assert value <= _exact(p, other, obj) * (1 + 1e-9) + 1e-12
     d = s.diagnostics
     assert set(d["candidates"]) >= {"constant"} and d["chosen"] in d["candidates"]
