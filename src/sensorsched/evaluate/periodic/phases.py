@@ -179,29 +179,80 @@ def _pattern_set(problem: Problem, profile: Motion) -> _Patterns:
 def _team_pattern_set(problem: Problem, team: Sequence[VehiclePlan], K: int) -> _Patterns:
     """The observations of a team at every representative phase over its common cycle of K samples: at
     phase phi vehicle v is at theta_v(t_v(start_v) + phi + k dt); a point seen by several vehicles at
-    one sample is listed once per vehicle."""
+    one sample is listed once per vehicle.
+
+    In closed form, from the times the vehicles pass their interval boundaries: vehicle v is inside a
+    piece [a, b) of point i during the windows [t_v(a), t_v(b)) + m T_v (relative to its start, every lap
+    m of its cycle T_v), so at phase phi it observes i at the samples k with phi + k dt in a window, the
+    whole numbers in [(t_v(a) - phi) / dt, (t_v(b) - phi) / dt). No sample is within half the tie rule
+    of a window's end (the phases lie between the merged events), so this is the membership test of
+    ``observation_mask`` at every sample, decided without computing a position. Cost: the windows of
+    every vehicle at every phase plus the observations themselves, O(P (W + O)) for P phases, W windows
+    and O observations a phase, with no Python loop over phases or samples.
+    """
     N = problem.N
     dt = 1.0 / problem.rate
     phases = _phase_points(problem, team[0].flown, team)
-    steps = np.arange(K) * dt
-    ks, pts, counts = [], [], np.zeros(phases.size, dtype=np.int64)
-    for p0 in range(phases.size):
-        t = phases[p0] + steps
-        kk, pp = [], []
-        for v, plan in enumerate(team):
-            theta = plan.flown.theta_at(plan.flown.time_at(plan.start) + t)
-            mask = observation_mask(problem.intervals_of(v), problem.vehicles[v].length, theta)
-            k, i = np.nonzero(mask)
-            kk.append(k)
-            pp.append(i)
-        k_all, p_all = np.concatenate(kk), np.concatenate(pp)
-        order = np.lexsort((p_all, k_all))
-        ks.append(k_all[order])
-        pts.append(p_all[order])
-        counts[p0] = k_all.size
-    ptr = np.concatenate([[0], np.cumsum(counts)])
-    k_arr = np.concatenate(ks).astype(np.int64) if ks else np.zeros(0, dtype=np.int64)
-    p_arr = np.concatenate(pts).astype(np.int64) if pts else np.zeros(0, dtype=np.int64)
+    P = phases.size
+    span = K * dt
+    lo_w, hi_w, who_w, veh_w = [], [], [], []
+    for v, plan in enumerate(team):
+        a, b, who = pieces(problem.intervals_of(v), problem.vehicles[v].length)
+        live = b > a
+        a, b, who = a[live], b[live], who[live]
+        if not a.size:
+            continue
+        f = plan.flown
+        T = float(f.cycle_time)
+        ta = f.time_at(a)
+        tb = np.where(b >= f.length, T, f.time_at(b))
+        t0 = float(f.time_at(plan.start))
+        s0 = np.mod(ta - t0, T)
+        laps = np.arange(-1, int(np.ceil(span / T)) + 1)  # lap -1: a window that began before the start
+        lo = (s0[None, :] + laps[:, None] * T).ravel()
+        hi = lo + np.tile(tb - ta, laps.size)
+        keep = (hi > 0) & (lo < span)
+        lo_w.append(lo[keep])
+        hi_w.append(hi[keep])
+        who_w.append(np.tile(who, laps.size)[keep])
+        veh_w.append(np.full(int(keep.sum()), v, dtype=np.int64))
+    if not lo_w:
+        z = np.zeros(0, dtype=np.int64)
+        return _Patterns(phases, np.zeros(P + 1, dtype=np.int64), z, z, K, N)
+    lo_a, hi_a = np.concatenate(lo_w), np.concatenate(hi_w)
+    who_a, veh_a = np.concatenate(who_w), np.concatenate(veh_w)
+    W = lo_a.size
+    ph_parts, k_parts, pt_parts = [], [], []
+    first = np.ceil((hi_a - phases[0]) / dt) - np.ceil((lo_a - phases[0]) / dt)
+    per_phase = float(np.clip(first, 0, K).sum()) + 1.0  # observations at one phase, about
+    chunk = max(1, int(min(2_000_000 // W, 4_000_000 // per_phase)))
+    for c0 in range(0, P, chunk):
+        ph = phases[c0 : c0 + chunk]
+        k_lo = np.clip(np.ceil((lo_a[None, :] - ph[:, None]) / dt), 0, K).astype(np.int64)
+        k_hi = np.clip(np.ceil((hi_a[None, :] - ph[:, None]) / dt), 0, K).astype(np.int64)
+        n = np.maximum(k_hi - k_lo, 0).ravel()
+        if not n.any():
+            continue
+        cell = np.repeat(np.arange(n.size), n)
+        k = k_lo.ravel()[cell] + (np.arange(cell.size) - np.repeat(np.cumsum(n) - n, n))
+        w = cell % W
+        # sorted by (phase, sample, point, vehicle); one entry per vehicle, as a vehicle's pieces of one
+        # point may meet (a wrapping interval's two pieces at the path's start)
+        code = ((((cell // W) * K + k) * N + who_a[w]) * len(team) + veh_a[w]).astype(np.int64)
+        code.sort()
+        code = code[np.concatenate([[True], code[1:] != code[:-1]])]
+        rest, _ = np.divmod(code, len(team))
+        rest, pt = np.divmod(rest, N)
+        p_loc, k = np.divmod(rest, K)
+        ph_parts.append(p_loc + c0)
+        k_parts.append(k)
+        pt_parts.append(pt)
+    if ph_parts:
+        p_all = np.concatenate(ph_parts)
+        k_arr, p_arr = np.concatenate(k_parts), np.concatenate(pt_parts)
+    else:
+        p_all = k_arr = p_arr = np.zeros(0, dtype=np.int64)
+    ptr = np.concatenate([[0], np.cumsum(np.bincount(p_all, minlength=P))]).astype(np.int64)
     return _Patterns(phases, ptr, k_arr, p_arr, K, N)
 
 
