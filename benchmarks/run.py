@@ -605,11 +605,39 @@ def _periodic_cases(c: dict[str, Case]) -> None:
     """Register the issue-23 cases of periodic-riccati and the dense models."""
     c["periodic-search"] = Case("periodic-riccati's search alone on gaussian-field, nominal, acceleration (a_max 2) "
                                 "and N = 50 (reference: no reuse between candidates)",
-                                lambda r, ref: case_periodic_search(r, ref), 3)
+                                lambda r, ref: case_periodic_search(r, ref), 3, section="dense")
     c["field-trial"] = Case("one trial of specs/examples/gaussian-field.yaml, serial (4 schedulers, simulate and "
-                            "exact)", lambda r, ref: case_field_trial(r, ref), 3)
+                            "exact)", lambda r, ref: case_field_trial(r, ref), 3, section="dense")
     c["growth-field"] = Case("the Gaussian field at N = 20, 100, 400: exact evaluator and periodic-riccati",
-                             lambda r, ref: case_growth_field(r, ref), 1, timeout=3600.0)
+                             lambda r, ref: case_growth_field(r, ref), 1, timeout=3600.0, section="dense")
+
+
+DENSE = ("periodic-search", "field-trial", "growth-field")
+
+
+def _dense_section(kept: dict[str, dict[str, Any]]) -> list[str]:
+    """The section of periodic-riccati's search and the Gaussian field (issue 23)."""
+    L = ["", "## Searches and dense process models", "",
+         f"`python benchmarks/run.py --only {' '.join(DENSE)}`. periodic-search: the local search alone "
+         "(reference: the same search with every candidate scored by the whole LP and the whole exact "
+         "evaluator, no reuse between candidates); growth-field: the exact evaluator on knockdown's plan and "
+         "periodic-riccati's time per candidate on `specs/examples/gaussian-field.yaml` at the spec's density, "
+         "the exponent the least-squares slope of log time on log N.", "",
+         "| case | what | seconds | reference (s) | reference / new | notes | measured |",
+         "|---|---|---|---|---|---|---|"]
+    for name in DENSE:
+        r = kept.get(name)
+        what = CASES[name].what
+        if r is None or "error" in r:
+            L.append(f"| {name} | {what} | {'not measured yet' if r is None else 'error: ' + r['error']} | | | | |")
+            continue
+        ref = r.get("reference_seconds")
+        ratio = "-" if ref is None else f"{ref / r['seconds']:.1f}"
+        notes = r.get("reference_note", "") or ", ".join(f"{t:.3g}" for t in r.get("times", []))
+        L.append(f"| {name} | {what} | {r['seconds']:.3f} | {'-' if ref is None else f'{ref:.3f}'} | "
+                 f"{ratio} | {notes} | "
+                 f"{r.get('measured', '')} at `{r.get('commit', '')}` |")
+    return L
 
 @dataclass(frozen=True)
 class Case:
@@ -1078,6 +1106,7 @@ def sections(kept: dict[str, dict[str, Any]]) -> str:
     import field_team
 
     L += field_team.section(kept.get("field-team"))
+    L += _dense_section(kept)
     return "\n".join(L) + "\n"
 
 

@@ -71,22 +71,53 @@ def test_worker_steps_are_sent_at_most_every_half_second(monkeypatch):
     assert sent == [("step", 7, 0.75), ("step", 7, 0.5)]
 
 
-def test_a_long_run_says_how_long_once(monkeypatch, caplog):
-    clock = [0.0]
-    monkeypatch.setattr(ex.time, "monotonic", lambda: clock[0])
-    eta = ex._Estimate(100, 2, quiet=False)
+def test_a_long_run_says_how_long_once_its_probes_are_done(caplog):
+    from types import SimpleNamespace as took
+
+    eta = ex._Estimate(300, 2, [(0, 0), (1, 0), (2, 0)], quiet=False)
     with caplog.at_level(logging.WARNING, logger="sensorsched"):
-        clock[0] = 2.0
-        eta.done(1)  # 2 s and 1 of 100 trials: too early to say
-        clock[0] = 6.0
-        eta.done(1)  # 6 s for 2 trials: 98 left take about 294 s
-        clock[0] = 12.0
-        eta.done(2)
+        eta.done([(0, 0, took(seconds=10.0))])
+        eta.done([(1, 0, took(seconds=20.0)), (0, 1, took(seconds=99.0))])  # a probe is still running
+        assert not caplog.records
+        eta.done([(2, 0, took(seconds=30.0))])  # 20 s a trial from the probes: 296 left on 2 workers
+        eta.done([(1, 1, took(seconds=1.0))])
     lines = [r.getMessage() for r in caplog.records]
-    assert lines == ["estimate: about 5 min more for the 98 trials left (6 s per trial so far, 2 workers)"]
-    quick = ex._Estimate(10, 1, quiet=False)
+    assert lines == ["estimate: about 49 min more for the 296 trials left (20 s per trial from the first trial "
+                     "of each of 3 sweep points, 2 workers)"]
+    quick = ex._Estimate(10, 2, [(0, 0)], quiet=False)
     with caplog.at_level(logging.WARNING, logger="sensorsched"):
         caplog.clear()
-        clock[0] = 20.0
-        quick.done(5)  # 8 s for 5 trials: the 5 left take 8 s, under a minute: nothing to say
+        quick.done([(0, 0, took(seconds=12.0))])  # 9 left take 54 s on 2 workers: under a minute
     assert not caplog.records
+
+
+def test_the_first_trial_of_every_sweep_point_runs_first():
+    class Store:
+        have = {(0, 0), (2, 0), (2, 1), (2, 2)}
+
+        def missing(self, points, trials, only=None):
+            for s in range(points) if only is None else (only,):
+                yield from ((s, t) for t in range(trials) if (s, t) not in self.have)
+
+    probes, chunks = ex._tasks(Store(), 3, 3, 2)
+    assert probes == [(0, 1), (1, 0)]  # point 2 has every trial stored: no probe
+    chunks = list(chunks)
+    assert chunks[:2] == [[(0, 1)], [(1, 0)]]
+    assert chunks[2:] == [[(0, 2), (1, 1)], [(1, 2)]]
+
+
+def test_a_long_loop_says_how_long_once(monkeypatch, caplog):
+    from sensorsched._internal import eta
+
+    clock = [0.0]
+    monkeypatch.setattr(eta.time, "monotonic", lambda: clock[0])
+    loop = eta.LoopEstimate(100, "schedules to re-compute")
+    with caplog.at_level(logging.WARNING, logger="sensorsched"):
+        clock[0] = 3.0
+        loop.step(2)  # under 5 s: too early to say
+        clock[0] = 6.0
+        loop.step(3)  # 2 s each: 97 left take 194 s
+        clock[0] = 9.0
+        loop.step(4)
+    assert [r.getMessage() for r in caplog.records] == [
+        "estimate: about 3 min more for the 97 schedules to re-compute left (2 s each so far)"]

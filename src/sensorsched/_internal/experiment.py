@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import atexit
 import datetime as _dt
+import itertools
 import json
 import logging
 import os
 import sys
-import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -22,6 +22,7 @@ from typing import Any
 
 from ..errors import SensorschedError
 from ..record import TrialRecord
+from .eta import duration
 from .executors import WorkerDied, WorkerPool
 from .interrupt import Interrupted, signal_name, stop_on_signals
 from .limits import check_workers
@@ -223,6 +224,8 @@ def values_of(values: dict[str, dict[str, Any]], key: str) -> list[Any]:
 SERIAL_BELOW = 8
 #: above this many trials, :func:`run` returns a lazy :class:`Results` (rows read from the directory on use)
 LAZY_ABOVE = 20_000
+#: sweep points whose first trial runs first, for the estimate of the run's time
+MAX_PROBES = 64
 #: environment variable that forces the start method of the worker processes (fork, forkserver, spawn)
 START_METHOD_ENV = "SENSORSCHED_START_METHOD"
 _POOL: WorkerPool | None = None
@@ -303,33 +306,46 @@ def _chunks(tasks: Iterable[tuple[int, int]], size: int) -> Iterator[list[tuple[
 
 
 class _Estimate:
-    """Says once, in one line, how long the rest of a run will take when that is a minute or more: from
-    the wall time per finished trial so far, once 5 s have passed or a twentieth of the trials are done.
-    ``quiet``: a progress bar shows it already."""
+    """Says once, in one line, how long a run will take when that is a minute or more, before the bulk of
+    its trials starts: the first missing trial of every sweep point runs first (:func:`_tasks`), and once
+    those ``probes`` are done their mean time, times the trials left, over the workers, is the estimate
+    (one trial of each point: the points of a sweep differ most in cost). ``quiet``: a progress bar shows
+    it already."""
 
-    def __init__(self, todo: int, workers: int, *, quiet: bool):
+    def __init__(self, todo: int, workers: int, probes: list[tuple[int, int]], *, quiet: bool):
         self.todo, self.workers, self.quiet = todo, workers, quiet
-        self.start, self.finished, self.said = time.monotonic(), 0, quiet
+        self.waiting = set(probes)
+        self.seconds: list[float] = []
+        self.finished, self.said = 0, quiet or not probes
 
-    def done(self, n: int) -> None:
-        self.finished += n
-        if self.said or not self.finished:
-            return
-        elapsed = time.monotonic() - self.start
-        if elapsed < 5.0 and self.finished < max(1, self.todo // 20):
+    def done(self, chunk: list[tuple[int, int, Any]]) -> None:
+        """Count the trials of a finished chunk: (sweep index, trial, output) of each."""
+        self.finished += len(chunk)
+        for s, t, output in chunk:
+            if (s, t) in self.waiting:
+                self.waiting.discard((s, t))
+                self.seconds.append(float(getattr(output, "seconds", 0.0)))
+        if self.said or self.waiting:
             return
         self.said = True
-        left = (self.todo - self.finished) * elapsed / self.finished
+        per_trial = sum(self.seconds) / len(self.seconds)
+        left = (self.todo - self.finished) * per_trial / self.workers
         if left >= 60.0:
-            log.warning("estimate: about %s more for the %d trials left (%.3g s per trial so far, %d worker%s)",
-                        _duration(left), self.todo - self.finished, elapsed / self.finished * self.workers,
-                        self.workers, "" if self.workers == 1 else "s")
+            n = len(self.seconds)
+            log.warning("estimate: about %s more for the %d trials left (%.3g s per trial from the first trial of "
+                        "each of %d sweep point%s, %d worker%s)", duration(left), self.todo - self.finished,
+                        per_trial, n, "" if n == 1 else "s", self.workers, "" if self.workers == 1 else "s")
 
 
-def _duration(seconds: float) -> str:
-    if seconds < 3600:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
+def _tasks(store: ResultStore, n_points: int, n_trials: int, size: int) -> tuple[list[tuple[int, int]],
+                                                                                 Iterator[list[tuple[int, int]]]]:
+    """The missing trials in chunks of ``size``, the first missing trial of each sweep point first, each a
+    chunk of its own (the probes of :class:`_Estimate`); the probes are returned too."""
+    probes = [first for s in range(min(n_points, MAX_PROBES))
+              if (first := next(store.missing(n_points, n_trials, only=s), None)) is not None]
+    taken = set(probes)
+    rest = (task for task in store.missing(n_points, n_trials) if task not in taken)
+    return probes, itertools.chain(([p] for p in probes), _chunks(rest, size))
 
 
 class _Steps:
@@ -577,7 +593,7 @@ def _run_trials(experiment: Experiment, store: ResultStore, out: Path, opts: _Op
     n_todo = total - stored
     n_workers = _n_workers(opts.workers, spec)
     kind = _executor_kind(opts.executor or spec.executor, n_todo)
-    chunks = _chunks(store.missing(n_points, n_trials), _chunk_size(n_todo, n_workers))
+    probes, chunks = _tasks(store, n_points, n_trials, _chunk_size(n_todo, n_workers))
     log.info("running: %d of %d trials to run (%s%s)", n_todo, total, kind,
              f", {n_workers} workers" if kind != "serial" else "")
     bar = _progress(total, stored, opts.progress)
@@ -586,7 +602,7 @@ def _run_trials(experiment: Experiment, store: ResultStore, out: Path, opts: _Op
     try:
         stream = launch.stream(experiment, chunks, bar, n_todo)
         observe = _observer(opts.registry, opts.on_trial, outcomes.labels)
-        eta = _Estimate(n_todo, n_workers if kind != "serial" else 1, quiet=bar is not None)
+        eta = _Estimate(n_todo, n_workers if kind != "serial" else 1, probes, quiet=bar is not None)
         for chunk in stream:
             finished, failed = outcomes.take(chunk)
             store.add_encoded(finished)  # the chunk's finished trials are kept even when one failed
@@ -595,7 +611,7 @@ def _run_trials(experiment: Experiment, store: ResultStore, out: Path, opts: _Op
             observe(finished)
             if bar is not None:
                 bar.update(len(finished))
-            eta.done(len(finished))
+            eta.done(chunk)
             outcomes.raise_stop(failed)
     except WorkerDied as e:
         n = store.count(n_points, n_trials)

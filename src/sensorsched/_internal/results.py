@@ -325,10 +325,11 @@ class ResultStore:
         """How many trials are stored with sweep index < ``points`` and trial < ``trials`` (None: any)."""
         return self.db.count(points, trials)
 
-    def missing(self, points: int, trials: int) -> Iterator[tuple[int, int]]:
+    def missing(self, points: int, trials: int, only: int | None = None) -> Iterator[tuple[int, int]]:
         """The (sweep index, trial) pairs below ``points`` x ``trials`` that are not stored, in order,
-        read from the store a window of trials at a time (memory does not grow with the trial count)."""
-        for s in range(points):
+        read from the store a window of trials at a time (memory does not grow with the trial count);
+        ``only``: those of that sweep index."""
+        for s in range(points) if only is None else (only,):
             for lo in range(0, trials, _WINDOW):
                 hi = min(trials, lo + _WINDOW)
                 have = self.db.trials_of(s, lo, hi)

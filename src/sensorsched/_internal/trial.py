@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import pickle
+import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -82,13 +83,15 @@ class Failure:
 class TrialOutput:
     """A finished trial: its results rows and its record as the store keeps them (the rows' JSON text; the
     record's JSON text or, from :func:`run_chunk`, packed by :func:`sensorsched.record.pack`), the
-    failures among its schedules (their rows are in ``rows_json``) and how many rows are results rather
-    than failures. ``record_json`` is empty when the trial's scenario could not be built."""
+    failures among its schedules (their rows are in ``rows_json``), how many rows are results rather
+    than failures, and the wall time it took (s; a batch's time shared among its trials; not stored).
+    ``record_json`` is empty when the trial's scenario could not be built."""
 
     rows_json: str
     record_json: str | bytes
     failures: tuple[Failure, ...] = ()
     values: int = 0
+    seconds: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -500,6 +503,7 @@ def _advance(trials: float) -> None:
 
 def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput | TrialFailure]:
     """Run trials of one sweep point: plan each, evaluate all schedules per evaluator in one batch."""
+    started = time.perf_counter()
     out: dict[int, TrialOutput | TrialFailure] = {}
     ready: list[_Prepared] = []
     share = 1.0 / (1 + len(point.evaluators))  # of a trial: its planning, then each evaluator
@@ -555,7 +559,8 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
             out[p.trial] = _finish(point, p, mine)
         except SensorschedError as e:
             out[p.trial] = _failure(e)
-    return out
+    each = (time.perf_counter() - started) / max(1, len(trials))
+    return {t: replace(o, seconds=each) if isinstance(o, TrialOutput) else o for t, o in out.items()}
 
 
 # --- workers: the experiment arrives pickled, once per run, and is kept per process ----------------------

@@ -38,6 +38,7 @@ from ..record import ScheduleRecord, TrialRecord, parse_record
 from ..schedule import Schedule, VehiclePlan
 from ..team import start_positions
 from .boundary import BOUND_RTOL, bound_broken, exceeds
+from .eta import LoopEstimate
 from .registry import get_registry, time_domain
 from .rundir import RunDirectory
 
@@ -260,7 +261,9 @@ def _verify_groups(groups: dict[tuple, list[tuple[int, dict[str, Any]]]], by_tri
     checked = 0
     bad: list[Mismatch | RecordIssue | RowIssue] = []
     unchecked: dict[str, list[int]] = defaultdict(list)
-    for (method, sw, tr, label, po), items in groups.items():
+    eta = LoopEstimate(len(groups), "schedules to re-compute")
+    for done, ((method, sw, tr, label, po), items) in enumerate(groups.items()):
+        eta.step(done)
         if not _from_record(method):
             unchecked[method] += [n for n, _ in items]
             continue
