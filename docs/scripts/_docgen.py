@@ -121,9 +121,9 @@ def _value(x: Any) -> float | None:
     return float(x)
 
 
-def digest_run(directory: Path, trial_info: bool = True) -> dict[str, Any]:
-    """The digest of a finished run directory (fault-free spectral-radius rows only; without
-    ``trial_info`` no table of the trials' scenarios)."""
+def digest_run(directory: Path, trial_info: bool = True, objective: str = OBJECTIVE) -> dict[str, Any]:
+    """The digest of a finished run directory (fault-free rows of ``objective`` only, the spectral radius
+    unless the source says otherwise; without ``trial_info`` no table of the trials' scenarios)."""
     from sensorsched._internal.report import load_run
 
     rows, records = load_run(directory)
@@ -138,7 +138,7 @@ def digest_run(directory: Path, trial_info: bool = True) -> dict[str, Any]:
         return entries[k]
 
     for r in rows:
-        if r.get("fault") or (r.get("objective") and r["objective"] != OBJECTIVE):
+        if r.get("fault") or (r.get("objective") and r["objective"] != objective):
             continue
         e = entry(r["sweep"], r["trial"], r["scheduler"])
         if r.get("error"):
@@ -293,6 +293,7 @@ class Source:
     spot: tuple[str, ...] = ()
     spot_labels: tuple[str, ...] | None = None
     trial_info: bool = True
+    objective: str = OBJECTIVE
 
 
 def run_spec(source: Source, out: Path, *, trials: int | None = None, executor: str | None = None,
@@ -303,7 +304,7 @@ def run_spec(source: Source, out: Path, *, trials: int | None = None, executor: 
     spec = sensorsched.load_spec(source.spec, overrides=[*source.overrides, *extra], trials=trials)
     sensorsched.run(spec, out=out, executor=executor, workers=workers, progress=False, source=str(source.spec))
     print(f"{out}: ran {source.spec.name}", file=sys.stderr)
-    return digest_run(out, source.trial_info)
+    return digest_run(out, source.trial_info, source.objective)
 
 
 def _yaml_flow(x: Any) -> str:

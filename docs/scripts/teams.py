@@ -1,10 +1,12 @@
-"""Run specs/examples/team.yaml and two-loops.yaml and write docs/teams.md (value against K, coordination).
+"""Run specs/examples/team.yaml, two-loops.yaml and field-team.yaml and write docs/teams.md (value against K,
+coordination).
 
 usage: python docs/scripts/teams.py [--trials N] [--from-data] [--check] [--spot]
 
-Two runs: ``team`` (specs/examples/team.yaml: the paper's circle with 12 points, K = 1, 2, 3, 4 identical
-vehicles, every scheduler) and ``two-loops`` (specs/examples/two-loops.yaml: a circle and a rectangle that
-share two points, one vehicle each). Every number of the page comes from the two results tables and trial
+Three runs: ``team`` (specs/examples/team.yaml: the paper's circle with 12 points, K = 1, 2, 3, 4 identical
+vehicles, every scheduler), ``two-loops`` (specs/examples/two-loops.yaml: a circle and a rectangle that
+share two points, one vehicle each) and ``field-team`` (specs/examples/field-team.yaml: a drone team's
+experiment, digested on the trace it plans for). Every number of the page comes from the results tables and trial
 records (through the digest docs/scripts/data/teams.json; see _docgen.py for the options). This page's
 digest adds, per team schedule of knockdown and coordinated, what its record's diagnostics say it flew
 (``plans``: the plan chosen or the baseline kept, the laps and their padding).
@@ -52,6 +54,7 @@ COORD = "coordinated"
 SOURCES = [
     Source("team", SPECS / "team.yaml", spot=("team.count=2",)),
     Source("two-loops", SPECS / "two-loops.yaml", spot=("base",)),
+    Source("field-team", SPECS / "field-team.yaml", spot=("team.count=2",), trial_info=False, objective="trace"),
 ]
 FIG_K, FIG_LOOPS = "teams-value-against-k.png", "teams-two-loops.png"
 
@@ -120,9 +123,9 @@ def alone_values(problem: Any, objective: str, segments: int) -> list[float] | N
 _digest_run = _docgen.digest_run
 
 
-def digest_run(directory: Path, trial_info: bool = True) -> dict[str, Any]:
+def digest_run(directory: Path, trial_info: bool = True, objective: str = _docgen.OBJECTIVE) -> dict[str, Any]:
     """_docgen's digest of a run and this page's ``plans``."""
-    d = _digest_run(directory, trial_info)
+    d = _digest_run(directory, trial_info, objective)
     d["plans"] = _docgen._round(plans_digest(directory))
     return d
 
@@ -513,17 +516,34 @@ def distribution(pairs: list[tuple[float, float]]) -> dict[str, Any]:
             "best": max(wins) if wins else None}
 
 
-def distribution_rows(team: TeamRun, loops: TeamRun) -> list[tuple[str, dict[str, Any]]]:
+def distribution_rows(team: TeamRun, loops: TeamRun, field: TeamRun) -> list[tuple[str, dict[str, Any]]]:
     rows = []
-    for sweep, k in ks(team):
-        if k == 1:
-            continue
-        c, kd = team.per_trial(sweep, COORD), team.per_trial(sweep, "knockdown")
-        rows.append((f"team.yaml, K = {k}", distribution([(c[t], kd[t]) for t in c if t in kd])))
+    for name, run in (("team.yaml", team), ("field-team.yaml (trace)", field)):
+        for sweep, k in ks(run):
+            if k == 1:
+                continue
+            c, kd = run.per_trial(sweep, COORD), run.per_trial(sweep, "knockdown")
+            rows.append((f"{name}, K = {k}", distribution([(c[t], kd[t]) for t in c if t in kd])))
     sweep = next(iter(loops.sweep))
     c, kd = loops.per_trial(sweep, COORD), loops.per_trial(sweep, "knockdown")
     rows.append(("two-loops.yaml", distribution([(c[t], kd[t]) for t in c if t in kd])))
     return rows
+
+
+def field_text(field: TeamRun) -> str:
+    """What the field-team rows of the distribution table say: where coordinated is below knockdown, and why
+    it is not at K = 1 (a single vehicle: coordinated flies knockdown's plan or constant speed)."""
+    below = total = 0
+    for sweep, k in ks(field):
+        if k == 1:
+            continue
+        c, kd = field.per_trial(sweep, COORD), field.per_trial(sweep, "knockdown")
+        pairs = [(c[t], kd[t]) for t in c if t in kd]
+        total += len(pairs)
+        below += sum(1 for a, b in pairs if lower(a, b))
+    return (f"With K > 1 coordinated is strictly below team knockdown in {below} of {total} trials; with one "
+            "drone there is nothing to coordinate (coordinated flies knockdown's plan, or constant speed where "
+            "that is lower), so K = 1 is left out of the table.")
 
 
 def distribution_table(rows: list[tuple[str, dict[str, Any]]]) -> str:
@@ -596,8 +616,8 @@ def fig_loops(run: Run, d: dict[str, Any]) -> Figure:
 
 
 def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, Figure]]:
-    team, loops = runs["team"], runs["two-loops"]
-    assert isinstance(team, TeamRun) and isinstance(loops, TeamRun)
+    team, loops, field = runs["team"], runs["two-loops"], runs["field-team"]
+    assert isinstance(team, TeamRun) and isinstance(loops, TeamRun) and isinstance(field, TeamRun)
     sc = team.spec["scenario"]
     co = coordination_team(team)
     d = loops_data(loops)
@@ -625,12 +645,14 @@ vehicles with their own paths and limits; see the user guide). The schedulers pl
   plan (knockdown's, team knockdown's, constant speed) that stops at a local optimum or after
   `max_evaluations` candidates, and it keeps the lowest of its result and those plans.
 
-Two experiments: `specs/examples/team.yaml` (the paper's {sc['path']['perimeter']:g} m circle with
+Three experiments: `specs/examples/team.yaml` (the paper's {sc['path']['perimeter']:g} m circle with
 {sc['points']['count']} random points, V = {sc['sensor']['V']:g}, W_i ~ U[{sc['process']['low']:g},
 {sc['process']['high']:g}], v_max = {sc['vehicle']['v_max']:g} m/s; K = {k_values};
 {plural(team.trials, 'trial')} per K, seed {team.spec['seed']}) and `specs/examples/two-loops.yaml` (a circle and a
 rectangle that cross, one vehicle each, {len(loops.trial_info[0].W) if loops.trial_info else 0} points;
-{plural(loops.trials, 'trial')}, seed {loops.spec['seed']}). {failures_text([team, loops])}
+{plural(loops.trials, 'trial')}, seed {loops.spec['seed']}), and `specs/examples/field-team.yaml` (a drone
+team's experiment: K = {", ".join(str(k) for _, k in ks(field))}; {plural(field.trials, 'trial')} per K, seed
+{field.spec['seed']}). {failures_text([team, loops, field])}
 
 {regenerate(PAGE, meta['command'], SOURCES)}
 
@@ -654,7 +676,12 @@ Per experiment, over trials: how often coordinated's exact value is below, equal
 above knockdown's (team knockdown on team.yaml; knockdown's plans per vehicle on two-loops.yaml), and
 the gain 100 (knockdown - coordinated) / knockdown, %.
 
-{distribution_table(distribution_rows(team, loops))}
+{distribution_table(distribution_rows(team, loops, field))}
+
+On field-team.yaml (a lawnmower route read from GeoJSON with its ground sensors, drones with a_max,
+Ornstein-Uhlenbeck points; every scheduler plans for the trace, and the table compares the exact
+trace, fault-free) team knockdown is the greedy for the pass period T / K on one route and coordinated's
+search starts from it. {field_text(field)}
 
 ## Value against K (team.yaml)
 
