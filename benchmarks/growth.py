@@ -205,10 +205,12 @@ def profile(s: str, e: str, n: int, k: int, top: int = 18) -> str:
 
 
 #: the measurements whose growth in K the profile section explains: the exact evaluator alone (constant
-#: speed plans nothing) and team knockdown (which compares its plan with its baselines by that evaluator)
-PROFILED = (("constant", "exact", 100, 16), ("knockdown", "exact", 100, 4))
+#: speed plans nothing), team knockdown (which compares its plan with its baselines by that evaluator) and
+#: coordinated (which scores every candidate of its search by its own team evaluator)
+PROFILED = (("constant", "exact", 100, 16), ("knockdown", "exact", 100, 16), ("coordinated", "exact", 100, 4))
 #: the sensorsched functions the profile section lists (by name), where the time of a team goes
-WATCHED = ("_team_pattern_set", "steady_state", "_plan_team", "_exact", "bound_team", "simulate_many")
+WATCHED = ("_team_pattern_set", "_mobius_values", "steady_state", "_plan_team", "_exact", "bound_team",
+           "simulate_many", "team_worst_case", "descend")
 
 
 def case_growth_profile(repeats: int) -> dict[str, Any]:
@@ -238,9 +240,17 @@ def profile_section(r: dict[str, Any] | None) -> list[str]:
     for p in r["profiles"]:
         L += [f"- {p['what']}: {p['seconds']:.1f} s in all; "
               + "; ".join(f"`{fn}` ({where}) {calls} call(s), {ct:.1f} s" for fn, where, calls, ct in p["functions"])]
-    L += ["", "The exact evaluator's team pattern set (`_team_pattern_set`: every distinct observation pattern of "
-          "K vehicles over the team period, each solved) is where a team's time goes, and it is evaluated once "
-          "per candidate a team scheduler compares; coordinated evaluates many candidates, so it grows fastest.",
+    L += ["", "The exact evaluator's team pattern set (`_team_pattern_set`) is found in closed form from each "
+          "vehicle's region windows, O(P (W + O)) for P phases, W windows and O observations per phase, and "
+          "each distinct pattern is solved once (`_mobius_values`); for K identical vehicles on one path both "
+          "P and O grow with K. Team knockdown (K > 1) scores its plan and each of its baselines with the "
+          "exact evaluator (`_exact` in `_plan_team`), so it pays that growth several times a trial, and "
+          "solving the patterns (`_mobius_values`), not finding them, is now most of it. Coordinated at "
+          "K = 1 is knockdown's plan (no search), and at K > 1 it scores "
+          "up to `max_evaluations` candidates with `team_worst_case`, O(P O log(P O)) each: its time per "
+          "trial jumps from K = 1 to K = 4 by the search itself, and each candidate then costs more as P and O "
+          "grow with K, so its exponent over K = 1, 4, 16 measures the search starting as much as the "
+          "evaluator growing.",
           f"\nMeasured {r.get('measured', '')} at `{r.get('commit', '')}`."]
     return L
 

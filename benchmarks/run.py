@@ -985,6 +985,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--fraction", type=float, default=1.0, help=argparse.SUPPRESS)
     ap.add_argument("--only", nargs="*", help="run only these cases (see --list)")
     ap.add_argument("--list", action="store_true", help="list the cases")
+    ap.add_argument("--render", action="store_true",
+                    help="run nothing: write results.md again from the kept sections (sections.json)")
     ap.add_argument("--no-reference", action="store_true", help="skip the reference implementation")
     ap.add_argument("--reference-fraction", type=float, default=1.0,
                     help="fraction of each paper spec's trials the reference runs (default: all)")
@@ -1000,8 +1002,8 @@ def main(argv: list[str]) -> int:
         print("reference-paper: the reference implementation on specs/paper")
         return 0
     started = time.time()
-    names = a.only or [n for n, c in CASES.items() if not c.on_request]
-    if not a.no_reference and (a.only is None or any(n.startswith("paper-") for n in names)):
+    names = [] if a.render else (a.only or [n for n, c in CASES.items() if not c.on_request])
+    if not (a.render or a.no_reference) and (a.only is None or any(n.startswith("paper-") for n in names)):
         names = [n for n in names if n != "reference-paper"] + ["reference-paper"]
     results: dict[str, dict[str, Any]] = {}
     for name in names:
