@@ -71,19 +71,30 @@ def test_worker_steps_are_sent_at_most_every_half_second(monkeypatch):
     assert sent == [("step", 7, 0.75), ("step", 7, 0.5)]
 
 
-def test_a_long_run_says_how_long_once_its_probes_are_done(caplog):
+def test_a_long_run_says_how_long_once_its_probes_are_done(monkeypatch, caplog):
     from types import SimpleNamespace as took
 
+    clock = [0.0]
+    monkeypatch.setattr(ex.time, "monotonic", lambda: clock[0])
     eta = ex._Estimate(300, 2, [(0, 0), (1, 0), (2, 0)], quiet=False)
     with caplog.at_level(logging.WARNING, logger="sensorsched"):
         eta.done([(0, 0, took(seconds=10.0))])
         eta.done([(1, 0, took(seconds=20.0)), (0, 1, took(seconds=99.0))])  # a probe is still running
         assert not caplog.records
+        clock[0] = 30.0
         eta.done([(2, 0, took(seconds=30.0))])  # 20 s a trial from the probes: 296 left on 2 workers
         eta.done([(1, 1, took(seconds=1.0))])
     lines = [r.getMessage() for r in caplog.records]
     assert lines == ["estimate: about 49 min more for the 296 trials left (20 s per trial from the first trial "
                      "of each of 3 sweep points, 2 workers)"]
+    with caplog.at_level(logging.WARNING, logger="sensorsched"):
+        caplog.clear()
+        clock[0] = 1000.0
+        eta.done([(3, t, took(seconds=1.0)) for t in range(25)])  # 30 of 300 in 1000 s: slower than said
+        clock[0] = 1100.0
+        eta.done([(4, 0, took(seconds=1.0))])  # revised once only
+    assert [r.getMessage() for r in caplog.records] == [
+        "estimate: revised: about 2.5 h more for the 270 trials left (66.7 s per trial so far, 2 workers)"]
     quick = ex._Estimate(10, 2, [(0, 0)], quiet=False)
     with caplog.at_level(logging.WARNING, logger="sensorsched"):
         caplog.clear()

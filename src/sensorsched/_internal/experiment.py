@@ -14,6 +14,7 @@ import json
 import logging
 import os
 import sys
+import time
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -306,17 +307,22 @@ def _chunks(tasks: Iterable[tuple[int, int]], size: int) -> Iterator[list[tuple[
 
 
 class _Estimate:
-    """Says once, in one line, how long a run will take when that is a minute or more, before the bulk of
-    its trials starts: the first missing trial of every sweep point runs first (:func:`_tasks`), and once
-    those ``probes`` are done their mean time, times the trials left, over the workers, is the estimate
-    (one trial of each point: the points of a sweep differ most in cost). ``quiet``: a progress bar shows
-    it already."""
+    """Says how long a run will take when that is a minute or more, before the bulk of its trials starts:
+    the first missing trial of every sweep point runs first (:func:`_tasks`), and once those ``probes`` are
+    done their mean time, times the trials left, over the workers, is the estimate (one trial of each
+    point: the points of a sweep differ most in cost). Trials of one point can differ several-fold too, so
+    once a tenth of the trials (and twice the probes) are done the pace so far is checked against it, and
+    a second line revises it when the end it gives is more than half as far again, or nearer by a third.
+    ``quiet``: a progress bar shows it already."""
 
     def __init__(self, todo: int, workers: int, probes: list[tuple[int, int]], *, quiet: bool):
         self.todo, self.workers, self.quiet = todo, workers, quiet
         self.waiting = set(probes)
         self.seconds: list[float] = []
         self.finished, self.said = 0, quiet or not probes
+        self.start = time.monotonic()
+        self.end: float | None = None  # when the first estimate says the run ends (monotonic s)
+        self.revised = quiet or not probes
 
     def done(self, chunk: list[tuple[int, int, Any]]) -> None:
         """Count the trials of a finished chunk: (sweep index, trial, output) of each."""
@@ -325,16 +331,30 @@ class _Estimate:
             if (s, t) in self.waiting:
                 self.waiting.discard((s, t))
                 self.seconds.append(float(getattr(output, "seconds", 0.0)))
-        if self.said or self.waiting:
+        if self.waiting:
             return
-        self.said = True
-        per_trial = sum(self.seconds) / len(self.seconds)
-        left = (self.todo - self.finished) * per_trial / self.workers
-        if left >= 60.0:
-            n = len(self.seconds)
-            log.warning("estimate: about %s more for the %d trials left (%.3g s per trial from the first trial of "
-                        "each of %d sweep point%s, %d worker%s)", duration(left), self.todo - self.finished,
-                        per_trial, n, "" if n == 1 else "s", self.workers, "" if self.workers == 1 else "s")
+        now = time.monotonic()
+        if not self.said:
+            self.said = True
+            per_trial = sum(self.seconds) / len(self.seconds)
+            left = (self.todo - self.finished) * per_trial / self.workers
+            self.end = now + left
+            if left >= 60.0:
+                n = len(self.seconds)
+                log.warning("estimate: about %s more for the %d trials left (%.3g s per trial from the first trial "
+                            "of each of %d sweep point%s, %d worker%s)", duration(left), self.todo - self.finished,
+                            per_trial, n, "" if n == 1 else "s", self.workers, "" if self.workers == 1 else "s")
+            return
+        if self.revised or self.end is None or self.finished < max(2 * len(self.seconds), self.todo // 10):
+            return
+        self.revised = True
+        pace = (now - self.start) / self.finished
+        left = (self.todo - self.finished) * pace
+        said_left = self.end - now
+        if left >= 60.0 and (left > 1.5 * max(said_left, 0.0) or left < 2.0 / 3.0 * said_left):
+            log.warning("estimate: revised: about %s more for the %d trials left (%.3g s per trial so far, %d "
+                        "worker%s)", duration(left), self.todo - self.finished, pace * self.workers, self.workers,
+                        "" if self.workers == 1 else "s")
 
 
 def _tasks(store: ResultStore, n_points: int, n_trials: int, size: int) -> tuple[list[tuple[int, int]],
