@@ -14,9 +14,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .assemble import build_problem, check_W
 from .errors import ScenarioError
 from .interfaces import Footprint, Objective, Path, Scheduler
-from .problem import Point, Problem
+from .problem import Problem, Vehicle
 
 if TYPE_CHECKING:
     from .schedule import Schedule
@@ -39,25 +40,6 @@ def _component(kind: str, base: type, x: Any) -> Any:
         return get_registry().get(kind, x)()
     raise TypeError(f"{kind}: expected a {base.__name__}, a registered name or a mapping with a 'type', "
                     f"got {type(x).__name__}")
-
-
-def check_W(W: np.ndarray, n: int) -> np.ndarray:
-    """W as validated for ``n`` points: (n,) variances >= 0, or a symmetric PSD (n, n) matrix (symmetrised)."""
-    W = np.asarray(W, dtype=float)
-    if W.shape not in ((n,), (n, n)):
-        raise ScenarioError(f"scenario.process: W has shape {W.shape} for {n} points")
-    if not np.all(np.isfinite(W)):
-        raise ScenarioError("scenario.process: W has a non-finite entry")
-    if W.ndim == 1:
-        if np.any(W < 0):
-            raise ScenarioError("scenario.process: W has a negative variance")
-        return W
-    scale = max(1.0, float(np.abs(W).max()))
-    if np.abs(W - W.T).max() > 1e-12 * scale:
-        raise ScenarioError("scenario.process: W is not symmetric")
-    if np.linalg.eigvalsh(0.5 * (W + W.T))[0] < -1e-10 * scale:
-        raise ScenarioError("scenario.process: W is not positive semi-definite")
-    return 0.5 * (W + W.T)
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,7 +93,6 @@ class Scenario:
             the wrong shape, or invalid limits; the message names the point or the argument.
         """
         from .geometry import PathGrid
-        from .intervals import find_overlaps
 
         p = _component("path", Path, path)
         f = _component("footprint", Footprint, footprint)
@@ -138,20 +119,10 @@ class Scenario:
             raise ScenarioError(f"V: need one finite variance > 0 or {n} of them")
         Wa = np.asarray(W, dtype=float)
         Wa = np.full(n, float(Wa)) if Wa.ndim == 0 else Wa
-        Wa = check_W(Wa, n)
-        intervals = PathGrid(p, f).intervals(xy)
-        for i, ivs in enumerate(intervals):
-            if not ivs:
-                raise ScenarioError(f"points[{i}]: no position on the path puts this point inside the footprint")
-        if overlap == "error":
-            clash = find_overlaps(intervals, L)
-            if clash:
-                a, b = clash[0]
-                raise ScenarioError(f"points: the sensing regions of points {a} and {b} overlap "
-                                    "(pass overlap='allow' to accept overlapping regions)")
-        pts = tuple(Point((float(xy[i, 0]), float(xy[i, 1])), float(arc[i]), tuple(intervals[i]), float(Vs[i]))
-                    for i in range(n))
-        return cls(p, f, Problem.of(pts, Wa, rate=rate, length=L, v_min=v_min, v_max=v_max))
+        problem = build_problem(xy, arc, [PathGrid(p, f).intervals(xy)], Vs, Wa, None, rate,
+                                [Vehicle(length=L, v_min=float(v_min), v_max=float(v_max))], overlap=overlap,
+                                where="points", allow="pass overlap='allow'")
+        return cls(p, f, problem)
 
     def plan(self, scheduler: Scheduler | Mapping[str, Any] | str,
              objective: Objective | str = "spectral-radius") -> Schedule:

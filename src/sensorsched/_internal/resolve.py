@@ -20,14 +20,13 @@ from typing import Any
 import numpy as np
 import pydantic
 
+from ..assemble import build_problem
 from ..errors import ParameterError, PluginError, PluginFailure, ScenarioError, SpecError
 from ..geo import GeoOrigin
 from ..geometry import PathGrid
 from ..interfaces import Component, Evaluator, Footprint, Objective, Path, ProcessModel, Scheduler
-from ..intervals import find_overlaps
-from ..problem import Point, PointSet, Problem, Vehicle
+from ..problem import PointSet, Problem, Vehicle
 from ..scenario import Scenario
-from ..scenario import check_W as _check_W
 from .boundary import call as plugin_call
 from .boundary import guard, probe_footprint, probe_objective, probe_path
 from .limits import (
@@ -635,17 +634,6 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     return Experiment(spec, src, spec.digest(), tuple(points))
 
 
-def _check_A(A: np.ndarray | None, n: int) -> np.ndarray | None:
-    if A is None:
-        return None
-    A = np.asarray(A, dtype=float)
-    if A.shape not in ((n,), (n, n)):
-        raise ScenarioError(f"scenario.process: the drift A has shape {A.shape} for {n} points")
-    if not np.all(np.isfinite(A)):
-        raise ScenarioError("scenario.process: the drift A has a non-finite entry")
-    return A
-
-
 def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
     """The scenario of ``trial``: explicit or random points, their sensing intervals, W and V. A plugin
     that fails on the way is named with the sweep point and the trial."""
@@ -688,48 +676,25 @@ def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
             a, b = (int(x) for x in np.unravel_index(int(np.argmin(d)), d.shape))
             raise ScenarioError(f"{where}[{max(a, b)}]: duplicates point {min(a, b)}")
         intervals = grid.intervals(xy_a)
-        if len(point.fleet) <= 1:
-            for i, ivs in enumerate(intervals):
-                if not ivs:
-                    raise ScenarioError(f"{where}[{i}]: no position on the path puts this point inside the footprint")
+        sensed = True
     else:
         n = int(pts.count)  # type: ignore[arg-type]
         arc_a, intervals = draw_positions(grid, n, rng_points, sampler=pts.sampler, max_attempts=pts.max_attempts)
         xy_a = path.position(arc_a)
         own_V = [None] * n
-    n = len(intervals)
+        where, sensed = "scenario.points", False
     by_vehicle = [intervals] + [intervals if point.grid_of(v) is grid else point.grid_of(v).intervals(xy_a)
                                 for v in range(1, len(point.fleet))]
-    if len(by_vehicle) > 1:
-        for i in range(n):
-            if not any(ivs[i] for ivs in by_vehicle):
-                raise ScenarioError(f"scenario.points.explicit[{i}]: no vehicle's path puts this point inside "
-                                    "its footprint")
-    if sc.overlap == "error":
-        for v, ivs_v in enumerate(by_vehicle):
-            clash = find_overlaps(ivs_v, float(point.fleet[v].path.length) if point.fleet else L)
-            if clash:
-                first, second = clash[0]
-                on = f" on the path of vehicle {v}" if len(by_vehicle) > 1 else ""
-                raise ScenarioError(f"scenario.points: the sensing regions of points {first} and {second} overlap"
-                                    f"{on} (set scenario.overlap: allow to accept overlapping regions)")
     sv = sc.sensor.V
     V = [float(v) if v is not None else float(sv[i] if isinstance(sv, list) else sv) for i, v in enumerate(own_V)]
-    W_raw, A_raw = guard(point.process, "process", point.packages).dynamics(PointSet(xy_a, arc_a, L), rng_process)
-    W = _check_W(W_raw, n)
-    A = _check_A(A_raw, n)
-    team = len(by_vehicle) > 1
-    points = tuple(
-        Point((float(xy_a[i, 0]), float(xy_a[i, 1])), float(arc_a[i]), tuple(intervals[i]), V[i],
-              tuple(tuple(ivs[i]) for ivs in by_vehicle) if team else None)
-        for i in range(n)
-    )
+    W, A = guard(point.process, "process", point.packages).dynamics(PointSet(xy_a, arc_a, L), rng_process)
     fleet = point.fleet or (FleetVehicle(point.path, point.footprint, sc.vehicle.v_min, sc.vehicle.v_max,
                                          sc.vehicle.a_max, sc.vehicle.a_lat, sc.vehicle.j_max),)
     vehicles = tuple(Vehicle(length=float(fv.path.length), v_min=fv.v_min, v_max=fv.v_max, a_max=fv.a_max,
                              a_lat=fv.a_lat, j_max=fv.j_max, speed_caps=fv.speed_caps)
                      for fv in fleet)
-    problem = Problem(points, np.asarray(W, dtype=float), float(sc.sensor.rate), vehicles, A)
+    problem = build_problem(xy_a, arc_a, by_vehicle, V, W, A, float(sc.sensor.rate), vehicles, overlap=sc.overlap,
+                            where=where, allow="set scenario.overlap: allow", sensed=sensed)
     return Scenario(point.path, point.footprint, problem)
 
 
