@@ -27,7 +27,6 @@ import contextlib
 import csv
 import io
 import json
-import math
 import os
 import re
 import zlib
@@ -41,32 +40,17 @@ import orjson
 from ..errors import ResultsError, SensorschedError
 from ..record import RECORD_FILES, encode, pack, unpack
 from . import store
+from .rows import COLUMNS, FLOAT_COLUMNS, TEXT_COLUMNS, format_cell, row_from_cells
 
 __all__ = ["COLUMNS", "MARKER", "ResultStore", "DamagedTrials", "stored_trials", "write_atomic", "format_cell",
            "Exported", "RECORDS", "check_out_directory", "clean_temporaries", "read_results_csv", "read_resolved",
            "write_parquet", "iter_results_csv"]
 
-COLUMNS = ["sweep", "trial", "scheduler", "plan_objective", "evaluator", "objective", "initial_position",
-           "value", "bound", "cycle_time"]
 #: how the export keeps the trial records: ``jsonl`` (trials.jsonl, the default), ``gz`` (trials.jsonl.gz)
 #: or ``store`` (only in store.sqlite)
 RECORDS = ("jsonl", "gz", "store")
 #: trials per read of the store's keys while planning what to run
 _WINDOW = 4096
-
-
-def format_cell(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    return str(v)
 
 
 def _tmp(path: Path) -> Path:
@@ -531,7 +515,6 @@ def rows_to_csv(rows: list[dict[str, Any]], columns: Sequence[str] | None = None
 
 #: rows per Parquet row group (and per batch held in memory while writing)
 PARQUET_BATCH = 65_536
-_FLOAT_COLUMNS = ("initial_position", "value", "bound", "cycle_time")
 
 
 def write_parquet(directory: str | os.PathLike[str]) -> Path:
@@ -590,7 +573,7 @@ def write_parquet(directory: str | os.PathLike[str]) -> Path:
 def _arrow_type(pa: Any, column: str, kinds: set[type]) -> Any:
     if column == "trial":
         return pa.int64()
-    if column in _FLOAT_COLUMNS:
+    if column in FLOAT_COLUMNS:
         return pa.float64()
     if column in COLUMNS:
         return pa.string()
@@ -624,15 +607,10 @@ def iter_results_csv(path: str | os.PathLike[str]) -> Iterator[dict[str, Any]]:
                 if len(cells) != len(header):
                     raise ResultsError(f"{p}:{n}: has {len(cells)} cells for the header's {len(header)} (a damaged "
                                        "or truncated file?)")
-                row: dict[str, Any] = dict(zip(header, cells, strict=True))
                 try:
-                    row["trial"] = int(row["trial"])
-                    for k in _FLOAT_COLUMNS:
-                        row[k] = None if row.get(k, "") == "" else float(row[k])
+                    row = row_from_cells(header, cells)
                 except ValueError as e:
                     raise ResultsError(f"{p}:{n}: {e} (a damaged file?)") from None
-                if "error" in row and row["error"] == "":
-                    row["error"] = None
                 yield row
     except UnicodeDecodeError as e:
         raise ResultsError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start}): a damaged file?") from None
@@ -642,7 +620,7 @@ def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """Read results.csv back (:func:`iter_results_csv`), and the columns a plugin adds as booleans or
     numbers where every cell of the column is one."""
     out = list(iter_results_csv(path))
-    for col in (c for c in (out[0] if out else {}) if c not in COLUMNS and c not in _TEXT_COLUMNS):
+    for col in (c for c in (out[0] if out else {}) if c not in COLUMNS and c not in TEXT_COLUMNS):
         cells = [r[col] for r in out]
         if all(c in ("", "true", "false") for c in cells):
             for r in out:
@@ -657,5 +635,4 @@ def read_results_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return out
 
 
-#: extra columns that hold text (the others are read back as numbers or booleans where they parse)
-_TEXT_COLUMNS = ("plugin", "error")
+

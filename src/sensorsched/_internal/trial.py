@@ -38,6 +38,7 @@ from ..team import independent, spread
 from .boundary import BOUND_RTOL, bound_broken, reason_of
 from .registry import get_registry
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
+from .rows import ResultRow
 
 __all__ = ["TrialOutput", "TrialFailure", "Failure", "Plan", "plan_all", "run_point", "run_chunk",
            "experiment_payload"]
@@ -68,11 +69,10 @@ class Failure:
             d["evaluator"] = self.evaluator
         return d
 
-    def row(self, sweep: str, trial: int) -> dict[str, Any]:
+    def row(self, sweep: str, trial: int) -> ResultRow:
         """The failure as a results row: the normal columns where they apply, and ``error``."""
-        return {"sweep": sweep, "trial": trial, "scheduler": self.scheduler, "plan_objective": self.plan_objective,
-                "evaluator": self.evaluator, "objective": None, "initial_position": None, "value": None,
-                "bound": None, "cycle_time": None, "plugin": self.plugin, "error": self.message}
+        return ResultRow(sweep, trial, self.scheduler, self.plan_objective, self.evaluator, None, None, None, None,
+                         None, self.plugin, {"error": self.message})
 
     def error(self) -> SensorschedError:
         """The failure as the framework's exception type (as :meth:`TrialFailure.error`)."""
@@ -374,7 +374,7 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
     """Rows and record of a prepared trial; ``evaluations[e][k]``: evaluator e's result for plan k (or
     the failure to evaluate it)."""
     objectives = point.objectives
-    rows: list[dict[str, Any]] = []
+    rows: list[ResultRow] = []
     peaks: list[np.ndarray | None] = [None] * len(p.plans)
     series: list[dict[str, Any]] = []
     runs: list[dict[str, Any]] = []
@@ -391,21 +391,10 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
                 peaks[k] = ev.point_peaks if prior is None else np.maximum(prior, ev.point_peaks)
             for v in ev.values:
                 extra = dict(v.columns)
-                row = {
-                    "sweep": point.label,
-                    "trial": p.trial,
-                    "scheduler": plan.entry.label,
-                    "plan_objective": plan.objective,
-                    "evaluator": evaluator.name,
-                    "objective": objectives[v.objective].name,
-                    "initial_position": v.initial_position,
-                    "value": v.value,
-                    "bound": bounds[v.objective],
-                    "cycle_time": extra.pop("cycle_time", schedule.cycle_time),
-                    "plugin": plan.entry.plugin,
-                }
-                row.update(extra)
-                rows.append(row)
+                cycle_time = extra.pop("cycle_time", schedule.cycle_time)
+                rows.append(ResultRow(point.label, p.trial, plan.entry.label, plan.objective, evaluator.name,
+                                      objectives[v.objective].name, v.initial_position, v.value, bounds[v.objective],
+                                      cycle_time, plan.entry.plugin, extra))
     _flag_broken_bounds(point, p, rows)
     failures = list(p.failures) + [ev for results in evaluations for ev in results if isinstance(ev, Failure)]
     rows += [f.row(point.label, p.trial) for f in failures]
@@ -430,24 +419,25 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
     if failures:
         record["failures"] = [f.entry() for f in failures]
     try:
-        return TrialOutput(json.dumps(rows), encode(record), tuple(failures), len(rows) - len(failures))
+        return TrialOutput(json.dumps([r.as_dict() for r in rows]), encode(record), tuple(failures),
+                           len(rows) - len(failures))
     except (TypeError, ValueError) as e:  # a plugin put something into its rows or record that JSON cannot hold
         raise errors.ResultsError(f"the trial's results cannot be stored as JSON: {e}") from None
 
 
-def _flag_broken_bounds(point: SweepPoint, p: _Prepared, rows: list[dict[str, Any]]) -> None:
+def _flag_broken_bounds(point: SweepPoint, p: _Prepared, rows: list[ResultRow]) -> None:
     """Mark ``bound_exceeded: true`` on the rows of every schedule whose claimed bound on an objective is
     below its own steady-state value (:func:`~sensorsched._internal.boundary.bound_broken`); rows of
     honest schedules get no such key, so a table without broken claims has no such column."""
     by_objective = {o.name: o for o in point.objectives}
     for plan in p.plans:
-        mine = [r for r in rows if r["scheduler"] == plan.entry.label and r["plan_objective"] == plan.objective]
-        for name in dict.fromkeys(r["objective"] for r in mine):
-            of = [r for r in mine if r["objective"] == name]
-            if bound_broken(p.problem, plan.schedule, by_objective[name], of[0]["bound"], p.P0,
-                            [r["value"] for r in of]) is not None:
+        mine = [r for r in rows if r.scheduler == plan.entry.label and r.plan_objective == plan.objective]
+        for name in dict.fromkeys(str(r.objective) for r in mine):
+            of = [r for r in mine if r.objective == name]
+            if bound_broken(p.problem, plan.schedule, by_objective[name], of[0].bound, p.P0,
+                            [r.value for r in of]) is not None:
                 for r in of:
-                    r["bound_exceeded"] = True
+                    r.extra["bound_exceeded"] = True
 
 
 def bound_notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -512,7 +502,7 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
             ready.append(_prepare(point, t))
         except Exception as e:  # the scenario cannot be built: one failure, no record
             f = _caught(e, "scenario")
-            out[t] = TrialOutput(json.dumps([f.row(point.label, t)]), "", (f,))
+            out[t] = TrialOutput(json.dumps([f.row(point.label, t).as_dict()]), "", (f,))
         _advance(share)
     paths = tuple(fv.path for fv in point.fleet) if point.fleet else (point.path,)  # for evaluators that fly them
     cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial), paths) for p in ready for plan in p.plans]
