@@ -58,8 +58,10 @@ class Entry:
     schedule without such rows. ``exact_cycle``: the cycle time the exact evaluator used (padded to whole
     sampling periods; for a team the team's common period). The rest is the schedule's record:
     ``bound`` (for the flown trajectory), ``bound_planned`` (the plan's own, before limiting), the flown
-    ``cycle_time`` (s), the dwell counts, whether it flies v_max everywhere (``full_speed``), and per
-    vehicle the start (m) and cycle time (s). ``error``: the failure message of a failure row.
+    ``cycle_time`` (s), the dwell counts, whether it flies v_max everywhere (``full_speed``), per vehicle
+    the start (m) and cycle time (s), and the cycle of the time-optimal trajectory below the plan before
+    the scheduler padded it (``cycle_time_unpadded``, s, from its diagnostics; None where it says none).
+    ``error``: the failure message of a failure row.
     """
 
     sweep: str
@@ -76,6 +78,7 @@ class Entry:
     starts: list[float] | None = None
     vehicle_cycles: list[float] | None = None
     error: str | None = None
+    cycle_time_unpadded: float | None = None
 
     @property
     def key(self) -> tuple[str, int, str]:
@@ -165,6 +168,8 @@ def digest_run(directory: Path, trial_info: bool = True, objective: str = OBJECT
             e.bound, e.bound_planned, e.cycle_time = s.bound, s.bound_planned, s.cycle_time
             e.dwell = list(s.dwell) if s.dwell is not None else None
             e.full_speed = bool(np.allclose(np.asarray(s.alpha) * v_max, 1.0, rtol=1e-9))
+            unpadded = s.diagnostics.get("cycle_time_unpadded")
+            e.cycle_time_unpadded = float(unpadded) if isinstance(unpadded, (int, float)) else None
             if s.vehicles and len(s.vehicles) > 1:
                 lengths = rec.path_lengths or [rec.path_length] * len(s.vehicles)
                 e.starts = [float(v.start) for v in s.vehicles]

@@ -276,7 +276,31 @@ def findings(base: Run, then: Run, data: list[dict[str, Any]]) -> str:
                      + ("It never ends above knockdown's exact value." if not worse else
                         "**It ends above knockdown's exact value in some trials** (" + "; ".join(worse)
                         + "): its exact value is that of its own schedule, padded to whole sampling periods."))
+    lines.append(padding_text(base))
     return "\n".join(lines)
+
+
+def padding_text(base: Run) -> str:
+    """What periodic-riccati flies: the time-optimal trajectory below its plan padded to a whole number of
+    sampling periods, and by how much (its diagnostics' unpadded cycle against the flown one)."""
+    parts, pads = [], []
+    for sweep, settings in base.sweep.items():
+        pct_ = [100.0 * (e.cycle_time - e.cycle_time_unpadded) / e.cycle_time_unpadded
+                for e in base.schedules(sweep, "periodic-riccati")
+                if e.cycle_time is not None and e.cycle_time_unpadded]
+        if pct_:
+            pads += pct_
+            unit = " m/s^2" if settings.get(KEY) is not None else ""
+            parts.append(f"{a_label(settings)}{unit}: median {fixed(median(pct_), 1)} %, at most "
+                         f"{fixed(max(pct_), 1)} %")
+    if not pads:
+        return "- **Periodic-riccati** records no unpadded cycle here."
+    return ("- **What each schedule flies.** Constant, first-order and knockdown fly the time-optimal trajectory "
+            "below their plans (`trajectory.limit`), unpadded. **Periodic-riccati** flies the time-optimal "
+            "trajectory below its plan slowed outside the regions to a whole number of sampling periods (its "
+            "diagnostics: `flown`, `cycle_time_unpadded`, `padding`), so that the exact worst case it searched "
+            "on is the one flown; its lap is longer than the time-optimal one by (over trials) "
+            + "; ".join(parts) + ".")
 
 
 def figure(base: Run, then: Run, data: list[dict[str, Any]]) -> Figure:
@@ -326,8 +350,9 @@ per second along the path, braking and accelerating alike) cannot jump from v_ma
 edge of a sensing region. Every schedule is then flown as a trajectory: `sensorsched.trajectory.limit`
 turns the planned piecewise-constant profile into the fastest motion that never exceeds the planned speed
 and changes speed by at most a_max, so no region is crossed faster than planned and every planned sample
-is still taken, but the cycle is longer (the braking ramps lie outside the regions). The evaluators and
-the bounds use the flown trajectory.
+is still taken, but the cycle is longer (the braking ramps lie outside the regions); periodic-riccati then
+pads that lap to a whole number of sampling periods (by how much: the last finding below). The evaluators
+and the bounds use the flown trajectory.
 
 Knockdown can plan in two ways (its `plan_limits` parameter):
 
