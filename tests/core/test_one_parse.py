@@ -71,7 +71,8 @@ def finished(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize(("command", "resolves"), [("report", 1), ("verify", 0), ("export", 1)])
+@pytest.mark.parametrize(("command", "resolves"), [pytest.param("report", 1, marks=pytest.mark.slow), ("verify", 0),
+                                                   ("export", 1)])
 def test_report_verify_and_export_parse_the_resolved_spec_once(finished, counts, command, resolves):
     assert main([command, str(finished), "-q"]) == 0
     # report and export build the components (to draw and to export the path) once; verify builds none

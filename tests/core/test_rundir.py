@@ -117,7 +117,7 @@ def _reads_of_the_resolved_spec(monkeypatch) -> list[str]:
     return seen
 
 
-@pytest.mark.parametrize("command", ["load", "verify", "report", "export"])
+@pytest.mark.parametrize("command", ["load", "verify", pytest.param("report", marks=pytest.mark.slow), "export"])
 def test_every_reader_reads_the_resolved_spec_once(finished, tmp_path, monkeypatch, command):
     out, _ = finished
     d = Path(shutil.copytree(out, tmp_path / "d"))

@@ -144,6 +144,7 @@ def test_a_realised_run_is_the_commanded_law_with_time_scaled():
     assert np.allclose(slow.theta_at(t), laps * 400.0 + s.theta_at(rest) - 33.0, rtol=0, atol=1e-8)
 
 
+@pytest.mark.slow
 def test_a_run_with_turns_jerk_and_faults_re_computes_from_the_record(tmp_path):
     """Every time-domain row of a run with turn caps, S-curves and speed faults agrees with an independent
     dense loop over trials.jsonl to 1e-9 (tests/_dense_loop.py, which flies the recorded knots by their

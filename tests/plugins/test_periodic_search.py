@@ -200,7 +200,7 @@ def test_without_knockdown_the_search_starts_from_constant_speed(reg, sr):
     assert np.isfinite(s.diagnostics["value"]) and "knockdown" not in s.diagnostics["candidates"]
 
 
-@pytest.mark.parametrize("j_max", [None, 0.5])
+@pytest.mark.parametrize("j_max", [None, pytest.param(0.5, marks=pytest.mark.slow)])
 def test_never_worse_than_the_baselines_as_flown_under_turn_caps(reg, sr, j_max):
     """On the paper's circle with a_lat = 5 m/s^2 (cap sqrt(a_lat r) = 19.95 m/s, below v_max = 30 m/s),
     constant speed's plan flies the cap, not v_max: periodic-riccati scores its baselines as flown, so its
