@@ -341,7 +341,9 @@ def spot_check(page: str, sources: Sequence[Source], committed: Mapping[str, Any
 
 def compare_entries(new: Mapping[str, Any], old: Mapping[str, Any]) -> list[str]:
     """Every entry of the digest ``new`` against the same (sweep, trial, label) of the digest ``old``:
-    numbers to 1e-9 relative, the rest exactly; the differences, one line each."""
+    numbers to 1e-9 relative, the rest exactly; the differences, one line each. A field the committed
+    digest does not have yet (added to :class:`Entry` since) must be None now: anything else is a
+    difference (regenerate the page)."""
     old_entries = {(e["sweep"], e["trial"], e["label"]): e for e in dicts(old["entries"])}
     problems = []
     for e in dicts(new["entries"]):
@@ -350,8 +352,9 @@ def compare_entries(new: Mapping[str, Any], old: Mapping[str, Any]) -> list[str]
             problems.append(f"{k}: not in the committed digest")
             continue
         for f, v in e.items():
-            if not _same(v, old_entries[k][f]):
-                problems.append(f"{k} {f}: committed {old_entries[k][f]!r}, now {v!r}")
+            was = old_entries[k].get(f)
+            if not _same(v, was):
+                problems.append(f"{k} {f}: committed {was!r}, now {v!r}")
     return problems
 
 
