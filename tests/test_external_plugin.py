@@ -40,6 +40,7 @@ def test_it_is_registered_through_the_entry_point_only():
     assert "sensorsched_proportional" not in (ROOT / "pyproject.toml").read_text()
 
 
+@pytest.mark.slow  # a throw-away virtual environment and a pip install
 def test_sensorsched_plugins_lists_it(installed):
     env, src = installed
     r = env.run("sensorsched plugins", src, "proportional")
@@ -52,6 +53,7 @@ def test_sensorsched_plugins_lists_it(installed):
     assert r.returncode == 0 and " proportional " not in r.stdout
 
 
+@pytest.mark.slow  # a throw-away virtual environment and a pip install
 def test_its_own_tests_pass(installed):
     env, src = installed
     r = env.run("python -m pytest -q -p no:cacheprovider tests", src, "proportional")
@@ -59,6 +61,7 @@ def test_its_own_tests_pass(installed):
     assert "4 passed" in r.stdout
 
 
+@pytest.mark.slow  # a throw-away virtual environment and a pip install
 def test_a_spec_that_uses_it_runs(installed):
     env, src = installed
     r = env.run("sensorsched run proportional.yaml --out results --trials 2", src, "proportional")

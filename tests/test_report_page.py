@@ -70,10 +70,10 @@ def test_every_objective_has_tables_and_figures(which, request):
         assert (out / "report" / "scenario.svg").stat().st_size < 200_000  # compact enough to inline
 
 
-def test_figures_are_300_dpi(square):
+def test_figures_are_300_dpi(compare):
     from PIL import Image
 
-    out, _ = square
+    out, _ = compare
     with Image.open(out / "report" / "boxplot-trace.png") as im:
         dpi = im.info.get("dpi", (0, 0))
         assert round(dpi[0]) == 300 and im.size[0] > 1000

@@ -1133,6 +1133,7 @@ def installed_sensorsched(tmp_path_factory):
     return venv
 
 
+@pytest.mark.slow  # a wheel built and pip-installed into a throw-away virtual environment
 def test_an_installed_sensorsched_gives_pytest_the_fixtures_through_its_entry_point(installed_sensorsched, tmp_path):
     (tmp_path / "test_uses_fixtures.py").write_text(PLUGIN_TESTS)
     venv = installed_sensorsched
