@@ -165,7 +165,7 @@ def team_worst_case(problem: Problem, passes: Sequence[Passes], starts: Sequence
     j, tile = offset % np.maximum(c, 1), offset // np.maximum(c, 1)
     ks = np.mod(k0.reshape(-1)[ent] + j, nv[col]) + tile * nv[col]
     key = (ent // pt.size) * N + pt[col]
-    order = np.lexsort((ks, key))
+    order = np.argsort(key * n + ks, kind="stable")  # by key, then k (0 <= k < n): np.lexsort's order
     key, ks = key[order], ks[order]
     pts = key % N
     W = problem.W_diag
@@ -239,7 +239,7 @@ def _at_instants(obj: Objective, key: np.ndarray, ks: np.ndarray, post: np.ndarr
         rep = np.repeat(np.arange(key.size), reps)
         kt = ks[rep] + (np.arange(rep.size) - np.repeat(np.cumsum(reps) - reps, reps)) * per[rep]
         qt = key[rep]
-        order = np.lexsort((kt, qt))
+        order = np.argsort(qt * n + kt, kind="stable")  # by pair, then sample (0 <= kt < n)
         rep, kt, qt = rep[order], kt[order], qt[order]
     # last[q, k]: the latest observation of pair q strictly before sample k (-1: none yet this period);
     # of several at one sample the last one (after every update there)

@@ -46,7 +46,7 @@ def _diagonal_pairs(pat: _Patterns, first: list[int], W: np.ndarray, V: np.ndarr
     ks = np.concatenate([pat.of(p)[0] for p in first] + [np.zeros(0, dtype=np.int64)])
     pts = np.concatenate([pat.of(p)[1] for p in first] + [np.zeros(0, dtype=np.int64)])
     key = qs * N + pts
-    order = np.lexsort((ks, key))
+    order = np.argsort(key * K + ks, kind="stable")  # by key, then k (0 <= k < K): np.lexsort's order
     key, ks, pts = key[order], ks[order], pts[order]
     peaks = np.zeros((len(first), N))
     if key.size == 0:
