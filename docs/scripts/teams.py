@@ -50,6 +50,8 @@ PAGE = "teams"
 PLAN_KEYS = ("chosen", "kept", "cycle_time", "cycle_time_fastest", "padding", "laps", "lock", "evaluations",
              "stopped")
 KEY = "team.count"
+#: how the distribution table names the rows of field-team.yaml
+FIELD_ROWS = "field-team.yaml (trace)"
 COORD = "coordinated"
 SOURCES = [
     Source("team", SPECS / "team.yaml", spot=("team.count=2",)),
@@ -516,9 +518,9 @@ def distribution(pairs: list[tuple[float, float]]) -> dict[str, Any]:
             "best": max(wins) if wins else None}
 
 
-def distribution_rows(team: TeamRun, loops: TeamRun, field: TeamRun) -> list[tuple[str, dict[str, Any]]]:
+def distribution_rows(team: TeamRun, loops: TeamRun, field_run: TeamRun) -> list[tuple[str, dict[str, Any]]]:
     rows = []
-    for name, run in (("team.yaml", team), ("field-team.yaml (trace)", field)):
+    for name, run in (("team.yaml", team), (FIELD_ROWS, field_run)):
         for sweep, k in ks(run):
             if k == 1:
                 continue
@@ -530,17 +532,11 @@ def distribution_rows(team: TeamRun, loops: TeamRun, field: TeamRun) -> list[tup
     return rows
 
 
-def field_text(field: TeamRun) -> str:
+def field_text(rows: list[tuple[str, dict[str, Any]]]) -> str:
     """What the field-team rows of the distribution table say: where coordinated is below knockdown, and why
     it is not at K = 1 (a single vehicle: coordinated flies knockdown's plan or constant speed)."""
-    below = total = 0
-    for sweep, k in ks(field):
-        if k == 1:
-            continue
-        c, kd = field.per_trial(sweep, COORD), field.per_trial(sweep, "knockdown")
-        pairs = [(c[t], kd[t]) for t in c if t in kd]
-        total += len(pairs)
-        below += sum(1 for a, b in pairs if lower(a, b))
+    mine = [r for name, r in rows if name.startswith(FIELD_ROWS)]
+    below, total = sum(r["below"] for r in mine), sum(r["n"] for r in mine)
     return (f"With K > 1 coordinated is strictly below team knockdown in {below} of {total} trials; with one "
             "drone there is nothing to coordinate (coordinated flies knockdown's plan, or constant speed where "
             "that is lower), so K = 1 is left out of the table.")
@@ -616,11 +612,12 @@ def fig_loops(run: Run, d: dict[str, Any]) -> Figure:
 
 
 def render(runs: dict[str, Run], meta: dict[str, Any]) -> tuple[str, dict[str, Figure]]:
-    team, loops, field = runs["team"], runs["two-loops"], runs["field-team"]
-    assert isinstance(team, TeamRun) and isinstance(loops, TeamRun) and isinstance(field, TeamRun)
+    team, loops, field_run = runs["team"], runs["two-loops"], runs["field-team"]
+    assert isinstance(team, TeamRun) and isinstance(loops, TeamRun) and isinstance(field_run, TeamRun)
     sc = team.spec["scenario"]
     co = coordination_team(team)
     d = loops_data(loops)
+    vs_knockdown = distribution_rows(team, loops, field_run)
     ev = team.spec["evaluation"]
     k_values = ", ".join(str(k) for _, k in ks(team))
     text = f"""# Teams{reduced(meta['trials'])}
@@ -651,8 +648,8 @@ Three experiments: `specs/examples/team.yaml` (the paper's {sc['path']['perimete
 {plural(team.trials, 'trial')} per K, seed {team.spec['seed']}) and `specs/examples/two-loops.yaml` (a circle and a
 rectangle that cross, one vehicle each, {len(loops.trial_info[0].W) if loops.trial_info else 0} points;
 {plural(loops.trials, 'trial')}, seed {loops.spec['seed']}), and `specs/examples/field-team.yaml` (a drone
-team's experiment: K = {", ".join(str(k) for _, k in ks(field))}; {plural(field.trials, 'trial')} per K, seed
-{field.spec['seed']}). {failures_text([team, loops, field])}
+team's experiment: K = {", ".join(str(k) for _, k in ks(field_run))}; {plural(field_run.trials, 'trial')} per K, seed
+{field_run.spec['seed']}). {failures_text([team, loops, field_run])}
 
 {regenerate(PAGE, meta['command'], SOURCES)}
 
@@ -676,12 +673,12 @@ Per experiment, over trials: how often coordinated's exact value is below, equal
 above knockdown's (team knockdown on team.yaml; knockdown's plans per vehicle on two-loops.yaml), and
 the gain 100 (knockdown - coordinated) / knockdown, %.
 
-{distribution_table(distribution_rows(team, loops, field))}
+{distribution_table(vs_knockdown)}
 
 On field-team.yaml (a lawnmower route read from GeoJSON with its ground sensors, drones with a_max,
 Ornstein-Uhlenbeck points; every scheduler plans for the trace, and the table compares the exact
 trace, fault-free) team knockdown is the greedy for the pass period T / K on one route and coordinated's
-search starts from it. {field_text(field)}
+search starts from it. {field_text(vs_knockdown)}
 
 ## Value against K (team.yaml)
 

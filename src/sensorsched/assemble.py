@@ -80,7 +80,7 @@ def build_problem(xy: np.ndarray, arc: np.ndarray, by_vehicle: Sequence[Interval
                                     if not team else
                                     f"{where}[{i}]: no vehicle's path puts this point inside its footprint")
     if overlap == "error":
-        prefix = where.split(".explicit")[0].split(".from_path")[0]
+        prefix = where.split(".explicit")[0].split(".from_path")[0]  # the points field itself, not how given
         for v, ivs_v in enumerate(by_vehicle):
             clash = find_overlaps(ivs_v, float(vehicles[v].length))
             if clash:
