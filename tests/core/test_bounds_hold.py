@@ -180,7 +180,7 @@ def test_a_negative_bound_on_log_det_is_a_bound_when_log_det_is_not_planned_for(
     spectral radius only, the schedule was refused as claiming a bound below 0 on a non-logarithmic
     objective. A registered logarithmic objective may have a negative bound whether or not it is planned
     for; any other may not."""
-    from sensorsched._internal.trial import _claims_problem
+    from sensorsched._internal.boundary import claims_problem
     from sensorsched.schedule import Schedule
 
     doc = {"name": "neg-log-det", "seed": 458, "trials": 1,
@@ -197,10 +197,10 @@ def test_a_negative_bound_on_log_det_is_a_bound_when_log_det_is_not_planned_for(
     assert [o.name for o in entry.objectives] == ["spectral-radius"]
     plan = entry.scheduler.plan(problem, entry.objectives[0])
     assert plan.bounds["log-det"] < 0
-    assert _claims_problem(plan, entry, problem) is None
+    assert claims_problem(plan, entry, problem) is None
     profile = plan.profile
-    assert _claims_problem(Schedule(profile=profile, bounds={"log-det": -2.0}), entry, problem) is None
-    why = _claims_problem(Schedule(profile=profile, bounds={"trace": -2.0}), entry, problem)
+    assert claims_problem(Schedule(profile=profile, bounds={"log-det": -2.0}), entry, problem) is None
+    why = claims_problem(Schedule(profile=profile, bounds={"trace": -2.0}), entry, problem)
     assert why is not None and "its bound on trace is -2.0" in why
     out = run_point(point, [0])[0]
     assert not [r for r in json.loads(out.rows_json) if r.get("error")]

@@ -7,20 +7,30 @@ the interface does not allow (a position that is not finite, a footprint answer 
 that is not an array of numbers) becomes one :class:`~sensorsched.errors.PluginFailure` line,
 ``plugin X (package P) failed in HOOK for sweep S trial T: reason``. :func:`probe` tries a sweep point's
 components once at resolve time, so that a component broken for every input is refused before any
-trial runs. Schedules and evaluations are checked in :mod:`sensorsched._internal.trial`.
+trial runs. :func:`check_schedule` and :func:`evaluation_problem` check what schedulers and evaluators
+return.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import Any
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import ParameterError, PluginFailure, ScenarioError, SensorschedError
+from ..evaluation import Evaluation, Value
+from ..flying import flies_as_planned, flown_limits_broken, fly_schedule
+from ..interfaces import Objective
+from ..problem import Problem
+from ..schedule import Schedule
+
+if TYPE_CHECKING:
+    from .resolve import PlannedScheduler
 
 __all__ = ["Guarded", "guard", "package_of", "unwrap", "reason_of", "call", "probe_path", "probe_footprint",
-           "probe_objective"]
+           "probe_objective", "plan_failure", "check_schedule", "claims_problem", "evaluation_problem"]
 
 
 def reason_of(e: BaseException) -> str:
@@ -259,6 +269,161 @@ def probe_objective(objective: Any, package: str) -> None:
                                    "(expected (3,), one value each)")
         if np.any(np.isnan(a)):
             raise PluginFailure.of(plugin, package, hook, "returned nan for a positive definite covariance")
+
+
+# --- what a scheduler and an evaluator return ------------------------------------------------------
+def plan_failure(entry: PlannedScheduler, reason: str) -> PluginFailure:
+    return PluginFailure.of(entry.plugin, entry.package, "plan", reason)
+
+
+def check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem,
+                    objectives: Sequence[Objective] = ()) -> Schedule:
+    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
+    within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (a
+    vehicle limit: a_max, turn caps, j_max) the plans flown through :func:`sensorsched.flying.fly`; bounds
+    that are numbers >= 0 (any number for a logarithmic objective) or +inf, one point bound per point; dwell counts
+    whole and >= 0; diagnostics JSON data. A violation is a :class:`PluginFailure` naming the plugin."""
+    if not isinstance(schedule, Schedule):
+        raise plan_failure(entry, f"returned {type(schedule).__name__}, not a Schedule")
+    plans = schedule.plans()
+    if len(plans) != problem.team_size:
+        raise plan_failure(entry, f"planned {len(plans)} vehicle(s) for a team of {problem.team_size}")
+    limited = []
+    for v, (plan, vehicle) in enumerate(zip(plans, problem.vehicles, strict=True)):
+        who = f"vehicle {v}: " if problem.team_size > 1 else ""
+        a = plan.profile.alpha
+        if a.size != entry.scheduler.segments:
+            raise plan_failure(entry, f"{who}returned {a.size} inverse speeds for {entry.scheduler.segments} "
+                                      "segments")
+        lo, hi = 1.0 / vehicle.v_max, 1.0 / vehicle.v_min
+        # min and max are NaN when any entry is, and then neither comparison holds
+        if not (a.min() >= lo * (1 - 1e-9) and a.max() <= hi * (1 + 1e-9)):
+            j = int(np.flatnonzero(~np.isfinite(a) | (a < lo * (1 - 1e-9)) | (a > hi * (1 + 1e-9)))[0])
+            raise plan_failure(entry, f"{who}returned the inverse speed {float(a[j])!r} s/m on segment {j}, "
+                                      f"outside [1/v_max, 1/v_min] = [{lo:.6g}, {hi:.6g}] s/m (tolerance 1e-9 "
+                                      "relative)")
+        if abs(plan.profile.length - vehicle.length) > 1e-9 * vehicle.length:
+            raise plan_failure(entry, f"{who}planned for a path of {plan.profile.length!r} m, not the "
+                                      f"{vehicle.length!r} m path")
+        if not (np.isfinite(plan.start)):
+            raise plan_failure(entry, f"{who}returned a start that is not a finite arc length")
+        if plan.trajectory is not None:
+            if abs(plan.trajectory.length - vehicle.length) > 1e-9 * vehicle.length:
+                raise plan_failure(entry, f"{who}returned a trajectory for a path of another length")
+            why = flown_limits_broken(plan.trajectory, vehicle)
+            if why is not None:
+                raise plan_failure(entry, f"{who}returned a trajectory outside the vehicle's limits: {why}")
+        limited.append(plan.trajectory is None and not flies_as_planned(vehicle))
+    why = claims_problem(schedule, entry, problem, objectives)
+    if why is not None:
+        raise plan_failure(entry, why)
+    if any(limited):
+        schedule = fly_schedule(schedule, problem)
+    return schedule
+
+
+def _lowest(objective: str, known: Mapping[str, Any]) -> float:
+    """The least value of the objective named ``objective`` (its class attribute ``lowest``; -inf for a
+    logarithmic one), asked of the planned or evaluated objectives ``known`` or else of the registry; 0
+    for a name none has."""
+    found: Any = known.get(objective)
+    if found is None:
+        from .registry import get_registry
+
+        try:
+            found = get_registry().get("objective", objective)
+        except Exception:  # an objective nobody registered: no exemption
+            return 0.0
+    # an objective of an older plugin that says it is logarithmic but not its least value: any number
+    return -math.inf if getattr(found, "logarithmic", False) else float(getattr(found, "lowest", 0.0))
+
+
+def claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem,
+                    objectives: Sequence[Objective] = ()) -> str | None:
+    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None. A bound
+    may be below 0 only on an objective whose least value (``Objective.lowest``) is: one planned for or
+    evaluated, or a registered one (a scheduler may bound objectives it did not plan for, as knockdown
+    bounds log-det)."""
+    known = {o.name: o for o in [*objectives, *entry.objectives]}
+    for attr in ("bounds", "bounds_planned"):
+        for name, b in getattr(schedule, attr).items():
+            lowest = _lowest(name, known)
+            if math.isnan(b) or b < lowest or (b == -math.inf and lowest > -math.inf):
+                what = "its bound" if attr == "bounds" else "its planned bound"
+                return (f"{what} on {name} is {b!r}: a bound must be a number >= 0 (any number for a logarithmic "
+                        "objective) or +inf")
+    n = problem.N
+    if schedule.point_bounds is not None:
+        try:
+            pb = np.asarray(schedule.point_bounds, dtype=float)
+        except (TypeError, ValueError):
+            return f"its point bounds are {type(schedule.point_bounds).__name__}, not numbers"
+        if pb.shape != (n,):
+            return f"returned point bounds of shape {pb.shape} for {n} points (one per point)"
+        if pb.size and not pb.min() >= 0:  # NaN fails it too
+            i = int(np.flatnonzero(np.isnan(pb) | (pb < 0))[0])
+            return f"its bound on point {i}'s variance is {float(pb[i])!r}: a variance bound must be >= 0 or +inf"
+    if schedule.dwell is not None:
+        try:
+            d = np.asarray(schedule.dwell, dtype=float)
+        except (TypeError, ValueError):
+            return f"its dwell counts are {type(schedule.dwell).__name__}, not numbers"
+        if d.ndim != 1 or (d.size and not (d.min() >= 0 and d.max() < math.inf and (d == np.round(d)).all())):
+            return "its dwell counts are not a list of whole numbers >= 0"
+    if not isinstance(schedule.diagnostics, Mapping):
+        return f"its diagnostics are {type(schedule.diagnostics).__name__}, not a mapping of names to JSON data"
+    where = _not_json(schedule.diagnostics, "diagnostics")
+    if where is not None:
+        return where
+    return None
+
+
+def _not_json(x: Any, where: str, depth: int = 0) -> str | None:
+    """Where ``x`` holds something that is not JSON data (numbers, strings, booleans, null, lists,
+    mappings with string keys; numpy scalars and arrays count as their numbers), or None."""
+    if depth > 32:
+        return f"{where} nests deeper than 32 levels"
+    if x is None or isinstance(x, (str, bool, int, float, np.integer, np.floating, np.bool_)):
+        return None
+    if isinstance(x, np.ndarray):
+        return None if x.dtype.kind in "biuf" else f"{where} is an array of {x.dtype}, not numbers"
+    if isinstance(x, Mapping):
+        for k, v in x.items():
+            if not isinstance(k, str):
+                return f"{where} has the key {k!r}, not a string"
+            got = _not_json(v, f"{where}[{k!r}]", depth + 1)
+            if got is not None:
+                return got
+        return None
+    if isinstance(x, (list, tuple)):
+        for k, v in enumerate(x):
+            got = _not_json(v, f"{where}[{k}]", depth + 1)
+            if got is not None:
+                return got
+        return None
+    return f"{where} is of type {type(x).__name__}, not JSON data (numbers, strings, lists and mappings)"
+
+
+def evaluation_problem(ev: object, objectives: Sequence[Objective]) -> str | None:
+    """What is wrong with an evaluator's output for one case, or None: an Evaluation whose values each
+    name one of the objectives and hold a number (+inf for unbounded; -inf only for a logarithmic
+    objective, the log-det of a singular covariance), never NaN."""
+    if not isinstance(ev, Evaluation):
+        return f"returned {type(ev).__name__}, not an Evaluation"
+    for v in ev.values:
+        if not isinstance(v, Value):
+            return f"returned a value of type {type(v).__name__}, not a Value"
+        if not (isinstance(v.objective, (int, np.integer)) and 0 <= v.objective < len(objectives)):
+            return f"returned a value for objective number {v.objective!r} of {len(objectives)}"
+        x, obj = v.value, objectives[int(v.objective)]
+        try:
+            x = float(x)
+        except (TypeError, ValueError):
+            return f"returned {type(v.value).__name__} as the value of {obj.name}, not a number"
+        if math.isnan(x) or (x == -math.inf and not getattr(obj, "logarithmic", False)):
+            return (f"the value of objective {obj.name!r} is {x!r}: values must be numbers or +inf "
+                    "(-inf only for a logarithmic objective)")
+    return None
 
 
 #: relative tolerance of the check of a schedule's claimed bound against its own steady state

@@ -176,9 +176,6 @@ class WorkerPool:
         while len(self.workers) < self.size:
             self._spawn()
 
-    def pids(self) -> list[int]:
-        return [w.process.pid for w in self.workers]
-
     def run(self, payload: tuple[str, bytes], chunks: Iterator[Chunk],
             local: Callable[[Chunk], list[Any]] | None = None,
             on_step: Callable[[float], None] | None = None) -> Iterator[list[Any]]:

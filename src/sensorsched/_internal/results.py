@@ -38,7 +38,7 @@ from typing import IO, Any
 import orjson
 
 from ..errors import ResultsError, SensorschedError
-from ..record import RECORD_FILES, encode, pack, unpack
+from ..record import RECORD_FILES, pack, unpack
 from . import store
 from .rows import COLUMNS, FLOAT_COLUMNS, TEXT_COLUMNS, format_cell, row_from_cells
 
@@ -321,17 +321,10 @@ class ResultStore:
                     if t not in have:
                         yield s, t
 
-    def add(self, sweep_index: int, trial: int, rows: list[dict[str, Any]], record: dict[str, Any]) -> None:
-        """Commit one finished trial (idempotent)."""
-        self.add_many([(sweep_index, trial, rows, record)])
-
-    def add_many(self, items: list[tuple[int, int, list[dict[str, Any]], dict[str, Any]]]) -> None:
-        """Commit finished trials in one transaction: all of them are stored, or none."""
-        self.add_encoded([(s, t, json.dumps(rows), pack(encode(rec))) for s, t, rows, rec in items])
-
     def add_encoded(self, items: Sequence[tuple[int, int, str, str | bytes]]) -> None:
-        """:meth:`add_many` for trials already encoded: (sweep index, trial, rows JSON, record), the record
-        packed by :func:`sensorsched.record.pack` (or its JSON text; empty: the trial has no record)."""
+        """Commit finished trials, already encoded, in one transaction (all of them are stored, or none): (sweep
+        index, trial, rows JSON, record), the record packed by :func:`sensorsched.record.pack` (or its JSON text;
+        empty: the trial has no record)."""
         with self._writing("store finished trials"):
             self.db.put(items)
 
@@ -361,16 +354,6 @@ class ResultStore:
         except store.DatabaseError as e:
             raise ResultsError(f"{store.problem(self.path, e, what)}; the trials stored before are kept: fix "
                                "that and run the same command again to resume") from None
-
-    def load(self) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-        """All rows and records, in (sweep index, trial) order (a trial without a scenario has no record)."""
-        rows: list[dict[str, Any]] = []
-        records: list[dict[str, Any]] = []
-        for _, _, r, rec in self.iter_trials():
-            rows.extend(json.loads(r))
-            if rec:
-                records.append(json.loads(unpack(rec)))
-        return rows, records
 
     def close(self) -> None:
         self.db.close()
@@ -455,19 +438,17 @@ class ResultStore:
 
 
 def _columns(rows_texts: Iterable[str]) -> list[str]:
-    """:func:`all_columns` of the rows of every trial, read one trial at a time."""
-    extra: dict[str, None] = {}
-    known = set(COLUMNS)
-    for text in rows_texts:
-        try:
-            rows = json.loads(text)
-        except (ValueError, TypeError):  # a damaged trial: the export names it
-            continue
-        for r in rows if isinstance(rows, list) else ():
-            for k in r:
-                if k not in known and k not in extra:
-                    extra[k] = None
-    return COLUMNS + list(extra)
+    """:func:`all_columns` of the rows of every trial, read one trial at a time (a damaged trial's rows are
+    passed over: the export names it)."""
+    return all_columns(r for text in rows_texts for r in _rows_or_none(text))
+
+
+def _rows_or_none(text: str) -> list[dict[str, Any]]:
+    try:
+        rows = json.loads(text)
+    except (ValueError, TypeError):
+        return []
+    return rows if isinstance(rows, list) else []
 
 
 class _Damaged(Exception):
@@ -495,12 +476,9 @@ def stored_trials(directory: str | os.PathLike[str]) -> int:
 
 
 def all_columns(rows: Iterable[dict[str, Any]]) -> list[str]:
-    extra: list[str] = []
-    for r in rows:
-        for k in r:
-            if k not in COLUMNS and k not in extra:
-                extra.append(k)
-    return COLUMNS + extra
+    """:data:`COLUMNS`, then every other key of ``rows`` in the order it first appears."""
+    extra = dict.fromkeys(k for r in rows for k in r if k not in COLUMNS)
+    return COLUMNS + list(extra)
 
 
 def rows_to_csv(rows: list[dict[str, Any]], columns: Sequence[str] | None = None) -> str:

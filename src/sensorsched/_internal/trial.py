@@ -16,7 +16,6 @@ first failure instead (:func:`sensorsched._internal.experiment.run`).
 from __future__ import annotations
 
 import json
-import math
 import pickle
 import time
 import traceback
@@ -28,15 +27,13 @@ import numpy as np
 
 from .. import errors
 from ..errors import PluginFailure, SensorschedError
-from ..evaluation import Case, Evaluation, Value
-from ..flying import flies_as_planned, flown_limits_broken, fly_schedule
+from ..evaluation import Case, Evaluation
 from ..interfaces import Evaluator, Objective
 from ..problem import Problem
 from ..record import PlannedSchedule, encode, jsonable, pack, trial_record
 from ..schedule import Schedule
 from ..team import independent, spread
-from .boundary import BOUND_RTOL, bound_broken, reason_of
-from .registry import get_registry
+from .boundary import BOUND_RTOL, bound_broken, check_schedule, evaluation_problem, plan_failure, reason_of
 from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 from .rows import ResultRow
 
@@ -118,145 +115,6 @@ class Plan:
     schedule: Schedule
 
 
-def _fail(entry: PlannedScheduler, reason: str) -> PluginFailure:
-    return PluginFailure.of(entry.plugin, entry.package, "plan", reason)
-
-
-def _check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem,
-                    objectives: Sequence[Objective] = ()) -> Schedule:
-    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
-    within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (a
-    vehicle limit: a_max, turn caps, j_max) the plans flown through :func:`sensorsched.flying.fly`; bounds
-    that are numbers >= 0 (any number for a logarithmic objective) or +inf, one point bound per point; dwell counts
-    whole and >= 0; diagnostics JSON data. A violation is a :class:`PluginFailure` naming the plugin."""
-    if not isinstance(schedule, Schedule):
-        raise _fail(entry, f"returned {type(schedule).__name__}, not a Schedule")
-    plans = schedule.plans()
-    if len(plans) != problem.team_size:
-        raise _fail(entry, f"planned {len(plans)} vehicle(s) for a team of {problem.team_size}")
-    limited = []
-    for v, (plan, vehicle) in enumerate(zip(plans, problem.vehicles, strict=True)):
-        who = f"vehicle {v}: " if problem.team_size > 1 else ""
-        a = plan.profile.alpha
-        if a.size != entry.scheduler.segments:
-            raise _fail(entry, f"{who}returned {a.size} inverse speeds for {entry.scheduler.segments} segments")
-        lo, hi = 1.0 / vehicle.v_max, 1.0 / vehicle.v_min
-        # min and max are NaN when any entry is, and then neither comparison holds
-        if not (a.min() >= lo * (1 - 1e-9) and a.max() <= hi * (1 + 1e-9)):
-            j = int(np.flatnonzero(~np.isfinite(a) | (a < lo * (1 - 1e-9)) | (a > hi * (1 + 1e-9)))[0])
-            raise _fail(entry, f"{who}returned the inverse speed {float(a[j])!r} s/m on segment {j}, outside "
-                               f"[1/v_max, 1/v_min] = [{lo:.6g}, {hi:.6g}] s/m (tolerance 1e-9 relative)")
-        if abs(plan.profile.length - vehicle.length) > 1e-9 * vehicle.length:
-            raise _fail(entry, f"{who}planned for a path of {plan.profile.length!r} m, not the {vehicle.length!r} m "
-                               "path")
-        if not (np.isfinite(plan.start)):
-            raise _fail(entry, f"{who}returned a start that is not a finite arc length")
-        if plan.trajectory is not None:
-            if abs(plan.trajectory.length - vehicle.length) > 1e-9 * vehicle.length:
-                raise _fail(entry, f"{who}returned a trajectory for a path of another length")
-            why = flown_limits_broken(plan.trajectory, vehicle)
-            if why is not None:
-                raise _fail(entry, f"{who}returned a trajectory outside the vehicle's limits: {why}")
-        limited.append(plan.trajectory is None and not flies_as_planned(vehicle))
-    why = _claims_problem(schedule, entry, problem, objectives)
-    if why is not None:
-        raise _fail(entry, why)
-    if any(limited):
-        schedule = flown_within_limits(schedule, problem)
-    return schedule
-
-
-def _lowest(objective: str, known: Mapping[str, Any]) -> float:
-    """The least value of the objective named ``objective`` (its class attribute ``lowest``; -inf for a
-    logarithmic one), asked of the planned or evaluated objectives ``known`` or else of the registry; 0
-    for a name none has."""
-    found: Any = known.get(objective)
-    if found is None:
-        try:
-            found = get_registry().get("objective", objective)
-        except Exception:  # an objective nobody registered: no exemption
-            return 0.0
-    # an objective of an older plugin that says it is logarithmic but not its least value: any number
-    return -math.inf if getattr(found, "logarithmic", False) else float(getattr(found, "lowest", 0.0))
-
-
-def _claims_problem(schedule: Schedule, entry: PlannedScheduler, problem: Problem,
-                    objectives: Sequence[Objective] = ()) -> str | None:
-    """What is wrong with a schedule's bounds, point bounds, dwell counts and diagnostics, or None. A bound
-    may be below 0 only on an objective whose least value (``Objective.lowest``) is: one planned for or
-    evaluated, or a registered one (a scheduler may bound objectives it did not plan for, as knockdown
-    bounds log-det)."""
-    known = {o.name: o for o in [*objectives, *entry.objectives]}
-    for attr in ("bounds", "bounds_planned"):
-        for name, b in getattr(schedule, attr).items():
-            lowest = _lowest(name, known)
-            if math.isnan(b) or b < lowest or (b == -math.inf and lowest > -math.inf):
-                what = "its bound" if attr == "bounds" else "its planned bound"
-                return (f"{what} on {name} is {b!r}: a bound must be a number >= 0 (any number for a logarithmic "
-                        "objective) or +inf")
-    n = problem.N
-    if schedule.point_bounds is not None:
-        try:
-            pb = np.asarray(schedule.point_bounds, dtype=float)
-        except (TypeError, ValueError):
-            return f"its point bounds are {type(schedule.point_bounds).__name__}, not numbers"
-        if pb.shape != (n,):
-            return f"returned point bounds of shape {pb.shape} for {n} points (one per point)"
-        if pb.size and not pb.min() >= 0:  # NaN fails it too
-            i = int(np.flatnonzero(np.isnan(pb) | (pb < 0))[0])
-            return f"its bound on point {i}'s variance is {float(pb[i])!r}: a variance bound must be >= 0 or +inf"
-    if schedule.dwell is not None:
-        try:
-            d = np.asarray(schedule.dwell, dtype=float)
-        except (TypeError, ValueError):
-            return f"its dwell counts are {type(schedule.dwell).__name__}, not numbers"
-        if d.ndim != 1 or (d.size and not (d.min() >= 0 and d.max() < math.inf and (d == np.round(d)).all())):
-            return "its dwell counts are not a list of whole numbers >= 0"
-    if not isinstance(schedule.diagnostics, Mapping):
-        return f"its diagnostics are {type(schedule.diagnostics).__name__}, not a mapping of names to JSON data"
-    where = _not_json(schedule.diagnostics, "diagnostics")
-    if where is not None:
-        return where
-    return None
-
-
-def _not_json(x: Any, where: str, depth: int = 0) -> str | None:
-    """Where ``x`` holds something that is not JSON data (numbers, strings, booleans, null, lists,
-    mappings with string keys; numpy scalars and arrays count as their numbers), or None."""
-    if depth > 32:
-        return f"{where} nests deeper than 32 levels"
-    if x is None or isinstance(x, (str, bool, int, float, np.integer, np.floating, np.bool_)):
-        return None
-    if isinstance(x, np.ndarray):
-        return None if x.dtype.kind in "biuf" else f"{where} is an array of {x.dtype}, not numbers"
-    if isinstance(x, Mapping):
-        for k, v in x.items():
-            if not isinstance(k, str):
-                return f"{where} has the key {k!r}, not a string"
-            got = _not_json(v, f"{where}[{k!r}]", depth + 1)
-            if got is not None:
-                return got
-        return None
-    if isinstance(x, (list, tuple)):
-        for k, v in enumerate(x):
-            got = _not_json(v, f"{where}[{k}]", depth + 1)
-            if got is not None:
-                return got
-        return None
-    return f"{where} is of type {type(x).__name__}, not JSON data (numbers, strings, lists and mappings)"
-
-
-def flown_within_limits(schedule: Schedule, problem: Problem) -> Schedule:
-    """A plan made without the vehicle's limits, flown as the fastest trajectory within them by every
-    vehicle that has any (:func:`sensorsched.flying.fly_schedule`): its bounds become ``bounds_planned``."""
-    return fly_schedule(schedule, problem)
-
-
-def _one_line(e: BaseException) -> str:
-    text = str(e).strip()
-    return text.splitlines()[0] if text else "no message"
-
-
 def _plan_raw(entry: PlannedScheduler, obj: Objective, problem: Problem) -> Schedule:
     """The plugin's own plan (unchecked). A :class:`~sensorsched.errors.SensorschedError` it raises is its
     refusal; anything else it raises (SystemExit too; a KeyboardInterrupt stays the user's) is a
@@ -293,7 +151,7 @@ def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem,
         singles = [_plan_vehicle(entry, obj, sub, v) for v, (sub, _) in enumerate(subs)]
         for s in singles:
             if not isinstance(s, Schedule):
-                raise _fail(entry, f"returned {type(s).__name__}, not a Schedule")
+                raise plan_failure(entry, f"returned {type(s).__name__}, not a Schedule")
         if problem.identical_vehicles:
             team = spread(singles[0], K)
             plain = spread(Schedule(profile=singles[0].profile), K)
@@ -304,7 +162,7 @@ def _plan_one(entry: PlannedScheduler, obj: Objective, problem: Problem,
         wanted = list({o.name: o for o in [obj, *objectives]}.values())
         schedule = bound_team(problem, team, singles, wanted,
                               plain if any(s.trajectory is not None for s in singles) else None)
-    return _check_schedule(schedule, entry, problem, objectives)
+    return check_schedule(schedule, entry, problem, objectives)
 
 
 def _caught(e: BaseException, stage: str, **where: str) -> Failure:
@@ -318,7 +176,7 @@ def _caught(e: BaseException, stage: str, **where: str) -> Failure:
     who = f"scheduler {where['scheduler']!r}" if where.get("scheduler") else "a plugin"
     if stage == "evaluate":
         who = f"evaluator {where.get('evaluator', '')!r}"
-    return Failure(stage, type(e).__name__, f"{who} raised {type(e).__name__}: {_one_line(e)}", **where,
+    return Failure(stage, type(e).__name__, f"{who} raised {reason_of(e)}", **where,
                    traceback=tb)
 
 
@@ -455,28 +313,6 @@ def bound_notes(rows: Sequence[Mapping[str, Any]]) -> list[str]:
             f"tolerance {BOUND_RTOL:g} relative); their rows have bound_exceeded = true"]
 
 
-def _evaluation_problem(ev: object, objectives: Sequence[Objective]) -> str | None:
-    """What is wrong with an evaluator's output for one case, or None: an Evaluation whose values each
-    name one of the objectives and hold a number (+inf for unbounded; -inf only for a logarithmic
-    objective, the log-det of a singular covariance), never NaN."""
-    if not isinstance(ev, Evaluation):
-        return f"returned {type(ev).__name__}, not an Evaluation"
-    for v in ev.values:
-        if not isinstance(v, Value):
-            return f"returned a value of type {type(v).__name__}, not a Value"
-        if not (isinstance(v.objective, (int, np.integer)) and 0 <= v.objective < len(objectives)):
-            return f"returned a value for objective number {v.objective!r} of {len(objectives)}"
-        x, obj = v.value, objectives[int(v.objective)]
-        try:
-            x = float(x)
-        except (TypeError, ValueError):
-            return f"returned {type(v.value).__name__} as the value of {obj.name}, not a number"
-        if math.isnan(x) or (x == -math.inf and not getattr(obj, "logarithmic", False)):
-            return (f"the value of objective {obj.name!r} is {x!r}: values must be numbers or +inf "
-                    "(-inf only for a logarithmic objective)")
-    return None
-
-
 def _failure(e: SensorschedError) -> TrialFailure:
     return TrialFailure(type(e).__name__, str(e))
 
@@ -535,7 +371,7 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
                     got.append(failure(t, plan, reason_of(e), e))
         for i, ev in enumerate(got):
             if not isinstance(ev, Failure):
-                why = _evaluation_problem(ev, point.objectives)
+                why = evaluation_problem(ev, point.objectives)
                 if why is not None:
                     got[i] = failure(who[i][0], who[i][1], why)
         per_evaluator.append(got)
