@@ -300,12 +300,13 @@ def run_reference(spec: Spec, trials: int | None = None) -> dict[tuple, float]:
     """Spectral-radius values keyed by (sweep label, trial, scheduler label, initial position)."""
     out: dict[tuple, float] = {}
     ev = spec.evaluation
-    for sp in resolve(spec).points:
-        world = resolve(sp.spec).points[0]
+    exp = resolve(spec)
+    for sp, point_spec in zip(exp.points, exp.point_specs, strict=True):
+        world = resolve(point_spec).points[0]
         for t in range(trials if trials is not None else spec.trials):
             sc = world.problem(t)
-            P0 = initial_covariance(sp.spec, sc)
-            for entry in sp.spec.schedulers:
+            P0 = initial_covariance(point_spec, sc)
+            for entry in point_spec.schedulers:
                 label = str(entry.get("label", entry["type"]))
                 alpha = plan(sc, entry["type"], int(entry.get("segments", 200)))
                 for th in ev.initial_positions:

@@ -196,8 +196,7 @@ def case_paper_plans(kind: str, repeats: int) -> dict[str, Any]:
     for name in ("fig4c-points", "fig4c-noise", "fig4c-speed", "robustness"):
         spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
         for p in resolve(spec, reg, name).points:
-            world = resolve(p.spec, reg).points[0]
-            scs += [world.problem(t) for t in range(p.spec.trials)]
+            scs += [p.problem(t) for t in range(spec.trials)]
     s, obj = scheduler(kind, 200), objective()
     for sc in scs:
         sc.segment_overlaps(200)

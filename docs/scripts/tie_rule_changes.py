@@ -53,13 +53,13 @@ def measure(spec_path: Path, trials: int | None) -> dict:
     changes = []
     n_trials = spec.trials if trials is None else min(trials, spec.trials)
     for point in exp.points:
-        times = sample_instants(ev.duration, point.spec.scenario.sensor.rate)
+        times = sample_instants(ev.duration, point.settings.scenario.sensor.rate)
         for t in range(n_trials):
             try:
                 problem = point.problem(t)
             except Exception:  # a trial whose scenario cannot be built has no rows
                 continue
-            P0 = initial_covariance(point.spec, problem)
+            P0 = initial_covariance(point.settings, problem)
             plans, _ = plan_each(point, problem)
             for p in plans:
                 if p.schedule.policy is not None:

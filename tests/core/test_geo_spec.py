@@ -107,7 +107,7 @@ def test_a_swept_relative_file_is_taken_from_the_spec_directory_too(tmp_path):
     exp = resolve(load_spec(_write(tmp_path, raw)))
     lengths = [p.path.length for p in exp.points]
     assert lengths[1] > lengths[0]
-    assert all(p.spec.scenario.path["file"] == str(tmp_path / "data" / "field.geojson") for p in exp.points)
+    assert all(p.settings.scenario.path["file"] == str(tmp_path / "data" / "field.geojson") for p in exp.points)
 
 
 def test_points_from_the_path(tmp_path, registry):

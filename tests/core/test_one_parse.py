@@ -78,3 +78,35 @@ def test_report_verify_and_export_parse_the_resolved_spec_once(finished, counts,
     # report and export build the components (to draw and to export the path) once; verify builds none
     assert counts["parse"] == 1 and counts["resolve"] == resolves, counts
     assert counts["build:path"] == resolves, counts
+
+
+def test_workers_receive_sweep_points_without_the_spec():
+    """What a worker unpickles: the sweep points' typed settings and built components; no Spec (nor any
+    other model of spec.py but the scenario and evaluation sections), so no worker reads the spec."""
+    import pickle
+
+    from sensorsched._internal.resolve import PointSettings, resolve
+    from sensorsched._internal.spec import EvaluationSpec, ScenarioSpec, load_spec
+    from sensorsched._internal.trial import experiment_payload
+
+    spec = load_spec(ROOT / "specs/examples/constant.yaml", overrides=SWEEP[1::2])
+    experiment = resolve(spec)
+    seen: set[tuple[str, str]] = set()
+
+    class Recording(pickle.Unpickler):
+        def find_class(self, module, name):
+            seen.add((module, name))
+            return super().find_class(module, name)
+
+    import io
+
+    points = Recording(io.BytesIO(experiment_payload(experiment)[1])).load()
+    assert [p.label for p in points] == [p.label for p in experiment.points]
+    assert all(isinstance(p.settings, PointSettings) for p in points)
+    assert [p.settings.scenario.vehicle.v_max for p in points] == [20, 25, 30, 35]
+    from_spec = {name for module, name in seen if module == "sensorsched._internal.spec"}
+    assert "Spec" not in from_spec and from_spec <= {"ScenarioSpec", "EvaluationSpec", "PointsSpec", "SensorSpec",
+                                                     "VehicleSpec", "TeamSpec", "TeamVehicleSpec", "PointSpec",
+                                                     "ScaledW"}
+    assert {ScenarioSpec.__name__, EvaluationSpec.__name__} <= from_spec
+    assert [s.scenario.vehicle.v_max for s in experiment.point_specs] == [20, 25, 30, 35]

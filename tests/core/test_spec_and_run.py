@@ -25,8 +25,8 @@ def test_sweep_grid_labels_and_values():
     pts = resolve(spec).points
     assert [p.label for p in pts] == ["points.count=2,vehicle.v_max=10", "points.count=2,vehicle.v_max=30",
                                       "points.count=4,vehicle.v_max=10", "points.count=4,vehicle.v_max=30"]
-    assert [p.spec.scenario.points.count for p in pts] == [2, 2, 4, 4]
-    assert [p.spec.scenario.vehicle.v_max for p in pts] == [10, 30, 10, 30]
+    assert [p.settings.scenario.points.count for p in pts] == [2, 2, 4, 4]
+    assert [p.settings.scenario.vehicle.v_max for p in pts] == [10, 30, 10, 30]
 
 
 def test_sweep_value_errors_name_the_sweep_point():

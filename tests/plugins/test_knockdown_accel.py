@@ -33,7 +33,7 @@ def _paper_problems(registry):
     for name in PAPER_SPECS:
         spec = sensorsched.load_spec(ROOT / f"specs/paper/{name}.yaml")
         for p in sensorsched.resolve(spec, registry, name).points:
-            out += [(f"{name}[{p.label}]#{t}", p.problem(t)) for t in range(p.spec.trials)]
+            out += [(f"{name}[{p.label}]#{t}", p.problem(t)) for t in range(spec.trials)]
     return out
 
 

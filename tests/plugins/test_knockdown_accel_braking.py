@@ -93,7 +93,7 @@ def test_the_acceleration_spec_plans_the_same_with_the_accelerator(registry):
     fast, slow = Knockdown(segments=200), Knockdown(segments=200, accelerate=False)
     seen = 0
     for p in sensorsched.resolve(spec, registry, "acceleration").points:
-        for t in range(p.spec.trials):
+        for t in range(spec.trials):
             problem = p.problem(t)
             if problem.a_max is None:
                 continue

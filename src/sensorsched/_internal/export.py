@@ -252,7 +252,7 @@ def _points(point: SweepPoint, rec: TrialRecord, on_path: bool = True) -> list[d
     """The points of a trial as the route's GeoJSON lists them (``position_m`` on the first vehicle's path)."""
     W = np.asarray(rec.W, dtype=float)
     w = np.diag(W) if W.ndim == 2 else W
-    pois = point.path.points_of_interest() if point.spec.scenario.points.from_path else ()
+    pois = point.path.points_of_interest() if point.settings.scenario.points.from_path else ()
     return [{"index": i, "W": float(w[i]), "V": p.V, **({"position_m": p.position} if on_path else {}), "xy": p.xy,
              **({"name": pois[i].name} if i < len(pois) and pois[i].name is not None else {})}
             for i, p in enumerate(rec.points)]

@@ -2,9 +2,10 @@
 
 ``resolve(spec)`` validates each sweep point's spec, builds its path, footprint, process model,
 schedulers, objectives and evaluators through the registry (the build is the check: a component's
-errors name the spec field), and returns plain frozen objects. Workers receive the Experiment itself
-and never parse or build anything again. :meth:`SweepPoint.scenario` turns a trial index into the
-trial's scenario (random points, sensing intervals, W) with the trial's own seed.
+errors name the spec field), and returns plain frozen objects. Workers receive the sweep points (typed
+settings and built components, never the Spec) and never parse or build anything again.
+:meth:`SweepPoint.scenario` turns a trial index into the trial's scenario (random points, sensing
+intervals, W) with the trial's own seed.
 """
 
 from __future__ import annotations
@@ -41,10 +42,10 @@ from .limits import (
 from .numbers import check_component_numbers
 from .points import draw_positions
 from .registry import Registry, get_registry
-from .spec import INPUT_PARAMETERS, Spec, first_error, sweep_overrides, with_values
+from .spec import INPUT_PARAMETERS, EvaluationSpec, ScenarioSpec, Spec, first_error, sweep_overrides, with_values
 
-__all__ = ["Experiment", "SweepPoint", "PlannedScheduler", "resolve", "build_component", "trial_generators",
-           "initial_covariance"]
+__all__ = ["Experiment", "SweepPoint", "PointSettings", "PlannedScheduler", "resolve", "build_component",
+           "trial_generators", "initial_covariance"]
 
 
 def trial_generators(seed: int, trial: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -172,8 +173,26 @@ class FleetVehicle:
 
 
 @dataclass(frozen=True, eq=False)
+class PointSettings:
+    """What a trial of one sweep point reads of the spec, typed: the ``scenario`` and ``evaluation`` sections
+    at that point (a sweep value set on them), the run's ``seed`` and ``on_error``. A sweep point carries
+    these and its built components, never the :class:`~.spec.Spec` itself: that stays in the process that
+    resolved it (:attr:`Experiment.point_specs`)."""
+
+    scenario: ScenarioSpec
+    evaluation: EvaluationSpec
+    seed: int
+    on_error: str
+
+    @classmethod
+    def of(cls, spec: Spec) -> PointSettings:
+        """The settings of a sweep point's spec."""
+        return cls(spec.scenario, spec.evaluation, spec.seed, spec.on_error)
+
+
+@dataclass(frozen=True, eq=False)
 class SweepPoint:
-    """One point of the sweep grid, resolved: its spec and its built components.
+    """One point of the sweep grid, resolved: its typed settings and its built components.
 
     ``fleet`` holds every vehicle (one without a team); ``path`` and ``footprint`` are the first one's.
     ``grid_of(v)`` (vehicle v's path sampled for sensing-interval searches) is made on first use in each
@@ -184,7 +203,7 @@ class SweepPoint:
 
     index: int
     label: str
-    spec: Spec
+    settings: PointSettings
     path: Path
     footprint: Footprint
     process: ProcessModel
@@ -236,12 +255,15 @@ class SweepPoint:
 
 @dataclass(frozen=True, eq=False)
 class Experiment:
-    """A resolved spec: the spec as validated, where it came from, its digest and its sweep points."""
+    """A resolved spec: the spec as validated, where it came from, its digest and its sweep points.
+    ``point_specs``: each sweep point's spec (its values set on the typed spec), for this process only:
+    workers receive the points (:func:`~.trial.experiment_payload`)."""
 
     spec: Spec
     source: str
     digest: str
     points: tuple[SweepPoint, ...]
+    point_specs: tuple[Spec, ...] = ()
 
     @property
     def tasks(self) -> list[tuple[int, int]]:
@@ -499,7 +521,7 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry, built
     _check_sizes(spec, fleet, planned, evaluators, process)  # type: ignore[arg-type]
     packages.update(_packages(registry, [("objective", o) for o in objectives]
                               + [("evaluator", e) for e in evaluators]))
-    return SweepPoint(index, label, spec, path, footprint, process, tuple(planned),  # type: ignore[arg-type]
+    return SweepPoint(index, label, PointSettings.of(spec), path, footprint, process, tuple(planned),  # type: ignore[arg-type]
                       objectives, tuple(evaluators), fleet, origin=origin, packages=packages)  # type: ignore[arg-type]
 
 
@@ -614,7 +636,7 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     src = source or spec.source
     base = _spec_directory(src)
     spec = _absolute_files(spec, base)
-    points = []
+    points, point_specs = [], []
     built: Built = {}
     for index, (label, settings) in enumerate(sweep_overrides(spec)):
         try:
@@ -627,11 +649,12 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
         where = src if not settings else f"{src} (sweep {label})"
         try:
             points.append(_resolve_point(point_spec, index, label, reg, built))
+            point_specs.append(point_spec)
         except SpecError as e:
             if e.source is not None:
                 raise
             raise SpecError(e.message, source=spec.blame(e.field) or where, field=e.field) from None
-    return Experiment(spec, src, spec.digest(), tuple(points))
+    return Experiment(spec, src, spec.digest(), tuple(points), tuple(point_specs))
 
 
 def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
@@ -644,9 +667,8 @@ def _build_scenario(point: SweepPoint, trial: int) -> Scenario:
 
 
 def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
-    spec = point.spec
-    sc = spec.scenario
-    rng_points, rng_process = trial_generators(spec.seed, trial)
+    sc = point.settings.scenario
+    rng_points, rng_process = trial_generators(point.settings.seed, trial)
     path, grid = guard(point.path, "path", point.packages), point.grid
     L = float(path.length)
     pts = sc.points
@@ -698,9 +720,9 @@ def _scenario_of(point: SweepPoint, trial: int) -> Scenario:
     return Scenario(point.path, point.footprint, problem)
 
 
-def initial_covariance(spec: Spec, problem: Problem) -> np.ndarray:
+def initial_covariance(settings: Spec | PointSettings, problem: Problem) -> np.ndarray:
     """The evaluation's initial covariance: (N,) variances or (N, N)."""
-    ic = spec.evaluation.initial_covariance
+    ic = settings.evaluation.initial_covariance
     n = problem.N
     if ic == "V":
         return problem.V.copy()

@@ -1,8 +1,8 @@
 """Trials, end to end: problem -> plans -> evaluations -> results rows and the trial record.
 
-A worker receives the resolved :class:`~sensorsched._internal.resolve.Experiment` (pickled once per run
-and kept per process) and a chunk of (sweep index, trial) tasks; the trials of one sweep point are
-planned one by one and then evaluated together, each evaluator taking all of their schedules at once.
+A worker receives the sweep points of the resolved :class:`~sensorsched._internal.resolve.Experiment`
+(pickled once per run and kept per process) and a chunk of (sweep index, trial) tasks; the trials of one
+sweep point are planned one by one and then evaluated together, each evaluator taking all of their schedules at once.
 Each task ends as a :class:`TrialOutput` (the rows and the record, already encoded as the store keeps
 them) or a :class:`TrialFailure` (the error's type and one-line message).
 
@@ -223,8 +223,8 @@ def _with_cause(new: PluginFailure, old: BaseException) -> PluginFailure:
 
 def _prepare(point: SweepPoint, trial: int) -> _Prepared:
     problem = point.problem(trial)
-    P0 = initial_covariance(point.spec, problem)
-    plans, failures = plan_each(point, problem, stop=point.spec.on_error == "stop", trial=trial)
+    P0 = initial_covariance(point.settings, problem)
+    plans, failures = plan_each(point, problem, stop=point.settings.on_error == "stop", trial=trial)
     return _Prepared(trial, problem, P0, plans, failures)
 
 
@@ -263,7 +263,7 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
                 series.append({"scheduler": plan.entry.label, "plan_objective": plan.objective, **jsonable(s)})
             for r in ([] if isinstance(ev, Failure) else ev.runs):
                 runs.append({"scheduler": plan.entry.label, "plan_objective": plan.objective, **jsonable(r)})
-    ev_spec = point.spec.evaluation
+    ev_spec = point.settings.evaluation
     record = trial_record(
         sweep=point.label, trial=p.trial, problem=p.problem, duration=ev_spec.duration, window=ev_spec.window,
         initial_positions=ev_spec.initial_positions, initial_covariance=p.P0,
@@ -341,7 +341,8 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
             out[t] = TrialOutput(json.dumps([f.row(point.label, t).as_dict()]), "", (f,))
         _advance(share)
     paths = tuple(fv.path for fv in point.fleet) if point.fleet else (point.path,)  # for evaluators that fly them
-    cases = [Case(p.problem, plan.schedule, p.P0, (point.spec.seed, p.trial), paths) for p in ready for plan in p.plans]
+    seed = point.settings.seed
+    cases = [Case(p.problem, plan.schedule, p.P0, (seed, p.trial), paths) for p in ready for plan in p.plans]
     who = [(p.trial, plan) for p in ready for plan in p.plans]
     per_evaluator: list[list[Evaluation | Failure]] = []
     for evaluator in point.evaluators:
@@ -389,36 +390,37 @@ def run_point(point: SweepPoint, trials: Sequence[int]) -> dict[int, TrialOutput
     return {t: replace(o, seconds=each) if isinstance(o, TrialOutput) else o for t, o in out.items()}
 
 
-# --- workers: the experiment arrives pickled, once per run, and is kept per process ----------------------
-_EXPERIMENTS: dict[str, Experiment] = {}
+# --- workers: the sweep points arrive pickled, once per run, and are kept per process --------------------
+_POINTS: dict[str, tuple[SweepPoint, ...]] = {}
 
 
 def experiment_payload(experiment: Experiment) -> tuple[str, bytes]:
-    """What a chunk carries to a worker: the experiment's digest and its pickle."""
-    return experiment.digest, pickle.dumps(experiment, protocol=pickle.HIGHEST_PROTOCOL)
+    """What a chunk carries to a worker: the experiment's digest and the pickle of its sweep points (their
+    typed settings and built components; the Spec stays here)."""
+    return experiment.digest, pickle.dumps(experiment.points, protocol=pickle.HIGHEST_PROTOCOL)
 
 
-def _experiment(payload: tuple[str, bytes] | Experiment) -> Experiment:
+def _points(payload: tuple[str, bytes] | Experiment) -> tuple[SweepPoint, ...]:
     if isinstance(payload, Experiment):
-        return payload
+        return payload.points
     digest, blob = payload
-    if digest not in _EXPERIMENTS:
-        _EXPERIMENTS.clear()
-        _EXPERIMENTS[digest] = pickle.loads(blob)
-    return _EXPERIMENTS[digest]
+    if digest not in _POINTS:
+        _POINTS.clear()
+        _POINTS[digest] = pickle.loads(blob)
+    return _POINTS[digest]
 
 
 def run_chunk(payload: tuple[str, bytes] | Experiment,
               tasks: list[tuple[int, int]]) -> list[tuple[int, int, TrialOutput | TrialFailure]]:
     """Run a chunk of (sweep index, trial) tasks of the experiment; results in task order, each record
     packed for the store here, in the worker (:func:`sensorsched.record.pack`)."""
-    experiment = _experiment(payload)
+    points = _points(payload)
     by_point: dict[int, list[int]] = {}
     for s, t in tasks:
         by_point.setdefault(s, []).append(t)
     done: dict[tuple[int, int], TrialOutput | TrialFailure] = {}
     for s, trials in by_point.items():
-        for t, result in run_point(experiment.points[s], trials).items():
+        for t, result in run_point(points[s], trials).items():
             if isinstance(result, TrialOutput) and isinstance(result.record_json, str) and result.record_json:
                 result = replace(result, record_json=pack(result.record_json))
             done[(s, t)] = result
