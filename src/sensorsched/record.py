@@ -1,7 +1,8 @@
 """The trial record: one line of ``trials.jsonl``, everything needed to re-compute a trial's rows.
 
-This module is the one reader and writer of records. :func:`trial_record` builds a record from a trial's
-problem and schedules, :func:`encode` writes it as one compact JSON line, :func:`read_records` reads a
+This module is the one reader and writer of records, and :class:`TrialRecord` the one model of them:
+:func:`trial_record` builds a trial's record from its problem and schedules (validated as it is when
+read), :meth:`TrialRecord.line` (or :func:`encode`) writes it as one compact JSON line, :func:`read_records` reads a
 file back into :class:`TrialRecord` objects (validated, each error naming the file's line), and
 :meth:`TrialRecord.problem` rebuilds the :class:`~sensorsched.problem.Problem` from the record alone.
 :func:`json_schema` is the published JSON Schema (``sensorsched schema record``).
@@ -114,11 +115,15 @@ def _list(a: np.ndarray | None) -> list[Any] | None:
 
 def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, window: float,
                  initial_positions: Sequence[float], initial_covariance: np.ndarray,
-                 schedules: Sequence[PlannedSchedule], team_start: str | None = None) -> dict[str, Any]:
-    """The record of one trial (schema :data:`SCHEMA_VERSION`) as a mapping, ready for :func:`encode`;
-    ``team_start`` (the runs' convention for a team, :func:`sensorsched.team.start_positions`) is written for
-    a team only."""
-    return {
+                 schedules: Sequence[PlannedSchedule], team_start: str | None = None,
+                 series: Sequence[Mapping[str, Any]] = (), runs: Sequence[Mapping[str, Any]] = (),
+                 failures: Sequence[Mapping[str, Any]] = ()) -> TrialRecord:
+    """The record of one trial (schema :data:`SCHEMA_VERSION`): a :class:`TrialRecord`, validated as every
+    reader validates it (a record that would not read back raises ``pydantic.ValidationError``, a
+    ValueError); :meth:`TrialRecord.line` is its trials.jsonl line. ``team_start`` (the runs' convention for
+    a team, :func:`sensorsched.team.start_positions`) is written for a team only; ``series``, ``runs``
+    (JSON data, as :func:`jsonable` makes it) and ``failures`` only when there are any."""
+    data = {
         "sweep": sweep,
         "trial": trial,
         "path_length": problem.length,
@@ -169,6 +174,10 @@ def trial_record(*, sweep: str, trial: int, problem: Problem, duration: float, w
         ],
         "schema": SCHEMA_VERSION,
     }
+    for key, items in (("series", series), ("runs", runs), ("failures", failures)):
+        if items:
+            data[key] = list(items)
+    return TrialRecord.model_validate(data)
 
 
 def _caps(vehicle: Vehicle) -> dict[str, Any]:
@@ -206,9 +215,12 @@ def _plain(x: Any) -> Any:
     raise TypeError(f"{type(x).__name__} is not JSON serializable")
 
 
-def encode(record: Mapping[str, Any]) -> str:
-    """One trials.jsonl line (without the newline): compact JSON, non-finite numbers as null; numpy
-    scalars and arrays are written as the numbers they hold. Raises TypeError on anything else."""
+def encode(record: Mapping[str, Any] | TrialRecord) -> str:
+    """One trials.jsonl line (without the newline) of a record (a :class:`TrialRecord`, or its keys as a
+    mapping): compact JSON, non-finite numbers as null; numpy scalars and arrays are written as the
+    numbers they hold. Raises TypeError on anything else."""
+    if isinstance(record, TrialRecord):
+        return record.line()
     return orjson.dumps(record, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
 
@@ -390,10 +402,13 @@ class RunRecord(_Model):
     fault: str = ""
     initial_position: float
     repeat: int | None = None
-    dropped: list[int] | list[list[int]] = Field(default_factory=list)
-    trajectory: list[tuple[float, float]] | list[list[tuple[float, float]]] | None = None
+    # one vehicle's form first, tried before a team's (a smart union tries both on every knot: 8x slower)
+    dropped: list[int] | list[list[int]] = Field(default_factory=list, union_mode="left_to_right")
+    trajectory: list[tuple[float, float]] | list[list[tuple[float, float]]] | None = Field(
+        default=None, union_mode="left_to_right")
     scurve: (list[tuple[float, float, float, float, float]] | list[list[tuple[float, float, float, float, float]]]
-             | None) = Field(default=None, description="The realised run of an S-curve (instead of trajectory): "
+             | None) = Field(default=None, union_mode="left_to_right",
+                             description="The realised run of an S-curve (instead of trajectory): "
                              "knots [[t, distance, v, a, jerk], ...] in unwrapped arc length from the start, the "
                              "S-curve law between them (a jump of v and a where the speed factor changes: two "
                              "knots at one instant); one list per vehicle for a team.")
@@ -447,31 +462,37 @@ class TrialRecord(_Model):
     duration: float
     window: float
     initial_positions: list[float]
-    initial_covariance: list[float] | list[list[float]]
-    W: list[float] | list[list[float]]
+    initial_covariance: list[float] | list[list[float]] = Field(union_mode="left_to_right")
+    W: list[float] | list[list[float]] = Field(union_mode="left_to_right")
     points: list[PointRecord]
-    schedules: list[ScheduleRecord]
+    path_lengths: list[float] | None = None
+    vehicle_limits: list[LimitsRecord] | None = None
     a_max: float | None = None
     a_lat: float | None = None
     j_max: float | None = None
     speed_caps: SpeedCapsField = Field(default=None, description=_SPEED_CAPS_DOC)
-    A: list[float] | list[list[float]] | None = None
-    path_lengths: list[float] | None = None
-    vehicle_limits: list[LimitsRecord] | None = None
+    A: list[float] | list[list[float]] | None = Field(default=None, union_mode="left_to_right")
     team_start: Literal["formation", "arc-offset"] | None = Field(
         default=None, description="a team's runs only: how each run placed the team from its initial position "
         "(formation: the lead vehicle at theta0, the others at the plan's spacing in time; arc-offset: vehicle v "
         "at theta0 + start_v); absent in a team's records written before the key, whose runs were arc-offset")
+    schedules: list[ScheduleRecord]
+    schema_version: int = Field(default=1, alias="schema")
     series: list[dict[str, Any]] | None = None
     runs: list[RunRecord] = Field(default_factory=list)
     failures: list[FailureRecord] = Field(default_factory=list)
-    schema_version: int = Field(default=1, alias="schema")
 
     _caps = field_validator("speed_caps")(_speed_caps)
 
     @property
     def team_size(self) -> int:
         return len(self.path_lengths) if self.path_lengths else 1
+
+    def line(self) -> str:
+        """The record's trials.jsonl line (without the newline): the keys it was given or read with, in the
+        schema's order (:func:`encode`). A record read back gives the line it was read from."""
+        data = self.model_dump(exclude_unset=True, by_alias=True)
+        return orjson.dumps(data, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
     @model_validator(mode="after")
     def _consistent(self) -> TrialRecord:
@@ -641,10 +662,15 @@ def parse_record(line: str, where: str = "trials.jsonl") -> TrialRecord:
     try:
         return TrialRecord.model_validate(data)
     except pydantic.ValidationError as e:
-        err = e.errors()[0]
-        loc = ".".join(str(x) for x in err["loc"])
-        msg = str(err["msg"]).removeprefix("Value error, ")
-        raise ResultsError(f"{where}: {loc}: {msg}" if loc else f"{where}: {msg}") from None
+        raise ResultsError(f"{where}: {first_problem(e)}") from None
+
+
+def first_problem(e: pydantic.ValidationError) -> str:
+    """``KEY: what is wrong`` of the first error a record's validation found (``KEY`` a dotted path)."""
+    err = e.errors()[0]
+    loc = ".".join(str(x) for x in err["loc"])
+    msg = str(err["msg"]).removeprefix("Value error, ")
+    return f"{loc}: {msg}" if loc else msg
 
 
 def records_source(path: str | FsPath) -> FsPath:

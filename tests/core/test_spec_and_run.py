@@ -128,7 +128,7 @@ def test_a_record_json_cannot_hold_fails_the_trial_with_a_typed_error(monkeypatc
 
     point = resolve(load(CONST, trials=1, overrides=["executor=serial"])).points[0]
     original = trial.trial_record
-    monkeypatch.setattr(trial, "trial_record", lambda **kw: {**original(**kw), "where": object()})
+    monkeypatch.setattr(trial, "trial_record", lambda **kw: original(**kw).model_copy(update={"where": object()}))
     out = trial.run_point(point, [0])[0]
     assert isinstance(out, trial.TrialFailure) and out.kind == "ResultsError"
     assert out.message.startswith("the trial's results cannot be stored as JSON")

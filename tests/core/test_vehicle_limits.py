@@ -36,8 +36,9 @@ def _problem(vehicles):
 
 
 def _record(problem):
-    return trial_record(sweep="base", trial=0, problem=problem, duration=600.0, window=150.0,
-                        initial_positions=[0.0], initial_covariance=np.array([10.0]), schedules=[])
+    """The record as written: its keys in the line's order."""
+    return json.loads(trial_record(sweep="base", trial=0, problem=problem, duration=600.0, window=150.0,
+                                   initial_positions=[0.0], initial_covariance=np.array([10.0]), schedules=[]).line())
 
 
 @pytest.mark.parametrize("key", ["a_lat", "j_max"])

@@ -24,13 +24,14 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+import pydantic
 
 from .. import errors
 from ..errors import PluginFailure, SensorschedError
 from ..evaluation import Case, Evaluation
 from ..interfaces import Evaluator, Objective
 from ..problem import Problem
-from ..record import PlannedSchedule, encode, jsonable, pack, trial_record
+from ..record import PlannedSchedule, first_problem, jsonable, pack, trial_record
 from ..schedule import Schedule
 from ..team import independent, spread
 from .boundary import BOUND_RTOL, bound_broken, check_schedule, evaluation_problem, plan_failure, reason_of
@@ -264,21 +265,17 @@ def _finish(point: SweepPoint, p: _Prepared, evaluations: list[list[Evaluation |
             for r in ([] if isinstance(ev, Failure) else ev.runs):
                 runs.append({"scheduler": plan.entry.label, "plan_objective": plan.objective, **jsonable(r)})
     ev_spec = point.settings.evaluation
-    record = trial_record(
-        sweep=point.label, trial=p.trial, problem=p.problem, duration=ev_spec.duration, window=ev_spec.window,
-        initial_positions=ev_spec.initial_positions, initial_covariance=p.P0,
-        schedules=[PlannedSchedule(plan.entry.label, plan.entry.plugin, plan.objective, plan.schedule, pk)
-                   for plan, pk in zip(p.plans, peaks, strict=True)],
-        team_start=ev_spec.team_start)
-    if series:
-        record["series"] = series
-    if runs:
-        record["runs"] = runs
-    if failures:
-        record["failures"] = [f.entry() for f in failures]
     try:
-        return TrialOutput(json.dumps([r.as_dict() for r in rows]), encode(record), tuple(failures),
+        record = trial_record(
+            sweep=point.label, trial=p.trial, problem=p.problem, duration=ev_spec.duration, window=ev_spec.window,
+            initial_positions=ev_spec.initial_positions, initial_covariance=p.P0,
+            schedules=[PlannedSchedule(plan.entry.label, plan.entry.plugin, plan.objective, plan.schedule, pk)
+                       for plan, pk in zip(p.plans, peaks, strict=True)],
+            team_start=ev_spec.team_start, series=series, runs=runs, failures=[f.entry() for f in failures])
+        return TrialOutput(json.dumps([r.as_dict() for r in rows]), record.line(), tuple(failures),
                            len(rows) - len(failures))
+    except pydantic.ValidationError as e:  # what the trial gave would not read back as a record
+        raise errors.ResultsError(f"the trial's record would not read back: {first_problem(e)}") from None
     except (TypeError, ValueError) as e:  # a plugin put something into its rows or record that JSON cannot hold
         raise errors.ResultsError(f"the trial's results cannot be stored as JSON: {e}") from None
 
