@@ -492,32 +492,18 @@ def apply_override(raw: dict[str, Any], key: str, value: Any, *, source: str = "
         sweep = raw.setdefault("sweep", {})
         if not isinstance(sweep, dict):
             raise SpecError("is not a mapping", source=source, field="sweep")
-        sweep[key[len("sweep."):]] = value if isinstance(value, list) else [value]
+        sweep[key.removeprefix("sweep.")] = value if isinstance(value, list) else [value]
         return
+    raw.update(_set_at(raw, _key_parts(key, source), 0, value, (source, source)))
+
+
+def _key_parts(key: str, source: str, field: str | None = None) -> list[str | int]:
+    """The parts of ``key`` (:func:`_parse_key`); a bad key is a :class:`SpecError` of ``source`` naming
+    ``field`` (default the key itself)."""
     try:
-        parts = _parse_key(key)
+        return _parse_key(key)
     except ValueError as e:
-        raise SpecError(str(e), source=source, field=key) from None
-    node: Any = raw
-    for k, p in enumerate(parts[:-1]):
-        nxt = parts[k + 1]
-        if isinstance(p, int):
-            if not isinstance(node, list) or p >= len(node):
-                raise SpecError("index out of range", source=source, field=_fmt_path(parts[: k + 1]))
-            node = node[p]
-        else:
-            if not isinstance(node, dict):
-                raise SpecError("is not a mapping", source=source, field=_fmt_path(parts[:k]))
-            node = node.setdefault(p, [] if isinstance(nxt, int) else {})
-    last = parts[-1]
-    if isinstance(last, int):
-        if not isinstance(node, list) or last >= len(node):
-            raise SpecError("index out of range", source=source, field=_fmt_path(parts))
-        node[last] = value
-    else:
-        if not isinstance(node, dict):
-            raise SpecError("is not a mapping", source=source, field=_fmt_path(parts[:-1]))
-        node[last] = value
+        raise SpecError(str(e), source=source, field=field or key) from None
 
 
 def with_values(spec: Spec, settings: Sequence[tuple[str, Any]], *, source: str, label: str) -> Spec:
@@ -528,12 +514,9 @@ def with_values(spec: Spec, settings: Sequence[tuple[str, Any]], *, source: str,
     ``SOURCE: sweep`` (as :func:`apply_override` says it); a value the schema refuses, of ``SOURCE (sweep
     LABEL)`` naming the field."""
     out: Any = spec
+    where = (f"{source}: sweep", f"{source} (sweep {label})")
     for key, value in settings:
-        try:
-            parts = _parse_key(key)
-        except ValueError as e:
-            raise SpecError(str(e), source=f"{source}: sweep", field=key) from None
-        where = (f"{source}: sweep", f"{source} (sweep {label})")
+        parts = _key_parts(key, where[0])
         bad = number_problem(value, _hint_at(parts), untyped=False)
         if bad is not None:
             raise SpecError(bad[1], source=where[1], field=_fmt_path(parts) + bad[0])
@@ -560,10 +543,10 @@ def _hint_at(parts: Sequence[str | int]) -> Any:
 
 
 def _set_at(node: Any, parts: Sequence[str | int], k: int, value: Any, where: tuple[str, str]) -> Any:
-    """``node`` (a spec model, a component mapping, a list) with ``value`` at ``parts[k:]``; each model on the
-    way validated again with its new field. Missing keys of a mapping are made on the way, as
-    :func:`apply_override` makes them in a raw spec. ``where``: the sources that errors of the key and
-    errors of the value name."""
+    """``node`` (a spec model, a mapping, a list: a typed spec or a raw one) with ``value`` at ``parts[k:]``,
+    copied along the way; each model on the way validated again with its new field. Missing keys of a
+    mapping are made on the way (:func:`_made`). ``where``: the sources that errors of the key and errors
+    of the value name."""
     if k == len(parts):
         return value
     p = parts[k]
@@ -591,7 +574,7 @@ def _set_at(node: Any, parts: Sequence[str | int], k: int, value: Any, where: tu
 
 
 def _made(parts: Sequence[str | int], k: int) -> Any:
-    """What :func:`apply_override` puts at a missing key on the way: a list before an index, else a mapping."""
+    """What a missing key on the way is made as: a list before an index, else a mapping."""
     return [] if k + 1 < len(parts) and isinstance(parts[k + 1], int) else {} if k + 1 < len(parts) else None
 
 
@@ -700,10 +683,7 @@ def _check_sweep(spec: Spec, source: str) -> None:
     """Every sweep key names a per-point setting, and no two keys set the same value (one inside the other)."""
     paths: dict[str, str] = {}
     for key in spec.sweep:
-        try:
-            parts = _parse_key(key)
-        except ValueError as e:
-            raise SpecError(str(e), source=source, field=f"sweep.{key}") from None
+        parts = _key_parts(key, source, f"sweep.{key}")
         if parts and parts[0] in _WHOLE_RUN:
             raise SpecError(f"{parts[0]} applies to the whole run, not to one sweep point; it cannot be swept "
                             f"(set it outside the sweep, or run once per value)", source=source, field=f"sweep.{key}")
