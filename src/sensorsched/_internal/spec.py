@@ -16,6 +16,7 @@ import math
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path as FsPath
+from pathlib import PurePath
 from typing import Any, Literal
 
 import pydantic
@@ -100,7 +101,7 @@ def unit_of(key: str) -> str:
     Component parameters carry their unit in their documentation; common ones are recognised by name
     (``perimeter``, ``radius``, ... in m; ``*_deg`` in degrees; ``speed`` in m/s).
     """
-    k = key[len("scenario."):] if key.startswith("scenario.") else key
+    k = key.removeprefix("scenario.")
     if k in UNITS:
         return UNITS[k]
     last = k.rsplit(".", 1)[-1]
@@ -367,7 +368,7 @@ class Spec(_Model):
                 node = node.get(k) if isinstance(node, dict) else None  # type: ignore[assignment]
             if isinstance(node, dict) and last in node and node[last] == default:
                 del node[last]
-        for entry in (doc.get("scenario") or {}).get("vehicles") or []:  # a team's vehicles, one by one
+        for entry in sc.get("vehicles") or []:  # a team's vehicles, one by one
             for key, default in LATER_VEHICLE_KEYS.items():
                 if isinstance(entry, dict) and key in entry and entry[key] == default:
                     del entry[key]
@@ -411,8 +412,7 @@ class Spec(_Model):
     def digest(self) -> str:
         """A hash of the resolved spec and of the content of the files it reads; equal specs give equal
         digests (keys added by later versions count only when they differ from their defaults)."""
-        text = json.dumps(self._digest_document(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return _hash(self._digest_document())
 
     def store_digest(self) -> str:
         """A hash of what a trial's results depend on: the spec without ``trials`` (trial t does not depend
@@ -421,8 +421,13 @@ class Spec(_Model):
         doc = self._digest_document()
         for key in _RUN_ONLY:
             doc.pop(key, None)
-        text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return _hash(doc)
+
+
+def _hash(doc: dict[str, Any]) -> str:
+    """The first 16 hex digits of the SHA-256 of ``doc`` as canonical JSON (sorted keys, no spaces)."""
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 #: the schemes of dask's comm layer a scheduler's address may use
@@ -581,7 +586,7 @@ def _made(parts: Sequence[str | int], k: int) -> Any:
 def override_path(key: str) -> str:
     """The spec path an override key sets: ``vehicle.v_max`` -> ``scenario.vehicle.v_max``; a sweep key
     ``sweep.points.count`` -> ``scenario.points.count`` (the values it sweeps)."""
-    k = key[len("sweep."):] if key.startswith("sweep.") else key
+    k = key.removeprefix("sweep.")
     try:
         return _fmt_path(_parse_key(k))
     except ValueError:
@@ -630,7 +635,6 @@ def first_error(e: pydantic.ValidationError) -> tuple[str, str]:
     if isinstance(cause, ParameterError):  # raised by a component's __post_init__
         loc = _loc(err["loc"])
         return (f"{loc}.{cause.field}" if loc else cause.field), cause.message
-    msg = err["msg"]
     if err.get("type") == "extra_forbidden" and err["loc"]:
         name = str(err["loc"][-1])
         close = difflib.get_close_matches(name, sorted(_KNOWN_KEYS), n=1)
@@ -641,15 +645,11 @@ def first_error(e: pydantic.ValidationError) -> tuple[str, str]:
         base = where[:k]
         tags = list(dict.fromkeys(str(x["loc"][k]) for x in errs
                                   if list(x["loc"][:k]) == base and len(x["loc"]) > k and _is_tag(x["loc"][k])))
-        got = err.get("input")
-        for x in errs:  # the input at the union's location, not inside one member
-            if list(x["loc"][:k]) == base and len(x["loc"]) == k + 1:
-                got = x.get("input")
-                break
+        # the input at the union's location, not inside one member
+        got = next((x.get("input") for x in errs if list(x["loc"][:k]) == base and len(x["loc"]) == k + 1),
+                   err.get("input"))
         return _loc(base), f"expected {', or '.join(_tag_text(t) for t in tags)}; got {got!r}"
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, ") :]
-    return _loc(err["loc"]), msg
+    return _loc(err["loc"]), err["msg"].removeprefix("Value error, ")
 
 
 def parse_spec(raw: Mapping[str, Any], *, source: str = "<spec>") -> Spec:
@@ -701,9 +701,7 @@ def _check_sweep(spec: Spec, source: str) -> None:
 
 def _check_sizes(spec: Spec, source: str) -> None:
     """The sweep grid, the run's trials and its worker processes within the stated limits (:mod:`.limits`)."""
-    points = 1
-    for values in spec.sweep.values():
-        points *= len(values)
+    points = math.prod(len(v) for v in spec.sweep.values())
     if points > MAX_SWEEP_POINTS:
         sizes = " x ".join(str(len(v)) for v in spec.sweep.values())
         raise SpecError(f"the grid has {points:,} sweep points ({sizes} values), above the limit of "
@@ -781,10 +779,7 @@ def _extended(raw: dict[str, Any], source: str, seen: tuple[FsPath, ...] = ()) -
 def _absolute_files(raw: dict[str, Any], source: str) -> None:
     """Make the file parameters of the spec's components (fields typed ``pathlib.Path``) absolute, relative
     to the spec file's directory, in place; components the registry does not know are left to resolve."""
-    if source.startswith("<"):
-        here = FsPath.cwd()
-    else:
-        here = FsPath(source).resolve().parent
+    here = FsPath.cwd() if source.startswith("<") else FsPath(source).resolve().parent
     entries: list[tuple[str, Any]] = []
     sc = raw.get("scenario")
     if isinstance(sc, dict):
@@ -794,8 +789,6 @@ def _absolute_files(raw: dict[str, Any], source: str) -> None:
     files = [(kind, e) for kind, e in entries if isinstance(e, dict) and "type" in e]
     if not files:
         return
-    import typing
-
     from .registry import get_registry
 
     reg = get_registry()
@@ -812,11 +805,8 @@ def _absolute_files(raw: dict[str, Any], source: str) -> None:
 
 
 def _is_file_type(hint: Any) -> bool:
-    import pathlib
-    import typing
-
     args = typing.get_args(hint) or (hint,)
-    return any(isinstance(a, type) and issubclass(a, pathlib.PurePath) for a in args)
+    return any(isinstance(a, type) and issubclass(a, PurePath) for a in args)
 
 
 def parse_value(text: str) -> Any:
@@ -856,18 +846,18 @@ def load_spec(
         if "=" not in item:
             raise SpecError(f"expected KEY=VALUE, got {item!r}", source="--set")
         key, value = item.split("=", 1)
-        if key.strip() == "extends":
+        key, text = key.strip(), item.strip()
+        if key == "extends":
             raise SpecError("extends is read before any --set applies: write it in the spec file",
-                            source=f"--set {item.strip()}")
+                            source=f"--set {text}")
         try:
             parsed = parse_value(value)
         except SpecError as e:
-            text = item.strip()
             raise SpecError(e.message, source=f"--set {text if len(text) <= 60 else text[:57] + '...'}") from None
-        apply_override(raw, key.strip(), parsed, source=f"--set {item.strip()}")
-        applied[override_path(key.strip())] = item.strip()
-        if key.strip().startswith("sweep.") or key.strip() == "sweep":
-            applied.setdefault("sweep", item.strip())
+        apply_override(raw, key, parsed, source=f"--set {text}")
+        applied[override_path(key)] = text
+        if key.startswith("sweep.") or key == "sweep":
+            applied.setdefault("sweep", text)
     if trials is not None:
         raw["trials"] = trials
     _absolute_files(raw, name)
@@ -893,11 +883,10 @@ def sweep_overrides(spec: Spec) -> list[tuple[str, list[tuple[str, Any]]]]:
     ``base`` without a sweep) and the (key, value) pairs it sets."""
     if not spec.sweep:
         return [("base", [])]
-    keys = list(spec.sweep)
     out = []
-    for combo in itertools.product(*(spec.sweep[k] for k in keys)):
-        label = ",".join(f"{k}={_label_value(v)}" for k, v in zip(keys, combo, strict=True))
-        out.append((label, list(zip(keys, combo, strict=True))))
+    for combo in itertools.product(*spec.sweep.values()):
+        settings = list(zip(spec.sweep, combo, strict=True))
+        out.append((",".join(f"{k}={_label_value(v)}" for k, v in settings), settings))
     return out
 
 
@@ -950,8 +939,8 @@ def json_schema(registry: Any | None = None) -> dict[str, Any]:
         return {"anyOf": options} if options else {"type": "object"}
 
     sc = defs["ScenarioSpec"]["properties"]
-    for key, kind in (("path", "path"), ("footprint", "footprint"), ("process", "process")):
-        sc[key] = {**{k: v for k, v in sc[key].items() if k in ("default", "description", "title")}, **choices(kind)}
+    for kind in ("path", "footprint", "process"):
+        sc[kind] = {**{k: v for k, v in sc[kind].items() if k in ("default", "description", "title")}, **choices(kind)}
     sched_extra = {"label": {"type": "string", "description": "the schedule's name in the results (default: type)"},
                    "objectives": {"type": "array", "items": {"type": "string"},
                                   "description": "the objectives this entry plans for (default: the spec's)"}}
