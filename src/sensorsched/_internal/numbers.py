@@ -51,14 +51,9 @@ def _members(hint: Any) -> list[Any]:
 
 
 def _takes_bool(members: list[Any]) -> bool:
-    for m in members:
-        if m in (bool, Any, object) or m is typing.Any:
-            return True
-        if typing.get_origin(m) is Literal and any(isinstance(x, bool) for x in typing.get_args(m)):
-            return True
-        if isinstance(m, typing.TypeVar):
-            return True
-    return False
+    return any(m in (bool, Any, object) or isinstance(m, typing.TypeVar)
+               or (typing.get_origin(m) is Literal and any(isinstance(x, bool) for x in typing.get_args(m)))
+               for m in members)
 
 
 def _takes_number(members: list[Any]) -> bool:
@@ -97,9 +92,9 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
     sub-path is relative to the value (``[2]``, ``.lat``), empty for the value itself.
     """
     members = _members(hint)
-    if any(m in (Any, object) or m is typing.Any for m in members):
+    if any(m in (Any, object) for m in members):
         return _inside_any(value, infinite, path) if untyped else None
-    if isinstance(value, bool) or isinstance(value, np.bool_):
+    if isinstance(value, (bool, np.bool_)):
         if _takes_bool(members) or not _takes_number(members):
             return None  # a boolean field, or a type this layer leaves to pydantic (it says what it expects)
         whole = not any(isinstance(m, type) and issubclass(m, (float, complex)) for m in members)
@@ -114,13 +109,6 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
         return None if got is None else (got[0], f"{got[1]} (given as the text {value!r})")
     if isinstance(value, (float, np.floating, int, np.integer)):
         return _number(float(value) if isinstance(value, (float, np.floating)) else int(value), infinite, path)
-    if isinstance(value, str) and _takes_number(members) and str not in members:
-        # YAML 1.1 reads 1e101 (no dot, no exponent sign) as text, which pydantic then turns into a number
-        try:
-            x = float(value.strip().replace("_", ""))
-        except ValueError:
-            return None  # not a number: the field's own type check says what it expects
-        return _number(x, infinite, path)
     if isinstance(value, Mapping):
         records = [m for m in members if _is_record_type(m)]
         for m in records:
@@ -134,7 +122,7 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
         value_hints = [typing.get_args(m)[1] for m in members
                        if typing.get_origin(m) in (dict, Mapping, typing.Mapping) and len(typing.get_args(m)) == 2]
         if value_hints:
-            h = typing.Union[tuple(value_hints)] if len(value_hints) > 1 else value_hints[0]  # noqa: UP007
+            h = _union(value_hints)
             for k, v in value.items():
                 got = number_problem(v, h, infinite=infinite, path=f"{path}.{k}", untyped=untyped)
                 if got is not None:
@@ -157,11 +145,15 @@ def number_problem(value: Any, hint: Any, *, infinite: bool = False, path: str =
             hints = items + [a[k] for a in fixed if k < len(a)]
             if not hints:
                 continue
-            h = typing.Union[tuple(hints)] if len(hints) > 1 else hints[0]  # noqa: UP007
-            got = number_problem(v, h, infinite=infinite, path=f"{path}[{k}]", untyped=untyped)
+            got = number_problem(v, _union(hints), infinite=infinite, path=f"{path}[{k}]", untyped=untyped)
             if got is not None:
                 return got
     return None
+
+
+def _union(hints: list[Any]) -> Any:
+    """One hint for a value of any of ``hints`` (at least one): their union, or the one alone."""
+    return typing.Union[tuple(hints)] if len(hints) > 1 else hints[0]  # noqa: UP007
 
 
 def _number(x: float | int, infinite: bool, path: str) -> tuple[str, str] | None:
@@ -183,7 +175,7 @@ def _inside_any(value: Any, infinite: bool, path: str) -> tuple[str, str] | None
     stack = [(value, path)]
     while stack:
         v, p = stack.pop()
-        if isinstance(v, (float, np.floating)) and not isinstance(v, bool):
+        if isinstance(v, (float, np.floating)):
             got = _number(float(v), infinite, p)
             if got is not None:
                 return got
