@@ -131,12 +131,10 @@ def _expanded(node: Any) -> int:
 
     def visit(n: Any, level: int) -> tuple[int, int]:
         key = id(n)
-        if key in sizes:
-            if level + depths[key] > MAX_DEPTH:
-                raise _Refused(f"nested deeper than {MAX_DEPTH} levels once its aliases are expanded", n.start_mark)
-            return sizes[key], depths[key]
-        if level > MAX_DEPTH:
+        if level + depths.get(key, 0) > MAX_DEPTH:  # a node met before counts with its own depth
             raise _Refused(f"nested deeper than {MAX_DEPTH} levels once its aliases are expanded", n.start_mark)
+        if key in sizes:
+            return sizes[key], depths[key]
         sizes[key], depths[key] = 0, MAX_DEPTH + 1  # a node met again while visiting it: a cycle
         size, depth = 1, 0
         for c in _children(n):
