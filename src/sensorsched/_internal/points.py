@@ -57,6 +57,11 @@ def _check_room(ivs: list[tuple[SensingInterval, ...]], L: float, count: int) ->
                             f"cannot fit without overlap on a path of {L:.4g} m")
 
 
+#: what a whole-set sampler says when no set of its draws fits
+_NO_SET = ("no set of {count} points without overlapping sensing regions in {max_attempts} attempts; use "
+           "points.sampler: sequential (a different distribution) or fewer points")
+
+
 def _whole_set_homogeneous(grid: PathGrid, count: int, rng: np.random.Generator,
                            max_attempts: int) -> tuple[np.ndarray, list[tuple[SensingInterval, ...]]]:
     """Whole-set rejection when every region is the same interval shifted to its point.
@@ -80,10 +85,7 @@ def _whole_set_homogeneous(grid: PathGrid, count: int, rng: np.random.Generator,
             p = pos[int(np.argmax(ok))]
             return p, grid.on_path_intervals(p)
         done += b
-    raise ScenarioError(
-        f"no set of {count} points without overlapping sensing regions in {max_attempts} attempts; "
-        "use points.sampler: sequential (a different distribution) or fewer points"
-    )
+    raise ScenarioError(_NO_SET.format(count=count, max_attempts=max_attempts))
 
 
 def draw_positions(
@@ -112,10 +114,7 @@ def draw_positions(
                 return pos, ivs
             if attempt == 0:
                 _check_room(ivs, L, count)
-        raise ScenarioError(
-            f"no set of {count} points without overlapping sensing regions in {max_attempts} attempts; "
-            "use points.sampler: sequential (a different distribution) or fewer points"
-        )
+        raise ScenarioError(_NO_SET.format(count=count, max_attempts=max_attempts))
     if sampler != "sequential":
         raise ScenarioError(f"unknown sampler {sampler!r}")
     placed: list[tuple[float, tuple[SensingInterval, ...]]] = []
@@ -133,7 +132,7 @@ def draw_positions(
                 if not _clash(a, b, A, Bd):
                     chosen = (float(p), cand_iv, a, b)
                     break
-            if chosen is None and attempt == 0 and cand_ivs and any(cand_ivs):
+            if chosen is None and attempt == 0 and any(cand_ivs):
                 _check_room(cand_ivs[:1] + [iv for _, iv in placed], L, len(placed) + 1)
             if chosen is not None:
                 placed.append((chosen[0], chosen[1]))
