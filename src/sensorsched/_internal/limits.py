@@ -68,11 +68,11 @@ def check_workers(workers: int | None, source: str) -> None:
 
 
 def human_bytes(n: float) -> str:
-    for unit in ("bytes", "KB", "MB", "GB", "TB", "PB"):
-        if n < 1000 or unit == "PB":
+    for unit in ("bytes", "KB", "MB", "GB", "TB"):
+        if n < 1000:
             return f"{n:.3g} {unit}" if unit != "bytes" else f"{n:.0f} bytes"
         n /= 1000.0
-    return f"{n:.3g} PB"  # pragma: no cover
+    return f"{n:.3g} PB"
 
 
 def dense_bytes(points: int, runs: int) -> float:
