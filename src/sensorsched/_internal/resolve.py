@@ -249,18 +249,6 @@ class Experiment:
         return [(p.index, t) for p in self.points for t in range(self.spec.trials)]
 
 
-def _point_spec(spec: Spec, settings: list[tuple[str, Any]], label: str, source: str) -> Spec:
-    """The spec of one sweep point: its values set on the typed spec (:func:`~.spec.with_values`)."""
-    return with_values(spec, settings, source=source, label=label) if settings else spec
-
-
-def _objective(registry: Registry, name: str, field: str) -> Objective:
-    try:
-        return registry.get("objective", name)()  # type: ignore[return-value]
-    except PluginError as e:
-        raise SpecError(str(e), field=field) from None
-
-
 def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry,
            built: Built | None = None) -> tuple[FleetVehicle, ...]:
     sc = spec.scenario
@@ -271,17 +259,16 @@ def _fleet(spec: Spec, path: Path, footprint: Footprint, registry: Registry,
                                                         built=built)
         f = footprint if e.footprint is None else build_component("footprint", e.footprint, registry=registry,
                                                                     field=f"{where}.footprint", built=built)
-        v_min = sc.vehicle.v_min if e.v_min is None else e.v_min
-        v_max = sc.vehicle.v_max if e.v_max is None else e.v_max
-        a_max = sc.vehicle.a_max if e.a_max is None else e.a_max
-        a_lat = sc.vehicle.a_lat if e.a_lat is None else e.a_lat
-        j_max = sc.vehicle.j_max if e.j_max is None else e.j_max
+        # each limit the entry's own, else the scenario's
+        v_min, v_max, a_max, a_lat, j_max = (getattr(sc.vehicle, k) if getattr(e, k) is None else getattr(e, k)
+                                             for k in ("v_min", "v_max", "a_max", "a_lat", "j_max"))
         if not v_min < v_max:
             raise SpecError(f"v_min ({v_min}) must be below v_max ({v_max})", field=where)
-        _jerk_needs_a_max(sc, e, where, a_max, j_max)
-        own = e.a_lat is not None and sc.vehicles is not None
+        if j_max is not None and a_max is None:  # a jerk limit shapes the speed changes a_max allows (S-curves)
+            raise SpecError("a jerk limit needs an acceleration limit: set vehicle.a_max too (the S-curves change the "
+                            "acceleration at j_max up to a_max)", field=_limit_field(sc, e, where, "j_max"))
         caps = () if a_lat is None else _turn_caps(p, a_lat, v_min, v_max,  # type: ignore[arg-type]
-                                                   field=f"{where}.a_lat" if own else "scenario.vehicle.a_lat")
+                                                   field=_limit_field(sc, e, where, "a_lat"))
         out.append(FleetVehicle(p, f, v_min, v_max, a_max, a_lat, j_max, caps))  # type: ignore[arg-type]
     return tuple(out)
 
@@ -314,13 +301,11 @@ def _turn_caps(path: Path, a_lat: float, v_min: float, v_max: float, *,
     return tuple((float(a), float(b), float(c)) for a, b, c in zip(lo[keep], hi[keep], caps[keep], strict=True))
 
 
-def _jerk_needs_a_max(sc: Any, entry: Any, where: str, a_max: float | None, j_max: float | None) -> None:
-    """A jerk limit shapes the speed changes an acceleration limit allows (S-curves): refuse it alone."""
-    if j_max is not None and a_max is None:
-        own = entry.j_max is not None and sc.vehicles is not None
-        raise SpecError("a jerk limit needs an acceleration limit: set vehicle.a_max too (the S-curves change the "
-                        "acceleration at j_max up to a_max)",
-                        field=f"{where}.j_max" if own else "scenario.vehicle.j_max")
+def _limit_field(sc: Any, entry: Any, where: str, key: str) -> str:
+    """The field a vehicle's limit ``key`` is set in: its own entry ``where`` of ``vehicles``, else
+    ``scenario.vehicle``."""
+    own = getattr(entry, key) is not None and sc.vehicles is not None
+    return f"{where}.{key}" if own else f"scenario.vehicle.{key}"
 
 
 #: component parameters that name a file; a relative name in a spec is taken from the spec file's directory
@@ -389,11 +374,7 @@ def _build_path(entry: Mapping[str, Any], registry: Registry,
             entry["origin"] = origin
     path: Path = build_component("path", entry, registry=registry, field=where, built=built)  # type: ignore[assignment]
     try:
-        pkg = registry.registration("path", path.name).package
-    except PluginError:
-        pkg = "unknown package"
-    try:
-        own = plugin_call(path.name, pkg, "geo_origin", getattr, path, "geo_origin")
+        own = plugin_call(path.name, _package(registry, "path", path.name), "geo_origin", getattr, path, "geo_origin")
     except PluginError as e:
         raise SpecError(str(e), field=where) from None
     return path, origin if origin is not None else _as_origin(own, path.name)
@@ -404,7 +385,10 @@ def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[
     an error, as it would plan and evaluate the same objective twice."""
     out: list[Objective] = []
     for k, n in enumerate(names):
-        obj = _objective(registry, n, f"{prefix}[{k}]")
+        try:
+            obj: Objective = registry.get("objective", n)()  # type: ignore[assignment]
+        except PluginError as e:
+            raise SpecError(str(e), field=f"{prefix}[{k}]") from None
         prior = next((i for i, o in enumerate(out) if o.name == obj.name), None)
         if prior is not None:
             raise SpecError(f"{n!r} is {obj.name!r}, already listed as {prefix}[{prior}]; list each objective once",
@@ -418,9 +402,8 @@ def _objectives(registry: Registry, names: Sequence[str], prefix: str) -> tuple[
 
 
 def _faults(spec: Spec, registry: Registry, built: Built | None = None) -> list[Component]:
-    out = []
-    for k, entry in enumerate(spec.evaluation.faults):
-        out.append(build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]", built=built))
+    out = [build_component("fault", entry, registry=registry, field=f"evaluation.faults[{k}]", built=built)
+           for k, entry in enumerate(spec.evaluation.faults)]
     labels = [f.display for f in out]  # type: ignore[attr-defined]
     for k, lab in enumerate(labels):
         if labels.index(lab) != k:
@@ -448,10 +431,7 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry, built
         names = entry.get("objectives") or spec.objectives
         prefix = f"{where}.objectives" if entry.get("objectives") else "objectives"
         objs = _objectives(registry, names, prefix)
-        try:
-            package = registry.registration("scheduler", sched.name).package  # type: ignore[attr-defined]
-        except PluginError:
-            package = "unknown package"
+        package = _package(registry, "scheduler", sched.name)  # type: ignore[attr-defined]
         planned.append(PlannedScheduler(labels[i], sched.name, sched, objs, package))  # type: ignore[arg-type]
     where_obj = "evaluation.objectives" if spec.evaluation.objectives else "objectives"
     objectives = _objectives(registry, spec.eval_objectives, where_obj)
@@ -489,8 +469,7 @@ def _resolve_point(spec: Spec, index: int, label: str, registry: Registry, built
     if pts.from_path and not path.points_of_interest():
         raise SpecError(f"the {path.name} path offers no points of interest", field="scenario.points.from_path")
     if isinstance(sc.sensor.V, list):
-        n_points = (len(pts.explicit) if pts.explicit is not None
-                    else len(path.points_of_interest()) if pts.from_path else pts.count)
+        n_points = _point_count(pts, path)
         if len(sc.sensor.V) != n_points:
             raise SpecError(f"has {len(sc.sensor.V)} variances for {n_points} points", field="scenario.sensor.V")
     ic = spec.evaluation.initial_covariance
@@ -509,8 +488,6 @@ _GO_ON = "; or set allow_large: true (sensorsched run --allow-large) on a machin
 def _dense(process: Any, length: float) -> bool:
     """Whether ``process`` gives a full W (an N x N matrix), asked of a draw on two points (a model whose
     draw fails on them is left to the trials, which say why)."""
-    from ..problem import PointSet
-
     pts = PointSet(np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([0.0, 1.0]), float(length))
     try:
         W, _ = process.dynamics(pts, np.random.default_rng(0))
@@ -541,9 +518,7 @@ def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[Pl
                             f"{ev.window:g} s of {ev.duration:g} s) at {rate:g} Hz, one sample every {1 / rate:g} s: "
                             "every value would be infinite; lengthen evaluation.window or raise scenario.sensor.rate",
                             field="evaluation.window")
-    pts = sc.points
-    n = (len(pts.explicit) if pts.explicit is not None else len(fleet[0].path.points_of_interest()) if pts.from_path
-         else int(pts.count or 0))
+    n = _point_count(sc.points, fleet[0].path)
     schedules = sum(len(p.objectives) for p in planned)
     # the runs of one fault are simulated together: initial positions x repeats
     runs = len(ev.initial_positions) * (ev.repeats if ev.faults else 1)
@@ -581,16 +556,27 @@ def _check_sizes(spec: Spec, fleet: Sequence[FleetVehicle], planned: Sequence[Pl
                             "that an evaluation of one cycle may take", field=where)
 
 
+def _point_count(pts: Any, path: Path) -> int:
+    """The number of points of ``scenario.points`` (explicit, the path's own or ``count``) on ``path``."""
+    return (len(pts.explicit) if pts.explicit is not None else len(path.points_of_interest()) if pts.from_path
+            else int(pts.count or 0))
+
+
 def _packages(registry: Registry, items: Sequence[tuple[str, Any]]) -> dict[str, str]:
     """``KIND:NAME`` -> the package that registered it, for built components."""
     out = {}
     for kind, comp in items:
         name = getattr(type(comp), "name", "")
-        try:
-            out[f"{kind}:{name}"] = registry.registration(kind, name).package
-        except PluginError:
-            out[f"{kind}:{name}"] = "unknown package"
+        out[f"{kind}:{name}"] = _package(registry, kind, name)
     return out
+
+
+def _package(registry: Registry, kind: str, name: str) -> str:
+    """The package that registered the ``kind`` component ``name``; ``unknown package`` when none did."""
+    try:
+        return registry.registration(kind, name).package
+    except PluginError:
+        return "unknown package"
 
 
 def _probe(fleet: Sequence[FleetVehicle], packages: Mapping[str, str]) -> None:
@@ -618,7 +604,8 @@ def resolve(spec: Spec, registry: Registry | None = None, source: str | None = N
     built: Built = {}
     for index, (label, settings) in enumerate(sweep_overrides(spec)):
         try:
-            point_spec = _absolute_files(_point_spec(spec, settings, label, src), base)
+            point_spec = spec if not settings else with_values(spec, settings, source=src, label=label)
+            point_spec = _absolute_files(point_spec, base)
         except SpecError as e:
             who = spec.blame(e.field)
             if who is None:
