@@ -308,10 +308,6 @@ def _limit_field(sc: Any, entry: Any, where: str, key: str) -> str:
     return f"{where}.{key}" if own else f"scenario.vehicle.{key}"
 
 
-#: component parameters that name a file; a relative name in a spec is taken from the spec file's directory
-FILE_PARAMETERS = INPUT_PARAMETERS
-
-
 def _spec_directory(source: str) -> FsPath:
     """The directory relative file names of a spec are taken from: its file's, else the working directory."""
     p = FsPath(source)
@@ -319,7 +315,7 @@ def _spec_directory(source: str) -> FsPath:
 
 
 def _absolute_files(spec: Spec, base: FsPath) -> Spec:
-    """``spec`` with every relative file parameter (:data:`FILE_PARAMETERS`) of its components made
+    """``spec`` with every relative file parameter (:data:`~.spec.INPUT_PARAMETERS`) of its components made
     absolute against ``base``, so that the resolved spec (``spec.resolved.yaml``) names the same files
     from anywhere. The same spec object when there is none."""
 
@@ -327,7 +323,7 @@ def _absolute_files(spec: Spec, base: FsPath) -> Spec:
         if not isinstance(entry, Mapping):
             return entry
         out = dict(entry)
-        for k in FILE_PARAMETERS:
+        for k in INPUT_PARAMETERS:
             f = entry.get(k)
             if isinstance(f, str) and f and not os.path.isabs(os.path.expanduser(f)):
                 out[k] = os.path.normpath(base / f)
