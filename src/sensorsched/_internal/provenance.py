@@ -26,10 +26,6 @@ _PACKAGES = ("sensorsched", "numpy", "scipy", "control", "pulp", "highspy", "net
              "pyproj")
 
 
-def _git_commit() -> str | None:
-    return _git_here() or _built_commit()
-
-
 def _built_commit() -> str | None:
     """The commit recorded at build time, or by pip for a VCS install; None when neither knows."""
     built = Path(__file__).resolve().parents[1] / "_build.json"
@@ -49,11 +45,9 @@ def _built_commit() -> str | None:
 
 def _plugins() -> dict[str, str]:
     """Every plugin entry point of the ``sensorsched`` group with its distribution and version."""
-    from importlib.metadata import entry_points
-
     out = {}
     versions: dict[str, str] = {}  # a distribution's metadata is parsed anew at every .version
-    for ep in sorted(entry_points(group="sensorsched"), key=lambda e: e.name):
+    for ep in sorted(metadata.entry_points(group="sensorsched"), key=lambda e: e.name):
         dist = ep.dist
         if dist is None:
             out[ep.name] = "unknown"
@@ -100,7 +94,7 @@ def provenance() -> dict[str, Any]:
     return {
         "versions": dict(fixed["versions"]),
         "lp_solvers": list(fixed["lp_solvers"]),
-        "git_commit": _git_commit(),
+        "git_commit": _git_here() or _built_commit(),
         "plugins": dict(fixed["plugins"]),
         "python": fixed["python"],
         "platform": fixed["platform"],
