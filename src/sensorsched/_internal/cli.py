@@ -194,12 +194,10 @@ def _cmd_plugins(a: argparse.Namespace) -> int:
     return 0
 
 
-def _print_report(directory: str | Path | RunDirectory | None, normalise_by: str | None, verbosity: int = 0,
+def _print_report(directory: str | Path | RunDirectory, normalise_by: str | None, verbosity: int,
                   series_window: tuple[float, float] | None = None) -> dict:
     from .report import write_report
 
-    if directory is None:
-        raise SensorschedError("--report needs a results directory")
     rep = write_report(directory, normalise_by=normalise_by, series_window=series_window)
     if verbosity >= 0:
         for n in rep["notes"]:
