@@ -27,7 +27,7 @@ from ..problem import Problem
 from ..schedule import Schedule
 
 if TYPE_CHECKING:
-    from .resolve import PlannedScheduler
+    from .experiment_model import PlannedScheduler
 
 __all__ = ["Guarded", "guard", "package_of", "unwrap", "reason_of", "call", "probe_path", "probe_footprint",
            "probe_objective", "plan_failure", "check_schedule", "claims_problem", "evaluation_problem"]

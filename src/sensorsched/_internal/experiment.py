@@ -25,10 +25,11 @@ from ..errors import SensorschedError
 from ..record import TrialRecord
 from .eta import duration
 from .executors import WorkerDied, WorkerPool
+from .experiment_model import Experiment
 from .interrupt import Interrupted, signal_name, stop_on_signals
 from .limits import check_workers
 from .registry import get_registry
-from .resolve import Experiment, resolve
+from .resolve import resolve
 from .results import DamagedTrials, Exported, ResultStore
 from .rundir import RunDirectory
 from .spec import Spec, load_spec

@@ -21,7 +21,7 @@ from ..record import TrialRecord, parse_record, record_texts, records_source
 from .results import changed_inputs, iter_results_csv, read_resolved, read_results_csv
 
 if TYPE_CHECKING:
-    from .resolve import Experiment, SweepPoint
+    from .experiment_model import Experiment, SweepPoint
     from .spec import Spec
 
 __all__ = ["RunDirectory", "RESOLVED", "TABLE", "RECORDS"]

@@ -1,6 +1,6 @@
 """Trials, end to end: problem -> plans -> evaluations -> results rows and the trial record.
 
-A worker receives the sweep points of the resolved :class:`~sensorsched._internal.resolve.Experiment`
+A worker receives the sweep points of the resolved :class:`~sensorsched._internal.experiment_model.Experiment`
 (pickled once per run and kept per process) and a chunk of (sweep index, trial) tasks; the trials of one
 sweep point are planned one by one and then evaluated together, each evaluator taking all of their schedules at once.
 Each task ends as a :class:`TrialOutput` (the rows and the record, already encoded as the store keeps
@@ -35,7 +35,7 @@ from ..record import PlannedSchedule, first_problem, jsonable, pack, trial_recor
 from ..schedule import Schedule
 from ..team import independent, spread
 from .boundary import BOUND_RTOL, bound_broken, check_schedule, evaluation_problem, plan_failure, reason_of
-from .resolve import Experiment, PlannedScheduler, SweepPoint, initial_covariance
+from .experiment_model import Experiment, PlannedScheduler, SweepPoint, initial_covariance
 from .rows import ResultRow
 
 __all__ = ["TrialOutput", "TrialFailure", "Failure", "Plan", "plan_all", "run_point", "run_chunk",
