@@ -132,3 +132,19 @@ def test_a_record_json_cannot_hold_fails_the_trial_with_a_typed_error(monkeypatc
     out = trial.run_point(point, [0])[0]
     assert isinstance(out, trial.TrialFailure) and out.kind == "ResultsError"
     assert out.message.startswith("the trial's results cannot be stored as JSON")
+
+
+def test_a_record_that_would_not_read_back_fails_the_trial_in_one_line(monkeypatch):
+    """The writer validates the record as its readers do: a run an evaluator described without its initial
+    position is refused when the trial ends, never stored for verify or report to trip over."""
+    from sensorsched._internal import trial
+    from sensorsched._internal.spec import load_spec as load
+
+    point = resolve(load(CONST, trials=1, overrides=["executor=serial"])).points[0]
+    original = trial.trial_record
+    monkeypatch.setattr(trial, "trial_record", lambda **kw: original(**{**kw, "runs": [
+        {"scheduler": "constant", "plan_objective": "spectral-radius", "initial_position": None}]}))
+    out = trial.run_point(point, [0])[0]
+    assert isinstance(out, trial.TrialFailure) and out.kind == "ResultsError"
+    assert out.message == ("the trial's record would not read back: runs.0.initial_position: Input should be a "
+                           "valid number"), out.message
