@@ -505,6 +505,13 @@ class TrialRecord(_Model):
         return self
 
     @property
+    def evaluation_settings(self) -> dict[str, Any]:
+        """The evaluation's settings as the trial's rows were computed, by the names evaluators take them:
+        ``duration`` and ``window`` (s), ``initial_positions`` (m) and ``team_start``."""
+        return {"duration": self.duration, "window": self.window, "initial_positions": tuple(self.initial_positions),
+                "team_start": self.team_start_used}
+
+    @property
     def team_start_used(self) -> str:
         """The convention of the trial's runs: ``team_start``, or ``arc-offset`` for a record written before
         the key existed (a single vehicle starts at theta0 under both)."""

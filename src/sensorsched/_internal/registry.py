@@ -18,8 +18,8 @@ from __future__ import annotations
 import difflib
 import os
 import sys
-from collections.abc import Callable
-from dataclasses import dataclass, is_dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields, is_dataclass
 from importlib.metadata import entry_points
 from typing import Any
 
@@ -235,6 +235,13 @@ def _names(value: str | None) -> set[str] | None:
 
 
 _DEFAULT: Registry | None = None
+
+
+def evaluator_for(name: str, settings: Mapping[str, Any]) -> Evaluator:
+    """The registered evaluator ``name`` built with those of ``settings`` that it takes (its init fields), e.g.
+    a record's :attr:`~sensorsched.record.TrialRecord.evaluation_settings`; PluginError for an unknown name."""
+    cls = get_registry().get("evaluator", name)
+    return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})  # type: ignore
 
 
 def time_domain(evaluator: str | None) -> bool:

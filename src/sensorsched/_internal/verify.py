@@ -39,7 +39,7 @@ from ..schedule import Schedule, VehiclePlan
 from ..team import start_positions
 from .boundary import BOUND_RTOL, bound_broken, exceeds
 from .eta import LoopEstimate
-from .registry import get_registry, time_domain
+from .registry import evaluator_for, get_registry, time_domain
 from .rundir import RunDirectory
 
 __all__ = ["Mismatch", "verify_directory"]
@@ -142,14 +142,10 @@ def _same(a: float, b: float, rtol: float) -> bool:
 
 def _evaluator(name: str, rec: TrialRecord) -> Any:
     """The registered evaluator ``name`` with the record's evaluation settings as its parameters."""
-    reg = get_registry()
     try:
-        cls = reg.get("evaluator", name)
+        return evaluator_for(name, rec.evaluation_settings)
     except PluginError as e:
         raise ResultsError(f"results.csv names evaluator {name!r}: {e}") from None
-    settings = {"duration": rec.duration, "window": rec.window, "initial_positions": tuple(rec.initial_positions),
-                "team_start": rec.team_start_used}
-    return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
 
 
 def _from_record(name: str) -> bool:
