@@ -33,6 +33,7 @@ import numpy as np
 from ...interfaces import Objective
 from ...record import TrialRecord
 from ..registry import time_domain
+from .tables import _logarithmic, change
 
 __all__ = ["add_gaps", "compare_with_constant", "flag_rows", "constant_note", "constant_schedule", "full_speed", "gap",
            "WORSE_RTOL"]
@@ -44,19 +45,9 @@ WORSE_RTOL = 1e-9
 
 def gap(value: float, bound: float, logarithmic: bool, n_points: int) -> float | None:
     """The gap (%) of ``value`` to the lower ``bound`` (module docstring); None where it is undefined."""
-    if not math.isfinite(bound) or math.isnan(value):
+    if not math.isfinite(bound) or math.isnan(value) or (not logarithmic and bound <= 0):
         return None
-    if logarithmic:
-        return math.inf if value == math.inf else 100.0 * math.expm1((value - bound) / n_points)
-    if bound <= 0:
-        return None
-    return math.inf if value == math.inf else 100.0 * (value - bound) / bound
-
-
-def _logarithmic(objective: str) -> bool:
-    from .tables import _logarithmic as log
-
-    return log(objective)
+    return change(value, bound, logarithmic, n_points)  # +inf for an unbounded value
 
 
 def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]]) -> None:

@@ -34,7 +34,7 @@ from ..registry import time_domain
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "fault_table", "has_faults", "GROUP", "STATS", "group_keys",
            "value_columns", "normalised_columns", "Reference", "summarise", "references", "normalise",
            "robustness", "failures", "reference_label", "summary_text", "table_text", "table_md", "fmt",
-           "labels_of", "series_name"]
+           "labels_of", "series_name", "change"]
 
 GROUP = ("sweep", "scheduler", "plan_objective", "evaluator", "objective")
 STATS = ("n", "unbounded", "median", "q1", "q3", "mean", "min", "max")
@@ -159,6 +159,14 @@ def _logarithmic(objective: str) -> bool:
         return False
 
 
+def change(value: float, ref: float, logarithmic: bool, n_points: int) -> float:
+    """The change (%) of ``value`` from ``ref``: 100 (exp((v - r) / N) - 1) on a logarithmic objective of
+    ``n_points`` points, else 100 (v - r) / |r| (module docstring)."""
+    if logarithmic:
+        return 100.0 * math.expm1((value - ref) / n_points)
+    return 100.0 * (value - ref) / abs(ref)
+
+
 def references(rows: Sequence[Mapping[str, Any]], prefer: str | None = None) -> dict[str, Reference]:
     """The reference of every objective of ``rows`` (see the module docstring).
 
@@ -251,9 +259,9 @@ def normalise(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Calla
                 n_points = {(r.sweep, r.trial): len(r.points) for r in (records() if callable(records) else records)}
             n = n_points.get((row["sweep"], row["trial"]))
             if n:
-                row["normalised"] = 100.0 * math.expm1((v - base) / n)
+                row["normalised"] = change(v, base, True, n)
         elif base != 0:
-            row["normalised"] = 100.0 * (v - base) / abs(base)
+            row["normalised"] = change(v, base, False, 1)
     return refs
 
 
