@@ -55,7 +55,7 @@ class Reference:
         return f"{self.objective}: {what} ({how})"
 
 
-def _stats(values: Sequence[float]) -> dict[str, Any]:
+def _stats(values: Sequence[float] | np.ndarray) -> dict[str, Any]:
     """Count, unbounded (+inf) results, and the statistics of the others. A value of -inf (the log-det of
     a covariance that is singular: a point known exactly) is a value, not unbounded: it enters the order
     statistics (each then the nearest of the sorted values, so no -inf is interpolated into NaN), and the
@@ -124,9 +124,9 @@ def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
 
 
 def value_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
-    """The columns of the values table of ``rows`` (:data:`VALUE_COLUMNS`, with ``fault`` when grouped by it,
-    and the lower bound, the gap to it and the count of rows worse than constant speed where the rows carry
-    them: :mod:`.gaps`)."""
+    """The columns of the values table of ``rows`` (the group keys, with ``fault`` when grouped by it,
+    :data:`STATS` and ``mean_bound``; and the lower bound, the gap to it and the count of rows worse than
+    constant speed where the rows carry them: :mod:`.gaps`)."""
     rows = list(rows)
     cols = list(group_keys(rows)) + list(STATS) + ["mean_bound"]
     if any(r.get("lower_bound") is not None for r in rows):
@@ -346,8 +346,6 @@ def table_md(table: list[dict[str, Any]], cols: Sequence[str]) -> str:
 GAP_NOTE = ("lower_bound: the certified lower bound no schedule within the speed limits can beat "
             "(sensorsched.lower_bound); gap: the median gap to it, 100 (v - LB) / LB % (log-det: the change of the "
             "geometric-mean variance, 100 (exp((v - LB) / N) - 1) %).")
-VALUE_COLUMNS = list(GROUP) + list(STATS) + ["mean_bound"]
-NORMALISED_COLUMNS = list(GROUP) + ["reference"] + list(STATS)
 ROBUSTNESS_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "trials", "mean_range", "worst_range",
                       "share_over_1", "unbounded_trials"]
 FAILURE_COLUMNS = ["sweep", "scheduler", "plan_objective", "evaluator", "failed_trials", "reasons", "first_reason"]
@@ -427,11 +425,9 @@ def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for key, rs in groups.items():
         v = np.array([float(r["value"]) for r in rs])
-        fin = v[np.isfinite(v)]
+        st = _stats(v)  # a log-det of -inf is a value, not unbounded
         d: dict[str, Any] = dict(zip(FAULT_COLUMNS[:5], key, strict=True))
-        low = bool(np.any(v == -np.inf))  # a log-det of -inf is a value (see _stats), not unbounded
-        d.update(runs=int(v.size), unbounded=int((v == np.inf).sum() + np.isnan(v).sum()),
-                 mean=-math.inf if low else float(fin.mean()) if fin.size else math.nan, p95=_p95(v))
+        d.update(runs=st["n"], unbounded=st["unbounded"], mean=st["mean"], p95=_p95(v))
         bounded = [(float(r["value"]), float(r["bound"])) for r in rs if r.get("bound") not in (None, "")]
         if bounded:
             val, b = np.array(bounded).T
