@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .figures import STYLE, _colors, _plt, _save, _series_of, objective_label, slug, unbounded_note
+from .figures import STYLE, _corner_note, _plt, _save, _series_of, objective_label, slug, unbounded_note
 from .tables import FAULT_COLUMNS, NO_FAULT, fault_table, has_faults
 
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "FaultAxis", "fault_axes", "fault_table", "fault_figures", "has_faults"]
@@ -104,9 +104,8 @@ def _fault_column(col: Any, labels: list[str], axes: Mapping[str, FaultAxis], se
                               for t in ts], dtype=float)
             col[1].plot(xn, share, color=c, marker=mk, ms=3, lw=1.1, ls=ls_mean)
     # runs that left a point unobserved are out of the mean and the percentile: say how many
-    note = unbounded_note([(names[s], ticks[i], t) for s in series for i in order if (t := cell.get((*s, labels[i])))])
-    if note:
-        col[0].text(0.02, 0.98, note, transform=col[0].transAxes, ha="left", va="top", fontsize=5, color="0.25")
+    _corner_note(col[0], unbounded_note([(names[s], ticks[i], t) for s in series for i in order
+                                         if (t := cell.get((*s, labels[i])))]))
     for a in col:
         a.set_xticks(x, [ticks[i] for i in order])
         a.set_xlabel(xname)
@@ -138,8 +137,7 @@ def fault_figures(table: Sequence[Mapping[str, Any]], axes: Mapping[str, FaultAx
             mine = [t for t in table if t["sweep"] == sw and t["objective"] == o]
             faults = list(dict.fromkeys(t["fault"] for t in mine))
             panels = _panels(faults, axes)
-            series, names = _series_of(mine)
-            colors = _colors(len(series))
+            series, names, colors = _series_of(mine)
             cell = {(t["scheduler"], t["plan_objective"], t["fault"]): t for t in mine}
             bounded = [s for s in series if any(cell.get((*s, f), {}).get("above_bound") is not None
                                                 for f in faults)]

@@ -97,10 +97,11 @@ def _series_names(series: Sequence[tuple[str, str]]) -> dict[tuple[str, str], st
     return {(sc, po): series_name(sc, po, len(plans[sc]) > 1) for sc, po in series}
 
 
-def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]], dict[tuple[str, str], str]]:
-    """The schedules of ``rows`` in order of appearance, and their legend names."""
+def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]], dict[tuple[str, str], str],
+                                                            list[Any]]:
+    """The schedules of ``rows`` in order of appearance, their legend names and their colours."""
     series = list(dict.fromkeys((r["scheduler"], r["plan_objective"]) for r in rows))
-    return series, _series_names(series)
+    return series, _series_names(series), _colors(len(series))
 
 
 #: what a sweep key is called on an axis (its unit follows from :func:`~..spec.unit_of`)
@@ -215,8 +216,7 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
             continue
         evaluators = list(dict.fromkeys(r["evaluator"] for r in data))
         sweeps = list(dict.fromkeys(r["sweep"] for r in data))
-        series, names = _series_of(data)
-        colors = _colors(len(series))
+        series, names, colors = _series_of(data)
         vals: dict[tuple, list[float]] = defaultdict(list)
         for r in data:
             vals[(r["evaluator"], r["sweep"], r["scheduler"], r["plan_objective"])].append(float(r[key]))
@@ -239,17 +239,19 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
 
 
 def _numeric_keys(sweep_values: Mapping[str, Mapping[str, Any]]) -> list[str]:
-    keys: list[str] = []
-    for settings in sweep_values.values():
-        for k in settings:
-            if k not in keys:
-                keys.append(k)
+    keys = dict.fromkeys(k for s in sweep_values.values() for k in s)
 
     def numeric(v: Any) -> bool:
         return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))
 
     return [k for k in keys if all(numeric(s.get(k)) for s in sweep_values.values())
             and len({float(s[k]) for s in sweep_values.values()}) > 1]
+
+
+def _corner_note(ax: Any, note: str | None) -> None:
+    """``note``, if any, in small type at the panel's top left."""
+    if note:
+        ax.text(0.02, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=5, color="0.25")
 
 
 def unbounded_note(cells: Sequence[tuple[str, str, Mapping[str, Any]]], most: int = 4,
@@ -360,8 +362,7 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
         return []
     evaluators = list(dict.fromkeys(r["evaluator"] for r in mine))
     combos = list(dict.fromkeys(_combo(sweep_values[r["sweep"]], others) for r in mine))
-    series, names = _series_of(mine)
-    colors = _colors(len(series))
+    series, names, colors = _series_of(mine)
     cells: dict[tuple, dict[tuple, list[float]]] = defaultdict(lambda: defaultdict(list))
     for r in mine:
         sv = sweep_values[r["sweep"]]
@@ -376,9 +377,7 @@ def _sweep_figure(rows: list[dict[str, Any]], sweep_values: Mapping[str, Mapping
                 ax = axes[a, b]
                 # unbounded runs are out of the percentiles: the panel says how many
                 gone = _sweep_lines(ax, cells[(ev, combo)], axis, series, names, colors)
-                note = unbounded_note(gone, table="summary.csv")
-                if note:
-                    ax.text(0.02, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=5, color="0.25")
+                _corner_note(ax, unbounded_note(gone, table="summary.csv"))
                 title = f"evaluator: {ev}" + ("\n" + ", ".join(f"{k}={v}" for k, v in combo) if combo else "")
                 _sweep_frame(ax, axis, objective_label(o, ref), title, ref is not None)
         handles = [plt.Line2D([], [], color=c, marker=SWEEP_MARKS[n % len(SWEEP_MARKS)][0],
