@@ -48,13 +48,11 @@ Floats are written with ``repr`` so they read back exactly.
 
 from __future__ import annotations
 
-import csv
 import datetime as dt
 import hashlib
-import io
 import json
 import math
-import re
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FsPath
@@ -69,7 +67,8 @@ from ..record import ScheduleRecord, TrialRecord
 from ..trajectory import Motion, Trajectory
 from .limits import MAX_EXPORT_ROWS
 from .mission import DEFAULT_ALTITUDE, DEFAULT_TOLERANCE, mission_legs, qgc_plan, route_geojson
-from .results import clean_temporaries, format_cell, write_atomic
+from .report.figures import slug
+from .results import clean_temporaries, rows_to_csv, write_atomic
 from .rundir import RECORDS, RESOLVED, RunDirectory
 
 if TYPE_CHECKING:
@@ -185,15 +184,6 @@ def waypoint_rows(path: Path, profile: VelocityProfile, spacing: float | None = 
     ]
 
 
-def _csv(rows: Sequence[dict[str, Any]], columns: Sequence[str]) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([format_cell(r[c]) for c in columns])
-    return buf.getvalue()
-
-
 def write_schedule(directory: str | FsPath, path: Path, profile: VelocityProfile,
                    spacing: float | None = None, flown: Motion | None = None) -> tuple[FsPath, FsPath]:
     """Write ``speed_profile.csv`` (the plan) and ``waypoints.csv`` (``flown``, default the plan) for one
@@ -202,26 +192,18 @@ def write_schedule(directory: str | FsPath, path: Path, profile: VelocityProfile
     _mkdir(d)
     clean_temporaries(d)
     sp, wp = d / "speed_profile.csv", d / "waypoints.csv"
-    write_atomic(sp, _csv(speed_profile_rows(profile), SPEED_COLUMNS))
-    write_atomic(wp, _csv(waypoint_rows(path, profile, spacing, flown), WAYPOINT_COLUMNS))
+    write_atomic(sp, rows_to_csv(speed_profile_rows(profile), SPEED_COLUMNS))
+    write_atomic(wp, rows_to_csv(waypoint_rows(path, profile, spacing, flown), WAYPOINT_COLUMNS))
     return sp, wp
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._=+-]+", "_", text).strip("_") or "_"
-
-
 def _slugs(names: Sequence[str]) -> dict[str, str]:
-    """A folder name for each of ``names``: its :func:`_slug`, and where two names share one (``a,b`` and
-    ``a;b``), each of those followed by a short hash of the name, so that no export replaces another."""
-    plain: dict[str, list[str]] = {}
-    for n in dict.fromkeys(names):
-        plain.setdefault(_slug(n), []).append(n)
-    out = {}
-    for slug, group in plain.items():
-        for n in group:
-            out[n] = slug if len(group) == 1 else f"{slug}-{hashlib.sha256(n.encode()).hexdigest()[:8]}"
-    return out
+    """A folder name for each of ``names``: its :func:`~.report.figures.slug`, and where two names share one
+    (``a,b`` and ``a;b``), each of those followed by a short hash of the name, so that no export replaces
+    another."""
+    plain = {n: slug(n) for n in names}
+    shared = Counter(plain.values())
+    return {n: s if shared[s] == 1 else f"{s}-{hashlib.sha256(n.encode()).hexdigest()[:8]}" for n, s in plain.items()}
 
 
 def _mkdir(d: FsPath) -> None:
@@ -234,10 +216,13 @@ def _mkdir(d: FsPath) -> None:
         raise ResultsError(f"{d}: cannot create the folder ({e.strerror or e})") from None
 
 
-def _geo_files(d: FsPath, path: Path, origin: Any, motion: Motion, points: list[dict[str, Any]],
-               meta: dict[str, Any], *, spacing: float | None, altitude: float, tolerance: float,
-               delay: float | None = None, start_time: dt.datetime | None = None) -> FsPath | None:
-    """Write ``route.geojson`` and, with an origin, ``mission.plan`` of one vehicle's motion; the plan or None."""
+def _vehicle_files(d: FsPath, path: Path, origin: Any, profile: VelocityProfile, motion: Motion,
+                   points: list[dict[str, Any]], meta: dict[str, Any], *, spacing: float | None, altitude: float,
+                   tolerance: float, delay: float | None = None,
+                   start_time: dt.datetime | None = None) -> FsPath | None:
+    """Write one vehicle's files into ``d``: :func:`write_schedule`, ``route.geojson`` and, with an origin,
+    ``mission.plan`` of its motion; returns the plan or None."""
+    write_schedule(d, path, profile, spacing, motion)
     legs = mission_legs(path, motion, tolerance=tolerance, spacing=spacing)
     write_atomic(d / "route.geojson", json.dumps(route_geojson(legs, origin, points, meta)) + "\n")
     if origin is None:
@@ -280,17 +265,15 @@ def _team(d: FsPath, dest: FsPath, point: SweepPoint, rec: TrialRecord, s: Sched
         motion = plan.flown
         delay = start_delay(motion, plan.start)
         dv = d / f"vehicle-{v}"
-        write_schedule(dv, path, plan.profile, spacing, motion)
-        mission = _geo_files(dv, path, point.origin, motion, _points(point, rec, on_path=v == 0),
-                             {**meta, "vehicle": v, "start_m": plan.start, "delay_s": delay,
-                              "cycle_time_s": motion.cycle_time},
-                             spacing=spacing, altitude=altitude, tolerance=tolerance, delay=delay,
-                             start_time=start_time)
+        mission = _vehicle_files(dv, path, point.origin, plan.profile, motion, _points(point, rec, on_path=v == 0),
+                                 {**meta, "vehicle": v, "start_m": plan.start, "delay_s": delay,
+                                  "cycle_time_s": motion.cycle_time}, spacing=spacing, altitude=altitude,
+                                 tolerance=tolerance, delay=delay, start_time=start_time)
         plans.append(mission)
         rows.append({"vehicle": v, "directory": str(dv.relative_to(dest)), "plan": "" if mission is None
                      else mission.name, "start_m": plan.start, "delay_s": delay, "cycle_time_s": motion.cycle_time,
                      "planned_cycle_time_s": plan.profile.cycle_time, "path_length_m": float(L)})
-    write_atomic(d / "team.csv", _csv(rows, TEAM_COLUMNS))
+    write_atomic(d / "team.csv", rows_to_csv(rows, TEAM_COLUMNS))
     return tuple(plans), d / "team.csv"
 
 
@@ -360,11 +343,10 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
             profile = s.profile(rec.path_length)
             motion = s.flown(rec.path_length)
             d = dest / sweeps[sweep] / f"trial-{rec.trial:04d}" / names[f"{s.scheduler}--{s.plan_objective}"]
-            write_schedule(d, point.path, profile, spacing, motion)
             meta = {"sweep": rec.sweep, "trial": rec.trial, "scheduler": s.scheduler,
                     "plan_objective": s.plan_objective, "cycle_time_s": s.cycle_time, "tolerance_m": tolerance}
-            plan = _geo_files(d, point.path, point.origin, motion, _points(point, rec), meta, spacing=spacing,
-                              altitude=altitude, tolerance=tolerance)
+            plan = _vehicle_files(d, point.path, point.origin, profile, motion, _points(point, rec), meta,
+                                  spacing=spacing, altitude=altitude, tolerance=tolerance)
             vehicle_plans: tuple[FsPath | None, ...] = ()
             team = None
             if s.vehicles is not None and len(s.vehicles) > 1:
@@ -379,5 +361,5 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
               "planned_cycle_time_s": e.planned_cycle_time, "vehicles": max(len(e.vehicle_plans), 1),
               "team": "" if e.team is None else str(e.team.relative_to(dest))} for e in done]
     _mkdir(dest)
-    write_atomic(dest / "index.csv", _csv(index, INDEX_COLUMNS))
+    write_atomic(dest / "index.csv", rows_to_csv(index, INDEX_COLUMNS))
     return done
