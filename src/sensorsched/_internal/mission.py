@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -126,15 +126,11 @@ def _stretches(traj: Trajectory) -> tuple[np.ndarray, np.ndarray]:
         return np.append(th[live][starts], traj.length), run_acc
     acc = traj.accelerations()
     live = np.flatnonzero(np.diff(th) > 0)
-    breaks, accs = [0.0], [float(acc[live[0]])]
-    for prev, k in zip(live[:-1], live[1:], strict=True):
-        jump = abs(v[k] - v[prev + 1]) > 1e-12 * max(v[k], v[prev + 1])
-        scale = max(1.0, abs(acc[k]), abs(acc[prev]))
-        if jump or abs(acc[k] - acc[prev]) > 1e-9 * scale:
-            breaks.append(float(th[k]))
-            accs.append(float(acc[k]))
-    breaks.append(traj.length)
-    return np.array(breaks), np.array(accs)
+    prev, k = live[:-1], live[1:]  # consecutive knots that start a stretch of positive length
+    jump = np.abs(v[k] - v[prev + 1]) > 1e-12 * np.maximum(v[k], v[prev + 1])
+    scale = np.maximum(1.0, np.maximum(np.abs(acc[k]), np.abs(acc[prev])))
+    new = k[jump | (np.abs(acc[k] - acc[prev]) > 1e-9 * scale)]
+    return np.concatenate([[0.0], th[new], [traj.length]]), np.concatenate([[float(acc[live[0]])], acc[new]])
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -208,24 +204,9 @@ def mission_legs(path: Path, motion: Motion, *, tolerance: float = DEFAULT_TOLER
         kept = simplify(path, dense, tolerance / 2.0 - h)
         a = abs(accs[r])
         if a > 0:  # legs short enough in time that flying them at their mean speed strays <= tolerance / 4
-            tau_max = math.sqrt(2.0 * tolerance / a)
-            t = _times(traj, kept, T)
-            pieces = [kept[:1]]
-            for k in range(kept.size - 1):
-                m = int(math.ceil((t[k + 1] - t[k]) / tau_max - 1e-12))
-                if m > 1:
-                    sub = traj.theta_at(t[k] + (t[k + 1] - t[k]) * np.arange(1, m) / m)
-                    pieces.append(np.clip(sub, kept[k], kept[k + 1]))
-                pieces.append(kept[k + 1 : k + 2])
-            kept = np.concatenate(pieces)
+            kept = _cut(kept, _times(traj, kept, T), math.sqrt(2.0 * tolerance / a), 1e-12, traj.theta_at)
         if spacing is not None:
-            pieces = [kept[:1]]
-            for k in range(kept.size - 1):
-                m = int(math.ceil((kept[k + 1] - kept[k]) / spacing - 1e-9))
-                if m > 1:
-                    pieces.append(kept[k] + (kept[k + 1] - kept[k]) * np.arange(1, m) / m)
-                pieces.append(kept[k + 1 : k + 2])
-            kept = np.concatenate(pieces)
+            kept = _cut(kept, kept, spacing, 1e-9)
         thetas.append(kept if r == 0 else kept[1:])
     theta = np.concatenate(thetas)
     theta = theta[np.concatenate([[True], np.diff(theta) > 0])]
@@ -252,6 +233,20 @@ def mission_legs(path: Path, motion: Motion, *, tolerance: float = DEFAULT_TOLER
                 continue
         speed[k], command[k] = natural[k], True
     return MissionLegs(theta, xy, time, speed, command)
+
+
+def _cut(kept: np.ndarray, x: np.ndarray, step: float, slack: float,
+         to_arc: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+    """``kept`` (arcs, m) with leg k cut into the fewest equal parts of ``x`` (the arc or time at each of
+    ``kept``) no longer than ``step``; ``to_arc`` turns cuts in time into arcs (kept within the leg)."""
+    pieces = [kept[:1]]
+    for k in range(kept.size - 1):
+        m = int(math.ceil((x[k + 1] - x[k]) / step - slack))
+        if m > 1:
+            cuts = x[k] + (x[k + 1] - x[k]) * np.arange(1, m) / m
+            pieces.append(cuts if to_arc is None else np.clip(to_arc(cuts), kept[k], kept[k + 1]))
+        pieces.append(kept[k + 1 : k + 2])
+    return np.concatenate(pieces)
 
 
 def _times(traj: Trajectory, theta: np.ndarray, T: float) -> np.ndarray:
