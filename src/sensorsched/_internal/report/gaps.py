@@ -170,7 +170,7 @@ def flag_rows(rows: list[dict[str, Any]], const: dict[tuple[Any, ...], float],
     """The flag itself: ``const`` holds constant speed's value by (sweep, trial, evaluator, objective, initial
     position, fault, repeat); ``baseline`` the (label, planning objective) of each trial that are constant
     speed themselves (never flagged). Rows planned for another objective than theirs are not compared."""
-    logs: dict[str, bool] = {}
+    logs = {o: _logarithmic(o) for o in {r["objective"] for r in rows if r.get("objective")}}
     for r in rows:
         if r.get("value") is None or r.get("objective") != r.get("plan_objective"):
             continue
@@ -179,11 +179,8 @@ def flag_rows(rows: list[dict[str, Any]], const: dict[tuple[Any, ...], float],
         c = const.get(_key(r))
         if c is None:
             continue
-        o = r["objective"]
-        if o not in logs:
-            logs[o] = _logarithmic(o)
         r["constant_value"] = c
-        r["worse_than_constant"] = _worse(float(r["value"]), c, logs[o])
+        r["worse_than_constant"] = _worse(float(r["value"]), c, logs.get(r["objective"], False))
 
 
 def _worse(v: float, c: float, logarithmic: bool) -> bool:

@@ -61,20 +61,14 @@ def _stats(values: Sequence[float] | np.ndarray) -> dict[str, Any]:
     statistics (each then the nearest of the sorted values, so no -inf is interpolated into NaN), and the
     mean and min are -inf."""
     v = np.asarray(values, dtype=float)
-    fin = v[np.isfinite(v)]
-    d: dict[str, Any] = {"n": int(v.size), "unbounded": int((v == np.inf).sum() + np.isnan(v).sum())}
-    low = v[v == -np.inf]
-    if low.size:
-        kept = np.sort(np.concatenate([low, fin]))
-        q1, med, q3 = np.percentile(kept, [25, 50, 75], method="nearest")
-        d.update(median=float(med), q1=float(q1), q3=float(q3), mean=-math.inf, min=-math.inf,
-                 max=float(kept[-1]))
-    elif fin.size:
-        q1, med, q3 = np.percentile(fin, [25, 50, 75])
-        d.update(median=float(med), q1=float(q1), q3=float(q3), mean=float(fin.mean()), min=float(fin.min()),
-                 max=float(fin.max()))
-    else:
-        d.update(median=math.nan, q1=math.nan, q3=math.nan, mean=math.nan, min=math.nan, max=math.nan)
+    kept = v[~np.isnan(v) & (v != np.inf)]  # the finite values and any -inf
+    d: dict[str, Any] = {"n": int(v.size), "unbounded": int(v.size - kept.size)}
+    if not kept.size:
+        return {**d, **dict.fromkeys(("median", "q1", "q3", "mean", "min", "max"), math.nan)}
+    low = bool(np.any(kept == -np.inf))
+    q1, med, q3 = np.percentile(kept, [25, 50, 75], method="nearest" if low else "linear")
+    d.update(median=float(med), q1=float(q1), q3=float(q3), mean=float(kept.mean()), min=float(kept.min()),
+             max=float(kept.max()))
     return d
 
 
