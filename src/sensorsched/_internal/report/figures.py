@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections import defaultdict
+from collections import Counter, defaultdict
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -91,10 +91,8 @@ def objective_label(objective: str, normalised: Reference | None = None) -> str:
 def _series_names(series: Sequence[tuple[str, str]]) -> dict[tuple[str, str], str]:
     """The legend name of each (scheduler, planning objective): with the objective where the scheduler
     plans for more than one."""
-    plans: dict[str, set[str]] = defaultdict(set)
-    for sc, po in series:
-        plans[sc].add(po)
-    return {(sc, po): series_name(sc, po, len(plans[sc]) > 1) for sc, po in series}
+    plans = Counter(sc for sc, _ in dict.fromkeys(series))
+    return {(sc, po): series_name(sc, po, plans[sc] > 1) for sc, po in series}
 
 
 def _series_of(rows: Sequence[Mapping[str, Any]]) -> tuple[list[tuple[str, str]], dict[tuple[str, str], str],

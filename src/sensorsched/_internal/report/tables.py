@@ -114,7 +114,7 @@ def _lower(d: dict[str, Any], rs: Sequence[Mapping[str, Any]]) -> None:
 
 def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
     """The keys the summaries group by: :data:`GROUP`, and ``fault`` when some row has a fault."""
-    return GROUP + ("fault",) if any(r.get("fault") for r in rows) else GROUP
+    return GROUP + ("fault",) if has_faults(rows) else GROUP
 
 
 def value_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
@@ -395,7 +395,7 @@ FAULT_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "fault", "
 ABOVE_RTOL = 1e-9
 
 
-def has_faults(rows: Sequence[Mapping[str, Any]]) -> bool:
+def has_faults(rows: Iterable[Mapping[str, Any]]) -> bool:
     return any(r.get("fault") for r in rows)
 
 
