@@ -315,9 +315,8 @@ def export_results(results_dir: str | FsPath, out: str | FsPath | None = None, s
     -------
     One :class:`Exported` per schedule, in trial order; ``OUT/index.csv`` lists the same.
     """
-    for name, value in (("altitude", altitude), ("tolerance", tolerance)) + ((("spacing", spacing),) if spacing
-                                                                                 is not None else ()):
-        if not (math.isfinite(value) and value > 0):
+    for name, value in (("altitude", altitude), ("tolerance", tolerance), ("spacing", spacing)):
+        if value is not None and not (math.isfinite(value) and value > 0):
             raise SensorschedError(f"export: {name} must be a positive length in m, got {value}")
     rd = FsPath(results_dir)
     run = _open(rd)
