@@ -223,8 +223,7 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
             width = min(7.0, max(3.2, 0.28 * len(sweeps) * (S + 1)))
             ncols = 1 if width > 4.5 else min(2, len(evaluators))
             nrows = math.ceil(len(evaluators) / ncols)
-            fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, 2.6 * nrows), squeeze=False,
-                                     sharey=False)
+            fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, 2.6 * nrows), squeeze=False)
             for ax in axes.flat[len(evaluators):]:
                 ax.set_visible(False)
             for ax, ev in zip(axes.flat, evaluators, strict=False):
