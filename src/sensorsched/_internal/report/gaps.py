@@ -33,6 +33,7 @@ import numpy as np
 from ...interfaces import Objective
 from ...record import TrialRecord
 from ..registry import time_domain
+from .tables import _logarithmic, change
 
 __all__ = ["add_gaps", "compare_with_constant", "flag_rows", "constant_note", "constant_schedule", "full_speed", "gap",
            "WORSE_RTOL"]
@@ -44,19 +45,9 @@ WORSE_RTOL = 1e-9
 
 def gap(value: float, bound: float, logarithmic: bool, n_points: int) -> float | None:
     """The gap (%) of ``value`` to the lower ``bound`` (module docstring); None where it is undefined."""
-    if not math.isfinite(bound) or math.isnan(value):
+    if not math.isfinite(bound) or math.isnan(value) or (not logarithmic and bound <= 0):
         return None
-    if logarithmic:
-        return math.inf if value == math.inf else 100.0 * math.expm1((value - bound) / n_points)
-    if bound <= 0:
-        return None
-    return math.inf if value == math.inf else 100.0 * (value - bound) / bound
-
-
-def _logarithmic(objective: str) -> bool:
-    from .tables import _logarithmic as log
-
-    return log(objective)
+    return change(value, bound, logarithmic, n_points)  # +inf for an unbounded value
 
 
 def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callable[[], Sequence[TrialRecord]]) -> None:
@@ -179,7 +170,7 @@ def flag_rows(rows: list[dict[str, Any]], const: dict[tuple[Any, ...], float],
     """The flag itself: ``const`` holds constant speed's value by (sweep, trial, evaluator, objective, initial
     position, fault, repeat); ``baseline`` the (label, planning objective) of each trial that are constant
     speed themselves (never flagged). Rows planned for another objective than theirs are not compared."""
-    logs: dict[str, bool] = {}
+    logs = {o: _logarithmic(o) for o in {r["objective"] for r in rows if r.get("objective")}}
     for r in rows:
         if r.get("value") is None or r.get("objective") != r.get("plan_objective"):
             continue
@@ -188,11 +179,8 @@ def flag_rows(rows: list[dict[str, Any]], const: dict[tuple[Any, ...], float],
         c = const.get(_key(r))
         if c is None:
             continue
-        o = r["objective"]
-        if o not in logs:
-            logs[o] = _logarithmic(o)
         r["constant_value"] = c
-        r["worse_than_constant"] = _worse(float(r["value"]), c, logs[o])
+        r["worse_than_constant"] = _worse(float(r["value"]), c, logs.get(r["objective"], False))
 
 
 def _worse(v: float, c: float, logarithmic: bool) -> bool:

@@ -34,7 +34,7 @@ from ..registry import time_domain
 __all__ = ["FAULT_COLUMNS", "NO_FAULT", "fault_table", "has_faults", "GROUP", "STATS", "group_keys",
            "value_columns", "normalised_columns", "Reference", "summarise", "references", "normalise",
            "robustness", "failures", "reference_label", "summary_text", "table_text", "table_md", "fmt",
-           "labels_of", "series_name"]
+           "labels_of", "series_name", "change"]
 
 GROUP = ("sweep", "scheduler", "plan_objective", "evaluator", "objective")
 STATS = ("n", "unbounded", "median", "q1", "q3", "mean", "min", "max")
@@ -55,26 +55,20 @@ class Reference:
         return f"{self.objective}: {what} ({how})"
 
 
-def _stats(values: Sequence[float]) -> dict[str, Any]:
+def _stats(values: Sequence[float] | np.ndarray) -> dict[str, Any]:
     """Count, unbounded (+inf) results, and the statistics of the others. A value of -inf (the log-det of
     a covariance that is singular: a point known exactly) is a value, not unbounded: it enters the order
     statistics (each then the nearest of the sorted values, so no -inf is interpolated into NaN), and the
     mean and min are -inf."""
     v = np.asarray(values, dtype=float)
-    fin = v[np.isfinite(v)]
-    d: dict[str, Any] = {"n": int(v.size), "unbounded": int((v == np.inf).sum() + np.isnan(v).sum())}
-    low = v[v == -np.inf]
-    if low.size:
-        kept = np.sort(np.concatenate([low, fin]))
-        q1, med, q3 = np.percentile(kept, [25, 50, 75], method="nearest")
-        d.update(median=float(med), q1=float(q1), q3=float(q3), mean=-math.inf, min=-math.inf,
-                 max=float(kept[-1]))
-    elif fin.size:
-        q1, med, q3 = np.percentile(fin, [25, 50, 75])
-        d.update(median=float(med), q1=float(q1), q3=float(q3), mean=float(fin.mean()), min=float(fin.min()),
-                 max=float(fin.max()))
-    else:
-        d.update(median=math.nan, q1=math.nan, q3=math.nan, mean=math.nan, min=math.nan, max=math.nan)
+    kept = v[~np.isnan(v) & (v != np.inf)]  # the finite values and any -inf
+    d: dict[str, Any] = {"n": int(v.size), "unbounded": int(v.size - kept.size)}
+    if not kept.size:
+        return {**d, **dict.fromkeys(("median", "q1", "q3", "mean", "min", "max"), math.nan)}
+    low = bool(np.any(kept == -np.inf))
+    q1, med, q3 = np.percentile(kept, [25, 50, 75], method="nearest" if low else "linear")
+    d.update(median=float(med), q1=float(q1), q3=float(q3), mean=float(kept.mean()), min=float(kept.min()),
+             max=float(kept.max()))
     return d
 
 
@@ -120,13 +114,13 @@ def _lower(d: dict[str, Any], rs: Sequence[Mapping[str, Any]]) -> None:
 
 def group_keys(rows: Iterable[Mapping[str, Any]]) -> tuple[str, ...]:
     """The keys the summaries group by: :data:`GROUP`, and ``fault`` when some row has a fault."""
-    return GROUP + ("fault",) if any(r.get("fault") for r in rows) else GROUP
+    return GROUP + ("fault",) if has_faults(rows) else GROUP
 
 
 def value_columns(rows: Iterable[Mapping[str, Any]]) -> list[str]:
-    """The columns of the values table of ``rows`` (:data:`VALUE_COLUMNS`, with ``fault`` when grouped by it,
-    and the lower bound, the gap to it and the count of rows worse than constant speed where the rows carry
-    them: :mod:`.gaps`)."""
+    """The columns of the values table of ``rows`` (the group keys, with ``fault`` when grouped by it,
+    :data:`STATS` and ``mean_bound``; and the lower bound, the gap to it and the count of rows worse than
+    constant speed where the rows carry them: :mod:`.gaps`)."""
     rows = list(rows)
     cols = list(group_keys(rows)) + list(STATS) + ["mean_bound"]
     if any(r.get("lower_bound") is not None for r in rows):
@@ -157,6 +151,14 @@ def _logarithmic(objective: str) -> bool:
         return bool(getattr(get_registry().get("objective", objective), "logarithmic", False))
     except Exception:  # an objective whose plugin is not installed here: compare on a linear scale
         return False
+
+
+def change(value: float, ref: float, logarithmic: bool, n_points: int) -> float:
+    """The change (%) of ``value`` from ``ref``: 100 (exp((v - r) / N) - 1) on a logarithmic objective of
+    ``n_points`` points, else 100 (v - r) / |r| (module docstring)."""
+    if logarithmic:
+        return 100.0 * math.expm1((value - ref) / n_points)
+    return 100.0 * (value - ref) / abs(ref)
 
 
 def references(rows: Sequence[Mapping[str, Any]], prefer: str | None = None) -> dict[str, Reference]:
@@ -251,9 +253,9 @@ def normalise(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Calla
                 n_points = {(r.sweep, r.trial): len(r.points) for r in (records() if callable(records) else records)}
             n = n_points.get((row["sweep"], row["trial"]))
             if n:
-                row["normalised"] = 100.0 * math.expm1((v - base) / n)
+                row["normalised"] = change(v, base, True, n)
         elif base != 0:
-            row["normalised"] = 100.0 * (v - base) / abs(base)
+            row["normalised"] = change(v, base, False, 1)
     return refs
 
 
@@ -338,8 +340,6 @@ def table_md(table: list[dict[str, Any]], cols: Sequence[str]) -> str:
 GAP_NOTE = ("lower_bound: the certified lower bound no schedule within the speed limits can beat "
             "(sensorsched.lower_bound); gap: the median gap to it, 100 (v - LB) / LB % (log-det: the change of the "
             "geometric-mean variance, 100 (exp((v - LB) / N) - 1) %).")
-VALUE_COLUMNS = list(GROUP) + list(STATS) + ["mean_bound"]
-NORMALISED_COLUMNS = list(GROUP) + ["reference"] + list(STATS)
 ROBUSTNESS_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "trials", "mean_range", "worst_range",
                       "share_over_1", "unbounded_trials"]
 FAILURE_COLUMNS = ["sweep", "scheduler", "plan_objective", "evaluator", "failed_trials", "reasons", "first_reason"]
@@ -395,7 +395,7 @@ FAULT_COLUMNS = ["sweep", "scheduler", "plan_objective", "objective", "fault", "
 ABOVE_RTOL = 1e-9
 
 
-def has_faults(rows: Sequence[Mapping[str, Any]]) -> bool:
+def has_faults(rows: Iterable[Mapping[str, Any]]) -> bool:
     return any(r.get("fault") for r in rows)
 
 
@@ -419,11 +419,9 @@ def fault_table(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for key, rs in groups.items():
         v = np.array([float(r["value"]) for r in rs])
-        fin = v[np.isfinite(v)]
+        st = _stats(v)  # a log-det of -inf is a value, not unbounded
         d: dict[str, Any] = dict(zip(FAULT_COLUMNS[:5], key, strict=True))
-        low = bool(np.any(v == -np.inf))  # a log-det of -inf is a value (see _stats), not unbounded
-        d.update(runs=int(v.size), unbounded=int((v == np.inf).sum() + np.isnan(v).sum()),
-                 mean=-math.inf if low else float(fin.mean()) if fin.size else math.nan, p95=_p95(v))
+        d.update(runs=st["n"], unbounded=st["unbounded"], mean=st["mean"], p95=_p95(v))
         bounded = [(float(r["value"]), float(r["bound"])) for r in rs if r.get("bound") not in (None, "")]
         if bounded:
             val, b = np.array(bounded).T
