@@ -25,14 +25,13 @@ from __future__ import annotations
 import math
 from collections import defaultdict
 from collections.abc import Callable, Sequence
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
 from ...interfaces import Objective
 from ...record import TrialRecord
-from ..registry import time_domain
+from ..registry import evaluator_for, time_domain
 from .tables import _logarithmic, change
 
 __all__ = ["add_gaps", "compare_with_constant", "flag_rows", "constant_note", "constant_schedule", "full_speed", "gap",
@@ -216,12 +215,10 @@ def _constant_on_the_fly(rows: list[dict[str, Any]], records: Sequence[TrialReco
         schedule = constant_schedule(problem, len(rec.schedules[0].alpha) if rec.schedules else 1)
         for method, names in asks.items():
             try:
-                cls = reg.get("evaluator", method)
-                settings = {"duration": rec.duration, "window": rec.window,
-                            "initial_positions": tuple(rec.initial_positions)}
-                evaluator: Any = cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})
+                evaluator = evaluator_for(method, rec.evaluation_settings)  # the team placed as the run placed it
                 objs = sorted(names)
-                ev = evaluator.evaluate(Case(problem, schedule, rec.P0), [reg.get("objective", o)() for o in objs])
+                objectives: list[Any] = [reg.get("objective", o)() for o in objs]
+                ev = evaluator.evaluate(Case(problem, schedule, rec.P0), objectives)
             except Exception:  # an evaluator that cannot fly it (or is not installed here): no comparison
                 continue
             for val in ev.values:
