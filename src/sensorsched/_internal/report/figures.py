@@ -60,13 +60,16 @@ def _plt() -> Any:
     return plt
 
 
+#: metadata that leaves out the time stamp, by format (reproducible files; PNG has none)
+_NO_DATE: dict[str, dict[str, None]] = {"svg": {"Date": None}, "pdf": {"CreationDate": None}}
+
+
 def _save(fig: Any, out: Path, stem: str) -> list[Path]:
     paths = []
     for ext in FORMATS:
         p = out / f"{stem}.{ext}"
         tmp = p.with_name(f".{p.name}.tmp.{ext}")
-        meta = {"Date": None} if ext in ("svg", "pdf") else {}  # reproducible files: no time stamp
-        fig.savefig(tmp, dpi=DPI, bbox_inches="tight", metadata=meta or None)
+        fig.savefig(tmp, dpi=DPI, bbox_inches="tight", metadata=_NO_DATE.get(ext))
         tmp.replace(p)
         paths.append(p)
     _plt().close(fig)
