@@ -36,6 +36,7 @@ from sensorsched._internal.spec import load_spec
 from sensorsched._internal.verify import verify_directory
 from sensorsched.errors import ResultsError
 from sensorsched.kalman import update_diagonal, update_matrix
+from sensorsched.profile import VelocityProfile
 
 RAW = {"name": "hostile", "trials": 2, "seed": 5, "executor": "serial",
        "scenario": {"path": {"type": "circle", "perimeter": 200.0}, "footprint": {"type": "disk", "radius": 10.0},
@@ -390,8 +391,30 @@ class Liar(Scheduler):
             raise SystemExit(0)
         if self.claim == "points":
             return Schedule.from_alpha(alpha, problem.length, point_bounds=np.ones(1))
+        if self.claim in ("motion", "profile"):  # a Motion of its own, where the framework needs knots or a profile
+            motion = _OwnMotion(problem.length, problem.length / problem.v_max)
+            if self.claim == "profile":
+                return Schedule(profile=motion)
+            return Schedule(profile=VelocityProfile(np.asarray(alpha), problem.length), trajectory=motion)
         bound = {"nan": math.nan, "negative": -5.0, "tiny": 1e-6}[self.claim]
         return Schedule.from_alpha(alpha, problem.length, bounds={objective.name: bound})
+
+
+@dataclass(frozen=True)
+class _OwnMotion:
+    """Constant speed as a custom object with the Motion protocol's members."""
+
+    length: float
+    cycle_time: float
+
+    def time_at(self, theta):
+        return np.asarray(theta) * self.cycle_time / self.length
+
+    def theta_at(self, time):
+        return np.mod(np.asarray(time) * self.length / self.cycle_time, self.length)
+
+    def positions(self, theta0, times):
+        return np.mod(np.asarray(theta0)[..., None] + self.theta_at(times), self.length)
 
 
 @pytest.fixture
@@ -407,6 +430,9 @@ def liar_registry():
     ("negative", "its bound on spectral-radius is -5.0: a bound must be a number >= 0"),
     ("points", "returned point bounds of shape (1,) for 3 points (one per point)"),
     ("none", "returned NoneType, not a Schedule"),
+    ("motion", "returned a trajectory of type _OwnMotion, not a sensorsched.trajectory.Trajectory (knots: "
+               "Trajectory.from_knots)"),
+    ("profile", "returned a profile of type _OwnMotion, not a sensorsched.profile.VelocityProfile"),
     ("exit", "SystemExit: 0"),
 ])
 def test_a_bad_schedule_is_a_failure_row_naming_plugin_and_package(tmp_path, liar_registry, claim, reason):

@@ -24,7 +24,9 @@ from ..evaluation import Evaluation, Value
 from ..flying import flies_as_planned, flown_limits_broken, fly_schedule
 from ..interfaces import Objective
 from ..problem import Problem
+from ..profile import VelocityProfile
 from ..schedule import Schedule
+from ..trajectory import Trajectory
 
 if TYPE_CHECKING:
     from .experiment_model import PlannedScheduler
@@ -291,6 +293,12 @@ def check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem,
     limited = []
     for v, (plan, vehicle) in enumerate(zip(plans, problem.vehicles, strict=True)):
         who = f"vehicle {v}: " if problem.team_size > 1 else ""
+        if not isinstance(plan.profile, VelocityProfile):
+            raise plan_failure(entry, f"{who}returned a profile of type {type(plan.profile).__name__}, not a "
+                                      "sensorsched.profile.VelocityProfile")
+        if plan.trajectory is not None and not isinstance(plan.trajectory, Trajectory):
+            raise plan_failure(entry, f"{who}returned a trajectory of type {type(plan.trajectory).__name__}, not "
+                                      "a sensorsched.trajectory.Trajectory (knots: Trajectory.from_knots)")
         a = plan.profile.alpha
         if a.size != entry.scheduler.segments:
             raise plan_failure(entry, f"{who}returned {a.size} inverse speeds for {entry.scheduler.segments} "
