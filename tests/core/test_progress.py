@@ -132,3 +132,24 @@ def test_a_long_loop_says_how_long_once(monkeypatch, caplog):
         loop.step(4)
     assert [r.getMessage() for r in caplog.records] == [
         "estimate: about 3 min more for the 97 schedules to re-compute left (2 s each so far)"]
+
+
+def test_the_reports_lower_bounds_say_how_long_when_that_is_minutes(tmp_path, monkeypatch, caplog):
+    """`report` on a large run spends most of its time on every trial's lower bound: the loop says how long."""
+    from sensorsched._internal import eta
+    from sensorsched._internal.report.gaps import add_gaps
+
+    res = ex.run(resolve(parse_spec({**RAW, "trials": 12})), out=tmp_path / "o", progress=False)
+    clock = [0.0]
+
+    def tick():  # every lower bound takes 10 s on this clock
+        clock[0] += 10.0
+        return clock[0]
+
+    monkeypatch.setattr(eta.time, "monotonic", tick)
+    rows = [dict(r) for r in res.rows]
+    with caplog.at_level(logging.WARNING, logger="sensorsched"):
+        add_gaps(rows, res.records)
+    said = [r.getMessage() for r in caplog.records if r.getMessage().startswith("estimate:")]
+    assert len(said) == 1 and said[0].startswith("estimate: about 2 min more for the 11 trials' lower bounds left")
+    assert all("gap" in r for r in rows if r.get("value") is not None)

@@ -31,6 +31,7 @@ import numpy as np
 
 from ...interfaces import Objective
 from ...record import TrialRecord
+from ..eta import LoopEstimate
 from ..registry import evaluator_for, time_domain
 from .tables import _logarithmic, change
 
@@ -67,10 +68,12 @@ def add_gaps(rows: list[dict[str, Any]], records: Sequence[TrialRecord] | Callab
     recs = records() if callable(records) else records
     bounds: dict[tuple[str, int, str, bool], float] = {}
     n_points: dict[tuple[str, int], int] = {}
+    eta = LoopEstimate(len(need), "trials' lower bounds")  # a run of 10^6 trials takes minutes here
     for rec in recs:
         key = (rec.sweep, rec.trial)
         if key not in need:
             continue
+        eta.step(len(n_points))
         names = sorted(need[key])
         objs: list[Objective | None] = []
         for name in names:
@@ -206,10 +209,13 @@ def _constant_on_the_fly(rows: list[dict[str, Any]], records: Sequence[TrialReco
         need[(r["sweep"], int(r["trial"]))][r["evaluator"]].add(r["objective"])
     reg = get_registry()
     out: dict[tuple[Any, ...], float] = {}
+    eta, done = LoopEstimate(len(need), "trials of constant speed to fly"), 0
     for rec in records:
         asks = need.get((rec.sweep, rec.trial))
         if not asks:
             continue
+        eta.step(done)
+        done += 1
         problem = rec.problem()
         # as many segments as the trial's first schedule: the same arithmetic as a constant scheduler of the spec
         schedule = constant_schedule(problem, len(rec.schedules[0].alpha) if rec.schedules else 1)
