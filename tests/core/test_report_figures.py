@@ -158,3 +158,24 @@ def test_a_box_of_equal_values_shows_in_the_schedules_colour(two_loops, caught):
         assert d.get_ydata()[0] == 5.0 and d.get_zorder() > 2  # above the box and the reference line
     colours = {tuple(np.round(d.get_color(), 3)) for d in diamonds}
     assert len(colours) == 2  # one per schedule
+
+
+def test_the_counts_of_unbounded_values_stand_below_the_panels_title(two_loops, caught):
+    """A box panel counts its unbounded values above the axes ("12 inf, 3 -inf", turned upright); the title
+    stands above the tallest count instead of across it."""
+    out, rows, _, _ = two_loops
+    rows = [dict(r) for r in rows if r.get("objective") == "spectral-radius"]
+    seen: dict[str, int] = {}
+    for r in rows:  # in each sweep point's knockdown box: its first value unbounded below, its second above
+        if r["scheduler"] == "knockdown":
+            k = seen[r["sweep"]] = seen.get(r["sweep"], 0) + 1
+            r["value"] = {1: -np.inf, 2: np.inf}.get(k, r["value"])
+    boxplots(rows, {}, out)
+    _, fig = caught[0]
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    counts = [t for t in ax.texts if t.get_text().endswith("inf")]
+    assert counts and any("-inf" in t.get_text() and ", " in t.get_text() for t in counts)
+    top = max(t.get_window_extent(renderer).y1 for t in counts)
+    assert ax.title.get_window_extent(renderer).y0 >= top

@@ -149,9 +149,10 @@ def _label_panel(ax: Any, ylabel: str, title: str, zero_line: bool, **grid: Any)
 
 
 def _boxes(ax: Any, vals: Mapping[tuple, list[float]], ev: str, sweeps: Sequence[str],
-           series: Sequence[tuple[str, str]], colors: Sequence[Any]) -> None:
+           series: Sequence[tuple[str, str]], colors: Sequence[Any]) -> float:
     """Evaluator ``ev``'s panel: a box per sweep point and schedule, its median marked in the schedule's
-    colour, and the unbounded values counted above it (never drawn or averaged)."""
+    colour, and the unbounded values counted above it (never drawn or averaged). Returns the height (pt)
+    of the tallest count above the panel, 0 without one."""
     S = len(series)
     pos, box, cols, unbounded = [], [], [], []
     for i, sw in enumerate(sweeps):
@@ -176,11 +177,14 @@ def _boxes(ax: Any, vals: Mapping[tuple, list[float]], ev: str, sweeps: Sequence
         # bound, 0 %) has no height and would show as a black line only
         for x, b, c in zip(pos, box, cols, strict=True):
             ax.plot(x, float(np.median(b)), marker="D", ms=3.2, color=c, mec="black", mew=0.5, ls="none", zorder=4)
+    tallest = 0.0
     for x, n, low in unbounded:
         parts = (f"{n - low} inf" if n > low else "", f"{low} -inf" if low else "")
         text = ", ".join(t for t in parts if t)
         ax.annotate(text, (x, 1.0), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=5.5,
                     color="darkred", rotation=90)
+        tallest = max(tallest, 0.55 * 5.5 * len(text) + 1.0)  # a character of DejaVu Sans: about 0.55 em
+    return tallest
 
 
 def _box_frame(ax: Any, sweeps: Sequence[str], S: int, ylabel: str, title: str, zero_line: bool) -> None:
@@ -230,8 +234,10 @@ def boxplots(rows: list[dict[str, Any]], refs: Mapping[str, Reference], out: Pat
             for ax in axes.flat[len(evaluators):]:
                 ax.set_visible(False)
             for ax, ev in zip(axes.flat, evaluators, strict=False):
-                _boxes(ax, vals, ev, sweeps, series, colors)
+                above = _boxes(ax, vals, ev, sweeps, series, colors)
                 _box_frame(ax, sweeps, S, objective_label(o, ref), f"evaluator: {ev}", ref is not None)
+                if above:  # the title above the counts of unbounded values, not across them
+                    ax.set_title(ax.get_title(), pad=6.0 + above)
             _box_legend(fig, colors, [names[s] for s in series])
             fig.tight_layout()
             paths += _save(fig, out, f"boxplot-{slug(o)}")
