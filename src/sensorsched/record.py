@@ -2,9 +2,10 @@
 
 This module is the one reader and writer of records, and :class:`TrialRecord` the one model of them:
 :func:`trial_record` builds a trial's record from its problem and schedules (validated as it is when
-read), :meth:`TrialRecord.line` (or :func:`encode`) writes it as one compact JSON line, :func:`read_records` reads a
-file back into :class:`TrialRecord` objects (validated, each error naming the file's line), and
-:meth:`TrialRecord.problem` rebuilds the :class:`~sensorsched.problem.Problem` from the record alone.
+read), :meth:`TrialRecord.line` (or :func:`encode`) writes it as one compact JSON line,
+:func:`read_records` reads a file back into :class:`TrialRecord` objects (validated, each error naming
+the file's line), and :meth:`TrialRecord.problem` rebuilds the :class:`~sensorsched.problem.Problem` from
+the record alone.
 :func:`json_schema` is the published JSON Schema (``sensorsched schema record``).
 
 Conventions: units as everywhere (m, s, m/s, W per second); a non-finite number is written as null (for
@@ -490,7 +491,8 @@ class TrialRecord(_Model):
 
     def line(self) -> str:
         """The record's trials.jsonl line (without the newline): the keys it was given or read with, in the
-        schema's order (:func:`encode`). A record read back gives the line it was read from."""
+        schema's order (:func:`encode`). Read back from a line that :func:`trial_record` wrote, a record gives
+        that line again (every record of the 31 specs, and of their runs at 59fad92)."""
         data = self.model_dump(exclude_unset=True, by_alias=True)
         return orjson.dumps(data, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
