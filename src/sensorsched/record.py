@@ -493,8 +493,7 @@ class TrialRecord(_Model):
         """The record's trials.jsonl line (without the newline): the keys it was given or read with, in the
         schema's order (:func:`encode`). Read back from a line that :func:`trial_record` wrote, a record gives
         that line again (every record of the 31 specs, and of their runs at 59fad92)."""
-        data = self.model_dump(exclude_unset=True, by_alias=True)
-        return orjson.dumps(data, default=_plain, option=orjson.OPT_SERIALIZE_NUMPY).decode()
+        return encode(self.model_dump(exclude_unset=True, by_alias=True))
 
     @model_validator(mode="after")
     def _consistent(self) -> TrialRecord:

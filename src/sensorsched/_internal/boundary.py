@@ -280,7 +280,8 @@ def plan_failure(entry: PlannedScheduler, reason: str) -> PluginFailure:
 
 def check_schedule(schedule: object, entry: PlannedScheduler, problem: Problem,
                     objectives: Sequence[Objective] = ()) -> Schedule:
-    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle, J finite inverse speeds
+    """The boundary check of a plugin's schedule: a Schedule, one plan per vehicle (a VelocityProfile and,
+    if any, a Trajectory: the framework's own types, not other Motion objects), J finite inverse speeds
     within each vehicle's limits, for each vehicle's path; trajectories within the limits, or else (a
     vehicle limit: a_max, turn caps, j_max) the plans flown through :func:`sensorsched.flying.fly`; bounds
     that are numbers >= 0 (any number for a logarithmic objective) or +inf, one point bound per point; dwell counts

@@ -241,7 +241,7 @@ def evaluator_for(name: str, settings: Mapping[str, Any]) -> Evaluator:
     """The registered evaluator ``name`` built with those of ``settings`` that it takes (its init fields), e.g.
     a record's :attr:`~sensorsched.record.TrialRecord.evaluation_settings`; PluginError for an unknown name."""
     cls = get_registry().get("evaluator", name)
-    return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})  # type: ignore
+    return cls(**{f.name: settings[f.name] for f in fields(cls) if f.init and f.name in settings})  # type: ignore[return-value]
 
 
 def time_domain(evaluator: str | None) -> bool:
